@@ -1,0 +1,45 @@
+"""Exceptions raised on misuse. Each carries the offending data and says what to change.
+
+Numerical failure (a solver that does not converge, an infeasible NLP) is *not* an
+exception: it is reported through the ``status`` of a result object.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+class CrossingError(Exception):
+    """Base class of every error of the toolkit raised on misuse.
+
+    Attributes:
+        data: the offending values, for programs that want to react to them.
+    """
+
+    def __init__(self, message: str, **data: Any) -> None:
+        super().__init__(message)
+        self.data = data
+
+
+class ProblemError(CrossingError):
+    """A problem file or a ``--set`` override is malformed, unknown or of the wrong type."""
+
+
+class UnreachablePoseError(CrossingError):
+    """A task-space pose has no assembly of the closed-loop mechanism (outside the workspace)."""
+
+
+class NotSingularError(CrossingError):
+    """A crossing was requested where the motion does not meet the Type 2 locus."""
+
+
+class BoundaryConditionError(CrossingError):
+    """Boundary conditions of a polynomial law are too few, too many or inconsistent."""
+
+
+class InvalidMotionError(CrossingError):
+    """A planned law is not a valid motion (leaves the workspace, extra crossings, ...)."""
+
+
+class TrajectoryFileError(CrossingError):
+    """A trajectory CSV is malformed or does not match the robot."""
