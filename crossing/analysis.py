@@ -1,0 +1,152 @@
+"""Locating the crossing along a path and the crossing condition there.
+
+The crossing point is found by root-finding the signed Type 2 indicator along the
+path (with continuation of the closure solve), never by trusting a user-given point.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from crossing.dynamics import CrossingForm, PathCondition, crossing_form, path_condition
+from crossing.errors import NotSingularError
+from crossing.kinematics import solve_pose
+from crossing.mechanism import ClosedLoopMechanism, KinematicState
+from crossing.path import LinePath
+from crossing.singularity import (
+    find_sign_changes,
+    type1_indicator,
+    type2_indicator,
+    uncontrollable_motion,
+)
+
+__all__ = ["PathScan", "scan_path", "CrossingAnalysis", "analyse_crossing"]
+
+
+@dataclass(frozen=True)
+class PathScan:
+    """Type 2 indicator along a path.
+
+    Attributes:
+        s: (N,) path parameters of the scan; q: (N, nq) joint positions (continuation);
+        type2: (N,) indicator; crossings: path parameters where it changes sign.
+    """
+
+    s: np.ndarray
+    q: np.ndarray
+    type2: np.ndarray
+    crossings: list[float]
+
+
+def scan_path(mech: ClosedLoopMechanism, path: LinePath, n: int = 201) -> PathScan:
+    """Indicator along ``path`` on ``n`` points and its sign changes refined by Brent.
+
+    Raises:
+        UnreachablePoseError: a point of the path is outside the workspace.
+    """
+    s = np.linspace(0.0, 1.0, n)
+    qs, vals = [], []
+    q = None
+    for si in s:
+        kin = solve_pose(mech, path(si), q)
+        q = kin.q
+        qs.append(q)
+        vals.append(type2_indicator(mech, kin))
+    qs_arr = np.array(qs)
+
+    def f(si: float) -> float:
+        i = int(np.clip(np.searchsorted(s, si), 1, n - 1))
+        return type2_indicator(mech, solve_pose(mech, path(si), qs_arr[i - 1]))
+
+    roots = find_sign_changes(f, s, np.array(vals))
+    return PathScan(s=s, q=qs_arr, type2=np.array(vals), crossings=roots)
+
+
+@dataclass(frozen=True)
+class CrossingAnalysis:
+    """Everything about the planned crossing of the Type 2 locus.
+
+    Attributes:
+        s_star: path parameter where the path meets the locus [-].
+        point: (nt,) crossing pose [m, rad].
+        kin: kinematic state at the crossing.
+        n: (nv,) joint-space uncontrollable motion (|t_s| = 1).
+        t_s: (nt,) uncontrollable platform twist (unit).
+        form: the crossing residual as a polynomial in the task motion (eq. 5.28/5.48).
+        condition: the condition along the path, ``a s_dd + b s_d^2 + c = 0``.
+        s_d: chosen path rate at the crossing [1/s] (None if not given).
+        s_dd: required path acceleration at the crossing [1/s^2] (None if s_d is None).
+        type1: Type 1 indicator at the crossing (away from 0: the pose is not doubly
+            singular).
+        scan: the indicator scan along the path.
+    """
+
+    s_star: float
+    point: np.ndarray
+    kin: KinematicState
+    n: np.ndarray
+    t_s: np.ndarray
+    form: CrossingForm
+    condition: PathCondition
+    s_d: float | None
+    s_dd: float | None
+    type1: float
+    scan: PathScan
+
+
+def analyse_crossing(
+    mech: ClosedLoopMechanism, path: LinePath, s_d: float | None = None, n_scan: int = 201
+) -> CrossingAnalysis:
+    """Locate where ``path`` meets the Type 2 locus and derive the crossing condition.
+
+    Raises:
+        NotSingularError: the path never meets the locus, or meets it more than once
+            (the polynomial laws plan exactly one crossing).
+        UnreachablePoseError: part of the path is outside the workspace.
+    """
+    scan = scan_path(mech, path, n_scan)
+    if not scan.crossings:
+        raise NotSingularError(
+            f"{mech.name}: the path from {path.start.tolist()} to {path.end.tolist()} never "
+            "meets the Type 2 locus; move path.start/path.end to opposite sides of it, or "
+            "plan without a crossing (--method quintic)",
+            indicator_start=float(scan.type2[0]),
+            indicator_end=float(scan.type2[-1]),
+        )
+    if len(scan.crossings) > 1:
+        raise NotSingularError(
+            f"{mech.name}: the path meets the Type 2 locus {len(scan.crossings)} times (at s = "
+            + ", ".join(f"{r:.6g}" for r in scan.crossings)
+            + "); the crossing laws plan exactly one crossing: shorten the path",
+            crossings=scan.crossings,
+        )
+    s_star = scan.crossings[0]
+    i = int(np.clip(np.searchsorted(scan.s, s_star), 1, len(scan.s) - 1))
+    kin = solve_pose(mech, path(s_star), scan.q[i - 1])
+    um = uncontrollable_motion(mech, kin)
+    form = crossing_form(mech, kin)
+    cond = path_condition(form, path.tangent(s_star), path.curvature(s_star))
+    s_dd = None
+    if s_d is not None:
+        if abs(cond.a) < 1e-12 * (abs(cond.b) + abs(cond.c) + 1.0):
+            raise NotSingularError(
+                f"{mech.name}: the path is tangent to the uncontrollable motion at s = "
+                f"{s_star:.6g} (a = {cond.a:.3g}): no acceleration can satisfy the crossing "
+                "condition; choose a path that cuts the locus transversally",
+            )
+        s_dd = cond.required_acceleration(s_d)
+    return CrossingAnalysis(
+        s_star=s_star,
+        point=path(s_star),
+        kin=kin,
+        n=um.n,
+        t_s=um.t_s,
+        form=form,
+        condition=cond,
+        s_d=s_d,
+        s_dd=s_dd,
+        type1=type1_indicator(mech, kin),
+        scan=scan,
+    )

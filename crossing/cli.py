@@ -1,0 +1,129 @@
+"""Command line: ``crossing plan|check|problems ...`` (thin: parse, call the API, report).
+
+Exit codes: 0 success; 1 the method ran but produced no valid trajectory (refused law,
+infeasible NLP: nothing written); 2 misuse (bad problem, unreachable pose, ...), with a
+one-line message naming the problem and the fix.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+import numpy as np
+
+from crossing.errors import CrossingError
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="crossing",
+        description="Plan parallel-robot trajectories through Type 2 singularities.",
+    )
+    sub = p.add_subparsers(dest="verb", required=True)
+
+    def common(sp):
+        sp.add_argument("problem", help="a registered problem name or a TOML file")
+        sp.add_argument(
+            "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+            help="override a problem key (dot path, TOML value); repeatable",
+        )
+
+    pl = sub.add_parser("plan", help="plan a trajectory, write CSV and plot")
+    common(pl)
+    pl.add_argument("--method", help="polynomial | piecewise | quintic (default: the problem's)")
+    pl.add_argument("--out", metavar="FILE.csv", help="trajectory CSV to write")
+    pl.add_argument("--plot", metavar="FILE.png", help="plot to write")
+
+    ck = sub.add_parser("check", help="print the crossing analysis of a problem")
+    common(ck)
+
+    sub.add_parser("problems", help="list the registered problems")
+    return p
+
+
+def _fmt_vec(v) -> str:
+    return "(" + ", ".join(f"{x:.6g}" for x in np.atleast_1d(v)) + ")"
+
+
+def _cmd_plan(args) -> int:
+    from crossing.planning import build_mechanism, plan
+    from crossing.problem import load_problem
+    from crossing.trajectory import write_csv
+
+    problem = load_problem(args.problem, args.overrides)
+    sol = plan(problem, args.method)
+    if not sol.found:
+        print(f"crossing: {sol.status}: {sol.message}; no file written", file=sys.stderr)
+        return 1
+    if sol.status != "ok":
+        print(f"crossing: warning: {sol.message}", file=sys.stderr)
+    for w in sol.warnings:
+        print(f"crossing: warning: {w}", file=sys.stderr)
+    print(sol.message)
+    if args.out:
+        write_csv(sol.trajectory, args.out)
+        print(f"wrote {args.out} ({len(sol.trajectory.t)} samples)")
+    if args.plot:
+        from crossing.plotting import plot_solution
+
+        plot_solution(sol, build_mechanism(problem), args.plot, title=problem.name)
+        print(f"wrote {args.plot}")
+    return 0
+
+
+def _cmd_check(args) -> int:
+    from crossing.analysis import analyse_crossing
+    from crossing.path import LinePath
+    from crossing.planning import build_mechanism
+    from crossing.problem import load_problem
+
+    problem = load_problem(args.problem, args.overrides)
+    mech = build_mechanism(problem)
+    path = LinePath(np.asarray(problem.path_start, float), np.asarray(problem.path_end, float))
+    ana = analyse_crossing(mech, path, problem.crossing_speed)
+    names = mech.task_names
+    print(f"problem        {problem.name} (robot {mech.name})")
+    print(f"crossing at    s* = {ana.s_star:.10g} (path parameter), t = {problem.crossing_time}")
+    print("point          " + ", ".join(f"{n} = {v:.10g}" for n, v in zip(names, ana.point)))
+    print(f"t_s            {_fmt_vec(ana.t_s)} over ({', '.join(names)}) (unit twist)")
+    print(f"type1          {ana.type1:.4g} (away from 0: not a Type 1 singularity)")
+    print("condition      t_s . W_p = sum of:")
+    for name, c in ana.form.terms():
+        if abs(c) > 1e-12:
+            print(f"  {c:+.6g} {name}")
+    cond = ana.condition
+    print(f"along path     a s_dd + b s_d^2 + c = 0 with a = {cond.a:.8g}, b = {cond.b:.8g}, "
+          f"c = {cond.c:.8g}")
+    if ana.s_dd is not None:
+        print(f"required       s_dd(ts) = {ana.s_dd:.8g} 1/s^2 for s_d(ts) = {ana.s_d:g} 1/s")
+        dx = path.tangent(ana.s_star)
+        print("  task         " + ", ".join(
+            f"{n}_d = {v * ana.s_d:.6g}, {n}_dd = {v * ana.s_dd:.6g}" for n, v in zip(names, dx)
+            if abs(v) > 0))
+    return 0
+
+
+def _cmd_problems(args) -> int:
+    from problems import REGISTRY
+
+    for name in sorted(REGISTRY):
+        print(name)
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``crossing`` command; returns the exit code."""
+    args = _parser().parse_args(argv)
+    try:
+        return {"plan": _cmd_plan, "check": _cmd_check, "problems": _cmd_problems}[args.verb](args)
+    except CrossingError as e:
+        print(f"crossing: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,153 @@
+"""Closed-loop kinematics: closure solve, velocity and acceleration propagation.
+
+The square system ``[Jc; Jt]`` (closure Jacobian stacked with the task Jacobian, nv x nv)
+maps joint velocities to (closure velocity = 0, task velocity). It is singular only at
+Type 1 (serial) singularities, so it stays invertible through a Type 2 crossing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from crossing.errors import UnreachablePoseError
+from crossing.mechanism import ClosedLoopMechanism, KinematicState
+
+__all__ = ["MotionState", "solve_pose", "joint_velocity", "joint_acceleration", "motion_state"]
+
+
+@dataclass(frozen=True)
+class MotionState:
+    """Task and joint motion at one instant.
+
+    Attributes:
+        x, xd, xdd: (nt,) task position [m, rad], velocity, acceleration.
+        q, qd, qdd: (nv,) joint positions [rad, m], velocities, accelerations.
+        kin: the :class:`KinematicState` at q.
+    """
+
+    x: np.ndarray
+    xd: np.ndarray
+    xdd: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    kin: KinematicState
+
+
+def _stack(kin: KinematicState) -> np.ndarray:
+    return np.vstack([kin.closure_jacobian, kin.task_jacobian])
+
+
+def solve_pose(
+    mech: ClosedLoopMechanism,
+    x: np.ndarray,
+    q_guess: np.ndarray | None = None,
+    *,
+    tol: float = 1e-12,
+    max_iter: int = 50,
+    check_workspace: bool = True,
+) -> KinematicState:
+    """Joint positions of every joint for the task pose ``x`` (nt,), on the closure.
+
+    Starts from ``q_guess`` if given (continuation along a motion), else from the robot's
+    analytic inverse kinematics, and refines with Newton's method on
+    ``[closure(q); task(q) - x] = 0``.
+
+    Raises:
+        UnreachablePoseError: no assembly at ``x`` (the analytic IK says so, Newton does
+            not converge, or a workspace limit of the robot is violated).
+    """
+    x = np.asarray(x, dtype=float)
+    if x.shape != (mech.n_task,) or not np.all(np.isfinite(x)):
+        raise UnreachablePoseError(
+            f"pose must be {mech.n_task} finite numbers ({', '.join(mech.task_names)}), got {x}",
+            x=x,
+        )
+    if q_guess is None:
+        if mech.ik_guess is None:
+            q = np.zeros(mech.nq)
+        else:
+            q = np.asarray(mech.ik_guess(x), dtype=float)
+    else:
+        q = np.array(q_guess, dtype=float)
+    kin = mech.evaluate(q)
+    scale = 1.0 + np.max(np.abs(x))
+    for _ in range(max_iter):
+        F = np.concatenate([kin.closure, kin.task - x])
+        if not np.all(np.isfinite(F)):
+            break
+        err = np.max(np.abs(F))
+        if err <= tol * scale:
+            break
+        J = _stack(kin)
+        try:
+            dq = np.linalg.solve(J, -F)
+        except np.linalg.LinAlgError:
+            dq = np.linalg.lstsq(J, -F, rcond=None)[0]
+        # backtracking line search on |F|
+        step = 1.0
+        for _ls in range(20):
+            kin_new = mech.evaluate(q + step * dq)
+            Fn = np.concatenate([kin_new.closure, kin_new.task - x])
+            if np.all(np.isfinite(Fn)) and np.max(np.abs(Fn)) < err:
+                break
+            step *= 0.5
+        q = q + step * dq
+        kin = kin_new
+    F = np.concatenate([kin.closure, kin.task - x])
+    if not np.all(np.isfinite(F)) or np.max(np.abs(F)) > 1e-9 * scale:
+        raise UnreachablePoseError(
+            f"{mech.name}: pose {_fmt(mech, x)} is not reachable (closure residual "
+            f"{np.max(np.abs(F)):.2e}); move it inside the workspace",
+            x=x,
+        )
+    if check_workspace:
+        msg = mech.check_workspace(kin.q, x)
+        if msg:
+            raise UnreachablePoseError(
+                f"{mech.name}: pose {_fmt(mech, x)} violates {msg}", x=x, limit=msg
+            )
+    return kin
+
+
+def _fmt(mech: ClosedLoopMechanism, x: np.ndarray) -> str:
+    return "(" + ", ".join(f"{n}={v:.6g}" for n, v in zip(mech.task_names, x, strict=True)) + ")"
+
+
+def joint_velocity(kin: KinematicState, xd: np.ndarray) -> np.ndarray:
+    """(nv,) joint velocities for task velocity ``xd`` (nt,), on the closure."""
+    rhs = np.concatenate([np.zeros(kin.closure.size), xd])
+    return np.linalg.solve(_stack(kin), rhs)
+
+
+def joint_acceleration(
+    mech: ClosedLoopMechanism, kin: KinematicState, qd: np.ndarray, xdd: np.ndarray
+) -> np.ndarray:
+    """(nv,) joint accelerations for task acceleration ``xdd`` (nt,) at (q, qd).
+
+    Solves ``[Jc; Jt] qdd = [-Jc_dot qd; xdd - Jt_dot qd]`` (drift from Pinocchio's
+    classical frame accelerations at zero joint acceleration).
+    """
+    cdrift, tdrift = mech.drifts(kin.q, qd)
+    rhs = np.concatenate([-cdrift, np.asarray(xdd) - tdrift])
+    return np.linalg.solve(_stack(kin), rhs)
+
+
+def motion_state(
+    mech: ClosedLoopMechanism,
+    x: np.ndarray,
+    xd: np.ndarray,
+    xdd: np.ndarray,
+    q_guess: np.ndarray | None = None,
+    check_workspace: bool = True,
+) -> MotionState:
+    """Full joint motion (q, qd, qdd) for a task motion (x, xd, xdd)."""
+    kin = solve_pose(mech, x, q_guess, check_workspace=check_workspace)
+    qd = joint_velocity(kin, np.asarray(xd, dtype=float))
+    qdd = joint_acceleration(mech, kin, qd, np.asarray(xdd, dtype=float))
+    return MotionState(
+        x=np.asarray(x, float), xd=np.asarray(xd, float), xdd=np.asarray(xdd, float),
+        q=kin.q, qd=qd, qdd=qdd, kin=kin,
+    )
