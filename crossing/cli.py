@@ -32,12 +32,36 @@ def _parser() -> argparse.ArgumentParser:
 
     pl = sub.add_parser("plan", help="plan a trajectory, write CSV and plot")
     common(pl)
-    pl.add_argument("--method", help="polynomial | piecewise | quintic (default: the problem's)")
+    pl.add_argument(
+        "--method", help="polynomial | piecewise | quintic | nlp (default: the problem's)"
+    )
     pl.add_argument("--out", metavar="FILE.csv", help="trajectory CSV to write")
     pl.add_argument("--plot", metavar="FILE.png", help="plot to write")
 
     ck = sub.add_parser("check", help="print the crossing analysis of a problem")
     common(ck)
+
+    sm = sub.add_parser("simulate", help="forward-simulate a planned trajectory CSV")
+    common(sm)
+    sm.add_argument("trajectory", metavar="TRAJ.csv", help="a CSV written by 'crossing plan'")
+    sm.add_argument(
+        "--controller", default="feedforward", help="feedforward | pd | computed-torque"
+    )
+    sm.add_argument(
+        "--saturate", type=float, default=None, metavar="LIMIT",
+        help="actuator saturation |tau| <= LIMIT [N m or N]",
+    )
+    sm.add_argument(
+        "--mismatch", action="append", default=[], metavar="robot.KEY=FACTOR",
+        help="scale a robot parameter of the simulated robot; repeatable",
+    )
+    sm.add_argument("--friction", type=float, default=0.0, help="viscous friction [N m s/rad]")
+    sm.add_argument("--out", metavar="SIM.csv", help="simulated motion CSV to write")
+    sm.add_argument("--plot", metavar="SIM.png", help="plot to write")
+
+    bn = sub.add_parser("bench", help="run the benchmark suite and write a report")
+    bn.add_argument("--quick", action="store_true", help="short run (about a minute)")
+    bn.add_argument("--out", default="bench-out", metavar="DIR", help="output folder")
 
     sub.add_parser("problems", help="list the registered problems")
     return p
@@ -86,7 +110,7 @@ def _cmd_check(args) -> int:
     names = mech.task_names
     print(f"problem        {problem.name} (robot {mech.name})")
     print(f"crossing at    s* = {ana.s_star:.10g} (path parameter), t = {problem.crossing_time}")
-    print("point          " + ", ".join(f"{n} = {v:.10g}" for n, v in zip(names, ana.point)))
+    print("point          " + ", ".join(f"{n} = {v:.10g}" for n, v in zip(names, ana.point, strict=True)))
     print(f"t_s            {_fmt_vec(ana.t_s)} over ({', '.join(names)}) (unit twist)")
     print(f"type1          {ana.type1:.4g} (away from 0: not a Type 1 singularity)")
     print("condition      t_s . W_p = sum of:")
@@ -100,9 +124,21 @@ def _cmd_check(args) -> int:
         print(f"required       s_dd(ts) = {ana.s_dd:.8g} 1/s^2 for s_d(ts) = {ana.s_d:g} 1/s")
         dx = path.tangent(ana.s_star)
         print("  task         " + ", ".join(
-            f"{n}_d = {v * ana.s_d:.6g}, {n}_dd = {v * ana.s_dd:.6g}" for n, v in zip(names, dx)
+            f"{n}_d = {v * ana.s_d:.6g}, {n}_dd = {v * ana.s_dd:.6g}" for n, v in zip(names, dx, strict=True)
             if abs(v) > 0))
     return 0
+
+
+def _cmd_simulate(args) -> int:
+    from crossing.simulate import cli_run
+
+    return cli_run(args)
+
+
+def _cmd_bench(args) -> int:
+    from benchmarks.suite import cli_run
+
+    return cli_run(args)
 
 
 def _cmd_problems(args) -> int:
@@ -117,7 +153,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``crossing`` command; returns the exit code."""
     args = _parser().parse_args(argv)
     try:
-        return {"plan": _cmd_plan, "check": _cmd_check, "problems": _cmd_problems}[args.verb](args)
+        verbs = {
+            "plan": _cmd_plan,
+            "check": _cmd_check,
+            "simulate": _cmd_simulate,
+            "bench": _cmd_bench,
+            "problems": _cmd_problems,
+        }
+        return verbs[args.verb](args)
     except CrossingError as e:
         print(f"crossing: error: {e}", file=sys.stderr)
         return 2

@@ -373,6 +373,8 @@ def plan(problem, method: str | None = None) -> Solution:
     and refused laws come back as a :class:`Solution` with ``found=False``.
     """
     method = method or problem.method
+    if method == "nlp" and "nlp" not in METHODS:
+        import crossing.nlp  # noqa: F401  (registers METHODS["nlp"])
     if method not in METHODS:
         raise ProblemError(
             f"unknown method {method!r}; choose one of: {', '.join(sorted(METHODS))}",

@@ -53,8 +53,10 @@ UNITS: dict[str, str] = {
 
 
 def _link_inertia(m: float, length: float, r: float, izz: float):
-    """Spatial inertia of a planar link along local +x: mass m [kg], COM at r*length,
-    inertia izz [kg m^2] about the COM and the z axis (x and y inertias of a thin rod).
+    """Spatial inertia of a planar link along local +x.
+
+    Mass m [kg], COM at r*length, inertia izz [kg m^2] about the COM and the z axis
+    (x and y inertias of a thin rod).
     """
     import numpy as np
     import pinocchio as pin
