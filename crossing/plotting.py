@@ -9,7 +9,7 @@ import numpy as np
 __all__ = ["plot_solution"]
 
 
-def _locus_points(mech, xlim, ylim, rest=None, n: int = 121):
+def _locus_points(mech, xlim, ylim, rest=None, n: int = 81):
     """Type 2 indicator on a grid of the first two task coordinates (others = ``rest``)."""
     from crossing.errors import CrossingError
     from crossing.kinematics import solve_pose

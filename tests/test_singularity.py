@@ -1,0 +1,57 @@
+"""Type 1 / Type 2 analysis of the five-bar against thesis 5.3.1 and geometry."""
+
+import numpy as np
+
+from crossing.analysis import analyse_crossing, scan_path
+from crossing.kinematics import solve_pose
+from crossing.path import LinePath
+from crossing.singularity import type1_indicator, type2_indicator, uncontrollable_motion
+
+
+def test_type2_indicator_vanishes_when_links_2_and_3_are_parallel(five_bar):
+    kin = solve_pose(five_bar, np.array([0.0, np.sqrt(0.06)]))
+    assert abs(type2_indicator(five_bar, kin)) < 1e-12
+    assert abs(type1_indicator(five_bar, kin)) > 0.1
+
+
+def test_uncontrollable_twist_is_normal_to_links_eq_5_26(five_bar):
+    """t_s = [-sin psi1, cos psi1] with psi1 the angle of link BC (eq. 5.26)."""
+    for xs in (0.0, 0.03):
+        # find the singular point on the vertical through xs by scanning
+        path = LinePath(np.array([xs, 0.30]), np.array([xs, 0.18]))
+        (s,) = scan_path(five_bar, path).crossings
+        kin = solve_pose(five_bar, path(s))
+        um = uncontrollable_motion(five_bar, kin)
+        psi1 = kin.q[0] + kin.q[1]
+        ts = np.array([-np.sin(psi1), np.cos(psi1)])
+        assert abs(abs(um.t_s @ ts) - 1) < 1e-10
+        # n moves C along t_s with both actuators locked
+        assert np.allclose(five_bar.S @ um.n, 0, atol=1e-10)
+        assert np.allclose(kin.closure_jacobian @ um.n, 0, atol=1e-10)
+
+
+def test_thesis_line_meets_locus_off_the_printed_point(five_bar):
+    """Thesis: the line (0.1, 0.345) -> (-0.1, 0.145) crosses at Cs = (0, 0.245), s = 0.5.
+
+    The singular point on x = 0 is (0, sqrt(0.06)) = (0, 0.2449490), so the line meets
+    the locus at s ~ 0.500255, not 0.5 (0.245 is a rounding of sqrt(0.06)).
+    """
+    path = LinePath(np.array([0.1, 0.345]), np.array([-0.1, 0.145]))
+    ana = analyse_crossing(five_bar, path, 1.0)
+    assert abs(ana.s_star - 0.500255) < 2e-6
+    # the point is singular: the locus of the parallel links BC // DC
+    kin = solve_pose(five_bar, ana.point)
+    assert abs(type2_indicator(five_bar, kin)) < 1e-11
+    # independent geometry: B, C, D collinear
+    q1, qB, q2, qD = kin.q
+    B = np.array([-0.2 + 0.25 * np.cos(q1), 0.25 * np.sin(q1)])
+    D = np.array([0.2 + 0.25 * np.cos(q2), 0.25 * np.sin(q2)])
+    C = ana.point
+    cross = (C - B)[0] * (D - C)[1] - (C - B)[1] * (D - C)[0]
+    assert abs(cross) < 1e-12
+
+
+def test_indicator_changes_sign_across_the_locus(five_bar):
+    above = solve_pose(five_bar, np.array([0.0, 0.30]))
+    below = solve_pose(five_bar, np.array([0.0, 0.20]))
+    assert type2_indicator(five_bar, above) * type2_indicator(five_bar, below) < 0
