@@ -1,0 +1,83 @@
+"""The command line: outputs, exit codes and one-line errors (no traceback, no CSV)."""
+
+import csv
+
+import numpy as np
+import pytest
+
+from crossing.cli import main
+from crossing.trajectory import read_csv
+
+COLUMNS = ("t,x,y,x_d,y_d,x_dd,y_dd,q1,q1_d,q1_dd,q2,q2_d,q2_dd,tau_q1,tau_q2,type2,s,s_d,s_dd")
+
+
+def test_plan_writes_csv_and_plot(tmp_path, capsys):
+    out, png = tmp_path / "t.csv", tmp_path / "t.png"
+    assert main(["plan", "five_bar_thesis", "--out", str(out), "--plot", str(png)]) == 0
+    with open(out) as fh:
+        header = next(csv.reader(fh))
+    assert ",".join(header) == COLUMNS
+    data = read_csv(out)
+    assert np.max(np.abs(np.c_[data["tau_q1"], data["tau_q2"]])) == pytest.approx(0.344, abs=2e-3)
+    assert 1.0 in data["t"]
+    # at least 10 significant digits
+    with open(out) as fh:
+        next(fh)
+        row = next(fh).split(",")
+        row = next(fh).split(",")
+    assert len(row[1].replace("-", "").replace(".", "").lstrip("0")) >= 10
+    assert png.stat().st_size > 10_000
+
+
+def test_quintic_reports_violation_on_stderr(tmp_path, capsys):
+    out = tmp_path / "q.csv"
+    assert main(["plan", "five_bar_thesis", "--method", "quintic", "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "violated" in err and "unbounded" in err
+    data = read_csv(out)  # finite values only (read_csv refuses NaN)
+    assert np.max(np.abs(data["tau_q1"])) > 10
+
+
+def test_check_prints_the_analysis(capsys):
+    assert main(["check", "five_bar_thesis"]) == 0
+    out = capsys.readouterr().out
+    for word in ("s* = 0.50025", "t_s", "a = ", "b = ", "c = ", "s_dd(ts)"):
+        assert word in out
+
+
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--set", "timing.durration=2"], ["timing.durration", "timing.duration"]),
+        (["--set", "timing.duration=abc"], ["timing.duration", "number"]),
+        (["--set", "path.start=[0.0, 0.9]"], ["path.start", "reach"]),
+        (["--set", "path.end=[0.0, 0.3]"], ["never meets", "path.start/path.end"]),
+        (["--set", "robot.m1=heavy"], ["robot.m1"]),
+        (["--method", "magic"], ["unknown method", "polynomial"]),
+    ],
+)
+def test_bad_input_is_one_line_exit_2_no_file(tmp_path, capsys, args, words):
+    out = tmp_path / "bad.csv"
+    code = main(["plan", "five_bar_thesis", *args, "--out", str(out)])
+    err = capsys.readouterr().err.strip()
+    assert code == 2
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    for w in words:
+        assert w in err
+    assert not out.exists()
+
+
+def test_malformed_toml(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[robot\nname = 'five_bar'\n")
+    assert main(["plan", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "TOML" in err and "line" in err
+
+
+def test_refused_law_exits_1_without_file(tmp_path, capsys):
+    out = tmp_path / "r.csv"
+    code = main(["plan", "five_bar_thesis", "--set", "timing.crossing_speed=6", "--out", str(out)])
+    assert code == 1
+    assert "no file written" in capsys.readouterr().err
+    assert not out.exists()

@@ -1,0 +1,103 @@
+"""End-to-end planning of the thesis five-bar crossing (polynomial, piecewise, quintic)."""
+
+import numpy as np
+import pytest
+
+import crossing
+from crossing.dynamics import efforts
+from crossing.errors import NotSingularError, ProblemError, UnreachablePoseError
+from crossing.kinematics import motion_state
+
+
+def test_thesis_crossing_has_bounded_efforts(thesis_solution):
+    sol = thesis_solution
+    assert sol.found and sol.status == "ok"
+    traj = sol.trajectory
+    assert np.max(traj.peak_effort) == pytest.approx(0.344, abs=2e-3)
+    # the law meets s(ts) = s*, the path parameter of the locus, not 0.5
+    assert float(sol.law(sol.crossing_time, 0)) == pytest.approx(sol.analysis.s_star, abs=1e-12)
+    assert sol.analysis.s_star != pytest.approx(0.5, abs=1e-4)
+    # the grid contains the crossing instant, and the motion meets the locus only there
+    assert traj.t[traj.crossing_index] == sol.crossing_time
+    assert len(sol.locus_times) == 1
+    assert sol.locus_times[0] == pytest.approx(sol.crossing_time, abs=1e-8)
+    assert abs(sol.crossing_residual) < 1e-8
+    cols, data = traj.table()
+    assert np.all(np.isfinite(data))
+
+
+def test_piecewise_law_crosses_with_finite_efforts(five_bar_problem):
+    sol = crossing.plan(five_bar_problem, "piecewise")
+    assert sol.found and sol.status == "ok"
+    assert np.max(sol.trajectory.peak_effort) < 1.0
+    assert abs(sol.crossing_residual) < 1e-8
+
+
+def test_quintic_blows_up_like_inverse_distance(quintic_solution, five_bar):
+    sol = quintic_solution
+    assert sol.found and sol.status == "crossing_violated"
+    assert "unbounded" in sol.message
+    tc, law, traj = sol.crossing_time, sol.law, sol.trajectory
+    p0, p1 = traj.x[0], traj.x[-1]
+    k = int(np.argmin(np.abs(traj.t - tc)))
+
+    def tau(t):
+        s = [float(law(t, i)) for i in range(3)]
+        st = motion_state(five_bar, p0 + s[0] * (p1 - p0), s[1] * (p1 - p0), s[2] * (p1 - p0),
+                          traj.q_full[k])
+        return np.max(np.abs(efforts(five_bar, st).tau))
+
+    for side in (+1, -1):
+        r = tau(tc + side * 1e-4) / tau(tc + side * 1e-3)
+        assert r == pytest.approx(10.0, rel=0.05)
+    # no sample at the pole: every value finite, the largest sample is large
+    assert np.max(traj.peak_effort) > 10.0
+
+
+def test_mass_scaling_scales_efforts(five_bar_problem, thesis_solution):
+    """Inertia-only loads: doubling every mass and inertia doubles the efforts, same law."""
+    over = [f"robot.{k}{i}={2 * v}" for k, vals in
+            (("m", (2.81, 1.41, 1.41, 2.81)), ("I", (0.02, 0.01, 0.01, 0.02)))
+            for i, v in enumerate(vals, start=1)]
+    sol2 = crossing.plan(five_bar_problem.with_overrides(over))
+    assert sol2.analysis.s_dd == pytest.approx(thesis_solution.analysis.s_dd, rel=1e-12)
+    assert np.allclose(sol2.trajectory.tau, 2 * thesis_solution.trajectory.tau, atol=1e-12)
+
+
+def test_crossing_speed_enters_quadratically(five_bar_problem, thesis_solution):
+    """a s_dd + b s_d^2 = 0 (c = 0 in the horizontal plane): s_dd scales with s_d^2."""
+    sol = crossing.plan(five_bar_problem.with_overrides(["timing.crossing_speed=0.5"]))
+    assert sol.analysis.s_dd == pytest.approx(thesis_solution.analysis.s_dd / 4, rel=1e-10)
+
+
+def test_gravity_in_plane_adds_a_constant_term(five_bar_problem):
+    """The gravity parameter is along -z, normal to the plane: it does no work."""
+    sol = crossing.plan(five_bar_problem.with_overrides(["robot.gravity=0.0"]))
+    assert sol.analysis.condition.c == 0.0
+
+
+def test_path_missing_the_locus_is_misuse(five_bar_problem):
+    p = five_bar_problem.with_overrides(["path.end=[0.0, 0.30]"])
+    with pytest.raises(NotSingularError, match="never meets the Type 2 locus"):
+        crossing.plan(p, "polynomial")
+    # but a quintic along it is fine
+    assert crossing.plan(p, "quintic").status == "ok"
+
+
+def test_unreachable_start(five_bar_problem):
+    p = five_bar_problem.with_overrides(["path.start=[0.0, 0.6]"])
+    with pytest.raises(UnreachablePoseError, match="path.start"):
+        crossing.plan(p)
+
+
+def test_crossing_method_needs_a_crossing_time(five_bar_problem):
+    p = five_bar_problem.with_overrides(["timing.crossing_time=none", "timing.crossing_speed=none"])
+    with pytest.raises(ProblemError, match="crossing_time"):
+        crossing.plan(p, "polynomial")
+
+
+def test_extreme_crossing_speed_is_refused(five_bar_problem):
+    sol = crossing.plan(five_bar_problem.with_overrides(["timing.crossing_speed=6"]))
+    assert not sol.found and sol.status == "invalid_motion"
+    assert sol.trajectory is None
+    assert "refused" in sol.message
