@@ -26,7 +26,11 @@ def _parser() -> argparse.ArgumentParser:
     def common(sp):
         sp.add_argument("problem", help="a registered problem name or a TOML file")
         sp.add_argument(
-            "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+            "--set",
+            dest="overrides",
+            action="append",
+            default=[],
+            metavar="KEY=VALUE",
             help="override a problem key (dot path, TOML value); repeatable",
         )
 
@@ -48,11 +52,17 @@ def _parser() -> argparse.ArgumentParser:
         "--controller", default="feedforward", help="feedforward | pd | computed-torque"
     )
     sm.add_argument(
-        "--saturate", type=float, default=None, metavar="LIMIT",
+        "--saturate",
+        type=float,
+        default=None,
+        metavar="LIMIT",
         help="actuator saturation |tau| <= LIMIT [N m or N]",
     )
     sm.add_argument(
-        "--mismatch", action="append", default=[], metavar="robot.KEY=FACTOR",
+        "--mismatch",
+        action="append",
+        default=[],
+        metavar="robot.KEY=FACTOR",
         help="scale a robot parameter of the simulated robot; repeatable",
     )
     sm.add_argument("--friction", type=float, default=0.0, help="viscous friction [N m s/rad]")
@@ -110,7 +120,10 @@ def _cmd_check(args) -> int:
     names = mech.task_names
     print(f"problem        {problem.name} (robot {mech.name})")
     print(f"crossing at    s* = {ana.s_star:.10g} (path parameter), t = {problem.crossing_time}")
-    print("point          " + ", ".join(f"{n} = {v:.10g}" for n, v in zip(names, ana.point, strict=True)))
+    print(
+        "point          "
+        + ", ".join(f"{n} = {v:.10g}" for n, v in zip(names, ana.point, strict=True))
+    )
     print(f"t_s            {_fmt_vec(ana.t_s)} over ({', '.join(names)}) (unit twist)")
     print(f"type1          {ana.type1:.4g} (away from 0: not a Type 1 singularity)")
     print("condition      t_s . W_p = sum of:")
@@ -118,14 +131,21 @@ def _cmd_check(args) -> int:
         if abs(c) > 1e-12:
             print(f"  {c:+.6g} {name}")
     cond = ana.condition
-    print(f"along path     a s_dd + b s_d^2 + c = 0 with a = {cond.a:.8g}, b = {cond.b:.8g}, "
-          f"c = {cond.c:.8g}")
+    print(
+        f"along path     a s_dd + b s_d^2 + c = 0 with a = {cond.a:.8g}, b = {cond.b:.8g}, "
+        f"c = {cond.c:.8g}"
+    )
     if ana.s_dd is not None:
         print(f"required       s_dd(ts) = {ana.s_dd:.8g} 1/s^2 for s_d(ts) = {ana.s_d:g} 1/s")
         dx = path.tangent(ana.s_star)
-        print("  task         " + ", ".join(
-            f"{n}_d = {v * ana.s_d:.6g}, {n}_dd = {v * ana.s_dd:.6g}" for n, v in zip(names, dx, strict=True)
-            if abs(v) > 0))
+        print(
+            "  task         "
+            + ", ".join(
+                f"{n}_d = {v * ana.s_d:.6g}, {n}_dd = {v * ana.s_dd:.6g}"
+                for n, v in zip(names, dx, strict=True)
+                if abs(v) > 0
+            )
+        )
     return 0
 
 

@@ -148,6 +148,11 @@ def motion_state(
     qd = joint_velocity(kin, np.asarray(xd, dtype=float))
     qdd = joint_acceleration(mech, kin, qd, np.asarray(xdd, dtype=float))
     return MotionState(
-        x=np.asarray(x, float), xd=np.asarray(xd, float), xdd=np.asarray(xdd, float),
-        q=kin.q, qd=qd, qdd=qdd, kin=kin,
+        x=np.asarray(x, float),
+        xd=np.asarray(xd, float),
+        xdd=np.asarray(xdd, float),
+        q=kin.q,
+        qd=qd,
+        qdd=qdd,
+        kin=kin,
     )

@@ -155,10 +155,13 @@ def sample_law(
     )
 
 
-def _law_remarks(mech, path, law, t0: float, tf: float, n: int = 2001) -> tuple[list[str], str | None]:
-    """(warnings, refusal) for a law: leaving [0, 1] or going backwards is a warning if
-    the poses stay reachable (a line extends beyond its ends); an unreachable extreme
-    pose is a refusal.
+def _law_remarks(
+    mech, path, law, t0: float, tf: float, n: int = 2001
+) -> tuple[list[str], str | None]:
+    """(warnings, refusal) for a law s(t).
+
+    Leaving [0, 1] or going backwards is a warning while the poses stay reachable (a line
+    extends beyond its ends); an unreachable extreme pose is a refusal (a message).
     """
     tt = np.linspace(t0, tf, n)
     s, sd = law(tt, 0), law(tt, 1)
@@ -240,8 +243,14 @@ def _crossing_plan(problem, mech, path, kind: str) -> Solution:
         traj = sample_law(mech, path, law, times, crossing_time=ts)
     except UnreachablePoseError as e:
         return Solution(
-            found=False, status="invalid_motion", message=f"{kind} law refused: {e}",
-            method=kind, analysis=ana, crossing_time=ts, law=law, timings=timings,
+            found=False,
+            status="invalid_motion",
+            message=f"{kind} law refused: {e}",
+            method=kind,
+            analysis=ana,
+            crossing_time=ts,
+            law=law,
+            timings=timings,
         )
     timings["sampling"] = time.perf_counter() - t1
     locus = _locus_times(mech, path, law, traj)
@@ -315,7 +324,11 @@ def _quintic_plan(problem, mech, path) -> Solution:
     timings["sampling"] = time.perf_counter() - t1
     if ana is None:
         return Solution(
-            found=True, status="ok", method="quintic", trajectory=traj, law=law,
+            found=True,
+            status="ok",
+            method="quintic",
+            trajectory=traj,
+            law=law,
             message="quintic: rest-to-rest, the path does not meet the Type 2 locus",
             timings=timings,
         )

@@ -91,7 +91,9 @@ def uncontrollable_motion(mech: ClosedLoopMechanism, kin: KinematicState) -> Unc
 
 
 def find_sign_changes(
-    f: Callable[[float], float], grid: np.ndarray, values: np.ndarray | None = None,
+    f: Callable[[float], float],
+    grid: np.ndarray,
+    values: np.ndarray | None = None,
     xtol: float = 1e-13,
 ) -> list[float]:
     """Roots of a scalar function, bracketed by sign changes of ``f`` over ``grid``.

@@ -8,7 +8,7 @@ import pytest
 from crossing.cli import main
 from crossing.trajectory import read_csv
 
-COLUMNS = ("t,x,y,x_d,y_d,x_dd,y_dd,q1,q1_d,q1_dd,q2,q2_d,q2_dd,tau_q1,tau_q2,type2,s,s_d,s_dd")
+COLUMNS = "t,x,y,x_d,y_d,x_dd,y_dd,q1,q1_d,q1_dd,q2,q2_d,q2_dd,tau_q1,tau_q2,type2,s,s_d,s_dd"
 
 
 def test_plan_writes_csv_and_plot(tmp_path, capsys):

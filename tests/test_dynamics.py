@@ -62,7 +62,9 @@ def lumped_efforts(x_of_t, t, h=1e-4):
     a11, a12 = 2 * (x - L * np.cos(q1) + A_HALF), 2 * (y - L * np.sin(q1))
     a21, a22 = 2 * (x - L * np.cos(q2) - A_HALF), 2 * (y - L * np.sin(q2))
     A5 = np.array([[a11, a12], [a21, a22]])
-    B5 = -np.diag([L * (a11 * np.sin(q1) - a12 * np.cos(q1)), L * (a21 * np.sin(q2) - a22 * np.cos(q2))])
+    B5 = -np.diag(
+        [L * (a11 * np.sin(q1) - a12 * np.cos(q1)), L * (a21 * np.sin(q2) - a22 * np.cos(q2))]
+    )
     J = np.linalg.solve(A5, B5)  # dC/dq
     JB = np.array([[-L * np.sin(q1), 0], [L * np.cos(q1), 0]])
     JD = np.array([[0, -L * np.sin(q2)], [0, L * np.cos(q2)]])
@@ -72,7 +74,7 @@ def lumped_efforts(x_of_t, t, h=1e-4):
     tau = np.zeros(2)
     for a, b, j in links:
         m_start, m_com, m_end = lumped(MASS[j], 0.5, L, INERTIA[j])
-        for key, m, wa, wb in ((a, m_start, 1, 0), (b, m_end, 0, 1), (None, m_com, 0.5, 0.5)):
+        for key, m in ((a, m_start), (b, m_end), (None, m_com)):
             if key is None:
                 acc_p = acc(lambda P, a=a, b=b: 0.5 * (P[a] + P[b]))
                 jac_p = 0.5 * (jac[a] + jac[b])

@@ -43,8 +43,9 @@ def test_quintic_blows_up_like_inverse_distance(quintic_solution, five_bar):
 
     def tau(t):
         s = [float(law(t, i)) for i in range(3)]
-        st = motion_state(five_bar, p0 + s[0] * (p1 - p0), s[1] * (p1 - p0), s[2] * (p1 - p0),
-                          traj.q_full[k])
+        st = motion_state(
+            five_bar, p0 + s[0] * (p1 - p0), s[1] * (p1 - p0), s[2] * (p1 - p0), traj.q_full[k]
+        )
         return np.max(np.abs(efforts(five_bar, st).tau))
 
     for side in (+1, -1):
@@ -56,9 +57,11 @@ def test_quintic_blows_up_like_inverse_distance(quintic_solution, five_bar):
 
 def test_mass_scaling_scales_efforts(five_bar_problem, thesis_solution):
     """Inertia-only loads: doubling every mass and inertia doubles the efforts, same law."""
-    over = [f"robot.{k}{i}={2 * v}" for k, vals in
-            (("m", (2.81, 1.41, 1.41, 2.81)), ("I", (0.02, 0.01, 0.01, 0.02)))
-            for i, v in enumerate(vals, start=1)]
+    over = [
+        f"robot.{k}{i}={2 * v}"
+        for k, vals in (("m", (2.81, 1.41, 1.41, 2.81)), ("I", (0.02, 0.01, 0.01, 0.02)))
+        for i, v in enumerate(vals, start=1)
+    ]
     sol2 = crossing.plan(five_bar_problem.with_overrides(over))
     assert sol2.analysis.s_dd == pytest.approx(thesis_solution.analysis.s_dd, rel=1e-12)
     assert np.allclose(sol2.trajectory.tau, 2 * thesis_solution.trajectory.tau, atol=1e-12)
