@@ -104,3 +104,19 @@ def test_extreme_crossing_speed_is_refused(five_bar_problem):
     assert not sol.found and sol.status == "invalid_motion"
     assert sol.trajectory is None
     assert "refused" in sol.message
+
+
+def test_reverification_of_the_thesis_plan(thesis_solution, five_bar):
+    from crossing.verify import verify_trajectory
+
+    v = verify_trajectory(five_bar, thesis_solution.trajectory)
+    assert v.effort_rel_error < 1e-6
+    assert v.crossing_residual < 1e-8
+    assert v.closure_residual < 1e-11
+    # and it detects a tampered effort
+    traj = thesis_solution.trajectory
+    import copy
+
+    bad = copy.deepcopy(traj)
+    bad.tau[50, 0] += 1e-3
+    assert verify_trajectory(five_bar, bad).effort_rel_error > 1e-3
