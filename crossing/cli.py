@@ -72,6 +72,7 @@ def _parser() -> argparse.ArgumentParser:
     bn = sub.add_parser("bench", help="run the benchmark suite and write a report")
     bn.add_argument("--quick", action="store_true", help="short run (about a minute)")
     bn.add_argument("--out", default="bench-out", metavar="DIR", help="output folder")
+    bn.add_argument("--readme", action="store_true", help="rewrite the README's benchmark block")
 
     sub.add_parser("problems", help="list the registered problems")
     return p
