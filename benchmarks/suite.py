@@ -55,8 +55,8 @@ def _row(quantity, thesis, ours, note=""):
 def thesis_five_bar() -> list[dict]:
     """Five-bar numbers of thesis 5.3.1 beside ours."""
     from crossing.analysis import analyse_crossing
-    from crossing.kinematics import solve_pose
     from crossing.dynamics import crossing_form
+    from crossing.kinematics import solve_pose
     from crossing.path import LinePath
     from crossing.timing import eighth_order_crossing_law, rest_to_rest_quintic
 
@@ -235,33 +235,37 @@ def compare_methods(problem_name: str, quick: bool, progress: Progress | None) -
     return rows
 
 
-def core_timings(repeats: int) -> dict[str, float]:
-    """Median time of core operations as ratios to one Pinocchio RNEA call."""
+def _timings_for(name: str, repeats: int) -> dict[str, float]:
     from crossing.dynamics import crossing_residual, efforts
     from crossing.kinematics import motion_state, solve_pose
 
-    out = {}
+    prob = crossing.load_problem(name)
+    mech = crossing.build_mechanism(prob)
+    x = 0.7 * np.asarray(prob.path_start) + 0.3 * np.asarray(prob.path_end)
+    xd = 0.1 * (np.asarray(prob.path_end) - np.asarray(prob.path_start))
+    st = motion_state(mech, x, xd, xd)
+    q0 = st.q + 1e-3
+    rnea = _median_time(lambda: mech.rnea(st.q, st.qd, st.qdd), repeats * 10)
+    ops = {
+        "IK from a nearby guess": (lambda: solve_pose(mech, x, q0), repeats),
+        "closure Jacobian": (lambda: mech.evaluate(st.q), repeats * 5),
+        "crossing residual": (lambda: crossing_residual(mech, st.kin, st.qd, st.qdd), repeats),
+        "efforts per sample": (
+            lambda: efforts(mech, motion_state(mech, x, xd, xd, st.q)),
+            repeats,
+        ),
+    }
+    out = {f"{name}: RNEA [us]": rnea * 1e6}
+    for label, (fn, n) in ops.items():
+        out[f"{name}: {label} / RNEA"] = _median_time(fn, n) / rnea
+    return out
+
+
+def core_timings(repeats: int) -> dict[str, float]:
+    """Median time of core operations as ratios to one Pinocchio RNEA call."""
+    out: dict[str, float] = {}
     for name in _problems():
-        prob = crossing.load_problem(name)
-        mech = crossing.build_mechanism(prob)
-        x = 0.7 * np.asarray(prob.path_start) + 0.3 * np.asarray(prob.path_end)
-        xd = 0.1 * (np.asarray(prob.path_end) - np.asarray(prob.path_start))
-        st = motion_state(mech, x, xd, xd)
-        q0 = st.q + 1e-3
-        rnea = _median_time(lambda: mech.rnea(st.q, st.qd, st.qdd), repeats * 10)
-        out[f"{name}: RNEA [us]"] = rnea * 1e6
-        out[f"{name}: IK from a nearby guess / RNEA"] = (
-            _median_time(lambda: solve_pose(mech, x, q0), repeats) / rnea
-        )
-        out[f"{name}: closure Jacobian / RNEA"] = (
-            _median_time(lambda: mech.evaluate(st.q), repeats * 5) / rnea
-        )
-        out[f"{name}: crossing residual / RNEA"] = (
-            _median_time(lambda: crossing_residual(mech, st.kin, st.qd, st.qdd), repeats) / rnea
-        )
-        out[f"{name}: efforts per sample / RNEA"] = (
-            _median_time(lambda: efforts(mech, motion_state(mech, x, xd, xd, st.q)), repeats) / rnea
-        )
+        out.update(_timings_for(name, repeats))
     return out
 
 
