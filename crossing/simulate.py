@@ -288,6 +288,7 @@ class _Plan:
         self._xd = CubicHermiteSpline(t, self.xd, self.xdd, axis=0)
         self._qa = CubicHermiteSpline(t, self.qa, self.qad, axis=0)
         self._qad = CubicHermiteSpline(t, self.qad, self.qadd, axis=0)
+        self._xdd = CubicSpline(t, self.xdd, axis=0) if interp == "cubic" else None
         if interp == "linear":
             self.tau_at = lambda s: np.array([np.interp(s, t, c) for c in self.tau.T])
         elif interp == "cubic":
@@ -297,6 +298,8 @@ class _Plan:
             raise ProblemError(f"unknown effort interpolation {interp!r}; use linear or cubic")
 
     def xdd_at(self, s: float) -> np.ndarray:
+        if self._xdd is not None:
+            return self._xdd(s)
         return np.array([np.interp(s, self.t, c) for c in self.xdd.T])
 
     def x_at(self, s):

@@ -10,6 +10,7 @@ the bounds below are set from:
         8th-order peak (0.687 N m): 1.1e-3 m; 8th-order law unaffected by that limit.
     robot.m2 x 1.2, 8th-order law: feedforward 1.3e-2 m, pd 8.4e-4 m,
         computed-torque 4.2e-5 m.
+    8th-order law, computed-torque, exact model: 2.1e-11 m.
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ def plans(problem, tmp_path_factory):
         path = d / f"{method}.csv"
         write_csv(sol.trajectory, path)
         out[method] = path
+        out[f"{method}_traj"] = sol.trajectory
     return out
 
 
@@ -81,6 +83,12 @@ def test_eighth_order_law_is_reproduced(eighth, problem, plans):
     assert not r.saturated
     np.testing.assert_allclose(r.max_effort, r.planned_peak, rtol=1e-6)
     assert 0.34 < np.max(r.max_effort) < 0.35  # thesis law peak ~0.3435 N m
+
+
+def test_computed_torque_reproduces_the_eighth_order_law(problem, plans):
+    r = simulate(problem, plans["polynomial_traj"], controller="computed-torque")
+    assert r.max_err_task < 1e-9  # measured 2.1e-11 m
+    assert r.mode_ok and not r.saturated
 
 
 def test_simulated_csv_has_plan_columns_plus_err_task(eighth, tmp_path):
