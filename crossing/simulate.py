@@ -41,6 +41,18 @@ Controllers (``tau_ff`` is the planned effort, interpolated in time):
 Saturation clips each ``|tau_i| <= limit`` after the controller; mismatch builds the
 simulated robot with scaled parameters (``{"m1": 1.1}`` means m1 x 1.1) while the
 controller keeps the nominal model; friction is viscous on every tree joint.
+
+Output (``SIM.csv``, :meth:`SimulationResult.write_csv`): the plan's CSV columns on the
+plan's time grid for the *simulated* motion (task and actuated-joint positions,
+velocities, accelerations; applied efforts; the simulated Type 2 indicator; ``s``,
+``s_d``, ``s_dd`` as the projection of the simulated task motion on the problem's line),
+plus ``err_task``, the task-space distance to the planned motion [m].
+
+On the ideal rigid five-bar the unclipped quintic feedforward (the sampled plan, whose
+effort spike near the pole is finite) still crosses and ends in the planned mode
+(task error 2.3e-7 m with cubic, 6.0e-6 m with linear effort interpolation); the failure
+shows with saturation (1.1e-3 m at twice the 8th-order law's peak, against 1.9e-10 m for
+the 8th-order law, which that limit never clips).
 """
 
 from __future__ import annotations
