@@ -9,6 +9,7 @@ from robots.base import RobotSpec
 from robots.five_bar import SPEC as FIVE_BAR
 
 REGISTRY: dict[str, RobotSpec] = {FIVE_BAR.name: FIVE_BAR}
+REGISTRY["paminsa"] = __import__("robots.paminsa", fromlist=["SPEC"]).SPEC
 
 __all__ = ["REGISTRY", "RobotSpec", "get_robot"]
 
