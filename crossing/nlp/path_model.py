@@ -1,0 +1,238 @@
+"""Path dynamics along a fixed path, pole factored out, as Chebyshev series.
+
+Along a path ``x(s)`` the joint motion is ``qd = q'(s) s_d`` and
+``qdd = q'(s) s_dd + q''(s) s_d^2``; the tree RNEA is affine in ``qdd`` and quadratic in
+``qd``, and the efforts are a linear map of it, so (exactly, like TOPP)::
+
+    tau(s, s_d, s_dd) = A(s) s_dd + B(s) s_d^2 + C(s)        (na,)
+
+``A``, ``B``, ``C`` come from three effort evaluations of the core at each ``s``
+(``(s_d, s_dd) = (0, 0), (0, 1), (1, 0)``). At the Type 2 crossing ``s*`` the balance
+matrix ``[S; Jc]^T`` is singular with a simple zero, so ``A``, ``B``, ``C`` have a simple
+pole there whose residues are one vector times the crossing coefficients ``a``, ``b``,
+``c``. Hence ``G(s) = (s - s*) [A, B, C](s)`` is analytic on the path and
+``tau = (G_A s_dd + G_B s_d^2 + G_C) / (s - s*)``; the numerator vanishes at ``s*``
+exactly when ``a s_dd + b s_d^2 + c = 0`` and the efforts are then finite (their value
+at ``s*`` is the L'Hopital limit, :meth:`PathDynamics.casadi_limit`).
+
+``G`` and the actuated joint rates ``q_act'(s)`` (for velocity limits, no pole: the
+kinematic matrix ``[Jc; Jt]`` is regular at Type 2 singularities) are fitted by
+least-squares Chebyshev series on the path interval; the fit error is measured on
+held-out points and reported. Nothing here is robot-specific: only core calls.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+from numpy.polynomial import chebyshev as cheb
+
+from crossing.dynamics import efforts
+from crossing.kinematics import MotionState, joint_acceleration, joint_velocity, solve_pose
+
+__all__ = ["PathDynamics", "fit_path_dynamics"]
+
+
+def _coefficients(mech, path, s: float, s_star: float | None, q_guess):
+    kin = solve_pose(mech, path(s), q_guess, check_workspace=False)
+    t1, t2 = path.tangent(s), path.curvature(s)
+    out = []
+    for sd, sdd in ((0.0, 0.0), (0.0, 1.0), (1.0, 0.0)):
+        xd, xdd = t1 * sd, t1 * sdd + t2 * sd**2
+        qd = joint_velocity(kin, xd)
+        qdd = joint_acceleration(mech, kin, qd, xdd)
+        st = MotionState(x=path(s), xd=xd, xdd=xdd, q=kin.q, qd=qd, qdd=qdd, kin=kin)
+        out.append(efforts(mech, st).tau)
+    c0, c_a, c_b = out
+    A, B = c_a - c0, c_b - c0
+    f = 1.0 if s_star is None else (s - s_star)
+    qp = joint_velocity(kin, t1)[mech.actuated_indices]
+    return np.concatenate([f * A, f * B, f * c0, qp]), kin.q
+
+
+@dataclass
+class PathDynamics:
+    """Chebyshev model of the path dynamics (see the module docstring).
+
+    Attributes:
+        s_lo, s_hi: fitted interval of s.
+        s_star: crossing parameter (None: no pole factored out).
+        coef: (deg + 1, 4 na) Chebyshev coefficients of [G_A, G_B, G_C, q_act'].
+        na: number of actuators.
+        fit_error: max abs error on held-out points, per block (G_A, G_B, G_C, q').
+        n_core_calls: pose solves used by the fit.
+    """
+
+    s_lo: float
+    s_hi: float
+    s_star: float | None
+    coef: np.ndarray
+    na: int
+    fit_error: np.ndarray
+    n_core_calls: int
+
+    def _u(self, s):
+        return (2 * s - (self.s_lo + self.s_hi)) / (self.s_hi - self.s_lo)
+
+    def numpy_eval(self, s, der: int = 0) -> np.ndarray:
+        """(len(s), 4 na) values (or s-derivatives of order ``der``) at ``s``."""
+        c = self.coef
+        scale = 2.0 / (self.s_hi - self.s_lo)
+        if der:
+            c = cheb.chebder(c, der) * scale**der
+        return (
+            cheb.chebval(self._u(np.atleast_1d(s)), c).T
+            if c.ndim > 1
+            else cheb.chebval(self._u(s), c)
+        )
+
+    def _cheb_sx(self, s, coef):
+        """Clenshaw-free evaluation: T_k(u) by recurrence, then a dot product."""
+        u = self._u(s)
+        deg = coef.shape[0] - 1
+        T = [1.0, u]
+        for _k in range(2, deg + 1):
+            T.append(2 * u * T[-1] - T[-2])
+        T = ca.vertcat(*T[: deg + 1]) if deg >= 1 else ca.vertcat(1.0)
+        return ca.mtimes(ca.DM(coef.T), T)
+
+    def _cheb_rows(self, s, coef):
+        """(N, ncols) series values at the N entries of the column ``s`` (vectorised)."""
+        u = self._u(s)
+        deg = coef.shape[0] - 1
+        T = [ca.DM.ones(s.numel(), 1), u]
+        for _k in range(2, deg + 1):
+            T.append(2 * u * T[-1] - T[-2])
+        return ca.mtimes(ca.horzcat(*T[: deg + 1]), ca.DM(coef))
+
+    def casadi_efforts_rows(self, s, sd, sdd):
+        """(N, na) efforts at the N regular points given as columns s, s_d, s_dd."""
+        na = self.na
+        V = self._cheb_rows(s, self.coef[:, : 3 * na])
+        rep = ca.DM.ones(1, na)
+        num = (
+            V[:, 0:na] * ca.mtimes(sdd, rep)
+            + V[:, na : 2 * na] * ca.mtimes(sd**2, rep)
+            + V[:, 2 * na : 3 * na]
+        )
+        if self.s_star is None:
+            return num
+        return num / ca.mtimes(s - self.s_star, rep)
+
+    def casadi_joint_rates_rows(self, s, sd):
+        """(N, na) actuated joint velocities at the N points (s, s_d)."""
+        na = self.na
+        V = self._cheb_rows(s, self.coef[:, 3 * na :])
+        return V * ca.mtimes(sd, ca.DM.ones(1, na))
+
+    def point_function(self) -> ca.Function:
+        """SX ``Function(s, s_d, s_dd) -> (tau (na,), q_act_d (na,))`` at a regular point.
+
+        Built once and ``map``-ped over the NLP grid (small graph, fast nlpsol).
+        """
+        if getattr(self, "_pf", None) is None:
+            s, sd, sdd = ca.SX.sym("s"), ca.SX.sym("sd"), ca.SX.sym("sdd")
+            GA, GB, GC, qp = self.casadi(s)
+            num = GA * sdd + GB * sd**2 + GC
+            tau = num if self.s_star is None else num / (s - self.s_star)
+            self._pf = ca.Function("path_point", [s, sd, sdd], [tau, qp * sd])
+        return self._pf
+
+    def casadi(self, s):
+        """(GA, GB, GC, qp) as (na,) CasADi column expressions at ``s``."""
+        v = self._cheb_sx(s, self.coef)
+        na = self.na
+        return v[0:na], v[na : 2 * na], v[2 * na : 3 * na], v[3 * na : 4 * na]
+
+    def casadi_deriv(self, s):
+        """s-derivatives (GA', GB', GC') at ``s``."""
+        scale = 2.0 / (self.s_hi - self.s_lo)
+        d = cheb.chebder(self.coef[:, : 3 * self.na], 1) * scale
+        v = self._cheb_sx(s, d)
+        na = self.na
+        return v[0:na], v[na : 2 * na], v[2 * na : 3 * na]
+
+    def casadi_efforts(self, s, sd, sdd):
+        """(na,) efforts at a regular point (s != s*)."""
+        GA, GB, GC, _ = self.casadi(s)
+        num = GA * sdd + GB * sd**2 + GC
+        return num if self.s_star is None else num / (s - self.s_star)
+
+    def casadi_limit(self, sd, sdd, sddd):
+        """(na,) finite limit of the efforts at s = s* (crossing condition holding).
+
+        L'Hopital in time: ``d/dt numerator / d/dt (s - s*)``.
+        """
+        s = self.s_star
+        GA, GB, GC, _ = self.casadi(s)
+        dA, dB, dC = self.casadi_deriv(s)
+        dnum = (dA * sdd + dB * sd**2 + dC) * sd + GA * sddd + 2 * GB * sd * sdd
+        return dnum / sd
+
+    def casadi_joint_rates(self, s, sd):
+        """(na,) actuated joint velocities at (s, s_d)."""
+        return self.casadi(s)[3] * sd
+
+
+def fit_path_dynamics(
+    mech,
+    path,
+    s_star: float | None,
+    s_lo: float = 0.0,
+    s_hi: float = 1.0,
+    degree: int = 40,
+    oversample: int = 2,
+    rtol: float | None = 1e-8,
+) -> PathDynamics:
+    """Least-squares Chebyshev fit of ``G`` and ``q_act'`` on ``[s_lo, s_hi]``.
+
+    Sample points are Chebyshev points of the second kind (``oversample * degree`` of
+    them), swept in s with continuation of the closure solve; a point closer than 1e-6
+    to ``s_star`` is dropped (the pole cancels there only up to round-off). With
+    ``rtol``, the series is then truncated to the smallest degree whose dropped
+    coefficients sum below ``rtol`` times the largest one (per column block), which keeps
+    the NLP graph small; ``fit_error`` is measured after truncation.
+    """
+    m = oversample * degree + 1
+    u = -np.cos(np.pi * np.arange(m) / (m - 1))
+    uh = -np.cos(np.pi * (np.arange(m - 1) + 0.5) / (m - 1))  # held-out (interleaved)
+    s_all = 0.5 * (s_lo + s_hi) + 0.5 * (s_hi - s_lo) * np.concatenate([u, uh])
+    order = np.argsort(s_all)
+    s_sorted = s_all[order]
+    if s_star is not None:
+        keep = np.abs(s_sorted - s_star) > 1e-6
+    else:
+        keep = np.ones_like(s_sorted, bool)
+    vals = np.full((len(s_sorted), 4 * mech.n_act), np.nan)
+    q = None
+    for i, s in enumerate(s_sorted):
+        if keep[i]:
+            vals[i], q = _coefficients(mech, path, float(s), s_star, q)
+    is_fit = np.zeros(len(s_all), bool)
+    is_fit[:m] = True
+    is_fit = is_fit[order] & keep
+    is_held = ~np.zeros(len(s_all), bool)
+    is_held[:m] = False
+    is_held = is_held[order] & keep
+    uu = (2 * s_sorted - (s_lo + s_hi)) / (s_hi - s_lo)
+    coef = cheb.chebfit(uu[is_fit], vals[is_fit], degree)
+    if rtol is not None:
+        mag = np.abs(coef)
+        tail = np.cumsum(mag[::-1], axis=0)[::-1]  # tail[k] = sum_{j >= k} |c_j|
+        ok = np.all(tail <= rtol * np.maximum(mag.max(axis=0), 1e-300), axis=1)
+        first = int(np.argmax(ok)) if np.any(ok) else degree + 1
+        coef = coef[: max(first, 2)]
+    err = np.abs(cheb.chebval(uu[is_held], coef).T - vals[is_held])
+    na = mech.n_act
+    fe = np.array([np.max(err[:, k * na : (k + 1) * na]) for k in range(4)])
+    return PathDynamics(
+        s_lo=s_lo,
+        s_hi=s_hi,
+        s_star=s_star,
+        coef=coef,
+        na=na,
+        fit_error=fe,
+        n_core_calls=int(np.sum(keep)),
+    )
