@@ -332,12 +332,12 @@ def test_uncontrollable_twist_at_ps(mech):
 # ----------------------------------------------------------------------- crossing condition
 
 
-@pytest.mark.parametrize("m_cw", [2.8, 0.0])
-def test_fifteen_coefficients_against_newton_euler(m_cw):
-    m = _mech(m_cw=m_cw)
+@pytest.mark.parametrize("m_cw, Lc", [(2.8, 0.0), (0.0, 0.0), (1.3, 0.0275)])
+def test_fifteen_coefficients_against_newton_euler(m_cw, Lc):
+    m = _mech(m_cw=m_cw, Lc=Lc)
     form = _form_at_ps(m)
     ours = np.array([v for _, v in form.terms()])
-    ref = _ne_form(SPEC.params({"m_cw": m_cw}), PS, TS_UNIT)
+    ref = _ne_form(SPEC.params({"m_cw": m_cw, "Lc": Lc}), PS, TS_UNIT)
     np.testing.assert_allclose(ours, ref, rtol=2e-5, atol=2e-5)
 
 
