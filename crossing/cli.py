@@ -126,7 +126,13 @@ def _cmd_check(args) -> int:
         + ", ".join(f"{n} = {v:.10g}" for n, v in zip(names, ana.point, strict=True))
     )
     print(f"t_s            {_fmt_vec(ana.t_s)} over ({', '.join(names)}) (unit twist)")
-    print(f"type1          {ana.type1:.4g} (away from 0: not a Type 1 singularity)")
+    kin = ana.kin
+    a1 = np.vstack([kin.closure_jacobian, kin.task_jacobian])
+    sv = np.linalg.svd(a1 / np.linalg.norm(a1, axis=1)[:, None], compute_uv=False)
+    print(
+        f"type1          indicator {ana.type1:.4g}, rcond of [Jc; Jt] {sv[-1] / sv[0]:.3g} "
+        "(rcond > 0: not a Type 1 singularity)"
+    )
     print("condition      t_s . W_p = sum of:")
     for name, c in ana.form.terms():
         if abs(c) > 1e-12:
