@@ -404,6 +404,9 @@ def test_thesis_discrepancies_recorded():
     5. The printed piecewise coefficients c4..c6 solve tf - ts = 0.3 s, not 0.4 s, and
        5.61-5.62 are rounded too coarsely to meet their own conditions (tests of
        crossing.timing); the exact 8th-order law of 5.58 leaves the workspace (below).
+    6. The quintic 5.63 (the same law as ours, 10/15/6 scaled to tf = 2.4 s) reaches
+       Ps at t = 1.674 s (1.710 s with its rounded printed coefficients), not "ts ~ 1.8 s"
+       as the text says.
     """
     thesis = {"x_dd": 0.06441, "y_dd": 1.2115, "z_dd": -0.14649, "phi_dd": 0.04425, "1": 0.06827}
     assert thesis["y_dd"] - 10 * thesis["phi_dd"] == pytest.approx(0.769, abs=1e-3)
@@ -414,6 +417,11 @@ def test_thesis_discrepancies_recorded():
     m_th = brentq(lambda m: _xdds(_form_at_ps(_mech(m_cw=m))) + 1.32583, 2.8, 3.2, xtol=1e-4)
     assert 2.85 < m_th < 2.95
     assert _xdds(_form_at_ps(_mech())) == pytest.approx(-0.395, abs=2e-3)
+    # 6: the thesis quintic at ts
+    t = brentq(lambda t: 0.217 * t**3 - 0.137 * t**4 + 0.023 * t**5 - 0.25, 1.0, 2.2)
+    assert t == pytest.approx(1.710, abs=1e-3)
+    sol = crossing.plan(crossing.load_problem("paminsa_thesis", {"plan.samples": 21}), "quintic")
+    assert sol.crossing_time == pytest.approx(1.6735, abs=1e-4)
 
 
 # ------------------------------------------------------------------------------- statics
