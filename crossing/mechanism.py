@@ -27,6 +27,11 @@ from crossing.errors import CrossingError
 _AXES = {"x": 0, "y": 1, "z": 2}
 
 
+def _is_prismatic(shortname: str) -> bool:
+    """True for Pinocchio prismatic joints (JointModelPX/PY/PZ, ...Prismatic...)."""
+    return "Prismatic" in shortname or shortname.startswith("JointModelP")
+
+
 @dataclass(frozen=True)
 class Closure:
     """A loop closure: frames ``frame_a`` and ``frame_b`` coincide along some world axes.
@@ -131,7 +136,7 @@ class ClosedLoopMechanism:
             )
         if self.effort_units is None:
             self.effort_units = tuple(
-                "N" if "Prismatic" in m.joints[_pin.joint_id(m, j)].shortname() else "N m"
+                "N" if _is_prismatic(m.joints[_pin.joint_id(m, j)].shortname()) else "N m"
                 for j in self.actuated
             )
 

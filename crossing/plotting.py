@@ -52,18 +52,25 @@ def plot_solution(sol, mech, path_png: str | os.PathLike, title: str | None = No
 
     traj = sol.trajectory
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4.8))
+    units = sorted(set(traj.effort_units))
+    axes = {units[0]: ax1}
+    if len(units) > 1:  # N and N m on separate y axes
+        axes[units[1]] = ax1.twinx()
+        axes[units[1]].set_ylabel(f"effort [{units[1]}]")
     for j, name in enumerate(traj.actuator_names):
-        ax1.plot(traj.t, traj.tau[:, j], label=f"tau_{name} [{traj.effort_units[j]}]")
+        u = traj.effort_units[j]
+        axes[u].plot(traj.t, traj.tau[:, j], color=f"C{j}", label=f"tau_{name} [{u}]")
     if sol.crossing_time is not None:
         ax1.axvline(sol.crossing_time, color="k", ls="--", lw=0.8, label="crossing")
     if sol.status == "crossing_violated":
         lim = 5 * np.percentile(np.abs(traj.tau), 90)
         ax1.set_ylim(-lim, lim)
     ax1.set_xlabel("t [s]")
-    ax1.set_ylabel("actuator effort")
+    ax1.set_ylabel(f"effort [{units[0]}]")
     ax1.set_title(f"efforts ({sol.method}: {sol.status})")
     ax1.grid(True, alpha=0.3)
-    ax1.legend(fontsize=8)
+    handles = [h for a in axes.values() for h in a.get_legend_handles_labels()[0]]
+    ax1.legend(handles, [h.get_label() for h in handles], fontsize=8)
 
     x, y = traj.x[:, 0], traj.x[:, 1]
     pad = 0.6 * max(np.ptp(x), np.ptp(y), 0.05)
