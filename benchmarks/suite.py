@@ -169,9 +169,33 @@ def _nlp_variants(quick: bool) -> list[tuple[str, list[str]]]:
     return v
 
 
+def _method_row(label: str, sol, mech, solve_s: float) -> dict:
+    """One comparison row, re-verified with numeric Pinocchio."""
+    from crossing.verify import verify_trajectory
+
+    row = {"method": label, "status": sol.status, "found": sol.found, "solve_s": solve_s}
+    if not (sol.found and sol.trajectory is not None):
+        row["message"] = sol.message
+        return row
+    tr = sol.trajectory
+    v = verify_trajectory(mech, tr)
+    row.update(
+        peak=tr.peak_effort.tolist(),
+        rms=np.sqrt(np.mean(tr.tau**2, axis=0)).tolist(),
+        duration=float(tr.t[-1]),
+        crossing_speed=(
+            float(sol.law(sol.crossing_time, 1))
+            if sol.crossing_time is not None and sol.law is not None
+            else None
+        ),
+        effort_rel_error=v.effort_rel_error,
+        crossing_residual=v.crossing_residual,
+    )
+    return row
+
+
 def compare_methods(problem_name: str, quick: bool, progress: Progress | None) -> list[dict]:
     """Peak / RMS effort, time, crossing speed, solve time, re-verified violation."""
-    from crossing.verify import verify_trajectory
 
     base = crossing.load_problem(problem_name)
     mech = crossing.build_mechanism(base)
@@ -188,25 +212,9 @@ def compare_methods(problem_name: str, quick: bool, progress: Progress | None) -
         except CrossingError as e:
             rows.append({"method": label, "status": "error", "message": str(e)})
             continue
-        dt = time.perf_counter() - t0
-        row = {"method": label, "status": sol.status, "found": sol.found, "solve_s": dt}
-        if sol.found and sol.trajectory is not None:
-            tr = sol.trajectory
-            v = verify_trajectory(mech, tr)
-            row.update(
-                peak=tr.peak_effort.tolist(),
-                rms=np.sqrt(np.mean(tr.tau**2, axis=0)).tolist(),
-                duration=float(tr.t[-1]),
-                crossing_speed=(
-                    float(sol.law(sol.crossing_time, 1)) if sol.crossing_time is not None else None
-                ),
-                effort_rel_error=v.effort_rel_error,
-                crossing_residual=v.crossing_residual,
-            )
-            if label == "polynomial":
-                ref_peak = float(np.max(tr.peak_effort))
-        else:
-            row["message"] = sol.message
+        row = _method_row(label, sol, mech, time.perf_counter() - t0)
+        if label == "polynomial" and sol.found:
+            ref_peak = float(np.max(sol.trajectory.peak_effort))
         rows.append(row)
         if progress:
             progress.step(f"{problem_name}: {label}")
@@ -215,18 +223,7 @@ def compare_methods(problem_name: str, quick: bool, progress: Progress | None) -
         t0 = time.perf_counter()
         try:
             sol = crossing.plan(prob, "nlp")
-            row = {"method": "nlp time", "status": sol.status, "found": sol.found}
-            row["solve_s"] = time.perf_counter() - t0
-            if sol.found:
-                tr = sol.trajectory
-                v = verify_trajectory(mech, tr)
-                row.update(
-                    peak=tr.peak_effort.tolist(),
-                    rms=np.sqrt(np.mean(tr.tau**2, axis=0)).tolist(),
-                    duration=float(tr.t[-1]),
-                    effort_rel_error=v.effort_rel_error,
-                    crossing_residual=v.crossing_residual,
-                )
+            row = _method_row("nlp time", sol, mech, time.perf_counter() - t0)
         except CrossingError as e:
             row = {"method": "nlp time", "status": "error", "message": str(e)}
         rows.append(row)
