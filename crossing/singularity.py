@@ -7,8 +7,23 @@ motion and ``t_s = Jt n`` the platform's uncontrollable twist (task coordinates)
 With the platform fixed (``Jt v = 0``), ``A1 = [Jc; Jt]`` singular is a Type 1 (serial)
 singularity.
 
-The indicators are determinants of those matrices with unit-normalised rows, so they
-are signed (a crossing shows as a sign change), dimensionless and in [-1, 1].
+The indicators are signed inverse condition numbers of those matrices with
+unit-normalised rows: ``sign(det A) * sigma_min(A) / sigma_max(A)``, dimensionless and in
+[-1, 1]. The sign is the determinant's (a crossing shows as a sign change; it marks the
+assembly mode, as the plain determinant did); the magnitude is the relative distance of
+``A`` to the nearest singular matrix (Eckart-Young), which vanishes linearly across the
+locus (a simple, sign-changing zero wherever ``sigma_min`` is a simple singular value)
+and does not shrink with the size of the matrix. (The determinant of the row-normalised
+matrix, the former scale, is the product of all nv singular values: on the PAMINSA's
+31x31 ``[Jc; S]`` it is about 1e-15 everywhere, so that absolute thresholds took it for
+zero; its inverse condition number is about 5e-3 away from the locus.)
+
+Measured along the planned laws: five_bar_thesis 0.153 at the start, -0.231 at the
+end, 2.0e-3 one sample (5 ms) either side of the crossing, 8e-16 at it;
+paminsa_thesis -5.2e-3 at the start, 1.2e-3 at the end (its 31-joint tree has several
+small singular values however far from the locus), 1.5e-5 at 10 ms from the crossing,
+1e-16 at it. Exactly on the locus the value is at the level of the SVD's rounding
+(``~ nv * eps``), so tests of "on the locus" use thresholds like 1e-12.
 """
 
 from __future__ import annotations
@@ -30,10 +45,18 @@ __all__ = [
 ]
 
 
-def _normalised_det(A: np.ndarray) -> float:
+def _signed_rcond(A: np.ndarray) -> float:
+    """``sign(det An) * sigma_min(An) / sigma_max(An)``, ``An`` = ``A`` with unit rows."""
     norms = np.linalg.norm(A, axis=1)
     norms[norms == 0] = 1.0
-    return float(np.linalg.det(A / norms[:, None]))
+    An = A / norms[:, None]
+    sign, _ = np.linalg.slogdet(An)
+    if sign == 0.0:
+        return 0.0
+    sv = np.linalg.svd(An, compute_uv=False)
+    if not sv[0] > 0.0:
+        return 0.0
+    return float(sign * sv[-1] / sv[0])
 
 
 def type2_matrix(mech: ClosedLoopMechanism, kin: KinematicState) -> np.ndarray:
@@ -42,13 +65,17 @@ def type2_matrix(mech: ClosedLoopMechanism, kin: KinematicState) -> np.ndarray:
 
 
 def type2_indicator(mech: ClosedLoopMechanism, kin: KinematicState) -> float:
-    """Signed Type 2 indicator: det of ``[Jc; S]`` with unit rows (0 on the locus)."""
-    return _normalised_det(type2_matrix(mech, kin))
+    """Signed Type 2 indicator in [-1, 1] (0 on the locus; see the module docstring).
+
+    ``sign(det) * sigma_min / sigma_max`` of ``[Jc; S]`` with unit rows: the sign is the
+    determinant's (the assembly mode), the magnitude the inverse condition number.
+    """
+    return _signed_rcond(type2_matrix(mech, kin))
 
 
 def type1_indicator(mech: ClosedLoopMechanism, kin: KinematicState) -> float:
-    """Signed Type 1 indicator: det of ``[Jc; Jt]`` with unit rows (0 on the locus)."""
-    return _normalised_det(np.vstack([kin.closure_jacobian, kin.task_jacobian]))
+    """Signed Type 1 indicator in [-1, 1]: as :func:`type2_indicator`, of ``[Jc; Jt]``."""
+    return _signed_rcond(np.vstack([kin.closure_jacobian, kin.task_jacobian]))
 
 
 @dataclass(frozen=True)

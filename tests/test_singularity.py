@@ -55,3 +55,26 @@ def test_indicator_changes_sign_across_the_locus(five_bar):
     above = solve_pose(five_bar, np.array([0.0, 0.30]))
     below = solve_pose(five_bar, np.array([0.0, 0.20]))
     assert type2_indicator(five_bar, above) * type2_indicator(five_bar, below) < 0
+
+
+def test_indicator_scale_is_size_independent_on_the_paminsa():
+    """On the PAMINSA's 31x31 ``[Jc; S]`` the indicator is far from rounding away from the
+    locus (the former row-normalised determinant was ~1e-15 there), has a simple
+    sign-changing zero at the thesis crossing Ps = (0.25, 0, -0.45, 0), and stays in [-1, 1].
+    """
+    import crossing
+
+    mech = crossing.build_mechanism(crossing.load_problem("paminsa_thesis"))
+    ps = np.array([0.25, 0.0, -0.45, 0.0])
+    far = [type2_indicator(mech, solve_pose(mech, ps + [dx, 0, 0, 0])) for dx in (-0.25, 0.05)]
+    assert far[0] < -1e-3 and far[1] > 1e-4  # measured -5.2e-3, +1.2e-3
+    assert all(abs(v) <= 1 for v in far)
+    # simple zero: linear in the distance to the locus (slope 0.0308 1/m, 1e-5 apart)
+    h = [1e-3, 1e-4, 1e-5]
+    v = [type2_indicator(mech, solve_pose(mech, ps + [d, 0, 0, 0])) for d in h]
+    w = [type2_indicator(mech, solve_pose(mech, ps - [d, 0, 0, 0])) for d in h]
+    assert all(a > 0 > b for a, b in zip(v, w, strict=True))
+    slopes = np.array(v) / np.array(h)
+    np.testing.assert_allclose(slopes, slopes[-1], rtol=2e-2)
+    assert abs(type2_indicator(mech, solve_pose(mech, ps))) < 1e-12
+    assert abs(type1_indicator(mech, solve_pose(mech, ps))) > 1e-3  # -5.2e-3: not Type 1
