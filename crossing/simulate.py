@@ -11,8 +11,9 @@ Dynamics. The tree (``q``, ``v`` of size nv) with the loop closures as constrain
     M(q) a + h(q, v) + F v = S^T tau + Jc^T lam
     Jc a = -Jcdot v - 2 zeta omega Jc v - omega^2 phi(q)        (Baumgarte)
 
-``M`` (crba) and ``h`` (nonLinearEffects) come from Pinocchio through
-:mod:`crossing._pin`; ``Jc``, ``phi`` and ``Jcdot v`` from the mechanism. The KKT
+``M`` (crba, or RNEA columns when the tree is not numbered depth-first, see
+:meth:`ClosedLoopDynamics.mass_matrix`) and ``h`` (nonLinearEffects) come from Pinocchio
+through :mod:`crossing._pin`; ``Jc``, ``phi`` and ``Jcdot v`` from the mechanism. The KKT
 matrix ``[M Jc^T; Jc 0]`` is regular wherever ``Jc`` has full row rank (M is positive
 definite), so the forward dynamics is well posed *through* a Type 2 singularity: only
 the actuator-locked system ``[Jc; S]`` is singular there. (Pinocchio 4's own
@@ -110,6 +111,22 @@ class Gains:
 # ------------------------------------------------------------------- dynamics
 
 
+def tree_is_depth_first(parents: Sequence[int]) -> bool:
+    """Whether joints 1..n of a tree (``parents[i] < i``) are numbered depth-first.
+
+    Depth-first means every subtree is a contiguous range of joints: the parent of joint
+    ``i`` is joint ``i - 1`` or one of its ancestors.
+    """
+    p = [int(k) for k in parents]
+    for i in range(2, len(p)):
+        a = i - 1
+        while a > p[i]:
+            a = p[a]
+        if a != p[i]:
+            return False
+    return True
+
+
 class ClosedLoopDynamics:
     """Constrained forward dynamics of a :class:`ClosedLoopMechanism`.
 
@@ -128,13 +145,35 @@ class ClosedLoopDynamics:
         self.mech = mech
         self.friction = float(friction)
         self.omega, self.zeta = (float(v) for v in baumgarte)
+        self.depth_first = tree_is_depth_first(mech.model.parents)
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """(nv, nv) tree mass matrix at ``q``, right for any joint order.
+
+        Pinocchio's CRBA assumes joints numbered depth-first (every subtree a contiguous
+        block of ``v``; pinocchio issue #1897): the PAMINSA tree is not (its leg joints
+        interleave), and CRBA there misses entries coupling the legs to the platform (up
+        to 0.32 kg m on ``paminsa_thesis``), which made the planned efforts drive the
+        simulated robot 0.12 m away from the plan. RNEA does not need that order, so for
+        such trees M is built column by column, ``M e_j = RNEA(q, 0, e_j) - RNEA(q, 0, 0)``
+        (nv + 1 RNEA calls, ~0.17 ms for the PAMINSA's 31 joints, against 0.02 ms for CRBA).
+        """
+        m = self.mech
+        if self.depth_first:
+            return _pin.mass_matrix(m.model, m.data, q)
+        nv = m.nv
+        zero = np.zeros(nv)
+        g = _pin.rnea(m.model, m.data, q, zero, zero)
+        eye = np.eye(nv)
+        M = np.column_stack([_pin.rnea(m.model, m.data, q, zero, eye[j]) - g for j in range(nv)])
+        return 0.5 * (M + M.T)
 
     def kkt(self, q: np.ndarray, v: np.ndarray):
         """(M, h + F v, Jc, phi, Jcdot v, kin) at (q, v)."""
         m = self.mech
         kin = m.evaluate(q)
         cdrift, _ = m.drifts(q, v)
-        M = _pin.mass_matrix(m.model, m.data, q)
+        M = self.mass_matrix(q)
         h = _pin.nonlinear_effects(m.model, m.data, q, v) + self.friction * v
         return M, h, kin.closure_jacobian, kin.closure, cdrift, kin
 
