@@ -45,113 +45,22 @@ def _median_time(fn, repeats: int) -> float:
     return float(np.median(ts))
 
 
-def _row(quantity, thesis, ours, note=""):
-    rel = None
-    if thesis not in (None, 0) and ours is not None:
-        rel = abs(ours - thesis) / abs(thesis)
-    return {"quantity": quantity, "thesis": thesis, "ours": ours, "rel_diff": rel, "note": note}
-
-
 def thesis_five_bar() -> list[dict]:
-    """Five-bar numbers of thesis 5.3.1 beside ours."""
-    from crossing.analysis import analyse_crossing
-    from crossing.dynamics import crossing_form
-    from crossing.kinematics import solve_pose
-    from crossing.path import LinePath
-    from crossing.timing import eighth_order_crossing_law, rest_to_rest_quintic
+    """Five-bar rows of the thesis table (see :mod:`benchmarks.thesis`)."""
+    from benchmarks import thesis
 
-    prob = crossing.load_problem("five_bar_thesis")
-    mech = crossing.build_mechanism(prob)
-    rows = []
-    kin = solve_pose(mech, np.array([0.0, np.sqrt(0.06)]))
-    f = crossing_form(mech, kin)
-    from crossing.singularity import uncontrollable_motion
-
-    ts = uncontrollable_motion(mech, kin).t_s
-    rows.append(_row("5.26 t_s y-component at Cs", 1.0, float(ts[1]), "t_s = (0, 1) at Cs"))
-    rows.append(
-        _row(
-            "5.28 ratio x_d^2 / y_d^2 coefficients",
-            248 / -48,
-            float(f.quadratic[0, 0] / f.quadratic[1, 1]),
-            "same up to one scale factor",
-        )
-    )
-    path = LinePath(np.asarray(prob.path_start), np.asarray(prob.path_end))
-    ana = analyse_crossing(mech, path, 1.0)
-    rows.append(
-        _row(
-            "5.31 s(ts) (crossing path parameter)",
-            0.5,
-            ana.s_star,
-            "Cs printed as (0, 0.245); the singular point is (0, sqrt(0.06))",
-        )
-    )
-    ys = np.sqrt(0.06)
-    exact = analyse_crossing(
-        mech, LinePath(np.array([0.1, ys + 0.1]), np.array([-0.1, ys - 0.1])), 1.0
-    )
-    rows.append(
-        _row(
-            "5.37 s_dd(ts) for s_d = 1 [1/s^2]",
-            -0.2521,
-            exact.s_dd,
-            "thesis value implied by its eq. 5.38 (least squares); ours from the condition",
-        )
-    )
-    law = eighth_order_crossing_law(0, 1, 2, 0, 0.5, 1, 1, exact.s_dd)
-    printed = [-0.25851, 3.84228, -5.72792, 3.58909, -1.07101, 0.12606]
-    ours = law.monomial_coefficients()[3:9]
-    for k, (p, o) in enumerate(zip(printed, ours, strict=True), start=3):
-        rows.append(_row(f"5.38 coefficient of t^{k}", p, float(o), "built with s_dd = -0.2521"))
-    q = rest_to_rest_quintic(0, 2).monomial_coefficients()[3:6]
-    for k, (p, o) in enumerate(zip([1.25, -0.9375, 0.1875], q, strict=True), start=3):
-        rows.append(_row(f"5.39 coefficient of t^{k}", p, float(o), ""))
-    return rows
+    return thesis.thesis_five_bar()
 
 
 def thesis_paminsa() -> list[dict]:
-    """PAMINSA numbers of thesis 3.12, 5.48, 5.56-5.63 beside ours (if the model exists)."""
+    """PAMINSA rows of the thesis table (empty if the model or problem is missing)."""
     from robots import REGISTRY
 
     if "paminsa" not in REGISTRY or "paminsa_thesis" not in _problems():
         return []
-    from crossing.analysis import analyse_crossing
-    from crossing.path import LinePath
+    from benchmarks import thesis
 
-    prob = crossing.load_problem("paminsa_thesis")
-    mech = crossing.build_mechanism(prob)
-    path = LinePath(np.asarray(prob.path_start), np.asarray(prob.path_end))
-    ana = analyse_crossing(mech, path, prob.crossing_speed)
-    rows = [
-        _row(
-            "3.12 singular circle radius at phi = 0 [m]",
-            0.25,
-            float(np.hypot(ana.point[0], ana.point[1])),
-            "",
-        ),
-        _row(
-            "5.48 constant term",
-            0.06827,
-            float(ana.form.constant / _scale_548(ana)),
-            "scaled so the x_dd coefficient is 0.06441; thesis leg masses differ (see tests)",
-        ),
-    ]
-    dx = path.tangent(ana.s_star)[0]
-    rows.append(
-        _row(
-            "5.57 x_dd(ts) for x_d = 0.05 [m/s^2]",
-            -1.32583,
-            float(ana.s_dd * dx),
-            "computed from the model; ~2.87 kg of counterweight reproduces the thesis",
-        )
-    )
-    return rows
-
-
-def _scale_548(ana) -> float:
-    lin = ana.form.linear[0]
-    return lin / 0.06441 if lin != 0 else 1.0
+    return thesis.thesis_paminsa()
 
 
 def _problems() -> list[str]:
@@ -160,10 +69,16 @@ def _problems() -> list[str]:
     return sorted(REGISTRY)
 
 
-def _nlp_variants(quick: bool) -> list[tuple[str, list[str]]]:
+def _nlp_available() -> bool:
     try:
         import crossing.nlp  # noqa: F401
     except Exception:  # noqa: BLE001 - the NLP planner is optional in the suite
+        return False
+    return True
+
+
+def _nlp_variants(quick: bool) -> list[tuple[str, list[str]]]:
+    if not _nlp_available():
         return []
     v = [("nlp effort", ["nlp.objective=effort"]), ("nlp peak", ["nlp.objective=peak"])]
     return v
@@ -233,8 +148,11 @@ def compare_methods(problem_name: str, quick: bool, progress: Progress | None) -
 
 
 def _timings_for(name: str, repeats: int) -> dict[str, float]:
-    from crossing.dynamics import crossing_residual, efforts
+    from crossing.analysis import analyse_crossing
+    from crossing.dynamics import crossing_residual, efforts, efforts_limit
     from crossing.kinematics import motion_state, solve_pose
+    from crossing.path import LinePath
+    from crossing.singularity import type2_indicator
 
     prob = crossing.load_problem(name)
     mech = crossing.build_mechanism(prob)
@@ -242,13 +160,28 @@ def _timings_for(name: str, repeats: int) -> dict[str, float]:
     xd = 0.1 * (np.asarray(prob.path_end) - np.asarray(prob.path_start))
     st = motion_state(mech, x, xd, xd)
     q0 = st.q + 1e-3
+    path = LinePath(np.asarray(prob.path_start), np.asarray(prob.path_end))
+    ana = analyse_crossing(mech, path, prob.crossing_speed)
+    sd, sdd = ana.s_d, ana.s_dd
+
+    def state_at(t: float):
+        s = ana.s_star + sd * t + 0.5 * sdd * t * t
+        xs, xds, xdds = path.motion(s, sd + sdd * t, sdd)
+        return motion_state(mech, xs, xds, xdds, ana.kin.q, check_workspace=False)
+
     rnea = _median_time(lambda: mech.rnea(st.q, st.qd, st.qdd), repeats * 10)
     ops = {
         "IK from a nearby guess": (lambda: solve_pose(mech, x, q0), repeats),
         "closure Jacobian": (lambda: mech.evaluate(st.q), repeats * 5),
+        "Type 2 indicator": (lambda: type2_indicator(mech, st.kin), repeats * 5),
         "crossing residual": (lambda: crossing_residual(mech, st.kin, st.qd, st.qdd), repeats),
+        "efforts from a solved state": (lambda: efforts(mech, st), repeats * 5),
         "efforts per sample": (
             lambda: efforts(mech, motion_state(mech, x, xd, xd, st.q)),
+            repeats,
+        ),
+        "finite effort limit at the crossing": (
+            lambda: efforts_limit(mech, state_at, 0.0),
             repeats,
         ),
     }
@@ -276,16 +209,42 @@ def _fmt(v) -> str:
     return str(v)
 
 
+def _num(v) -> str:
+    """A thesis-table number: enough digits to show the printed ones."""
+    if v is None:
+        return "-"
+    return f"{v:.10g}"
+
+
+def thesis_summary(rows: list[dict]) -> dict:
+    """Counts of the thesis table: agreeing, within printed rounding, explained."""
+    agree = sum(1 for r in rows if r["rel_diff"] is not None and r["rel_diff"] <= 1e-9)
+    rounding = sum(1 for r in rows if r.get("within_rounding") and (r["rel_diff"] or 0.0) > 1e-9)
+    return {
+        "rows": len(rows),
+        "agree": agree,
+        "within_rounding": rounding,
+        "explained_differences": len(rows) - agree - rounding,
+    }
+
+
 def _report(results: dict) -> str:
     lines = ["# crossing benchmark report", ""]
     lines.append(f"Run {results['when']} ({'quick' if results['quick'] else 'full'}).")
     lines += ["", "## Thesis reproduction", ""]
+    sm = thesis_summary(results["thesis"])
+    lines.append(
+        f"{sm['rows']} rows: {sm['agree']} agree to 1e-9, {sm['within_rounding']} within the "
+        f"printed rounding, {sm['explained_differences']} differ (explained in the note). "
+        "Thesis values are typed from the thesis; ours are computed in this run."
+    )
+    lines.append("")
     lines.append("| quantity | thesis | ours | rel. diff | note |")
     lines.append("| --- | --- | --- | --- | --- |")
     for r in results["thesis"]:
         rel = "-" if r["rel_diff"] is None else f"{100 * r['rel_diff']:.3g} %"
         lines.append(
-            f"| {r['quantity']} | {_fmt(r['thesis'])} | {_fmt(r['ours'])} | {rel} | {r['note']} |"
+            f"| {r['quantity']} | {_num(r['thesis'])} | {_num(r['ours'])} | {rel} | {r['note']} |"
         )
     lines += ["", "## Method comparison", ""]
     for name, rows in results["methods"].items():
@@ -308,6 +267,32 @@ def _report(results: dict) -> str:
     lines.append("| --- | --- |")
     for k, v in results["timings"].items():
         lines.append(f"| {k} | {v:.3g} |")
+    sc = results.get("nlp_scaling")
+    if sc:
+        lines += ["", f"## NLP solve time against nodes ({sc['problem']}, fixed path)", ""]
+        k = sc.get("exponent")
+        lines.append(
+            f"Medians of {sc['rows'][0]['repeats']} runs per node count"
+            + (f"; solve time grows like nodes^{k:.2f} over the solved rows" if k else "")
+            + ". Plot: `nlp_scaling.png`."
+        )
+        lines += [
+            "",
+            "| nodes | status | variables | constraints | IPOPT solve [s] | iterations "
+            "| NLP build [s] | plan() [s] | peak abs(tau) |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        ]
+        for r in sc["rows"]:
+            lines.append(
+                f"| {r['nodes']} | {', '.join(r['statuses'])}"
+                + ("" if r["found"] else f" ({r['ipopt_status']})")
+                + f" | {_fmt(r['n_variables'])} "
+                f"| {_fmt(r['n_constraints'])} | {_fmt(r['solve_s_median'])} "
+                f"| {_fmt(r['iterations_median'])} | {_fmt(r['build_s_median'])} "
+                f"| {_fmt(r['plan_s_median'])} | {_fmt(r['peak'])} |"
+            )
+    if results.get("plots"):
+        lines += ["", "## Plots", ""] + [f"- `{f}`" for f in results["plots"]]
     if results.get("nlp"):
         lines += ["", "## NLP", "", "```", json.dumps(results["nlp"], indent=1), "```"]
     return "\n".join(lines) + "\n"
@@ -336,6 +321,12 @@ def _plot(results: dict, out: Path) -> list[str]:
         fig.savefig(f, dpi=100)
         plt.close(fig)
         files.append(f.name)
+    if results.get("nlp_scaling"):
+        from benchmarks import scaling
+
+        f = out / "nlp_scaling.png"
+        scaling.plot(results["nlp_scaling"], f)
+        files.append(f.name)
     return files
 
 
@@ -344,6 +335,12 @@ README_START, README_END = "<!-- bench:start -->", "<!-- bench:end -->"
 
 def _readme_block(results: dict) -> str:
     lines = [README_START, "", f"Generated by `crossing bench` on {results['when']}.", ""]
+    sm = thesis_summary(results["thesis"])
+    lines.append(
+        f"- thesis reproduction: {sm['rows']} numbers, {sm['agree']} agree, "
+        f"{sm['within_rounding']} within the printed rounding, "
+        f"{sm['explained_differences']} differ with an explanation (report.md)"
+    )
     for name, rows in results["methods"].items():
         for r in rows:
             if r.get("peak"):
@@ -353,37 +350,66 @@ def _readme_block(results: dict) -> str:
                 )
     for k, v in results["timings"].items():
         lines.append(f"- {k}: {v:.3g}")
+    sc = results.get("nlp_scaling")
+    if sc:
+        for r in sc["rows"]:
+            solve = "-" if r["solve_s_median"] is None else f"{r['solve_s_median']:.3g} s"
+            lines.append(
+                f"- {sc['problem']} NLP, {r['nodes']} nodes: IPOPT {solve}, "
+                f"{_fmt(r['iterations_median'])} iterations, {', '.join(r['statuses'])}"
+            )
     lines += ["", README_END]
     return "\n".join(lines)
 
 
 def run(quick: bool, out: Path, update_readme: bool = False) -> dict:
     """Run the suite; write report.md, results.json and plots into ``out``."""
+    from benchmarks import scaling
+
     out.mkdir(parents=True, exist_ok=True)
     names = _problems()
     n_nlp = len(_nlp_variants(quick))
     per_problem = 3 + n_nlp + (1 if n_nlp else 0)
-    total = 2 + per_problem * len(names) + 1 + (1 if not quick and n_nlp else 0) + 1
+    paminsa = "paminsa_thesis" in names
+    nodes = scaling.nodes_for(quick) if _nlp_available() and scaling.PROBLEM in names else ()
+    total = (
+        1
+        + (3 if paminsa else 0)
+        + per_problem * len(names)
+        + 1
+        + len(nodes)
+        + (1 if not quick and n_nlp else 0)
+        + 1
+    )
     prog = Progress(total)
+    t_start = time.perf_counter()
     results: dict = {"when": time.strftime("%Y-%m-%d %H:%M"), "quick": quick}
     results["thesis"] = thesis_five_bar()
     prog.step("thesis five-bar")
-    results["thesis"] += thesis_paminsa()
-    prog.step("thesis PAMINSA")
+    if paminsa:
+        from benchmarks import thesis
+
+        for label, fn in (
+            ("thesis PAMINSA 5.48, 5.56-5.57", thesis.paminsa_crossing_rows),
+            ("thesis PAMINSA laws 5.58-5.63", thesis.paminsa_law_rows),
+            ("thesis PAMINSA table 6.3", thesis.paminsa_statics_rows),
+        ):
+            results["thesis"] += fn()
+            prog.step(label)
     results["methods"] = {n: compare_methods(n, quick, prog) for n in names}
     results["timings"] = core_timings(5 if quick else 30)
     prog.step("core timings")
-    try:
+    results["nlp_scaling"] = scaling.run(nodes, scaling.repeats_for(quick), prog) if nodes else None
+    results["nlp"] = None
+    if not quick and n_nlp:
         from benchmarks import nlp_bench
 
-        if not quick and n_nlp:
-            results["nlp"] = nlp_bench.run(quick)
-            prog.step("NLP scaling")
-    except ImportError:
-        results["nlp"] = None
+        results["nlp"] = nlp_bench.run(quick)
+        prog.step("NLP objectives")
     prog.done = min(prog.done, prog.total - 1)
     prog.step("report")
     results["plots"] = _plot(results, out)
+    results["elapsed_s"] = time.perf_counter() - t_start
     (out / "results.json").write_text(json.dumps(results, indent=1, default=str))
     (out / "report.md").write_text(_report(results))
     if update_readme:
