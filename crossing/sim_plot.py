@@ -12,27 +12,9 @@ import os
 
 import numpy as np
 
+from crossing.plotting import _locus_points
+
 __all__ = ["plot_simulation"]
-
-
-def _locus(mech, xlim, ylim, n: int = 61):
-    from crossing.errors import CrossingError
-    from crossing.kinematics import solve_pose
-    from crossing.singularity import type2_indicator
-
-    xs, ys = np.linspace(*xlim, n), np.linspace(*ylim, n)
-    Z = np.full((n, n), np.nan)
-    for i, y in enumerate(ys):
-        q = None
-        for j, x in enumerate(xs):
-            try:
-                kin = solve_pose(mech, np.array([x, y]), q)
-            except CrossingError:
-                q = None
-                continue
-            q = kin.q
-            Z[i, j] = type2_indicator(mech, kin)
-    return xs, ys, Z
 
 
 def plot_simulation(res, path_png: str | os.PathLike, title: str | None = None) -> None:
@@ -44,40 +26,55 @@ def plot_simulation(res, path_png: str | os.PathLike, title: str | None = None) 
 
     plan = res.extra["plan"]
     fig, (ax1, ax2, ax3) = plt.subplots(1, 3, figsize=(16, 4.8))
+    units = list(getattr(res.extra.get("mechanism"), "effort_units", ())) or ["N m or N"] * len(
+        res.actuator_names
+    )
+    axes = {units[0]: ax1}
+    for u in units:  # N and N m on separate y axes (the PAMINSA's slider carries ~310 N)
+        if u not in axes:
+            axes[u] = ax1.twinx()
+            axes[u].set_ylabel(f"effort [{u}]")
     for j, name in enumerate(res.actuator_names):
-        (line,) = ax1.plot(plan.t, plan.tau[:, j], ls="--", lw=1, label=f"planned tau_{name}")
-        ax1.plot(res.t, res.tau[:, j], color=line.get_color(), lw=1.5, label=f"applied tau_{name}")
+        ax, c = axes[units[j]], f"C{j}"
+        ax.plot(plan.t, plan.tau[:, j], color=c, ls="--", lw=1, label=f"planned tau_{name}")
+        ax.plot(res.t, res.tau[:, j], color=c, lw=1.5, label=f"applied tau_{name}")
     if res.saturation is not None:
-        for s in (-res.saturation, res.saturation):
-            ax1.axhline(s, color="r", lw=0.8, ls=":")
+        for ax in axes.values():
+            for s in (-res.saturation, res.saturation):
+                ax.axhline(s, color="r", lw=0.8, ls=":")
     k = np.where(np.diff(np.sign(plan.type2)) != 0)[0]
     for i in k:
         ax1.axvline(plan.t[i + 1], color="k", lw=0.8, ls="--")
-    peak = max(float(np.max(np.abs(res.tau))), 1e-12)
-    if np.max(np.abs(plan.tau)) > 10 * peak:  # unbounded plan: keep the applied in view
-        ax1.set_ylim(-2 * peak, 2 * peak)
+    for u, ax in axes.items():
+        cols = [j for j in range(len(units)) if units[j] == u]
+        peak = max(float(np.max(np.abs(res.tau[:, cols]))), 1e-12)
+        if np.max(np.abs(plan.tau[:, cols])) > 10 * peak:  # unbounded plan: applied in view
+            ax.set_ylim(-2 * peak, 2 * peak)
     ax1.set_xlabel("t [s]")
-    ax1.set_ylabel("effort [N m or N]")
-    ax1.legend(fontsize=7)
+    ax1.set_ylabel(f"effort [{units[0]}]")
+    handles = [h for ax in axes.values() for h in ax.get_legend_handles_labels()[0]]
+    ax1.legend(handles, [h.get_label() for h in handles], fontsize=7)
     ax1.set_title(f"efforts ({res.controller})")
 
     ax2.plot(plan.x[:, 0], plan.x[:, 1], "k--", lw=1, label="planned")
     ax2.plot(res.x[:, 0], res.x[:, 1], "b", lw=1.2, label="simulated")
-    if len(res.task_names) == 2:
-        lo = np.minimum(plan.x.min(0), res.x.min(0))
-        hi = np.maximum(plan.x.max(0), res.x.max(0))
-        pad = 0.15 * np.maximum(hi - lo, 1e-3)
-        try:
-            xs, ys, Z = _locus(
-                res.extra["mechanism"],
-                (lo[0] - pad[0], hi[0] + pad[0]),
-                (lo[1] - pad[1], hi[1] + pad[1]),
-            )
-            if np.nanmin(Z) < 0 < np.nanmax(Z):
-                ax2.contour(xs, ys, Z, levels=[0.0], colors="r", linewidths=1)
-                ax2.plot([], [], "r", label="Type 2 locus")
-        except Exception:  # the locus is decoration only
-            pass
+    lo = np.minimum(plan.x.min(0), res.x.min(0))[:2]
+    hi = np.maximum(plan.x.max(0), res.x.max(0))[:2]
+    pad = 0.15 * max(float(np.max(hi - lo)), 0.05)
+    try:  # the locus in the plane of the first two task coordinates, the others as planned
+        # at the start (the PAMINSA's z and phi)
+        xs, ys, Z = _locus_points(
+            res.extra["mechanism"],
+            (lo[0] - pad, hi[0] + pad),
+            (lo[1] - pad, hi[1] + pad),
+            plan.x[0, 2:],
+            n=61,
+        )
+        if np.nanmin(Z) < 0 < np.nanmax(Z):
+            ax2.contour(xs, ys, Z, levels=[0.0], colors="r", linewidths=1)
+            ax2.plot([], [], "r", label="Type 2 locus")
+    except Exception:  # the locus is decoration only
+        pass
     ax2.set_xlabel(f"{res.task_names[0]} [m]")
     if len(res.task_names) > 1:
         ax2.set_ylabel(f"{res.task_names[1]} [m]")

@@ -28,8 +28,12 @@ Controllers (``tau_ff`` is the planned effort, interpolated in time):
     feedforward:      ``tau = tau_ff``.
     pd:               ``tau = tau_ff + Kp (qa_plan - qa) + Kd (qda_plan - qda)`` on the
                       actuated joints; defaults ``Kp = 100 N m/rad``, ``Kd = 5 N m s/rad``
-                      (about 30 rad/s bandwidth for the five-bar's ~0.1 kg m^2 actuated
-                      inertia).
+                      on every actuator (about 25 rad/s bandwidth for the five-bar's
+                      0.15-0.22 kg m^2 actuated inertia, but 1.4 rad/s for the
+                      PAMINSA's 54 kg vertical slider). Per-actuator gains, or
+                      ``pd_bandwidth`` (:func:`bandwidth_gains`: ``Kp = w^2 Ma_ii``,
+                      ``Kd = 2 w Ma_ii`` from the actuated inertia at the first pose),
+                      size them for any robot.
     computed-torque:  task-space computed torque on the *nominal* model: the efforts
                       whose constrained accelerations give the task acceleration
                       ``xdd_plan + Kp ex + Kd exd`` (``Kp = 900 1/s^2``, ``Kd = 60 1/s``,
@@ -49,11 +53,25 @@ velocities, accelerations; applied efforts; the simulated Type 2 indicator; ``s`
 ``s_d``, ``s_dd`` as the projection of the simulated task motion on the problem's line),
 plus ``err_task``, the task-space distance to the planned motion [m].
 
+Mass matrix: Pinocchio's CRBA needs the joints numbered depth-first; the PAMINSA tree
+is not, so M comes from RNEA there (:meth:`ClosedLoopDynamics.mass_matrix`). With CRBA's
+M the PAMINSA's planned efforts had driven it 0.12 m off the plan, at any step.
+
 On the ideal rigid five-bar the unclipped quintic feedforward (the sampled plan, whose
 effort spike near the pole is finite) still crosses and ends in the planned mode
 (task error 2.3e-7 m with cubic, 6.0e-6 m with linear effort interpolation); the failure
 shows with saturation (1.1e-3 m at twice the 8th-order law's peak, against 1.9e-10 m for
 the 8th-order law, which that limit never clips).
+
+PAMINSA-4D3L (``paminsa_thesis``, piecewise law, 241 samples, 1 ms; the same to two
+digits at 5 ms, 3x faster): feedforward on the ideal model 1.5e-7 m (x, y, z) and
+2.9e-7 rad (phi), closure 3e-12, one Type 2 crossing as planned, planned mode at the end;
+that error is the cubic interpolation of the efforts between the 10 ms samples (2.0e-8 m
+with 481 samples; step-independent). With ``robot.m_pl=1.2`` (platform 20 % heavier)
+feedforward falls off the plan (0.64 m, 4 crossings, wrong mode), pd with the default
+gains 0.42 m, pd at ``pd_bandwidth=30`` 8.8e-4 m, computed-torque 5.7e-3 m; all of these
+three end in the planned mode after one crossing. Ideal model: pd 3.9e-8 m,
+computed-torque 2.7e-8 m.
 """
 
 from __future__ import annotations
@@ -62,28 +80,31 @@ import math
 import os
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
 from crossing import _pin
-from crossing.errors import CrossingError, ProblemError, TrajectoryFileError
+from crossing.errors import ProblemError, TrajectoryFileError
 from crossing.kinematics import joint_velocity, solve_pose
 from crossing.mechanism import ClosedLoopMechanism
 from crossing.singularity import type2_indicator
-from crossing.trajectory import csv_columns, read_csv
+from crossing.trajectory import csv_columns, read_csv, write_csv
 
 __all__ = [
     "CONTROLLERS",
     "Gains",
+    "actuated_inertia",
+    "bandwidth_gains",
     "ClosedLoopDynamics",
     "Integration",
     "integrate",
     "SimulationResult",
     "simulate",
     "parse_mismatch",
+    "parse_gains",
     "cli_run",
 ]
 
@@ -96,16 +117,76 @@ class Gains:
     """Controller gains (see the module docstring).
 
     Attributes:
-        kp, kd: joint PD on the actuated joints [N m/rad, N m s/rad] (``pd``).
+        kp, kd: joint PD on the actuated joints [N m/rad or N/m, N m s/rad or N s/m]
+            (``pd``): one number for every actuator, or one per actuator (na,).
+            :func:`bandwidth_gains` sizes them from the actuated inertia.
         task_kp, task_kd: task-space gains [1/s^2, 1/s] (``computed-torque``).
         damping: relative damping of the computed-torque inversion [-].
     """
 
-    kp: float = 100.0
-    kd: float = 5.0
+    kp: float | tuple[float, ...] = 100.0
+    kd: float | tuple[float, ...] = 5.0
     task_kp: float = 900.0
     task_kd: float = 60.0
     damping: float = 0.02
+
+
+def _gain_vector(value, name: str, na: int) -> np.ndarray:
+    """(na,) gains from one number or na numbers; ProblemError if not finite and >= 0."""
+    g = np.atleast_1d(np.asarray(value, dtype=float))
+    if g.ndim != 1 or len(g) not in (1, na):
+        raise ProblemError(
+            f"{name}: give one gain or {na} (one per actuator), not {len(g)}", gain=name
+        )
+    if not np.all(np.isfinite(g)) or np.any(g < 0):
+        raise ProblemError(f"{name}: gains must be finite and >= 0", gain=name)
+    return np.broadcast_to(g, (na,)).copy()
+
+
+def actuated_inertia(mech: ClosedLoopMechanism, kin) -> np.ndarray:
+    """(na, na) inertia seen by the actuators at ``kin``: ``G^T M G`` [kg m^2 or kg].
+
+    ``G`` (nv, na) maps actuated-joint velocities to all joint velocities through the
+    closure (``[Jc; S] G = [0; I]``), so the kinetic energy is ``qda^T (G^T M G) qda / 2``.
+    Measured at the thesis start poses: five-bar diag (0.153, 0.215) kg m^2; PAMINSA
+    (0.438, 0.438, 0.438) kg m^2 for q1..q3 and 54.4 kg for the vertical slider qv.
+
+    Raises:
+        ProblemError: ``kin`` is a Type 2 singular pose (``[Jc; S]`` not invertible).
+    """
+    nc, na = kin.closure_jacobian.shape[0], mech.n_act
+    A = np.vstack([kin.closure_jacobian, mech.S])
+    rhs = np.vstack([np.zeros((nc, na)), np.eye(na)])
+    try:
+        G = np.linalg.solve(A, rhs)
+    except np.linalg.LinAlgError:
+        raise ProblemError(
+            f"{mech.name}: no actuated inertia at a Type 2 singular pose; give the gains"
+        ) from None
+    M = ClosedLoopDynamics(mech).mass_matrix(kin.q)
+    return G.T @ M @ G
+
+
+def bandwidth_gains(
+    mech: ClosedLoopMechanism, kin, omega: float, zeta: float = 1.0, base: Gains | None = None
+) -> Gains:
+    """Joint PD gains for a closed-loop bandwidth ``omega`` [rad/s] on every actuator.
+
+    ``kp_i = omega^2 Ma_ii``, ``kd_i = 2 zeta omega Ma_ii`` with ``Ma`` the actuated
+    inertia at ``kin`` (:func:`actuated_inertia`); the other fields from ``base``.
+    At 30 rad/s: five-bar kp (138, 194), PAMINSA kp (394, 394, 394, 48960).
+
+    Raises:
+        ProblemError: ``omega`` or ``zeta`` not finite and > 0, or a singular pose.
+    """
+    if not (math.isfinite(omega) and omega > 0 and math.isfinite(zeta) and zeta > 0):
+        raise ProblemError(f"bandwidth {omega:g} rad/s, damping {zeta:g}: both must be > 0")
+    ma = np.diag(actuated_inertia(mech, kin))
+    return replace(
+        base or Gains(),
+        kp=tuple(float(v) for v in omega**2 * ma),
+        kd=tuple(float(v) for v in 2 * zeta * omega * ma),
+    )
 
 
 # ------------------------------------------------------------------- dynamics
@@ -228,7 +309,9 @@ def integrate(
 
     Each interval of ``times`` is split into ``ceil(dt / step)`` equal RK4 steps; the
     effort ``control(t, q, v)`` (na,) is evaluated at every stage and clipped to
-    ``|tau| <= saturate`` when given.
+    ``|tau| <= saturate`` when given. The run stops (``completed=False``) at the last
+    sample before the state became non-finite or the KKT matrix singular (``Jc`` losing
+    rank, e.g. a leg folding flat in a collapse).
     """
     times = np.asarray(times, float)
     sat = {"n": 0}
@@ -264,14 +347,18 @@ def integrate(
             t0, t1 = times[k], times[k + 1]
             n = max(1, math.ceil((t1 - t0) / step - 1e-9))
             h = (t1 - t0) / n
-            for i in range(n):
-                t = t0 + i * h
-                k1q, k1v = f(t, q, v)
-                k2q, k2v = f(t + h / 2, q + h / 2 * k1q, v + h / 2 * k1v)
-                k3q, k3v = f(t + h / 2, q + h / 2 * k2q, v + h / 2 * k2v)
-                k4q, k4v = f(t + h, q + h * k3q, v + h * k3v)
-                q = q + h / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
-                v = v + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+            try:
+                for i in range(n):
+                    t = t0 + i * h
+                    k1q, k1v = f(t, q, v)
+                    k2q, k2v = f(t + h / 2, q + h / 2 * k1q, v + h / 2 * k1v)
+                    k3q, k3v = f(t + h / 2, q + h / 2 * k2q, v + h / 2 * k2v)
+                    k4q, k4v = f(t + h, q + h * k3q, v + h * k3v)
+                    q = q + h / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
+                    v = v + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+            except np.linalg.LinAlgError:  # the KKT matrix became singular (Jc lost rank)
+                completed = False
+                break
             if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
                 completed = False
                 break
@@ -442,14 +529,19 @@ class SimulationResult:
         demand: (N, na) efforts asked by the controller before saturation;
         type2: (N,) Type 2 indicator of the simulated motion;
         closure: (N,) max |closure residual| [m or rad];
-        err_task: (N,) task distance to the plan [m]; err_joint: (N, na) actuated joint
-            errors sim - plan [rad or m].
-        max_err_task, final_err_task [m]; max_err_joint (na,); max_effort (na,) of the
-        applied efforts; saturated: saturation was hit; closure_drift: max of closure;
-        planned_mode / final_mode: sign of the Type 2 indicator at the end of the plan
-        and of the simulation; mode_ok: they agree; crossings_planned / crossings: sign
-        changes of type2 along the plan and the simulation; energy_drift: max relative
-        change of energy (only meaningful without efforts and friction).
+        err_task: (N,) distance to the plan over the task's position coordinates [m]
+            (x, y, and z for the PAMINSA); err_angle: (N,) largest |error| of its angular
+            coordinates [rad] (the PAMINSA's phi; zeros for the five-bar);
+        err_joint: (N, na) actuated joint errors sim - plan [rad or m].
+        max_err_task, final_err_task [m]; max_err_angle [rad]; max_err_joint (na,);
+        max_effort (na,) of the applied efforts; saturated: saturation was hit;
+        closure_drift: max of closure; planned_mode / final_mode: sign of the Type 2
+        indicator at the end of the plan and of the simulation; mode_ok: they agree;
+        crossings_planned / crossings: sign changes of type2 along the plan and the
+        simulation (samples with |type2| <= 1e-9 max |type2|, on the locus to rounding,
+        are skipped; relative, so plans written with the former determinant scale of
+        the indicator, ~1e-16 on the PAMINSA, count the same);
+        angular_tasks: names of the angular task coordinates (in ``err_angle``).
     """
 
     status: str
@@ -471,6 +563,7 @@ class SimulationResult:
     type2: np.ndarray
     closure: np.ndarray
     err_task: np.ndarray
+    err_angle: np.ndarray
     err_joint: np.ndarray
     actuated_indices: list[int]
     s: np.ndarray
@@ -483,6 +576,7 @@ class SimulationResult:
     saturated_steps: int
     planned_peak: np.ndarray
     wall_time: float = 0.0
+    angular_tasks: tuple[str, ...] = ()
     extra: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -494,6 +588,11 @@ class SimulationResult:
     def final_err_task(self) -> float:
         """Task distance to the plan at the last sample [m]."""
         return float(self.err_task[-1])
+
+    @property
+    def max_err_angle(self) -> float:
+        """Largest orientation error of the angular task coordinates [rad] (0 if none)."""
+        return float(np.max(self.err_angle)) if self.err_angle.size else 0.0
 
     @property
     def max_err_joint(self) -> np.ndarray:
@@ -543,19 +642,12 @@ class SimulationResult:
         return cols, np.hstack(parts)
 
     def write_csv(self, path: str | os.PathLike) -> None:
-        """Write :meth:`table` (12 significant digits, one header row)."""
-        import csv
+        """Write :meth:`table` like a plan (:func:`crossing.trajectory.write_csv`).
 
-        cols, data = self.table()
-        if not np.all(np.isfinite(data)):
-            raise CrossingError("refusing to write non-finite simulated values")
-        tmp = f"{os.fspath(path)}.tmp"
-        with open(tmp, "w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(cols)
-            for row in data:
-                w.writerow([f"{v:.12g}" for v in row])
-        os.replace(tmp, path)
+        Raises:
+            CrossingError: a value is not finite (nothing is written).
+        """
+        write_csv(self, path)
 
     def summary(self) -> list[str]:
         """Lines for humans."""
@@ -567,7 +659,8 @@ class SimulationResult:
             + ("".join(f", robot.{k} x{v:g}" for k, v in self.mismatch.items())),
             f"status          {self.status} ({len(self.t)} samples to t = {self.t[-1]:.6g} s, "
             f"{self.wall_time:.2f} s wall)",
-            f"task error      max {self.max_err_task:.3e} m, final {self.final_err_task:.3e} m",
+            f"task error      max {self.max_err_task:.3e} m, final {self.final_err_task:.3e} m"
+            + (f", orientation max {self.max_err_angle:.3e} rad" if self.angular_tasks else ""),
             "joint error     max "
             + u(
                 f"{n} {e:.3e}" for n, e in zip(self.actuator_names, self.max_err_joint, strict=True)
@@ -588,7 +681,11 @@ class SimulationResult:
 
 
 def _sign_changes(v: np.ndarray) -> int:
-    s = np.sign(v[np.abs(v) > 1e-12])
+    """Sign changes of an indicator series, skipping samples on the locus (to rounding)."""
+    a = np.abs(v)
+    if not a.size or not np.max(a) > 0:
+        return 0
+    s = np.sign(v[a > 1e-9 * np.max(a)])
     return int(np.sum(s[1:] != s[:-1]))
 
 
@@ -605,6 +702,7 @@ def simulate(
     *,
     step: float = 1e-3,
     gains: Gains | None = None,
+    pd_bandwidth: float | None = None,
     interp: str = "cubic",
     baumgarte: tuple[float, float] = (20.0, 1.0),
 ) -> SimulationResult:
@@ -618,14 +716,17 @@ def simulate(
         mismatch: scaled parameters of the simulated robot, ``["robot.m1=1.1"]`` or
             ``{"m1": 1.1}``.
         friction: viscous friction on every joint, >= 0.
-        step: largest RK4 step [s].
+        step: largest RK4 step [s] (the plan's samples are always integration nodes).
         gains: controller gains (:class:`Gains` defaults).
+        pd_bandwidth: if given [rad/s], the joint PD gains ``kp``, ``kd`` are replaced by
+            :func:`bandwidth_gains` of the nominal model at the plan's first pose
+            (critically damped).
         interp: planned effort interpolation, ``linear`` or ``cubic``.
         baumgarte: (omega, zeta) of the closure stabilisation.
 
     Raises:
         ProblemError: unknown controller, non-positive saturation, bad mismatch, negative
-            friction.
+            friction, non-positive step or bandwidth, gains negative or of the wrong length.
         TrajectoryFileError: the CSV does not match the robot.
     """
     from crossing.planning import build_mechanism
@@ -640,12 +741,16 @@ def simulate(
         raise ProblemError(f"--saturate {saturate:g}: the limit must be > 0", saturate=saturate)
     if not math.isfinite(friction) or friction < 0:
         raise ProblemError(f"--friction {friction:g}: must be >= 0", friction=friction)
-    if not (step > 0):
-        raise ProblemError(f"step {step}: must be > 0")
+    if not (math.isfinite(step) and step > 0):
+        raise ProblemError(f"--step {step:g}: the integrator step must be > 0 [s]", step=step)
     gains = gains or Gains()
     factors = parse_mismatch(mismatch, problem)
     nominal = build_mechanism(problem)
     plan = _read_plan(trajectory, nominal, interp)
+    if pd_bandwidth is not None:
+        gains = bandwidth_gains(nominal, solve_pose(nominal, plan.x[0]), pd_bandwidth, base=gains)
+    na = nominal.n_act
+    gains = replace(gains, kp=_gain_vector(gains.kp, "kp", na), kd=_gain_vector(gains.kd, "kd", na))
     if factors:
         params = dict(problem.robot_params)
         for k, f in factors.items():
@@ -674,6 +779,11 @@ def simulate(
     X, XD, XDD = np.array(X), np.array(XD), np.array(XDD)
     s, sd, sdd = _path_parameter(problem, X, XD, XDD)
     type2 = np.array(T2)
+    kinds = [t.kind for t in nominal.tasks]
+    lin = [i for i, k in enumerate(kinds) if k != "rz"]
+    ang = [i for i, k in enumerate(kinds) if k == "rz"]
+    dx = X - plan.x[:n]
+    dx[:, ang] = (dx[:, ang] + np.pi) % (2 * np.pi) - np.pi  # angles: nearest turn
     res = SimulationResult(
         status="ok" if run.completed and n == len(plan.t) else "diverged",
         controller=controller,
@@ -693,7 +803,8 @@ def simulate(
         demand=run.demand,
         type2=type2,
         closure=np.array(CL),
-        err_task=np.linalg.norm(X - plan.x[:n], axis=1),
+        err_task=np.linalg.norm(dx[:, lin], axis=1),
+        err_angle=np.max(np.abs(dx[:, ang]), axis=1) if ang else np.zeros(n),
         err_joint=run.q[:, ai] - plan.qa[:n],
         actuated_indices=list(ai),
         s=s,
@@ -705,7 +816,9 @@ def simulate(
         crossings=_sign_changes(type2),
         saturated_steps=run.saturated_steps,
         planned_peak=np.max(np.abs(plan.tau), axis=0),
+        angular_tasks=tuple(nominal.task_names[i] for i in ang),
     )
+    res.extra["gains"] = gains
     res.extra["plan"] = plan
     res.extra["mechanism"] = sim_mech
     res.wall_time = time.perf_counter() - t_wall
@@ -759,6 +872,24 @@ def _controller(name: str, g: Gains, plan: _Plan, nominal: ClosedLoopMechanism, 
 # ----------------------------------------------------------------------- CLI
 
 
+def parse_gains(text: str | float | Sequence[float], flag: str = "--kp") -> tuple[float, ...]:
+    """``"100"`` or ``"400,400,400,49000"`` (one gain, or one per actuator) -> floats.
+
+    Raises:
+        ProblemError: not numbers.
+    """
+    if isinstance(text, str):
+        try:
+            return tuple(float(v) for v in text.split(","))
+        except ValueError:
+            raise ProblemError(
+                f"{flag} {text!r}: expected a number or comma-separated numbers, one per "
+                "actuator (e.g. 400,400,400,49000)",
+                flag=flag,
+            ) from None
+    return tuple(float(v) for v in np.atleast_1d(text))
+
+
 def cli_run(args) -> int:
     """``crossing simulate``: exit 0 ok, 1 simulation diverged; misuse raises."""
     import sys
@@ -766,6 +897,12 @@ def cli_run(args) -> int:
     from crossing.problem import load_problem
 
     problem = load_problem(args.problem, args.overrides)
+    gains = Gains()
+    for flag in ("kp", "kd"):
+        value = getattr(args, flag, None)
+        if value is not None:
+            gains = replace(gains, **{flag: parse_gains(value, f"--{flag}")})
+    step = getattr(args, "step", None)
     res = simulate(
         problem,
         args.trajectory,
@@ -773,6 +910,9 @@ def cli_run(args) -> int:
         saturate=args.saturate,
         mismatch=args.mismatch,
         friction=args.friction if args.friction is not None else 0.0,
+        step=1e-3 if step is None else step,
+        gains=gains,
+        pd_bandwidth=getattr(args, "pd_bandwidth", None),
     )
     for line in res.summary():
         print(line)

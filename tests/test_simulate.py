@@ -18,12 +18,21 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from crossing import _pin
 from crossing.cli import main
 from crossing.errors import ProblemError, TrajectoryFileError
 from crossing.kinematics import joint_velocity, solve_pose
 from crossing.planning import build_mechanism, plan
 from crossing.problem import load_problem
-from crossing.simulate import ClosedLoopDynamics, integrate, simulate
+from crossing.simulate import (
+    ClosedLoopDynamics,
+    Gains,
+    actuated_inertia,
+    integrate,
+    parse_gains,
+    simulate,
+    tree_is_depth_first,
+)
 from crossing.singularity import type2_indicator
 from crossing.trajectory import csv_columns, read_csv, write_csv
 
@@ -221,3 +230,141 @@ def test_cli_writes_csv_and_plot(plans, tmp_path, capsys):
     assert rc == 0 and out.exists() and png.stat().st_size > 10_000
     assert "saturation      hit" in text and "as planned" in text
     assert read_csv(out)["err_task"].max() > 1e-4
+
+
+# ------------------------------------------------------------------- PAMINSA-4D3L
+#
+# Measured (paminsa_thesis, piecewise law, 241 samples, RK4 step 5 ms unless said):
+#     free motion without gravity or efforts, 0.5 s through the locus: relative energy
+#         drift 1.0e-9 (1.7e-8 at 10 ms, 6.0e-11 at 2.5 ms), closure 3.4e-10; with
+#         Pinocchio's CRBA mass matrix (wrong on this non-depth-first tree) 7.4e-3 at
+#         any step.
+#     feedforward, ideal model: position error 1.6e-7 m, phi 2.8e-7 rad, closure 1.9e-9,
+#         one crossing as planned, ends in the planned mode (+1). The error is the cubic
+#         interpolation of the efforts between the 10 ms samples: 2.0e-8 m with 481
+#         samples, the same at 1 ms and 0.5 ms steps (0.12 m before the mass matrix fix).
+#     robot.m_pl x 1.2: feedforward 0.64 m (falls, 4 crossings, wrong mode); pd with the
+#         default five-bar-sized gains 0.42 m; pd at 30 rad/s bandwidth 8.8e-4 m;
+#         computed-torque 5.7e-3 m.
+
+PAM_STEP = 5e-3
+
+
+@pytest.fixture(scope="module")
+def pam_problem():
+    return load_problem("paminsa_thesis")
+
+
+@pytest.fixture(scope="module")
+def pam_plan(pam_problem, tmp_path_factory):
+    sol = plan(pam_problem)  # the problem's default: the two-piece sixth-order law
+    assert sol.found and sol.method == "piecewise"
+    path = tmp_path_factory.mktemp("pam") / "piecewise.csv"
+    write_csv(sol.trajectory, path)
+    return path
+
+
+@pytest.fixture(scope="module")
+def pam_ff(pam_problem, pam_plan):
+    return simulate(pam_problem, pam_plan, step=PAM_STEP)
+
+
+def _actuated_to_joint_velocity(kin, mech, qa_d):
+    nc = kin.closure_jacobian.shape[0]
+    A = np.vstack([kin.closure_jacobian, mech.S])
+    return np.linalg.solve(A, np.concatenate([np.zeros(nc), qa_d]))
+
+
+def test_depth_first_order_and_the_mass_matrix():
+    five = build_mechanism(load_problem("five_bar_thesis"))
+    pam = build_mechanism(load_problem("paminsa_thesis"))
+    assert tree_is_depth_first(five.model.parents)
+    assert not tree_is_depth_first(pam.model.parents)
+    assert tree_is_depth_first([0, 0, 1, 1, 3]) and not tree_is_depth_first([0, 0, 0, 1])
+    # M from the simulator against kinetic energies at random velocities (any order)
+    rng = np.random.default_rng(1)
+    for mech, pose in ((five, [0.1, 0.345]), (pam, [0.1, 0.02, -0.45, 0.1])):
+        kin = solve_pose(mech, np.array(pose))
+        dyn = ClosedLoopDynamics(mech)
+        M = dyn.mass_matrix(kin.q)
+        for _ in range(3):
+            v = rng.normal(size=mech.nv)
+            k, _ = _pin.energies(mech.model, mech.data, kin.q, v)
+            assert 0.5 * v @ M @ v == pytest.approx(k, rel=1e-12)
+        ma = actuated_inertia(mech, kin)
+        qa_d = rng.normal(size=mech.n_act)
+        k, _ = _pin.energies(
+            mech.model, mech.data, kin.q, _actuated_to_joint_velocity(kin, mech, qa_d)
+        )
+        assert 0.5 * qa_d @ ma @ qa_d == pytest.approx(k, rel=1e-10)
+
+
+def test_paminsa_free_motion_conserves_energy():
+    problem = load_problem("paminsa_thesis", ["robot.gravity=0"])
+    mech = build_mechanism(problem)
+    kin = solve_pose(mech, np.array([0.2, 0.0, -0.45, 0.0]))
+    v0 = joint_velocity(kin, np.array([0.1, 0.02, 0.0, 0.2]))
+    dyn = ClosedLoopDynamics(mech)
+    t = np.linspace(0.0, 0.5, 51)
+    run = integrate(dyn, kin.q, v0, t, lambda t, q, v: np.zeros(4), step=PAM_STEP)
+    assert run.completed
+    E = np.array([dyn.energy(q, v) for q, v in zip(run.q, run.v, strict=True)])
+    assert np.max(np.abs(E - E[0])) / E[0] < 1e-8  # measured 1.0e-9 (CRBA's M: 7.4e-3)
+    assert max(np.max(np.abs(mech.evaluate(q).closure)) for q in run.q) < 1e-8  # 3.4e-10
+    t2 = [type2_indicator(mech, mech.evaluate(q)) for q in (run.q[0], run.q[-1])]
+    assert t2[0] < 0 < t2[-1]  # through the Type 2 circle
+
+
+def test_paminsa_feedforward_reproduces_the_planned_crossing(pam_ff, pam_plan):
+    r = pam_ff
+    assert r.status == "ok" and len(r.t) == len(read_csv(pam_plan)["t"])
+    assert r.crossings == r.crossings_planned == 1
+    assert r.mode_ok and r.final_mode == r.planned_mode == 1
+    assert r.max_err_task < 1e-6  # measured 1.6e-7 m (x, y, z)
+    assert r.angular_tasks == ("phi",) and r.max_err_angle < 1e-6  # measured 2.8e-7 rad
+    assert r.closure_drift < 1e-8  # measured 1.9e-9
+    assert not r.saturated
+    np.testing.assert_allclose(r.max_effort, r.planned_peak, rtol=1e-5)
+    line = [ln for ln in r.summary() if ln.startswith("assembly mode")][0]
+    assert "as planned" in line and "Type 2 crossings: 1, planned 1" in line
+
+
+def test_paminsa_pd_tracks_a_heavier_platform(pam_problem, pam_plan, pam_ff):
+    mis = ["robot.m_pl=1.2"]
+    ff = simulate(pam_problem, pam_plan, step=PAM_STEP, mismatch=mis)
+    pd = simulate(pam_problem, pam_plan, "pd", step=PAM_STEP, mismatch=mis, pd_bandwidth=30.0)
+    assert ff.max_err_task > 0.1 and not ff.mode_ok  # measured 0.64 m: the platform falls
+    g = pd.extra["gains"]
+    np.testing.assert_allclose(g.kp, [394.4, 394.4, 394.4, 48962], rtol=1e-3)
+    assert pd.status == "ok" and pd.mode_ok and pd.crossings == 1
+    assert pd.max_err_task < 2e-3  # measured 8.8e-4 m
+    assert pd.closure_drift < 1e-7
+
+
+def test_crossings_counted_on_plans_with_the_former_indicator_scale(problem, plans, tmp_path):
+    def rescale(c):
+        c["type2"] = c["type2"] * 1e-14  # the old determinant was this small on the PAMINSA
+        return c
+
+    p = _rewrite(plans["polynomial"], tmp_path / "old.csv", rescale)
+    r = simulate(problem, p, step=1e-2)
+    assert r.crossings_planned == 1 and r.planned_mode == -1
+
+
+def test_gain_and_step_options(problem, plans):
+    p = plans["polynomial"]
+    r = simulate(problem, p, "pd", step=1e-2, gains=Gains(kp=(50.0, 80.0), kd=2.0))
+    np.testing.assert_allclose(r.extra["gains"].kp, [50, 80])
+    np.testing.assert_allclose(r.extra["gains"].kd, [2, 2])
+    assert parse_gains("400,400,400,49000") == (400.0, 400.0, 400.0, 49000.0)
+    with pytest.raises(ProblemError, match="--kd"):
+        parse_gains("1,x", "--kd")
+    with pytest.raises(ProblemError, match="one per actuator"):
+        simulate(problem, p, "pd", gains=Gains(kp=(1.0, 2.0, 3.0)))
+    with pytest.raises(ProblemError, match=">= 0"):
+        simulate(problem, p, "pd", gains=Gains(kd=-1.0))
+    with pytest.raises(ProblemError, match="> 0"):
+        simulate(problem, p, "pd", pd_bandwidth=0.0)
+    for step in (0.0, -1e-3, float("nan")):
+        with pytest.raises(ProblemError, match="step"):
+            simulate(problem, p, step=step)
