@@ -1,4 +1,7 @@
-"""Benchmark suite: thesis reproduction, method comparison, core timing ratios.
+"""Benchmark suite: thesis reproduction, method comparison, core timing ratios, NLP scaling.
+
+The thesis table lives in :mod:`benchmarks.thesis`, the NLP solve time against the number
+of nodes in :mod:`benchmarks.scaling` (``nlp_scaling.png``).
 
 ``crossing bench [--quick] [--out DIR] [--readme]`` writes ``DIR/report.md``,
 ``DIR/results.json`` (every figure of the report) and plots; ``--readme`` replaces the
@@ -126,6 +129,8 @@ def compare_methods(problem_name: str, quick: bool, progress: Progress | None) -
             sol = crossing.plan(prob, method)
         except CrossingError as e:
             rows.append({"method": label, "status": "error", "message": str(e)})
+            if progress:
+                progress.step(f"{problem_name}: {label}")
             continue
         row = _method_row(label, sol, mech, time.perf_counter() - t0)
         if label == "polynomial" and sol.found:
@@ -144,6 +149,16 @@ def compare_methods(problem_name: str, quick: bool, progress: Progress | None) -
         rows.append(row)
         if progress:
             progress.step(f"{problem_name}: nlp time")
+    elif _nlp_variants(quick):
+        rows.append(
+            {
+                "method": "nlp time",
+                "status": "skipped",
+                "message": "no reference peak: the polynomial law gave no trajectory",
+            }
+        )
+        if progress:
+            progress.step(f"{problem_name}: nlp time skipped")
     return rows
 
 
@@ -406,7 +421,7 @@ def run(quick: bool, out: Path, update_readme: bool = False) -> dict:
 
         results["nlp"] = nlp_bench.run(quick)
         prog.step("NLP objectives")
-    prog.done = min(prog.done, prog.total - 1)
+    prog.done = prog.total - 1  # the count above is exact; never end short of the bar
     prog.step("report")
     results["plots"] = _plot(results, out)
     results["elapsed_s"] = time.perf_counter() - t_start

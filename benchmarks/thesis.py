@@ -336,8 +336,8 @@ def paminsa_law_rows() -> list[dict]:
     tt = np.linspace(0.0, TF, 2401)
     x8 = np.asarray(law8(tt, 0))
     note8 = (
-        f"built from 5.49-5.57 (thesis x_dd(ts)); the law swings to x = {x8.min():.2f} m "
-        f"and {x8.max():.2f} m (thesis: not reproducible by the prototype)"
+        f"built from 5.49-5.57 (thesis x_dd(ts)); x(t) spans [{x8.min():.2f}, {x8.max():.2f}] m "
+        "(thesis: not reproducible by the prototype)"
     )
     for k, p in enumerate(EQ_5_58, start=3):
         rows.append(
