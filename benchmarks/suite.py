@@ -231,6 +231,11 @@ def _num(v) -> str:
     return f"{v:.10g}"
 
 
+def _cell(text: str) -> str:
+    """Text for a markdown table cell (a bare | would split the cell)."""
+    return str(text).replace("|", "\\|")
+
+
 def thesis_summary(rows: list[dict]) -> dict:
     """Counts of the thesis table: agreeing, within printed rounding, explained."""
     agree = sum(1 for r in rows if r["rel_diff"] is not None and r["rel_diff"] <= 1e-9)
@@ -259,7 +264,8 @@ def _report(results: dict) -> str:
     for r in results["thesis"]:
         rel = "-" if r["rel_diff"] is None else f"{100 * r['rel_diff']:.3g} %"
         lines.append(
-            f"| {r['quantity']} | {_num(r['thesis'])} | {_num(r['ours'])} | {rel} | {r['note']} |"
+            f"| {_cell(r['quantity'])} | {_num(r['thesis'])} | {_num(r['ours'])} | {rel} "
+            f"| {_cell(r['note'])} |"
         )
     lines += ["", "## Method comparison", ""]
     for name, rows in results["methods"].items():

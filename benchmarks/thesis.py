@@ -526,7 +526,7 @@ def paminsa_statics_rows() -> list[dict]:
                 f"table 6.3 pose {i + 1} reduction [%]",
                 TABLE_6_3["reduction"][i],
                 100 * (1 - case2[i] / case1[i]),
-                f"the model balances almost completely (1 - |m_cw - m_bal| / m_bal at every "
+                f"the model balances almost completely (1 - abs(m_cw - m_bal) / m_bal at every "
                 f"pose); the prototype keeps {min(TABLE_6_3['case 2'])}-"
                 f"{max(TABLE_6_3['case 2'])} N m",
             )

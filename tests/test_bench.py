@@ -2,6 +2,7 @@
 
 import json
 import math
+import re
 
 import pytest
 
@@ -128,6 +129,9 @@ def test_report_and_json_written(tmp_path, monkeypatch, capsys):
     text = (tmp_path / "report.md").read_text()
     assert "Thesis reproduction" in text and "five_bar_thesis" in text
     assert "NLP solve time against nodes" in text
+    table = [ln for ln in text.splitlines() if ln.startswith("| 5.")]
+    assert table and all(len(re.findall(r"(?<!\\)\|", ln)) == 6 for ln in table)
+    assert suite._cell("a | b") == "a \\| b"
     assert res["timings"]["five_bar_thesis: RNEA [us]"] > 0
     for op in (
         "IK from a nearby guess",
