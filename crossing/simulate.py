@@ -750,7 +750,11 @@ def simulate(
     if pd_bandwidth is not None:
         gains = bandwidth_gains(nominal, solve_pose(nominal, plan.x[0]), pd_bandwidth, base=gains)
     na = nominal.n_act
-    gains = replace(gains, kp=_gain_vector(gains.kp, "kp", na), kd=_gain_vector(gains.kd, "kd", na))
+    gains = replace(
+        gains,
+        kp=_gain_vector(gains.kp, "kp (--kp)", na),
+        kd=_gain_vector(gains.kd, "kd (--kd)", na),
+    )
     if factors:
         params = dict(problem.robot_params)
         for k, f in factors.items():

@@ -368,3 +368,34 @@ def test_gain_and_step_options(problem, plans):
     for step in (0.0, -1e-3, float("nan")):
         with pytest.raises(ProblemError, match="step"):
             simulate(problem, p, step=step)
+
+
+def test_cli_run_takes_step_and_gains(plans, tmp_path, capsys):
+    """The simulate verb's options as cli_run reads them (``--step``, ``--kp``, ``--kd``,
+    ``--pd-bandwidth``); absent attributes mean the defaults."""
+    from argparse import Namespace
+
+    from crossing.simulate import cli_run
+
+    base = dict(
+        problem="five_bar_thesis",
+        overrides=[],
+        trajectory=str(plans["polynomial"]),
+        controller="pd",
+        saturate=None,
+        mismatch=["robot.m2=1.2"],
+        friction=0.0,
+        out=str(tmp_path / "a.csv"),
+        plot=None,
+    )
+    assert cli_run(Namespace(**base, step=1e-2, kp="100,200", kd="5", pd_bandwidth=None)) == 0
+    a = read_csv(tmp_path / "a.csv")["err_task"].max()
+    base["out"] = str(tmp_path / "b.csv")
+    assert cli_run(Namespace(**base, step=1e-2, kp=None, kd=None, pd_bandwidth=60.0)) == 0
+    b = read_csv(tmp_path / "b.csv")["err_task"].max()
+    assert b < a  # stiffer gains track the heavier link better
+    base["out"] = str(tmp_path / "c.csv")
+    with pytest.raises(ProblemError, match="--kp"):
+        cli_run(Namespace(**base, step=1e-2, kp="1,2,3", kd=None, pd_bandwidth=None))
+    assert not (tmp_path / "c.csv").exists()
+    capsys.readouterr()
