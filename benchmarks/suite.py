@@ -369,6 +369,9 @@ def _readme_block(results: dict) -> str:
                     f"- {name}, {r['method']}: peak |tau| {_fmt(r['peak'])}, "
                     f"status {r['status']}, solve {r['solve_s']:.3g} s"
                 )
+            else:
+                solve = f", after {r['solve_s']:.3g} s" if r.get("solve_s") is not None else ""
+                lines.append(f"- {name}, {r['method']}: no trajectory, status {r['status']}{solve}")
     for k, v in results["timings"].items():
         lines.append(f"- {k}: {v:.3g}")
     sc = results.get("nlp_scaling")
