@@ -84,10 +84,36 @@ def rnea_derivatives(model: pin.Model, data: pin.Data, q, v, a):
     return data.dtau_dq.copy(), data.dtau_dv.copy(), M
 
 
+def _depth_first(model: pin.Model) -> bool:
+    """Whether joints are numbered depth-first (preorder): what CRBA assumes.
+
+    Preorder iff the parent of every joint ``i`` is joint ``i - 1`` or one of its ancestors.
+    """
+    parents = list(model.parents)
+    for i in range(1, len(parents)):
+        a = i - 1
+        while a not in (parents[i], 0):
+            a = parents[a]
+        if a != parents[i]:
+            return False
+    return True
+
+
 def mass_matrix(model: pin.Model, data: pin.Data, q: np.ndarray) -> np.ndarray:
-    """(nv, nv) joint-space mass matrix of the tree, symmetrised."""
-    M = pin.crba(model, data, q)
-    return np.triu(M) + np.triu(M, 1).T
+    """(nv, nv) joint-space mass matrix of the tree, symmetrised.
+
+    Pinocchio's CRBA is only right when joints are numbered depth-first (pinocchio issue
+    #1897; the PAMINSA tree is not): then the columns come from RNEA instead
+    (``M e_k = RNEA(q, 0, e_k) - RNEA(q, 0, 0)``).
+    """
+    if _depth_first(model):
+        M = pin.crba(model, data, q)
+        return np.triu(M) + np.triu(M, 1).T
+    z = np.zeros(model.nv)
+    g = pin.rnea(model, data, q, z, z).copy()
+    cols = [pin.rnea(model, data, q, z, e).copy() - g for e in np.eye(model.nv)]
+    M = np.array(cols).T
+    return 0.5 * (M + M.T)
 
 
 def nonlinear_effects(model: pin.Model, data: pin.Data, q, v) -> np.ndarray:
@@ -100,3 +126,56 @@ def energies(model: pin.Model, data: pin.Data, q, v) -> tuple[float, float]:
     kin = pin.computeKineticEnergy(model, data, q, v)
     pot = pin.computePotentialEnergy(model, data, q)
     return float(kin), float(pot)
+
+
+def tree_description(model: pin.Model) -> dict:
+    """The tree as plain numpy data, for code generators (:mod:`crossing.nlp.symbolic`).
+
+    Returns:
+        dict with ``joints``: one dict per joint 1..njoints-1 (``parent`` joint index,
+        ``kind`` "R" or "P", ``axis`` (3,) unit vector in the joint frame, ``idx_q``,
+        ``R`` (3, 3) and ``p`` (3,) of the placement in the parent joint frame [m],
+        ``mass`` [kg], ``com`` (3,) [m] and ``inertia`` (3, 3) about the COM [kg m^2]);
+        ``frames``: name -> (parent joint, R (3, 3), p (3,)); ``gravity`` (3,) [m/s^2].
+
+    Raises:
+        ValueError: a joint is neither revolute nor prismatic (name and type given).
+    """
+    axes = {"X": np.array([1.0, 0, 0]), "Y": np.array([0, 1.0, 0]), "Z": np.array([0, 0, 1.0])}
+    joints = []
+    for i in range(1, model.njoints):
+        jm = model.joints[i]
+        name = jm.shortname()
+        kind, axis = None, None
+        for pre, k in (("JointModelR", "R"), ("JointModelP", "P")):
+            if name.startswith(pre) and name[len(pre) :] in axes:
+                kind, axis = k, axes[name[len(pre) :]]
+        if kind is None and name in ("JointModelRevoluteUnaligned", "JointModelPrismaticUnaligned"):
+            kind = "R" if "Revolute" in name else "P"
+            axis = np.asarray(jm.extract().axis, float).copy()
+        if kind is None:
+            raise ValueError(
+                f"joint {model.names[i]!r} is a {name}: the symbolic twin supports revolute "
+                "and prismatic joints (axis-aligned or unaligned) only"
+            )
+        M = model.jointPlacements[i]
+        Y = model.inertias[i]
+        joints.append(
+            {
+                "name": model.names[i],
+                "parent": int(model.parents[i]),
+                "kind": kind,
+                "axis": axis,
+                "idx_q": int(jm.idx_q),
+                "R": M.rotation.copy(),
+                "p": M.translation.copy(),
+                "mass": float(Y.mass),
+                "com": Y.lever.copy(),
+                "inertia": Y.inertia.copy(),
+            }
+        )
+    frames = {
+        f.name: (int(f.parentJoint), f.placement.rotation.copy(), f.placement.translation.copy())
+        for f in model.frames
+    }
+    return {"joints": joints, "frames": frames, "gravity": model.gravity.linear.copy()}

@@ -66,6 +66,26 @@ def _parser() -> argparse.ArgumentParser:
         help="scale a robot parameter of the simulated robot; repeatable",
     )
     sm.add_argument("--friction", type=float, default=0.0, help="viscous friction [N m s/rad]")
+    sm.add_argument(
+        "--step", type=float, default=None, metavar="SECONDS", help="largest RK4 step [s] (1e-3)"
+    )
+    gains = sm.add_mutually_exclusive_group()
+    gains.add_argument(
+        "--kp",
+        default=None,
+        metavar="KP[,KP...]",
+        help="pd proportional gains: one or per actuator",
+    )
+    sm.add_argument(
+        "--kd", default=None, metavar="KD[,KD...]", help="pd derivative gains: one or per actuator"
+    )
+    gains.add_argument(
+        "--pd-bandwidth",
+        type=float,
+        default=None,
+        metavar="RAD_S",
+        help="pd gains kp = w^2 Ma_ii, kd = 2 w Ma_ii from the actuated inertia (not with --kp)",
+    )
     sm.add_argument("--out", metavar="SIM.csv", help="simulated motion CSV to write")
     sm.add_argument("--plot", metavar="SIM.png", help="plot to write")
 

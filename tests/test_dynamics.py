@@ -185,3 +185,26 @@ def test_crossing_residual_is_work_along_uncontrollable_motion(five_bar):
     for xdd in (np.array([1.0, 0.0]), np.array([0.3, -0.7])):
         qdd = joint_acceleration(five_bar, kin, np.zeros(4), xdd)
         assert f(np.zeros(2), xdd) == pytest.approx(n @ Mq @ qdd, rel=1e-12, abs=1e-14)
+
+
+@pytest.mark.parametrize("problem", ["five_bar_thesis", "paminsa_thesis"])
+def test_mass_matrix_gives_the_kinetic_energy(problem):
+    """_pin.mass_matrix against Pinocchio's kinetic energy (a separate algorithm).
+
+    The PAMINSA tree is not numbered depth-first, where CRBA is wrong (pinocchio #1897):
+    the RNEA-column fallback must still give 1/2 v^T M v = T(q, v).
+    """
+    from crossing import _pin
+    from crossing.planning import build_mechanism
+    from crossing.problem import load_problem
+
+    p = load_problem(problem)
+    mech = build_mechanism(p)
+    q = solve_pose(mech, np.asarray(p.path_start, float)).q
+    rng = np.random.default_rng(4)
+    M = _pin.mass_matrix(mech.model, mech.data, q)
+    for _ in range(3):
+        v = rng.normal(size=mech.nv)
+        ke, _ = _pin.energies(mech.model, mech.data, q, v)
+        assert 0.5 * v @ M @ v == pytest.approx(ke, rel=1e-10)
+    assert (problem == "paminsa_thesis") != _pin._depth_first(mech.model)

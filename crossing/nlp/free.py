@@ -1,0 +1,659 @@
+"""Level (b), ``nlp.path = "free"``: the task-space motion itself is optimised.
+
+Transcription (chosen for exactness at the crossing, see docs in the README):
+
+* the task motion ``x(t)`` (nt,) is a two-segment clamped B-spline in time, segment 1
+  on ``[0, ts]`` and segment 2 on ``[ts, tf]`` joined C3 at ``ts``, so the crossing is
+  always at the joint, wherever and whenever it happens;
+* at the Gauss points of every spline interval (the *nodes*) the joint motion and the
+  efforts are decision variables held to the closed-loop model by equality
+  constraints, all generated from the Pinocchio model (:mod:`crossing.nlp.symbolic`)::
+
+      closure(q) = 0, task(q) = x,  [Jc; Jt] qd = [0; xd],  d/dt(...) = [0; xdd],
+      RNEA(q, qd, qdd) = S^T tau + Jc^T lam
+
+  so effort and velocity limits are simple bounds on ``tau`` and ``qd``;
+* at the crossing node (``t = ts``) the configuration is on the Type 2 locus (a unit
+  ``n`` with ``S n = 0``, ``Jc n = 0``), the balance ``[S; Jc]^T y = RNEA`` has a
+  solution (this *is* the crossing condition ``n . RNEA = 0``), and the L'Hopital row
+  ``n^T (M' y - RNEA') = 0`` (jerk included) makes ``y = [tau; lam]`` the finite limit
+  of the efforts, which is bounded like every other node.
+
+Where on the locus, when (unless ``timing.crossing_time``) and how fast (unless
+``timing.crossing_speed``, read as the rate of the chord coordinate
+``s = (x - start) . d / |d|^2``, the same 1/s as on the fixed path) are decision
+variables. The warm start is the fixed-path NLP solution along the problem's line.
+Everything is re-verified afterwards by the numeric core on the problem's sample grid.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+from scipy.interpolate import BSpline
+
+from crossing.dynamics import efforts, efforts_limit
+from crossing.kinematics import motion_state
+from crossing.nlp.spline import basis, clamped_knots
+from crossing.nlp.symbolic import SymbolicMechanism, time_derivative
+from crossing.singularity import uncontrollable_motion
+
+__all__ = ["TwoSegmentMotion", "FreePathSetup", "solve_free_path", "node_functions"]
+
+
+class TwoSegmentMotion:
+    """Task motion ``x(t)`` (nt,) from two clamped B-splines joined at ``ts``.
+
+    Attributes:
+        c1, c2: (n_i + degree, nt) control points [m or rad].
+        n1, n2, degree: intervals per segment and spline degree.
+        ts, tf: junction (crossing) and final instants [s].
+    """
+
+    def __init__(self, c1, c2, n1: int, n2: int, degree: int, ts: float, tf: float):
+        self.c1, self.c2 = np.asarray(c1, float), np.asarray(c2, float)
+        self.n1, self.n2, self.degree = n1, n2, degree
+        self.ts, self.tf = float(ts), float(tf)
+        s1 = BSpline(clamped_knots(n1, degree), self.c1, degree)
+        s2 = BSpline(clamped_knots(n2, degree), self.c2, degree)
+        self._d1 = [s1] + [s1.derivative(k) for k in (1, 2, 3)]
+        self._d2 = [s2] + [s2.derivative(k) for k in (1, 2, 3)]
+
+    def __call__(self, t: float, order: int = 0) -> np.ndarray:
+        """(nt,) ``d^order x / dt^order`` at ``t`` [s]."""
+        t = float(t)
+        if t <= self.ts:
+            T = self.ts
+            return self._d1[order](np.clip(t / T, 0.0, 1.0)) / T**order
+        T = self.tf - self.ts
+        return self._d2[order](np.clip((t - self.ts) / T, 0.0, 1.0)) / T**order
+
+
+def node_functions(sm: SymbolicMechanism) -> tuple[ca.Function, ca.Function]:
+    """SX residual functions of a regular node and of the crossing node.
+
+    Returns:
+        ``F(q, qd, qdd, tau, lam, x, xd, xdd) -> (4 nv,)`` and
+        ``Fx(q, qd, qdd, qddd, n, tau, lam, x, xd, xdd, xddd) -> (6 nv + 2,)``.
+    """
+    nv, nc, nt, na = sm.nv, sm.nc, sm.nt, sm.na
+    q, qd, qdd, qddd, n = (ca.SX.sym(k, nv) for k in ("q", "qd", "qdd", "qddd", "n"))
+    tau, lam = ca.SX.sym("tau", na), ca.SX.sym("lam", nc)
+    x, xd, xdd, xddd = (ca.SX.sym(k, nt) for k in ("x", "xd", "xdd", "xddd"))
+    cl, tk = sm.closure(q), sm.task(q)
+    H = ca.jacobian(ca.vertcat(cl, tk), q)
+    Jc = H[:nc, :]
+    S = ca.DM(sm.S)
+    z = ca.DM.zeros(nc)
+    vel = ca.mtimes(H, qd)
+    acc = time_derivative(vel, [(q, qd), (qd, qdd)])
+    r = sm.rnea(q, qd, qdd)
+    dyn = r - ca.mtimes(S.T, tau) - ca.mtimes(Jc.T, lam)
+    common = [cl, tk - x, vel - ca.vertcat(z, xd), acc - ca.vertcat(z, xdd), dyn]
+    F = ca.Function("node", [q, qd, qdd, tau, lam, x, xd, xdd], [ca.vertcat(*common)])
+    jerk = time_derivative(acc, [(q, qd), (qd, qdd), (qdd, qddd)])
+    sing = ca.vertcat(ca.mtimes(S, n), ca.mtimes(Jc, n), ca.dot(n, n) - 1.0)
+    dr = time_derivative(r, [(q, qd), (qd, qdd), (qdd, qddd)])
+    lim = ca.dot(n, ca.jtimes(ca.mtimes(Jc.T, lam), q, qd) - dr)
+    Fx = ca.Function(
+        "crossing_node",
+        [q, qd, qdd, qddd, n, tau, lam, x, xd, xdd, xddd],
+        [ca.vertcat(*common, jerk - ca.vertcat(z, xddd), sing, lim)],
+    )
+    return F, Fx
+
+
+@dataclass
+class FreePathSetup:
+    """Numbers the free-path NLP needs.
+
+    Attributes:
+        sm: symbolic twin of the mechanism; mech: the numeric mechanism.
+        start, end: (nt,) rest poses [m or rad].
+        objective: "effort" | "peak" | "time"; tf: duration (guess for "time").
+        ts: crossing instant (None: free); sd_star: chord rate at ts [1/s] (None: free).
+        effort_limit, velocity_limit: (na,) or None.
+        task_lower, task_upper: (nt,) box on the motion or None (control-point bounds,
+            hence on the whole motion by the convex hull of B-splines).
+        n_intervals: spline intervals in total; n_gauss: nodes per interval.
+        warm_motion: ``x(t, order)`` on [0, tf] with crossing at ``ts_guess``.
+        warm_states: ``state_at(t)`` of the warm start (core MotionState).
+    """
+
+    sm: SymbolicMechanism
+    mech: object
+    start: np.ndarray
+    end: np.ndarray
+    objective: str
+    tf: float
+    ts: float | None
+    ts_guess: float
+    sd_star: float | None
+    effort_limit: np.ndarray | None
+    velocity_limit: np.ndarray | None
+    task_lower: np.ndarray | None
+    task_upper: np.ndarray | None
+    n_intervals: int
+    warm_motion: object
+    warm_states: object
+    degree: int = 5
+    n_gauss: int = 2
+    tol: float = 1e-9
+    max_iter: int = 1000
+    verbose: bool = False
+    expand: bool | None = None
+    """Expand the NLP graph to SX (fast per iteration, slow to build for big trees);
+    None: expand when nv <= EXPAND_MAX_NV."""
+
+
+EXPAND_MAX_NV = 10
+"""Largest tree (nv) whose free-path NLP is expanded to SX by default (measured: the
+five-bar, nv = 4, builds in 0.8 s expanded; the PAMINSA, nv = 31, does not finish in 8
+min, so it keeps the MX graph of mapped node functions)."""
+
+
+def _gauss(n: int, m: int):
+    x, w = np.polynomial.legendre.leggauss(m)
+    x, w = 0.5 * (x + 1), 0.5 * w
+    k = np.arange(n)[:, None]
+    return ((k + x[None, :]) / n).ravel(), np.tile(w / n, n)
+
+
+def _joint_bounds(mech):
+    lo = np.asarray(mech.model.lowerPositionLimit, float).copy()
+    hi = np.asarray(mech.model.upperPositionLimit, float).copy()
+    lo[~np.isfinite(lo) | (lo < -1e10)] = -np.inf
+    hi[~np.isfinite(hi) | (hi > 1e10)] = np.inf
+    return lo, hi
+
+
+def solve_free_path(S: FreePathSetup) -> dict:
+    """Build and solve the free-path NLP; returns the motion and IPOPT statistics."""
+    t_build = time.perf_counter()
+    sm, mech, p = S.sm, S.mech, S.degree
+    nv, nc, nt, na = sm.nv, sm.nc, sm.nt, sm.na
+    ts0 = S.ts if S.ts is not None else S.ts_guess
+    n1 = int(np.clip(round(S.n_intervals * ts0 / S.tf), 2, S.n_intervals - 2))
+    n2 = S.n_intervals - n1
+    nb1, nb2 = n1 + p, n2 + p
+    free_tf = S.objective == "time"
+    free_ts = free_tf or S.ts is None
+
+    # ---------------------------------------------------------------- variables
+    blocks: dict[str, tuple[int, int]] = {}
+    sym, lbx, ubx, x0 = [], [], [], []
+
+    def var(name, n, lo, hi, guess):
+        k0 = sum(v.numel() for v in sym)
+        v = ca.MX.sym(name, n)
+        sym.append(v)
+        blocks[name] = (k0, n)
+        lbx.extend(np.broadcast_to(lo, (n,)).tolist())
+        ubx.extend(np.broadcast_to(hi, (n,)).tolist())
+        x0.extend(np.broadcast_to(guess, (n,)).tolist())
+        return v
+
+    tlo = -np.inf if S.task_lower is None else S.task_lower
+    thi = np.inf if S.task_upper is None else S.task_upper
+    span = np.abs(S.end - S.start).max()
+    lo_c = np.tile(np.maximum(tlo, np.minimum(S.start, S.end) - 10 * span), (1,))
+    hi_c = np.tile(np.minimum(thi, np.maximum(S.start, S.end) + 10 * span), (1,))
+    # warm control points: least squares on each segment
+    wm = S.warm_motion
+    tt1, tt2 = np.linspace(0, 1, 8 * nb1), np.linspace(0, 1, 8 * nb2)
+    X1 = np.array([wm(u * ts0, 0) for u in tt1])
+    X2 = np.array([wm(ts0 + u * (S.tf - ts0), 0) for u in tt2])
+    C10 = np.linalg.lstsq(basis(n1, p, tt1, 0), X1, rcond=None)[0]
+    C20 = np.linalg.lstsq(basis(n2, p, tt2, 0), X2, rcond=None)[0]
+    # control points stored column-major per task coordinate: (nb, nt) -> vec
+    c1 = var("c1", nb1 * nt, np.repeat(lo_c, nb1), np.repeat(hi_c, nb1), C10.T.ravel())
+    c2 = var("c2", nb2 * nt, np.repeat(lo_c, nb2), np.repeat(hi_c, nb2), C20.T.ravel())
+    C1 = ca.reshape(c1, nb1, nt)
+    C2 = ca.reshape(c2, nb2, nt)
+    if free_tf:
+        T1 = var("T1", 1, 1e-3 * S.tf, 100 * S.tf, ts0)
+        T2 = var("T2", 1, 1e-3 * S.tf, 100 * S.tf, S.tf - ts0)
+    elif free_ts:
+        T1 = var("T1", 1, 0.02 * S.tf, 0.98 * S.tf, ts0)
+        T2 = S.tf - T1
+    else:
+        T1, T2 = S.ts, S.tf - S.ts
+
+    # node times and warm states
+    g1, w1 = _gauss(n1, S.n_gauss)
+    g2, w2 = _gauss(n2, S.n_gauss)
+    t_nodes = np.concatenate([g1 * ts0, ts0 + g2 * (S.tf - ts0)])
+    N = len(t_nodes)
+    qlo, qhi = _joint_bounds(mech)
+    ai = mech.actuated_indices
+    vlo, vhi = np.full(nv, -np.inf), np.full(nv, np.inf)
+    if S.velocity_limit is not None:
+        vlo[ai], vhi[ai] = -S.velocity_limit, S.velocity_limit
+    elim = np.full(na, np.inf) if S.effort_limit is None else S.effort_limit
+    W = [S.warm_states(t) for t in t_nodes]
+    E = [efforts(mech, st) for st in W]
+    Q = var("q", nv * N, np.tile(qlo, N), np.tile(qhi, N), np.concatenate([w.q for w in W]))
+    QD = var("qd", nv * N, np.tile(vlo, N), np.tile(vhi, N), np.concatenate([w.qd for w in W]))
+    QDD = var("qdd", nv * N, -np.inf, np.inf, np.concatenate([w.qdd for w in W]))
+    TAU = var(
+        "tau", na * N, np.tile(-elim, N), np.tile(elim, N), np.concatenate([e.tau for e in E])
+    )
+    LAM = var("lam", nc * N, -np.inf, np.inf, np.concatenate([e.closure_forces for e in E]))
+    # crossing node
+    wx = S.warm_states(ts0)
+    h = 1e-5 * max(1.0, S.tf)
+    qddd0 = (S.warm_states(ts0 + h).qdd - S.warm_states(ts0 - h).qdd) / (2 * h)
+    ex, _ = efforts_limit(mech, S.warm_states, ts0)
+    n0 = uncontrollable_motion(mech, wx.kin).n
+    n0 = n0 / np.linalg.norm(n0)
+    qx = var("qx", nv, qlo, qhi, wx.q)
+    qdx = var("qdx", nv, vlo, vhi, wx.qd)
+    qddx = var("qddx", nv, -np.inf, np.inf, wx.qdd)
+    qdddx = var("qdddx", nv, -np.inf, np.inf, qddd0)
+    nx = var("n", nv, -2.0, 2.0, n0)
+    taux = var("taux", na, -elim, elim, ex.tau)
+    lamx = var("lamx", nc, -np.inf, np.inf, ex.closure_forces)
+    z = None
+    if S.objective == "peak":
+        peak0 = np.maximum(np.max(np.abs(np.array([e.tau for e in E] + [ex.tau])), axis=0), 1e-9)
+        z = var("z", 1, 0.0, np.inf, 1.0)
+    xv = ca.vertcat(*sym)
+
+    # ---------------------------------------------------------------- constraints
+    g, lbg, ubg = [], [], []
+
+    def eq(expr, val=0.0):
+        g.append(expr)
+        lbg.extend(np.broadcast_to(val, (expr.numel(),)).tolist())
+        ubg.extend(np.broadcast_to(val, (expr.numel(),)).tolist())
+
+    def ineq(expr, lo, hi):
+        g.append(expr)
+        lbg.extend(np.broadcast_to(lo, (expr.numel(),)).tolist())
+        ubg.extend(np.broadcast_to(hi, (expr.numel(),)).tolist())
+
+    def at(n, C, tau, k):
+        return ca.mtimes(ca.DM(basis(n, p, [tau], k)), C).T  # (nt, 1)
+
+    eq(ca.vertcat(at(n1, C1, 0.0, 0)), S.start)
+    eq(ca.vertcat(at(n1, C1, 0.0, 1), at(n1, C1, 0.0, 2)))
+    eq(ca.vertcat(at(n2, C2, 1.0, 0)), S.end)
+    eq(ca.vertcat(at(n2, C2, 1.0, 1), at(n2, C2, 1.0, 2)))
+    eq(at(n1, C1, 1.0, 0) - at(n2, C2, 0.0, 0))
+    for k in (1, 2, 3):
+        eq(at(n1, C1, 1.0, k) / T1**k - at(n2, C2, 0.0, k) / T2**k)
+    xs = [at(n1, C1, 1.0, k) / T1**k for k in range(4)]
+    d = S.end - S.start
+    chord_rate = ca.dot(ca.DM(d / (d @ d)), xs[1])
+    if S.sd_star is not None:
+        eq(chord_rate, S.sd_star)
+    else:
+        ineq(chord_rate, 1e-3 / S.tf, np.inf)
+
+    # task motion at the nodes: (nt, N) per derivative order
+    Xk = []
+    for k in range(3):
+        B1 = ca.DM(basis(n1, p, g1, k))
+        B2 = ca.DM(basis(n2, p, g2, k))
+        Xk.append(ca.horzcat((ca.mtimes(B1, C1) / T1**k).T, (ca.mtimes(B2, C2) / T2**k).T))
+    F, Fx = node_functions(sm)
+    Fm = F.map(N)
+    R = Fm(
+        ca.reshape(Q, nv, N),
+        ca.reshape(QD, nv, N),
+        ca.reshape(QDD, nv, N),
+        ca.reshape(TAU, na, N),
+        ca.reshape(LAM, nc, N),
+        Xk[0],
+        Xk[1],
+        Xk[2],
+    )
+    eq(ca.vec(R))
+    eq(Fx(qx, qdx, qddx, qdddx, nx, taux, lamx, xs[0], xs[1], xs[2], xs[3]))
+
+    # ---------------------------------------------------------------- objective
+    TAUm = ca.reshape(TAU, na, N)
+    if S.objective == "effort":
+        k1 = len(w1)
+        f1 = ca.mtimes(ca.sum1(TAUm[:, :k1] ** 2), ca.DM(w1)) * T1
+        f2 = ca.mtimes(ca.sum1(TAUm[:, k1:] ** 2), ca.DM(w2)) * T2
+        f = f1 + f2
+    elif S.objective == "peak":
+        sc = ca.DM(np.tile(1.0 / peak0, N))
+        allt = ca.vertcat(TAU * sc, taux * ca.DM(1.0 / peak0))
+        ineq(allt - z, -np.inf, 0.0)
+        ineq(allt + z, 0.0, np.inf)
+        f = z
+    else:
+        f = T1 + T2
+
+    # objective scaled to O(1) at the warm start (the PAMINSA's integral of tau^2 is ~2e5)
+    f0 = float(ca.Function("f0", [xv], [f])(np.array(x0)))
+    f = f / max(abs(f0), 1e-12) if S.objective != "peak" else f
+    opts = {
+        "ipopt.print_level": 0,
+        "print_time": False,
+        "ipopt.tol": S.tol,
+        "ipopt.max_iter": S.max_iter if not S.verbose else 0,
+        "ipopt.sb": "yes",
+        "expand": S.expand if S.expand is not None else nv <= EXPAND_MAX_NV,
+    }
+    if S.verbose:
+        gf = ca.Function("gdbg", [xv], [ca.vertcat(*g)])
+        gv = np.array(gf(np.array(x0))).ravel()
+        viol = np.maximum(gv - np.array(ubg), np.array(lbg) - gv)
+        sizes = [e.numel() for e in g]
+        off = np.cumsum([0] + sizes)
+        for bi in range(len(sizes)):
+            seg = viol[off[bi] : off[bi + 1]]
+            if seg.size and seg.max() > 1e-6:
+                print("block", bi, sizes[bi], seg.max(), int(np.argmax(seg)))
+        opts["ipopt.print_level"] = 5
+        print(f"free-path NLP: {xv.numel()} variables; building", flush=True)
+    solver = ca.nlpsol("crossing_free", "ipopt", {"x": xv, "f": f, "g": ca.vertcat(*g)}, opts)
+    if S.verbose:
+        print(f"built in {time.perf_counter() - t_build:.2f} s", flush=True)
+    build_s = time.perf_counter() - t_build
+    lbx, ubx, x0 = np.array(lbx), np.array(ubx), np.array(x0)
+    lbg, ubg = np.array(lbg), np.array(ubg)
+
+    def run(x_init, effort_limit):
+        lo, hi = lbx.copy(), ubx.copy()
+        if effort_limit is not None:
+            k0, n = blocks["tau"]
+            lo[k0 : k0 + n], hi[k0 : k0 + n] = -np.tile(effort_limit, N), np.tile(effort_limit, N)
+            k0, n = blocks["taux"]
+            lo[k0 : k0 + n], hi[k0 : k0 + n] = -effort_limit, effort_limit
+        t0 = time.perf_counter()
+        r = solver(x0=x_init, lbx=lo, ubx=hi, lbg=lbg, ubg=ubg)
+        solve_s = time.perf_counter() - t0
+        st = solver.stats()
+        xs_ = np.array(r["x"]).ravel()
+
+        def get(name):
+            k0, n = blocks[name]
+            return xs_[k0 : k0 + n]
+
+        if free_tf:
+            T1v, T2v = float(get("T1")[0]), float(get("T2")[0])
+        elif free_ts:
+            T1v = float(get("T1")[0])
+            T2v = S.tf - T1v
+        else:
+            T1v, T2v = S.ts, S.tf - S.ts
+        motion = TwoSegmentMotion(
+            get("c1").reshape(nt, nb1).T, get("c2").reshape(nt, nb2).T, n1, n2, p, T1v, T1v + T2v
+        )
+        return {
+            "motion": motion,
+            "x": xs_,
+            "ts": T1v,
+            "tf": T1v + T2v,
+            "q_nodes": get("q").reshape(N, nv),
+            "q_crossing": get("qx"),
+            "tau_crossing": get("taux"),
+            "objective_value": float(r["f"])
+            * (max(abs(f0), 1e-12) if S.objective != "peak" else 1.0),
+            "return_status": st.get("return_status", "?"),
+            "iterations": int(st.get("iter_count", -1)),
+            "solve_time": solve_s,
+            "build_time": build_s,
+            "n_variables": int(xv.numel()),
+            "n_constraints": int(len(lbg)),
+            "intervals": (n1, n2),
+            "nodes": N + 1,
+            "resolve": run,
+        }
+
+    return run(x0, S.effort_limit)
+
+
+def warm_states_from(mech, path, law):
+    """``state_at(t)`` of a law along a path (core motion states, continuation)."""
+    cache = {"q": None}
+
+    def state_at(t: float):
+        x, xd, xdd = path.motion(float(law(t, 0)), float(law(t, 1)), float(law(t, 2)))
+        st = motion_state(mech, x, xd, xdd, cache["q"], check_workspace=False)
+        cache["q"] = st.q
+        return st
+
+    return state_at
+
+
+# ------------------------------------------------------------------------ planning
+
+
+def _fail(status, message, ana, ts, timings, extra, law=None):
+    from crossing.planning import Solution
+
+    return Solution(
+        found=False,
+        status=status,
+        message=message,
+        method="nlp",
+        analysis=ana,
+        crossing_time=ts,
+        law=law,
+        timings=timings,
+        extra=extra,
+    )
+
+
+def _warm_fixed(problem):
+    """Fixed-path NLP solution for the warm start (same objective, then plain effort)."""
+    from crossing.planning import plan
+
+    fixed_pb = problem.with_overrides({"nlp.path": "fixed"})
+    sol = plan(fixed_pb, "nlp")
+    if sol.found and sol.status == "ok":
+        return sol, f"fixed-path nlp ({problem.nlp_objective})"
+    relaxed = fixed_pb.with_overrides(
+        {"nlp.objective": "effort", "limits.effort": None, "limits.velocity": None}
+    )
+    sol2 = plan(relaxed, "nlp")
+    if sol2.found and sol2.status == "ok":
+        return sol2, "fixed-path nlp (effort, no limits)"
+    return sol, None
+
+
+def plan_free(problem, mech, path):
+    """The ``nlp`` method with ``nlp.path = "free"`` (see the module docstring)."""
+    from crossing import planning
+    from crossing.analysis import analyse_crossing
+    from crossing.dynamics import crossing_residual
+    from crossing.errors import UnreachablePoseError
+    from crossing.path import TimedPath
+
+    timings: dict[str, float] = {}
+    obj = problem.nlp_objective
+    t0 = time.perf_counter()
+    warm, warm_name = _warm_fixed(problem)
+    timings["warm_start"] = time.perf_counter() - t0
+    extra: dict = {"objective": obj, "path": "free", "warm_start": warm_name}
+    if warm_name is None:
+        return _fail(
+            warm.status,
+            f"nlp ({obj}, free path): no warm start: the fixed-path NLP failed ({warm.message})",
+            warm.analysis,
+            warm.crossing_time,
+            timings,
+            extra,
+        )
+    law, tf0, ts0 = warm.law, float(warm.extra["tf"]), float(warm.extra["ts"])
+    line = path
+
+    def warm_motion(t, k):
+        s, sd, sdd = float(law(t, 0)), float(law(t, 1)), float(law(t, 2))
+        return line.motion(s, sd, sdd)[k]
+
+    t0 = time.perf_counter()
+    sm = SymbolicMechanism(mech)
+    timings["symbolic"] = time.perf_counter() - t0
+    fixed_ts = obj != "time" and problem.crossing_time is not None
+    setup = FreePathSetup(
+        sm=sm,
+        mech=mech,
+        start=np.asarray(problem.path_start, float),
+        end=np.asarray(problem.path_end, float),
+        objective=obj,
+        tf=tf0 if obj == "time" else float(problem.duration),
+        ts=problem.crossing_time if fixed_ts else None,
+        ts_guess=ts0,
+        sd_star=problem.crossing_speed if obj != "time" else None,
+        effort_limit=problem.effort_limit,
+        velocity_limit=problem.velocity_limit,
+        task_lower=getattr(problem, "task_lower", None),
+        task_upper=getattr(problem, "task_upper", None),
+        n_intervals=int(problem.nlp_nodes),
+        warm_motion=warm_motion,
+        warm_states=warm_states_from(mech, line, law),
+    )
+    res = solve_free_path(setup)
+    refinements = 0
+    lim = problem.effort_limit
+    tighter = None if lim is None else np.asarray(lim, float).copy()
+    head = ""
+    while True:
+        status_ipopt = res["return_status"]
+        head = (
+            f"nlp ({obj}, free path): IPOPT {status_ipopt} after {res['iterations']} "
+            f"iterations in {res['solve_time'] * 1e3:.1f} ms"
+        )
+        extra.update(
+            ipopt_status=status_ipopt,
+            iterations=res["iterations"],
+            solve_time=res["solve_time"],
+            objective_value=res["objective_value"],
+            n_variables=res["n_variables"],
+            n_constraints=res["n_constraints"],
+            intervals=res["intervals"],
+            nodes=res["nodes"],
+            refinements=refinements,
+            ts=res["ts"],
+            tf=res["tf"],
+        )
+        timings["nlp_build"] = res["build_time"]
+        timings["nlp_solve"] = timings.get("nlp_solve", 0.0) + res["solve_time"]
+        if status_ipopt not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
+            status = (
+                "infeasible" if status_ipopt == "Infeasible_Problem_Detected" else ("solver_failed")
+            )
+            hint = ""
+            if lim is not None:
+                hint = (
+                    f"; limits.effort = {np.array2string(lim, precision=4)} may be too tight: "
+                    "raise it or lengthen timing.duration"
+                )
+            return _fail(status, head + hint, warm.analysis, res["ts"], timings, extra)
+        motion = res["motion"]
+        ts, tf = res["ts"], res["tf"]
+        tpath = TimedPath(motion, tf)
+        t1 = time.perf_counter()
+        times = np.unique(np.concatenate([np.linspace(0.0, tf, problem.samples), [ts]]))
+        try:
+            traj = planning.sample_law(mech, tpath, tpath.law, times, crossing_time=ts)
+        except UnreachablePoseError as e:
+            return _fail(
+                "invalid_motion",
+                f"{head}; motion refused: {e}",
+                warm.analysis,
+                ts,
+                timings,
+                extra,
+                tpath.law,
+            )
+        timings["verify"] = time.perf_counter() - t1
+        if lim is None or refinements >= 3:
+            break
+        peak = np.max(np.abs(traj.tau), axis=0)
+        if np.all(peak <= lim * (1 + 1e-4)):
+            break
+        refinements += 1
+        shrink = np.minimum(1.0, lim / peak) * (1 - 2e-5)
+        tighter = tighter * shrink
+        it = res["iterations"]
+        res = res["resolve"](res["x"], tighter)
+        res["iterations"] += it
+    # the numeric core, independently of the NLP
+    ana = analyse_crossing(mech, tpath, 1.0 / tf)
+    k = traj.crossing_index
+    st = motion_state(
+        mech, traj.x[k], traj.xd[k], traj.xdd[k], traj.q_full[k], check_workspace=False
+    )
+    residual = crossing_residual(mech, st.kin, st.qd, st.qdd)
+    locus = planning.locus_times(mech, tpath, tpath.law, traj)
+    # same assembly / working mode as the NLP's nodes (the core's continuation from t = 0)
+    q_core = np.array([traj.q_full[int(np.argmin(np.abs(times - t)))] for t in [ts]])
+    branch = float(np.max(np.abs(q_core[0] - res["q_crossing"])))
+    viol, rel = 0.0, 0.0
+    for limv, val in ((problem.effort_limit, traj.tau), (problem.velocity_limit, traj.qd)):
+        if limv is not None:
+            v = np.abs(val) - limv
+            viol, rel = max(viol, float(np.max(v))), max(rel, float(np.max(v / limv)))
+    d = setup.end - setup.start
+    xd_x = motion(ts, 1)
+    peak = traj.peak_effort
+    dev = np.array(
+        [np.linalg.norm(x - line(np.clip((x - setup.start) @ d / (d @ d), 0, 1))) for x in traj.x]
+    )
+    extra.update(
+        max_violation=max(viol, 0.0),
+        max_violation_rel=max(rel, 0.0),
+        crossing_residual=float(residual),
+        peak_effort=peak.tolist(),
+        effort_integral=traj.effort_integral,
+        crossing_point=motion(ts, 0).tolist(),
+        crossing_velocity=xd_x.tolist(),
+        crossing_speed=float(d @ xd_x / (d @ d)),
+        crossing_effort_nlp=res["tau_crossing"].tolist(),
+        branch_gap=branch,
+        max_path_deviation=float(np.max(dev)),
+        warm_objective=float(warm.extra.get("objective_value", np.nan)),
+    )
+    sol = planning.Solution(
+        found=True,
+        status="ok",
+        message="",
+        method="nlp",
+        trajectory=traj,
+        analysis=ana,
+        crossing_time=ts,
+        crossing_residual=float(residual),
+        locus_times=locus,
+        law=tpath.law,
+        timings=timings,
+        warnings=[],
+        extra=extra,
+    )
+    pk = ", ".join(f"{v:.4g}" for v in peak)
+    sol.message = (
+        f"{head}; crosses the Type 2 locus at t = {ts:.6g} s at x = "
+        + np.array2string(motion(ts, 0), precision=5)
+        + f" (chord rate {extra['crossing_speed']:.4g} 1/s), tf = {tf:.6g} s, peak |tau| = "
+        f"{pk}, integral tau^2 = {traj.effort_integral:.6g}, largest distance from the line "
+        f"{extra['max_path_deviation']:.3g} m, re-verified max violation = {viol:.3g}, "
+        f"residual = {residual:.2e}"
+    )
+    if rel > 1e-3:
+        sol.warnings.append(
+            f"the re-verified limits are exceeded by {rel:.2%} between NLP nodes; raise nlp.nodes"
+        )
+    extra_t = [t for t in locus if abs(t - ts) > 1e-6 * max(1.0, tf)]
+    bad = None
+    if branch > 1e-6:
+        bad = (
+            f"the NLP's configuration at the crossing differs from the core's continuation by "
+            f"{branch:.3g} (another assembly or working mode); raise nlp.nodes"
+        )
+    elif extra_t:
+        bad = "the motion meets the Type 2 locus again at t = " + ", ".join(
+            f"{t:.6g}" for t in extra_t
+        )
+    if bad:
+        sol.found, sol.status, sol.trajectory = False, "invalid_motion", None
+        sol.message = f"{head}; {bad}"
+    return sol
