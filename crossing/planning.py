@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from crossing.analysis import CrossingAnalysis, analyse_crossing
-from crossing.dynamics import efforts, efforts_limit
+from crossing.dynamics import crossing_residual, efforts, efforts_limit
 from crossing.errors import CrossingError, ProblemError, UnreachablePoseError
 from crossing.kinematics import MotionState, motion_state, solve_pose
 from crossing.mechanism import ClosedLoopMechanism
@@ -33,7 +33,18 @@ from crossing.timing import (
 )
 from crossing.trajectory import Trajectory
 
-__all__ = ["Solution", "plan", "METHODS", "sample_law", "build_mechanism"]
+__all__ = [
+    "Solution",
+    "plan",
+    "METHODS",
+    "sample_law",
+    "build_mechanism",
+    "law_remarks",
+    "locus_times",
+    "residual_of_law",
+    "refused",
+    "sampled_solution",
+]
 
 
 @dataclass
@@ -155,13 +166,20 @@ def sample_law(
     )
 
 
-def _law_remarks(
-    mech, path, law, t0: float, tf: float, n: int = 2001
+def law_remarks(
+    mech: ClosedLoopMechanism,
+    path: LinePath,
+    law: Callable[..., Any],
+    t0: float,
+    tf: float,
+    n: int = 2001,
 ) -> tuple[list[str], str | None]:
-    """(warnings, refusal) for a law s(t).
+    """(warnings, refusal) for a timing law ``s(t)`` on ``[t0, tf]`` [s].
 
-    Leaving [0, 1] or going backwards is a warning while the poses stay reachable (a line
-    extends beyond its ends); an unreachable extreme pose is a refusal (a message).
+    ``law(t, order)`` gives ``d^order s / dt^order`` [1/s^order] at the (n,) times ``t``;
+    it is checked on ``n`` uniform times. Leaving [0, 1] or going backwards is a warning
+    (a string of the list) while the poses stay reachable (a line extends beyond its
+    ends); an unreachable extreme pose is a refusal (the second item, else None).
     """
     tt = np.linspace(t0, tf, n)
     s, sd = law(tt, 0), law(tt, 1)
@@ -184,7 +202,15 @@ def _law_remarks(
     return notes, None
 
 
-def _locus_times(mech, path, law, traj: Trajectory) -> list[float]:
+def locus_times(
+    mech: ClosedLoopMechanism, path: LinePath, law: Callable[..., Any], traj: Trajectory
+) -> list[float]:
+    """Instants [s] at which the sampled motion ``traj`` of ``law`` meets the Type 2 locus.
+
+    Sign changes of ``traj.type2`` (N,) between samples, refined by root-finding the
+    indicator of the pose ``path(law(t))`` (to 1e-12 s); the planned crossing sample
+    (``traj.crossing_index``) counts as a zero.
+    """
     t = traj.t
 
     def f(tk: float) -> float:
@@ -196,6 +222,100 @@ def _locus_times(mech, path, law, traj: Trajectory) -> list[float]:
     if traj.crossing_index is not None:
         vals[traj.crossing_index] = 0.0
     return find_sign_changes(f, t, vals, xtol=1e-12)
+
+
+def refused(
+    method: str,
+    status: str,
+    message: str,
+    *,
+    analysis: CrossingAnalysis | None = None,
+    crossing_time: float | None = None,
+    law: Any = None,
+    timings: dict[str, float] | None = None,
+    extra: dict[str, Any] | None = None,
+) -> Solution:
+    """A :class:`Solution` with ``found=False`` and no trajectory (refused law, failed solve).
+
+    ``timings`` and ``extra`` are kept by reference (the caller may still add to them).
+    """
+    return Solution(
+        found=False,
+        status=status,
+        message=message,
+        method=method,
+        analysis=analysis,
+        crossing_time=crossing_time,
+        law=law,
+        timings={} if timings is None else timings,
+        extra={} if extra is None else extra,
+    )
+
+
+def sampled_solution(
+    method: str,
+    message: str,
+    traj: Trajectory,
+    *,
+    law: Any,
+    analysis: CrossingAnalysis | None,
+    crossing_time: float,
+    crossing_residual: float | None,
+    locus: list[float],
+    timings: dict[str, float],
+    warnings: list[str],
+    refusal: str,
+    status: str = "ok",
+    extra: dict[str, Any] | None = None,
+) -> Solution:
+    """The found :class:`Solution` of a sampled law through the crossing at ``crossing_time``.
+
+    Refused instead (``found=False``, ``"invalid_motion"``, no trajectory, the message
+    ``refusal`` + the instants) when the motion meets the Type 2 locus at another instant
+    of ``locus`` [s] (farther than 1e-6 max(1, tf) from ``crossing_time``).
+    """
+    sol = Solution(
+        found=True,
+        status=status,
+        message=message,
+        method=method,
+        trajectory=traj,
+        analysis=analysis,
+        crossing_time=crossing_time,
+        crossing_residual=crossing_residual,
+        locus_times=locus,
+        law=law,
+        timings=timings,
+        warnings=warnings,
+        extra={} if extra is None else extra,
+    )
+    tol = 1e-6 * max(1.0, float(traj.t[-1]))
+    others = [t for t in locus if abs(t - crossing_time) > tol]
+    if others:
+        sol.found, sol.status, sol.trajectory = False, "invalid_motion", None
+        sol.message = (
+            f"{refusal}the motion meets the Type 2 locus at t = "
+            + ", ".join(f"{t:.6g}" for t in others)
+            + f" s besides the planned ts = {crossing_time:.6g} s; change the timing"
+        )
+    return sol
+
+
+def residual_of_law(
+    mech: ClosedLoopMechanism,
+    path: LinePath,
+    law: Callable[..., Any],
+    t: float,
+    q_guess: np.ndarray | None = None,
+) -> float:
+    """``n . RNEA`` (``t_s . W_p``) of the motion ``path(law(t))`` at the instant ``t`` [s].
+
+    ``q_guess``: (nq,) joint positions near the pose (closure solve start), e.g. the
+    nearest sample's ``q_full``. Returns N or N m (0 when the crossing condition holds).
+    """
+    x, xd, xdd = path.motion(float(law(t, 0)), float(law(t, 1)), float(law(t, 2)))
+    st = motion_state(mech, x, xd, xdd, q_guess, check_workspace=False)
+    return float(crossing_residual(mech, st.kin, st.qd, st.qdd))
 
 
 def _grid(tf: float, samples: int, include: float | None) -> np.ndarray:
@@ -221,72 +341,40 @@ def _crossing_plan(problem, mech, path, kind: str) -> Solution:
         law = eighth_order_crossing_law(0.0, ts, tf, 0.0, ana.s_star, 1.0, sd, ana.s_dd)
     else:
         law = piecewise_crossing_law(0.0, ts, tf, 0.0, ana.s_star, 1.0, sd, ana.s_dd)
-    notes, bad = _law_remarks(mech, path, law, 0.0, tf)
+    kw = {"analysis": ana, "crossing_time": ts, "law": law, "timings": timings}
+    notes, bad = law_remarks(mech, path, law, 0.0, tf)
     if bad:
-        return Solution(
-            found=False,
-            status="invalid_motion",
-            message=(
-                f"{kind} law refused: {bad}; the crossing condition needs s_dd(ts) = "
-                f"{ana.s_dd:.6g} 1/s^2 for s_d(ts) = {sd:g} 1/s: change timing.crossing_speed, "
-                "timing.crossing_time or timing.duration, or try another --method"
-            ),
-            method=kind,
-            analysis=ana,
-            crossing_time=ts,
-            law=law,
-            timings=timings,
+        return refused(
+            kind,
+            "invalid_motion",
+            f"{kind} law refused: {bad}; the crossing condition needs s_dd(ts) = "
+            f"{ana.s_dd:.6g} 1/s^2 for s_d(ts) = {sd:g} 1/s: change timing.crossing_speed, "
+            "timing.crossing_time or timing.duration, or try another --method",
+            **kw,
         )
     t1 = time.perf_counter()
     times = _grid(tf, problem.samples, ts)
     try:
         traj = sample_law(mech, path, law, times, crossing_time=ts)
     except UnreachablePoseError as e:
-        return Solution(
-            found=False,
-            status="invalid_motion",
-            message=f"{kind} law refused: {e}",
-            method=kind,
-            analysis=ana,
-            crossing_time=ts,
-            law=law,
-            timings=timings,
-        )
+        return refused(kind, "invalid_motion", f"{kind} law refused: {e}", **kw)
     timings["sampling"] = time.perf_counter() - t1
-    locus = _locus_times(mech, path, law, traj)
-    k = traj.crossing_index
-    residual = _residual_at(mech, traj, k)
-    extra_t = [t for t in locus if abs(t - ts) > 1e-6 * max(1.0, tf)]
-    sol = Solution(
-        found=True,
-        status="ok",
-        message=(
-            f"{kind}: crosses the Type 2 locus at t = {ts:g} s (s* = {ana.s_star:.9g}), "
-            f"peak |tau| = " + ", ".join(f"{v:.4g}" for v in traj.peak_effort)
-        ),
-        method=kind,
-        trajectory=traj,
-        analysis=ana,
-        crossing_time=ts,
+    locus = locus_times(mech, path, law, traj)
+    residual = _residual_at(mech, traj, traj.crossing_index)
+    return sampled_solution(
+        kind,
+        f"{kind}: crosses the Type 2 locus at t = {ts:g} s (s* = {ana.s_star:.9g}), "
+        f"peak |tau| = " + ", ".join(f"{v:.4g}" for v in traj.peak_effort),
+        traj,
         crossing_residual=residual,
-        locus_times=locus,
-        law=law,
-        timings=timings,
+        locus=locus,
         warnings=notes,
+        refusal=f"{kind} law refused: ",
+        **kw,
     )
-    if extra_t:
-        sol.found, sol.status = False, "invalid_motion"
-        sol.message = (
-            f"{kind} law refused: the motion meets the Type 2 locus at t = "
-            + ", ".join(f"{t:.6g}" for t in extra_t)
-            + f" s besides the planned ts = {ts:g} s; change the timing"
-        )
-        sol.trajectory = None
-    return sol
 
 
 def _residual_at(mech, traj: Trajectory, k: int | None) -> float | None:
-    from crossing.dynamics import crossing_residual
     from crossing.kinematics import joint_acceleration, joint_velocity
 
     if k is None:
@@ -333,13 +421,9 @@ def _quintic_plan(problem, mech, path) -> Solution:
             timings=timings,
         )
     # residual at the crossing instant of the quintic
-    x, xd, xdd = path.motion(float(law(tc, 0)), float(law(tc, 1)), float(law(tc, 2)))
     k = int(np.argmin(np.abs(times - tc)))
-    st = motion_state(mech, x, xd, xdd, traj.q_full[k], check_workspace=False)
-    from crossing.dynamics import crossing_residual
-
-    res = crossing_residual(mech, st.kin, st.qd, st.qdd)
-    locus = _locus_times(mech, path, law, traj)
+    res = residual_of_law(mech, path, law, tc, traj.q_full[k])
+    locus = locus_times(mech, path, law, traj)
     return Solution(
         found=True,
         status="crossing_violated",

@@ -1,20 +1,41 @@
 """Level (a): optimal timing s(t) along the problem's fixed path, through the crossing.
 
 Decision variables: the control points of the two-segment B-spline law
-(:mod:`crossing.nlp.spline`), the segment durations (``ts`` and/or ``tf`` when free) and,
-for ``"peak"``, the epigraph bound ``z``. Constraints: rest at both ends (s, s_d, s_dd),
-``s(ts) = s*``, C3 at the joint, the crossing condition ``a s_dd + b s_d^2 + c = 0`` at
-``ts`` (a, b, c from :func:`crossing.analysis.analyse_crossing`), ``s_d(ts)`` = the
-problem's crossing speed when given, ``0 <= s <= 1`` and ``s_d >= 0`` (one single pass
-through the locus), effort limits on the grid and the finite limit at ``ts``, velocity
-limits on the grid. Efforts come from the exact path decomposition of
-:mod:`crossing.nlp.path_model`, so the NLP is a small SX graph with exact Hessians.
+(:mod:`crossing.nlp.spline`), the segment durations (``ts`` and/or ``tf`` when free),
+for ``"peak"`` the epigraph bound ``z``, and the path state ``(s, s_d, s_dd)`` at every
+grid point (lifted: linear in the control points for fixed durations, bilinear
+otherwise), so that every effort evaluation depends on three variables only and the
+Hessian of the Lagrangian is block diagonal (measured on the five-bar, min effort: its
+SX graph has 0.47 M instead of 1.2 M instructions, nlpsol is about 2x faster and the
+iterations are the same).
+
+Constraints: rest at both ends (s, s_d, s_dd), ``s(ts) = s*``, C3 at the joint, the
+crossing condition ``a s_dd + b s_d^2 + c = 0`` at ``ts`` (a, b, c from
+:func:`crossing.analysis.analyse_crossing`), ``s_d(ts)`` = the problem's crossing speed
+when given, ``0 <= s <= 1`` and ``s_d >= 0`` on the grid (bounds of the lifted variables:
+one single pass through the locus), effort limits on the grid and the finite limit at
+``ts``, velocity limits on the grid. Efforts come from the exact path decomposition of
+:mod:`crossing.nlp.path_model`, so the NLP is an SX graph with exact Hessians.
+
+Everything numeric (the model's Chebyshev coefficients, s*, a, b, c, the fixed durations
+and crossing speed, limits, scales) is an NLP parameter: one ``nlpsol`` per structure
+(objective, free flags, intervals, model block sizes, number of actuators, which limits
+exist) is built once and kept in :data:`SOLVER_CACHE` for the process, so only the first
+plan of a structure pays for building it.
+
+Scaling: effort rows are divided per actuator by a reference (the limit for limit rows,
+the warm start's peak for the ``"peak"`` epigraph rows), the ``"effort"`` objective by
+its value at the warm start and ``"time"`` by the initial duration. The ``"peak"``
+objective stays the plain ``max_i max_t |tau_i|`` over all actuators (scaling the rows
+does not change it): with mixed units (PAMINSA: about 310 N on ``qv``, tens of N m on
+the others) it is the peak of the largest actuator, and the others are only bounded by
+``limits.effort`` when given.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
@@ -22,7 +43,19 @@ import numpy as np
 from crossing.nlp.path_model import PathDynamics
 from crossing.nlp.spline import TwoSegmentLaw, basis
 
-__all__ = ["FixedPathSetup", "solve_fixed_path"]
+__all__ = ["FixedPathSetup", "solve_fixed_path", "SOLVER_CACHE", "IPOPT_OPTIONS"]
+
+IPOPT_OPTIONS: dict[str, object] = {
+    "ipopt.tol": 1e-8,
+    "ipopt.constr_viol_tol": 1e-10,
+    # the warm start is close to the optimum: a small initial barrier keeps it there
+    # (five-bar min effort: 11 iterations instead of 30, min peak 18 instead of 42)
+    "ipopt.mu_init": 1e-4,
+}
+"""IPOPT options common to every fixed-path solve (besides printing and max_iter)."""
+
+SOLVER_CACHE: dict[tuple, _Built] = {}
+"""Built NLPs by structure key (see :func:`structure_key`), for the process."""
 
 
 @dataclass
@@ -33,15 +66,17 @@ class FixedPathSetup:
         model: the fitted path dynamics.
         s_star: crossing parameter; cond: (a, b, c) of the crossing condition.
         objective: "effort" | "peak" | "time".
-        tf: duration (fixed, or the initial guess for "time").
-        ts: crossing instant (None: free), ts_guess: its initial guess.
-        sd_star: crossing speed s_d(ts) (None: free).
-        effort_limit, velocity_limit: (na,) arrays or None.
+        tf: duration (fixed, or the initial guess for "time") [s].
+        ts: crossing instant (None: free) [s], ts_guess: its initial guess [s].
+        sd_star: crossing speed s_d(ts) (None: free) [1/s].
+        effort_limit, velocity_limit: (na,) arrays or None [N m or N, rad/s or m/s].
         n_intervals: total B-spline intervals (split between the segments).
         degree: spline degree (>= 4 so that the jerk is continuous inside segments).
         enforce_crossing: impose the crossing condition (False: diagnostic).
         warm: law(t, order) used as the initial guess (on [0, tf]).
         n_gauss: quadrature / constraint points per interval.
+        tol, max_iter: IPOPT tolerance and iteration limit.
+        hessian: "exact" or "limited-memory".
     """
 
     model: PathDynamics
@@ -59,10 +94,9 @@ class FixedPathSetup:
     enforce_crossing: bool = True
     warm: object = None
     n_gauss: int = 4
-    tol: float = 1e-9
+    tol: float = 1e-8
     max_iter: int = 500
     hessian: str = "exact"
-    expand: bool = True
 
 
 def _grid(n: int, m: int):
@@ -76,58 +110,144 @@ def _grid(n: int, m: int):
     return tau, wt, iv
 
 
-def solve_fixed_path(S: FixedPathSetup) -> dict:
-    """Build and solve the NLP; returns a dict with the law and IPOPT statistics."""
-    t_build = time.perf_counter()
-    p, model = S.degree, S.model
-    na = model.na
-    a, b, c = S.cond
+def _split(S: FixedPathSetup) -> tuple[int, int]:
     ts0 = S.ts if S.ts is not None else S.ts_guess
-    frac = ts0 / S.tf
-    n1 = int(np.clip(round(S.n_intervals * frac), 2, S.n_intervals - 2))
-    n2 = S.n_intervals - n1
-    nb1, nb2 = n1 + p, n2 + p
-    c1 = ca.MX.sym("c1", nb1)
-    c2 = ca.MX.sym("c2", nb2)
-    free_ts = S.ts is None or S.objective == "time"
+    n1 = int(np.clip(round(S.n_intervals * ts0 / S.tf), 2, S.n_intervals - 2))
+    return n1, S.n_intervals - n1
+
+
+def structure_key(S: FixedPathSetup) -> tuple:
+    """What the NLP's graph depends on (everything else is a parameter or a bound)."""
     free_tf = S.objective == "time"
-    x_parts, x0_parts, lbx, ubx = [c1, c2], [], [], []
-    lbx += [-0.5] * (nb1 + nb2)
-    ubx += [1.5] * (nb1 + nb2)
+    free_ts = S.ts is None or free_tf
+    blocks = S.model.block_sizes
+    if S.velocity_limit is None:
+        blocks = blocks[:3] + (0,)
+    return (
+        S.objective,
+        free_ts,
+        free_tf,
+        S.sd_star is not None,
+        _split(S),
+        S.degree,
+        S.n_gauss,
+        blocks,
+        S.model.na,
+        (S.model.s_lo, S.model.s_hi),
+        S.effort_limit is not None,
+        S.velocity_limit is not None,
+        bool(S.enforce_crossing),
+        S.hessian,
+        float(S.tol),
+        int(S.max_iter),
+    )
+
+
+@dataclass
+class _Built:
+    """A built NLP and the layout of its variables, parameters and rows."""
+
+    solver: ca.Function
+    probe: ca.Function  # (x, p) -> (tau_all (na, N), f_raw)
+    lbg: np.ndarray
+    ubg: np.ndarray
+    lbx: np.ndarray
+    ubx: np.ndarray
+    n1: int
+    n2: int
+    nb1: int
+    nb2: int
+    n_dur: int  # number of duration variables (0, 1, 2)
+    has_z: bool
+    lift: list[tuple[int, int, int]]  # per segment: (offset in x, points, interval count)
+    p_layout: dict[str, slice]
+    n_p: int
+    build_time: float
+    n_variables: int
+    n_constraints: int
+    uses: int = 0
+    extra: dict = field(default_factory=dict)
+
+
+def _chebyshev_rows(u, coef_sym: list, n_rows: int) -> list:
+    """Series values for each block: (n_rows, cols) from T_k(u) (u an (n_rows, 1) column)."""
+    kmax = max((c.shape[0] for c in coef_sym), default=0)
+    T = [ca.SX.ones(n_rows, 1), u]
+    for _k in range(2, kmax):
+        T.append(2 * u * T[-1] - T[-2])
+    out = []
+    for c in coef_sym:
+        k = c.shape[0]
+        if k == 0:
+            out.append(None)
+            continue
+        out.append(ca.mtimes(ca.horzcat(*T[:k]), c))
+    return out
+
+
+def _build(S: FixedPathSetup, key: tuple) -> _Built:
+    t_build = time.perf_counter()
+    p, model, na = S.degree, S.model, S.model.na
+    free_ts, free_tf = key[1], key[2]
+    n1, n2 = key[4]
+    blocks = key[7]
+    nb1, nb2 = n1 + p, n2 + p
+    # ---- parameters
+    p_parts: list = []
+    p_layout: dict[str, slice] = {}
+
+    def par(name, n, m=1):
+        sym = ca.SX.sym(name, n, m)
+        k0 = sum(int(q.numel()) for q in p_parts)
+        p_parts.append(sym)
+        p_layout[name] = slice(k0, k0 + n * m)
+        return sym
+
+    coef = [par(f"coef{b}", blocks[b], na) for b in range(4)]
+    s_star = par("s_star", 1)
+    abc = par("abc", 3)
+    g_star = par("g_star", 6 * na)  # G(s*) and G'(s*): (GA, GB, GC, GA', GB', GC')
+    t_fix = par("t_fix", 2)  # (ts, tf - ts) when fixed; (., tf) with free ts
+    sd_fix = par("sd_star", 1)
+    tau_ref = par("tau_ref", na)  # epigraph row scale
+    tau_lim = par("tau_lim", na)  # effort limits (rows are tau / limit in [-1, 1])
+    vel_lim = par("vel_lim", na)
+    f_scale = par("f_scale", 1)
+
+    # ---- variables
+    c1, c2 = ca.SX.sym("c1", nb1), ca.SX.sym("c2", nb2)
+    xs = [c1, c2]
+    lbx = [-0.5] * (nb1 + nb2)
+    ubx = [1.5] * (nb1 + nb2)
+    tf_guess = S.tf
     if free_tf:
-        T1 = ca.MX.sym("T1")
-        T2 = ca.MX.sym("T2")
-        x_parts += [T1, T2]
-        lbx += [1e-3 * S.tf, 1e-3 * S.tf]
-        ubx += [100 * S.tf, 100 * S.tf]
+        T1, T2 = ca.SX.sym("T1"), ca.SX.sym("T2")
+        xs += [T1, T2]
+        lbx += [1e-3 * tf_guess] * 2
+        ubx += [100 * tf_guess] * 2
+        n_dur = 2
     elif free_ts:
-        T1 = ca.MX.sym("T1")
-        T2 = S.tf - T1
-        x_parts += [T1]
-        lbx += [0.02 * S.tf]
-        ubx += [0.98 * S.tf]
+        T1 = ca.SX.sym("T1")
+        T2 = t_fix[1] - T1
+        xs += [T1]
+        lbx += [0.02 * tf_guess]
+        ubx += [0.98 * tf_guess]
+        n_dur = 1
     else:
-        T1, T2 = S.ts, S.tf - S.ts
+        T1, T2 = t_fix[0], t_fix[1]
+        n_dur = 0
     z = None
     if S.objective == "peak":
-        z = ca.MX.sym("z")
-        x_parts += [z]
+        z = ca.SX.sym("z")
+        xs += [z]
         lbx += [0.0]
         ubx += [ca.inf]
-    x = ca.vertcat(*x_parts)
 
-    g, lbg, ubg = [], [], []
+    g: list = []
+    lbg: list = []
+    ubg: list = []
 
-    def eq(expr, val=0.0):
-        g.append(expr)
-        lbg.extend([val] * expr.numel())
-        ubg.extend([val] * expr.numel())
-
-    tau_rows: list[tuple[int, int]] = []  # (first bound index, count) of effort limits
-
-    def ineq(expr, lo, hi, is_tau=False):
-        if is_tau:
-            tau_rows.append((len(lbg), expr.numel()))
+    def add(expr, lo, hi):
         g.append(expr)
         lbg.extend(np.broadcast_to(lo, (expr.numel(),)).tolist())
         ubg.extend(np.broadcast_to(hi, (expr.numel(),)).tolist())
@@ -137,138 +257,242 @@ def solve_fixed_path(S: FixedPathSetup) -> dict:
 
     e1_0, e1_1 = ends(n1, c1, 0.0), ends(n1, c1, 1.0)
     e2_0, e2_1 = ends(n2, c2, 0.0), ends(n2, c2, 1.0)
-    eq(ca.vertcat(e1_0[0], e1_0[1], e1_0[2]))
-    eq(ca.vertcat(e2_1[0] - 1.0, e2_1[1], e2_1[2]))
-    eq(ca.vertcat(e1_1[0], e2_0[0]), S.s_star)
-    eq(ca.vertcat(*[e1_1[k] / T1**k - e2_0[k] / T2**k for k in (1, 2, 3)]))
+    add(ca.vertcat(e1_0[0], e1_0[1], e1_0[2]), 0.0, 0.0)
+    add(ca.vertcat(e2_1[0] - 1.0, e2_1[1], e2_1[2]), 0.0, 0.0)
+    add(ca.vertcat(e1_1[0] - s_star, e2_0[0] - s_star), 0.0, 0.0)
+    add(ca.vertcat(*[e1_1[k] / T1**k - e2_0[k] / T2**k for k in (1, 2, 3)]), 0.0, 0.0)
     sd_x, sdd_x, sddd_x = e1_1[1] / T1, e1_1[2] / T1**2, e1_1[3] / T1**3
     if S.enforce_crossing:
-        scale = abs(a) + abs(b) + abs(c)
-        eq((a * sdd_x + b * sd_x**2 + c) / scale)
+        add(abc[0] * sdd_x + abc[1] * sd_x**2 + abc[2], 0.0, 0.0)
     if S.sd_star is not None:
-        eq(sd_x, S.sd_star)
+        add(sd_x - sd_fix, 0.0, 0.0)
     else:
-        ineq(sd_x, 1e-3 / S.tf, ca.inf)
+        add(sd_x, 1e-3 / tf_guess, ca.inf)
 
-    # grid: Gauss points of every interval
-    taus, wts, ivs = _grid(n1, S.n_gauss)
-    tau2, wt2, iv2 = _grid(n2, S.n_gauss)
-    obj_terms = []
-    tau_lim = S.effort_limit
-    peak_terms = []
-    for seg, (n, cc, T, tt, ww, iv) in enumerate(
-        ((n1, c1, T1, taus, wts, ivs), (n2, c2, T2, tau2, wt2, iv2))
-    ):
-        Bk = [ca.DM(basis(n, p, tt, k)) for k in range(3)]
-        sv = ca.mtimes(Bk[0], cc)
-        sdv = ca.mtimes(Bk[1], cc) / T
-        sddv = ca.mtimes(Bk[2], cc) / T**2
-        ineq(sv, 0.0, 1.0)
-        ineq(sdv, 0.0, ca.inf)
+    # ---- lifted grid states and efforts
+    lift_vars: list = []
+    lift: list[tuple[int, int, int]] = []
+    off = nb1 + nb2 + n_dur + (z is not None)
+    taus, qds, obj_terms = [], [], []
+    for seg, (n, cc, T) in enumerate(((n1, c1, T1), (n2, c2, T2))):
+        tt, ww, iv = _grid(n, S.n_gauss)
+        m = len(tt)
+        B = [ca.sparsify(ca.DM(basis(n, p, tt, k))) for k in range(3)]
+        sv, vv, wv = (ca.SX.sym(f"{nm}{seg}", m) for nm in ("s", "v", "w"))
+        lift_vars += [sv, vv, wv]
+        lift.append((off, m, n))
+        off += 3 * m
+        lbx += [0.0] * m + [0.0] * m + [-ca.inf] * m
+        ubx += [1.0] * m + [ca.inf] * m + [ca.inf] * m
+        add(sv - ca.mtimes(B[0], cc), 0.0, 0.0)
+        add(vv * T - ca.mtimes(B[1], cc), 0.0, 0.0)
+        add(wv * T**2 - ca.mtimes(B[2], cc), 0.0, 0.0)
         # diagnostic mode: the model is singular next to the crossing, drop that interval
         near = (iv == n - 1) if seg == 0 else (iv == 0)
-        use = np.ones(len(tt), bool) if S.enforce_crossing else ~near
-        idx = np.where(use)[0].tolist()
-        pf = model.point_function().map(len(idx))
-        tau_m, qd_m = pf(sv[idx].T, sdv[idx].T, sddv[idx].T)  # (na, N) each
+        idx = np.where(np.ones(m, bool) if S.enforce_crossing else ~near)[0].tolist()
+        su, vu, wu = sv[idx], vv[idx], wv[idx]
+        k = len(idx)
+        u = (2 * su - (model.s_lo + model.s_hi)) / (model.s_hi - model.s_lo)
+        VA, VB, VC, VQ = _chebyshev_rows(u, coef, k)
+        rep = ca.SX.ones(1, na)
+        num = ca.SX.zeros(k, na)
+        if VA is not None:
+            num += VA * ca.mtimes(wu, rep)
+        if VB is not None:
+            num += VB * ca.mtimes(vu**2, rep)
+        if VC is not None:
+            num += VC
+        tau = num / ca.mtimes(su - s_star, rep)  # (k, na)
+        taus.append(tau.T)
+        if VQ is not None:
+            qds.append((VQ * ca.mtimes(vu, rep)).T)
         if S.objective == "effort":
-            obj_terms.append(T * ca.mtimes(ca.sum1(tau_m**2), ca.DM(ww[idx])))
-        if S.objective == "peak":
-            peak_terms.append(ca.vec(tau_m))
-        if tau_lim is not None:
-            ineq(ca.vec(tau_m), np.tile(-tau_lim, len(idx)), np.tile(tau_lim, len(idx)), True)
-        if S.velocity_limit is not None:
-            vl = S.velocity_limit
-            ineq(ca.vec(qd_m), np.tile(-vl, len(idx)), np.tile(vl, len(idx)))
+            obj_terms.append(T * ca.dot(ca.DM(ww[idx]), ca.sum2(tau**2)))
     if S.enforce_crossing:
-        tau_x = model.casadi_limit(sd_x, sdd_x, sddd_x)
-        if tau_lim is not None:
-            ineq(tau_x, -tau_lim, tau_lim, True)
-        if S.objective == "peak":
-            peak_terms.append(tau_x)
+        GA, GB = g_star[0:na], g_star[na : 2 * na]
+        dA, dB, dC = g_star[3 * na : 4 * na], g_star[4 * na : 5 * na], g_star[5 * na : 6 * na]
+        dnum = (dA * sdd_x + dB * sd_x**2 + dC) * sd_x + GA * sddd_x + 2 * GB * sd_x * sdd_x
+        taus.append(dnum / sd_x)  # the finite limit at ts (L'Hopital in time)
+    tau_all = ca.horzcat(*taus)  # (na, N)
+    n_tau = tau_all.shape[1]
+    if S.effort_limit is not None:
+        add(ca.vec(tau_all / ca.repmat(tau_lim, 1, n_tau)), -1.0, 1.0)
+    if S.velocity_limit is not None:
+        qd_all = ca.horzcat(*qds)
+        add(ca.vec(qd_all / ca.repmat(vel_lim, 1, qd_all.shape[1])), -1.0, 1.0)
     if S.objective == "peak":
-        tj = ca.vertcat(*peak_terms)
-        ineq(tj - z, -ca.inf, 0.0)
-        ineq(tj + z, 0.0, ca.inf)
-        f = z
+        ref = ca.repmat(tau_ref, 1, n_tau)
+        add(ca.vec((tau_all - z) / ref), -ca.inf, 0.0)
+        add(ca.vec((tau_all + z) / ref), 0.0, ca.inf)
+        f_raw = z
     elif S.objective == "effort":
-        f = ca.sum1(ca.vertcat(*obj_terms))
+        f_raw = ca.sum1(ca.vertcat(*obj_terms))
     else:
-        f = T1 + T2
+        f_raw = T1 + T2
+    x = ca.vertcat(*xs, *lift_vars)
+    pv = ca.vertcat(*[ca.vec(q) for q in p_parts])
+    gg = ca.vertcat(*g)
+    opts = {
+        "ipopt.print_level": 0,
+        "print_time": False,
+        "ipopt.sb": "yes",
+        "ipopt.max_iter": int(S.max_iter),
+        **IPOPT_OPTIONS,
+        "ipopt.tol": float(S.tol),
+    }
+    if S.hessian != "exact":
+        opts["ipopt.hessian_approximation"] = "limited-memory"
+    nlp = {"x": x, "f": f_raw * f_scale, "g": gg, "p": pv}
+    solver = ca.nlpsol("crossing_fixed", "ipopt", nlp, opts)
+    probe = ca.Function("probe", [x, pv], [tau_all, f_raw])
+    return _Built(
+        solver=solver,
+        probe=probe,
+        lbg=np.array(lbg, float),
+        ubg=np.array(ubg, float),
+        lbx=np.array(lbx, float),
+        ubx=np.array(ubx, float),
+        n1=n1,
+        n2=n2,
+        nb1=nb1,
+        nb2=nb2,
+        n_dur=n_dur,
+        has_z=z is not None,
+        lift=lift,
+        p_layout=p_layout,
+        n_p=int(pv.numel()),
+        build_time=time.perf_counter() - t_build,
+        n_variables=int(x.numel()),
+        n_constraints=int(gg.numel()),
+    )
 
-    # warm start: least squares on the segments' control points
+
+def _parameters(S: FixedPathSetup, bt: _Built, key: tuple) -> np.ndarray:
+    model, na = S.model, S.model.na
+    blocks = key[7]
+    pv = np.zeros(bt.n_p)
+    lay = bt.p_layout
+    for b in range(4):
+        if blocks[b]:
+            cb = model.coef[: blocks[b], b * na : (b + 1) * na]
+            pv[lay[f"coef{b}"]] = cb.ravel(order="F")
+    a, b_, c = S.cond
+    scale = abs(a) + abs(b_) + abs(c)
+    pv[lay["s_star"]] = S.s_star
+    pv[lay["abc"]] = np.array([a, b_, c]) / scale
+    v = model.numpy_eval(np.array([S.s_star]))[0, : 3 * na]
+    dv = model.numpy_eval(np.array([S.s_star]), der=1)[0, : 3 * na]
+    pv[lay["g_star"]] = np.concatenate([v, dv])
+    ts0 = S.ts if S.ts is not None else S.ts_guess
+    pv[lay["t_fix"]] = [ts0, S.tf - ts0] if S.ts is not None else [ts0, S.tf]
+    pv[lay["sd_star"]] = S.sd_star if S.sd_star is not None else 0.0
+    pv[lay["tau_ref"]] = 1.0
+    pv[lay["tau_lim"]] = S.effort_limit if S.effort_limit is not None else 1.0
+    pv[lay["vel_lim"]] = S.velocity_limit if S.velocity_limit is not None else 1.0
+    pv[lay["f_scale"]] = 1.0
+    return pv
+
+
+def _initial_guess(S: FixedPathSetup, bt: _Built, key: tuple) -> np.ndarray:
+    """Least squares of the warm law on each segment, durations, lifted states."""
+    p = S.degree
+    ts0 = S.ts if S.ts is not None else S.ts_guess
     law0 = S.warm
+    n1, n2, nb1, nb2 = bt.n1, bt.n2, bt.nb1, bt.nb2
     tt1 = np.linspace(0, 1, 8 * nb1)
     tt2 = np.linspace(0, 1, 8 * nb2)
     c10 = np.linalg.lstsq(basis(n1, p, tt1, 0), law0(tt1 * ts0, 0), rcond=None)[0]
     c20 = np.linalg.lstsq(basis(n2, p, tt2, 0), law0(ts0 + tt2 * (S.tf - ts0), 0), rcond=None)[0]
-    x0_parts = [c10, c20]
-    if free_tf:
-        x0_parts += [[ts0], [S.tf - ts0]]
-    elif free_ts:
-        x0_parts += [[ts0]]
-    if z is not None:
-        x0_parts += [[1.0]]
-    x0 = np.concatenate([np.atleast_1d(np.asarray(v, float)) for v in x0_parts])
-    gg = ca.vertcat(*g)
-    nlp = {"x": x, "f": f, "g": gg}
-    opts = {
-        "ipopt.print_level": 0,
-        "print_time": False,
-        "ipopt.tol": S.tol,
-        "ipopt.constr_viol_tol": 1e-12,
-        "ipopt.max_iter": S.max_iter,
-        "ipopt.sb": "yes",
-        "expand": S.expand,
-    }
-    if S.hessian != "exact":
-        opts["ipopt.hessian_approximation"] = "limited-memory"
-    t_ns = time.perf_counter()
-    solver = ca.nlpsol("crossing_fixed", "ipopt", nlp, opts)
-    if z is not None:
-        # start the epigraph bound at the warm start's grid peak
-        gfun = ca.Function("g", [x], [ca.vertcat(*peak_terms)])
-        x0[-1] = float(np.max(np.abs(np.array(gfun(x0))))) * 1.05
-    build_s = time.perf_counter() - t_build
-    nlpsol_s = time.perf_counter() - t_ns
-    lbg, ubg = np.array(lbg, float), np.array(ubg, float)
+    x0 = np.zeros(bt.n_variables)
+    x0[:nb1], x0[nb1 : nb1 + nb2] = c10, c20
+    k = nb1 + nb2
+    if bt.n_dur == 2:
+        x0[k : k + 2] = [ts0, S.tf - ts0]
+    elif bt.n_dur == 1:
+        x0[k] = ts0
+    for (o, m, n), cc, T in zip(bt.lift, (c10, c20), (ts0, S.tf - ts0), strict=True):
+        tt, _, _ = _grid(n, S.n_gauss)
+        for j in range(3):
+            x0[o + j * m : o + (j + 1) * m] = basis(n, p, tt, j) @ cc / T**j
+    return x0
 
-    def run(x_init, effort_limit):
-        lo, hi = lbg.copy(), ubg.copy()
+
+def _law_from(S: FixedPathSetup, bt: _Built, xs: np.ndarray) -> tuple[TwoSegmentLaw, float, float]:
+    c1v, c2v = xs[: bt.nb1], xs[bt.nb1 : bt.nb1 + bt.nb2]
+    k = bt.nb1 + bt.nb2
+    if bt.n_dur == 2:
+        T1v, T2v = xs[k], xs[k + 1]
+    elif bt.n_dur == 1:
+        T1v, T2v = xs[k], S.tf - xs[k]
+    else:
+        T1v, T2v = S.ts, S.tf - S.ts
+    law = TwoSegmentLaw(c1v, c2v, bt.n1, bt.n2, S.degree, T1v, T1v + T2v)
+    return law, float(T1v), float(T1v + T2v)
+
+
+def solve_fixed_path(S: FixedPathSetup) -> dict:
+    """Build (or reuse) and solve the NLP; returns a dict with the law and IPOPT statistics.
+
+    Keys: law, x, ts, tf, objective_value (unscaled), return_status, success, iterations,
+    solve_time, build_time (0 when the structure was cached), cached, n_variables,
+    n_constraints, intervals, peak_scale (the epigraph rows' per-actuator scale, "peak"),
+    resolve (``resolve(x_init, effort_limit, velocity_limit=None)`` re-solves warm with
+    other limits, (na,) arrays or None for the setup's).
+    """
+    key = structure_key(S)
+    t0 = time.perf_counter()
+    bt = SOLVER_CACHE.get(key)
+    cached = bt is not None
+    if bt is None:
+        bt = _build(S, key)
+        SOLVER_CACHE[key] = bt
+    build_s = 0.0 if cached else time.perf_counter() - t0
+    bt.uses += 1
+    pv = _parameters(S, bt, key)
+    x0 = _initial_guess(S, bt, key)
+    lay = bt.p_layout
+    tau0, f0 = (np.array(v) for v in bt.probe(x0, pv))
+    peak0 = np.max(np.abs(tau0), axis=1)  # (na,) warm start's grid peaks
+    peak_scale = None
+    if S.objective == "peak":
+        peak_scale = np.maximum(peak0, 1e-9 * max(float(np.max(peak0)), 1e-300))
+        pv[lay["tau_ref"]] = peak_scale
+        x0[bt.nb1 + bt.nb2 + bt.n_dur] = 1.05 * float(np.max(peak0))
+        pv[lay["f_scale"]] = 1.0 / float(np.max(peak_scale))
+    elif S.objective == "effort":
+        pv[lay["f_scale"]] = 1.0 / max(float(f0.ravel()[0]), 1e-300)
+    else:
+        pv[lay["f_scale"]] = 1.0 / S.tf
+
+    def run(x_init, effort_limit, velocity_limit=None):
+        pr = pv.copy()
         if effort_limit is not None:
-            for i0, cnt in tau_rows:
-                lo[i0 : i0 + cnt] = -np.tile(effort_limit, cnt // na)
-                hi[i0 : i0 + cnt] = np.tile(effort_limit, cnt // na)
-        t0 = time.perf_counter()
-        r = solver(x0=x_init, lbx=lbx, ubx=ubx, lbg=lo, ubg=hi)
-        solve_s = time.perf_counter() - t0
-        st = solver.stats()
+            pr[lay["tau_lim"]] = effort_limit
+        if velocity_limit is not None:
+            pr[lay["vel_lim"]] = velocity_limit
+        t1 = time.perf_counter()
+        r = bt.solver(x0=x_init, p=pr, lbx=bt.lbx, ubx=bt.ubx, lbg=bt.lbg, ubg=bt.ubg)
+        solve_s = time.perf_counter() - t1
+        st = bt.solver.stats()
         xs = np.array(r["x"]).ravel()
-        c1v, c2v = xs[:nb1], xs[nb1 : nb1 + nb2]
-        k = nb1 + nb2
-        if free_tf:
-            T1v, T2v = xs[k], xs[k + 1]
-        elif free_ts:
-            T1v, T2v = xs[k], S.tf - xs[k]
-        else:
-            T1v, T2v = S.ts, S.tf - S.ts
-        law = TwoSegmentLaw(c1v, c2v, n1, n2, p, T1v, T1v + T2v)
+        law, ts_v, tf_v = _law_from(S, bt, xs)
         return {
             "law": law,
             "x": xs,
-            "ts": float(T1v),
-            "tf": float(T1v + T2v),
-            "objective_value": float(r["f"]),
+            "ts": ts_v,
+            "tf": tf_v,
+            "objective_value": float(r["f"]) / float(pr[lay["f_scale"]][0]),
             "return_status": st.get("return_status", "?"),
             "success": bool(st.get("success", False)),
             "iterations": int(st.get("iter_count", -1)),
             "solve_time": solve_s,
             "build_time": build_s,
-            "nlpsol_time": nlpsol_s,
-            "n_variables": int(x.numel()),
-            "n_constraints": int(gg.numel()),
-            "intervals": (n1, n2),
+            "cached": cached,
+            "n_variables": bt.n_variables,
+            "n_constraints": bt.n_constraints,
+            "intervals": (bt.n1, bt.n2),
+            "peak_scale": None if peak_scale is None else peak_scale.tolist(),
             "resolve": run,
         }
 
-    return run(x0, tau_lim)
+    return run(x0, S.effort_limit, S.velocity_limit)

@@ -13,7 +13,7 @@ pole there whose residues are one vector times the crossing coefficients ``a``, 
 ``c``. Hence ``G(s) = (s - s*) [A, B, C](s)`` is analytic on the path and
 ``tau = (G_A s_dd + G_B s_d^2 + G_C) / (s - s*)``; the numerator vanishes at ``s*``
 exactly when ``a s_dd + b s_d^2 + c = 0`` and the efforts are then finite (their value
-at ``s*`` is the L'Hopital limit, :meth:`PathDynamics.casadi_limit`).
+at ``s*`` is the L'Hopital limit, imposed by :mod:`crossing.nlp.fixed`).
 
 ``G`` and the actuated joint rates ``q_act'(s)`` (for velocity limits, no pole: the
 kinematic matrix ``[Jc; Jt]`` is regular at Type 2 singularities) are fitted by
@@ -25,7 +25,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import casadi as ca
 import numpy as np
 from numpy.polynomial import chebyshev as cheb
 
@@ -63,6 +62,9 @@ class PathDynamics:
         na: number of actuators.
         fit_error: max abs error on held-out points, per block (G_A, G_B, G_C, q').
         n_core_calls: pose solves used by the fit.
+        block_sizes: number of coefficients kept per block (G_A, G_B, G_C, q'); the rows
+            of ``coef`` past a block's size are zero there (0: the block vanishes, e.g.
+            G_C of a robot whose gravity does no work along the path).
     """
 
     s_lo: float
@@ -72,6 +74,11 @@ class PathDynamics:
     na: int
     fit_error: np.ndarray
     n_core_calls: int
+    block_sizes: tuple[int, int, int, int] = ()
+
+    def __post_init__(self):
+        if not self.block_sizes:
+            self.block_sizes = (int(self.coef.shape[0]),) * 4
 
     def _u(self, s):
         return (2 * s - (self.s_lo + self.s_hi)) / (self.s_hi - self.s_lo)
@@ -87,93 +94,6 @@ class PathDynamics:
             if c.ndim > 1
             else cheb.chebval(self._u(s), c)
         )
-
-    def _cheb_sx(self, s, coef):
-        """Clenshaw-free evaluation: T_k(u) by recurrence, then a dot product."""
-        u = self._u(s)
-        deg = coef.shape[0] - 1
-        T = [1.0, u]
-        for _k in range(2, deg + 1):
-            T.append(2 * u * T[-1] - T[-2])
-        T = ca.vertcat(*T[: deg + 1]) if deg >= 1 else ca.vertcat(1.0)
-        return ca.mtimes(ca.DM(coef.T), T)
-
-    def _cheb_rows(self, s, coef):
-        """(N, ncols) series values at the N entries of the column ``s`` (vectorised)."""
-        u = self._u(s)
-        deg = coef.shape[0] - 1
-        T = [ca.DM.ones(s.numel(), 1), u]
-        for _k in range(2, deg + 1):
-            T.append(2 * u * T[-1] - T[-2])
-        return ca.mtimes(ca.horzcat(*T[: deg + 1]), ca.DM(coef))
-
-    def casadi_efforts_rows(self, s, sd, sdd):
-        """(N, na) efforts at the N regular points given as columns s, s_d, s_dd."""
-        na = self.na
-        V = self._cheb_rows(s, self.coef[:, : 3 * na])
-        rep = ca.DM.ones(1, na)
-        num = (
-            V[:, 0:na] * ca.mtimes(sdd, rep)
-            + V[:, na : 2 * na] * ca.mtimes(sd**2, rep)
-            + V[:, 2 * na : 3 * na]
-        )
-        if self.s_star is None:
-            return num
-        return num / ca.mtimes(s - self.s_star, rep)
-
-    def casadi_joint_rates_rows(self, s, sd):
-        """(N, na) actuated joint velocities at the N points (s, s_d)."""
-        na = self.na
-        V = self._cheb_rows(s, self.coef[:, 3 * na :])
-        return V * ca.mtimes(sd, ca.DM.ones(1, na))
-
-    def point_function(self) -> ca.Function:
-        """SX ``Function(s, s_d, s_dd) -> (tau (na,), q_act_d (na,))`` at a regular point.
-
-        Built once and ``map``-ped over the NLP grid (small graph, fast nlpsol).
-        """
-        if getattr(self, "_pf", None) is None:
-            s, sd, sdd = ca.SX.sym("s"), ca.SX.sym("sd"), ca.SX.sym("sdd")
-            GA, GB, GC, qp = self.casadi(s)
-            num = GA * sdd + GB * sd**2 + GC
-            tau = num if self.s_star is None else num / (s - self.s_star)
-            self._pf = ca.Function("path_point", [s, sd, sdd], [tau, qp * sd])
-        return self._pf
-
-    def casadi(self, s):
-        """(GA, GB, GC, qp) as (na,) CasADi column expressions at ``s``."""
-        v = self._cheb_sx(s, self.coef)
-        na = self.na
-        return v[0:na], v[na : 2 * na], v[2 * na : 3 * na], v[3 * na : 4 * na]
-
-    def casadi_deriv(self, s):
-        """s-derivatives (GA', GB', GC') at ``s``."""
-        scale = 2.0 / (self.s_hi - self.s_lo)
-        d = cheb.chebder(self.coef[:, : 3 * self.na], 1) * scale
-        v = self._cheb_sx(s, d)
-        na = self.na
-        return v[0:na], v[na : 2 * na], v[2 * na : 3 * na]
-
-    def casadi_efforts(self, s, sd, sdd):
-        """(na,) efforts at a regular point (s != s*)."""
-        GA, GB, GC, _ = self.casadi(s)
-        num = GA * sdd + GB * sd**2 + GC
-        return num if self.s_star is None else num / (s - self.s_star)
-
-    def casadi_limit(self, sd, sdd, sddd):
-        """(na,) finite limit of the efforts at s = s* (crossing condition holding).
-
-        L'Hopital in time: ``d/dt numerator / d/dt (s - s*)``.
-        """
-        s = self.s_star
-        GA, GB, GC, _ = self.casadi(s)
-        dA, dB, dC = self.casadi_deriv(s)
-        dnum = (dA * sdd + dB * sd**2 + dC) * sd + GA * sddd + 2 * GB * sd * sdd
-        return dnum / sd
-
-    def casadi_joint_rates(self, s, sd):
-        """(na,) actuated joint velocities at (s, s_d)."""
-        return self.casadi(s)[3] * sd
 
 
 def fit_path_dynamics(
@@ -191,9 +111,9 @@ def fit_path_dynamics(
     Sample points are Chebyshev points of the second kind (``oversample * degree`` of
     them), swept in s with continuation of the closure solve; a point closer than 1e-6
     to ``s_star`` is dropped (the pole cancels there only up to round-off). With
-    ``rtol``, the series is then truncated to the smallest degree whose dropped
-    coefficients sum below ``rtol`` times the largest one (per column block), which keeps
-    the NLP graph small; ``fit_error`` is measured after truncation.
+    ``rtol``, each block's series is then truncated to the smallest degree whose dropped
+    coefficients sum below ``rtol`` times the block's largest one (``block_sizes``), which
+    keeps the NLP graph small; ``fit_error`` is measured after truncation.
     """
     m = oversample * degree + 1
     u = -np.cos(np.pi * np.arange(m) / (m - 1))
@@ -218,14 +138,11 @@ def fit_path_dynamics(
     is_held = is_held[order] & keep
     uu = (2 * s_sorted - (s_lo + s_hi)) / (s_hi - s_lo)
     coef = cheb.chebfit(uu[is_fit], vals[is_fit], degree)
-    if rtol is not None:
-        mag = np.abs(coef)
-        tail = np.cumsum(mag[::-1], axis=0)[::-1]  # tail[k] = sum_{j >= k} |c_j|
-        ok = np.all(tail <= rtol * np.maximum(mag.max(axis=0), 1e-300), axis=1)
-        first = int(np.argmax(ok)) if np.any(ok) else degree + 1
-        coef = coef[: max(first, 2)]
-    err = np.abs(cheb.chebval(uu[is_held], coef).T - vals[is_held])
     na = mech.n_act
+    sizes = [degree + 1] * 4
+    if rtol is not None:
+        coef, sizes = _truncate(coef, na, rtol)
+    err = np.abs(cheb.chebval(uu[is_held], coef).T - vals[is_held])
     fe = np.array([np.max(err[:, k * na : (k + 1) * na]) for k in range(4)])
     return PathDynamics(
         s_lo=s_lo,
@@ -235,4 +152,36 @@ def fit_path_dynamics(
         na=na,
         fit_error=fe,
         n_core_calls=int(np.sum(keep)),
+        block_sizes=tuple(int(k) for k in sizes),
     )
+
+
+def _truncate(coef: np.ndarray, na: int, rtol: float) -> tuple[np.ndarray, list[int]]:
+    """Truncate each block's series; returns the coefficients and the kept sizes.
+
+    A block (the na columns of G_A, G_B, G_C or q') drops its trailing coefficients whose
+    sum is below ``rtol`` times the block's largest coefficient; a block whose largest
+    coefficient is below ``rtol`` times the largest G coefficient is zero (size 0).
+
+    Scaling per block, not per column: a column that is round-off noise (a joint that does
+    not move along the path) would otherwise keep every coefficient.
+    """
+    mag = np.abs(coef)
+    g_max = max(float(mag[:, : 3 * na].max()), 1e-300)
+    sizes = []
+    out = coef.copy()
+    for b in range(4):
+        blk = mag[:, b * na : (b + 1) * na]
+        top = float(blk.max())
+        if top <= rtol * (g_max if b < 3 else 1.0):
+            sizes.append(0)
+            out[:, b * na : (b + 1) * na] = 0.0
+            continue
+        tail = np.cumsum(blk[::-1].max(axis=1))[::-1]  # tail[k] >= max col sum_{j >= k}
+        ok = tail <= rtol * top
+        k = int(np.argmax(ok)) if np.any(ok) else coef.shape[0]
+        k = max(k, 2)
+        sizes.append(k)
+        out[k:, b * na : (b + 1) * na] = 0.0
+    n = max(max(sizes), 2)
+    return out[:n], sizes
