@@ -1,10 +1,17 @@
 """NLP planner benchmark: median solve times and iterations per objective, per robot.
 
-``run(quick)`` plans each available thesis problem with ``--method polynomial`` and with
-``--method nlp`` for the objectives effort, peak and time (time under the polynomial
-law's peak effort), repeats each (1 in quick mode, 5 otherwise) and reports medians of
-IPOPT's solve time, the NLP build time, the whole plan() time and the iterations, with
-the re-verified results (peak, integral of tau^2, tf, max violation, residual).
+``run(quick)`` plans each available thesis problem with its default crossing method
+(the baseline: ``polynomial`` for the five-bar, ``piecewise`` for the PAMINSA, whose
+8th-order law is refused) and with ``--method nlp`` for the objectives effort, peak and
+time (time under the baseline's peak efforts, per actuator), repeats each (1 in quick
+mode, 5 otherwise) and reports medians of IPOPT's solve time, the whole plan() time and
+the iterations, with the re-verified results (peak, integral of tau^2, tf, max violation,
+residual).
+
+The fixed-path NLP is built once per structure and cached for the process
+(:data:`crossing.nlp.fixed.SOLVER_CACHE`): each case starts from an empty cache, so its
+first run pays the build (``build_time_first``, ``plan_time_first``) and the repeats
+reuse it (``plan_time_median`` over the repeats after the first when there are any).
 """
 
 from __future__ import annotations
@@ -25,9 +32,14 @@ def _one(problem, method):
     return sol, time.perf_counter() - t0
 
 
+def _limit_text(peaks) -> str:
+    return "[" + ",".join(repr(float(v)) for v in peaks) + "]"
+
+
 def run(quick: bool = True) -> dict:
-    """Benchmark the NLP method against the polynomial method in the same run."""
+    """Benchmark the NLP method against the problem's own crossing method in the same run."""
     import problems as _problems
+    from crossing.nlp import MODEL_CACHE, fixed
     from crossing.problem import load_problem
 
     reps = 1 if quick else 5
@@ -39,22 +51,25 @@ def run(quick: bool = True) -> dict:
         base = load_problem(name)
         rob: dict = {}
         try:
-            polys = [_one(base, "polynomial") for _ in range(reps)]
+            polys = [_one(base, base.method) for _ in range(reps)]
         except Exception as e:  # noqa: BLE001 - report, do not crash the suite
-            out["robots"][name] = {"error": f"polynomial: {e}"}
+            out["robots"][name] = {"error": f"{base.method}: {e}"}
             continue
         psol = polys[0][0]
-        ppeak = float(np.max(psol.trajectory.peak_effort)) if psol.found else None
-        rob["polynomial"] = {
+        ppeaks = psol.trajectory.peak_effort if psol.found else None
+        rob["baseline"] = {
+            "method": base.method,
             "plan_time_median": statistics.median(t for _, t in polys),
-            "peak_effort": ppeak,
+            "peak_effort": None if ppeaks is None else ppeaks.tolist(),
             "effort_integral": psol.trajectory.effort_integral if psol.found else None,
         }
         cases = {"effort": [], "peak": ["nlp.objective=peak"]}
-        if ppeak is not None:
-            cases["time"] = ["nlp.objective=time", f"limits.effort={ppeak!r}"]
+        if ppeaks is not None:
+            cases["time"] = ["nlp.objective=time", f"limits.effort={_limit_text(ppeaks)}"]
         for obj, sets in cases.items():
             p = load_problem(name, sets)
+            fixed.SOLVER_CACHE.clear()
+            MODEL_CACHE.clear()
             runs = []
             try:
                 for _ in range(reps):
@@ -64,6 +79,7 @@ def run(quick: bool = True) -> dict:
                 continue
             sol = runs[-1][0]
             ex = sol.extra
+            again = runs[1:] or runs
             rob[f"nlp_{obj}"] = {
                 "found": sol.found,
                 "status": sol.status,
@@ -74,16 +90,20 @@ def run(quick: bool = True) -> dict:
                 "solve_time_median": statistics.median(
                     r[0].timings.get("nlp_solve", np.nan) for r in runs
                 ),
-                "build_time_median": statistics.median(
-                    r[0].timings.get("nlp_build", np.nan) for r in runs
-                ),
-                "plan_time_median": statistics.median(t for _, t in runs),
+                "build_time_first": runs[0][0].timings.get("nlp_build", np.nan),
+                "plan_time_first": runs[0][1],
+                "plan_time_median": statistics.median(t for _, t in again),
+                "stages_median": {
+                    k: statistics.median(r[0].timings.get(k, np.nan) for r in again)
+                    for k in ("analysis", "model", "nlp_build", "nlp_solve", "verify")
+                },
                 "tf": ex.get("tf"),
                 "peak_effort": ex.get("peak_effort"),
                 "effort_integral": ex.get("effort_integral"),
                 "max_violation": ex.get("max_violation"),
                 "crossing_residual": ex.get("crossing_residual"),
                 "refinements": ex.get("refinements"),
+                "warm_start": ex.get("warm_start"),
             }
         out["robots"][name] = rob
     return out

@@ -128,3 +128,201 @@ def test_path_model_matches_core():
         x, xd, xdd = path.motion(s[i], sd[i], sdd[i])
         tc = efforts(mech, motion_state(mech, x, xd, xdd)).tau
         assert np.allclose(tm[i], tc, rtol=1e-6, atol=1e-8)
+
+
+# ---------------------------------------------------------------- velocity limits
+
+
+@pytest.fixture(scope="module")
+def min_time(poly):
+    peak = float(np.max(poly.trajectory.peak_effort))
+    sets = ["nlp.objective=time", f"limits.effort={peak}"]
+    return sets, plan(load_problem(PB, sets), "nlp")
+
+
+def test_velocity_limit_is_met_and_slows_the_motion(min_time):
+    sets, free = min_time
+    assert free.found, free.message
+    vmax = float(np.max(np.abs(free.trajectory.qd)))
+    limit = 0.8 * vmax
+    p = load_problem(PB, [*sets, f"limits.velocity={limit}"])
+    sol = plan(p, "nlp")
+    assert sol.found and sol.status == "ok", sol.message
+    qd = np.abs(sol.trajectory.qd)  # re-verified by the core on the sample grid
+    assert np.max(qd) <= limit * (1 + 1e-4)
+    assert np.max(qd) >= limit * (1 - 1e-2)  # the limit is active
+    assert sol.extra["tf"] > free.extra["tf"] + 0.05
+    assert sol.extra["max_violation_rel"] <= 1e-4
+    assert np.max(sol.trajectory.peak_effort) <= p.effort_limit[0] * (1 + 1e-4)
+    _check_reverified(sol, p)
+
+
+def test_too_tight_velocity_limit_is_infeasible():
+    # fixed duration and crossing speed s_d(ts) = 1: the joints must move faster than 0.3
+    sol = plan(load_problem(PB, ["limits.velocity=0.3"]), "nlp")
+    assert not sol.found
+    assert sol.status in ("infeasible", "solver_failed")
+    assert sol.trajectory is None
+    assert "limits.velocity" in sol.message and "IPOPT" in sol.message
+
+
+# ---------------------------------------------------------------- helpers, caching
+
+
+def test_limit_violations():
+    from types import SimpleNamespace
+
+    from crossing.nlp import limit_violations
+
+    tr = SimpleNamespace(tau=np.array([[0.5, -1.2], [0.1, 0.2]]), qd=np.array([[3.0, 0.0]] * 2))
+    none = SimpleNamespace(effort_limit=None, velocity_limit=None)
+    assert limit_violations(tr, none) == (0.0, 0.0)
+    eff = SimpleNamespace(effort_limit=np.array([1.0, 1.0]), velocity_limit=None)
+    assert limit_violations(tr, eff) == pytest.approx((0.2, 0.2))
+    both = SimpleNamespace(effort_limit=np.array([1.0, 2.0]), velocity_limit=np.array([2.0, 1.0]))
+    assert limit_violations(tr, both) == pytest.approx((1.0, 0.5))
+    loose = SimpleNamespace(effort_limit=np.array([9.0, 9.0]), velocity_limit=np.array([9.0, 9]))
+    assert limit_violations(tr, loose) == (0.0, 0.0)
+
+
+def test_solver_is_reused_with_new_parameters(effort_sol):
+    from crossing.nlp import fixed
+
+    assert effort_sol.found
+    p = load_problem(PB, ["timing.crossing_speed=0.9"])
+    sol = plan(p, "nlp")  # same structure as effort_sol: built once
+    assert sol.found and sol.status == "ok", sol.message
+    assert sol.extra["nlp_cached"] and sol.extra["build_time"] == 0.0
+    assert sol.extra["crossing_speed"] == pytest.approx(0.9, abs=1e-8)
+    assert abs(sol.crossing_residual) < 1e-8
+    # a freshly built NLP gives the same optimum
+    fixed.SOLVER_CACHE.clear()
+    fresh = plan(p, "nlp")
+    assert not fresh.extra["nlp_cached"]
+    assert fresh.trajectory.effort_integral == pytest.approx(
+        sol.trajectory.effort_integral, rel=1e-9
+    )
+
+
+def test_truncation_per_block_ignores_noise_columns():
+    from crossing.nlp.path_model import _truncate
+
+    na, deg = 2, 30
+    k = np.arange(deg + 1)[:, None]
+    decay = 0.5**k * np.ones((1, 4 * na))
+    coef = decay.copy()
+    coef[:, 1] = 1e-17 * np.cos(k[:, 0])  # a joint that does not move: round-off noise
+    coef[:, 2 * na : 3 * na] = 0.0  # G_C vanishes (no gravity work along the path)
+    out, sizes = _truncate(coef, na, 1e-8)
+    assert sizes[2] == 0
+    assert 26 <= sizes[0] <= 29 and sizes[0] == sizes[1] == sizes[3]
+    assert out.shape[0] == max(sizes)
+    assert np.all(out[:, 2 * na : 3 * na] == 0.0)
+
+
+# ---------------------------------------------------------------- joint limits
+
+
+def _limited(monkeypatch, lower=None, upper=None):
+    """Make plan() build mechanisms with the given joint position limits (index: value)."""
+    from crossing import planning
+
+    real = planning.build_mechanism
+
+    def build(problem):
+        mech = real(problem)
+        lo = np.array(mech.model.lowerPositionLimit)
+        hi = np.array(mech.model.upperPositionLimit)
+        for i, v in (lower or {}).items():
+            lo[i] = v
+        for i, v in (upper or {}).items():
+            hi[i] = v
+        mech.model.lowerPositionLimit, mech.model.upperPositionLimit = lo, hi
+        return mech
+
+    monkeypatch.setattr(planning, "build_mechanism", build)
+
+
+def test_thesis_robots_set_no_joint_limits(five_bar):
+    from crossing.nlp import joint_position_bounds
+
+    lo, hi = joint_position_bounds(five_bar)
+    assert np.all(np.isinf(lo)) and np.all(np.isinf(hi))
+
+
+def test_path_outside_joint_limits_is_refused(monkeypatch, effort_sol):
+    q = effort_sol.trajectory.q_full
+    mid = 0.5 * (q[:, 0].min() + q[:, 0].max())
+    _limited(monkeypatch, upper={0: mid})
+    sol = plan(load_problem(PB), "nlp")
+    assert not sol.found and sol.status == "invalid_motion"
+    assert sol.trajectory is None
+    assert "joint limits" in sol.message and "path.start" in sol.message
+    assert f"{mid:.6g}" in sol.message
+
+
+def test_joint_limits_that_hold_are_accepted(monkeypatch, effort_sol):
+    q = effort_sol.trajectory.q_full
+    _limited(monkeypatch, lower={0: q[:, 0].min() - 0.01}, upper={0: q[:, 0].max() + 0.01})
+    sol = plan(load_problem(PB), "nlp")
+    assert sol.found and sol.status == "ok", sol.message
+
+
+def test_joint_limit_violation_names_the_joint(five_bar):
+    from crossing.nlp import joint_limit_violation
+
+    q = np.zeros((3, five_bar.model.nq))
+    assert joint_limit_violation(five_bar, q) is None  # no limits in the model
+    m = five_bar.model
+    hi0 = np.array(m.upperPositionLimit)
+    try:
+        hi = hi0.copy()
+        hi[1] = -0.5
+        m.upperPositionLimit = hi
+        msg = joint_limit_violation(five_bar, q, ["t = 0", "t = 1", "t = 2"])
+        assert msg is not None and str(m.names[2]) in msg and "t = 0" in msg
+        assert "-0.5" in msg
+    finally:
+        m.upperPositionLimit = hi0
+
+
+# ---------------------------------------------------------------- PAMINSA-4D3L
+
+PM = "paminsa_thesis"
+
+
+@pytest.fixture(scope="module")
+def pam_piecewise():
+    return plan(load_problem(PM), "piecewise")
+
+
+def test_paminsa_min_effort_beats_piecewise(pam_piecewise):
+    sol = plan(load_problem(PM), "nlp")
+    assert sol.found and sol.status == "ok", sol.message
+    assert sol.extra["warm_start"].startswith("piecewise")
+    assert sol.trajectory.effort_integral < pam_piecewise.trajectory.effort_integral
+    assert abs(sol.crossing_residual) < 1e-8
+    assert sol.extra["model_error_rel"] < 1e-5
+    assert sol.crossing_time == pytest.approx(2.0)
+
+
+def test_paminsa_min_peak_converges(pam_piecewise):
+    sol = plan(load_problem(PM, ["nlp.objective=peak"]), "nlp")
+    assert sol.found and sol.status == "ok", sol.message
+    assert sol.extra["ipopt_status"] == "Solve_Succeeded"
+    assert sol.extra["iterations"] < 200
+    # the peak over all actuators (qv, about 310 N, gravity) is lowered
+    assert np.max(sol.trajectory.peak_effort) < np.max(pam_piecewise.trajectory.peak_effort)
+    assert len(sol.extra["peak_scale"]) == 4
+    assert abs(sol.crossing_residual) < 1e-8
+
+
+def test_paminsa_min_time_under_piecewise_peaks(pam_piecewise):
+    peaks = pam_piecewise.trajectory.peak_effort
+    lim = "[" + ",".join(f"{float(v)!r}" for v in peaks * 1.0001) + "]"
+    p = load_problem(PM, ["nlp.objective=time", f"limits.effort={lim}"])
+    sol = plan(p, "nlp")
+    assert sol.found and sol.status == "ok", sol.message
+    assert sol.extra["tf"] < 2.4
+    assert np.all(sol.trajectory.peak_effort <= p.effort_limit * (1 + 1e-4))
+    assert abs(sol.crossing_residual) < 1e-8

@@ -120,3 +120,33 @@ def test_reverification_of_the_thesis_plan(thesis_solution, five_bar):
     bad = copy.deepcopy(traj)
     bad.tau[50, 0] += 1e-3
     assert verify_trajectory(five_bar, bad).effort_rel_error > 1e-3
+
+
+def test_public_law_checks(thesis_solution, five_bar, five_bar_problem):
+    from crossing.path import LinePath
+    from crossing.planning import law_remarks, locus_times
+
+    sol = thesis_solution
+    path = LinePath(five_bar_problem.path_start, five_bar_problem.path_end)
+    notes, bad = law_remarks(five_bar, path, sol.law, 0.0, five_bar_problem.duration)
+    assert bad is None and isinstance(notes, list)
+    assert locus_times(five_bar, path, sol.law, sol.trajectory) == pytest.approx(
+        sol.locus_times, abs=1e-12
+    )
+
+
+def test_sampled_solution_refuses_a_second_crossing(thesis_solution):
+    from crossing.planning import refused, sampled_solution
+
+    sol = thesis_solution
+    kw = dict(law=sol.law, analysis=sol.analysis, crossing_time=sol.crossing_time)
+    args = ("m", "msg", sol.trajectory)
+    common = dict(crossing_residual=0.0, timings={}, warnings=[], refusal="m refused: ", **kw)
+    ok = sampled_solution(*args, locus=[sol.crossing_time], **common)
+    assert ok.found and ok.status == "ok" and ok.trajectory is sol.trajectory
+    two = sampled_solution(*args, locus=[0.4, sol.crossing_time], **common)
+    assert not two.found and two.status == "invalid_motion" and two.trajectory is None
+    assert two.message.startswith("m refused: ") and "t = 0.4 s besides" in two.message
+    timings = {"analysis": 1.0}
+    r = refused("m", "infeasible", "why", timings=timings, **kw)
+    assert not r.found and r.trajectory is None and r.timings is timings and r.extra == {}
