@@ -243,17 +243,15 @@ def plan_nlp(problem, mech, path) -> Solution:
     """The ``nlp`` method of :func:`crossing.planning.plan` (see the module docstring)."""
     timings: dict[str, float] = {}
     obj = problem.nlp_objective
-    if problem.nlp_path != "fixed":
-        raise ProblemError(
-            f'nlp.path = {problem.nlp_path!r} is not implemented yet; use nlp.path = "fixed" '
-            "(the timing along the problem's path is optimised)",
-            key="nlp.path",
-        )
     if obj == "time" and problem.effort_limit is None:
         raise ProblemError(
             'nlp.objective = "time" needs limits.effort (e.g. --set limits.effort=0.3435)',
             key="limits.effort",
         )
+    if problem.nlp_path == "free":
+        from crossing.nlp.free import plan_free
+
+        return plan_free(problem, mech, path)
     tf = float(problem.duration)
     if obj == "time":
         ts_fixed, sd_fixed = None, None

@@ -337,7 +337,7 @@ def solve_free_path(S: FreePathSetup) -> dict:
         "ipopt.print_level": 0,
         "print_time": False,
         "ipopt.tol": S.tol,
-        "ipopt.max_iter": S.max_iter if not S.verbose else 0,
+        "ipopt.max_iter": S.max_iter,
         "ipopt.sb": "yes",
         "expand": S.expand if S.expand is not None else nv <= EXPAND_MAX_NV,
     }
