@@ -96,12 +96,15 @@ def test_without_crossing_constraint_shows_the_pole():
     assert abs(sol.crossing_residual) > 1e-3
 
 
-def test_too_tight_limits_are_infeasible():
-    sol = plan(load_problem(PB, ["limits.effort=0.05"]), "nlp")
+# fixed duration and crossing speed s_d(ts) = 1: the efforts must exceed 0.05 N m and the
+# joints must move faster than 0.3 rad/s somewhere
+@pytest.mark.parametrize("key, value", [("limits.effort", 0.05), ("limits.velocity", 0.3)])
+def test_too_tight_limits_are_infeasible(key, value):
+    sol = plan(load_problem(PB, [f"{key}={value}"]), "nlp")
     assert not sol.found
     assert sol.status in ("infeasible", "solver_failed")
     assert sol.trajectory is None
-    assert "limits.effort" in sol.message and "IPOPT" in sol.message
+    assert key in sol.message and "IPOPT" in sol.message
 
 
 def test_time_needs_effort_limit():
@@ -155,15 +158,6 @@ def test_velocity_limit_is_met_and_slows_the_motion(min_time):
     assert sol.extra["max_violation_rel"] <= 1e-4
     assert np.max(sol.trajectory.peak_effort) <= p.effort_limit[0] * (1 + 1e-4)
     _check_reverified(sol, p)
-
-
-def test_too_tight_velocity_limit_is_infeasible():
-    # fixed duration and crossing speed s_d(ts) = 1: the joints must move faster than 0.3
-    sol = plan(load_problem(PB, ["limits.velocity=0.3"]), "nlp")
-    assert not sol.found
-    assert sol.status in ("infeasible", "solver_failed")
-    assert sol.trajectory is None
-    assert "limits.velocity" in sol.message and "IPOPT" in sol.message
 
 
 # ---------------------------------------------------------------- helpers, caching
