@@ -72,6 +72,26 @@ class TaskCoordinate:
     kind: str
 
 
+@dataclass(frozen=True)
+class LinearLimit:
+    """A workspace limit linear in the joint positions: ``lower <= row . q <= upper``.
+
+    Robots state the limits an optimiser must respect (strokes, fold angles) in this form
+    so that they hold symbolically too (the free-path NLP); ``workspace_check`` stays the
+    numeric truth.
+
+    Attributes:
+        name: what is limited, for messages (e.g. "slider stroke of leg 1").
+        row: (nq,) coefficients [1 or 1/m].
+        lower, upper: bounds [rad or m].
+    """
+
+    name: str
+    row: np.ndarray
+    lower: float
+    upper: float
+
+
 @dataclass
 class ClosedLoopMechanism:
     """A closed-loop mechanism over a Pinocchio tree.
@@ -89,6 +109,9 @@ class ClosedLoopMechanism:
         workspace_check: optional ``check(q, x) -> str | None``: a message naming the
             violated limit (stroke, fold angle, ...) or None when the pose is admissible.
         effort_units: unit per actuator ("N m" or "N").
+        linear_limits: optional ``limits(q_ref) -> [LinearLimit, ...]``: the workspace
+            limits that are linear in q, on the angle branch of the configuration
+            ``q_ref`` (nq,) (angles are only defined modulo 2 pi).
     """
 
     name: str
@@ -100,6 +123,7 @@ class ClosedLoopMechanism:
     ik_guess: Callable[[np.ndarray], np.ndarray] | None = None
     workspace_check: Callable[[np.ndarray, np.ndarray], str | None] | None = None
     effort_units: Sequence[str] | None = None
+    linear_limits: Callable[[np.ndarray], Sequence[LinearLimit]] | None = None
 
     def __post_init__(self) -> None:
         m = self.model

@@ -258,7 +258,7 @@ def build(params: Mapping[str, Any]):
     import numpy as np
     import pinocchio as pin
 
-    from crossing.mechanism import ClosedLoopMechanism, Closure, TaskCoordinate
+    from crossing.mechanism import ClosedLoopMechanism, Closure, LinearLimit, TaskCoordinate
 
     p = dict(params)
     _check_params(p)
@@ -435,6 +435,21 @@ def build(params: Mapping[str, Any]):
                 )
         return None
 
+    def linear_limits(q_ref):
+        out = []
+        lo_f, hi_f = np.radians(float(f["fold_min"])), np.radians(float(f["fold_max"]))
+        for n in (1, 2, 3):
+            row = np.zeros(model.nq)
+            row[idx[f"s{n}"]] = -1.0
+            out.append(LinearLimit(f"slider stroke of leg {n}", row, 0.0, f["slider_stroke"]))
+            row = np.zeros(model.nq)
+            row[idx[f"a{n}"]], row[idx[f"d{n}"]] = 1.0, -1.0
+            v = float(row @ q_ref)
+            w = _wrap(v)
+            lo, hi = (lo_f, hi_f) if w >= 0 else (-hi_f, -lo_f)
+            out.append(LinearLimit(f"pantograph fold of leg {n}", row, lo + v - w, hi + v - w))
+        return out
+
     return ClosedLoopMechanism(
         name="paminsa",
         model=model,
@@ -449,6 +464,7 @@ def build(params: Mapping[str, Any]):
         params=p,
         ik_guess=ik_guess,
         workspace_check=workspace_check,
+        linear_limits=linear_limits,
         # explicit: the core's guess looks for "Prismatic" in the joint name, which misses
         # pinocchio's JointModelPZ
         effort_units=("N m", "N m", "N m", "N"),

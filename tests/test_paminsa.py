@@ -553,3 +553,27 @@ def test_parameters_are_checked():
     prob = crossing.load_problem("paminsa_thesis", {"robot.Lc": 0.05, "robot.m_pl": 3.0})
     m = crossing.build_mechanism(prob)
     assert m.params["Lc"] == 0.05 and m.params["m_pl"] == 3.0
+
+
+@pytest.mark.parametrize(
+    "pose, expected",
+    [
+        ([0.0, 0.0, -0.97, 0.0], "pantograph fold of leg 1"),
+        ([0.4, 0.0, -0.1, 0.0], "slider stroke of leg 1"),
+        ([0.25, 0.0, -0.45, 0.0], None),
+        ([0.1, 0.05, -0.3, 0.2], None),
+    ],
+)
+def test_linear_limits_agree_with_the_workspace_check(mech, pose, expected):
+    """The NLP's linear workspace limits flag what the numeric workspace check flags."""
+    kin = solve_pose(mech, np.array(pose), check_workspace=False)
+    msg = mech.check_workspace(kin.q, np.array(pose))
+    broken = [
+        lim.name
+        for lim in mech.linear_limits(kin.q)
+        if not lim.lower - 1e-9 <= lim.row @ kin.q <= lim.upper + 1e-9
+    ]
+    if expected is None:
+        assert msg is None and broken == []
+    else:
+        assert expected in msg and expected in broken

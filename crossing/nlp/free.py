@@ -12,7 +12,9 @@ Transcription (chosen for exactness at the crossing, see docs in the README):
       closure(q) = 0, task(q) = x,  [Jc; Jt] qd = [0; xd],  d/dt(...) = [0; xdd],
       RNEA(q, qd, qdd) = S^T tau + Jc^T lam
 
-  so effort and velocity limits are simple bounds on ``tau`` and ``qd``;
+  so effort and velocity limits are simple bounds on ``tau`` and ``qd``, the Pinocchio
+  model's finite joint limits bounds on ``q``, and the robot's linear workspace limits
+  (:class:`crossing.mechanism.LinearLimit`: strokes, fold angles) linear constraints;
 * at the crossing node (``t = ts``) the configuration is on the Type 2 locus (a unit
   ``n`` with ``S n = 0``, ``Jc n = 0``), the balance ``[S; Jc]^T y = RNEA`` has a
   solution (this *is* the crossing condition ``n . RNEA = 0``), and the L'Hopital row
@@ -149,6 +151,9 @@ class FreePathSetup:
     None: expand when nv <= EXPAND_MAX_NV."""
 
 
+LIMIT_MARGIN = 0.02
+"""Fraction of each linear workspace limit's range kept free at the nodes, for the motion
+between them (the core re-verifies every sample afterwards)."""
 EXPAND_MAX_NV = 10
 """Largest tree (nv) whose free-path NLP is expanded to SX by default (measured: the
 five-bar, nv = 4, builds in 0.8 s expanded; the PAMINSA, nv = 31, does not finish in 8
@@ -313,6 +318,18 @@ def solve_free_path(S: FreePathSetup) -> dict:
     )
     eq(ca.vec(R))
     eq(Fx(qx, qdx, qddx, qdddx, nx, taux, lamx, xs[0], xs[1], xs[2], xs[3]))
+    # the robot's workspace limits that are linear in q (strokes, fold angles), on the
+    # angle branch of the warm start, at every node and at the crossing
+    lin = list(mech.linear_limits(W[0].q)) if mech.linear_limits is not None else []
+    if lin:
+        A = ca.DM(np.array([lim.row for lim in lin]))
+        lo_l = np.array([lim.lower for lim in lin])
+        hi_l = np.array([lim.upper for lim in lin])
+        # a margin for the motion between nodes (re-verified by the core afterwards)
+        margin = LIMIT_MARGIN * (hi_l - lo_l)
+        lo_l, hi_l = lo_l + margin, hi_l - margin
+        ineq(ca.vec(ca.mtimes(A, ca.reshape(Q, nv, N))), np.tile(lo_l, N), np.tile(hi_l, N))
+        ineq(ca.mtimes(A, qx), lo_l, hi_l)
 
     # ---------------------------------------------------------------- objective
     TAUm = ca.reshape(TAU, na, N)
