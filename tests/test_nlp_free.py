@@ -116,6 +116,13 @@ def test_free_path_too_tight_limits_fail_cleanly():
     assert "limits.effort" in sol.message
 
 
+def test_free_path_refuses_the_fixed_path_diagnostic():
+    from crossing.errors import ProblemError
+
+    with pytest.raises(ProblemError, match='nlp.path = "fixed"'):
+        plan(load_problem(PB, FREE + ["nlp.enforce_crossing=false"]), "nlp")
+
+
 def test_cli_free_path_writes_csv(tmp_path):
     out = tmp_path / "free.csv"
     rc = main(["plan", PB, "--method", "nlp", "--set", "nlp.path=free", "--out", str(out)])

@@ -485,6 +485,14 @@ def plan_free(problem, mech, path):
     from crossing.errors import UnreachablePoseError
     from crossing.path import TimedPath
 
+    from crossing.errors import ProblemError
+
+    if not problem.nlp_enforce_crossing:
+        raise ProblemError(
+            "nlp.enforce_crossing = false is a fixed-path diagnostic (it shows the pole along "
+            'the given line); use it with nlp.path = "fixed"',
+            key="nlp.enforce_crossing",
+        )
     timings: dict[str, float] = {}
     obj = problem.nlp_objective
     t0 = time.perf_counter()
