@@ -66,6 +66,11 @@ def thesis_paminsa() -> list[dict]:
     return thesis.thesis_paminsa()
 
 
+FREE_PATH_MAX_NV = 10
+"""Trees benchmarked with nlp.path = free (the PAMINSA's 31-joint free-path NLP does not
+converge in reasonable time yet)."""
+
+
 def _problems() -> list[str]:
     from problems import REGISTRY
 
@@ -102,10 +107,13 @@ def _method_row(label: str, sol, mech, solve_s: float) -> dict:
         rms=np.sqrt(np.mean(tr.tau**2, axis=0)).tolist(),
         duration=float(tr.t[-1]),
         crossing_speed=(
-            float(sol.law(sol.crossing_time, 1))
+            sol.extra["crossing_speed"]  # free path: the chord rate (its law is t/tf)
+            if "crossing_speed" in sol.extra
+            else float(sol.law(sol.crossing_time, 1))
             if sol.crossing_time is not None and sol.law is not None
             else None
         ),
+        max_path_deviation=sol.extra.get("max_path_deviation"),
         effort_rel_error=v.effort_rel_error,
         crossing_residual=v.crossing_residual,
     )
@@ -121,7 +129,7 @@ def compare_methods(problem_name: str, quick: bool, progress: Progress | None) -
     variants.append(("piecewise", "piecewise", []))
     variants += [(label, "nlp", over) for label, over in _nlp_variants(quick)]
     rows = []
-    ref_peak = None
+    ref_peak, ref_label = None, None
     for label, method, over in variants:
         prob = base.with_overrides(over) if over else base
         t0 = time.perf_counter()
@@ -133,32 +141,50 @@ def compare_methods(problem_name: str, quick: bool, progress: Progress | None) -
                 progress.step(f"{problem_name}: {label}")
             continue
         row = _method_row(label, sol, mech, time.perf_counter() - t0)
-        if label == "polynomial" and sol.found:
-            ref_peak = float(np.max(sol.trajectory.peak_effort))
+        if label in ("polynomial", "piecewise") and sol.found and ref_peak is None:
+            # one number when the actuators share a unit (the issue's convention for the
+            # five-bar), one per actuator when they mix N and N m (the PAMINSA)
+            pk = sol.trajectory.peak_effort
+            same_unit = len(set(mech.effort_units)) == 1
+            ref_peak = (
+                f"{np.max(pk):.6g}" if same_unit else "[" + ",".join(f"{v:.6g}" for v in pk) + "]"
+            )
+            ref_label = label
         rows.append(row)
         if progress:
             progress.step(f"{problem_name}: {label}")
-    if ref_peak is not None and _nlp_variants(quick):
-        prob = base.with_overrides(["nlp.objective=time", f"limits.effort={ref_peak}"])
+    if not _nlp_variants(quick):
+        return rows
+    free_ok = mech.nv <= FREE_PATH_MAX_NV
+    timed = [("nlp time", [], True), ("nlp free effort", ["nlp.path=free"], False)]
+    timed.append(("nlp free time", ["nlp.path=free"], True))
+    for label, over, needs_peak in timed:
+        skip = None
+        if needs_peak and ref_peak is None:
+            skip = "no reference peak: neither the polynomial nor the piecewise law gave one"
+        elif "nlp.path=free" in over and not free_ok:
+            skip = (
+                f"free path not benchmarked on a {mech.nv}-joint tree (the NLP is built for "
+                f"trees up to {FREE_PATH_MAX_NV} joints in reasonable time; see README)"
+            )
+        if skip:
+            rows.append({"method": label, "status": "skipped", "message": skip})
+            if progress:
+                progress.step(f"{problem_name}: {label} skipped")
+            continue
+        extra = over + (["nlp.objective=time", f"limits.effort={ref_peak}"] if needs_peak else [])
+        prob = base.with_overrides(extra)
         t0 = time.perf_counter()
         try:
             sol = crossing.plan(prob, "nlp")
-            row = _method_row("nlp time", sol, mech, time.perf_counter() - t0)
+            row = _method_row(label, sol, mech, time.perf_counter() - t0)
         except CrossingError as e:
-            row = {"method": "nlp time", "status": "error", "message": str(e)}
+            row = {"method": label, "status": "error", "message": str(e)}
+        if needs_peak:
+            row["effort_limit"] = f"{ref_peak} (peak of the {ref_label} law)"
         rows.append(row)
         if progress:
-            progress.step(f"{problem_name}: nlp time")
-    elif _nlp_variants(quick):
-        rows.append(
-            {
-                "method": "nlp time",
-                "status": "skipped",
-                "message": "no reference peak: the polynomial law gave no trajectory",
-            }
-        )
-        if progress:
-            progress.step(f"{problem_name}: nlp time skipped")
+            progress.step(f"{problem_name}: {label}")
     return rows
 
 
@@ -283,6 +309,30 @@ def _report(results: dict) -> str:
                 f"| {_fmt(r.get('crossing_residual'))} |"
             )
         lines.append("")
+        notes = [
+            f"- {r['method']}: limits.effort = {r['effort_limit']}"
+            for r in rows
+            if "effort_limit" in r
+        ]
+        notes += [
+            f"- {r['method']}: {r['message']}"
+            for r in rows
+            if r.get("status") in ("skipped", "error") and r.get("message")
+        ]
+        notes += [
+            f"- {r['method']}: largest distance from the line {r['max_path_deviation']:.3g} m"
+            for r in rows
+            if r.get("max_path_deviation") is not None
+        ]
+        if notes:
+            lines += notes + [""]
+        if any("free" in r["method"] for r in rows):
+            lines += [
+                "The free-path rows' s_d(ts) is the rate of the chord coordinate at the "
+                "crossing; the effort objective sums tau^2 over actuators in SI units (N m "
+                "and N weigh alike).",
+                "",
+            ]
     lines += ["## Core timings (ratios to one RNEA call, same run)", ""]
     lines.append("| operation | value |")
     lines.append("| --- | --- |")
@@ -393,7 +443,7 @@ def run(quick: bool, out: Path, update_readme: bool = False) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     names = _problems()
     n_nlp = len(_nlp_variants(quick))
-    per_problem = 3 + n_nlp + (1 if n_nlp else 0)
+    per_problem = 3 + n_nlp + (3 if n_nlp else 0)
     paminsa = "paminsa_thesis" in names
     nodes = scaling.nodes_for(quick) if _nlp_available() and scaling.PROBLEM in names else ()
     total = (

@@ -30,6 +30,7 @@ Everything is re-verified afterwards by the numeric core on the problem's sample
 
 from __future__ import annotations
 
+import sys
 import time
 from dataclasses import dataclass
 
@@ -146,6 +147,7 @@ class FreePathSetup:
     tol: float = 1e-9
     max_iter: int = 1000
     verbose: bool = False
+    """IPOPT's own output and the warm start's violated blocks (diagnostics)."""
     expand: bool | None = None
     """Expand the NLP graph to SX (fast per iteration, slow to build for big trees);
     None: expand when nv <= EXPAND_MAX_NV."""
@@ -359,20 +361,32 @@ def solve_free_path(S: FreePathSetup) -> dict:
         "expand": S.expand if S.expand is not None else nv <= EXPAND_MAX_NV,
     }
     if S.verbose:
-        gf = ca.Function("gdbg", [xv], [ca.vertcat(*g)])
-        gv = np.array(gf(np.array(x0))).ravel()
+        # which constraint blocks the warm start violates (diagnostics of a bad start)
+        gv = np.array(ca.Function("g0", [xv], [ca.vertcat(*g)])(np.array(x0))).ravel()
         viol = np.maximum(gv - np.array(ubg), np.array(lbg) - gv)
-        sizes = [e.numel() for e in g]
-        off = np.cumsum([0] + sizes)
-        for bi in range(len(sizes)):
+        off = np.cumsum([0] + [e.numel() for e in g])
+        for bi in range(len(g)):
             seg = viol[off[bi] : off[bi + 1]]
             if seg.size and seg.max() > 1e-6:
-                print("block", bi, sizes[bi], seg.max(), int(np.argmax(seg)))
+                print(f"warm start violates block {bi} by {seg.max():.3g}", file=sys.stderr)
         opts["ipopt.print_level"] = 5
-        print(f"free-path NLP: {xv.numel()} variables; building", flush=True)
+    slow = nv > EXPAND_MAX_NV
+    printer = None
+    if slow or S.verbose:
+        from crossing.nlp.progress import IterationPrinter
+
+        label = f"free-path NLP ({mech.name})"
+        print(
+            f"{label}: {xv.numel()} variables, {len(lbg)} constraints; building (large tree: "
+            "this takes a while)",
+            file=sys.stderr,
+            flush=True,
+        )
+        printer = IterationPrinter(xv.numel(), len(lbg), label)
+        opts["iteration_callback"] = printer
     solver = ca.nlpsol("crossing_free", "ipopt", {"x": xv, "f": f, "g": ca.vertcat(*g)}, opts)
-    if S.verbose:
-        print(f"built in {time.perf_counter() - t_build:.2f} s", flush=True)
+    if printer is not None:
+        print(f"{label}: built in {time.perf_counter() - t_build:.1f} s", file=sys.stderr)
     build_s = time.perf_counter() - t_build
     lbx, ubx, x0 = np.array(lbx), np.array(ubx), np.array(x0)
     lbg, ubg = np.array(lbg), np.array(ubg)
@@ -482,10 +496,8 @@ def plan_free(problem, mech, path):
     from crossing import planning
     from crossing.analysis import analyse_crossing
     from crossing.dynamics import crossing_residual
-    from crossing.errors import UnreachablePoseError
+    from crossing.errors import ProblemError, UnreachablePoseError
     from crossing.path import TimedPath
-
-    from crossing.errors import ProblemError
 
     if not problem.nlp_enforce_crossing:
         raise ProblemError(

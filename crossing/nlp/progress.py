@@ -1,0 +1,66 @@
+"""Progress lines on stderr for long NLP solves (an IPOPT iteration callback)."""
+
+from __future__ import annotations
+
+import sys
+
+import casadi as ca
+
+__all__ = ["IterationPrinter"]
+
+
+class IterationPrinter(ca.Callback):
+    """``iteration_callback`` of ``nlpsol``: one line every ``every`` IPOPT iterations.
+
+    Keep a reference to the object for as long as the solver lives (CasADi does not).
+
+    Args:
+        nx: number of decision variables; ng: number of constraints.
+        label: prefix of the lines; every: iterations between lines.
+    """
+
+    def __init__(self, nx: int, ng: int, label: str, every: int = 25, stream=None):
+        ca.Callback.__init__(self)
+        self.nx, self.ng, self.label, self.every = nx, ng, label, every
+        self.stream = sys.stderr if stream is None else stream
+        self.iteration = 0
+        self.construct(f"progress_{id(self)}", {})
+
+    def get_n_in(self):
+        """Inputs: the outputs of nlpsol."""
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        """One dummy output."""
+        return 1
+
+    def get_name_in(self, i):
+        """Name of input i."""
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        """Name of the output."""
+        return "ret"
+
+    def get_sparsity_in(self, i):
+        """Shapes of x, f, g, lam_x, lam_g (the rest empty)."""
+        name = ca.nlpsol_out(i)
+        if name == "f":
+            return ca.Sparsity.scalar()
+        if name in ("x", "lam_x"):
+            return ca.Sparsity.dense(self.nx)
+        if name in ("g", "lam_g"):
+            return ca.Sparsity.dense(self.ng)
+        return ca.Sparsity(0, 0)
+
+    def eval(self, arg):
+        """Count the iteration; print every ``every`` (0: continue)."""
+        self.iteration += 1
+        if self.iteration % self.every == 0:
+            f = float(arg[ca.nlpsol_out().index("f")])
+            print(
+                f"{self.label}: IPOPT iteration {self.iteration}, objective {f:.6g}",
+                file=self.stream,
+                flush=True,
+            )
+        return [0]
