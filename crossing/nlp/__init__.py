@@ -155,24 +155,30 @@ def _path_joint_limits(mech, path, n: int = 201) -> str | None:
 
 
 def _warm_law(mech, path, ana, tf, ts, sd):
-    """The warm start: a crossing law for (ts, sd) that stays on [0, 1], else the quintic.
+    """The warm start: a crossing law through (ts, s*) that stays on [0, 1], else the quintic.
 
     The 8th-order thesis law first, then the two-piece 6th-order law (both meet the
-    crossing condition; PAMINSA: the 8th-order law swings out, the piecewise law does not).
+    crossing condition; PAMINSA: the 8th-order law swings out, the piecewise law does
+    not), at the crossing speed ``sd`` when given, else at the first of a few candidate
+    speeds (fractions of the mean speed s*/ts) for which one of them stays on [0, 1]. The
+    quintic (which violates the condition: a pole at ts) is the last resort.
     """
-    sdd = ana.condition.required_acceleration(sd)
     tt = np.linspace(0, tf, 401)
-    for name, make in (
-        ("polynomial (8th order)", eighth_order_crossing_law),
-        ("piecewise (6th order)", piecewise_crossing_law),
-    ):
-        try:
-            law = make(0.0, ts, tf, 0.0, ana.s_star, 1.0, sd, sdd)
-            s = law(tt, 0)
-            if np.min(s) >= -1e-3 and np.max(s) <= 1 + 1e-3:
-                return law, name
-        except Exception:  # noqa: BLE001 - any refusal: try the next one
-            pass
+    mean = ana.s_star / ts
+    speeds = [sd] if sd is not None else [1.875 / tf, mean, 0.5 * mean, 0.25 * mean, 0.1 * mean]
+    for v in speeds:
+        sdd = ana.condition.required_acceleration(v)
+        for name, make in (
+            ("polynomial (8th order)", eighth_order_crossing_law),
+            ("piecewise (6th order)", piecewise_crossing_law),
+        ):
+            try:
+                law = make(0.0, ts, tf, 0.0, ana.s_star, 1.0, v, sdd)
+                s = law(tt, 0)
+                if np.min(s) >= -1e-3 and np.max(s) <= 1 + 1e-3:
+                    return law, name
+            except Exception:  # noqa: BLE001 - any refusal: try the next one
+                pass
     return rest_to_rest_quintic(0.0, tf, 0.0, 1.0), "quintic"
 
 
@@ -260,10 +266,8 @@ def plan_nlp(problem, mech, path) -> Solution:
     ts0 = problem.crossing_time if problem.crossing_time is not None else 0.5 * tf
     t0 = time.perf_counter()
     sd0 = problem.crossing_speed
-    if sd0 is None:
-        # the quintic's speed through s* as a neutral guess
-        sd0 = 1.875 / tf
-    ana = analyse_crossing(mech, path, sd0)
+    # (a, b, c) do not depend on the speed; without one, the quintic's peak speed
+    ana = analyse_crossing(mech, path, sd0 if sd0 is not None else 1.875 / tf)
     timings["analysis"] = time.perf_counter() - t0
     joints = _path_joint_limits(mech, path)
     if joints is not None:

@@ -51,11 +51,17 @@ IPOPT_OPTIONS: dict[str, object] = {
     # the warm start is close to the optimum: a small initial barrier keeps it there
     # (five-bar min effort: 11 iterations instead of 30, min peak 18 instead of 42)
     "ipopt.mu_init": 1e-4,
+    # a guard, about 100 times the slowest solve measured (PAMINSA, 0.4 s): a badly posed
+    # case (PAMINSA min peak with free ts and free s_d(ts)) can otherwise spend minutes in
+    # IPOPT's inertia corrections and end at max_iter anyway
+    "ipopt.max_wall_time": 30.0,
 }
 """IPOPT options common to every fixed-path solve (besides printing and max_iter)."""
 
 SOLVER_CACHE: dict[tuple, _Built] = {}
 """Built NLPs by structure key (see :func:`structure_key`), for the process."""
+CACHE_SIZE = 16
+"""Most structures kept in :data:`SOLVER_CACHE` (the oldest is dropped)."""
 
 
 @dataclass
@@ -160,6 +166,7 @@ class _Built:
     n_dur: int  # number of duration variables (0, 1, 2)
     has_z: bool
     lift: list[tuple[int, int, int]]  # per segment: (offset in x, points, interval count)
+    tau_s_index: np.ndarray  # per effort column: index of its s in x (-1: the crossing)
     p_layout: dict[str, slice]
     n_p: int
     build_time: float
@@ -274,6 +281,7 @@ def _build(S: FixedPathSetup, key: tuple) -> _Built:
     lift: list[tuple[int, int, int]] = []
     off = nb1 + nb2 + n_dur + (z is not None)
     taus, qds, obj_terms = [], [], []
+    tau_s_index: list[int] = []
     for seg, (n, cc, T) in enumerate(((n1, c1, T1), (n2, c2, T2))):
         tt, ww, iv = _grid(n, S.n_gauss)
         m = len(tt)
@@ -291,6 +299,7 @@ def _build(S: FixedPathSetup, key: tuple) -> _Built:
         near = (iv == n - 1) if seg == 0 else (iv == 0)
         idx = np.where(np.ones(m, bool) if S.enforce_crossing else ~near)[0].tolist()
         su, vu, wu = sv[idx], vv[idx], wv[idx]
+        tau_s_index += [off - 3 * m + i for i in idx]
         k = len(idx)
         u = (2 * su - (model.s_lo + model.s_hi)) / (model.s_hi - model.s_lo)
         VA, VB, VC, VQ = _chebyshev_rows(u, coef, k)
@@ -313,6 +322,7 @@ def _build(S: FixedPathSetup, key: tuple) -> _Built:
         dA, dB, dC = g_star[3 * na : 4 * na], g_star[4 * na : 5 * na], g_star[5 * na : 6 * na]
         dnum = (dA * sdd_x + dB * sd_x**2 + dC) * sd_x + GA * sddd_x + 2 * GB * sd_x * sdd_x
         taus.append(dnum / sd_x)  # the finite limit at ts (L'Hopital in time)
+        tau_s_index.append(-1)
     tau_all = ca.horzcat(*taus)  # (na, N)
     n_tau = tau_all.shape[1]
     if S.effort_limit is not None:
@@ -359,6 +369,7 @@ def _build(S: FixedPathSetup, key: tuple) -> _Built:
         n_dur=n_dur,
         has_z=z is not None,
         lift=lift,
+        tau_s_index=np.array(tau_s_index, int),
         p_layout=p_layout,
         n_p=int(pv.numel()),
         build_time=time.perf_counter() - t_build,
@@ -445,6 +456,8 @@ def solve_fixed_path(S: FixedPathSetup) -> dict:
     cached = bt is not None
     if bt is None:
         bt = _build(S, key)
+        while len(SOLVER_CACHE) >= CACHE_SIZE:
+            SOLVER_CACHE.pop(next(iter(SOLVER_CACHE)))  # the oldest structure
         SOLVER_CACHE[key] = bt
     build_s = 0.0 if cached else time.perf_counter() - t0
     bt.uses += 1
@@ -455,7 +468,13 @@ def solve_fixed_path(S: FixedPathSetup) -> dict:
     peak0 = np.max(np.abs(tau0), axis=1)  # (na,) warm start's grid peaks
     peak_scale = None
     if S.objective == "peak":
-        peak_scale = np.maximum(peak0, 1e-9 * max(float(np.max(peak0)), 1e-300))
+        # row scales away from s* (a warm start that violates the crossing condition has
+        # a pole there), the bound z starts above every grid effort (feasible epigraph)
+        ix = bt.tau_s_index
+        s_grid = np.where(ix >= 0, x0[np.maximum(ix, 0)], S.s_star)
+        far = np.abs(s_grid - S.s_star) > 0.02
+        ref = np.max(np.abs(tau0[:, far]), axis=1) if np.any(far) else peak0
+        peak_scale = np.maximum(ref, 1e-9 * max(float(np.max(ref)), 1e-300))
         pv[lay["tau_ref"]] = peak_scale
         x0[bt.nb1 + bt.nb2 + bt.n_dur] = 1.05 * float(np.max(peak0))
         pv[lay["f_scale"]] = 1.0 / float(np.max(peak_scale))
