@@ -27,9 +27,16 @@ def effort_sol():
 
 
 def _recompute(mech, traj):
-    """Efforts recomputed from the sampled motion (x, xd, xdd) by the core."""
+    """Efforts recomputed from the sampled motion (x, xd, xdd) by the core.
+
+    The crossing sample (where the direct solve is singular: its efforts are the finite
+    limit) is left NaN.
+    """
     out = []
     for k in range(len(traj.t)):
+        if k == traj.crossing_index:
+            out.append(np.full(traj.tau.shape[1], np.nan))
+            continue
         st = motion_state(
             mech, traj.x[k], traj.xd[k], traj.xdd[k], traj.q_full[k], check_workspace=False
         )
@@ -309,6 +316,9 @@ def test_paminsa_min_peak_converges(pam_piecewise):
     assert np.max(sol.trajectory.peak_effort) < np.max(pam_piecewise.trajectory.peak_effort)
     assert len(sol.extra["peak_scale"]) == 4
     assert abs(sol.crossing_residual) < 1e-8
+    # one single pass, also between the NLP grid points (the small actuators are free)
+    assert not sol.warnings
+    assert np.min(sol.law(np.linspace(0.0, 2.4, 20001), 1)) >= -1e-12
 
 
 def test_paminsa_min_time_under_piecewise_peaks(pam_piecewise):

@@ -12,10 +12,11 @@ iterations are the same).
 Constraints: rest at both ends (s, s_d, s_dd), ``s(ts) = s*``, C3 at the joint, the
 crossing condition ``a s_dd + b s_d^2 + c = 0`` at ``ts`` (a, b, c from
 :func:`crossing.analysis.analyse_crossing`), ``s_d(ts)`` = the problem's crossing speed
-when given, ``0 <= s <= 1`` and ``s_d >= 0`` on the grid (bounds of the lifted variables:
-one single pass through the locus), effort limits on the grid and the finite limit at
-``ts``, velocity limits on the grid. Efforts come from the exact path decomposition of
-:mod:`crossing.nlp.path_model`, so the NLP is an SX graph with exact Hessians.
+when given, nondecreasing control points (so ``s_d >= 0`` and ``0 <= s <= 1`` everywhere:
+one single pass through the locus; also bounds of the lifted grid variables), effort
+limits on the grid and the finite limit at ``ts``, velocity limits on the grid. Efforts
+come from the exact path decomposition of :mod:`crossing.nlp.path_model`, so the NLP is
+an SX graph with exact Hessians.
 
 Everything numeric (the model's Chebyshev coefficients, s*, a, b, c, the fixed durations
 and crossing speed, limits, scales) is an NLP parameter: one ``nlpsol`` per structure
@@ -275,6 +276,10 @@ def _build(S: FixedPathSetup, key: tuple) -> _Built:
         add(sd_x - sd_fix, 0.0, 0.0)
     else:
         add(sd_x, 1e-3 / tf_guess, ca.inf)
+    # one single pass: nondecreasing control points give s_d >= 0 everywhere, not only on
+    # the grid (the derivative of a B-spline is a B-spline on the control-point
+    # differences), and 0 <= s <= 1 with the end conditions (convex hull)
+    add(ca.vertcat(c1[1:] - c1[:-1], c2[1:] - c2[:-1]), 0.0, ca.inf)
 
     # ---- lifted grid states and efforts
     lift_vars: list = []
