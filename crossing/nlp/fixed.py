@@ -6,8 +6,8 @@ for ``"peak"`` the epigraph bound ``z``, and the path state ``(s, s_d, s_dd)`` a
 grid point (lifted: linear in the control points for fixed durations, bilinear
 otherwise), so that every effort evaluation depends on three variables only and the
 Hessian of the Lagrangian is block diagonal (measured on the five-bar, min effort: its
-SX graph has 0.47 M instead of 1.2 M instructions, nlpsol is about 2x faster and the
-iterations are the same).
+Hessian has 0.47 M instead of 1.2 M SX instructions, nlpsol is about 2x faster, the
+iterations are about the same).
 
 Constraints: rest at both ends (s, s_d, s_dd), ``s(ts) = s*``, C3 at the joint, the
 crossing condition ``a s_dd + b s_d^2 + c = 0`` at ``ts`` (a, b, c from
