@@ -40,6 +40,7 @@ from scipy.interpolate import BSpline
 
 from crossing.dynamics import efforts, efforts_limit
 from crossing.kinematics import motion_state
+from crossing.nlp import joint_position_bounds, limit_violations
 from crossing.nlp.spline import basis, clamped_knots
 from crossing.nlp.symbolic import SymbolicMechanism, time_derivative
 from crossing.singularity import uncontrollable_motion
@@ -119,8 +120,6 @@ class FreePathSetup:
         objective: "effort" | "peak" | "time"; tf: duration (guess for "time").
         ts: crossing instant (None: free); sd_star: chord rate at ts [1/s] (None: free).
         effort_limit, velocity_limit: (na,) or None.
-        task_lower, task_upper: (nt,) box on the motion or None (control-point bounds,
-            hence on the whole motion by the convex hull of B-splines).
         n_intervals: spline intervals in total; n_gauss: nodes per interval.
         warm_motion: ``x(t, order)`` on [0, tf] with crossing at ``ts_guess``.
         warm_states: ``state_at(t)`` of the warm start (core MotionState).
@@ -137,8 +136,6 @@ class FreePathSetup:
     sd_star: float | None
     effort_limit: np.ndarray | None
     velocity_limit: np.ndarray | None
-    task_lower: np.ndarray | None
-    task_upper: np.ndarray | None
     n_intervals: int
     warm_motion: object
     warm_states: object
@@ -169,14 +166,6 @@ def _gauss(n: int, m: int):
     return ((k + x[None, :]) / n).ravel(), np.tile(w / n, n)
 
 
-def _joint_bounds(mech):
-    lo = np.asarray(mech.model.lowerPositionLimit, float).copy()
-    hi = np.asarray(mech.model.upperPositionLimit, float).copy()
-    lo[~np.isfinite(lo) | (lo < -1e10)] = -np.inf
-    hi[~np.isfinite(hi) | (hi > 1e10)] = np.inf
-    return lo, hi
-
-
 def solve_free_path(S: FreePathSetup) -> dict:
     """Build and solve the free-path NLP; returns the motion and IPOPT statistics."""
     t_build = time.perf_counter()
@@ -203,11 +192,10 @@ def solve_free_path(S: FreePathSetup) -> dict:
         x0.extend(np.broadcast_to(guess, (n,)).tolist())
         return v
 
-    tlo = -np.inf if S.task_lower is None else S.task_lower
-    thi = np.inf if S.task_upper is None else S.task_upper
     span = np.abs(S.end - S.start).max()
-    lo_c = np.tile(np.maximum(tlo, np.minimum(S.start, S.end) - 10 * span), (1,))
-    hi_c = np.tile(np.minimum(thi, np.maximum(S.start, S.end) + 10 * span), (1,))
+    # a loose box on the control points (10 chord lengths): keeps IPOPT off absurd poses
+    lo_c = np.minimum(S.start, S.end) - 10 * span
+    hi_c = np.maximum(S.start, S.end) + 10 * span
     # warm control points: least squares on each segment
     wm = S.warm_motion
     tt1, tt2 = np.linspace(0, 1, 8 * nb1), np.linspace(0, 1, 8 * nb2)
@@ -234,7 +222,7 @@ def solve_free_path(S: FreePathSetup) -> dict:
     g2, w2 = _gauss(n2, S.n_gauss)
     t_nodes = np.concatenate([g1 * ts0, ts0 + g2 * (S.tf - ts0)])
     N = len(t_nodes)
-    qlo, qhi = _joint_bounds(mech)
+    qlo, qhi = joint_position_bounds(mech)
     ai = mech.actuated_indices
     vlo, vhi = np.full(nv, -np.inf), np.full(nv, np.inf)
     if S.velocity_limit is not None:
@@ -459,13 +447,12 @@ def warm_states_from(mech, path, law):
 
 
 def _fail(status, message, ana, ts, timings, extra, law=None):
-    from crossing.planning import Solution
+    from crossing.planning import refused
 
-    return Solution(
-        found=False,
-        status=status,
-        message=message,
-        method="nlp",
+    return refused(
+        "nlp",
+        status,
+        message,
         analysis=ana,
         crossing_time=ts,
         law=law,
@@ -543,8 +530,6 @@ def plan_free(problem, mech, path):
         sd_star=problem.crossing_speed if obj != "time" else None,
         effort_limit=problem.effort_limit,
         velocity_limit=problem.velocity_limit,
-        task_lower=getattr(problem, "task_lower", None),
-        task_upper=getattr(problem, "task_upper", None),
         n_intervals=int(problem.nlp_nodes),
         warm_motion=warm_motion,
         warm_states=warm_states_from(mech, line, law),
@@ -626,11 +611,7 @@ def plan_free(problem, mech, path):
     # same assembly / working mode as the NLP's nodes (the core's continuation from t = 0)
     q_core = np.array([traj.q_full[int(np.argmin(np.abs(times - t)))] for t in [ts]])
     branch = float(np.max(np.abs(q_core[0] - res["q_crossing"])))
-    viol, rel = 0.0, 0.0
-    for limv, val in ((problem.effort_limit, traj.tau), (problem.velocity_limit, traj.qd)):
-        if limv is not None:
-            v = np.abs(val) - limv
-            viol, rel = max(viol, float(np.max(v))), max(rel, float(np.max(v / limv)))
+    viol, rel = limit_violations(traj, problem)
     d = setup.end - setup.start
     xd_x = motion(ts, 1)
     peak = traj.peak_effort
@@ -638,8 +619,8 @@ def plan_free(problem, mech, path):
         [np.linalg.norm(x - line(np.clip((x - setup.start) @ d / (d @ d), 0, 1))) for x in traj.x]
     )
     extra.update(
-        max_violation=max(viol, 0.0),
-        max_violation_rel=max(rel, 0.0),
+        max_violation=viol,
+        max_violation_rel=rel,
         crossing_residual=float(residual),
         peak_effort=peak.tolist(),
         effort_integral=traj.effort_integral,
