@@ -22,6 +22,7 @@ import time
 import numpy as np
 
 PROBLEMS = ("five_bar_thesis", "paminsa_thesis")
+STAGES = ("analysis", "model", "warm_start", "symbolic", "nlp_build", "nlp_solve", "verify")
 
 
 def _one(problem, method):
@@ -66,6 +67,13 @@ def run(quick: bool = True) -> dict:
         cases = {"effort": [], "peak": ["nlp.objective=peak"]}
         if ppeaks is not None:
             cases["time"] = ["nlp.objective=time", f"limits.effort={_limit_text(ppeaks)}"]
+        from crossing.nlp.free import EXPAND_MAX_NV
+        from crossing.planning import build_mechanism
+
+        if build_mechanism(base).nv <= EXPAND_MAX_NV:  # the PAMINSA's free path: see README
+            cases["free_effort"] = ["nlp.path=free"]
+            if ppeaks is not None:
+                cases["free_time"] = ["nlp.path=free"] + cases["time"]
         for obj, sets in cases.items():
             p = load_problem(name, sets)
             fixed.SOLVER_CACHE.clear()
@@ -95,7 +103,8 @@ def run(quick: bool = True) -> dict:
                 "plan_time_median": statistics.median(t for _, t in again),
                 "stages_median": {
                     k: statistics.median(r[0].timings.get(k, np.nan) for r in again)
-                    for k in ("analysis", "model", "nlp_build", "nlp_solve", "verify")
+                    for k in STAGES
+                    if k in again[0][0].timings
                 },
                 "tf": ex.get("tf"),
                 "peak_effort": ex.get("peak_effort"),
@@ -106,7 +115,35 @@ def run(quick: bool = True) -> dict:
                 "warm_start": ex.get("warm_start"),
             }
         out["robots"][name] = rob
+    out["targets"] = targets(out)
     return out
+
+
+TARGETS = (
+    ("five_bar_thesis", "nlp_effort", "five-bar fixed path, min effort", 0.1),
+    ("five_bar_thesis", "nlp_free_effort", "five-bar free path, min effort", 1.0),
+    ("paminsa_thesis", "nlp_effort", "PAMINSA fixed path, min effort", 1.0),
+)
+"""(problem, case, label, target IPOPT solve time [s]) of issue 4, on this machine."""
+
+
+def targets(out: dict) -> list[dict]:
+    """The issue's solve-time targets beside the medians reached in this run."""
+    rows = []
+    for name, case, label, target in TARGETS:
+        r = out["robots"].get(name, {}).get(case, {})
+        got = r.get("solve_time_median")
+        rows.append(
+            {
+                "target": label,
+                "target_s": target,
+                "solve_s": got,
+                "build_first_s": r.get("build_time_first"),
+                "plan_first_s": r.get("plan_time_first"),
+                "met": bool(got is not None and r.get("found") and got <= target),
+            }
+        )
+    return rows
 
 
 if __name__ == "__main__":

@@ -30,11 +30,22 @@ def repeats_for(quick: bool) -> int:
     return 3 if quick else 5
 
 
+def _clear_nlp_caches() -> None:
+    """Forget the cached fixed-path solvers and path models (cold builds)."""
+    import crossing.nlp as nlp
+    from crossing.nlp import fixed
+
+    for cache in (getattr(fixed, "SOLVER_CACHE", None), getattr(nlp, "MODEL_CACHE", None)):
+        if cache is not None:
+            cache.clear()
+
+
 def _one(n: int) -> dict:
     import crossing
     from crossing.errors import CrossingError
 
     prob = crossing.load_problem(PROBLEM, [f"nlp.nodes={n}"])
+    _clear_nlp_caches()  # every repeat pays the build: the build time is a cold one
     t0 = time.perf_counter()
     try:
         sol = crossing.plan(prob, "nlp")

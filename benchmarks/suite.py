@@ -365,6 +365,16 @@ def _report(results: dict) -> str:
     if results.get("plots"):
         lines += ["", "## Plots", ""] + [f"- `{f}`" for f in results["plots"]]
     if results.get("nlp"):
+        tg = results["nlp"].get("targets") or []
+        if tg:
+            lines += ["", "## NLP solve-time targets (issue 4, this machine)", ""]
+            lines.append("| target | target [s] | IPOPT solve [s] | first build [s] | met |")
+            lines.append("| --- | --- | --- | --- | --- |")
+            for r in tg:
+                lines.append(
+                    f"| {r['target']} | {r['target_s']:g} | {_fmt(r['solve_s'])} "
+                    f"| {_fmt(r['build_first_s'])} | {'yes' if r['met'] else 'no'} |"
+                )
         lines += ["", "## NLP", "", "```", json.dumps(results["nlp"], indent=1), "```"]
     return "\n".join(lines) + "\n"
 
@@ -432,6 +442,12 @@ def _readme_block(results: dict) -> str:
                 f"- {sc['problem']} NLP, {r['nodes']} nodes: IPOPT {solve}, "
                 f"{_fmt(r['iterations_median'])} iterations, {', '.join(r['statuses'])}"
             )
+    for r in (results.get("nlp") or {}).get("targets") or []:
+        lines.append(
+            f"- NLP target, {r['target']}: IPOPT {_fmt(r['solve_s'])} s (target "
+            f"{r['target_s']:g} s, {'met' if r['met'] else 'not met'}; first build "
+            f"{_fmt(r['build_first_s'])} s)"
+        )
     lines += ["", README_END]
     return "\n".join(lines)
 
@@ -452,7 +468,7 @@ def run(quick: bool, out: Path, update_readme: bool = False) -> dict:
         + per_problem * len(names)
         + 1
         + len(nodes)
-        + (1 if not quick and n_nlp else 0)
+        + (1 if n_nlp else 0)
         + 1
     )
     prog = Progress(total)
@@ -475,7 +491,7 @@ def run(quick: bool, out: Path, update_readme: bool = False) -> dict:
     prog.step("core timings")
     results["nlp_scaling"] = scaling.run(nodes, scaling.repeats_for(quick), prog) if nodes else None
     results["nlp"] = None
-    if not quick and n_nlp:
+    if n_nlp:
         from benchmarks import nlp_bench
 
         results["nlp"] = nlp_bench.run(quick)

@@ -149,3 +149,22 @@ def test_report_and_json_written(tmp_path, monkeypatch, capsys):
     block = suite._readme_block(res)
     assert block.startswith(suite.README_START) and block.endswith(suite.README_END)
     assert "thesis reproduction" in block and "20 nodes" in block
+
+
+def test_nlp_targets_compare_the_medians_with_the_issue_targets():
+    from benchmarks import nlp_bench
+
+    out = {
+        "robots": {
+            "five_bar_thesis": {
+                "nlp_effort": {"solve_time_median": 0.05, "found": True},
+                "nlp_free_effort": {"solve_time_median": 1.5, "found": True},
+            },
+            "paminsa_thesis": {"nlp_effort": {"solve_time_median": 0.2, "found": False}},
+        }
+    }
+    rows = {r["target"]: r for r in nlp_bench.targets(out)}
+    assert rows["five-bar fixed path, min effort"]["met"]
+    assert not rows["five-bar free path, min effort"]["met"]  # 1.5 s > 1 s
+    assert not rows["PAMINSA fixed path, min effort"]["met"]  # no trajectory: not met
+    assert [r["target_s"] for r in nlp_bench.targets(out)] == [0.1, 1.0, 1.0]
