@@ -256,6 +256,15 @@ def _schema(spec: RobotSpec | None) -> dict[str, dict[str, _Key]]:
             "path": _Key("choice", choices=NLP_PATHS, default="fixed"),
             "nodes": _Key("int", default=40, minimum=MIN_NODES),
             "enforce_crossing": _Key("bool", default=True),
+            "crossing_point": _Key(
+                "vector",
+                unit=task_unit,
+                names=tasks,
+                default=None,
+                nullable=True,
+                note='nlp.path = "free": the point of the Type 2 locus to cross (to 1e-6); '
+                "none: a decision variable",
+            ),
         },
         "limits": {
             "effort": _Key(
@@ -645,6 +654,8 @@ class Problem:
         nlp_path: ``"fixed"`` or ``"free"``.
         nlp_nodes: number of collocation nodes (>= 4).
         nlp_enforce_crossing: whether the NLP must meet the singularity at ts.
+        nlp_crossing_point: free path only: the locus point to cross, shape ``(n_task,)``
+            [m or rad], or None (a decision variable).
         effort_limit: bound per actuator, shape ``(n_actuators,)`` [N m or N], or None.
         velocity_limit: bound per actuator, shape ``(n_actuators,)`` [rad/s or m/s], or
             None.
@@ -670,6 +681,7 @@ class Problem:
     nlp_path: str
     nlp_nodes: int
     nlp_enforce_crossing: bool
+    nlp_crossing_point: np.ndarray | None
     effort_limit: np.ndarray | None
     velocity_limit: np.ndarray | None
     data: Mapping[str, Any]
@@ -730,6 +742,11 @@ def _build(raw: dict[str, Any], source: str) -> Problem:
         nlp_path=data["nlp"]["path"],
         nlp_nodes=data["nlp"]["nodes"],
         nlp_enforce_crossing=data["nlp"]["enforce_crossing"],
+        nlp_crossing_point=(
+            None
+            if data["nlp"]["crossing_point"] is None
+            else _readonly(data["nlp"]["crossing_point"])
+        ),
         effort_limit=_limit(data["limits"]["effort"], n_act),
         velocity_limit=_limit(data["limits"]["velocity"], n_act),
         data=frozen,

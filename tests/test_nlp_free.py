@@ -116,6 +116,39 @@ def test_free_path_too_tight_limits_fail_cleanly():
     assert "limits.effort" in sol.message
 
 
+def _locus_point_on_vertical(x0: float) -> np.ndarray:
+    """Where the vertical line x = x0 meets the five-bar's Type 2 locus (core analysis)."""
+    from crossing.analysis import analyse_crossing
+    from crossing.path import LinePath
+
+    mech = build_mechanism(load_problem(PB))
+    ana = analyse_crossing(mech, LinePath(np.array([x0, 0.3]), np.array([x0, 0.2])))
+    return np.asarray(ana.point, float)
+
+
+def test_free_path_through_a_given_locus_point():
+    point = _locus_point_on_vertical(0.03)
+    p = load_problem(PB, FREE + [f"nlp.crossing_point=[{point[0]:.17g},{point[1]:.17g}]"])
+    sol = plan(p, "nlp")
+    assert sol.found and sol.status == "ok", sol.message
+    tr = sol.trajectory
+    k = tr.crossing_index
+    assert np.allclose(tr.x[k], point, atol=1.1e-6)
+    assert _geometric_type2_gap(p, tr.q[k], tr.x[k]) < 1e-8  # geometry, not the code
+    _check_reverified(sol, p)
+
+
+def test_crossing_point_off_the_locus_is_refused():
+    from crossing.errors import NotSingularError, ProblemError, UnreachablePoseError
+
+    with pytest.raises(NotSingularError, match="not on the Type 2 locus"):
+        plan(load_problem(PB, FREE + ["nlp.crossing_point=[0.03,0.2]"]), "nlp")
+    with pytest.raises(UnreachablePoseError):
+        plan(load_problem(PB, FREE + ["nlp.crossing_point=[1.0,1.0]"]), "nlp")
+    with pytest.raises(ProblemError, match='nlp.path = "free"'):
+        plan(load_problem(PB, ["nlp.crossing_point=[0.0,0.245]"]), "nlp")
+
+
 def test_free_path_refuses_the_fixed_path_diagnostic():
     from crossing.errors import ProblemError
 

@@ -258,6 +258,12 @@ def plan_nlp(problem, mech, path) -> Solution:
         from crossing.nlp.free import plan_free
 
         return plan_free(problem, mech, path)
+    if problem.nlp_crossing_point is not None:
+        raise ProblemError(
+            'nlp.crossing_point needs nlp.path = "free"; on the fixed path the crossing is '
+            "where the line meets the locus (`crossing check` prints it): set it to none",
+            key="nlp.crossing_point",
+        )
     tf = float(problem.duration)
     if obj == "time":
         ts_fixed, sd_fixed = None, None

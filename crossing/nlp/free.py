@@ -143,6 +143,8 @@ class FreePathSetup:
     n_gauss: int = 2
     tol: float = 1e-9
     max_iter: int = 1000
+    crossing_point: np.ndarray | None = None
+    """(nt,) the locus point to cross (to CROSSING_POINT_TOL), or None (free)."""
     verbose: bool = False
     """IPOPT's own output and the warm start's violated blocks (diagnostics)."""
     expand: bool | None = None
@@ -150,6 +152,12 @@ class FreePathSetup:
     None: expand when nv <= EXPAND_MAX_NV."""
 
 
+CROSSING_POINT_TOL = 1e-6
+"""Box around ``nlp.crossing_point`` the crossing must hit [m or rad]: a point given to a
+few digits is then reachable exactly on the locus."""
+CROSSING_POINT_SINGULAR = 1e-5
+"""Largest |Type 2 indicator| (inverse condition number) of an ``nlp.crossing_point``:
+above, the point is refused as not singular."""
 LIMIT_MARGIN = 0.02
 """Fraction of each linear workspace limit's range kept free at the nodes, for the motion
 between them (the core re-verifies every sample afterwards)."""
@@ -283,6 +291,8 @@ def solve_free_path(S: FreePathSetup) -> dict:
     xs = [at(n1, C1, 1.0, k) / T1**k for k in range(4)]
     d = S.end - S.start
     chord_rate = ca.dot(ca.DM(d / (d @ d)), xs[1])
+    if S.crossing_point is not None:
+        ineq(xs[0] - ca.DM(S.crossing_point), -CROSSING_POINT_TOL, CROSSING_POINT_TOL)
     if S.sd_star is not None:
         eq(chord_rate, S.sd_star)
     else:
@@ -461,6 +471,25 @@ def _fail(status, message, ana, ts, timings, extra, law=None):
     )
 
 
+def _checked_crossing_point(mech, point: np.ndarray) -> np.ndarray:
+    """``nlp.crossing_point`` if it is a reachable pose on the Type 2 locus, else raise."""
+    from crossing.errors import NotSingularError
+    from crossing.kinematics import solve_pose
+    from crossing.singularity import type2_indicator
+
+    kin = solve_pose(mech, point)  # UnreachablePoseError names the pose and the fix
+    ind = type2_indicator(mech, kin)
+    if abs(ind) > CROSSING_POINT_SINGULAR:
+        raise NotSingularError(
+            f"nlp.crossing_point = {point.tolist()} is not on the Type 2 locus (indicator "
+            f"{ind:.3g}, singular below {CROSSING_POINT_SINGULAR:g}); give a point of the "
+            "locus (`crossing check` prints where a line meets it) or set it to none",
+            point=point.tolist(),
+            indicator=ind,
+        )
+    return point
+
+
 def _warm_fixed(problem):
     """Fixed-path NLP solution for the warm start (same objective, then plain effort)."""
     from crossing.planning import plan
@@ -492,10 +521,13 @@ def plan_free(problem, mech, path):
             'the given line); use it with nlp.path = "fixed"',
             key="nlp.enforce_crossing",
         )
+    point = None
+    if problem.nlp_crossing_point is not None:
+        point = _checked_crossing_point(mech, np.asarray(problem.nlp_crossing_point, float))
     timings: dict[str, float] = {}
     obj = problem.nlp_objective
     t0 = time.perf_counter()
-    warm, warm_name = _warm_fixed(problem)
+    warm, warm_name = _warm_fixed(problem.with_overrides({"nlp.crossing_point": None}))
     timings["warm_start"] = time.perf_counter() - t0
     extra: dict = {"objective": obj, "path": "free", "warm_start": warm_name}
     if warm_name is None:
@@ -533,6 +565,7 @@ def plan_free(problem, mech, path):
         n_intervals=int(problem.nlp_nodes),
         warm_motion=warm_motion,
         warm_states=warm_states_from(mech, line, law),
+        crossing_point=point,
     )
     res = solve_free_path(setup)
     refinements = 0
