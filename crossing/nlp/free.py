@@ -21,6 +21,13 @@ Transcription (chosen for exactness at the crossing, see docs in the README):
   ``n^T (M' y - RNEA') = 0`` (jerk included) makes ``y = [tau; lam]`` the finite limit
   of the efforts, which is bounded like every other node.
 
+The objective (effort, peak or time) gets a small regularisation, ``SMOOTHING`` (1 %)
+times the integral of the squared task jerk relative to the warm start's: without it
+the efforts ring between nodes (measured on the five-bar: the largest second
+difference of tau halves, the integral of tau^2 rises by 0.3 %, and the peak and time
+optima improve, 0.233 -> 0.220 N m and 1.545 -> 1.535 s, as IPOPT no longer stops in a
+rough local optimum).
+
 Where on the locus, when (unless ``timing.crossing_time``) and how fast (unless
 ``timing.crossing_speed``, read as the rate of the chord coordinate
 ``s = (x - start) . d / |d|^2``, the same 1/s as on the fixed path) are decision
@@ -143,6 +150,9 @@ class FreePathSetup:
     n_gauss: int = 2
     tol: float = 1e-9
     max_iter: int = 1000
+    smoothing: float | None = None
+    """Weight of the task jerk integral (relative to the warm start's) in the objective;
+    None: :data:`SMOOTHING`."""
     crossing_point: np.ndarray | None = None
     """(nt,) the locus point to cross (to CROSSING_POINT_TOL), or None (free)."""
     verbose: bool = False
@@ -152,6 +162,8 @@ class FreePathSetup:
     None: expand when nv <= EXPAND_MAX_NV."""
 
 
+SMOOTHING = 0.01
+"""Default weight of the jerk regularisation (see :class:`FreePathSetup`)."""
 CROSSING_POINT_TOL = 1e-6
 """Box around ``nlp.crossing_point`` the crossing must hit [m or rad]: a point given to a
 few digits is then reachable exactly on the locus."""
@@ -350,6 +362,15 @@ def solve_free_path(S: FreePathSetup) -> dict:
     # objective scaled to O(1) at the warm start (the PAMINSA's integral of tau^2 is ~2e5)
     f0 = float(ca.Function("f0", [xv], [f])(np.array(x0)))
     f = f / max(abs(f0), 1e-12) if S.objective != "peak" else f
+    w_jerk = SMOOTHING if S.smoothing is None else S.smoothing
+    if w_jerk > 0:
+        # integral of the squared task jerk (Gauss quadrature), relative to the warm start
+        J1 = ca.mtimes(ca.DM(basis(n1, p, g1, 3)), C1) / T1**3
+        J2 = ca.mtimes(ca.DM(basis(n2, p, g2, 3)), C2) / T2**3
+        jerk = ca.mtimes(ca.DM(w1).T, ca.sum2(J1**2)) * T1
+        jerk = jerk + ca.mtimes(ca.DM(w2).T, ca.sum2(J2**2)) * T2
+        j0 = float(ca.Function("j0", [xv], [jerk])(np.array(x0)))
+        f = f + w_jerk * jerk / max(j0, 1e-12)
     opts = {
         "ipopt.print_level": 0,
         "print_time": False,
