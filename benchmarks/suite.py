@@ -164,8 +164,9 @@ def compare_methods(problem_name: str, quick: bool, progress: Progress | None) -
             skip = "no reference peak: neither the polynomial nor the piecewise law gave one"
         elif "nlp.path=free" in over and not free_ok:
             skip = (
-                f"free path not benchmarked on a {mech.nv}-joint tree (the NLP is built for "
-                f"trees up to {FREE_PATH_MAX_NV} joints in reasonable time; see README)"
+                f"free path not benchmarked on a {mech.nv}-joint tree: at 8 intervals it "
+                "takes ~30 s and its optimum breaks a fold limit between nodes (README, "
+                '"nlp" with nlp.path = free)'
             )
         if skip:
             rows.append({"method": label, "status": "skipped", "message": skip})

@@ -196,10 +196,36 @@ def _cmd_problems(args) -> int:
     return 0
 
 
+_PLOT_FORMATS = ("png", "pdf", "svg", "jpg", "jpeg")
+
+
+def _check_outputs(args) -> None:
+    """Refuse output paths that cannot be written, before any work is done."""
+    import os
+
+    for flag in ("out", "plot"):
+        path = getattr(args, flag, None)
+        if not path or (args.verb == "bench" and flag == "out"):
+            continue
+        folder = os.path.dirname(os.path.abspath(path))
+        if not os.path.isdir(folder):
+            raise CrossingError(f"--{flag} {path}: folder {folder} does not exist; create it first")
+        if not os.access(folder, os.W_OK):
+            raise CrossingError(f"--{flag} {path}: folder {folder} is not writable")
+        if flag == "plot":
+            ext = os.path.splitext(path)[1].lower().lstrip(".")
+            if ext not in _PLOT_FORMATS:
+                raise CrossingError(
+                    f"--plot {path}: unsupported image format {ext!r}; use one of: "
+                    + ", ".join(_PLOT_FORMATS)
+                )
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``crossing`` command; returns the exit code."""
     args = _parser().parse_args(argv)
     try:
+        _check_outputs(args)
         verbs = {
             "plan": _cmd_plan,
             "check": _cmd_check,
@@ -210,6 +236,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return verbs[args.verb](args)
     except CrossingError as e:
         print(f"crossing: error: {e}", file=sys.stderr)
+        return 2
+    except OSError as e:  # a file that cannot be written after all (permissions, disk)
+        print(f"crossing: error: {e.filename or ''}: {e.strerror or e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         return 130

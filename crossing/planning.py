@@ -470,7 +470,7 @@ def plan(problem, method: str | None = None) -> Solution:
     and refused laws come back as a :class:`Solution` with ``found=False``.
     """
     method = method or problem.method
-    if method == "nlp" and "nlp" not in METHODS:
+    if "nlp" not in METHODS:
         import crossing.nlp  # noqa: F401  (registers METHODS["nlp"])
     if method not in METHODS:
         raise ProblemError(
@@ -485,4 +485,33 @@ def plan(problem, method: str | None = None) -> Solution:
         warnings.simplefilter("error", RuntimeWarning)
         sol = METHODS[method](problem, mech, path)
     sol.timings["total"] = time.perf_counter() - t0
+    if method != "nlp" and sol.trajectory is not None:
+        sol.warnings += _limit_warnings(problem, sol.trajectory, method)
     return sol
+
+
+def _limit_warnings(problem, traj: Trajectory, method: str) -> list[str]:
+    """Warnings for limits.effort / limits.velocity exceeded by a law that ignores them.
+
+    Only the ``nlp`` method plans against the limits; the polynomial laws are fixed by
+    their boundary conditions, so the limits are checked on their samples and reported.
+    """
+    out = []
+    for key, lim, val, unit in (
+        ("limits.effort", problem.effort_limit, traj.tau, "N m or N"),
+        ("limits.velocity", problem.velocity_limit, traj.qd, "rad/s or m/s"),
+    ):
+        if lim is None:
+            continue
+        peak = np.max(np.abs(val), axis=0)
+        over = [
+            f"{n} {p:.4g} > {v:.4g}"
+            for n, p, v in zip(traj.actuator_names, peak, lim, strict=True)
+            if p > v * (1 + 1e-9)
+        ]
+        if over:
+            out.append(
+                f"{key} exceeded by the {method} law ({', '.join(over)} [{unit}]): only "
+                "--method nlp plans against the limits"
+            )
+    return out

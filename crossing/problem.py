@@ -244,7 +244,10 @@ def _schema(spec: RobotSpec | None) -> dict[str, dict[str, _Key]]:
                 unit="1/s",
                 default=None,
                 nullable=True,
-                note="s_d(ts) of the path parameter s in [0, 1]; needs timing.crossing_time",
+                positive=True,
+                note="s_d(ts) of the path parameter s in [0, 1], > 0: at rest on the locus "
+                "the efforts are unbounded, backwards the motion meets it again; needs "
+                "timing.crossing_time",
             ),
         },
         "plan": {
@@ -348,7 +351,8 @@ def _finite(key: str, value: Any, spec: _Key) -> float:
     if not np.isfinite(x):
         raise _fail(f"{key} must be a finite number{unit}, got {x!r}", key=key, value=value)
     if spec.positive and x <= 0.0:
-        raise _fail(f"{key} must be > 0{unit}, got {x!r}", key=key, value=value)
+        why = f" ({spec.note.split(';')[0]})" if spec.note and "> 0" in spec.note else ""
+        raise _fail(f"{key} must be > 0{unit}, got {x!r}{why}", key=key, value=value)
     return x
 
 

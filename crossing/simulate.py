@@ -409,6 +409,15 @@ class _Plan:
                 f"{hint}; give a CSV written by 'crossing plan' for this problem",
                 missing=missing,
             )
+        # columns of another robot (a PAMINSA plan has the five-bar's x, y, q1, q2 too)
+        foreign = [c for c in cols if c not in need and c != "err_task"]
+        if foreign:
+            raise TrajectoryFileError(
+                f"{source}: columns {', '.join(foreign)} are not those of robot {mech.name} "
+                f"(expected exactly: {', '.join(need)}); give a CSV written by 'crossing "
+                "plan' for this problem",
+                foreign=foreign,
+            )
         self.cols = cols
         t = self.t = np.asarray(cols["t"], float)
         if np.any(np.diff(t) <= 0):
@@ -901,6 +910,17 @@ def cli_run(args) -> int:
     from crossing.problem import load_problem
 
     problem = load_problem(args.problem, args.overrides)
+    given = [
+        f"--{flag.replace('_', '-')}"
+        for flag in ("kp", "kd", "pd_bandwidth")
+        if getattr(args, flag, None) is not None
+    ]
+    if given and args.controller != "pd":
+        raise ProblemError(
+            f"{', '.join(given)} set the gains of --controller pd, not of {args.controller}: "
+            "add --controller pd or drop them",
+            flags=given,
+        )
     gains = Gains()
     for flag in ("kp", "kd"):
         value = getattr(args, flag, None)

@@ -108,6 +108,22 @@ def build(params: Mapping[str, Any]):
             from crossing.errors import ProblemError
 
             raise ProblemError(f"robot.{k} must be 1 or -1, got {p[k]!r}", key=k)
+    from crossing.errors import ProblemError
+
+    positive = ("L1", "L2", "L3", "L4", "a", "m1", "m2", "m3", "m4", "I1", "I2", "I3", "I4")
+    for k in positive:
+        if not float(p[k]) > 0:
+            raise ProblemError(
+                f"robot.{k} must be > 0 [{UNITS[k]}], got {p[k]!r} (lengths, masses and "
+                "inertias of the five-bar are positive)",
+                key=k,
+            )
+    for k in ("r1", "r2", "r3", "r4"):
+        if not 0 <= float(p[k]) <= 1:
+            raise ProblemError(
+                f"robot.{k} must lie in [0, 1] (centre of mass along the link), got {p[k]!r}",
+                key=k,
+            )
     L1, L2, L3, L4, a = (float(p[k]) for k in ("L1", "L2", "L3", "L4", "a"))
     model = pin.Model()
     model.name = "five_bar"

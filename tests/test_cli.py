@@ -53,7 +53,9 @@ def test_check_prints_the_analysis(capsys):
         (["--set", "path.start=[0.0, 0.9]"], ["path.start", "reach"]),
         (["--set", "path.end=[0.0, 0.3]"], ["never meets", "path.start/path.end"]),
         (["--set", "robot.m1=heavy"], ["robot.m1"]),
-        (["--method", "magic"], ["unknown method", "polynomial"]),
+        (["--method", "magic"], ["unknown method", "polynomial", "nlp"]),
+        (["--set", "robot.L1=-0.25"], ["robot.L1 must be > 0"]),
+        (["--set", "timing.crossing_speed=0"], ["timing.crossing_speed must be > 0"]),
     ],
 )
 def test_bad_input_is_one_line_exit_2_no_file(tmp_path, capsys, args, words):
@@ -81,3 +83,24 @@ def test_refused_law_exits_1_without_file(tmp_path, capsys):
     assert code == 1
     assert "no file written" in capsys.readouterr().err
     assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    "extra, words",
+    [
+        (["--out", "/nonexistent-folder/x.csv"], ["--out", "does not exist"]),
+        (["--plot", "{tmp}/p.xyz"], ["--plot", "unsupported image format 'xyz'", "png"]),
+    ],
+)
+def test_unwritable_outputs_are_refused_before_planning(tmp_path, capsys, extra, words):
+    extra = [a.replace("{tmp}", str(tmp_path)) for a in extra]
+    out = tmp_path / "x.csv"
+    args = ["plan", "five_bar_thesis", *extra]
+    if "--out" not in extra:
+        args += ["--out", str(out)]
+    code = main(args)
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and "Traceback" not in err
+    for w in words:
+        assert w in err
+    assert not out.exists()  # nothing written, the plan never ran

@@ -150,3 +150,20 @@ def test_sampled_solution_refuses_a_second_crossing(thesis_solution):
     timings = {"analysis": 1.0}
     r = refused("m", "infeasible", "why", timings=timings, **kw)
     assert not r.found and r.trajectory is None and r.timings is timings and r.extra == {}
+
+
+def test_polynomial_laws_report_the_limits_they_exceed():
+    """Only the NLP plans against limits.*: the other methods say when they break them."""
+    p = crossing.load_problem("five_bar_thesis", ["limits.effort=0.1", "limits.velocity=100"])
+    sol = crossing.plan(p, "polynomial")
+    assert sol.found and sol.status == "ok"
+    lines = [w for w in sol.warnings if "limits." in w]
+    assert len(lines) == 1 and "limits.effort exceeded by the polynomial law" in lines[0]
+    assert "q1 0.3435 > 0.1" in lines[0] and "--method nlp" in lines[0]
+    loose = crossing.plan(crossing.load_problem("five_bar_thesis", ["limits.effort=1"]))
+    assert not [w for w in loose.warnings if "limits." in w]
+
+
+def test_unknown_method_lists_every_method():
+    with pytest.raises(ProblemError, match="nlp, piecewise, polynomial, quintic"):
+        crossing.plan(crossing.load_problem("five_bar_thesis"), "foo")

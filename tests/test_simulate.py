@@ -194,6 +194,13 @@ def test_csv_not_matching_the_robot(problem, plans, tmp_path):
         simulate(problem, _rewrite(src, tmp_path / "a.csv", drop))
     with pytest.raises(TrajectoryFileError, match="actuators a1, a2"):
         simulate(problem, _rewrite(src, tmp_path / "b.csv", rename))
+
+    def other_robot(c):  # a superset: the PAMINSA's columns include x, y, q1, q2, ...
+        c["z"] = c["z_d"] = c["z_dd"] = 0.0 * c["x"]
+        return c
+
+    with pytest.raises(TrajectoryFileError, match="columns z, z_d, z_dd are not those"):
+        simulate(problem, _rewrite(src, tmp_path / "d.csv", other_robot))
     text = src.read_text().splitlines()
     text[3], text[4] = text[4], text[3]
     (tmp_path / "c.csv").write_text("\n".join(text) + "\n")
@@ -397,5 +404,10 @@ def test_cli_run_takes_step_and_gains(plans, tmp_path, capsys):
     base["out"] = str(tmp_path / "c.csv")
     with pytest.raises(ProblemError, match="--kp"):
         cli_run(Namespace(**base, step=1e-2, kp="1,2,3", kd=None, pd_bandwidth=None))
+    assert not (tmp_path / "c.csv").exists()
+    for ctrl in ("feedforward", "computed-torque"):  # gains of pd only: never ignored
+        base["controller"] = ctrl
+        with pytest.raises(ProblemError, match="--controller pd"):
+            cli_run(Namespace(**base, step=1e-2, kp=None, kd=None, pd_bandwidth=30.0))
     assert not (tmp_path / "c.csv").exists()
     capsys.readouterr()
