@@ -591,7 +591,11 @@ def _apply_overrides(
             if section in _SECTIONS and len(parts) > 2:
                 hint = f"keys of [{section}] have the form {section}.KEY"
             else:
-                hint = "sections: " + ", ".join(_SECTIONS) + " (see valid_keys())"
+                hint = (
+                    "sections: "
+                    + ", ".join(_SECTIONS)
+                    + " (every key: the README table, or crossing.problem.valid_keys(robot))"
+                )
             raise _fail(f"unknown key {key!r}; {hint}", key=key)
         table = raw.setdefault(section, {})
         if not isinstance(table, dict):

@@ -104,7 +104,7 @@ def write_csv(traj: Trajectory, path: str | os.PathLike) -> None:
         w = csv.writer(fh)
         w.writerow(cols)
         for row in data:
-            w.writerow([f"{v:.12g}" for v in row])
+            w.writerow([f"{v + 0.0:.12g}" for v in row])  # + 0.0: no "-0"
     os.replace(tmp, path)
 
 
