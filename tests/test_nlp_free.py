@@ -109,6 +109,24 @@ def test_free_path_min_time_is_shorter_than_fixed():
     _check_reverified(sol, p)
 
 
+def test_free_path_is_never_worse_than_the_line():
+    """The line is a free motion: a worse local optimum gives way to the line's solution.
+
+    Measured on this vertical line: the free NLP stops at tf = 0.912 s, the line's
+    min-time law takes 0.879 s.
+    """
+    sets = ["path.start=[0.0,0.35]", "path.end=[0.0,0.15]", "nlp.objective=time"]
+    sets.append("limits.effort=0.5")
+    fixed = plan(load_problem(PB, sets), "nlp")
+    p = load_problem(PB, FREE + sets)
+    sol = plan(p, "nlp")
+    assert sol.found and sol.status == "ok", sol.message
+    assert sol.extra["tf"] <= fixed.extra["tf"] * (1 + 1e-6)
+    if sol.extra["path"] != "free":
+        assert any("worse than its warm start" in w for w in sol.warnings)
+    _check_reverified(sol, p)
+
+
 def test_free_path_too_tight_limits_fail_cleanly():
     sol = plan(load_problem(PB, FREE + ["limits.effort=0.05"]), "nlp")
     assert not sol.found and sol.trajectory is None

@@ -186,6 +186,25 @@ def _gauss(n: int, m: int):
     return ((k + x[None, :]) / n).ravel(), np.tile(w / n, n)
 
 
+def _fit_segment(wm, n: int, p: int, ta: float, tb: float) -> np.ndarray:
+    """(n + p, nt) control points of one segment fitted to the warm motion on [ta, tb].
+
+    Least squares on positions, with the segment's ends held exactly (position and the
+    first three derivatives, in normalised time): the warm start then meets the rest
+    conditions and the C3 junction, whatever the warm law's own knots were.
+    """
+    T = tb - ta
+    tt = np.linspace(0.0, 1.0, 8 * (n + p))
+    B = basis(n, p, tt, 0)
+    X = np.array([wm(ta + u * T, 0) for u in tt])
+    E = np.vstack([basis(n, p, [u], k) for u in (0.0, 1.0) for k in range(4)])
+    e = np.array([np.asarray(wm(ta + u * T, k)) * T**k for u in (0.0, 1.0) for k in range(4)])
+    m = E.shape[0]
+    K = np.block([[B.T @ B, E.T], [E, np.zeros((m, m))]])
+    rhs = np.vstack([B.T @ X, e])
+    return np.linalg.lstsq(K, rhs, rcond=None)[0][: n + p]
+
+
 def solve_free_path(S: FreePathSetup) -> dict:
     """Build and solve the free-path NLP; returns the motion and IPOPT statistics."""
     t_build = time.perf_counter()
@@ -218,11 +237,8 @@ def solve_free_path(S: FreePathSetup) -> dict:
     hi_c = np.maximum(S.start, S.end) + 10 * span
     # warm control points: least squares on each segment
     wm = S.warm_motion
-    tt1, tt2 = np.linspace(0, 1, 8 * nb1), np.linspace(0, 1, 8 * nb2)
-    X1 = np.array([wm(u * ts0, 0) for u in tt1])
-    X2 = np.array([wm(ts0 + u * (S.tf - ts0), 0) for u in tt2])
-    C10 = np.linalg.lstsq(basis(n1, p, tt1, 0), X1, rcond=None)[0]
-    C20 = np.linalg.lstsq(basis(n2, p, tt2, 0), X2, rcond=None)[0]
+    C10 = _fit_segment(wm, n1, p, 0.0, ts0)
+    C20 = _fit_segment(wm, n2, p, ts0, S.tf)
     # control points stored column-major per task coordinate: (nb, nt) -> vec
     c1 = var("c1", nb1 * nt, np.repeat(lo_c, nb1), np.repeat(hi_c, nb1), C10.T.ravel())
     c2 = var("c2", nb2 * nt, np.repeat(lo_c, nb2), np.repeat(hi_c, nb2), C20.T.ravel())
@@ -377,6 +393,10 @@ def solve_free_path(S: FreePathSetup) -> dict:
         "ipopt.tol": S.tol,
         "ipopt.max_iter": S.max_iter,
         "ipopt.sb": "yes",
+        # start near the warm start and its multipliers (a default mu = 0.1 pushes a
+        # good start far into the interior, and a re-solve then wanders off)
+        "ipopt.mu_init": 1e-4,
+        "ipopt.warm_start_init_point": "yes",
         "expand": S.expand if S.expand is not None else nv <= EXPAND_MAX_NV,
     }
     if S.verbose:
@@ -410,7 +430,7 @@ def solve_free_path(S: FreePathSetup) -> dict:
     lbx, ubx, x0 = np.array(lbx), np.array(ubx), np.array(x0)
     lbg, ubg = np.array(lbg), np.array(ubg)
 
-    def run(x_init, effort_limit):
+    def run(x_init, effort_limit, lam=None):
         lo, hi = lbx.copy(), ubx.copy()
         if effort_limit is not None:
             k0, n = blocks["tau"]
@@ -418,7 +438,8 @@ def solve_free_path(S: FreePathSetup) -> dict:
             k0, n = blocks["taux"]
             lo[k0 : k0 + n], hi[k0 : k0 + n] = -effort_limit, effort_limit
         t0 = time.perf_counter()
-        r = solver(x0=x_init, lbx=lo, ubx=hi, lbg=lbg, ubg=ubg)
+        kw = {} if lam is None else {"lam_x0": lam[0], "lam_g0": lam[1]}
+        r = solver(x0=x_init, lbx=lo, ubx=hi, lbg=lbg, ubg=ubg, **kw)
         solve_s = time.perf_counter() - t0
         st = solver.stats()
         xs_ = np.array(r["x"]).ravel()
@@ -440,6 +461,7 @@ def solve_free_path(S: FreePathSetup) -> dict:
         return {
             "motion": motion,
             "x": xs_,
+            "lam": (np.array(r["lam_x"]).ravel(), np.array(r["lam_g"]).ravel()),
             "ts": T1v,
             "tf": T1v + T2v,
             "q_nodes": get("q").reshape(N, nv),
@@ -456,6 +478,7 @@ def solve_free_path(S: FreePathSetup) -> dict:
             "intervals": (n1, n2),
             "nodes": N + 1,
             "resolve": run,
+            "progress": printer,  # CasADi keeps no reference to its callback: we must
         }
 
     return run(x0, S.effort_limit)
@@ -564,6 +587,8 @@ def plan_free(problem, mech, path):
     line = path
 
     def warm_motion(t, k):
+        if k == 3:  # a line has no curvature: the jerk is the tangent times s_ddd
+            return line.tangent(0.0) * float(law(t, 3))
         s, sd, sdd = float(law(t, 0)), float(law(t, 1)), float(law(t, 2))
         return line.motion(s, sd, sdd)[k]
 
@@ -652,7 +677,7 @@ def plan_free(problem, mech, path):
         shrink = np.minimum(1.0, lim / peak) * (1 - 2e-5)
         tighter = tighter * shrink
         it = res["iterations"]
-        res = res["resolve"](res["x"], tighter)
+        res = res["resolve"](res["x"], tighter, res["lam"])
         res["iterations"] += it
     # the numeric core, independently of the NLP
     ana = analyse_crossing(mech, tpath, 1.0 / tf)
@@ -728,4 +753,44 @@ def plan_free(problem, mech, path):
     if bad:
         sol.found, sol.status, sol.trajectory = False, "invalid_motion", None
         sol.message = f"{head}; {bad}"
-    return sol
+        return sol
+    return _no_worse_than(sol, warm, problem)
+
+
+def _score(sol, objective: str) -> float:
+    """The objective of a verified solution, recomputed on its samples."""
+    tr = sol.trajectory
+    if objective == "time":
+        return float(tr.t[-1])
+    if objective == "peak":
+        return float(np.max(tr.peak_effort))
+    return float(tr.effort_integral)
+
+
+def _no_worse_than(sol, warm, problem):
+    """The free-path result, or the fixed-path warm start when that one scores better.
+
+    The line is one of the free motions, so the free optimum can only be lower; a local
+    optimum that is worse (measured: min time 0.912 s against 0.879 s on a vertical line
+    of the five-bar) is replaced by the warm start, and the solution says so.
+    """
+    if (
+        warm.trajectory is None
+        or warm.status != "ok"
+        or problem.nlp_objective != warm.extra.get("objective")
+        or problem.nlp_crossing_point is not None  # the line need not cross there
+    ):
+        return sol
+    obj = problem.nlp_objective
+    free_v, fixed_v = _score(sol, obj), _score(warm, obj)
+    if free_v <= fixed_v * (1 + 1e-6):
+        return sol
+    note = (
+        f"the free-path NLP ended in a local optimum worse than its warm start ({obj}: "
+        f"{free_v:.6g} against {fixed_v:.6g} on the problem's line): the line's solution is "
+        "returned (raise nlp.nodes or change timing.* to explore)"
+    )
+    warm.warnings = list(warm.warnings) + [note]
+    warm.extra = dict(warm.extra, path="free (line kept)", free_path_result=free_v)
+    warm.message = f"{warm.message}; {note}"
+    return warm
