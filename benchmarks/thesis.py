@@ -502,35 +502,18 @@ def paminsa_statics_rows() -> list[dict]:
         f"measured residue (friction, model errors): {M_CW_6_3:g} kg is within "
         f"{abs(M_CW_6_3 - m_bal):.3f} kg of complete balancing in the model"
     )
-    for i in range(len(poses)):
-        rows.append(
-            row(
-                f"table 6.3 pose {i + 1} case 1 (m_cw = 0) [N m]",
-                TABLE_6_3["case 1"][i],
-                case1[i],
-                n1,
-            )
-        )
-    for i in range(len(poses)):
-        rows.append(
-            row(
-                f"table 6.3 pose {i + 1} case 2 (m_cw = {M_CW_6_3:g} kg) [N m]",
-                TABLE_6_3["case 2"][i],
-                case2[i],
-                n2,
-            )
-        )
-    for i in range(len(poses)):
-        rows.append(
-            row(
-                f"table 6.3 pose {i + 1} reduction [%]",
-                TABLE_6_3["reduction"][i],
-                100 * (1 - case2[i] / case1[i]),
-                f"the model balances almost completely (1 - abs(m_cw - m_bal) / m_bal at every "
-                f"pose); the prototype keeps {min(TABLE_6_3['case 2'])}-"
-                f"{max(TABLE_6_3['case 2'])} N m",
-            )
-        )
+    n3 = (
+        "the model balances almost completely (1 - abs(m_cw - m_bal) / m_bal at every pose); "
+        f"the prototype keeps {min(TABLE_6_3['case 2'])}-{max(TABLE_6_3['case 2'])} N m"
+    )
+    reduction = [100 * (1 - c2 / c1) for c1, c2 in zip(case1, case2, strict=True)]
+    for label, key, ours, note in (
+        ("case 1 (m_cw = 0) [N m]", "case 1", case1, n1),
+        (f"case 2 (m_cw = {M_CW_6_3:g} kg) [N m]", "case 2", case2, n2),
+        ("reduction [%]", "reduction", reduction, n3),
+    ):
+        for k in range(len(poses)):
+            rows.append(row(f"table 6.3 pose {k + 1} {label}", TABLE_6_3[key][k], ours[k], note))
     return rows
 
 
