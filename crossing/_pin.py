@@ -23,6 +23,7 @@ __all__ = [
     "rnea",
     "rnea_derivatives",
     "mass_matrix",
+    "tree_is_depth_first",
     "nonlinear_effects",
     "energies",
 ]
@@ -84,29 +85,32 @@ def rnea_derivatives(model: pin.Model, data: pin.Data, q, v, a):
     return data.dtau_dq.copy(), data.dtau_dv.copy(), M
 
 
-def _depth_first(model: pin.Model) -> bool:
-    """Whether joints are numbered depth-first (preorder): what CRBA assumes.
+def tree_is_depth_first(parents) -> bool:
+    """Whether joints 1..n of a tree (``parents[i] < i``) are numbered depth-first.
 
-    Preorder iff the parent of every joint ``i`` is joint ``i - 1`` or one of its ancestors.
+    Depth-first (preorder) means every subtree is a contiguous range of joints: the
+    parent of joint ``i`` is joint ``i - 1`` or one of its ancestors. CRBA assumes it.
     """
-    parents = list(model.parents)
-    for i in range(1, len(parents)):
+    p = [int(k) for k in parents]
+    for i in range(2, len(p)):
         a = i - 1
-        while a not in (parents[i], 0):
-            a = parents[a]
-        if a != parents[i]:
+        while a > p[i]:
+            a = p[a]
+        if a != p[i]:
             return False
     return True
 
 
 def mass_matrix(model: pin.Model, data: pin.Data, q: np.ndarray) -> np.ndarray:
-    """(nv, nv) joint-space mass matrix of the tree, symmetrised.
+    """(nv, nv) joint-space mass matrix of the tree, symmetrised, right for any joint order.
 
     Pinocchio's CRBA is only right when joints are numbered depth-first (pinocchio issue
-    #1897; the PAMINSA tree is not): then the columns come from RNEA instead
-    (``M e_k = RNEA(q, 0, e_k) - RNEA(q, 0, 0)``).
+    #1897): the PAMINSA tree is not (its leg joints interleave), and CRBA there misses
+    entries coupling the legs to the platform (up to 0.32 kg m on ``paminsa_thesis``).
+    Such trees get their columns from RNEA, ``M e_k = RNEA(q, 0, e_k) - RNEA(q, 0, 0)``
+    (nv + 1 RNEA calls: ~0.17 ms for the PAMINSA's 31 joints, against 0.02 ms for CRBA).
     """
-    if _depth_first(model):
+    if tree_is_depth_first(model.parents):
         M = pin.crba(model, data, q)
         return np.triu(M) + np.triu(M, 1).T
     z = np.zeros(model.nv)

@@ -192,22 +192,6 @@ def bandwidth_gains(
 # ------------------------------------------------------------------- dynamics
 
 
-def tree_is_depth_first(parents: Sequence[int]) -> bool:
-    """Whether joints 1..n of a tree (``parents[i] < i``) are numbered depth-first.
-
-    Depth-first means every subtree is a contiguous range of joints: the parent of joint
-    ``i`` is joint ``i - 1`` or one of its ancestors.
-    """
-    p = [int(k) for k in parents]
-    for i in range(2, len(p)):
-        a = i - 1
-        while a > p[i]:
-            a = p[a]
-        if a != p[i]:
-            return False
-    return True
-
-
 class ClosedLoopDynamics:
     """Constrained forward dynamics of a :class:`ClosedLoopMechanism`.
 
@@ -226,28 +210,16 @@ class ClosedLoopDynamics:
         self.mech = mech
         self.friction = float(friction)
         self.omega, self.zeta = (float(v) for v in baumgarte)
-        self.depth_first = tree_is_depth_first(mech.model.parents)
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """(nv, nv) tree mass matrix at ``q``, right for any joint order.
 
-        Pinocchio's CRBA assumes joints numbered depth-first (every subtree a contiguous
-        block of ``v``; pinocchio issue #1897): the PAMINSA tree is not (its leg joints
-        interleave), and CRBA there misses entries coupling the legs to the platform (up
-        to 0.32 kg m on ``paminsa_thesis``), which made the planned efforts drive the
-        simulated robot 0.12 m away from the plan. RNEA does not need that order, so for
-        such trees M is built column by column, ``M e_j = RNEA(q, 0, e_j) - RNEA(q, 0, 0)``
-        (nv + 1 RNEA calls, ~0.17 ms for the PAMINSA's 31 joints, against 0.02 ms for CRBA).
+        :func:`crossing._pin.mass_matrix`: Pinocchio's CRBA is wrong on trees not numbered
+        depth-first (the PAMINSA's), which made the planned efforts drive the simulated
+        robot 0.12 m away from the plan; such trees get RNEA columns there.
         """
         m = self.mech
-        if self.depth_first:
-            return _pin.mass_matrix(m.model, m.data, q)
-        nv = m.nv
-        zero = np.zeros(nv)
-        g = _pin.rnea(m.model, m.data, q, zero, zero)
-        eye = np.eye(nv)
-        M = np.column_stack([_pin.rnea(m.model, m.data, q, zero, eye[j]) - g for j in range(nv)])
-        return 0.5 * (M + M.T)
+        return _pin.mass_matrix(m.model, m.data, q)
 
     def kkt(self, q: np.ndarray, v: np.ndarray):
         """(M, h + F v, Jc, phi, Jcdot v, kin) at (q, v)."""

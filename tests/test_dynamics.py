@@ -207,4 +207,4 @@ def test_mass_matrix_gives_the_kinetic_energy(problem):
         v = rng.normal(size=mech.nv)
         ke, _ = _pin.energies(mech.model, mech.data, q, v)
         assert 0.5 * v @ M @ v == pytest.approx(ke, rel=1e-10)
-    assert (problem == "paminsa_thesis") != _pin._depth_first(mech.model)
+    assert (problem == "paminsa_thesis") != _pin.tree_is_depth_first(mech.model.parents)

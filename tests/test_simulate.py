@@ -31,7 +31,6 @@ from crossing.simulate import (
     integrate,
     parse_gains,
     simulate,
-    tree_is_depth_first,
 )
 from crossing.singularity import type2_indicator
 from crossing.trajectory import csv_columns, read_csv, write_csv
@@ -283,6 +282,8 @@ def _actuated_to_joint_velocity(kin, mech, qa_d):
 
 
 def test_depth_first_order_and_the_mass_matrix():
+    from crossing._pin import tree_is_depth_first
+
     five = build_mechanism(load_problem("five_bar_thesis"))
     pam = build_mechanism(load_problem("paminsa_thesis"))
     assert tree_is_depth_first(five.model.parents)
