@@ -122,7 +122,7 @@ class FreePathSetup:
     """Numbers the free-path NLP needs.
 
     Attributes:
-        sm: symbolic twin of the mechanism; mech: the numeric mechanism.
+        sm: symbolic twin of the mechanism (``sm.mech`` the numeric one).
         start, end: (nt,) rest poses [m or rad].
         objective: "effort" | "peak" | "time"; tf: duration (guess for "time").
         ts: crossing instant (None: free); sd_star: chord rate at ts [1/s] (None: free).
@@ -133,7 +133,6 @@ class FreePathSetup:
     """
 
     sm: SymbolicMechanism
-    mech: object
     start: np.ndarray
     end: np.ndarray
     objective: str
@@ -208,7 +207,8 @@ def _fit_segment(wm, n: int, p: int, ta: float, tb: float) -> np.ndarray:
 def solve_free_path(S: FreePathSetup) -> dict:
     """Build and solve the free-path NLP; returns the motion and IPOPT statistics."""
     t_build = time.perf_counter()
-    sm, mech, p = S.sm, S.mech, S.degree
+    sm, p = S.sm, S.degree
+    mech = sm.mech
     nv, nc, nt, na = sm.nv, sm.nc, sm.nt, sm.na
     ts0 = S.ts if S.ts is not None else S.ts_guess
     n1 = int(np.clip(round(S.n_intervals * ts0 / S.tf), 2, S.n_intervals - 2))
@@ -555,7 +555,6 @@ def plan_free(problem, mech, path):
     """The ``nlp`` method with ``nlp.path = "free"`` (see the module docstring)."""
     from crossing import planning
     from crossing.analysis import analyse_crossing
-    from crossing.dynamics import crossing_residual
     from crossing.errors import ProblemError, UnreachablePoseError
     from crossing.path import TimedPath
 
@@ -598,7 +597,6 @@ def plan_free(problem, mech, path):
     fixed_ts = obj != "time" and problem.crossing_time is not None
     setup = FreePathSetup(
         sm=sm,
-        mech=mech,
         start=np.asarray(problem.path_start, float),
         end=np.asarray(problem.path_end, float),
         objective=obj,
@@ -682,18 +680,20 @@ def plan_free(problem, mech, path):
     # the numeric core, independently of the NLP
     ana = analyse_crossing(mech, tpath, 1.0 / tf)
     k = traj.crossing_index
-    st = motion_state(
-        mech, traj.x[k], traj.xd[k], traj.xdd[k], traj.q_full[k], check_workspace=False
-    )
-    residual = crossing_residual(mech, st.kin, st.qd, st.qdd)
+    residual = planning.residual_of_law(mech, tpath, tpath.law, ts, traj.q_full[k])
     locus = planning.locus_times(mech, tpath, tpath.law, traj)
-    # same assembly / working mode as the NLP's nodes (the core's continuation from t = 0)
-    q_core = np.array([traj.q_full[int(np.argmin(np.abs(times - t)))] for t in [ts]])
-    branch = float(np.max(np.abs(q_core[0] - res["q_crossing"])))
+    # same assembly / working mode as the NLP (the core's continuation from t = 0)
+    branch = float(np.max(np.abs(traj.q_full[k] - res["q_crossing"])))
+    if branch > 1e-6:
+        return _fail(
+            "invalid_motion",
+            f"{head}; the NLP's configuration at the crossing differs from the core's "
+            f"continuation by {branch:.3g} (another assembly or working mode); raise nlp.nodes",
+            ana, ts, timings, extra, tpath.law,
+        )  # fmt: skip
     viol, rel = limit_violations(traj, problem)
     d = setup.end - setup.start
     xd_x = motion(ts, 1)
-    peak = traj.peak_effort
     dev = np.array(
         [np.linalg.norm(x - line(np.clip((x - setup.start) @ d / (d @ d), 0, 1))) for x in traj.x]
     )
@@ -701,7 +701,7 @@ def plan_free(problem, mech, path):
         max_violation=viol,
         max_violation_rel=rel,
         crossing_residual=float(residual),
-        peak_effort=peak.tolist(),
+        peak_effort=traj.peak_effort.tolist(),
         effort_integral=traj.effort_integral,
         crossing_point=motion(ts, 0).tolist(),
         crossing_velocity=xd_x.tolist(),
@@ -711,23 +711,8 @@ def plan_free(problem, mech, path):
         max_path_deviation=float(np.max(dev)),
         warm_objective=float(warm.extra.get("objective_value", np.nan)),
     )
-    sol = planning.Solution(
-        found=True,
-        status="ok",
-        message="",
-        method="nlp",
-        trajectory=traj,
-        analysis=ana,
-        crossing_time=ts,
-        crossing_residual=float(residual),
-        locus_times=locus,
-        law=tpath.law,
-        timings=timings,
-        warnings=[],
-        extra=extra,
-    )
-    pk = ", ".join(f"{v:.4g}" for v in peak)
-    sol.message = (
+    pk = ", ".join(f"{v:.4g}" for v in traj.peak_effort)
+    message = (
         f"{head}; crosses the Type 2 locus at t = {ts:.6g} s at x = "
         + np.array2string(motion(ts, 0), precision=5)
         + f" (chord rate {extra['crossing_speed']:.4g} 1/s), tf = {tf:.6g} s, peak |tau| = "
@@ -735,24 +720,26 @@ def plan_free(problem, mech, path):
         f"{extra['max_path_deviation']:.3g} m, re-verified max violation = {viol:.3g}, "
         f"residual = {residual:.2e}"
     )
+    notes = []
     if rel > 1e-3:
-        sol.warnings.append(
+        notes.append(
             f"the re-verified limits are exceeded by {rel:.2%} between NLP nodes; raise nlp.nodes"
         )
-    extra_t = [t for t in locus if abs(t - ts) > 1e-6 * max(1.0, tf)]
-    bad = None
-    if branch > 1e-6:
-        bad = (
-            f"the NLP's configuration at the crossing differs from the core's continuation by "
-            f"{branch:.3g} (another assembly or working mode); raise nlp.nodes"
-        )
-    elif extra_t:
-        bad = "the motion meets the Type 2 locus again at t = " + ", ".join(
-            f"{t:.6g}" for t in extra_t
-        )
-    if bad:
-        sol.found, sol.status, sol.trajectory = False, "invalid_motion", None
-        sol.message = f"{head}; {bad}"
+    sol = planning.sampled_solution(
+        "nlp",
+        message,
+        traj,
+        law=tpath.law,
+        analysis=ana,
+        crossing_time=ts,
+        crossing_residual=float(residual),
+        locus=locus,
+        timings=timings,
+        warnings=notes,
+        refusal=f"{head}; ",
+        extra=extra,
+    )
+    if not sol.found:
         return sol
     return _no_worse_than(sol, warm, problem)
 
