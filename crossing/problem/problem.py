@@ -1,0 +1,386 @@
+"""A planning problem as data: loaded from TOML, with ``--set KEY=VALUE`` overrides.
+
+A problem file has these sections (every key is also a ``--set`` dot key; see
+:func:`valid_keys` for the types, units and defaults)::
+
+    name = "five_bar_thesis"          # default: the file stem
+    description = "..."
+
+    [robot]                           # name + any parameter of that robot's defaults
+    name = "five_bar"
+    m1 = 2.81                         # robot.m1 [kg]
+
+    [path]
+    kind = "line"
+    start = [0.1, 0.345]              # one number per task coordinate [m or rad]
+    end = [-0.1, 0.145]
+
+    [timing]
+    duration = 2.0                    # tf [s]
+    crossing_time = 1.0               # ts [s], 0 < ts < tf; absent: no crossing
+    crossing_speed = 1.0              # s_d(ts) [1/s]; absent: none
+
+    [plan]
+    method = "polynomial"             # polynomial | piecewise | quintic | nlp
+    samples = 401
+
+    [nlp]
+    objective = "effort"              # effort | peak | time
+    path = "fixed"                    # fixed | free
+    nodes = 40
+    enforce_crossing = true
+
+    [limits]
+    effort = 5.0                      # one bound for all actuators, or one per actuator
+    velocity = [3.0, 3.0]
+
+``--set`` semantics (:func:`parse_override`): ``KEY`` is a dot path into the file
+(``timing.duration``, ``robot.m1``, ``name``); ``VALUE`` is read as a TOML value
+(``2``, ``2.5``, ``[0.1, 0.2]``, ``"text"``, ``true``) and, if it is not one, taken as
+a string (a bare word such as ``time``). Values are then checked against the schema.
+Keys that may be absent (``timing.crossing_time``, ``timing.crossing_speed``,
+``limits.*``) are unset with the value ``none``.
+
+Every misuse raises :class:`~crossing.errors.ProblemError` with a one-line message that
+names the key and says what to change.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+import tomllib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+
+import problems as _problems
+from crossing.problem.overrides import apply_overrides
+from crossing.problem.robot import get_robot, robot_keys, robot_section
+from crossing.problem.schema import (
+    SECTIONS,
+    TOP_KEYS,
+    check_section,
+    dot,
+    fail,
+    section_keys_text,
+    sections,
+)
+from robots.base import RobotSpec
+
+__all__ = ["Problem", "load_problem", "valid_keys"]
+
+_DICT_SOURCE = "<dict>"
+_DICT_DEFAULT_NAME = "unnamed"
+
+
+def valid_keys(robot_name: str) -> list[str]:
+    """Every dot key of a problem for ``robot_name``, with its type, unit and default.
+
+    Args:
+        robot_name: a name of ``robots.REGISTRY``, e.g. ``"five_bar"``.
+
+    Returns:
+        One line per key, e.g. ``"timing.duration: a number [s], > 0, tf (required)"``,
+        in file order (top-level keys, then ``[robot]``, ``[path]``, ``[timing]``,
+        ``[plan]``, ``[nlp]``, ``[limits]``).
+
+    Raises:
+        ProblemError: if ``robot_name`` is not registered.
+    """
+    spec = get_robot(robot_name, key="robot_name")
+    schema = sections(robot_keys(spec), spec.task_names, spec.actuator_names)
+    return [
+        f"{dot(section, key)}: {k.describe()}"
+        for section, keys in schema.items()
+        for key, k in keys.items()
+    ]
+
+
+def _section_of(raw: Mapping[str, Any], section: str) -> Mapping[str, Any]:
+    value = raw.get(section, {})
+    if not isinstance(value, Mapping):
+        raise fail(
+            f"{section} must be a table [{section}] of keys, got {value!r}; "
+            f"write keys as {section}.KEY",
+            key=section,
+            value=value,
+        )
+    return value
+
+
+def _validate(raw: Mapping[str, Any], source: str) -> tuple[RobotSpec, dict[str, Any]]:
+    """Validate a raw nested dict; return the robot and the complete normalised dict."""
+    if not isinstance(raw, Mapping):
+        raise fail(f"a problem must be a table of keys, got {raw!r}", value=raw)
+    top_spec = sections(robot_keys(None))[""]
+    for k in raw:
+        if k not in SECTIONS and k not in top_spec:
+            raise fail(f"unknown key {k!r}; {section_keys_text('', top_spec)}", key=k)
+
+    source_dir = None if source == _DICT_SOURCE else Path(source).parent
+    spec, keys = robot_section(_section_of(raw, "robot"), source_dir)
+    schema = sections(keys, spec.task_names, spec.actuator_names)
+
+    top = check_section("", top_spec, {k: raw[k] for k in TOP_KEYS if k in raw})
+    if top["name"] is None:
+        top["name"] = Path(source).stem if source != _DICT_SOURCE else _DICT_DEFAULT_NAME
+    if not top["name"].strip():
+        raise fail("name must be a non-empty string, got ''", key="name", value=top["name"])
+    data: dict[str, Any] = dict(top)
+    for section in SECTIONS:
+        data[section] = check_section(section, schema[section], _section_of(raw, section))
+
+    # Constraints between keys.
+    path, timing = data["path"], data["timing"]
+    if path["start"] == path["end"]:
+        raise fail(
+            f"path.end equals path.start {list(path['start'])}; a line path needs two "
+            "distinct points",
+            key="path.end",
+            value=path["end"],
+        )
+    tf, ts = timing["duration"], timing["crossing_time"]
+    if ts is not None and not 0.0 < ts < tf:
+        raise fail(
+            f"timing.crossing_time must be in (0, timing.duration) = (0, {tf!r}) [s], got {ts!r}",
+            key="timing.crossing_time",
+            value=ts,
+        )
+    if ts is None and timing["crossing_speed"] is not None:
+        raise fail(
+            "timing.crossing_speed is set but timing.crossing_time is not; set "
+            "timing.crossing_time or unset timing.crossing_speed (--set "
+            "timing.crossing_speed=none)",
+            key="timing.crossing_speed",
+            value=timing["crossing_speed"],
+        )
+    return spec, data
+
+
+def _plain(value: Any) -> Any:
+    """A deep, mutable copy of a nested mapping (``dict`` tables)."""
+    if isinstance(value, Mapping):
+        return {k: _plain(v) for k, v in value.items()}
+    return copy.deepcopy(value)
+
+
+def _freeze(value: Any) -> Any:
+    if isinstance(value, Mapping):
+        return MappingProxyType({k: _freeze(v) for k, v in value.items()})
+    if isinstance(value, list):
+        return tuple(value)
+    return value
+
+
+def _readonly(values: Sequence[float]) -> np.ndarray:
+    arr = np.array(values, dtype=float)
+    arr.setflags(write=False)
+    return arr
+
+
+def _limit(value: float | tuple[float, ...] | None, n: int) -> np.ndarray | None:
+    if value is None:
+        return None
+    return _readonly(np.broadcast_to(np.asarray(value, dtype=float), (n,)))
+
+
+# -------------------------------------------------------------------------- Problem
+
+
+@dataclass(frozen=True, eq=False)
+class Problem:
+    """A validated planning problem. Build it with :func:`load_problem`.
+
+    Equality compares :attr:`data` (the validated content), not :attr:`source`.
+
+    Attributes:
+        name: problem name (``name`` key, default: the file stem).
+        description: one line for humans.
+        source: path of the TOML file, or ``"<dict>"``.
+        robot: robot name, a key of ``robots.REGISTRY``.
+        robot_params: every parameter of the robot (defaults merged), SI units; read-only.
+        path_kind: ``"line"``.
+        path_start: start pose, shape ``(n_task,)`` [m or rad]; read-only.
+        path_end: end pose, shape ``(n_task,)`` [m or rad]; read-only.
+        duration: tf [s], > 0.
+        crossing_time: ts [s] with 0 < ts < tf, or None (no crossing requested).
+        crossing_speed: s_d(ts) [1/s] of the normalised path parameter, or None.
+        method: ``"polynomial"``, ``"piecewise"``, ``"quintic"`` or ``"nlp"``.
+        samples: number of time samples of the planned law (>= 11).
+        nlp_objective: ``"effort"``, ``"peak"`` or ``"time"``.
+        nlp_path: ``"fixed"`` or ``"free"``.
+        nlp_nodes: number of collocation nodes (>= 4).
+        nlp_enforce_crossing: whether the NLP must meet the singularity at ts.
+        nlp_crossing_point: free path only: the locus point to cross, shape ``(n_task,)``
+            [m or rad], or None (a decision variable).
+        effort_limit: bound per actuator, shape ``(n_actuators,)`` [N m or N], or None.
+        velocity_limit: bound per actuator, shape ``(n_actuators,)`` [rad/s or m/s], or
+            None.
+        data: the validated nested dict (read-only): every section and key, defaults
+            filled, unset optional keys as None, arrays as tuples of floats. It is a valid
+            ``source`` of :func:`load_problem`.
+    """
+
+    name: str
+    description: str
+    source: str
+    robot: str
+    robot_params: Mapping[str, Any]
+    path_kind: str
+    path_start: np.ndarray
+    path_end: np.ndarray
+    duration: float
+    crossing_time: float | None
+    crossing_speed: float | None
+    method: str
+    samples: int
+    nlp_objective: str
+    nlp_path: str
+    nlp_nodes: int
+    nlp_enforce_crossing: bool
+    nlp_crossing_point: np.ndarray | None
+    effort_limit: np.ndarray | None
+    velocity_limit: np.ndarray | None
+    data: Mapping[str, Any]
+    _given: Mapping[str, Any] = field(default_factory=dict, repr=False)
+    _spec: RobotSpec | None = field(default=None, repr=False)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Problem):
+            return NotImplemented
+        return _plain(self.data) == _plain(other.data)
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def robot_spec(self) -> RobotSpec:
+        """Return the :class:`~robots.base.RobotSpec` of :attr:`robot`."""
+        return self._spec if self._spec is not None else get_robot(self.robot)
+
+    def with_overrides(self, overrides: Sequence[str] | Mapping[str, Any]) -> Problem:
+        """Return a copy with ``--set`` overrides applied, re-validated.
+
+        The overrides apply to the keys as given in the source (not to the merged
+        defaults), so overriding ``robot.name`` re-validates the robot parameters that
+        were given against the new robot, and the others take the new robot's defaults.
+
+        Args:
+            overrides: ``["KEY=VALUE", ...]`` (see :func:`parse_override`) or a mapping
+                dot key -> value (values used as they are).
+
+        Returns:
+            A new :class:`Problem` with the same :attr:`source`.
+
+        Raises:
+            ProblemError: if an override is malformed or the result is invalid.
+        """
+        return _build(apply_overrides(_plain(self._given), overrides), self.source)
+
+
+def _build(raw: dict[str, Any], source: str) -> Problem:
+    spec, data = _validate(raw, source)
+    robot_params = {k: v for k, v in data["robot"].items() if k != "name"}
+    n_act = len(spec.actuator_names)
+    frozen = _freeze(data)
+    return Problem(
+        name=data["name"],
+        description=data["description"],
+        source=source,
+        robot=spec.name,
+        robot_params=MappingProxyType(robot_params),
+        path_kind=data["path"]["kind"],
+        path_start=_readonly(data["path"]["start"]),
+        path_end=_readonly(data["path"]["end"]),
+        duration=data["timing"]["duration"],
+        crossing_time=data["timing"]["crossing_time"],
+        crossing_speed=data["timing"]["crossing_speed"],
+        method=data["plan"]["method"],
+        samples=data["plan"]["samples"],
+        nlp_objective=data["nlp"]["objective"],
+        nlp_path=data["nlp"]["path"],
+        nlp_nodes=data["nlp"]["nodes"],
+        nlp_enforce_crossing=data["nlp"]["enforce_crossing"],
+        nlp_crossing_point=(
+            None
+            if data["nlp"]["crossing_point"] is None
+            else _readonly(data["nlp"]["crossing_point"])
+        ),
+        effort_limit=_limit(data["limits"]["effort"], n_act),
+        velocity_limit=_limit(data["limits"]["velocity"], n_act),
+        data=frozen,
+        _given=_freeze(raw),
+        _spec=spec,
+    )
+
+
+def _read_toml(path: Path) -> dict[str, Any]:
+    try:
+        with path.open("rb") as f:
+            return tomllib.load(f)
+    except tomllib.TOMLDecodeError as exc:
+        raise fail(
+            f"malformed TOML in {path}: {exc}; fix the file there", source=str(path)
+        ) from None
+    except UnicodeDecodeError as exc:
+        raise fail(
+            f"malformed TOML in {path}: not UTF-8 text ({exc.reason} at byte {exc.start}); "
+            "save the file as UTF-8",
+            source=str(path),
+        ) from None
+    except OSError as exc:
+        raise fail(f"cannot read problem file {path}: {exc.strerror}", source=str(path)) from None
+
+
+def load_problem(
+    source: str | os.PathLike[str] | Mapping[str, Any],
+    overrides: Sequence[str] | Mapping[str, Any] = (),
+) -> Problem:
+    """Load and validate a planning problem.
+
+    Args:
+        source: a registered problem name (``problems.REGISTRY``, e.g.
+            ``"five_bar_thesis"``), a path to a TOML file, or a nested dict with the same
+            structure as a file (``Problem.data`` is one).
+        overrides: ``["KEY=VALUE", ...]`` as given to ``--set`` (see
+            :func:`parse_override`), or a mapping dot key -> value (values used as they
+            are, ``None`` unsets an optional key). Applied in order before validation.
+
+    Returns:
+        The validated :class:`Problem`.
+
+    Raises:
+        ProblemError: if the source is not found or malformed, or a key is unknown, of the
+            wrong type, of the wrong length or out of range. The message is one line and
+            names the key.
+    """
+    if isinstance(source, Mapping):
+        raw, where = _plain(source), _DICT_SOURCE
+    elif isinstance(source, str | os.PathLike):
+        text = os.fspath(source)
+        if isinstance(source, str) and text in _problems.REGISTRY:
+            path = _problems.REGISTRY[text]
+        else:
+            path = Path(text)
+            if not path.is_file():
+                what = (
+                    "a directory, not a problem file"
+                    if path.is_dir()
+                    else ("neither a registered problem nor an existing file")
+                )
+                raise fail(
+                    f"problem {text!r} is {what}; give a path to a .toml file or one of the "
+                    "registered problems: " + (", ".join(_problems.list_problems()) or "(none)"),
+                    source=text,
+                )
+        raw, where = _read_toml(path), str(path)
+    else:
+        raise fail(
+            "a problem source must be a registered name, a path to a .toml file or a "
+            f"dict, got {source!r}",
+            source=source,
+        )
+    return _build(apply_overrides(raw, overrides), where)

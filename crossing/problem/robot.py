@@ -1,0 +1,100 @@
+"""The ``[robot]`` section: which robot, and the schema of its parameter keys.
+
+Today a robot is named (``robot.name``, a key of ``robots.REGISTRY``) and every entry of
+its :attr:`~robots.base.RobotSpec.defaults` is a ``robot.<parameter>`` key. The one
+entry point for the rest of :mod:`crossing.problem` is :func:`robot_section`: the raw
+``[robot]`` table in, the :class:`~robots.base.RobotSpec` and the schema of the section
+out. Other ways to describe a robot (a model file) extend this module only.
+"""
+
+from __future__ import annotations
+
+import numbers
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import robots as _robots
+from crossing.problem.schema import Key, fail
+from robots.base import RobotSpec
+
+__all__ = ["get_robot", "known_robots", "robot_keys", "robot_section"]
+
+
+def known_robots() -> str:
+    """The registered robot names, comma-separated, for messages."""
+    return ", ".join(sorted(_robots.REGISTRY))
+
+
+def get_robot(name: Any, key: str = "robot.name") -> RobotSpec:
+    """The registered :class:`RobotSpec` called ``name``.
+
+    Args:
+        name: a key of ``robots.REGISTRY``.
+        key: the key to name in messages.
+
+    Raises:
+        ProblemError: if ``name`` is not a string or not registered.
+    """
+    if not isinstance(name, str):
+        raise fail(
+            f"{key} must be a string (one of {known_robots()}), got {name!r}", key=key, value=name
+        )
+    if name not in _robots.REGISTRY:
+        raise fail(
+            f"{key}: unknown robot {name!r}; known robots: {known_robots()}", key=key, value=name
+        )
+    return _robots.REGISTRY[name]
+
+
+def robot_keys(spec: RobotSpec | None) -> dict[str, Key]:
+    """Keys of ``[robot]``: ``name`` and one key per parameter of ``spec.defaults``.
+
+    Args:
+        spec: the robot, or None for the ``name`` key alone.
+    """
+    keys = {"name": Key("choice", choices=tuple(sorted(_robots.REGISTRY)))}
+    if spec is None:
+        return keys
+    for pname, default in spec.defaults.items():
+        unit = spec.units.get(pname, "")
+        if isinstance(default, bool):
+            keys[pname] = Key("bool", default=default)
+        elif isinstance(default, numbers.Integral):
+            allowed = (1, -1) if unit.replace(" ", "") == "+1/-1" else ()
+            keys[pname] = Key("int", unit=unit, default=int(default), choices=allowed)
+        elif isinstance(default, numbers.Real):
+            keys[pname] = Key("number", unit=unit, default=float(default))
+        elif isinstance(default, Sequence) and not isinstance(default, str):
+            names = tuple(f"{pname}[{i}]" for i in range(len(default)))
+            keys[pname] = Key("vector", unit=unit, default=list(default), names=names)
+        else:
+            keys[pname] = Key("str", default=default)
+    return keys
+
+
+def robot_section(
+    raw_robot: Mapping[str, Any], source_dir: Path | None = None
+) -> tuple[RobotSpec, dict[str, Key]]:
+    """Resolve the raw ``[robot]`` table to a robot and the schema of the section.
+
+    Args:
+        raw_robot: the ``[robot]`` table as given (not yet validated).
+        source_dir: folder of the problem file (relative paths in the table are
+            relative to it), or None for a problem given as a dict.
+
+    Returns:
+        ``(spec, keys)``: the robot and the schema of every key of ``[robot]``.
+
+    Raises:
+        ProblemError: if the robot is missing or unknown.
+    """
+    del source_dir  # named robots need no file; model files will
+    if "name" not in raw_robot:
+        raise fail(
+            "missing required key 'robot.name'; add name = \"<robot>\" under [robot] "
+            f"(known robots: {known_robots()})",
+            key="robot.name",
+        )
+    spec = get_robot(raw_robot["name"])
+    return spec, robot_keys(spec)

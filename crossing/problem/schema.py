@@ -1,0 +1,353 @@
+"""The key-schema language of problem files and the schemas of their sections.
+
+A :class:`Key` states what one key accepts (kind, unit, default, bounds) and checks a
+value against it (:meth:`Key.check`). :func:`sections` gives the schema of a whole
+problem for one robot: section (``""`` for the top level) -> key name -> :class:`Key`.
+The ``[robot]`` keys come from :mod:`crossing.problem.robot`.
+"""
+
+from __future__ import annotations
+
+import numbers
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from crossing.errors import ProblemError
+
+PATH_KINDS: tuple[str, ...] = ("line",)
+"""Accepted values of ``path.kind``."""
+METHODS: tuple[str, ...] = ("polynomial", "piecewise", "quintic", "nlp")
+"""Accepted values of ``plan.method``."""
+NLP_OBJECTIVES: tuple[str, ...] = ("effort", "peak", "time")
+"""Accepted values of ``nlp.objective``."""
+NLP_PATHS: tuple[str, ...] = ("fixed", "free")
+"""Accepted values of ``nlp.path``."""
+
+MIN_SAMPLES = 11
+"""Smallest accepted ``plan.samples``."""
+MIN_NODES = 4
+"""Smallest accepted ``nlp.nodes``."""
+
+SECTIONS: tuple[str, ...] = ("robot", "path", "timing", "plan", "nlp", "limits")
+"""The sections of a problem, in file order."""
+TOP_KEYS: tuple[str, ...] = ("name", "description")
+"""The keys at the top of a problem file."""
+
+NONE_WORDS: tuple[str, ...] = ("none", "null")
+"""Strings that unset a nullable key (case-insensitive)."""
+
+
+class _Required:
+    """Marker of a key without default."""
+
+    def __repr__(self) -> str:
+        return "REQUIRED"
+
+
+REQUIRED: Any = _Required()
+"""The ``default`` of a key that must be given."""
+
+
+def fail(message: str, **data: Any) -> ProblemError:
+    """A :class:`ProblemError` whose message is guaranteed to be one line."""
+    return ProblemError(" ".join(message.split("\n")).replace("\r", " "), **data)
+
+
+def dot(section: str, key: str) -> str:
+    """The dot key of ``key`` in ``section`` (``""``: top level)."""
+    return f"{section}.{key}" if section else key
+
+
+def count_text(names: Sequence[str]) -> str:
+    """``"2 numbers (x, y)"``."""
+    return f"{len(names)} number{'s' if len(names) != 1 else ''} ({', '.join(names)})"
+
+
+def toml_text(value: Any) -> str:
+    """A value written as in a TOML file."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return f'"{value}"'
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(toml_text(v) for v in value) + "]"
+    return repr(value)
+
+
+def is_number(value: Any) -> bool:
+    """A real number that is not a boolean."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
+
+
+def is_array(value: Any) -> bool:
+    """A 1-D sequence (list, tuple, 1-D ndarray), not a string."""
+    if isinstance(value, np.ndarray):
+        return value.ndim == 1
+    return isinstance(value, Sequence) and not isinstance(value, str | bytes)
+
+
+@dataclass(frozen=True)
+class Key:
+    """Schema of one key.
+
+    Attributes:
+        kind: ``"str"``, ``"choice"``, ``"number"``, ``"int"``, ``"bool"``, ``"vector"``
+            (fixed-length array of numbers) or ``"limit"`` (none, a positive number or a
+            fixed-length array of positive numbers).
+        unit: unit for messages, e.g. ``"s"``; empty if none.
+        default: default value, or :data:`REQUIRED`.
+        nullable: whether ``None`` (``none`` on the command line) is accepted.
+        choices: accepted strings (``kind="choice"``) or integers (``kind="int"``).
+        positive: numbers must be > 0.
+        minimum: smallest accepted integer (``kind="int"``).
+        names: element names of a vector or limit, e.g. ``("x", "y")``.
+        note: meaning or extra constraint, for ``valid_keys``.
+        default_text: how to show the default in ``valid_keys``, if not its value.
+    """
+
+    kind: str
+    unit: str = ""
+    default: Any = REQUIRED
+    nullable: bool = False
+    choices: tuple[Any, ...] = ()
+    positive: bool = False
+    minimum: int | None = None
+    names: tuple[str, ...] = ()
+    note: str = ""
+    default_text: str = ""
+
+    def type_text(self) -> str:
+        """What a value must be, e.g. ``"a number [s]"`` (without range constraints)."""
+        unit = f" [{self.unit}]" if self.unit else ""
+        if self.kind == "str":
+            text = "a string"
+        elif self.kind == "choice":
+            text = "one of " + ", ".join(repr(c) for c in self.choices)
+        elif self.kind == "number":
+            text = f"a number{unit}"
+        elif self.kind == "int":
+            text = "an integer" if self.choices else f"an integer{unit}"
+        elif self.kind == "bool":
+            text = "true or false"
+        elif self.kind == "vector":
+            text = f"an array of {count_text(self.names)}{unit}"
+        elif self.kind == "limit":
+            text = f"a number (for every actuator) or an array of {count_text(self.names)}{unit}"
+        else:  # pragma: no cover - schema bug
+            raise AssertionError(self.kind)
+        if self.nullable:
+            text += ", or none"
+        return text
+
+    def describe(self) -> str:
+        """Type, constraints and default, for ``valid_keys``."""
+        text = self.type_text()
+        if self.positive:
+            text += ", all > 0" if self.kind == "limit" else ", > 0"
+        if self.minimum is not None:
+            text += f", >= {self.minimum}"
+        if self.kind == "int" and self.choices:
+            text += ", " + " or ".join(f"{c:+d}" for c in self.choices)
+        if self.note:
+            text += f"; {self.note}"
+        if self.default_text:
+            default = self.default_text
+        elif self.default is REQUIRED:
+            default = "required"
+        elif self.default is None:
+            default = "default: none"
+        else:
+            default = f"default: {toml_text(self.default)}"
+        return f"{text} ({default})"
+
+    def _finite(self, key: str, value: Any) -> float:
+        """``value`` as a finite float, checked against the sign constraint."""
+        x = float(value)
+        unit = f" [{self.unit}]" if self.unit else ""
+        if not np.isfinite(x):
+            raise fail(f"{key} must be a finite number{unit}, got {x!r}", key=key, value=value)
+        if self.positive and x <= 0.0:
+            why = f" ({self.note.split(';')[0]})" if self.note and "> 0" in self.note else ""
+            raise fail(f"{key} must be > 0{unit}, got {x!r}{why}", key=key, value=value)
+        return x
+
+    def check(self, key: str, value: Any) -> Any:
+        """Validate one value of dot key ``key``.
+
+        Returns:
+            The value normalised: floats, ints, tuples of floats, or None.
+
+        Raises:
+            ProblemError: naming ``key``, if the value does not fit the schema.
+        """
+
+        def wrong_type() -> ProblemError:
+            return fail(f"{key} must be {self.type_text()}, got {value!r}", key=key, value=value)
+
+        if self.nullable and (
+            value is None or (isinstance(value, str) and value.strip().lower() in NONE_WORDS)
+        ):
+            return None
+        if self.kind == "str":
+            if not isinstance(value, str):
+                raise wrong_type()
+            return value
+        if self.kind == "choice":
+            if not isinstance(value, str) or value not in self.choices:
+                raise fail(
+                    f"{key} must be one of {', '.join(self.choices)}, got {value!r}",
+                    key=key,
+                    value=value,
+                )
+            return value
+        if self.kind == "bool":
+            if not isinstance(value, bool | np.bool_):
+                raise wrong_type()
+            return bool(value)
+        if self.kind == "int":
+            if not isinstance(value, numbers.Integral) or isinstance(value, bool | np.bool_):
+                raise wrong_type()
+            n = int(value)
+            if self.minimum is not None and n < self.minimum:
+                raise fail(f"{key} must be >= {self.minimum}, got {n}", key=key, value=value)
+            if self.choices and n not in self.choices:
+                allowed = " or ".join(f"{c:+d}" for c in self.choices)
+                raise fail(f"{key} must be {allowed}, got {n}", key=key, value=value)
+            return n
+        if self.kind == "number":
+            if not is_number(value):
+                raise wrong_type()
+            return self._finite(key, value)
+        if self.kind == "limit" and is_number(value):
+            return self._finite(key, value)
+        if self.kind in ("vector", "limit"):
+            if not is_array(value) or not all(is_number(v) for v in value):
+                raise wrong_type()
+            if len(value) != len(self.names):
+                raise fail(
+                    f"{key} must have {count_text(self.names)}, got {len(value)}",
+                    key=key,
+                    value=value,
+                )
+            return tuple(self._finite(key, v) for v in value)
+        raise AssertionError(self.kind)  # pragma: no cover - schema bug
+
+
+def sections(
+    robot_keys: Mapping[str, Key],
+    task_names: Sequence[str] = ("...",),
+    actuator_names: Sequence[str] = ("...",),
+) -> dict[str, dict[str, Key]]:
+    """Full schema: section (``""`` for top level) -> key -> :class:`Key`.
+
+    Args:
+        robot_keys: the keys of ``[robot]`` (see :func:`crossing.problem.robot.robot_keys`).
+        task_names: task coordinates of the robot (elements of ``path.start``).
+        actuator_names: actuators of the robot (elements of ``limits.*``).
+    """
+    tasks, acts = tuple(task_names), tuple(actuator_names)
+    task_unit = "m or rad"
+    return {
+        "": {
+            "name": Key("str", default=None, default_text="default: the file stem"),
+            "description": Key("str", default=""),
+        },
+        "robot": dict(robot_keys),
+        "path": {
+            "kind": Key("choice", choices=PATH_KINDS, default="line"),
+            "start": Key("vector", unit=task_unit, names=tasks),
+            "end": Key("vector", unit=task_unit, names=tasks),
+        },
+        "timing": {
+            "duration": Key("number", unit="s", positive=True, note="tf, the motion time"),
+            "crossing_time": Key(
+                "number",
+                unit="s",
+                default=None,
+                nullable=True,
+                note="ts, the singularity crossing time, 0 < ts < timing.duration; "
+                "none: no crossing requested",
+            ),
+            "crossing_speed": Key(
+                "number",
+                unit="1/s",
+                default=None,
+                nullable=True,
+                positive=True,
+                note="s_d(ts) of the path parameter s in [0, 1], > 0: at rest on the locus "
+                "the efforts are unbounded, backwards the motion meets it again; needs "
+                "timing.crossing_time",
+            ),
+        },
+        "plan": {
+            "method": Key("choice", choices=METHODS, default="polynomial"),
+            "samples": Key("int", default=401, minimum=MIN_SAMPLES),
+        },
+        "nlp": {
+            "objective": Key("choice", choices=NLP_OBJECTIVES, default="effort"),
+            "path": Key("choice", choices=NLP_PATHS, default="fixed"),
+            "nodes": Key("int", default=40, minimum=MIN_NODES),
+            "enforce_crossing": Key("bool", default=True),
+            "crossing_point": Key(
+                "vector",
+                unit=task_unit,
+                names=tasks,
+                default=None,
+                nullable=True,
+                note='nlp.path = "free": the point of the Type 2 locus to cross (to 1e-6); '
+                "none: a decision variable",
+            ),
+        },
+        "limits": {
+            "effort": Key(
+                "limit", unit="N m or N", default=None, nullable=True, positive=True, names=acts
+            ),
+            "velocity": Key(
+                "limit", unit="rad/s or m/s", default=None, nullable=True, positive=True, names=acts
+            ),
+        },
+    }
+
+
+def section_keys_text(section: str, keys: Mapping[str, Key]) -> str:
+    """``"valid keys in [timing]: timing.duration, ..."`` for messages."""
+    if not section:
+        return (
+            "valid top-level keys: "
+            + ", ".join(keys)
+            + "; sections: "
+            + ", ".join(f"[{s}]" for s in SECTIONS)
+        )
+    return f"valid keys in [{section}]: " + ", ".join(dot(section, k) for k in keys)
+
+
+def check_section(
+    section: str, keys: Mapping[str, Key], given: Mapping[str, Any]
+) -> dict[str, Any]:
+    """Validate the keys of one section; fill defaults; report unknown or missing keys.
+
+    Returns:
+        key -> normalised value, for every key of ``keys`` (unset optional keys: None).
+    """
+    for k in given:
+        if k not in keys:
+            dk = dot(section, str(k))
+            raise fail(f"unknown key {dk!r}; {section_keys_text(section, keys)}", key=dk)
+    out: dict[str, Any] = {}
+    for k, spec in keys.items():
+        dk = dot(section, k)
+        if k in given:
+            out[k] = spec.check(dk, given[k])
+        elif spec.default is REQUIRED:
+            where = f"under [{section}]" if section else "at the top of the file"
+            raise fail(
+                f"missing required key {dk!r} ({spec.type_text()}); add it {where} "
+                f"or pass --set {dk}=VALUE",
+                key=dk,
+            )
+        else:
+            out[k] = None if spec.default is None else spec.check(dk, spec.default)
+    return out
