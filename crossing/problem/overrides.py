@@ -5,7 +5,7 @@
 ``true``) and, if it is not one, taken as a string (a bare word such as ``time``).
 Values are checked later, against the schema. Overrides are given as a list of
 ``"KEY=VALUE"`` strings, one such string alone (one override, never its characters),
-or a mapping dot key -> value (values used as they are).
+a mapping dot key -> value (values used as they are), or None (no override).
 """
 
 from __future__ import annotations
@@ -15,7 +15,8 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from crossing.problem.robot import robot_keys
-from crossing.problem.schema import SECTIONS, fail, sections
+from crossing.problem.schema import SECTIONS, fail, sections, short
+from crossing.problem.source import MAX_DEPTH, MAX_ITEMS, MAX_TEXT, toml_value_error
 
 __all__ = ["apply_overrides", "override_items", "parse_override"]
 
@@ -39,17 +40,28 @@ def parse_override(text: str) -> tuple[str, Any]:
         ProblemError: if ``text`` is not a string, has no ``=`` or has an empty key.
     """
     if not isinstance(text, str):
-        raise fail(f"an override must be a string KEY=VALUE, got {text!r}", value=text)
+        raise fail(
+            f"an override must be a string KEY=VALUE, got {type(text).__name__} {short(text)}",
+            value=text,
+        )
+    if len(text) > MAX_TEXT:
+        raise fail(
+            f"override {short(text)} has {len(text):,} characters, more than {MAX_TEXT:,}; "
+            "a problem value is a number, a string or a short array",
+            value=short(text),
+            length=len(text),
+        )
     key, sep, value_text = text.partition("=")
     key = key.strip()
     if not sep:
         raise fail(
-            f"override {text!r} has no '='; write KEY=VALUE, e.g. timing.duration=2.0",
+            f"override {short(text)} has no '='; write KEY=VALUE, e.g. timing.duration=2.0",
             value=text,
         )
     if not key:
         raise fail(
-            f"override {text!r} has no key before '='; write KEY=VALUE, e.g. timing.duration=2.0",
+            f"override {short(text)} has no key before '='; write KEY=VALUE, e.g. "
+            "timing.duration=2.0",
             value=text,
         )
     value_text = value_text.strip()
@@ -57,27 +69,61 @@ def parse_override(text: str) -> tuple[str, Any]:
         parsed = tomllib.loads("v = " + value_text)
     except tomllib.TOMLDecodeError:
         return key, value_text
+    except RecursionError:
+        raise fail(
+            f"{key}: the value nests arrays too deeply (a problem nests at most {MAX_DEPTH} "
+            "levels); give a number, a string or a flat array",
+            key=key,
+            value=short(value_text),
+        ) from None
+    except ValueError as exc:  # e.g. an integer of more than 4300 digits
+        raise fail(
+            f"{key}: the value is {toml_value_error(exc)}", key=key, value=short(value_text)
+        ) from None
     if set(parsed) != {"v"}:  # e.g. a value smuggling a second line "1\nx = 2"
         return key, value_text
     return key, parsed["v"]
 
 
-def override_items(overrides: Sequence[str] | Mapping[str, Any]) -> list[tuple[str, Any]]:
-    """``(dot key, value)`` pairs of overrides given as strings, one string or a mapping."""
+def override_items(
+    overrides: Sequence[str] | Mapping[str, Any] | str | None,
+) -> list[tuple[str, Any]]:
+    """``(dot key, value)`` pairs of overrides.
+
+    Args:
+        overrides: a list (or tuple) of ``"KEY=VALUE"`` strings; one such string alone,
+            which is one override (never split into characters); a mapping dot key ->
+            value; or None (no override).
+
+    Raises:
+        ProblemError: for any other type, a key that is not a string, or a malformed
+            ``KEY=VALUE``.
+    """
+    if overrides is None:
+        return []
     if isinstance(overrides, Mapping):
         items = []
         for k, v in overrides.items():
             if not isinstance(k, str):
-                raise fail(f"an override key must be a dot path string, got {k!r}", key=k)
+                raise fail(
+                    f"an override key must be a dot path string, got {type(k).__name__} {short(k)}",
+                    key=short(k),
+                )
             items.append((k.strip(), v))
         return items
     if isinstance(overrides, str):
         overrides = [overrides]
-    if not isinstance(overrides, Sequence):
+    if not isinstance(overrides, Sequence) or isinstance(overrides, bytes | bytearray):
         raise fail(
             "overrides must be a list of 'KEY=VALUE' strings or a mapping KEY -> value, "
-            f"got {overrides!r}",
+            f"got {type(overrides).__name__} {short(overrides)}",
             value=overrides,
+        )
+    if len(overrides) > MAX_ITEMS:
+        raise fail(
+            f"{len(overrides):,} overrides, more than {MAX_ITEMS:,}; a problem has a few "
+            "dozen keys",
+            length=len(overrides),
         )
     return [parse_override(t) for t in overrides]
 

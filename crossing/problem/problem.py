@@ -47,9 +47,7 @@ names the key and says what to change.
 
 from __future__ import annotations
 
-import copy
 import os
-import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -58,10 +56,10 @@ from typing import Any
 
 import numpy as np
 
-import problems as _problems
 from crossing.problem.overrides import apply_overrides
 from crossing.problem.robot import get_robot, robot_keys, robot_section
 from crossing.problem.schema import (
+    CROSSING_MARGIN,
     SECTIONS,
     TOP_KEYS,
     check_section,
@@ -70,11 +68,11 @@ from crossing.problem.schema import (
     section_keys_text,
     sections,
 )
+from crossing.problem.source import DICT_SOURCE, check_shape, plain, read_source
 from robots.base import RobotSpec
 
 __all__ = ["Problem", "load_problem", "valid_keys"]
 
-_DICT_SOURCE = "<dict>"
 _DICT_DEFAULT_NAME = "unnamed"
 
 
@@ -122,13 +120,13 @@ def _validate(raw: Mapping[str, Any], source: str) -> tuple[RobotSpec, dict[str,
         if k not in SECTIONS and k not in top_spec:
             raise fail(f"unknown key {k!r}; {section_keys_text('', top_spec)}", key=k)
 
-    source_dir = None if source == _DICT_SOURCE else Path(source).parent
+    source_dir = None if source == DICT_SOURCE else Path(source).parent
     spec, keys = robot_section(_section_of(raw, "robot"), source_dir)
     schema = sections(keys, spec.task_names, spec.actuator_names)
 
     top = check_section("", top_spec, {k: raw[k] for k in TOP_KEYS if k in raw})
     if top["name"] is None:
-        top["name"] = Path(source).stem if source != _DICT_SOURCE else _DICT_DEFAULT_NAME
+        top["name"] = Path(source).stem if source != DICT_SOURCE else _DICT_DEFAULT_NAME
     if not top["name"].strip():
         raise fail("name must be a non-empty string, got ''", key="name", value=top["name"])
     data: dict[str, Any] = dict(top)
@@ -145,28 +143,23 @@ def _validate(raw: Mapping[str, Any], source: str) -> tuple[RobotSpec, dict[str,
             value=path["end"],
         )
     tf, ts = timing["duration"], timing["crossing_time"]
-    if ts is not None and not 0.0 < ts < tf:
+    margin = CROSSING_MARGIN * tf
+    if ts is not None and not margin <= ts <= tf - margin:
         raise fail(
-            f"timing.crossing_time must be in (0, timing.duration) = (0, {tf!r}) [s], got {ts!r}",
+            f"timing.crossing_time must be in (0, timing.duration) = (0, {tf!r}) [s], at least "
+            f"{CROSSING_MARGIN:g} timing.duration = {margin:.3g} s from both ends, got {ts!r}",
             key="timing.crossing_time",
             value=ts,
         )
     if ts is None and timing["crossing_speed"] is not None:
         raise fail(
             "timing.crossing_speed is set but timing.crossing_time is not; set "
-            "timing.crossing_time or unset timing.crossing_speed (--set "
-            "timing.crossing_speed=none)",
+            "timing.crossing_time or unset timing.crossing_speed (timing.crossing_speed = "
+            "none)",
             key="timing.crossing_speed",
             value=timing["crossing_speed"],
         )
     return spec, data
-
-
-def _plain(value: Any) -> Any:
-    """A deep, mutable copy of a nested mapping (``dict`` tables)."""
-    if isinstance(value, Mapping):
-        return {k: _plain(v) for k, v in value.items()}
-    return copy.deepcopy(value)
 
 
 def _freeze(value: Any) -> Any:
@@ -253,7 +246,7 @@ class Problem:
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Problem):
             return NotImplemented
-        return _plain(self.data) == _plain(other.data)
+        return plain(self.data) == plain(other.data)
 
     __hash__ = None  # type: ignore[assignment]
 
@@ -278,10 +271,11 @@ class Problem:
         Raises:
             ProblemError: if an override is malformed or the result is invalid.
         """
-        return _build(apply_overrides(_plain(self._given), overrides), self.source)
+        return _build(apply_overrides(plain(self._given), overrides), self.source)
 
 
 def _build(raw: dict[str, Any], source: str) -> Problem:
+    check_shape(raw)  # override values too
     spec, data = _validate(raw, source)
     robot_params = {k: v for k, v in data["robot"].items() if k != "name"}
     n_act = len(spec.actuator_names)
@@ -317,24 +311,6 @@ def _build(raw: dict[str, Any], source: str) -> Problem:
     )
 
 
-def _read_toml(path: Path) -> dict[str, Any]:
-    try:
-        with path.open("rb") as f:
-            return tomllib.load(f)
-    except tomllib.TOMLDecodeError as exc:
-        raise fail(
-            f"malformed TOML in {path}: {exc}; fix the file there", source=str(path)
-        ) from None
-    except UnicodeDecodeError as exc:
-        raise fail(
-            f"malformed TOML in {path}: not UTF-8 text ({exc.reason} at byte {exc.start}); "
-            "save the file as UTF-8",
-            source=str(path),
-        ) from None
-    except OSError as exc:
-        raise fail(f"cannot read problem file {path}: {exc.strerror}", source=str(path)) from None
-
-
 def load_problem(
     source: str | os.PathLike[str] | Mapping[str, Any],
     overrides: Sequence[str] | Mapping[str, Any] = (),
@@ -357,30 +333,5 @@ def load_problem(
             wrong type, of the wrong length or out of range. The message is one line and
             names the key.
     """
-    if isinstance(source, Mapping):
-        raw, where = _plain(source), _DICT_SOURCE
-    elif isinstance(source, str | os.PathLike):
-        text = os.fspath(source)
-        if isinstance(source, str) and text in _problems.REGISTRY:
-            path = _problems.REGISTRY[text]
-        else:
-            path = Path(text)
-            if not path.is_file():
-                what = (
-                    "a directory, not a problem file"
-                    if path.is_dir()
-                    else ("neither a registered problem nor an existing file")
-                )
-                raise fail(
-                    f"problem {text!r} is {what}; give a path to a .toml file or one of the "
-                    "registered problems: " + (", ".join(_problems.list_problems()) or "(none)"),
-                    source=text,
-                )
-        raw, where = _read_toml(path), str(path)
-    else:
-        raise fail(
-            "a problem source must be a registered name, a path to a .toml file or a "
-            f"dict, got {source!r}",
-            source=source,
-        )
+    raw, where = read_source(source)
     return _build(apply_overrides(raw, overrides), where)

@@ -9,6 +9,7 @@ out. Other ways to describe a robot (a model file) extend this module only.
 
 from __future__ import annotations
 
+import math
 import numbers
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -18,7 +19,30 @@ import robots as _robots
 from crossing.problem.schema import Key, fail
 from robots.base import RobotSpec
 
-__all__ = ["get_robot", "known_robots", "robot_keys", "robot_section"]
+__all__ = ["UNIT_BOUNDS", "get_robot", "known_robots", "robot_keys", "robot_section", "unit_bounds"]
+
+UNIT_BOUNDS: dict[str, tuple[float, float]] = {
+    "m": (-100.0, 100.0),
+    "kg": (0.0, 1e4),
+    "kg m^2": (0.0, 1e4),
+    "m/s^2": (-1e3, 1e3),
+    "deg": (-360.0, 360.0),
+    "rad": (-2.0 * math.pi, 2.0 * math.pi),
+    "-": (-1e3, 1e3),
+}
+"""Physical bounds of a robot parameter by its unit (``RobotSpec.units``), in that unit:
+lengths and offsets within 100 m, masses in [0, 10^4] kg, inertias in [0, 10^4] kg m^2,
+gravity within 1000 m/s^2 (100 g), angles within one turn, ratios within 1000. The
+robot's own checks (a length > 0, a ratio > 1, ...) come on top. Other units:
+:data:`OTHER_BOUNDS`."""
+OTHER_BOUNDS: tuple[float, float] = (-1e6, 1e6)
+"""Bounds of a robot parameter whose unit is not in :data:`UNIT_BOUNDS`."""
+
+
+def unit_bounds(unit: str) -> tuple[float, float]:
+    """The bounds of a parameter in ``unit`` (spaces ignored), see :data:`UNIT_BOUNDS`."""
+    norm = " ".join(unit.split())
+    return UNIT_BOUNDS.get(norm, UNIT_BOUNDS.get(norm.replace(" ", ""), OTHER_BOUNDS))
 
 
 def known_robots() -> str:
@@ -58,16 +82,26 @@ def robot_keys(spec: RobotSpec | None) -> dict[str, Key]:
         return keys
     for pname, default in spec.defaults.items():
         unit = spec.units.get(pname, "")
+        low, high = unit_bounds(unit)
         if isinstance(default, bool):
             keys[pname] = Key("bool", default=default)
         elif isinstance(default, numbers.Integral):
             allowed = (1, -1) if unit.replace(" ", "") == "+1/-1" else ()
-            keys[pname] = Key("int", unit=unit, default=int(default), choices=allowed)
+            keys[pname] = Key(
+                "int",
+                unit=unit,
+                default=int(default),
+                choices=allowed,
+                minimum=None if allowed else math.ceil(low),
+                maximum=None if allowed else math.floor(high),
+            )
         elif isinstance(default, numbers.Real):
-            keys[pname] = Key("number", unit=unit, default=float(default))
+            keys[pname] = Key("number", unit=unit, default=float(default), bounds=(low, high))
         elif isinstance(default, Sequence) and not isinstance(default, str):
             names = tuple(f"{pname}[{i}]" for i in range(len(default)))
-            keys[pname] = Key("vector", unit=unit, default=list(default), names=names)
+            keys[pname] = Key(
+                "vector", unit=unit, default=list(default), names=names, bounds=(low, high)
+            )
         else:
             keys[pname] = Key("str", default=default)
     return keys

@@ -28,8 +28,32 @@ NLP_PATHS: tuple[str, ...] = ("fixed", "free")
 
 MIN_SAMPLES = 11
 """Smallest accepted ``plan.samples``."""
+MAX_SAMPLES = 100_000
+"""Largest accepted ``plan.samples``: the cost is one pose solve per sample (measured
+here: 10,000 samples take 3 s on the five-bar, 8 s on the PAMINSA), so 100,000 is about a
+minute; 1 kHz over 100 s."""
 MIN_NODES = 4
 """Smallest accepted ``nlp.nodes``."""
+MAX_NODES = 1000
+"""Largest accepted ``nlp.nodes``: the NLP's memory grows with the nodes (measured here on
+the five-bar, fixed path: 200 nodes 0.4 GB, 1,000 nodes 1.4 GB and 34 s; 100,000 nodes
+would ask for 18-52 GiB)."""
+
+DURATION_BOUNDS: tuple[float, float] = (1e-3, 1e4)
+"""``timing.duration`` [s]: at least 1 ms (the efforts grow as 1/tf^2), at most 10^4 s."""
+CROSSING_SPEED_BOUNDS: tuple[float, float] = (1e-6, 1e3)
+"""``timing.crossing_speed`` s_d(ts) [1/s] of the path parameter s in [0, 1]."""
+CROSSING_MARGIN = 1e-6
+"""``timing.crossing_time`` must be at least ``CROSSING_MARGIN * timing.duration`` from
+0 and from ``timing.duration`` (nearer, the boundary conditions of the laws are singular
+to rounding)."""
+TASK_BOUNDS: tuple[float, float] = (-1e3, 1e3)
+"""Each task coordinate of ``path.start``, ``path.end``, ``nlp.crossing_point`` [m or
+rad]."""
+EFFORT_BOUNDS: tuple[float, float] = (1e-6, 1e6)
+"""Each bound of ``limits.effort`` [N m or N]."""
+VELOCITY_BOUNDS: tuple[float, float] = (1e-6, 1e4)
+"""Each bound of ``limits.velocity`` [rad/s or m/s]."""
 
 SECTIONS: tuple[str, ...] = ("robot", "path", "timing", "plan", "nlp", "limits")
 """The sections of a problem, in file order."""
@@ -89,6 +113,39 @@ def is_array(value: Any) -> bool:
     return isinstance(value, Sequence) and not isinstance(value, str | bytes)
 
 
+def short(value: Any, limit: int = 60) -> str:
+    """``repr(value)`` for a one-line message: never huge, never raising.
+
+    Integers of more than 20 digits are shown by their first and last digits and their
+    length; other representations longer than ``limit`` characters are cut.
+    """
+    if isinstance(value, numbers.Integral) and not isinstance(value, bool | np.bool_):
+        n = int(value)
+        if n.bit_length() > 64:
+            digits = _digits(abs(n))
+            if digits is None:
+                return f"<an integer of about {int(n.bit_length() * 0.30103)} digits>"
+            return f"{'-' if n < 0 else ''}{digits[:6]}...{digits[-3:]} ({len(digits)} digits)"
+    try:
+        text = repr(value)
+    except Exception:  # noqa: BLE001 - a broken __repr__ must not hide the message
+        text = f"<{type(value).__name__}>"
+    text = " ".join(text.split())
+    return text if len(text) <= limit else text[: limit - 5] + " ...]"[: 5 if text[0] == "[" else 4]
+
+
+def _digits(n: int) -> str | None:
+    try:
+        return str(n)
+    except ValueError:  # more digits than sys.get_int_max_str_digits()
+        return None
+
+
+def _g(x: float) -> str:
+    """A bound for messages: ``10000``, ``1e-06``, ``6.28319``."""
+    return f"{x:g}"
+
+
 @dataclass(frozen=True)
 class Key:
     """Schema of one key.
@@ -103,6 +160,10 @@ class Key:
         choices: accepted strings (``kind="choice"``) or integers (``kind="int"``).
         positive: numbers must be > 0.
         minimum: smallest accepted integer (``kind="int"``).
+        maximum: largest accepted integer (``kind="int"``).
+        bounds: ``(low, high)``: every number (each element of a vector or limit) must lie
+            in ``[low, high]`` (``(0, high]`` if ``positive`` and ``low == 0``), in
+            ``unit``; None: any finite number.
         names: element names of a vector or limit, e.g. ``("x", "y")``.
         note: meaning or extra constraint, for ``valid_keys``.
         default_text: how to show the default in ``valid_keys``, if not its value.
@@ -115,6 +176,8 @@ class Key:
     choices: tuple[Any, ...] = ()
     positive: bool = False
     minimum: int | None = None
+    maximum: int | None = None
+    bounds: tuple[float, float] | None = None
     names: tuple[str, ...] = ()
     note: str = ""
     default_text: str = ""
@@ -142,13 +205,30 @@ class Key:
             text += ", or none"
         return text
 
+    def range_text(self) -> str:
+        """The accepted range of a number, e.g. ``"> 0 and <= 10000"``; ``""`` if none."""
+        if self.kind == "int":
+            parts = []
+            if self.minimum is not None:
+                parts.append(f">= {self.minimum}")
+            if self.maximum is not None:
+                parts.append(f"<= {self.maximum}")
+            return " and ".join(parts)
+        if self.bounds is None:
+            return "> 0" if self.positive else ""
+        low, high = self.bounds
+        if self.positive and low <= 0.0:
+            return f"> 0 and <= {_g(high)}"
+        if self.positive:
+            return f"> 0, in [{_g(low)}, {_g(high)}]"
+        return f"in [{_g(low)}, {_g(high)}]"
+
     def describe(self) -> str:
         """Type, constraints and default, for ``valid_keys``."""
         text = self.type_text()
-        if self.positive:
-            text += ", all > 0" if self.kind == "limit" else ", > 0"
-        if self.minimum is not None:
-            text += f", >= {self.minimum}"
+        bounds = self.range_text()
+        if bounds:
+            text += f", {'each ' if self.kind in ('vector', 'limit') else ''}{bounds}"
         if self.kind == "int" and self.choices:
             text += ", " + " or ".join(f"{c:+d}" for c in self.choices)
         if self.note:
@@ -163,15 +243,31 @@ class Key:
             default = f"default: {toml_text(self.default)}"
         return f"{text} ({default})"
 
-    def _finite(self, key: str, value: Any) -> float:
-        """``value`` as a finite float, checked against the sign constraint."""
-        x = float(value)
+    def _real(self, key: str, value: Any) -> float:
+        """``value`` as a finite float within the bounds of the key."""
         unit = f" [{self.unit}]" if self.unit else ""
+        try:
+            x, overflow = float(value), False
+        except (OverflowError, TypeError, ValueError):  # e.g. an integer of 400 digits
+            x, overflow = float("nan"), True
+        if overflow:
+            raise fail(
+                f"{key} must be {self.range_text() or 'a number a float can hold'}{unit}, "
+                f"got {short(value)}",
+                key=key,
+                value=value,
+            )
         if not np.isfinite(x):
-            raise fail(f"{key} must be a finite number{unit}, got {x!r}", key=key, value=value)
-        if self.positive and x <= 0.0:
+            within = f", {self.range_text()}" if self.bounds is not None else ""
+            raise fail(
+                f"{key} must be a finite number{unit}{within}, got {x!r}", key=key, value=value
+            )
+        low, high = self.bounds if self.bounds is not None else (-np.inf, np.inf)
+        if (self.positive and x <= 0.0) or not low <= x <= high:
             why = f" ({self.note.split(';')[0]})" if self.note and "> 0" in self.note else ""
-            raise fail(f"{key} must be > 0{unit}, got {x!r}{why}", key=key, value=value)
+            raise fail(
+                f"{key} must be {self.range_text()}{unit}, got {x!r}{why}", key=key, value=value
+            )
         return x
 
     def check(self, key: str, value: Any) -> Any:
@@ -181,11 +277,14 @@ class Key:
             The value normalised: floats, ints, tuples of floats, or None.
 
         Raises:
-            ProblemError: naming ``key``, if the value does not fit the schema.
+            ProblemError: naming ``key``, if the value does not fit the schema; the
+                message gives the accepted type or range.
         """
 
         def wrong_type() -> ProblemError:
-            return fail(f"{key} must be {self.type_text()}, got {value!r}", key=key, value=value)
+            return fail(
+                f"{key} must be {self.type_text()}, got {short(value)}", key=key, value=value
+            )
 
         if self.nullable and (
             value is None or (isinstance(value, str) and value.strip().lower() in NONE_WORDS)
@@ -198,7 +297,7 @@ class Key:
         if self.kind == "choice":
             if not isinstance(value, str) or value not in self.choices:
                 raise fail(
-                    f"{key} must be one of {', '.join(self.choices)}, got {value!r}",
+                    f"{key} must be one of {', '.join(self.choices)}, got {short(value)}",
                     key=key,
                     value=value,
                 )
@@ -212,19 +311,24 @@ class Key:
                 raise wrong_type()
             n = int(value)
             if self.minimum is not None and n < self.minimum:
-                raise fail(f"{key} must be >= {self.minimum}, got {n}", key=key, value=value)
+                raise fail(f"{key} must be >= {self.minimum}, got {short(n)}", key=key, value=value)
+            if self.maximum is not None and n > self.maximum:
+                why = f" ({self.note})" if self.note else ""
+                raise fail(
+                    f"{key} must be <= {self.maximum}, got {short(n)}{why}", key=key, value=value
+                )
             if self.choices and n not in self.choices:
                 allowed = " or ".join(f"{c:+d}" for c in self.choices)
-                raise fail(f"{key} must be {allowed}, got {n}", key=key, value=value)
+                raise fail(f"{key} must be {allowed}, got {short(n)}", key=key, value=value)
             return n
         if self.kind == "number":
             if not is_number(value):
                 raise wrong_type()
-            return self._finite(key, value)
+            return self._real(key, value)
         if self.kind == "limit" and is_number(value):
-            return self._finite(key, value)
+            return self._real(key, value)
         if self.kind in ("vector", "limit"):
-            if not is_array(value) or not all(is_number(v) for v in value):
+            if not is_array(value):
                 raise wrong_type()
             if len(value) != len(self.names):
                 raise fail(
@@ -232,7 +336,9 @@ class Key:
                     key=key,
                     value=value,
                 )
-            return tuple(self._finite(key, v) for v in value)
+            if not all(is_number(v) for v in value):
+                raise wrong_type()
+            return tuple(self._real(key, v) for v in value)
         raise AssertionError(self.kind)  # pragma: no cover - schema bug
 
 
@@ -258,18 +364,28 @@ def sections(
         "robot": dict(robot_keys),
         "path": {
             "kind": Key("choice", choices=PATH_KINDS, default="line"),
-            "start": Key("vector", unit=task_unit, names=tasks),
-            "end": Key("vector", unit=task_unit, names=tasks),
+            "start": Key("vector", unit=task_unit, names=tasks, bounds=TASK_BOUNDS),
+            "end": Key("vector", unit=task_unit, names=tasks, bounds=TASK_BOUNDS),
         },
         "timing": {
-            "duration": Key("number", unit="s", positive=True, note="tf, the motion time"),
+            "duration": Key(
+                "number",
+                unit="s",
+                positive=True,
+                bounds=DURATION_BOUNDS,
+                note="tf, the motion time",
+            ),
             "crossing_time": Key(
                 "number",
                 unit="s",
                 default=None,
                 nullable=True,
-                note="ts, the singularity crossing time, 0 < ts < timing.duration; "
-                "none: no crossing requested",
+                bounds=(0.0, DURATION_BOUNDS[1]),
+                note="ts, the singularity crossing time, 0 < ts < timing.duration and at "
+                f"least {CROSSING_MARGIN:g} timing.duration from both ends; none: the instant "
+                'is not fixed: plan.method = "nlp" chooses it (a decision variable), '
+                '"polynomial" and "piecewise" refuse to plan, "quintic" does not use it '
+                '(with nlp.objective = "time" a given ts is only the initial guess)',
             ),
             "crossing_speed": Key(
                 "number",
@@ -277,19 +393,32 @@ def sections(
                 default=None,
                 nullable=True,
                 positive=True,
+                bounds=CROSSING_SPEED_BOUNDS,
                 note="s_d(ts) of the path parameter s in [0, 1], > 0: at rest on the locus "
                 "the efforts are unbounded, backwards the motion meets it again; needs "
-                "timing.crossing_time",
+                "timing.crossing_time; none: not fixed, as timing.crossing_time",
             ),
         },
         "plan": {
             "method": Key("choice", choices=METHODS, default="polynomial"),
-            "samples": Key("int", default=401, minimum=MIN_SAMPLES),
+            "samples": Key(
+                "int",
+                default=401,
+                minimum=MIN_SAMPLES,
+                maximum=MAX_SAMPLES,
+                note="one pose solve per sample: the cost grows with it",
+            ),
         },
         "nlp": {
             "objective": Key("choice", choices=NLP_OBJECTIVES, default="effort"),
             "path": Key("choice", choices=NLP_PATHS, default="fixed"),
-            "nodes": Key("int", default=40, minimum=MIN_NODES),
+            "nodes": Key(
+                "int",
+                default=40,
+                minimum=MIN_NODES,
+                maximum=MAX_NODES,
+                note="the NLP's memory grows with the nodes (1,000: about 1.4 GB)",
+            ),
             "enforce_crossing": Key("bool", default=True),
             "crossing_point": Key(
                 "vector",
@@ -297,16 +426,29 @@ def sections(
                 names=tasks,
                 default=None,
                 nullable=True,
+                bounds=TASK_BOUNDS,
                 note='nlp.path = "free": the point of the Type 2 locus to cross (to 1e-6); '
                 "none: a decision variable",
             ),
         },
         "limits": {
             "effort": Key(
-                "limit", unit="N m or N", default=None, nullable=True, positive=True, names=acts
+                "limit",
+                unit="N m or N",
+                default=None,
+                nullable=True,
+                positive=True,
+                bounds=EFFORT_BOUNDS,
+                names=acts,
             ),
             "velocity": Key(
-                "limit", unit="rad/s or m/s", default=None, nullable=True, positive=True, names=acts
+                "limit",
+                unit="rad/s or m/s",
+                default=None,
+                nullable=True,
+                positive=True,
+                bounds=VELOCITY_BOUNDS,
+                names=acts,
             ),
         },
     }
@@ -345,7 +487,7 @@ def check_section(
             where = f"under [{section}]" if section else "at the top of the file"
             raise fail(
                 f"missing required key {dk!r} ({spec.type_text()}); add it {where} "
-                f"or pass --set {dk}=VALUE",
+                f"or override {dk}=VALUE",
                 key=dk,
             )
         else:
