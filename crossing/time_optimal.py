@@ -389,7 +389,7 @@ class ConstantAccelerationLaw:
 
     @property
     def duration(self) -> float:
-        """tf [s]."""
+        """The duration tf [s]."""
         return float(self.t[-1])
 
     def __call__(self, t, order: int = 0):
@@ -522,7 +522,10 @@ def plan_time_optimal(problem, mech, path, n_grid: int = DEFAULT_GRID):
         "pose_solves": co.n_pose_solves,
         "tf": res.duration,
     }
-    head = f"nlp (time, fixed path): TOPP-RA on {len(co.s) - 1} stages in {res.solve_time * 1e3:.1f} ms"
+    head = (
+        f"nlp (time, fixed path): TOPP-RA on {len(co.s) - 1} stages in "
+        f"{res.solve_time * 1e3:.1f} ms"
+    )
     if not res.ok:
         lims = f"limits.effort = {np.array2string(np.asarray(eff), precision=4)}"
         if vel is not None:
