@@ -58,12 +58,20 @@ __all__ = [
     "COEFFICIENT_CACHE",
 ]
 
-DEFAULT_GRID = 1000
+DEFAULT_GRID = 2000
 """Default number of stages of the path grid (``s*`` included)."""
+GRADING = 0.1
+"""Extra point density next to ``s*`` (see :func:`crossing_grid`)."""
 EQ_TOL = 1e-10
 """Half-width of the crossing equality, relative to its largest coefficient."""
+FORWARD_TOL = 1e-6
+"""Accepted emptiness of a stage's interval of u in the forward pass (relative)."""
 LIMIT_H = 1e-4
 """Step in s of the central differences of ``G`` at ``s*`` (error O(h^2))."""
+REFINE_MAX = 3
+"""Re-solves with tightened bounds when the re-sampled peaks exceed the limits."""
+REFINE_RTOL = 1e-4
+"""Accepted relative excess of the re-sampled peaks over limits.effort / velocity."""
 COEFFICIENT_CACHE: dict[tuple, PathCoefficients] = {}
 """Path coefficients by (robot, parameters, path, grid), for the process."""
 _CACHE_SIZE = 8
@@ -101,7 +109,7 @@ class PathCoefficients:
 
 
 def _abc(mech, path, s: float, q_guess):
-    """(A, B, C, qp, q) at one ``s``: three effort evaluations of the core."""
+    """(A, B, C, qp, q, dq/ds) at one ``s``: three effort evaluations of the core."""
     kin = solve_pose(mech, path(s), q_guess, check_workspace=False)
     t1, t2 = path.tangent(s), path.curvature(s)
     out = []
@@ -112,17 +120,29 @@ def _abc(mech, path, s: float, q_guess):
         st = MotionState(x=path(s), xd=xd, xdd=xdd, q=kin.q, qd=qd, qdd=qdd, kin=kin)
         out.append(efforts(mech, st).tau)
     c0, ca, cb = out
-    qp = joint_velocity(kin, t1)[mech.actuated_indices]
-    return ca - c0, cb - c0, c0, qp, kin.q
+    dq = joint_velocity(kin, t1)  # (nv,) dq/ds: the tangent predictor of the next pose
+    return ca - c0, cb - c0, c0, dq[mech.actuated_indices], kin.q, dq
 
 
-def crossing_grid(n: int, s_star: float | None) -> tuple[np.ndarray, int | None]:
-    """``n`` uniform stages on [0, 1] with ``s*`` made a grid point (the nearest moves).
+def crossing_grid(
+    n: int, s_star: float | None, grading: float = GRADING
+) -> tuple[np.ndarray, int | None]:
+    """``n`` stages on [0, 1], denser next to ``s*``, with ``s*`` a grid point.
+
+    The point density is ``1 + grading / sqrt(|s - s*| + 1e-3)`` (uniform without a
+    crossing or with ``grading = 0``); the grid point nearest to ``s*`` moves onto it.
 
     Returns:
         ((n+1,) grid, index of ``s*`` or None).
     """
-    s = np.linspace(0.0, 1.0, n + 1)
+    if s_star is None or grading == 0.0:
+        s = np.linspace(0.0, 1.0, n + 1)
+    else:
+        f = np.linspace(0.0, 1.0, 20 * n + 1)
+        rho = 1.0 + grading / np.sqrt(np.abs(f - s_star) + 1e-3)
+        cdf = np.concatenate([[0.0], np.cumsum(0.5 * (rho[1:] + rho[:-1]))])
+        s = np.interp(np.linspace(0.0, 1.0, n + 1), cdf / cdf[-1], f)
+        s[0], s[-1] = 0.0, 1.0
     if s_star is None:
         return s, None
     k = int(np.clip(np.argmin(np.abs(s - s_star)), 1, n - 1))
@@ -146,12 +166,14 @@ def path_coefficients(
     t0 = time.perf_counter()
     n1, na = len(s), mech.n_act
     A, B, C, QP = (np.zeros((n1, na)) for _ in range(4))
-    q = None
+    q, dq, s_prev = None, None, None
     solves = 0
     for k, sk in enumerate(s):
         if k == k_star:
             continue
-        A[k], B[k], C[k], QP[k], q = _abc(mech, path, float(sk), q)
+        guess = None if q is None else q + dq * (float(sk) - s_prev)  # tangent predictor
+        A[k], B[k], C[k], QP[k], q, dq = _abc(mech, path, float(sk), guess)
+        s_prev = float(sk)
         solves += 1
     cond = None
     if k_star is not None:
@@ -160,7 +182,7 @@ def path_coefficients(
         qg = kin.q
         g = []
         for sj in (ss - h, ss + h, ss - 2 * h, ss + 2 * h):
-            a_, b_, c_, _, _ = _abc(mech, path, sj, qg)
+            a_, b_, c_, _, _, _ = _abc(mech, path, sj, qg)
             g.append((sj - ss) * np.array([a_, b_, c_]))
         solves += 5
         gm, gp, gm2, gp2 = g
@@ -257,9 +279,18 @@ def _xbound(co: PathCoefficients, velocity_limit) -> np.ndarray:
     return xb
 
 
+def _toppra():
+    """The toppra package, imported when first used (it imports matplotlib: ~0.4 s)."""
+    import toppra
+    import toppra.algorithm  # noqa: F401
+    import toppra.constraint  # noqa: F401
+
+    return toppra
+
+
 def _backward(a, b, c, g, xb, s):
     """Controllable sets K (N+1, 2) with toppra's Seidel LPs, rest at the end."""
-    import toppra
+    toppra = _toppra()
     from toppra.constraint import DiscretizationType, LinearConstraint
 
     class _Rows(LinearConstraint):
@@ -293,28 +324,37 @@ def _backward(a, b, c, g, xb, s):
 
 
 def _forward(a, b, c, g, xb, s, K):
-    """Greedy forward pass: the largest u_i keeping x_i+1 = x_i + 2 D_i u_i in K_i+1."""
+    """Greedy forward pass: the largest u_i keeping x_i+1 = x_i + 2 D_i u_i in K_i+1.
+
+    Row j of stage i reads ``a_ij u + b_ij x_i + c_ij <= g_ij``: with ``a_ij > 0`` it bounds
+    u from above by ``(g_ij - c_ij - b_ij x_i) / a_ij``, with ``a_ij < 0`` from below.
+    """
     n = len(s) - 1
     d = np.diff(s)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        pos, neg = a > 1e-300, a < -1e-300
+        al_hi = np.where(pos, (g - c) / a, np.inf)
+        be_hi = np.where(pos, b / a, 0.0)
+        al_lo = np.where(neg, (g - c) / a, -np.inf)
+        be_lo = np.where(neg, b / a, 0.0)
+    k_hi = np.minimum(K[1:, 1], xb[1:, 1])
+    k_lo = np.maximum(K[1:, 0], 0.0)
     x = np.zeros(n + 1)
     u = np.zeros(n)
+    xi = 0.0
     for i in range(n):
-        xi = x[i]
-        ai, ri = a[i], g[i] - b[i] * xi - c[i]  # ai u <= ri
-        lo, hi = -np.inf, np.inf
-        pos, neg = ai > 1e-300, ai < -1e-300
-        if np.any(pos):
-            hi = float(np.min(ri[pos] / ai[pos]))
-        if np.any(neg):
-            lo = float(np.max(ri[neg] / ai[neg]))
-        hi = min(hi, (K[i + 1, 1] - xi) / (2 * d[i]), (xb[i + 1, 1] - xi) / (2 * d[i]))
-        lo = max(lo, (K[i + 1, 0] - xi) / (2 * d[i]), -xi / (2 * d[i]))
-        if not np.isfinite(hi) or hi < lo - 1e-9 * max(1.0, abs(lo)):
+        hi = min(float(np.min(al_hi[i] - be_hi[i] * xi)), (k_hi[i] - xi) / (2 * d[i]))
+        lo = max(float(np.max(al_lo[i] - be_lo[i] * xi)), (k_lo[i] - xi) / (2 * d[i]))
+        # x_i on the boundary of K_i: the LPs' round-off may leave an empty interval of
+        # relative width ~1e-8 (rows are scaled to O(1)); take its lower end then
+        if not np.isfinite(hi) or hi < lo - FORWARD_TOL * max(1.0, abs(lo)):
             return None, None, i
-        ui = max(min(hi, hi), lo)
+        ui = max(hi, lo)
         u[i] = ui
-        x[i + 1] = max(xi + 2 * d[i] * ui, 0.0)
-    x[-1] = 0.0 if x[-1] < 1e-12 else x[-1]
+        xi = max(xi + 2 * d[i] * ui, 0.0)
+        x[i + 1] = xi
+    if x[-1] < 1e-12:
+        x[-1] = 0.0
     return x, u, None
 
 
@@ -328,12 +368,14 @@ def solve_topp(
         effort_limit: (na,) bounds of ``|tau_i|`` [N m or N].
         velocity_limit: (na,) bounds of the actuated joint rates [rad/s or m/s], or None.
     """
+    _toppra()  # import outside the timed solve
     t0 = time.perf_counter()
     s = co.s
     a, b, c, g = _interpolated(*_stage_rows(co, effort_limit), s)
     xb = _xbound(co, velocity_limit)
+    t_rows = time.perf_counter() - t0
     K = _backward(a, b, c, g, xb, s)
-    t_back = time.perf_counter() - t0
+    t_back = time.perf_counter() - t0 - t_rows
     if np.isnan(K).any() or K[0, 0] > 1e-9:
         return ToppResult(
             False,
@@ -364,7 +406,7 @@ def solve_topp(
         duration=float(np.sum(dt)),
         solve_time=time.perf_counter() - t0,
         K=K,
-        stats={"backward_time": t_back},
+        stats={"rows_time": t_rows, "backward_time": t_back},
     )
 
 
@@ -466,6 +508,13 @@ def _violation(traj, effort_limit, velocity_limit) -> tuple[float, float]:
     return max(viol, 0.0), max(rel, 0.0)
 
 
+def _shrink(values: np.ndarray, lim) -> np.ndarray:
+    """(na,) factors <= 1 bringing the sampled peaks of ``values`` (N, na) under ``lim``."""
+    lim = np.asarray(lim, float)
+    peak = np.max(np.abs(values), axis=0)
+    return np.minimum(1.0, lim / np.maximum(peak, 1e-300)) * (1 - 0.2 * REFINE_RTOL)
+
+
 def plan_time_optimal(problem, mech, path, n_grid: int = DEFAULT_GRID):
     """Minimum-time rest-to-rest timing of a fixed path under the effort (and rate) limits.
 
@@ -508,57 +557,70 @@ def plan_time_optimal(problem, mech, path, n_grid: int = DEFAULT_GRID):
     co, cached = _coefficients_cached(problem, mech, path, n_grid, ana)
     timings["coefficients"] = time.perf_counter() - t0
     eff, vel = problem.effort_limit, problem.velocity_limit
-    res = solve_topp(co, eff, vel)
-    timings["topp_solve"] = res.solve_time
+    lim_e, lim_v = np.asarray(eff, float), None if vel is None else np.asarray(vel, float)
     extra = {
         "objective": "time",
         "path": "fixed",
         "algorithm": "topp-ra (reachability; crossing condition and finite limit at s*)",
         "grid_stages": int(len(co.s) - 1),
         "s_star": None if co.k_star is None else float(co.s[co.k_star]),
-        "solve_time": res.solve_time,
         "coefficient_time": co.build_time,
         "coefficients_cached": cached,
         "pose_solves": co.n_pose_solves,
-        "tf": res.duration,
     }
-    head = (
-        f"nlp (time, fixed path): TOPP-RA on {len(co.s) - 1} stages in "
-        f"{res.solve_time * 1e3:.1f} ms"
-    )
-    if not res.ok:
-        lims = f"limits.effort = {np.array2string(np.asarray(eff), precision=4)}"
-        if vel is not None:
-            lims += f" with limits.velocity = {np.array2string(np.asarray(vel), precision=4)}"
-        return refused(
-            "nlp",
-            "infeasible",
-            f"{head}: {res.message}: {lims} cannot be met along this path (through the "
-            "crossing): raise limits.effort",
-            analysis=ana,
-            timings=timings,
-            extra=extra,
+    solve_s, t_ver, refinements = 0.0, 0.0, 0
+    # the limits hold at the grid points; between them the re-sampled efforts may exceed
+    # them slightly: tighten the bounds by the measured ratio and re-solve
+    while True:
+        res = solve_topp(co, lim_e, lim_v)
+        solve_s += res.solve_time
+        head = (
+            f"nlp (time, fixed path): TOPP-RA on {len(co.s) - 1} stages in {solve_s * 1e3:.1f} ms"
         )
-    law = ConstantAccelerationLaw(co.s, res.x, res.u, res.dt)
-    tf = law.duration
-    ts = None if co.k_star is None else float(law.t[co.k_star])
-    kw = {"analysis": ana, "law": law, "timings": timings, "extra": extra}
+        extra.update(solve_time=solve_s, tf=res.duration, refinements=refinements)
+        timings["topp_solve"] = solve_s
+        if not res.ok:
+            lims = f"limits.effort = {np.array2string(np.asarray(eff), precision=4)}"
+            if vel is not None:
+                lims += f" with limits.velocity = {np.array2string(np.asarray(vel), precision=4)}"
+            return refused(
+                "nlp",
+                "infeasible",
+                f"{head}: {res.message}: {lims} cannot be met along this path (through the "
+                "crossing): raise limits.effort",
+                analysis=ana,
+                timings=timings,
+                extra=extra,
+            )
+        law = ConstantAccelerationLaw(co.s, res.x, res.u, res.dt)
+        tf = law.duration
+        ts = None if co.k_star is None else float(law.t[co.k_star])
+        kw = {"analysis": ana, "law": law, "timings": timings, "extra": extra}
+        t0 = time.perf_counter()
+        times = np.linspace(0.0, tf, problem.samples)
+        if ts is not None:
+            times = np.unique(np.concatenate([times, [ts]]))
+        try:
+            traj = sample_law(mech, path, law, times, crossing_time=ts)
+        except UnreachablePoseError as e:
+            msg = f"{head}; law refused: {e}"
+            return refused("nlp", "invalid_motion", msg, crossing_time=ts, **kw)
+        t_ver += time.perf_counter() - t0
+        viol, rel = _violation(traj, eff, vel)
+        if rel <= REFINE_RTOL or refinements >= REFINE_MAX:
+            break
+        refinements += 1
+        lim_e = lim_e * _shrink(traj.tau, eff)
+        if vel is not None:
+            lim_v = lim_v * _shrink(traj.qd, vel)
     t0 = time.perf_counter()
-    times = np.linspace(0.0, tf, problem.samples)
-    if ts is not None:
-        times = np.unique(np.concatenate([times, [ts]]))
-    try:
-        traj = sample_law(mech, path, law, times, crossing_time=ts)
-    except UnreachablePoseError as e:
-        return refused("nlp", "invalid_motion", f"{head}; law refused: {e}", crossing_time=ts, **kw)
-    viol, rel = _violation(traj, eff, vel)
     residual = None
     locus: list[float] = []
     if ts is not None:
         k = int(np.argmin(np.abs(traj.t - ts)))
         residual = planning.residual_of_law(mech, path, law, ts, traj.q_full[k])
         locus = planning.locus_times(mech, path, law, traj)
-    timings["verify"] = time.perf_counter() - t0
+    timings["verify"] = t_ver + time.perf_counter() - t0
     extra.update(
         ts=ts,
         crossing_speed=None if ts is None else float(law(ts, 1)),
