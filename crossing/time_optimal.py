@@ -466,7 +466,9 @@ def _sampling():
     return sample_law, planning
 
 
-def _coefficients_cached(problem, mech, path, n_grid: int, ana) -> tuple[PathCoefficients, bool]:
+def _coefficients_cached(
+    problem, mech, path, n_grid: int, ana, grading: float
+) -> tuple[PathCoefficients, bool]:
     s_star = None if ana is None else float(ana.s_star)
     key = (
         getattr(problem, "robot", mech.name),
@@ -475,11 +477,12 @@ def _coefficients_cached(problem, mech, path, n_grid: int, ana) -> tuple[PathCoe
         tuple(np.asarray(path.end, float)),
         s_star,
         int(n_grid),
+        float(grading),
     )
     co = COEFFICIENT_CACHE.get(key)
     if co is not None:
         return co, True
-    s, k = crossing_grid(int(n_grid), s_star)
+    s, k = crossing_grid(int(n_grid), s_star, grading)
     co = path_coefficients(mech, path, s, k, None if ana is None else ana.condition)
     while len(COEFFICIENT_CACHE) >= _CACHE_SIZE:
         COEFFICIENT_CACHE.pop(next(iter(COEFFICIENT_CACHE)))
@@ -515,7 +518,7 @@ def _shrink(values: np.ndarray, lim) -> np.ndarray:
     return np.minimum(1.0, lim / np.maximum(peak, 1e-300)) * (1 - 0.2 * REFINE_RTOL)
 
 
-def plan_time_optimal(problem, mech, path, n_grid: int = DEFAULT_GRID):
+def plan_time_optimal(problem, mech, path, n_grid: int = DEFAULT_GRID, grading: float = GRADING):
     """Minimum-time rest-to-rest timing of a fixed path under the effort (and rate) limits.
 
     Through the Type 2 crossing with the crossing condition met (see the module
@@ -529,6 +532,7 @@ def plan_time_optimal(problem, mech, path, n_grid: int = DEFAULT_GRID):
         mech: its mechanism.
         path: the path x(s), s in [0, 1].
         n_grid: number of stages of the path grid (``s*`` included).
+        grading: extra grid density next to ``s*`` (:func:`crossing_grid`; 0: uniform).
 
     Returns:
         A :class:`crossing.Solution` with method "nlp" (the ``nlp`` method's ``"time"``
@@ -554,7 +558,7 @@ def plan_time_optimal(problem, mech, path, n_grid: int = DEFAULT_GRID):
     ana = _analysis(mech, path)
     timings["analysis"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    co, cached = _coefficients_cached(problem, mech, path, n_grid, ana)
+    co, cached = _coefficients_cached(problem, mech, path, n_grid, ana, grading)
     timings["coefficients"] = time.perf_counter() - t0
     eff, vel = problem.effort_limit, problem.velocity_limit
     lim_e, lim_v = np.asarray(eff, float), None if vel is None else np.asarray(vel, float)
