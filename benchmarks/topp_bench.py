@@ -30,6 +30,8 @@ from crossing.path import LinePath
 
 #: reference grid sizes (stages); the last two are extrapolated
 REFERENCE_GRIDS = (1000, 2000, 4000)
+#: solves timed per case (median reported), both methods
+REPEATS = 3
 #: target of the issue: ours within this relative distance of the reference
 TIME_RTOL = 1e-3
 
@@ -78,9 +80,12 @@ def reference_toppra(problem, mech, path, n: int, s_star: float) -> dict:
     t0 = time.perf_counter()
     algo = toppra.algorithm.TOPPRA([pc], spline, gridpoints=grid, solver_wrapper="seidel")
     t_coef = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    _, sd, _ = algo.compute_parameterization(0.0, 0.0)
-    t_solve = time.perf_counter() - t0
+    solves = []
+    for _ in range(REPEATS):
+        t0 = time.perf_counter()
+        _, sd, _ = algo.compute_parameterization(0.0, 0.0)
+        solves.append(time.perf_counter() - t0)
+    t_solve = float(np.median(solves))
     if sd is None or np.any(~np.isfinite(sd)):
         return {"n": n, "ok": False, "tf": None, "solve_time": t_solve, "coef_time": t_coef}
     tf = float(np.sum(2 * np.diff(grid) / np.maximum(sd[1:] + sd[:-1], 1e-300)))
@@ -91,11 +96,18 @@ def rows(grids: tuple[int, ...] = REFERENCE_GRIDS, n_grid: int | None = None) ->
     """One row per problem: ours beside the extrapolated plain TOPP-RA reference.
 
     Keys: problem, tf (ours) [s], tf_reference (extrapolated) [s], time_ratio
-    (ours / reference), within_target (|ratio - 1| <= TIME_RTOL), solve_time (ours),
-    solve_time_reference (finest grid), solve_ratio, grid_stages, max_violation_rel,
-    crossing_residual, reference (per-grid tf and solve times).
+    (ours / reference), within_target (|ratio - 1| <= TIME_RTOL), solve_time (ours, median
+    of REPEATS warm solves) [s], solve_time_first (inside the first plan) [s],
+    solve_time_reference (finest grid, median of REPEATS) [s], solve_ratio, grid_stages,
+    coefficient_time [s], max_violation_rel, crossing_residual, reference (per-grid tf and
+    solve times).
     """
-    from crossing.time_optimal import DEFAULT_GRID, plan_time_optimal
+    from crossing.time_optimal import (
+        DEFAULT_GRID,
+        cached_path_coefficients,
+        plan_time_optimal,
+        solve_topp,
+    )
 
     out = []
     for name, sets in _cases():
@@ -104,6 +116,10 @@ def rows(grids: tuple[int, ...] = REFERENCE_GRIDS, n_grid: int | None = None) ->
         path = LinePath(np.asarray(p.path_start, float), np.asarray(p.path_end, float))
         sol = plan_time_optimal(p, mech, path, n_grid or DEFAULT_GRID)
         ex = sol.extra
+        # warm solves on the cached path coefficients (what a re-plan of the path costs)
+        co, _ = cached_path_coefficients(p, mech, path, ex["grid_stages"], sol.analysis)
+        warm = [solve_topp(co, p.effort_limit, p.velocity_limit) for _ in range(REPEATS)]
+        solve_warm = float(np.median([w.solve_time for w in warm]))
         refs = [reference_toppra(p, mech, path, n, ex["s_star"]) for n in grids]
         ok = [r for r in refs if r["ok"]]
         t_ref = None
@@ -121,9 +137,10 @@ def rows(grids: tuple[int, ...] = REFERENCE_GRIDS, n_grid: int | None = None) ->
                 "tf_reference": t_ref,
                 "time_ratio": ratio,
                 "within_target": None if ratio is None else abs(ratio - 1) <= TIME_RTOL,
-                "solve_time": ex.get("solve_time"),
+                "solve_time": solve_warm,
+                "solve_time_first": ex.get("solve_time"),
                 "solve_time_reference": s_ref,
-                "solve_ratio": None if s_ref is None else ex["solve_time"] / s_ref,
+                "solve_ratio": None if s_ref is None else solve_warm / s_ref,
                 "grid_stages": ex.get("grid_stages"),
                 "coefficient_time": ex.get("coefficient_time"),
                 "max_violation_rel": ex.get("max_violation_rel"),

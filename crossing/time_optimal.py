@@ -56,6 +56,7 @@ __all__ = [
     "plan_time_optimal",
     "DEFAULT_GRID",
     "COEFFICIENT_CACHE",
+    "cached_path_coefficients",
 ]
 
 DEFAULT_GRID = 2000
@@ -109,18 +110,23 @@ class PathCoefficients:
 
 
 def _abc(mech, path, s: float, q_guess):
-    """(A, B, C, qp, q, dq/ds) at one ``s``: three effort evaluations of the core."""
+    """(A, B, C, qp, q, dq/ds) at one ``s``: three effort evaluations of the core.
+
+    The states are ``(s_d, s_dd) = (0, 0), (0, 1), (1, 0)``. At ``s_d = 0`` the closure
+    and task drifts (quadratic in the joint rates) vanish, so the joint acceleration of
+    ``s_dd = 1`` is the joint rate of the tangent, ``dq/ds``, already solved.
+    """
     kin = solve_pose(mech, path(s), q_guess, check_workspace=False)
-    t1, t2 = path.tangent(s), path.curvature(s)
+    x, t1, t2 = path(s), path.tangent(s), path.curvature(s)
+    z = np.zeros(mech.nv)
+    zt = np.zeros_like(t1)
+    dq = joint_velocity(kin, t1)  # (nv,) dq/ds; also the tangent predictor of the next pose
+    qdd_b = joint_acceleration(mech, kin, dq, t2)
     out = []
-    for sd, sdd in ((0.0, 0.0), (0.0, 1.0), (1.0, 0.0)):
-        xd, xdd = t1 * sd, t1 * sdd + t2 * sd**2
-        qd = joint_velocity(kin, xd)
-        qdd = joint_acceleration(mech, kin, qd, xdd)
-        st = MotionState(x=path(s), xd=xd, xdd=xdd, q=kin.q, qd=qd, qdd=qdd, kin=kin)
+    for xd, xdd, qd, qdd in ((zt, zt, z, z), (zt, t1, z, dq), (t1, t2, dq, qdd_b)):
+        st = MotionState(x=x, xd=xd, xdd=xdd, q=kin.q, qd=qd, qdd=qdd, kin=kin)
         out.append(efforts(mech, st).tau)
     c0, ca, cb = out
-    dq = joint_velocity(kin, t1)  # (nv,) dq/ds: the tangent predictor of the next pose
     return ca - c0, cb - c0, c0, dq[mech.actuated_indices], kin.q, dq
 
 
@@ -466,9 +472,15 @@ def _sampling():
     return sample_law, planning
 
 
-def _coefficients_cached(
-    problem, mech, path, n_grid: int, ana, grading: float
+def cached_path_coefficients(
+    problem, mech, path, n_grid: int, ana, grading: float = GRADING
 ) -> tuple[PathCoefficients, bool]:
+    """:func:`path_coefficients` on :func:`crossing_grid`, cached for the process.
+
+    Keyed by the robot, its parameters, the path's ends, ``s*``, ``n_grid`` and
+    ``grading``; ``ana`` is the crossing analysis (None: the path does not cross).
+    Returns (coefficients, whether they came from the cache).
+    """
     s_star = None if ana is None else float(ana.s_star)
     key = (
         getattr(problem, "robot", mech.name),
@@ -558,7 +570,7 @@ def plan_time_optimal(problem, mech, path, n_grid: int = DEFAULT_GRID, grading: 
     ana = _analysis(mech, path)
     timings["analysis"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    co, cached = _coefficients_cached(problem, mech, path, n_grid, ana, grading)
+    co, cached = cached_path_coefficients(problem, mech, path, n_grid, ana, grading)
     timings["coefficients"] = time.perf_counter() - t0
     eff, vel = problem.effort_limit, problem.velocity_limit
     lim_e, lim_v = np.asarray(eff, float), None if vel is None else np.asarray(vel, float)
