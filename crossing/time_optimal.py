@@ -329,43 +329,161 @@ def _backward(a, b, c, g, xb, s):
     return algo.compute_controllable_sets(0.0, 0.0)
 
 
-def _forward(a, b, c, g, xb, s, K):
-    """Greedy forward pass: the largest u_i keeping x_i+1 = x_i + 2 D_i u_i in K_i+1.
+_A_TINY = 1e-12  # rows are scaled to O(1): |a| below this is a row on x alone
 
-    Row j of stage i reads ``a_ij u + b_ij x_i + c_ij <= g_ij``: with ``a_ij > 0`` it bounds
-    u from above by ``(g_ij - c_ij - b_ij x_i) / a_ij``, with ``a_ij < 0`` from below.
+
+@dataclass
+class _Bounds:
+    """Stage rows as bounds on u linear in x, and the static bounds on x of each stage.
+
+    Row j of stage i, ``a u + b x + c <= g``, reads ``u <= al_hi - be_hi x`` (a > 0),
+    ``u >= al_lo - be_lo x`` (a < 0), or bounds x alone (a = 0). Masked entries are
+    +-inf (al) and 0 (be), which never bind.
+    """
+
+    al_hi: np.ndarray
+    be_hi: np.ndarray
+    al_lo: np.ndarray
+    be_lo: np.ndarray
+    x_hi: np.ndarray  # (N+1,) largest x meeting the stage rows alone
+    x_lo: np.ndarray  # (N+1,) smallest such x (>= 0)
+
+
+def _pair_columns(na: int) -> tuple[np.ndarray, np.ndarray]:
+    """Columns of the interpolated rows that are +- the same quantity (see _stage_rows)."""
+    m = 2 * na + 2
+    one = np.concatenate([np.arange(na), [2 * na]])
+    two = np.concatenate([np.arange(na, 2 * na), [2 * na + 1]])
+    return np.concatenate([one, one + m]), np.concatenate([two, two + m])
+
+
+def _bounds(a, b, c, g, xb, pairs) -> _Bounds:
+    """The :class:`_Bounds` of interpolated rows (N+1, M): exact 2D LPs by pairs of rows.
+
+    A stage's rows are feasible at x iff every upper bound on u is >= every lower bound;
+    each pair (upper h, lower l) is one linear inequality in x, so the set of feasible x
+    is an interval given by the pairs in closed form. ``pairs``: the columns (p, p') that
+    bound the same quantity from both sides (one gives an upper, the other a lower bound
+    on u), so only (M/2)^2 pairs per stage are formed.
+    """
+    r = g - c
+    with np.errstate(divide="ignore", invalid="ignore"):
+        pos, neg = a > _A_TINY, a < -_A_TINY
+        al = np.where(pos | neg, r / a, 0.0)
+        be = np.where(pos | neg, b / a, 0.0)
+        zero = ~(pos | neg)
+        xo_hi = np.min(np.where(zero & (b > _A_TINY), r / b, np.inf), axis=1)
+        xo_lo = np.max(np.where(zero & (b < -_A_TINY), r / b, -np.inf), axis=1)
+        bad = np.any(zero & (np.abs(b) <= _A_TINY) & (r < 0), axis=1)
+        p1, p2 = pairs
+        first = pos[:, p1]  # the first column of the pair is the upper bound
+        real = pos[:, p1] | pos[:, p2]
+        al_hi = np.where(real, np.where(first, al[:, p1], al[:, p2]), np.inf)
+        be_hi = np.where(real, np.where(first, be[:, p1], be[:, p2]), 0.0)
+        al_lo = np.where(real, np.where(first, al[:, p2], al[:, p1]), -np.inf)
+        be_lo = np.where(real, np.where(first, be[:, p2], be[:, p1]), 0.0)
+        E = al_hi[:, :, None] - al_lo[:, None, :]
+        D = be_hi[:, :, None] - be_lo[:, None, :]
+        q = E / D
+        p_hi = np.min(np.where(D > 0, q, np.inf), axis=(1, 2))
+        p_lo = np.max(np.where(D < 0, q, -np.inf), axis=(1, 2))
+        bad |= np.any((D == 0) & (E < 0), axis=(1, 2))
+    x_hi = np.minimum(np.minimum(p_hi, xo_hi), xb[:, 1])
+    x_lo = np.maximum(np.maximum(p_lo, xo_lo), np.maximum(xb[:, 0], 0.0))
+    x_hi[bad] = -np.inf
+    return _Bounds(al_hi, be_hi, al_lo, be_lo, x_hi, x_lo)
+
+
+def _finite_rows(al: np.ndarray, be: np.ndarray) -> list[list[tuple[float, float]]]:
+    """Per stage, the (al, be) of the rows that bind (finite al), as Python floats."""
+    inf = float("inf")
+    return [
+        [(a_, b_) for a_, b_ in zip(ra, rb, strict=True) if -inf < a_ < inf]
+        for ra, rb in zip(al.tolist(), be.tolist(), strict=True)
+    ]
+
+
+def _backward_exact(bd: _Bounds, s: np.ndarray, rows) -> np.ndarray:
+    """Controllable sets K (N+1, 2), rest at the end, by exact 2D LPs (pairs of rows).
+
+    K_i: the x_i from which some u_i meets stage i's rows with x_i + 2 D_i u_i in
+    K_i+1. The rows ``u <= (K_hi - x) / 2D`` and ``u >= (K_lo - x) / 2D`` pair with the
+    stage's lower and upper rows: ``(K - 2D al) / (1 - 2D be)`` bounds x, from above when
+    the denominator is > 0 (lower rows with K_hi) or < 0 (upper rows with K_lo), else
+    from below. NaN rows from the first empty set on. Pure-Python inner loop: a stage
+    has a handful of rows, where NumPy calls would cost more than the arithmetic.
     """
     n = len(s) - 1
-    d = np.diff(s)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        pos, neg = a > 1e-300, a < -1e-300
-        al_hi = np.where(pos, (g - c) / a, np.inf)
-        be_hi = np.where(pos, b / a, 0.0)
-        al_lo = np.where(neg, (g - c) / a, -np.inf)
-        be_lo = np.where(neg, b / a, 0.0)
-    k_hi = np.minimum(K[1:, 1], xb[1:, 1])
-    k_lo = np.maximum(K[1:, 0], 0.0)
-    x = np.zeros(n + 1)
-    u = np.zeros(n)
+    d2 = (2 * np.diff(s)).tolist()
+    lo_rows, hi_rows = rows
+    x_hi, x_lo = bd.x_hi.tolist(), bd.x_lo.tolist()
+    K = np.full((n + 1, 2), np.nan)
+    K[n] = 0.0
+    klo, khi = 0.0, 0.0
+    inf = float("inf")
+    for i in range(n - 1, -1, -1):
+        dd = d2[i]
+        hi, lo = x_hi[i], x_lo[i]
+        for al, be in lo_rows[i]:  # u >= al - be x  with  u <= (khi - x) / dd
+            q = 1.0 - dd * be
+            v = (khi - dd * al) / q if q != 0.0 else (inf if khi >= dd * al else -inf)
+            if q > 0.0:
+                hi = v if v < hi else hi
+            elif q < 0.0:
+                lo = v if v > lo else lo
+            elif v < 0.0:
+                hi = -inf
+        for al, be in hi_rows[i]:  # u <= al - be x  with  u >= (klo - x) / dd
+            q = 1.0 - dd * be
+            v = (klo - dd * al) / q if q != 0.0 else (inf if klo <= dd * al else -inf)
+            if q < 0.0:
+                hi = v if v < hi else hi
+            elif q > 0.0:
+                lo = v if v > lo else lo
+            elif v < 0.0:
+                hi = -inf
+        if not hi >= lo - FORWARD_TOL * max(1.0, abs(hi)):
+            return K
+        klo, khi = lo, (hi if hi > lo else lo)
+        K[i, 0], K[i, 1] = klo, khi
+    return K
+
+
+def _forward(s, K, rows):
+    """Greedy forward pass: the largest u_i keeping x_i+1 = x_i + 2 D_i u_i in K_i+1."""
+    n = len(s) - 1
+    d = np.diff(s).tolist()
+    lo_rows, hi_rows = rows
+    k_hi, k_lo = K[1:, 1].tolist(), K[1:, 0].tolist()
+    x = [0.0] * (n + 1)
+    u = [0.0] * n
     xi = 0.0
+    inf = float("inf")
     for i in range(n):
-        hi = min(float(np.min(al_hi[i] - be_hi[i] * xi)), (k_hi[i] - xi) / (2 * d[i]))
-        lo = max(float(np.max(al_lo[i] - be_lo[i] * xi)), (k_lo[i] - xi) / (2 * d[i]))
-        # x_i on the boundary of K_i: the LPs' round-off may leave an empty interval of
-        # relative width ~1e-8 (rows are scaled to O(1)); take its lower end then
-        if not np.isfinite(hi) or hi < lo - FORWARD_TOL * max(1.0, abs(lo)):
+        d2 = 2 * d[i]
+        hi = min([al - be * xi for al, be in hi_rows[i]], default=inf)
+        lo = max([al - be * xi for al, be in lo_rows[i]], default=-inf)
+        hi = min(hi, (k_hi[i] - xi) / d2)
+        lo = max(lo, (k_lo[i] - xi) / d2)
+        # x_i on the boundary of K_i: round-off may leave an empty interval of relative
+        # width ~1e-12 (rows are scaled to O(1)); take its lower end then
+        if not hi < inf or hi < lo - FORWARD_TOL * max(1.0, abs(lo)):
             return None, None, i
-        ui = max(hi, lo)
+        ui = hi if hi > lo else lo
         u[i] = ui
-        xi = max(xi + 2 * d[i] * ui, 0.0)
+        xi = xi + d2 * ui
+        xi = xi if xi > 0.0 else 0.0
         x[i + 1] = xi
     if x[-1] < 1e-12:
         x[-1] = 0.0
-    return x, u, None
+    return np.array(x), np.array(u), None
 
 
 def solve_topp(
-    co: PathCoefficients, effort_limit: np.ndarray, velocity_limit: np.ndarray | None = None
+    co: PathCoefficients,
+    effort_limit: np.ndarray,
+    velocity_limit: np.ndarray | None = None,
+    backend: str = "exact",
 ) -> ToppResult:
     """Time-optimal rest-to-rest ``x(s) = s_d^2`` on the grid of ``co`` under the limits.
 
@@ -373,14 +491,22 @@ def solve_topp(
         co: the path coefficients (:func:`path_coefficients`).
         effort_limit: (na,) bounds of ``|tau_i|`` [N m or N].
         velocity_limit: (na,) bounds of the actuated joint rates [rad/s or m/s], or None.
+        backend: controllable sets by "exact" 2D LPs in closed form (pairs of rows,
+            vectorised) or by "toppra"'s Seidel LP solver (the cross-check).
     """
-    _toppra()  # import outside the timed solve
+    if backend == "toppra":
+        _toppra()  # import outside the timed solve
     t0 = time.perf_counter()
     s = co.s
     a, b, c, g = _interpolated(*_stage_rows(co, effort_limit), s)
     xb = _xbound(co, velocity_limit)
+    bd = _bounds(a, b, c, g, xb, _pair_columns(co.A.shape[1]))
     t_rows = time.perf_counter() - t0
-    K = _backward(a, b, c, g, xb, s)
+    rows = (_finite_rows(bd.al_lo[:-1], bd.be_lo[:-1]), _finite_rows(bd.al_hi[:-1], bd.be_hi[:-1]))
+    if backend == "exact":
+        K = _backward_exact(bd, s, rows)
+    else:
+        K = _backward(a, b, c, g, xb, s)
     t_back = time.perf_counter() - t0 - t_rows
     if np.isnan(K).any() or K[0, 0] > 1e-9:
         return ToppResult(
@@ -391,7 +517,7 @@ def solve_topp(
             K=K,
             solve_time=time.perf_counter() - t0,
         )
-    x, u, bad = _forward(a, b, c, g, xb, s, K)
+    x, u, bad = _forward(s, K, rows)
     if x is None:
         return ToppResult(
             False,

@@ -245,3 +245,16 @@ def test_needs_an_effort_limit(fb):
     _, mech, path, _ = fb
     with pytest.raises(crossing.ProblemError, match="limits.effort"):
         plan_time_optimal(_problem(), mech, path, n_grid=N)
+
+
+def test_exact_controllable_sets_match_toppras_lp_solver(fb):
+    """Our closed-form 2D LPs against toppra's Seidel LPs on the same rows."""
+    p, mech, path, ana = fb
+    s, k = crossing_grid(80, ana.s_star)
+    co = path_coefficients(mech, path, s, k, ana.condition)
+    for vel in (None, np.array([0.9, 0.9])):
+        ours = solve_topp(co, p.effort_limit, vel)
+        ref = solve_topp(co, p.effort_limit, vel, backend="toppra")
+        assert ours.ok and ref.ok
+        np.testing.assert_allclose(ours.K, ref.K, rtol=1e-9, atol=1e-12)
+        assert ours.duration == pytest.approx(ref.duration, rel=1e-12)
