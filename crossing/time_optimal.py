@@ -353,6 +353,9 @@ def plan_time_optimal(problem, mech, path, n_grid: int = DEFAULT_GRID, grading: 
         )
         extra.update(solve_time=solve_s, tf=res.duration, refinements=refinements)
         timings["topp_solve"] = solve_s
+        # the nlp method's stage names (benchmarks read them): the solve, the per-path build
+        timings["nlp_solve"] = solve_s
+        timings["nlp_build"] = 0.0 if cached else co.build_time
         if not res.ok:
             lims = f"limits.effort = {np.array2string(np.asarray(eff), precision=4)}"
             if vel is not None:
