@@ -258,3 +258,13 @@ def test_exact_controllable_sets_match_toppras_lp_solver(fb):
         assert ours.ok and ref.ok
         np.testing.assert_allclose(ours.K, ref.K, rtol=1e-9, atol=1e-12)
         assert ours.duration == pytest.approx(ref.duration, rel=1e-12)
+
+
+def test_a_path_without_crossing_is_plain_topp(fb):
+    p, mech, path, _ = fb
+    short = LinePath(path.start, path(0.4))  # stops before the locus (s* ~ 0.5)
+    out = plan_time_optimal(p, mech, short, n_grid=60)
+    assert out.found and out.status == "ok"
+    assert out.crossing_time is None and out.trajectory.crossing_index is None
+    assert out.extra["max_violation_rel"] <= 1e-4
+    assert np.max(np.abs(out.trajectory.tau)) >= LIMIT * (1 - 1e-2)
