@@ -67,6 +67,8 @@ REFINE_RTOL = 1e-4
 """Accepted relative excess of the re-sampled peaks over limits.effort / velocity."""
 COEFFICIENT_CACHE: dict[tuple, PathCoefficients] = {}
 """Path coefficients by (robot, parameters, path, grid), for the process."""
+ANALYSIS_CACHE: dict[tuple, object] = {}
+"""Crossing analyses (None: no crossing) by (robot, parameters, path), for the process."""
 _CACHE_SIZE = 8
 
 
@@ -240,15 +242,7 @@ def cached_path_coefficients(
     Returns (coefficients, whether they came from the cache).
     """
     s_star = None if ana is None else float(ana.s_star)
-    key = (
-        getattr(problem, "robot", mech.name),
-        repr(sorted(getattr(problem, "robot_params", {}).items())),
-        tuple(np.asarray(path.start, float)),
-        tuple(np.asarray(path.end, float)),
-        s_star,
-        int(n_grid),
-        float(grading),
-    )
+    key = (*_path_key(problem, mech, path), s_star, int(n_grid), float(grading))
     co = COEFFICIENT_CACHE.get(key)
     if co is not None:
         return co, True
@@ -260,13 +254,37 @@ def cached_path_coefficients(
     return co, False
 
 
-def _analysis(mech, path):
-    """The crossing analysis, or None when the path does not meet the Type 2 locus."""
-    from crossing.analysis import analyse_crossing, scan_path
+def _analysis(problem, mech, path):
+    """The crossing analysis (cached), or None when the path does not meet the locus.
 
-    if not scan_path(mech, path).crossings:
-        return None
-    return analyse_crossing(mech, path, None)
+    Raises:
+        NotSingularError: the path meets the locus more than once.
+    """
+    from crossing.analysis import analyse_crossing
+    from crossing.errors import NotSingularError
+
+    key = _path_key(problem, mech, path)
+    if key in ANALYSIS_CACHE:
+        return ANALYSIS_CACHE[key]
+    try:
+        ana = analyse_crossing(mech, path, None)
+    except NotSingularError as e:
+        if "crossings" in e.data:  # several crossings: misuse, as for the other methods
+            raise
+        ana = None  # the path never meets the locus: plain TOPP
+    while len(ANALYSIS_CACHE) >= _CACHE_SIZE:
+        ANALYSIS_CACHE.pop(next(iter(ANALYSIS_CACHE)))
+    ANALYSIS_CACHE[key] = ana
+    return ana
+
+
+def _path_key(problem, mech, path) -> tuple:
+    return (
+        getattr(problem, "robot", mech.name),
+        repr(sorted(getattr(problem, "robot_params", {}).items())),
+        tuple(np.asarray(path.start, float)),
+        tuple(np.asarray(path.end, float)),
+    )
 
 
 def _violation(traj, effort_limit, velocity_limit) -> tuple[float, float]:
@@ -325,7 +343,7 @@ def plan_time_optimal(problem, mech, path, n_grid: int = DEFAULT_GRID, grading: 
     sample_law, planning = _sampling()
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
-    ana = _analysis(mech, path)
+    ana = _analysis(problem, mech, path)
     timings["analysis"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     co, cached = cached_path_coefficients(problem, mech, path, n_grid, ana, grading)
