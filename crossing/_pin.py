@@ -183,3 +183,22 @@ def tree_description(model: pin.Model) -> dict:
         for f in model.frames
     }
     return {"joints": joints, "frames": frames, "gravity": model.gravity.linear.copy()}
+
+
+def joint_torque_regressor(model: pin.Model, data: pin.Data, q, v, a) -> np.ndarray:
+    """(nv, 10 (njoints - 1)) regressor ``Y`` with ``RNEA(q, v, a) = Y pi`` (any joint order).
+
+    ``pi`` is :func:`dynamic_parameters`: 10 per body, in joint order.
+    """
+    return pin.computeJointTorqueRegressor(model, data, q, v, a).copy()
+
+
+def dynamic_parameters(model: pin.Model) -> np.ndarray:
+    """(10 (njoints - 1),) inertial parameters of the bodies, in joint order.
+
+    Per body ``[m, m c_x, m c_y, m c_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz]`` [kg, kg m,
+    kg m^2] in the joint frame, the inertia about the joint origin.
+    """
+    return np.concatenate(
+        [np.asarray(model.inertias[i].toDynamicParameters()) for i in range(1, model.njoints)]
+    )
