@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from crossing import _pin
+from crossing.errors import ProblemError
 from crossing.kinematics import joint_acceleration, joint_velocity
 from crossing.mechanism import ClosedLoopMechanism, KinematicState
 from crossing.singularity import uncontrollable_motion
@@ -175,7 +176,7 @@ def parameter_map(problem, keys: Sequence[str], steps: Sequence[float] | None = 
         keys: ``robot.<parameter>`` keys (numbers), e.g. ``["robot.m_cw"]``.
         steps: central-difference steps per key (default ``1e-3 max(1, |value|)``, in the
             key's unit). Exact for dependencies of degree <= 2 (masses, centre of mass
-            positions along links).
+            positions along links); one-sided at a physical bound (a zero mass).
 
     Returns:
         (pi (10 nb,), J (10 nb, len(keys))): ``pi(v + dv) ~= pi + J dv``.
@@ -187,9 +188,16 @@ def parameter_map(problem, keys: Sequence[str], steps: Sequence[float] | None = 
     for j, key in enumerate(keys):
         v = float(problem.robot_params[key.removeprefix("robot.")])
         h = 1e-3 * max(1.0, abs(v)) if steps is None else float(steps[j])
-        plus = parameters(build_mechanism(problem.with_overrides({key: v + h})))
-        minus = parameters(build_mechanism(problem.with_overrides({key: v - h})))
-        J[:, j] = (plus - minus) / (2 * h)
+
+        def pi_at(x: float, key: str = key) -> np.ndarray:
+            return parameters(build_mechanism(problem.with_overrides({key: x})))
+
+        try:
+            minus = pi_at(v - h)
+        except ProblemError:  # at a physical bound (a zero mass): one-sided, 2nd order
+            J[:, j] = (-3 * pi0 + 4 * pi_at(v + h) - pi_at(v + 2 * h)) / (2 * h)
+            continue
+        J[:, j] = (pi_at(v + h) - minus) / (2 * h)
     return pi0, J
 
 

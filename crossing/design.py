@@ -1,0 +1,800 @@
+"""Design of the dynamic parameters for the crossing (thesis ch. 5 and 6.3).
+
+The masses decide whether a crossing is possible at all: the required path acceleration
+at the crossing, ``s_dd(ts) = -(b s_d^2 + c) / a``, has ``a, b, c`` linear in the inertial
+parameters ``pi`` (:mod:`crossing.regressor`), while the validity of a timing law (it stays
+in the workspace, meets the locus once) depends on ``s_dd(ts)`` only, the path being fixed.
+
+* :func:`design`: the values of some robot parameters (``robot.m_cw``, ``robot.r1``, ...)
+  within bounds that let the planned crossing exist (``found`` and status ``ok``, under
+  ``limits.*`` when given) and minimise an objective (``peak``, ``effort``,
+  ``added_mass``); the winner is re-planned and re-verified by :func:`crossing.plan`.
+* :func:`value_for_acceleration`: the value of one key for which the crossing needs a
+  given ``s_dd(ts)`` (a linear equation in the key: no search).
+* :func:`static_balance`: the value of one key cancelling the gravity efforts of chosen
+  actuators (a least-squares problem, linear in the key).
+* :func:`plan_payload_robust`: a motion whose crossing condition holds for every payload
+  in a range (see :mod:`crossing.payload`... here: the function of that name).
+* :func:`sensitivity_lines`: the ``crossing check`` report of which masses matter.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from crossing import regressor as rg
+from crossing.errors import ProblemError
+
+__all__ = [
+    "OBJECTIVES",
+    "DesignResult",
+    "design",
+    "design_parameters",
+    "value_for_acceleration",
+    "static_balance",
+    "crossing_rows_of",
+    "sensitivity_lines",
+    "plan_payload_robust",
+    "parse_vary",
+]
+
+OBJECTIVES = ("peak", "effort", "added_mass")
+_PENALTY = 1e12
+
+
+def _path(problem):
+    from crossing.path import LinePath
+
+    return LinePath(np.asarray(problem.path_start, float), np.asarray(problem.path_end, float))
+
+
+def _bare(key: str) -> str:
+    return key.removeprefix("robot.")
+
+
+# ------------------------------------------------------------------ parameters
+
+
+def design_parameters(problem) -> list[str]:
+    """The ``robot.*`` keys of ``problem`` that change the inertial parameters only.
+
+    A key qualifies when a small change of it changes ``pi`` (the bodies' masses, first
+    moments, inertias) but not the kinematics (closure and task values and Jacobians at a
+    reference configuration): masses, inertias, centre of mass positions.
+    """
+    from crossing.planning import build_mechanism
+
+    base = build_mechanism(problem)
+    pi0 = rg.parameters(base)
+    q0 = np.zeros(base.nq) + 0.1
+    k0 = base.evaluate(q0)
+    out = []
+    for k, v in problem.robot_params.items():
+        if isinstance(v, bool) or not isinstance(v, int | float):
+            continue
+        h = 1e-3 * max(1.0, abs(float(v)))
+        try:
+            mech = build_mechanism(problem.with_overrides({f"robot.{k}": float(v) + h}))
+        except ProblemError:
+            try:
+                mech = build_mechanism(problem.with_overrides({f"robot.{k}": float(v) - h}))
+            except ProblemError:
+                continue
+        if np.allclose(rg.parameters(mech), pi0, rtol=0, atol=1e-15):
+            continue
+        kk = mech.evaluate(q0)
+        same = all(
+            np.allclose(getattr(kk, f), getattr(k0, f), rtol=0, atol=1e-14)
+            for f in ("closure", "closure_jacobian", "task", "task_jacobian")
+        )
+        if same:
+            out.append(f"robot.{k}")
+    return out
+
+
+def parse_vary(items: Sequence[str]) -> dict[str, tuple[float, float]]:
+    """``["robot.m_cw=0:10", ...]`` -> ``{"robot.m_cw": (0.0, 10.0)}``.
+
+    Raises:
+        ProblemError: malformed item (the expected form is named).
+    """
+    out: dict[str, tuple[float, float]] = {}
+    for it in items:
+        key, sep, rng = it.partition("=")
+        lo, sep2, hi = rng.partition(":")
+        try:
+            if not (sep and sep2):
+                raise ValueError
+            out[key.strip()] = (float(lo), float(hi))
+        except ValueError:
+            raise ProblemError(
+                f"--vary {it!r}: expected KEY=LO:HI, e.g. robot.m_cw=0:10", item=it
+            ) from None
+    return out
+
+
+def _check_vary(problem, vary: Mapping[str, tuple[float, float]]) -> None:
+    from crossing.planning import build_mechanism
+
+    if not vary:
+        raise ProblemError("design: give at least one varied key (KEY=LO:HI)", vary=vary)
+    allowed = design_parameters(problem)
+    for key, (lo, hi) in vary.items():
+        if key not in allowed:
+            raise ProblemError(
+                f"{key} is not a design parameter of robot {problem.robot!r} (one that changes "
+                "masses or inertias only); vary one of: " + ", ".join(allowed),
+                key=key,
+            )
+        if not (math.isfinite(lo) and math.isfinite(hi)) or lo > hi:
+            raise ProblemError(
+                f"{key}: bounds {lo:g}:{hi:g} must be finite with LO <= HI; swap them",
+                key=key,
+                value=(lo, hi),
+            )
+        for b in (lo, hi):
+            try:
+                mech = build_mechanism(problem.with_overrides({key: b}))
+            except ProblemError as e:
+                raise ProblemError(
+                    f"{key}: bound {b:g} is outside the physical limits ({e}); narrow the bounds",
+                    key=key,
+                    value=b,
+                ) from None
+            bad = _unphysical_body(mech)
+            if bad:
+                raise ProblemError(
+                    f"{key}: bound {b:g} makes {bad}; narrow the bounds", key=key, value=b
+                )
+
+
+def _unphysical_body(mech) -> str | None:
+    pi = rg.parameters(mech).reshape(-1, 10)
+    names = list(mech.model.names)[1:]
+    for name, p in zip(names, pi, strict=True):
+        m = p[0]
+        if m < 0:
+            return f"the mass of body {name} negative ({m:g} kg)"
+        c = p[1:4] / m if m > 0 else np.zeros(3)
+        Io = np.array([[p[4], p[5], p[7]], [p[5], p[6], p[8]], [p[7], p[8], p[9]]])
+        Ic = Io - m * (np.dot(c, c) * np.eye(3) - np.outer(c, c))
+        if np.min(np.linalg.eigvalsh(Ic)) < -1e-12 * max(1.0, np.max(np.abs(Ic))):
+            return f"the inertia of body {name} not positive semi-definite"
+    return None
+
+
+# ------------------------------------------------------------------ objectives
+
+
+def _weights(problem, traj, actuators: Sequence[str] | None, objective: str):
+    names = list(traj.actuator_names)
+    idx = list(range(len(names)))
+    if actuators:
+        unknown = [a for a in actuators if a not in names]
+        if unknown:
+            raise ProblemError(
+                f"design actuators {unknown} unknown; choose among {names}", actuators=actuators
+            )
+        idx = [names.index(a) for a in actuators]
+    units = {traj.effort_units[i] for i in idx}
+    if len(units) > 1:
+        if problem.effort_limit is None:
+            raise ProblemError(
+                f"limits.effort is required by the {objective} objective: the efforts mix "
+                f"units ({', '.join(sorted(units))}) and are weighed by their limits; set "
+                "limits.effort (one value per actuator) or restrict the actuators",
+                key="limits.effort",
+            )
+        w = np.asarray(problem.effort_limit, float)[idx]
+    else:
+        w = np.ones(len(idx))
+    return idx, w
+
+
+def _total_mass(problem) -> float:
+    from crossing.planning import build_mechanism
+
+    return float(np.sum(rg.parameters(build_mechanism(problem)).reshape(-1, 10)[:, 0]))
+
+
+def _limits_violation(problem, traj) -> str | None:
+    for key, lim, val in (
+        ("limits.effort", problem.effort_limit, traj.tau),
+        ("limits.velocity", problem.velocity_limit, traj.qd),
+    ):
+        if lim is None:
+            continue
+        peak = np.max(np.abs(val), axis=0)
+        for n, p, v in zip(traj.actuator_names, peak, lim, strict=True):
+            if p > v * (1 + 1e-9):
+                return f"{key}: {n} reaches {p:.4g} > {v:.4g}"
+    return None
+
+
+@dataclass
+class _Eval:
+    values: dict[str, float]
+    objective: float | None
+    status: str
+    message: str
+    solution: Any = None
+
+    @property
+    def ok(self) -> bool:
+        return self.objective is not None
+
+
+@dataclass
+class DesignResult:
+    """Outcome of :func:`design`.
+
+    Attributes:
+        found: a valid crossing exists at the optimum (re-planned and re-verified).
+        status: "ok", "infeasible" (no value in the bounds gives a valid crossing) or the
+            status of the re-planned optimum.
+        message: one line for humans (the binding constraint when infeasible).
+        objective: objective name; varied: key -> (lo, hi).
+        optimum: key -> value (the best found; the least infeasible when not found).
+        before, after: objective at the problem's values and at the optimum (None when the
+            motion there is not valid). Units: ``peak`` N m or N (or a fraction of
+            ``limits.effort`` with mixed units), ``effort`` (N m)^2 s, ``added_mass`` kg.
+        solution: the re-planned :class:`crossing.Solution` at the optimum.
+        evaluations: number of plans made.
+        history: one dict per plan (values, objective, status).
+    """
+
+    found: bool
+    status: str
+    message: str
+    objective: str
+    varied: dict[str, tuple[float, float]]
+    optimum: dict[str, float]
+    before: float | None
+    after: float | None
+    solution: Any = None
+    evaluations: int = 0
+    history: list[dict[str, Any]] = field(default_factory=list)
+
+    def to_json(self) -> dict[str, Any]:
+        """The ``design.json`` content (other tools read it)."""
+        return {
+            "varied": {k: [float(lo), float(hi)] for k, (lo, hi) in self.varied.items()},
+            "optimum": {k: float(v) for k, v in self.optimum.items()},
+            "objective": {"name": self.objective, "before": self.before, "after": self.after},
+            "status": self.status,
+            "found": self.found,
+            "message": self.message,
+            "evaluations": self.evaluations,
+            "history": self.history,
+        }
+
+
+class _Evaluator:
+    def __init__(self, problem, vary, objective, method, actuators, progress):
+        self.problem, self.vary, self.objective = problem, vary, objective
+        self.method, self.actuators, self.progress = method, actuators, progress
+        self.keys = list(vary)
+        self.cache: dict[tuple, _Eval] = {}
+        self.mass0 = _total_mass(problem.with_overrides({k: lo for k, (lo, _) in vary.items()}))
+
+    def value_of(self, prob, sol) -> float:
+        if self.objective == "added_mass":
+            return _total_mass(prob) - self.mass0
+        traj = sol.trajectory
+        idx, w = _weights(prob, traj, self.actuators, self.objective)
+        tau = traj.tau[:, idx] / w
+        if self.objective == "peak":
+            return float(np.max(np.abs(tau)))
+        return float(np.trapezoid(np.sum(tau**2, axis=1), traj.t))
+
+    def __call__(self, x: Sequence[float]) -> _Eval:
+        from crossing.planning import plan
+
+        vals = {k: float(v) for k, v in zip(self.keys, x, strict=True)}
+        key = tuple(round(v, 12) for v in vals.values())
+        if key in self.cache:
+            return self.cache[key]
+        prob = self.problem.with_overrides(vals)
+        sol = plan(prob, self.method)
+        if not sol.found or sol.status != "ok":
+            ev = _Eval(vals, None, sol.status, sol.message, sol)
+        else:
+            bad = _limits_violation(prob, sol.trajectory)
+            if bad:
+                ev = _Eval(vals, None, "limits", bad, sol)
+            else:
+                ev = _Eval(vals, self.value_of(prob, sol), "ok", sol.message, sol)
+        self.cache[key] = ev
+        if self.progress:
+            shown = ", ".join(f"{k}={v:.6g}" for k, v in vals.items())
+            res = f"{ev.objective:.6g}" if ev.ok else ev.status
+            print(f"design: plan {len(self.cache)}: {shown} -> {res}", file=sys.stderr)
+        return ev
+
+    def scalar(self, x) -> float:
+        ev = self(x)
+        return ev.objective if ev.ok else _PENALTY
+
+
+def _predicted_s_dd(problem, key: str, values: np.ndarray) -> np.ndarray | None:
+    """Required s_dd(ts) [1/s^2] at each value of ``key``, from the regressor (no plan).
+
+    The crossing pose does not depend on the inertial parameters: one analysis, then one
+    model build per value. None when the problem has no crossing rate or no crossing.
+    """
+    from crossing.errors import CrossingError
+
+    if problem.crossing_speed is None:
+        return None
+    try:
+        _, rows, _ = crossing_rows_of(problem)
+    except CrossingError:
+        return None
+    out = []
+    for v in values:
+        pi = rg.parameters(_mech(problem.with_overrides({key: float(v)})))
+        out.append(rows.required_acceleration(pi, problem.crossing_speed))
+    return np.array(out)
+
+
+def _search_1d(ev: _Evaluator, lo: float, hi: float, objective: str, n_grid: int) -> None:
+    """Feasible interval of one key, then the objective's minimum inside it.
+
+    The validity of a law depends on s_dd(ts) only, and s_dd(ts) is a monotone function
+    of a mass key (a ratio of affine functions, :mod:`crossing.regressor`): the feasible
+    values form an interval. The first probes are the grid points whose predicted s_dd(ts)
+    is smallest in magnitude (the gentlest laws), then the boundaries are bisected.
+    """
+    from scipy.optimize import minimize_scalar
+
+    if hi == lo:
+        ev([lo])
+        return
+    key = ev.keys[0]
+    fine = np.linspace(lo, hi, 201)
+    pred = _predicted_s_dd(ev.problem, key, fine)
+    grid = list(np.linspace(lo, hi, n_grid))
+    if pred is not None:
+        order = np.argsort(np.abs(pred))
+        grid = [float(fine[order[0]])] + sorted(grid, key=lambda g: abs(np.interp(g, fine, pred)))
+    feas = None
+    for g in grid:
+        if ev([g]).ok:
+            feas = g
+            break
+    if feas is None:
+        return
+    tol = 1e-4 * (hi - lo)
+
+    def edge(inside: float, outside: float) -> float:
+        a, b = inside, outside
+        if ev([b]).ok:
+            return b
+        while abs(b - a) > tol:
+            m = 0.5 * (a + b)
+            if ev([m]).ok:
+                a = m
+            else:
+                b = m
+        return a
+
+    left = edge(feas, lo)
+    if objective == "added_mass":
+        return  # the total mass grows with the key: the lowest feasible value wins
+    right = edge(feas, hi)
+    if right - left <= tol:
+        return
+    minimize_scalar(
+        lambda v: ev.scalar([v]),
+        bounds=(left, right),
+        method="bounded",
+        options={"xatol": tol, "maxiter": 16},
+    )
+
+
+def _search_nd(ev: _Evaluator, bounds, max_plans: int) -> None:
+    from scipy.optimize import minimize
+
+    lo = np.array([b[0] for b in bounds])
+    hi = np.array([b[1] for b in bounds])
+    d = len(bounds)
+    starts = [0.5 * (lo + hi)]
+    cur = np.array([float(ev.problem.robot_params[_bare(k)]) for k in ev.keys])
+    if np.all((cur >= lo) & (cur <= hi)):
+        starts.append(cur)
+    for j in range(d):
+        for f in (0.2, 0.8):
+            x = 0.5 * (lo + hi)
+            x[j] = lo[j] + f * (hi[j] - lo[j])
+            starts.append(x)
+    for x in starts:
+        ev(x)
+    okays = [e for e in ev.cache.values() if e.ok]
+    if not okays:
+        return
+    if ev.objective == "added_mass":
+        best = min(okays, key=lambda e: e.objective)
+        x0 = np.array([best.values[k] for k in ev.keys])
+    else:
+        best = min(okays, key=lambda e: e.objective)
+        x0 = np.array([best.values[k] for k in ev.keys])
+    budget = max(0, max_plans - len(ev.cache))
+    if budget:
+        minimize(
+            ev.scalar,
+            x0,
+            method="Powell",
+            bounds=list(zip(lo, hi, strict=True)),
+            options={"maxfev": budget, "xtol": 1e-3, "ftol": 1e-6},
+        )
+
+
+def design(
+    problem,
+    vary: Mapping[str, tuple[float, float]],
+    objective: str = "peak",
+    method: str | None = None,
+    *,
+    actuators: Sequence[str] | None = None,
+    n_grid: int = 9,
+    max_plans: int = 60,
+    progress: bool = True,
+) -> DesignResult:
+    """Values of the varied keys that let the crossing exist and minimise ``objective``.
+
+    Args:
+        problem: a :class:`crossing.problem.Problem`.
+        vary: key -> (lo, hi) bounds in the key's unit (``robot.m_cw``: kg).
+        objective: ``peak`` (largest |tau| over the motion), ``effort`` (integral of the
+            sum of tau^2), ``added_mass`` (total mass added above the lower bounds).
+            Mixed effort units (N m and N) are weighed by ``limits.effort`` (required).
+        method: planning method (default: the problem's).
+        actuators: actuator names the peak/effort objective looks at (default: all).
+        n_grid: grid points of the first pass of a one-key search.
+        max_plans: budget of plans of a multi-key search.
+        progress: one line per plan on stderr.
+
+    Returns:
+        :class:`DesignResult`; ``found=False`` (status ``infeasible``) when no value in the
+        bounds gives a valid crossing, with the least infeasible values and their reason.
+
+    Raises:
+        ProblemError: unknown objective, a key that is not a design parameter, reversed or
+            unphysical bounds, ``limits.effort`` missing with mixed effort units.
+    """
+    from crossing.planning import plan
+
+    if objective not in OBJECTIVES:
+        raise ProblemError(
+            f"unknown design objective {objective!r}; choose one of: {', '.join(OBJECTIVES)}",
+            objective=objective,
+        )
+    vary = {k: (float(lo), float(hi)) for k, (lo, hi) in vary.items()}
+    _check_vary(problem, vary)
+    method = method or problem.method
+    if objective != "added_mass" and actuators is None:
+        # mixed units need limits.effort: say so before any plan
+        from crossing.planning import build_mechanism
+
+        units = set(build_mechanism(problem).effort_units)
+        if len(units) > 1 and problem.effort_limit is None:
+            raise ProblemError(
+                f"limits.effort is required by the {objective} objective: the efforts mix "
+                f"units ({', '.join(sorted(units))}) and are weighed by their limits; set "
+                "limits.effort (one value per actuator) or pass actuators of one unit",
+                key="limits.effort",
+            )
+    ev = _Evaluator(problem, vary, objective, method, actuators, progress)
+    # before: the problem's own values (clipped into the bounds only for the search)
+    sol0 = plan(problem, method)
+    before = None
+    if sol0.found and sol0.status == "ok" and not _limits_violation(problem, sol0.trajectory):
+        before = (
+            _total_mass(problem) - ev.mass0
+            if objective == "added_mass"
+            else ev.value_of(problem, sol0)
+        )
+    if len(vary) == 1:
+        (lo, hi) = next(iter(vary.values()))
+        _search_1d(ev, lo, hi, objective, n_grid)
+    else:
+        _search_nd(ev, list(vary.values()), max_plans)
+    evs = list(ev.cache.values())
+    history = [{"values": e.values, "objective": e.objective, "status": e.status} for e in evs]
+    okays = [e for e in evs if e.ok]
+    if not okays:
+        worst = _least_infeasible(evs)
+        return DesignResult(
+            found=False,
+            status="infeasible",
+            message=(
+                "no value in the bounds gives a valid crossing; best tried "
+                + ", ".join(f"{k}={v:.6g}" for k, v in worst.values.items())
+                + f": {worst.message}; widen the bounds or change timing.*"
+            ),
+            objective=objective,
+            varied=vary,
+            optimum=worst.values,
+            before=before,
+            after=None,
+            solution=worst.solution,
+            evaluations=len(evs),
+            history=history,
+        )
+    best = min(okays, key=lambda e: e.objective)
+    # re-plan the winner (plan() re-verifies on its sample grid) and re-evaluate it
+    prob = problem.with_overrides(best.values)
+    sol = plan(prob, method)
+    ok = sol.found and sol.status == "ok" and not _limits_violation(prob, sol.trajectory)
+    after = ev.value_of(prob, sol) if ok else None
+    shown = ", ".join(f"{k} = {v:.6g}" for k, v in best.values.items())
+    return DesignResult(
+        found=bool(ok),
+        status="ok" if ok else sol.status,
+        message=f"{objective} minimised at {shown}" if ok else sol.message,
+        objective=objective,
+        varied=vary,
+        optimum=best.values,
+        before=before,
+        after=after,
+        solution=sol,
+        evaluations=len(evs) + 2,
+        history=history,
+    )
+
+
+def _least_infeasible(evs: list[_Eval]) -> _Eval:
+    """The tried design whose refusal is mildest: limits exceeded, else any."""
+    order = {"limits": 0, "invalid_motion": 1}
+    return min(evs, key=lambda e: order.get(e.status, 2))
+
+
+# ------------------------------------------------------------------ linear designs
+
+
+def crossing_rows_of(problem):
+    """(analysis, ConditionRows, pi) at the crossing of ``problem``'s path.
+
+    The crossing pose and its uncontrollable motion do not depend on the inertial
+    parameters, so the rows serve every design of the same path.
+    """
+    from crossing.analysis import analyse_crossing
+    from crossing.planning import build_mechanism
+
+    mech = build_mechanism(problem)
+    path = _path(problem)
+    ana = analyse_crossing(mech, path, problem.crossing_speed)
+    rows = rg.condition_rows(mech, ana.kin, path.tangent(ana.s_star), path.curvature(ana.s_star))
+    return ana, rows, rg.parameters(mech)
+
+
+def value_for_acceleration(problem, key: str, s_dd: float) -> float:
+    """Value of ``key`` for which the crossing requires ``s_dd(ts) = s_dd`` [1/s^2].
+
+    ``a s_dd + b s_d^2 + c`` is affine in ``pi`` and ``pi`` in a mass key, so the
+    condition is one linear equation in the key (solved, then checked on a re-analysed
+    problem: a key that enters ``pi`` non-linearly raises).
+
+    Raises:
+        ProblemError: ``timing.crossing_speed`` unset, no value gives this ``s_dd``, or the
+            key is not affine.
+    """
+    if problem.crossing_speed is None:
+        raise ProblemError("timing.crossing_speed is needed; set it", key="timing.crossing_speed")
+    _, rows, _ = crossing_rows_of(problem)
+    pi0, J = rg.parameter_map(problem, [key])
+    r = rows.row(problem.crossing_speed, s_dd)
+    v0 = float(problem.robot_params[_bare(key)])
+    slope = float(r @ J[:, 0])
+    if abs(slope) < 1e-14 * max(1.0, float(np.max(np.abs(r)))):
+        raise ProblemError(f"{key} does not change the crossing condition", key=key)
+    v = v0 - float(r @ pi0) / slope
+    _, rows2, pi2 = crossing_rows_of(problem.with_overrides({key: v}))
+    got = rows2.required_acceleration(pi2, problem.crossing_speed)
+    if abs(got - s_dd) > 1e-8 * max(1.0, abs(s_dd)):
+        raise ProblemError(f"{key} enters the crossing condition non-linearly", key=key)
+    return v
+
+
+def static_balance(problem, key: str, actuators: Sequence[str], n_poses: int = 7):
+    """Value of ``key`` minimising the gravity efforts of ``actuators`` along the path.
+
+    The gravity efforts at a pose are ``E(q) pi`` (:func:`crossing.regressor.effort_rows`
+    at zero velocity and acceleration), affine in the key: a least-squares problem over
+    ``n_poses`` regular poses of the path.
+
+    Returns:
+        (value, rms residual gravity effort at that value [N m or N]): a residual near 0
+        means static balance for every pose sampled.
+    """
+    from crossing.kinematics import solve_pose
+    from crossing.planning import build_mechanism
+    from crossing.singularity import type2_indicator
+
+    mech = build_mechanism(problem)
+    idx = [mech.actuator_names.index(a) for a in actuators]
+    pi0, J = rg.parameter_map(problem, [key])
+    path = _path(problem)
+    z = np.zeros(mech.nv)
+    A, b = [], []
+    for s in np.linspace(0.05, 0.95, n_poses):
+        kin = solve_pose(mech, path(s))
+        if abs(type2_indicator(mech, kin)) < 1e-3:
+            continue
+        E = rg.effort_rows(mech, kin, z, z)[idx]
+        A.append(E @ J[:, 0])
+        b.append(-(E @ pi0))
+    A, b = np.concatenate(A), np.concatenate(b)
+    dv = float(A @ b / (A @ A))
+    res = float(np.sqrt(np.mean((A * dv - b) ** 2)))
+    return float(problem.robot_params[_bare(key)]) + dv, res
+
+
+# ------------------------------------------------------------------ check report
+
+
+def sensitivity_lines(problem, top: int = 6) -> list[str]:
+    """Lines for ``crossing check``: which inertial parameters move the crossing.
+
+    For each mass (and inertia) key of the robot, and for the ``top`` body parameters with
+    the largest effect of a 10 % change: d s_dd(ts) / d parameter and d (n . RNEA) / d
+    parameter at the planned crossing motion, from the regressor (exact).
+    """
+    if problem.crossing_speed is None:
+        return []
+    from crossing.planning import build_mechanism
+
+    _, rows, pi = crossing_rows_of(problem)
+    sd = problem.crossing_speed
+    mech = build_mechanism(problem)
+    units = problem.robot_spec().units
+    keys = [k for k in design_parameters(problem) if units.get(_bare(k)) == "kg"]
+    pi0, J = rg.parameter_map(problem, keys)
+    ks = rg.sensitivities(rows, pi0, sd, keys, ["kg"] * len(keys), J)
+    ks.sort(key=lambda s: -abs(s.d_s_dd * float(problem.robot_params[_bare(s.name)])))
+    out = [
+        "sensitivity    d s_dd(ts) and d(n.RNEA) [N or N m, per unit t_s] per unit parameter "
+        "(regressor, exact):"
+    ]
+    big = max([abs(s.d_s_dd) for s in ks] + [0.0])
+    for s in ks[:top]:
+        if abs(s.d_s_dd) <= 1e-9 * big:
+            continue
+        out.append(
+            f"  {s.name:<16} {s.d_s_dd:+.4g} 1/s^2 per kg, n.RNEA {s.d_residual:+.4g} per kg"
+        )
+    body = rg.sensitivities(rows, pi, sd, rg.parameter_names(mech), rg.parameter_units(mech))
+    body = [s for s in body if s.value != 0]
+    body.sort(key=lambda s: -abs(0.1 * s.d_s_dd * s.value))
+    big = abs(0.1 * body[0].d_s_dd * body[0].value) if body else 0.0
+    for s in body[:top]:
+        if abs(0.1 * s.d_s_dd * s.value) <= 1e-9 * big:
+            continue
+        out.append(
+            f"  body {s.name:<20} {s.d_s_dd:+.4g} 1/s^2 per {s.unit} "
+            f"(10 % of {s.value:.4g} {s.unit}: {0.1 * s.d_s_dd * s.value:+.3g} 1/s^2)"
+        )
+    return out
+
+
+# ------------------------------------------------------------------ payload
+
+
+def plan_payload_robust(problem, lo: float, hi: float, key: str = "robot.m_pl", method=None):
+    """A motion whose crossing condition holds for every payload ``key`` in ``[lo, hi]``.
+
+    The residual ``a s_dd + b s_d^2 + c`` is affine in the payload mass ``m``: it vanishes
+    for every ``m`` iff it vanishes at two masses, two linear equations in
+    ``(s_dd, s_d^2)`` at the crossing. With the crossing rate freed (one more free
+    condition than the fixed-rate law), their solution with ``s_d^2 > 0`` gives the law,
+    planned at the mid payload. Otherwise (``s_d^2 <= 0``, or a singular pair such as the
+    horizontal five-bar's, whose gravity term is 0) no exact law exists; the law is then
+    planned for the mid payload, which minimises the worst residual over the range (affine:
+    equal and opposite at both ends), at the rate ``s_d > 0`` nearest to the problem's
+    that minimises the residual's dependence on ``m``, and the Solution says why.
+
+    Returns:
+        :class:`crossing.Solution` (``extra["payload"]``: the range, the rate, the
+        residual at both ends re-computed on the planned motion, ``exact``).
+
+    Raises:
+        ProblemError: ``lo > hi``, negative mass, a key that is not a design parameter.
+    """
+    from crossing.planning import plan
+
+    _check_vary(problem, {key: (lo, hi)})
+    if problem.crossing_speed is None:
+        raise ProblemError("timing.crossing_speed is needed; set it", key="timing.crossing_speed")
+    mid = 0.5 * (lo + hi)
+    pmid = problem.with_overrides({key: mid})
+    _, rows, _ = crossing_rows_of(pmid)
+    pi_lo = rg.parameters(_mech(pmid.with_overrides({key: lo})))
+    pi_hi = rg.parameters(_mech(pmid.with_overrides({key: hi})))
+    A = np.array(
+        [
+            [rows.a_row @ pi_lo, rows.b_row @ pi_lo],
+            [rows.a_row @ pi_hi, rows.b_row @ pi_hi],
+        ]
+    )
+    rhs = -np.array([rows.c_row @ pi_lo, rows.c_row @ pi_hi])
+    exact, why, sd = False, "", problem.crossing_speed
+    scale = float(np.max(np.abs(A)))
+    if hi > lo and abs(np.linalg.det(A)) > 1e-12 * scale**2:
+        s_dd, sd2 = np.linalg.solve(A, rhs)
+        if sd2 > 0:
+            exact, sd = True, float(np.sqrt(sd2))
+        else:
+            why = (
+                f"the two conditions need s_d(ts)^2 = {sd2:.4g} <= 0 (s_dd(ts) = {s_dd:.4g}): "
+                "no forward crossing holds for every payload"
+            )
+    elif hi > lo:
+        why = (
+            "the two conditions are dependent (e.g. no gravity term along t_s): only "
+            "s_d(ts) = 0 meets both"
+        )
+    else:
+        exact = True
+    if not exact:
+        sd = _least_sensitive_rate(rows, pi_lo, pi_hi, problem.crossing_speed)
+    sol = plan(pmid.with_overrides({"timing.crossing_speed": sd}), method)
+    ends = {}
+    if sol.trajectory is not None:
+        for m in (lo, hi):
+            ends[m] = _residual_on(pmid.with_overrides({key: m}), sol.trajectory)
+    sol.extra["payload"] = {
+        "key": key,
+        "range": [lo, hi],
+        "crossing_speed": sd,
+        "exact": exact,
+        "residual_at_ends": [ends.get(lo), ends.get(hi)],
+        "why": why,
+    }
+    if not exact:
+        sol.warnings.append(
+            f"payload-robust: no law meets the crossing condition for every {key} in "
+            f"[{lo:g}, {hi:g}]: {why}; planned for {mid:g} (worst residual "
+            + ", ".join(f"{v:.3g}" for v in ends.values())
+            + f" at the ends) at s_d(ts) = {sd:.4g} 1/s"
+        )
+    return sol
+
+
+def _mech(problem):
+    from crossing.planning import build_mechanism
+
+    return build_mechanism(problem)
+
+
+def _least_sensitive_rate(rows, pi_lo, pi_hi, sd0: float) -> float:
+    """s_d > 0 minimising |r(hi) - r(lo)| for the law planned at the mid payload."""
+    from scipy.optimize import minimize_scalar
+
+    pm = 0.5 * (pi_lo + pi_hi)
+    dpi = pi_hi - pi_lo
+
+    def spread(sd: float) -> float:
+        sdd = rows.required_acceleration(pm, sd)
+        return abs(rows.row(sd, sdd) @ dpi)
+
+    r = minimize_scalar(spread, bounds=(1e-3 * sd0, 10 * sd0), method="bounded")
+    return float(r.x) if spread(r.x) < spread(sd0) * (1 - 1e-9) else sd0
+
+
+def _residual_on(problem, traj) -> float:
+    """The residual n . RNEA of ``traj``'s crossing sample on ``problem``'s robot [N or N m]."""
+    from crossing.dynamics import crossing_residual
+    from crossing.kinematics import joint_acceleration, joint_velocity, solve_pose
+
+    mech = _mech(problem)
+    k = traj.crossing_index
+    kin = solve_pose(mech, traj.x[k], traj.q_full[k], check_workspace=False)
+    qd = joint_velocity(kin, traj.xd[k])
+    qdd = joint_acceleration(mech, kin, qd, traj.xdd[k])
+    return float(crossing_residual(mech, kin, qd, qdd))
