@@ -95,6 +95,25 @@ def _parser() -> argparse.ArgumentParser:
     bn.add_argument("--readme", action="store_true", help="rewrite the README's benchmark block")
 
     sub.add_parser("problems", help="list the registered problems")
+
+    dg = sub.add_parser("design", help="robot masses that let the crossing exist, optimised")
+    common(dg)
+    dg.add_argument(
+        "--vary",
+        action="append",
+        default=[],
+        required=True,
+        metavar="KEY=LO:HI",
+        help="a robot parameter and its bounds, e.g. robot.m_cw=0:10; repeatable",
+    )
+    dg.add_argument("--objective", default="peak", help="peak | effort | added_mass (peak)")
+    dg.add_argument("--method", help="planning method (default: the problem's)")
+    dg.add_argument(
+        "--actuators", default=None, metavar="NAME[,NAME...]", help="efforts the objective sees"
+    )
+    dg.add_argument("--out", metavar="FILE.json", help="design result (JSON) to write")
+    dg.add_argument("--plot", metavar="FILE.png", help="objective against the varied key")
+    dg.add_argument("--csv", metavar="FILE.csv", help="re-planned trajectory CSV to write")
     return p
 
 
@@ -173,6 +192,10 @@ def _cmd_check(args) -> int:
                 if abs(v) > 0
             )
         )
+    from crossing.design import sensitivity_lines
+
+    for line in sensitivity_lines(problem):
+        print(line)
     return 0
 
 
@@ -194,6 +217,12 @@ def _cmd_problems(args) -> int:
     for name in sorted(REGISTRY):
         print(name)
     return 0
+
+
+def _cmd_design(args) -> int:
+    from crossing.design import cli_run
+
+    return cli_run(args)
 
 
 _PLOT_FORMATS = ("png", "pdf", "svg", "jpg", "jpeg")
@@ -232,6 +261,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             "simulate": _cmd_simulate,
             "bench": _cmd_bench,
             "problems": _cmd_problems,
+            "design": _cmd_design,
         }
         return verbs[args.verb](args)
     except CrossingError as e:

@@ -343,7 +343,9 @@ def _predicted_s_dd(problem, key: str, values: np.ndarray) -> np.ndarray | None:
     return np.array(out)
 
 
-def _search_1d(ev: _Evaluator, lo: float, hi: float, objective: str, n_grid: int) -> None:
+def _search_1d(
+    ev: _Evaluator, lo: float, hi: float, objective: str, n_grid: int, max_plans: int
+) -> None:
     """Feasible interval of one key, then the objective's minimum inside it.
 
     The validity of a law depends on s_dd(ts) only, and s_dd(ts) is a monotone function
@@ -357,7 +359,7 @@ def _search_1d(ev: _Evaluator, lo: float, hi: float, objective: str, n_grid: int
         ev([lo])
         return
     key = ev.keys[0]
-    fine = np.linspace(lo, hi, 201)
+    fine = np.linspace(lo, hi, 101)
     pred = _predicted_s_dd(ev.problem, key, fine)
     grid = list(np.linspace(lo, hi, n_grid))
     if pred is not None:
@@ -388,13 +390,14 @@ def _search_1d(ev: _Evaluator, lo: float, hi: float, objective: str, n_grid: int
     if objective == "added_mass":
         return  # the total mass grows with the key: the lowest feasible value wins
     right = edge(feas, hi)
-    if right - left <= tol:
+    budget = max_plans - len(ev.cache)
+    if right - left <= tol or budget < 1:
         return
     minimize_scalar(
         lambda v: ev.scalar([v]),
         bounds=(left, right),
         method="bounded",
-        options={"xatol": tol, "maxiter": 16},
+        options={"xatol": tol, "maxiter": budget},
     )
 
 
@@ -457,7 +460,8 @@ def design(
         method: planning method (default: the problem's).
         actuators: actuator names the peak/effort objective looks at (default: all).
         n_grid: grid points of the first pass of a one-key search.
-        max_plans: budget of plans of a multi-key search.
+        max_plans: budget of plans of the optimisation stage (a one-key search first
+            finds its feasible interval, which may take a few more).
         progress: one line per plan on stderr.
 
     Returns:
@@ -502,7 +506,7 @@ def design(
         )
     if len(vary) == 1:
         (lo, hi) = next(iter(vary.values()))
-        _search_1d(ev, lo, hi, objective, n_grid)
+        _search_1d(ev, lo, hi, objective, n_grid, max_plans)
     else:
         _search_nd(ev, list(vary.values()), max_plans)
     evs = list(ev.cache.values())
@@ -510,12 +514,18 @@ def design(
     okays = [e for e in evs if e.ok]
     if not okays:
         worst = _least_infeasible(evs)
+        at_bound = [
+            f"{k} = {v:.6g} (its {'lower' if v == vary[k][0] else 'upper'} bound)"
+            for k, v in worst.values.items()
+            if v in vary[k]
+        ]
         return DesignResult(
             found=False,
             status="infeasible",
             message=(
                 "no value in the bounds gives a valid crossing; best tried "
                 + ", ".join(f"{k}={v:.6g}" for k, v in worst.values.items())
+                + (f", bound by {', '.join(at_bound)}" if at_bound else "")
                 + f": {worst.message}; widen the bounds or change timing.*"
             ),
             objective=objective,
@@ -550,9 +560,12 @@ def design(
 
 
 def _least_infeasible(evs: list[_Eval]) -> _Eval:
-    """The tried design whose refusal is mildest: limits exceeded, else any."""
+    """The tried design whose refusal is mildest: limits exceeded, else the first probe.
+
+    A one-key search probes first the value whose predicted s_dd(ts) is gentlest.
+    """
     order = {"limits": 0, "invalid_motion": 1}
-    return min(evs, key=lambda e: order.get(e.status, 2))
+    return min(evs, key=lambda e: order.get(e.status, 2))  # min keeps the first of ties
 
 
 # ------------------------------------------------------------------ linear designs
@@ -798,3 +811,208 @@ def _residual_on(problem, traj) -> float:
     qd = joint_velocity(kin, traj.xd[k])
     qdd = joint_acceleration(mech, kin, qd, traj.xdd[k])
     return float(crossing_residual(mech, kin, qd, qdd))
+
+
+# ------------------------------------------------------------------ law window
+
+
+def _reachable_segment(mech, path, reach: float = 20.0, tol: float = 1e-6):
+    """[s_lo, s_hi] of the path's reachable part around [0, 1] (bisection of each end)."""
+    from crossing.errors import CrossingError
+    from crossing.kinematics import solve_pose
+
+    def ok(s: float) -> bool:
+        try:
+            solve_pose(mech, path(s))
+            return True
+        except CrossingError:
+            return False
+
+    ends = []
+    for inside, outside in ((0.0, -reach), (1.0, 1.0 + reach)):
+        a, b = inside, outside
+        if ok(b):
+            ends.append(b)
+            continue
+        while abs(b - a) > tol:
+            m = 0.5 * (a + b)
+            a, b = (m, b) if ok(m) else (a, m)
+        ends.append(a)
+    return ends[0], ends[1]
+
+
+def law_acceleration_window(problem, method: str | None = None, n: int = 4001):
+    """The s_dd(ts) [1/s^2] for which the method's law stays on the reachable path.
+
+    The polynomial and piecewise laws are linear in their boundary conditions, so
+    ``s(t) = s_0(t) + s_dd g(t)``; keeping ``s_lo <= s(t) <= s_hi`` (the reachable part
+    of the line) at every one of ``n`` instants is an interval of ``s_dd``: a necessary
+    condition of validity that does not depend on the masses. With
+    :func:`crossing_rows_of` it gives the masses that can possibly work.
+
+    Returns:
+        ((lo, hi) or None when empty, (s_lo, s_hi) the reachable segment).
+
+    Raises:
+        ProblemError: a method other than polynomial or piecewise, or no crossing rate.
+    """
+    from crossing.timing import eighth_order_crossing_law, piecewise_crossing_law
+
+    method = method or problem.method
+    laws = {"polynomial": eighth_order_crossing_law, "piecewise": piecewise_crossing_law}
+    if method not in laws or problem.crossing_speed is None:
+        raise ProblemError(
+            "the acceleration window needs --method polynomial or piecewise and "
+            "timing.crossing_speed",
+            key="plan.method",
+        )
+    ana, _, _ = crossing_rows_of(problem)
+    tf, ts, sd = problem.duration, problem.crossing_time, problem.crossing_speed
+    t = np.linspace(0.0, tf, n)
+
+    def s_of(sdd: float) -> np.ndarray:
+        return laws[method](0.0, ts, tf, 0.0, ana.s_star, 1.0, sd, sdd)(t, 0)
+
+    s0, g = s_of(0.0), s_of(1.0) - s_of(0.0)
+    if not np.allclose(s_of(3.0), s0 + 3.0 * g, rtol=0, atol=1e-9):
+        raise ProblemError(f"the {method} law is not affine in s_dd(ts)", key="plan.method")
+    s_lo, s_hi = _reachable_segment(_mech(problem), _path(problem))
+    lo, hi = -np.inf, np.inf
+    for gi, si in zip(g, s0, strict=True):
+        if abs(gi) < 1e-15:
+            if not s_lo <= si <= s_hi:
+                return None, (s_lo, s_hi)
+            continue
+        a, b = (s_lo - si) / gi, (s_hi - si) / gi
+        lo, hi = max(lo, min(a, b)), min(hi, max(a, b))
+    return ((float(lo), float(hi)) if lo <= hi else None), (s_lo, s_hi)
+
+
+# ------------------------------------------------------------------ CLI
+
+
+def _plot(result: DesignResult, path: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    keys = list(result.varied)
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ok = [h for h in result.history if h["objective"] is not None]
+    bad = [h for h in result.history if h["objective"] is None]
+    if len(keys) == 1:
+        k = keys[0]
+        ok.sort(key=lambda h: h["values"][k])
+        ax.plot([h["values"][k] for h in ok], [h["objective"] for h in ok], "o-", label="valid")
+        for h in bad:
+            ax.axvline(h["values"][k], color="0.85", lw=1)
+        ax.set_xlabel(k)
+        if result.found:
+            ax.axvline(result.optimum[k], color="C3", label="optimum")
+    else:
+        ax.plot([h["objective"] for h in ok], "o", label="valid plans, in order")
+        ax.set_xlabel("plan")
+    ax.set_ylabel(result.objective)
+    ax.set_yscale("log" if ok and min(h["objective"] for h in ok) > 0 else "linear")
+    ax.set_title(f"design: {result.objective} (grey: no valid crossing)")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def cli_run(args) -> int:
+    """``crossing design``: parse, design, print, write (exit 0 ok, 1 infeasible, 2 misuse)."""
+    import json
+    import os
+
+    from crossing.errors import CrossingError
+    from crossing.problem import load_problem
+    from crossing.record import jsonable
+    from crossing.trajectory import write_csv
+
+    if args.csv:
+        folder = os.path.dirname(os.path.abspath(args.csv))
+        if not os.path.isdir(folder) or not os.access(folder, os.W_OK):
+            raise CrossingError(f"--csv {args.csv}: folder {folder} is not writable or missing")
+    problem = load_problem(args.problem, args.overrides)
+    vary = parse_vary(args.vary)
+    acts = [a.strip() for a in args.actuators.split(",")] if args.actuators else None
+    res = design(problem, vary, args.objective, args.method, actuators=acts)
+    if args.out:
+        with open(args.out, "w") as fh:
+            json.dump(jsonable(res.to_json()), fh, indent=1)
+    if args.plot:
+        _plot(res, args.plot)
+
+    def fmt(v):
+        return "n/a (no valid crossing)" if v is None else f"{v:.6g}"
+
+    if not res.found:
+        print(f"crossing: {res.status}: {res.message}; no CSV written", file=sys.stderr)
+        return 1
+    for k, v in res.optimum.items():
+        lo, hi = res.varied[k]
+        print(f"optimum        {k} = {v:.6g} (bounds {lo:g}:{hi:g})")
+    print(f"objective      {res.objective}: before {fmt(res.before)}, after {fmt(res.after)}")
+    print(f"plans          {res.evaluations}; re-planned: {res.solution.message}")
+    if args.out:
+        print(f"wrote {args.out}")
+    if args.plot:
+        print(f"wrote {args.plot}")
+    if args.csv:
+        write_csv(res.solution.trajectory, args.csv)
+        print(f"wrote {args.csv} ({len(res.solution.trajectory.t)} samples)")
+    return 0
+
+
+# ------------------------------------------------------------------ motion independence
+
+
+@dataclass(frozen=True)
+class MotionIndependence:
+    """Which inertial parameters make the crossing residual vanish for every motion.
+
+    At the crossing pose the residual is ``sum_k coef_k(xd, xdd) (R[k] @ pi)``
+    (:func:`crossing.regressor.form_rows`). It vanishes for every task velocity and
+    acceleration iff ``R pi = 0``.
+
+    Attributes:
+        active: names of the parameters that enter the residual (non-zero columns of R
+            among those the robot's design keys can change).
+        rank: rank of R restricted to ``active``.
+        null: (k, len(active)) basis of the directions of ``active`` with ``R pi = 0``
+            (rows scaled to a largest entry of 1).
+        coefficients: the form's coefficients ``R @ pi`` at the problem's parameters.
+    """
+
+    active: list[str]
+    rank: int
+    null: np.ndarray
+    coefficients: np.ndarray
+
+
+def motion_independence(problem) -> MotionIndependence:
+    """Null space of the crossing form's parameter rows at ``problem``'s crossing pose.
+
+    Only parameter entries that some design key of the robot moves are considered (a
+    planar robot's first moments normal to its links stay 0, for instance).
+    """
+    ana, _, pi = crossing_rows_of(problem)
+    mech = _mech(problem)
+    _, R = rg.form_rows(mech, ana.kin)
+    keys = design_parameters(problem)
+    _, J = rg.parameter_map(problem, keys)
+    names = rg.parameter_names(mech)
+    scale = float(np.max(np.abs(R)))
+    movable = np.max(np.abs(J), axis=1) > 1e-12
+    cols = [k for k in range(R.shape[1]) if movable[k] and np.max(np.abs(R[:, k])) > 1e-9 * scale]
+    Ra = R[:, cols]
+    _, sv, vt = np.linalg.svd(Ra)
+    rank = int(np.sum(sv > 1e-9 * sv[0])) if sv.size else 0
+    null = vt[rank:]
+    null = np.array([v / v[np.argmax(np.abs(v))] for v in null]).reshape(-1, len(cols))
+    return MotionIndependence(
+        active=[names[k] for k in cols], rank=rank, null=null, coefficients=R @ pi
+    )

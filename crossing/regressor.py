@@ -45,6 +45,7 @@ __all__ = [
     "ConditionRows",
     "condition_rows",
     "effort_rows",
+    "form_rows",
     "parameter_map",
     "Sensitivity",
     "sensitivities",
@@ -153,6 +154,38 @@ def condition_rows(
 
     c = n @ regressor(mech, kin.q, z, z)
     return ConditionRows(a_row=row(0.0, 1.0) - c, b_row=row(1.0, 0.0) - c, c_row=c)
+
+
+def form_rows(mech: ClosedLoopMechanism, kin: KinematicState) -> tuple[list[str], np.ndarray]:
+    """Rows of the crossing form's coefficients (:class:`crossing.dynamics.CrossingForm`).
+
+    The residual at ``kin`` is ``sum_k coef_k(xd, xdd) (R[k] @ pi)`` with the terms named
+    as :meth:`CrossingForm.terms` (accelerations, constant, squares, products): ``R @ pi``
+    are the form's coefficients, and ``R @ pi = 0`` means the residual vanishes for every
+    task velocity and acceleration.
+
+    Returns:
+        (term names, R (n_terms, 10 nb)).
+    """
+    n = uncontrollable_motion(mech, kin).n
+    nt = mech.n_task
+    names = mech.task_names
+
+    def row(xd, xdd):
+        qd = joint_velocity(kin, xd)
+        qdd = joint_acceleration(mech, kin, qd, xdd)
+        return n @ regressor(mech, kin.q, qd, qdd)
+
+    z, E = np.zeros(nt), np.eye(nt)
+    c = row(z, z)
+    out = [(f"{a}_dd", row(z, E[i]) - c) for i, a in enumerate(names)]
+    out.append(("1", c))
+    diag = [row(E[i], z) - c for i in range(nt)]
+    out += [(f"{a}_d^2", diag[i]) for i, a in enumerate(names)]
+    for i in range(nt):
+        for j in range(i + 1, nt):
+            out.append((f"{names[i]}_d*{names[j]}_d", row(E[i] + E[j], z) - c - diag[i] - diag[j]))
+    return [k for k, _ in out], np.array([r for _, r in out])
 
 
 def effort_rows(

@@ -117,3 +117,14 @@ def test_sensitivity_of_required_acceleration_against_finite_differences():
         assert s.d_s_dd == pytest.approx(fd, rel=1e-5)
     # the figure: about 10 m/s^2 of x_dd per kg of counterweight (x = 0.3 s)
     assert 0.3 * sens[0].d_s_dd == pytest.approx(-10, rel=0.3)
+
+
+def test_form_rows_match_core_crossing_form(case):
+    _, mech, ana = case
+    names, R = rg.form_rows(mech, ana.kin)
+    ref = dict(ana.form.terms())
+    vals = R @ rg.parameters(mech)
+    scale = max(abs(v) for v in ref.values())
+    assert names == [k for k, _ in ana.form.terms()]
+    for k, v in zip(names, vals, strict=True):
+        assert v == pytest.approx(ref[k], abs=1e-9 * scale)

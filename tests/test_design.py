@@ -1,0 +1,180 @@
+"""Design of the dynamic parameters for the crossing, against the thesis and the core."""
+
+import json
+
+import numpy as np
+import pytest
+
+import crossing
+from crossing import design as dz
+from crossing.analysis import analyse_crossing
+from crossing.cli import main
+from crossing.dynamics import crossing_form, efforts
+from crossing.errors import ProblemError
+from crossing.kinematics import motion_state, solve_pose
+from crossing.path import LinePath
+
+
+@pytest.fixture(scope="module")
+def paminsa():
+    return crossing.load_problem("paminsa_thesis")
+
+
+@pytest.fixture(scope="module")
+def five_bar():
+    return crossing.load_problem("five_bar_thesis")
+
+
+def _path(problem):
+    return LinePath(np.asarray(problem.path_start, float), np.asarray(problem.path_end, float))
+
+
+def test_counterweight_for_thesis_eq_5_57(paminsa):
+    # eq. 5.57: x_dd(ts) = -1.32583 m/s^2 on the line x = 0.3 s
+    m = dz.value_for_acceleration(paminsa, "robot.m_cw", -1.32583 / 0.3)
+    assert 2.85 < m < 2.95  # the issue's "about 2.9 kg"
+    p = paminsa.with_overrides({"robot.m_cw": m})
+    ana = analyse_crossing(crossing.build_mechanism(p), _path(p), p.crossing_speed, n_scan=41)
+    assert 0.3 * ana.s_dd == pytest.approx(-1.32583, rel=1e-8)
+
+
+def test_static_balance_thesis_6_3_1(paminsa):
+    m, rms = dz.static_balance(paminsa, "robot.m_cw", ["q1", "q2", "q3"])
+    assert m == pytest.approx(2.783, abs=5e-4)  # thesis 6.3.1 (2.783 kg cancels C_v2)
+    assert rms < 1e-9
+    # statics independent of pose: rotary gravity torques vanish off the path too
+    p = paminsa.with_overrides({"robot.m_cw": m})
+    mech = crossing.build_mechanism(p)
+    z = np.zeros(4)
+    for x in ([0.05, 0.08, -0.5, 0.1], [-0.1, 0.02, -0.6, -0.2]):
+        st = motion_state(mech, np.array(x), z, z)
+        tau = efforts(mech, st).tau
+        assert np.max(np.abs(tau[:3])) < 1e-9 * abs(tau[3])
+    # and they do not without the counterweight (a real test)
+    p0 = paminsa.with_overrides({"robot.m_cw": 0.0})
+    mech0 = crossing.build_mechanism(p0)
+    st = motion_state(mech0, np.array([0.05, 0.08, -0.5, 0.1]), z, z)
+    assert np.max(np.abs(efforts(mech0, st).tau[:3])) > 1.0
+
+
+def test_design_one_key_is_a_local_optimum_of_replanned_peaks(five_bar):
+    res = dz.design(
+        five_bar,
+        {"robot.r3": (0.2, 0.8)},
+        "peak",
+        "polynomial",
+        n_grid=3,
+        max_plans=8,
+        progress=False,
+    )
+    assert res.found and res.status == "ok"
+    assert res.after <= res.before
+    v = res.optimum["robot.r3"]
+
+    # independent: re-planned peaks at the optimum and beside it
+    def peak(val):
+        sol = crossing.plan(five_bar.with_overrides({"robot.r3": val}), "polynomial")
+        assert sol.found and sol.status == "ok"
+        return float(np.max(np.abs(sol.trajectory.tau)))
+
+    assert peak(v) == pytest.approx(res.after, rel=1e-12)
+    for dv in (-0.03, 0.03):
+        if 0.2 <= v + dv <= 0.8:
+            assert peak(v + dv) >= res.after * (1 - 1e-9)
+    data = res.to_json()
+    assert data["varied"] == {"robot.r3": [0.2, 0.8]}
+    assert set(data["objective"]) == {"name", "before", "after"}
+
+
+def test_design_refuses_bad_input(five_bar, paminsa):
+    with pytest.raises(ProblemError, match="robot.L1 is not a design parameter"):
+        dz.design(five_bar, {"robot.L1": (0.2, 0.3)}, progress=False)
+    with pytest.raises(ProblemError, match="LO <= HI"):
+        dz.design(five_bar, {"robot.m2": (2.0, 1.0)}, progress=False)
+    with pytest.raises(ProblemError, match="physical limits"):
+        dz.design(five_bar, {"robot.m2": (-1.0, 1.0)}, progress=False)
+    with pytest.raises(ProblemError, match="unknown design objective"):
+        dz.design(five_bar, {"robot.m2": (1.0, 2.0)}, "fast", progress=False)
+    with pytest.raises(ProblemError, match="limits.effort is required"):
+        dz.design(paminsa, {"robot.m_cw": (0.0, 10.0)}, "peak", progress=False)
+    with pytest.raises(ProblemError, match="KEY=LO:HI"):
+        dz.parse_vary(["robot.m_cw=3"])
+
+
+def test_design_infeasible_bounds_say_what_binds(paminsa):
+    # below ~2.72 kg every piecewise law leaves the workspace
+    res = dz.design(paminsa, {"robot.m_cw": (0.0, 1.0)}, "added_mass", n_grid=3, progress=False)
+    assert not res.found and res.status == "infeasible"
+    assert "upper bound" in res.message and "robot.m_cw" in res.message
+    assert res.after is None
+
+
+def test_cli_design_writes_json_and_csv(tmp_path, capsys):
+    out, csv = tmp_path / "d.json", tmp_path / "d.csv"
+    rc = main(
+        [
+            "design",
+            "five_bar_thesis",
+            "--vary",
+            "robot.r2=0.5:0.5",
+            "--out",
+            str(out),
+            "--csv",
+            str(csv),
+        ]
+    )
+    assert rc == 0
+    data = json.loads(out.read_text())
+    assert data["found"] is True and data["status"] == "ok"
+    assert data["optimum"] == {"robot.r2": 0.5}
+    assert data["objective"]["before"] == pytest.approx(data["objective"]["after"])
+    assert csv.read_text().startswith("t,")
+    assert "optimum        robot.r2 = 0.5" in capsys.readouterr().out
+
+
+def test_cli_design_exit_codes(tmp_path, capsys):
+    csv = tmp_path / "x.csv"
+    rc = main(
+        [
+            "design",
+            "paminsa_thesis",
+            "--vary",
+            "robot.m_cw=0:0",
+            "--objective",
+            "added_mass",
+            "--csv",
+            str(csv),
+        ]
+    )
+    assert rc == 1 and not csv.exists()
+    assert "infeasible" in capsys.readouterr().err
+    assert main(["design", "five_bar_thesis", "--vary", "robot.a=0.1:0.2"]) == 2
+    err = capsys.readouterr().err
+    assert "robot.a is not a design parameter" in err and "Traceback" not in err
+
+
+def test_check_prints_sensitivities(capsys):
+    assert main(["check", "paminsa_thesis"]) == 0
+    out = capsys.readouterr().out
+    line = next(ln for ln in out.splitlines() if ln.strip().startswith("robot.m_cw"))
+    # about -10 m/s^2 of x_dd per kg of counterweight, s_dd = x_dd / 0.3
+    assert float(line.split()[1]) == pytest.approx(-10 / 0.3, rel=0.3)
+
+
+def test_five_bar_residual_independent_of_motion_only_without_distal_moments(five_bar):
+    mi = dz.motion_independence(five_bar)
+    assert mi.active == ["qB.mc_x", "qB.I_zz", "qD.mc_x", "qD.I_zz"]
+    assert mi.rank == 3 and mi.null.shape == (1, 4)
+    # the null direction is +m at C on link BC and -m at C on link DC (I_zz = L mc_x):
+    # not physical (a negative inertia), so only mc_x = I_zz = 0 on both distal links
+    L = five_bar.robot_params["L2"]
+    assert np.allclose(mi.null[0], [1, L, -1, -L], atol=1e-6)
+    # independent check with the core's crossing form: distal masses at B and D
+    p = five_bar.with_overrides(
+        {"robot.r2": 0.0, "robot.r3": 0.0, "robot.I2": 1e-12, "robot.I3": 1e-12}
+    )
+    for prob, small in ((p, True), (five_bar, False)):
+        mech = crossing.build_mechanism(prob)
+        kin = solve_pose(mech, analyse_crossing(mech, _path(prob), n_scan=41).point)
+        big = max(abs(c) for _, c in crossing_form(mech, kin).terms())
+        assert (big < 1e-9) is small
