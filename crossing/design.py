@@ -14,7 +14,7 @@ in the workspace, meets the locus once) depends on ``s_dd(ts)`` only, the path b
 * :func:`static_balance`: the value of one key cancelling the gravity efforts of chosen
   actuators (a least-squares problem, linear in the key).
 * :func:`plan_payload_robust`: a motion whose crossing condition holds for every payload
-  in a range (see :mod:`crossing.payload`... here: the function of that name).
+  in a range, or the least sensitive one with the reason why none exists.
 * :func:`sensitivity_lines`: the ``crossing check`` report of which masses matter.
 """
 
@@ -703,14 +703,19 @@ def plan_payload_robust(problem, lo: float, hi: float, key: str = "robot.m_pl", 
     """A motion whose crossing condition holds for every payload ``key`` in ``[lo, hi]``.
 
     The residual ``a s_dd + b s_d^2 + c`` is affine in the payload mass ``m``: it vanishes
-    for every ``m`` iff it vanishes at two masses, two linear equations in
-    ``(s_dd, s_d^2)`` at the crossing. With the crossing rate freed (one more free
-    condition than the fixed-rate law), their solution with ``s_d^2 > 0`` gives the law,
-    planned at the mid payload. Otherwise (``s_d^2 <= 0``, or a singular pair such as the
-    horizontal five-bar's, whose gravity term is 0) no exact law exists; the law is then
-    planned for the mid payload, which minimises the worst residual over the range (affine:
-    equal and opposite at both ends), at the rate ``s_d > 0`` nearest to the problem's
-    that minimises the residual's dependence on ``m``, and the Solution says why.
+    for every ``m`` iff it vanishes at both ends, two linear equations in
+    ``(s_dd, s_d^2)`` at the crossing. Three cases:
+
+    * the two conditions are one (the payload does not move the residual along ``t_s``,
+      as on the PAMINSA's thesis line, or scales it): the problem's own law is robust;
+    * they are independent with a solution ``s_d^2 > 0``: the law with that crossing rate
+      (one more free condition than the fixed-rate law) is robust;
+    * otherwise (``s_d^2 <= 0``, or ``c = 0`` as on the horizontal five-bar: only
+      ``s_d = 0`` meets both) no exact law exists. The law is planned for the mid payload,
+      which minimises the worst residual over the range (affine: equal and opposite at
+      the ends; near ts the efforts grow like residual / |t - ts|), at the rate ``s_d``
+      among a few candidates with the smallest worst-case sampled peak over the two
+      ends, and a warning says why.
 
     Returns:
         :class:`crossing.Solution` (``extra["payload"]``: the range, the rate, the
@@ -729,34 +734,37 @@ def plan_payload_robust(problem, lo: float, hi: float, key: str = "robot.m_pl", 
     _, rows, _ = crossing_rows_of(pmid)
     pi_lo = rg.parameters(_mech(pmid.with_overrides({key: lo})))
     pi_hi = rg.parameters(_mech(pmid.with_overrides({key: hi})))
-    A = np.array(
-        [
-            [rows.a_row @ pi_lo, rows.b_row @ pi_lo],
-            [rows.a_row @ pi_hi, rows.b_row @ pi_hi],
-        ]
-    )
-    rhs = -np.array([rows.c_row @ pi_lo, rows.c_row @ pi_hi])
-    exact, why, sd = False, "", problem.crossing_speed
-    scale = float(np.max(np.abs(A)))
-    if hi > lo and abs(np.linalg.det(A)) > 1e-12 * scale**2:
-        s_dd, sd2 = np.linalg.solve(A, rhs)
-        if sd2 > 0:
-            exact, sd = True, float(np.sqrt(sd2))
-        else:
-            why = (
-                f"the two conditions need s_d(ts)^2 = {sd2:.4g} <= 0 (s_dd(ts) = {s_dd:.4g}): "
-                "no forward crossing holds for every payload"
-            )
-    elif hi > lo:
-        why = (
-            "the two conditions are dependent (e.g. no gravity term along t_s): only "
-            "s_d(ts) = 0 meets both"
-        )
-    else:
+    M = np.array([[*rows.coefficients(pi_lo)], [*rows.coefficients(pi_hi)]])
+    sv = np.linalg.svd(M, compute_uv=False)
+    exact, why, sd0 = False, "", problem.crossing_speed
+    sd = sd0
+    if hi == lo or sv[1] <= 1e-10 * sv[0]:
+        # one condition (the payload does not move the residual, or scales it): the
+        # problem's own law holds for every payload
         exact = True
-    if not exact:
-        sd = _least_sensitive_rate(rows, pi_lo, pi_hi, problem.crossing_speed)
-    sol = plan(pmid.with_overrides({"timing.crossing_speed": sd}), method)
+    else:
+        A, rhs = M[:, :2], -M[:, 2]
+        if abs(np.linalg.det(A)) > 1e-10 * float(np.max(np.abs(A))) ** 2:
+            s_dd, sd2 = np.linalg.solve(A, rhs)
+            if sd2 > 0:
+                exact, sd = True, float(np.sqrt(sd2))
+            else:
+                why = (
+                    f"the two conditions need s_d(ts)^2 = {sd2:.4g} <= 0 (s_dd(ts) = "
+                    f"{s_dd:.4g} 1/s^2): no forward crossing holds for every payload"
+                )
+        else:
+            why = "the two conditions are inconsistent: no (s_dd, s_d) meets both"
+        if abs(M[0, 2]) + abs(M[1, 2]) <= 1e-12 * sv[0] and not exact:
+            why = (
+                "the residual has no gravity/load term along t_s (c = 0), so both "
+                "conditions hold only at s_d(ts) = s_dd(ts) = 0"
+            )
+    worst = None
+    if exact:
+        sol = plan(pmid.with_overrides({"timing.crossing_speed": sd}), method)
+    else:
+        sol, sd, worst = _least_worst_peak(pmid, key, lo, hi, sd0, method)
     ends = {}
     if sol.trajectory is not None:
         for m in (lo, hi):
@@ -768,13 +776,17 @@ def plan_payload_robust(problem, lo: float, hi: float, key: str = "robot.m_pl", 
         "exact": exact,
         "residual_at_ends": [ends.get(lo), ends.get(hi)],
         "why": why,
+        "worst_peak": worst,
     }
-    if not exact:
+    if exact:
+        sol.message += f"; payload-robust for {key} in [{lo:g}, {hi:g}]"
+    else:
         sol.warnings.append(
             f"payload-robust: no law meets the crossing condition for every {key} in "
             f"[{lo:g}, {hi:g}]: {why}; planned for {mid:g} (worst residual "
             + ", ".join(f"{v:.3g}" for v in ends.values())
-            + f" at the ends) at s_d(ts) = {sd:.4g} 1/s"
+            + f" at the ends) at the s_d(ts) = {sd:.4g} 1/s of the smallest worst-case sampled "
+            f"peak ({worst if worst is None else f'{worst:.4g}'}; 1/|t - ts| near ts)"
         )
     return sol
 
@@ -785,19 +797,35 @@ def _mech(problem):
     return build_mechanism(problem)
 
 
-def _least_sensitive_rate(rows, pi_lo, pi_hi, sd0: float) -> float:
-    """s_d > 0 minimising |r(hi) - r(lo)| for the law planned at the mid payload."""
-    from scipy.optimize import minimize_scalar
+def _least_worst_peak(pmid, key, lo, hi, sd0, method, factors=(0.25, 0.5, 1.0, 2.0)):
+    """(Solution, s_d, worst peak): the crossing rate with the smallest worst-case peak.
 
-    pm = 0.5 * (pi_lo + pi_hi)
-    dpi = pi_hi - pi_lo
+    Each candidate rate ``factor * sd0`` is planned for the mid payload and its law is
+    sampled on the robots at both ends of the range (the sample grid without ts, where
+    the efforts of a violated condition are unbounded); the worst peak |tau| over the
+    two is the score (mixed units weighed by ``limits.effort`` when given).
+    """
+    from crossing.planning import plan, sample_law
 
-    def spread(sd: float) -> float:
-        sdd = rows.required_acceleration(pm, sd)
-        return abs(rows.row(sd, sdd) @ dpi)
-
-    r = minimize_scalar(spread, bounds=(1e-3 * sd0, 10 * sd0), method="bounded")
-    return float(r.x) if spread(r.x) < spread(sd0) * (1 - 1e-9) else sd0
+    path = _path(pmid)
+    best = None
+    for f in factors:
+        sd = f * sd0
+        sol = plan(pmid.with_overrides({"timing.crossing_speed": sd}), method)
+        if not (sol.found and sol.status == "ok"):
+            best = best or (sol, sd, None)
+            continue
+        t = sol.trajectory.t
+        t = t[np.abs(t - sol.crossing_time) > 1e-12]
+        w = 1.0 if pmid.effort_limit is None else np.asarray(pmid.effort_limit, float)
+        peaks = []
+        for m in (lo, hi):
+            traj = sample_law(_mech(pmid.with_overrides({key: m})), path, sol.law, t)
+            peaks.append(float(np.max(np.abs(traj.tau) / w)))
+        worst = max(peaks)
+        if best is None or best[2] is None or worst < best[2]:
+            best = (sol, sd, worst)
+    return best
 
 
 def _residual_on(problem, traj) -> float:

@@ -178,3 +178,38 @@ def test_five_bar_residual_independent_of_motion_only_without_distal_moments(fiv
         kin = solve_pose(mech, analyse_crossing(mech, _path(prob), n_scan=41).point)
         big = max(abs(c) for _, c in crossing_form(mech, kin).terms())
         assert (big < 1e-9) is small
+
+
+def _residual(problem, sol):
+    from crossing.planning import residual_of_law
+
+    mech = crossing.build_mechanism(problem)
+    k = sol.trajectory.crossing_index
+    return residual_of_law(
+        mech, _path(problem), sol.law, sol.crossing_time, sol.trajectory.q_full[k]
+    )
+
+
+def test_payload_robust_paminsa_holds_at_both_ends(paminsa):
+    # at the thesis crossing t_s = (0, 0.0995, 0, 0.995) over (x, y, z, phi): the payload
+    # on P moves the residual by nothing, so the ordinary law is robust
+    sol = dz.plan_payload_robust(paminsa, 1.0, 4.0)
+    assert sol.found and sol.status == "ok"
+    info = sol.extra["payload"]
+    assert info["exact"] and info["crossing_speed"] == paminsa.crossing_speed
+    for m in (1.0, 4.0):
+        r = _residual(paminsa.with_overrides({"robot.m_pl": m}), sol)
+        assert abs(r) < 1e-9
+    with pytest.raises(ProblemError, match="LO <= HI"):
+        dz.plan_payload_robust(paminsa, 4.0, 1.0)
+
+
+def test_payload_robust_five_bar_says_why_not(five_bar):
+    # horizontal five-bar: c = 0, so a mass change moves a and b and only s_d = 0 works
+    sol = dz.plan_payload_robust(five_bar, 1.0, 2.0, key="robot.m2", method="polynomial")
+    info = sol.extra["payload"]
+    assert not info["exact"] and "c = 0" in info["why"]
+    assert any("payload-robust: no law" in w for w in sol.warnings)
+    r_lo = _residual(five_bar.with_overrides({"robot.m2": 1.0}), sol)
+    r_hi = _residual(five_bar.with_overrides({"robot.m2": 2.0}), sol)
+    assert abs(r_lo) > 1e-4 and r_lo == pytest.approx(-r_hi, rel=1e-6)  # planned at mid
