@@ -213,3 +213,27 @@ def test_payload_robust_five_bar_says_why_not(five_bar):
     r_lo = _residual(five_bar.with_overrides({"robot.m2": 1.0}), sol)
     r_hi = _residual(five_bar.with_overrides({"robot.m2": 2.0}), sol)
     assert abs(r_lo) > 1e-4 and r_lo == pytest.approx(-r_hi, rel=1e-6)  # planned at mid
+
+
+def test_eighth_order_law_window_and_why_no_counterweight_works(paminsa):
+    win, seg = dz.law_acceleration_window(paminsa, "polynomial")
+    assert win is not None and 5.0 < win[0] < win[1] < 6.0
+    assert seg[0] < 0 < 1 < seg[1]
+
+    # independent: plan() refuses just outside (unreachable) and inside (extra crossings)
+    def refusal(s_dd):
+        m = dz.value_for_acceleration(paminsa, "robot.m_cw", s_dd)
+        sol = crossing.plan(paminsa.with_overrides({"robot.m_cw": m}), "polynomial")
+        assert not sol.found and sol.status == "invalid_motion"
+        return sol.message
+
+    assert "the law reaches s = " in refusal(win[1] + 0.05)
+    assert "meets the Type 2 locus" in refusal(0.5 * (win[0] + win[1]))
+
+
+def test_cli_design_plot(tmp_path):
+    png = tmp_path / "d.png"
+    assert (
+        main(["design", "five_bar_thesis", "--vary", "robot.r2=0.5:0.5", "--plot", str(png)]) == 0
+    )
+    assert png.stat().st_size > 1000
