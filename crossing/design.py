@@ -726,6 +726,8 @@ def plan_payload_robust(problem, lo: float, hi: float, key: str = "robot.m_pl", 
     """
     from crossing.planning import plan
 
+    if (problem.data.get("plan") or {}).get("payload") is not None:
+        problem = problem.with_overrides({"plan.payload": None})  # plan() would recurse
     _check_vary(problem, {key: (lo, hi)})
     if problem.crossing_speed is None:
         raise ProblemError("timing.crossing_speed is needed; set it", key="timing.crossing_speed")

@@ -237,3 +237,26 @@ def test_cli_design_plot(tmp_path):
         main(["design", "five_bar_thesis", "--vary", "robot.r2=0.5:0.5", "--plot", str(png)]) == 0
     )
     assert png.stat().st_size > 1000
+
+
+def test_residual_sensitivity_against_the_replanned_motion(paminsa):
+    # d(n.RNEA)/d m_cw from the regressor vs the planned motion run on perturbed robots
+    from crossing import regressor as rg
+    from crossing.planning import residual_of_law
+
+    sol = crossing.plan(paminsa)
+    assert sol.found
+    ana, rows, _ = dz.crossing_rows_of(paminsa)
+    pi0, J = rg.parameter_map(paminsa, ["robot.m_cw"])
+    (s,) = rg.sensitivities(rows, pi0, paminsa.crossing_speed, ["robot.m_cw"], ["kg"], J)
+    h, k = 1e-3, sol.trajectory.crossing_index
+    r = []
+    for dv in (h, -h):
+        mech = crossing.build_mechanism(paminsa.with_overrides({"robot.m_cw": 2.8 + dv}))
+        r.append(
+            residual_of_law(
+                mech, _path(paminsa), sol.law, sol.crossing_time, sol.trajectory.q_full[k]
+            )
+        )
+    assert s.d_residual == pytest.approx((r[0] - r[1]) / (2 * h), rel=1e-6)
+    assert abs(s.d_residual) > 0.1
