@@ -183,3 +183,76 @@ def tree_description(model: pin.Model) -> dict:
         for f in model.frames
     }
     return {"joints": joints, "frames": frames, "gravity": model.gravity.linear.copy()}
+
+
+# model files -------------------------------------------------------------------------
+
+
+def build_mjcf(path: str) -> tuple[pin.Model, list[tuple[str, int, pin.SE3, int, pin.SE3]]]:
+    """Tree and loop closures of an MJCF file (``buildModelAndConstraintsFromMJCF``).
+
+    Returns:
+        (model, closures): each closure is ``(kind, joint1, placement1, joint2,
+        placement2)``, ``kind`` "connect" (3 rows, ``PointAnchorConstraintModel``) or
+        "weld" (6 rows, ``FrameAnchorConstraintModel``), connects first then welds, each
+        kind in file order; placements in the joint frames.
+
+    Raises:
+        RuntimeError: Pinocchio cannot read the file (its message).
+    """
+    model, points, frames = pin.buildModelAndConstraintsFromMJCF(str(path))
+    out = []
+    for kind, cons in (("connect", points), ("weld", frames)):
+        for c in cons:
+            out.append(
+                (
+                    kind,
+                    int(c.joint1_id),
+                    pin.SE3(c.joint1_placement),
+                    int(c.joint2_id),
+                    pin.SE3(c.joint2_placement),
+                )
+            )
+    return model, out
+
+
+def build_urdf(path: str) -> pin.Model:
+    """Tree of a URDF file (fixed joints become frames), no root joint."""
+    return pin.buildModelFromUrdf(str(path))
+
+
+def set_gravity(model: pin.Model, g) -> None:
+    """Set the gravity vector (3,) [m/s^2] of ``model``."""
+    model.gravity = pin.Motion(np.concatenate([np.asarray(g, float), np.zeros(3)]))
+
+
+def joint_placements(model: pin.Model, data: pin.Data, q: np.ndarray) -> list:
+    """World placements (``pin.SE3``) of every joint at ``q`` (nq,)."""
+    pin.forwardKinematics(model, data, q)
+    return [pin.SE3(M) for M in data.oMi]
+
+
+def add_frame(model: pin.Model, name: str, joint: int, placement: pin.SE3) -> int:
+    """Add an operational frame on ``joint`` at ``placement`` (joint frame); its id."""
+    return model.addFrame(pin.Frame(name, joint, placement, pin.FrameType.OP_FRAME))
+
+
+def frame_names(model: pin.Model) -> list[str]:
+    """Names of the body, operational (site) and joint frames (not the universe)."""
+    return [f.name for f in model.frames if f.name != "universe"]
+
+
+def frame_support(model: pin.Model, fid: int) -> list[int]:
+    """Indices in v of the joints that move frame ``fid`` (root to frame)."""
+    jid = model.frames[fid].parentJoint
+    return [model.joints[j].idx_v for j in model.supports[jid] if j > 0]
+
+
+def joint_table(model: pin.Model) -> list[tuple[str, int, float, float]]:
+    """(name, idx_q, lower, upper) of every 1-dof joint; limits [rad or m], +-inf if none."""
+    lo, up = model.lowerPositionLimit, model.upperPositionLimit
+    out = []
+    for j in range(1, model.njoints):
+        iq = model.joints[j].idx_q
+        out.append((model.names[j], iq, float(lo[iq]), float(up[iq])))
+    return out

@@ -112,6 +112,9 @@ class ClosedLoopMechanism:
         linear_limits: optional ``limits(q_ref) -> [LinearLimit, ...]``: the workspace
             limits that are linear in q, on the angle branch of the configuration
             ``q_ref`` (nq,) (angles are only defined modulo 2 pi).
+        seed: optional (nq,) assembled configuration that fixes the assembly and working
+            modes (model-file robots: the closure solved at ``robot.reference``); the start
+            of continuation (:mod:`crossing.continuation`).
     """
 
     name: str
@@ -124,6 +127,7 @@ class ClosedLoopMechanism:
     workspace_check: Callable[[np.ndarray, np.ndarray], str | None] | None = None
     effort_units: Sequence[str] | None = None
     linear_limits: Callable[[np.ndarray], Sequence[LinearLimit]] | None = None
+    seed: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         m = self.model

@@ -1,0 +1,81 @@
+"""Robots from outside the built-in registry: model files, Python specs, entry points.
+
+- :func:`load_robot` — a ``[robot]`` table with ``model = "<file>"`` (MJCF with its
+  ``<connect>`` closures, or URDF + ``[[robot.closures]]``) -> :class:`RobotSpec`;
+- :func:`spec_from_module` — ``robot.module = "package.module:SPEC"`` -> its RobotSpec;
+- :func:`entry_point_robots` — the robots that installed packages register under the
+  entry-point group ``crossing.robots`` (name -> ``"package.module:SPEC"``).
+
+See docs/robots.md.
+"""
+
+from __future__ import annotations
+
+import importlib
+from importlib.metadata import entry_points
+from typing import Any
+
+from crossing.errors import ProblemError
+from crossing.loaders.files import ModelFile, read_model_file
+from crossing.loaders.model_robot import RESERVED_COLUMNS, TABLE_KEYS, load_robot
+from robots.base import RobotSpec
+
+__all__ = [
+    "load_robot",
+    "read_model_file",
+    "ModelFile",
+    "spec_from_module",
+    "entry_point_robots",
+    "ENTRY_POINT_GROUP",
+    "TABLE_KEYS",
+    "RESERVED_COLUMNS",
+    "as_spec",
+]
+
+ENTRY_POINT_GROUP = "crossing.robots"
+
+
+def as_spec(obj: Any, key: str = "robot.module") -> RobotSpec:
+    """The :class:`RobotSpec` ``obj``, or what ``obj()`` returns; else a ProblemError.
+
+    Raises:
+        ProblemError: not a RobotSpec (the message names ``key``).
+    """
+    if callable(obj) and not isinstance(obj, RobotSpec):
+        obj = obj()
+    if not isinstance(obj, RobotSpec):
+        raise ProblemError(
+            f"{key}: {type(obj).__name__} is not a RobotSpec (robots.base.RobotSpec)", key=key
+        )
+    return obj
+
+
+def spec_from_module(ref: str) -> RobotSpec:
+    """The RobotSpec named by ``"package.module:ATTRIBUTE"`` (``robot.module``).
+
+    Raises:
+        ProblemError: malformed reference, module not importable, no such attribute, or
+            not a RobotSpec.
+    """
+    if not isinstance(ref, str) or ref.count(":") != 1:
+        raise ProblemError(
+            f'robot.module must read "package.module:SPEC", got {ref!r}', key="robot.module"
+        )
+    mod, attr = ref.split(":")
+    try:
+        m = importlib.import_module(mod)
+    except ImportError as e:
+        raise ProblemError(
+            f"robot.module: cannot import {mod!r} ({e}); put it on PYTHONPATH or install it",
+            key="robot.module",
+        ) from None
+    if not hasattr(m, attr):
+        raise ProblemError(
+            f"robot.module: module {mod!r} has no attribute {attr!r}", key="robot.module"
+        )
+    return as_spec(getattr(m, attr))
+
+
+def entry_point_robots() -> dict[str, Any]:
+    """Map name -> entry point of every robot registered under ``crossing.robots``."""
+    return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
