@@ -256,3 +256,9 @@ def joint_table(model: pin.Model) -> list[tuple[str, int, float, float]]:
         iq = model.joints[j].idx_q
         out.append((model.names[j], iq, float(lo[iq]), float(up[iq])))
     return out
+
+
+def set_position_limits(model: pin.Model, lower: np.ndarray, upper: np.ndarray) -> None:
+    """Set the joint position limits (nq,) [rad or m] of ``model``."""
+    model.lowerPositionLimit = np.asarray(lower, float).copy()
+    model.upperPositionLimit = np.asarray(upper, float).copy()

@@ -10,7 +10,9 @@ sites go under one fixed wrapper body (so none is lost and every offset is honou
 gravity and the equality names are read here, and the closure anchors are recomputed at
 ``qpos0``. What cannot be handled is refused with the fix: a moving body with no
 ``<inertial>`` (Pinocchio would refuse it or guess from geoms), ``<include>``, equality
-constraints other than ``connect``/``weld``, site-based ``connect``.
+constraints other than ``connect``/``weld``, site-based ``connect``. Joint ranges are set
+here too: Pinocchio subtracts a joint's ``ref`` from its ``range`` (MuJoCo does not), and
+a hinge without ``range`` is unlimited, as in MuJoCo.
 
 Body inertial overrides (``body.<b>.mass|com|inertia``) are written into the file's
 ``<inertial>`` elements before Pinocchio reads it.
@@ -287,13 +289,13 @@ def _read_mjcf(path: Path, overrides: Mapping[str, Mapping[str, Any]]) -> ModelF
                 key="robot.model",
             )
         eq.append((e.get("name") or f"{e.tag}{i + 1}", e.tag))
-    refs = {}
+    refs, ranges = {}, {}
     for j in root.iter("joint"):
+        scale = np.pi / 180 if j.get("type", "hinge") == "hinge" and degree else 1.0
         if j.get("name") and j.get("ref") is not None:
-            r = float(j.get("ref"))
-            if j.get("type", "hinge") == "hinge" and degree:
-                r = np.deg2rad(r)
-            refs[j.get("name")] = r
+            refs[j.get("name")] = float(j.get("ref")) * scale
+        if j.get("name") and j.get("range") is not None and j.get("limited") != "false":
+            ranges[j.get("name")] = _floats(j.get("range"), 2, f"range of {j.get('name')}") * scale
     act = []
     acts = root.find("actuator")
     for a in list(acts) if acts is not None else []:
@@ -315,8 +317,12 @@ def _read_mjcf(path: Path, overrides: Mapping[str, Mapping[str, Any]]) -> ModelF
             key="robot.model",
         )
     q0 = np.zeros(model.nq)
+    lo, up = np.full(model.nq, -np.inf), np.full(model.nq, np.inf)
     for name, iq, _, _ in _pin.joint_table(model):
         q0[iq] = refs.get(name, 0.0)
+        if name in ranges:
+            lo[iq], up[iq] = ranges[name]
+    _pin.set_position_limits(model, lo, up)  # Pinocchio shifts ranges by the joint's ref
     oM = _pin.joint_placements(model, model.createData(), q0)
     closures = []
     for (name, kind), (k2, j1, M1, j2, _M2) in zip(order, cons, strict=True):

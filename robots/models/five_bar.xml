@@ -1,3 +1,7 @@
+<!-- The thesis five-bar (Briot 2007, 5.3.1; robots/five_bar.py) as MJCF, written at the pose
+     C = (0, 0.25) m (the joints' ref attributes hold those angles, so q1, q2 are the absolute
+     link angles and qB, qD the relative ones, as in the built-in robot). Two root chains,
+     closed at C by a <connect>; gravity along -z, normal to the plane. -->
 <mujoco model="five_bar">
 <compiler angle="radian"/>
 <option gravity="0 0 -9.81"/>

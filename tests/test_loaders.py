@@ -1,0 +1,355 @@
+"""Model-file robots (crossing.loaders): MJCF quirks, URDF + closures, specs, bad input."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from crossing import loaders
+from crossing.analysis import analyse_crossing
+from crossing.dynamics import efforts
+from crossing.errors import ProblemError, UnreachablePoseError
+from crossing.kinematics import motion_state, solve_pose
+from crossing.path import LinePath
+from robots.five_bar import SPEC as FIVE_BAR
+
+MODELS = Path(__file__).resolve().parents[1] / "robots" / "models"
+XY = {"x": {"frame": "C_left", "kind": "x"}, "y": {"frame": "C_left", "kind": "y"}}
+FB_MJCF = {"model": "five_bar.xml", "task": XY}
+FB_URDF = {
+    "model": "five_bar.urdf",
+    "actuated": ["q1", "q2"],
+    "reference": {"q1": 1.77, "qB": -1.75, "q2": 1.37, "qD": 1.75},
+    "closures": [{"frame_a": "C_left", "frame_b": "C_right"}],
+    "task": XY,
+}
+RRR = {
+    "model": "three_rrr.xml",
+    "task": {k: {"frame": "centre", "kind": k if k != "phi" else "rz"} for k in ("x", "y", "phi")},
+}
+LINE = LinePath(np.array([0.1, 0.345]), np.array([-0.1, 0.145]))  # five_bar_thesis
+RRR_LINE = LinePath(np.array([0.03, 0.02, -0.45]), np.array([-0.03, -0.02, -1.0]))
+
+
+def build(table, base=MODELS):
+    spec = loaders.load_robot(table, base)
+    return spec.build(spec.defaults)
+
+
+@pytest.fixture(scope="module")
+def builtin():
+    return FIVE_BAR.build(FIVE_BAR.defaults)
+
+
+@pytest.fixture(scope="module")
+def fb_mjcf():
+    return build(FB_MJCF)
+
+
+@pytest.fixture(scope="module")
+def fb_urdf():
+    return build(FB_URDF)
+
+
+@pytest.fixture(scope="module")
+def rrr():
+    return build(RRR)
+
+
+def states(mech, path, ss):
+    out, q = [], None
+    for s in ss:
+        st = motion_state(mech, path(s), path.tangent(s) * 0.7, path.tangent(s) * -0.3, q)
+        q = st.q
+        out.append(st)
+    return out
+
+
+# the five-bar three ways -----------------------------------------------------------
+
+
+def test_five_bar_mjcf_matches_builtin(builtin, fb_mjcf):
+    """Same tree numbering, so the same q; same crossing analysis and efforts (1e-9)."""
+    assert fb_mjcf.actuator_names == ["q1", "q2"]  # from the file's <actuator>s
+    a, b = analyse_crossing(builtin, LINE, 1.0), analyse_crossing(fb_mjcf, LINE, 1.0)
+    assert abs(a.s_star - b.s_star) < 1e-9
+    assert abs(a.s_dd - b.s_dd) < 1e-9
+    np.testing.assert_allclose(b.t_s, a.t_s, atol=1e-9)
+    np.testing.assert_allclose(b.kin.q, a.kin.q, atol=1e-9)
+    ss = [0.05, 0.3, 0.45, 0.7, 0.95]  # away from the crossing at s ~ 0.5
+    for sa, sb in zip(states(builtin, LINE, ss), states(fb_mjcf, LINE, ss), strict=True):
+        np.testing.assert_allclose(sb.q, sa.q, atol=1e-10)
+        np.testing.assert_allclose(efforts(fb_mjcf, sb).tau, efforts(builtin, sa).tau, atol=1e-9)
+
+
+def test_five_bar_urdf_agrees_with_mjcf(fb_mjcf, fb_urdf):
+    # the z row of the default xyz closure is dropped by rank
+    assert [c.axes for c in fb_urdf.closures] == [("x", "y")]
+    a, b = analyse_crossing(fb_mjcf, LINE, 1.0), analyse_crossing(fb_urdf, LINE, 1.0)
+    assert abs(a.s_star - b.s_star) < 1e-9 and abs(a.s_dd - b.s_dd) < 1e-9
+    ss = [0.1, 0.4, 0.8]
+    for sa, sb in zip(states(fb_mjcf, LINE, ss), states(fb_urdf, LINE, ss), strict=True):
+        np.testing.assert_allclose(sb.q, sa.q, atol=1e-10)
+        np.testing.assert_allclose(efforts(fb_urdf, sb).tau, efforts(fb_mjcf, sa).tau, atol=1e-9)
+
+
+def test_body_override_matches_builtin_parameter(builtin):
+    spec = loaders.load_robot({**FB_MJCF, "body": {"link1": {"mass": 3.5}}}, MODELS)
+    assert spec.defaults["body.link1.mass"] == 3.5
+    m = spec.build(spec.defaults)
+    ref = FIVE_BAR.build(FIVE_BAR.params({"m1": 3.5}))
+    flat = spec.build({**spec.defaults, "body.link1.mass": 2.81})  # flat keys, as --set
+    st_m, st_r, st_f = (states(x, LINE, [0.3])[0] for x in (m, ref, flat))
+    np.testing.assert_allclose(efforts(m, st_m).tau, efforts(ref, st_r).tau, atol=1e-9)
+    np.testing.assert_allclose(
+        efforts(flat, st_f).tau, efforts(builtin, states(builtin, LINE, [0.3])[0]).tau, atol=1e-9
+    )
+    assert not np.allclose(efforts(m, st_m).tau, efforts(flat, st_f).tau)
+
+
+def test_lagrange_inverse_dynamics_of_three_rrr(rrr):
+    """Efforts of the model-file 3-RRR against Lagrange's equations by finite differences
+    of the model's kinetic and potential energies, mapped to the actuators by virtual
+    work through a finite-difference forward kinematics (no RNEA, no closure Jacobian)."""
+    m, d = rrr.model, rrr.model.createData()
+
+    def T(q, v):
+        return pin.computeKineticEnergy(m, d, q, v)
+
+    def V(q):
+        return pin.computePotentialEnergy(m, d, q)
+
+    def dT_dv(q, v, h=1e-6):
+        return np.array([(T(q, v + h * e) - T(q, v - h * e)) / (2 * h) for e in np.eye(m.nv)])
+
+    def tree_tau(q, v, a, h=1e-5):
+        qt = [q + v * t + 0.5 * a * t * t for t in (-h, h)]
+        vt = [v + a * t for t in (-h, h)]
+        ddt = (dT_dv(qt[1], vt[1]) - dT_dv(qt[0], vt[0])) / (2 * h)
+        e = np.eye(m.nv) * 1e-6
+        dTq = np.array([(T(q + ei, v) - T(q - ei, v)) / 2e-6 for ei in e])
+        dVq = np.array([(V(q + ei) - V(q - ei)) / 2e-6 for ei in e])
+        return ddt - dTq + dVq
+
+    act = rrr.actuated_indices
+
+    def fk(qa, q_guess):  # passive joints for given actuated angles: Newton on the closure
+        q = q_guess.copy()
+        q[act] = qa
+        pas = [i for i in range(m.nv) if i not in act]
+        for _ in range(30):
+            k = rrr.evaluate(q)
+            J = np.vstack([k.closure_jacobian])
+            q[pas] -= np.linalg.lstsq(J[:, pas], k.closure, rcond=None)[0]
+        return q
+
+    for s in (0.1, 0.85):
+        st = states(rrr, RRR_LINE, [s])[0]
+        G = np.array(
+            [
+                (fk(st.q[act] + h, st.q) - fk(st.q[act] - h, st.q)) / 2e-6
+                for h in np.eye(len(act)) * 1e-6
+            ]
+        ).T
+        ref = G.T @ tree_tau(st.q, st.qd, st.qdd)
+        tau = efforts(rrr, st).tau
+        np.testing.assert_allclose(tau, ref, rtol=1e-5, atol=1e-5 * np.max(np.abs(ref)))
+        assert np.max(np.abs(tau)) > 0.1  # gravity in the plane: real loads
+
+
+# MJCF quirks of Pinocchio 4.1, one model file each ------------------------------------
+
+CHAIN = """<mujoco><compiler angle="radian"/>{option}<worldbody>{wsite}
+<body name="root" pos="{pos}" quat="{quat}"><site name="root_site" pos="0.1 0 0"/>
+ <body name="l1" pos="0.3 0 0"><joint name="j1" type="hinge" axis="0 0 1"{rng}/>{inertial}
+  <site name="tip" pos="0.5 0 0"/></body></body>{second}
+</worldbody></mujoco>"""
+INERTIAL = '<inertial pos="0.25 0 0" mass="1" diaginertia="1e-4 0.02 0.02"/>'
+SECOND = """<body name="r2" pos="1 1 0"><joint name="j2" type="hinge" axis="0 0 1"/>
+ <inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/><site name="tip2" pos="0 0.5 0"/></body>"""
+
+
+def chain_file(tmp_path, **kw):
+    fmt = dict(
+        option="", wsite="", pos="0 0 0", quat="1 0 0 0", rng="", inertial=INERTIAL, second=""
+    )
+    fmt.update(kw)
+    p = tmp_path / "chain.xml"
+    p.write_text(CHAIN.format(**fmt))
+    return p
+
+
+def frame_pos(mf, name, q=None):
+    m = mf.model
+    d = m.createData()
+    pin.framesForwardKinematics(m, d, np.zeros(m.nq) if q is None else q)
+    return d.oMf[m.getFrameId(name)].translation
+
+
+def test_second_root_chain_is_kept(tmp_path):
+    p = chain_file(tmp_path, second=SECOND)
+    assert pin.buildModelAndConstraintsFromMJCF(str(p))[0].nq == 1  # the quirk itself
+    mf = loaders.read_model_file(p)
+    assert list(mf.model.names)[1:] == ["j1", "j2"]
+    np.testing.assert_allclose(frame_pos(mf, "tip2"), [1, 1.5, 0], atol=1e-15)
+
+
+def test_root_pos_quat_and_sites_are_honoured(tmp_path):
+    c = np.cos(np.pi / 4)
+    p = chain_file(tmp_path, pos="1 2 0", quat=f"{c} 0 0 {c}", wsite='<site name="w" pos="0 3 0"/>')
+    mf = loaders.read_model_file(p)
+    # root rotated 90 deg about z at (1, 2): l1 at (1, 2.3), tip at (1, 2.8)
+    np.testing.assert_allclose(frame_pos(mf, "tip"), [1, 2.8, 0], atol=1e-12)
+    np.testing.assert_allclose(frame_pos(mf, "root_site"), [1, 2.1, 0], atol=1e-12)
+    np.testing.assert_allclose(frame_pos(mf, "w"), [0, 3, 0], atol=1e-12)
+    np.testing.assert_allclose(
+        frame_pos(mf, "tip", np.array([np.pi / 2])), [0.5, 2.3, 0], atol=1e-12
+    )
+
+
+def test_gravity_is_read_and_overridable(tmp_path):
+    p = chain_file(tmp_path, option='<option gravity="0 -9.81 0"/>')
+    assert loaders.read_model_file(p).gravity.tolist() == [0, -9.81, 0]
+    assert np.allclose(
+        pin.buildModelAndConstraintsFromMJCF(str(p))[0].gravity.linear, [0, 0, -9.81]
+    )  # the quirk: Pinocchio keeps its default
+    m = build(RRR)
+    np.testing.assert_allclose(m.model.gravity.linear, [0, -9.81, 0])
+    m = build({**RRR, "gravity": [0.0, 0.0, -9.81]})
+    np.testing.assert_allclose(m.model.gravity.linear, [0, 0, -9.81])
+
+
+def test_connect_names_and_anchor_at_qpos0(fb_mjcf, rrr):
+    assert [c.name for c in rrr.closures] == ["C2", "C3"]
+    assert [c.name for c in fb_mjcf.closures] == ["C"]
+    for m in (rrr, fb_mjcf):  # the file is written assembled at the joints' ref
+        k = m.evaluate(m.seed)
+        assert np.max(np.abs(k.closure)) < 1e-12
+    # the seed of the five-bar file is its written pose C = (0, 0.25)
+    np.testing.assert_allclose(fb_mjcf.evaluate(fb_mjcf.seed).task, [0, 0.25], atol=1e-12)
+
+
+def test_body_without_inertial_is_refused(tmp_path):
+    p = chain_file(tmp_path, inertial='<geom type="sphere" size="0.1"/>')
+    with pytest.raises(ProblemError, match=r"body 'l1'.*no <inertial>.*add"):
+        loaders.read_model_file(p)
+
+
+def test_hinge_range_is_a_limit_and_no_range_is_unlimited(tmp_path):
+    mf = loaders.read_model_file(chain_file(tmp_path, rng=' range="-0.5 0.5"'))
+    assert mf.model.upperPositionLimit[0] == 0.5
+    mf = loaders.read_model_file(chain_file(tmp_path))
+    assert mf.model.upperPositionLimit[0] == np.inf
+
+
+def test_pose_beyond_joint_range_is_refused():
+    text = (
+        (MODELS / "five_bar.xml")
+        .read_text()
+        .replace(
+            'name="q1" type="hinge" axis="0 0 1"',
+            'name="q1" type="hinge" axis="0 0 1" range="1.6 2.2"',
+        )
+    )
+    d = Path(__import__("tempfile").mkdtemp())
+    (d / "fb.xml").write_text(text)
+    m = build({**FB_MJCF, "model": "fb.xml"}, d)
+    solve_pose(m, np.array([0.0, 0.25]))
+    with pytest.raises(UnreachablePoseError, match=r"joint q1 = .* limit 1\.6"):
+        solve_pose(m, np.array([0.15, 0.3]))  # q1 ~ 1.43
+
+
+# bad input ----------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("table", "match"),
+    [
+        ({**FB_MJCF, "model": "nope.xml"}, r"robot.model: no file"),
+        ({**FB_MJCF, "name": "five_bar"}, r"robot.name.*robot.model.*not both"),
+        (
+            {**FB_MJCF, "task": {"x": {"frame": "nowhere", "kind": "x"}}},
+            r"robot.task.x.frame: no frame 'nowhere'.*C_left",
+        ),
+        ({**FB_MJCF, "actuated": ["q1", "qq"]}, r"robot.actuated: no joint 'qq'.*qB"),
+        (
+            {**FB_MJCF, "actuated": ["q1"]},
+            r"2 independent closure rows \(of 3\) \+ 1 actuated.*nv = 4",
+        ),
+        ({**FB_MJCF, "task": {"x": XY["x"]}}, r"2 \+ 1 task coordinates.*nv = 4"),
+        (
+            {**FB_MJCF, "closures": [{"frame_a": "C_left", "frame_b": "C_right"}]},
+            r"robot.closures: an MJCF file brings its own",
+        ),
+        ({**FB_MJCF, "reference": {"q1": np.pi, "q2": 0.0}}, r"does not assemble.*residual"),
+        ({**FB_MJCF, "reference": {"zz": 1.0}}, r"robot.reference: no joint 'zz'"),
+        ({**FB_MJCF, "body": {"link9": {"mass": 1.0}}}, r"robot.body.link9: no body.*link1"),
+        ({**FB_MJCF, "body": {"link1": {"mass": -1.0}}}, r"robot.body.link1.mass must be > 0"),
+        ({**FB_MJCF, "body": {"link1": {"com": [0, 1]}}}, r"robot.body.link1.com needs 3"),
+        ({**FB_MJCF, "task": {"s": XY["x"], "y": XY["y"]}}, r"'s' clashes with the reserved"),
+        ({**FB_MJCF, "task": {"q1_d": XY["x"], "y": XY["y"]}}, r"'q1_d'.*clashes with the task"),
+        ({**FB_MJCF, "colour": 1}, r"robot.colour: unknown key"),
+        ({k: v for k, v in FB_URDF.items() if k != "closures"}, r"robot.closures: a URDF"),
+        (
+            {**FB_URDF, "closures": [{"frame_a": "C_left", "frame_b": "C_rite"}]},
+            r"frame_b: no frame 'C_rite'",
+        ),
+        (
+            {**FB_URDF, "closures": [{"frame_a": "C_left", "frame_b": "C_right", "axes": ["w"]}]},
+            r"axes must be a list",
+        ),
+    ],
+)
+def test_bad_tables_are_refused(table, match):
+    with pytest.raises(ProblemError, match=match) as e:
+        loaders.load_robot(table, MODELS)
+    assert "\n" not in str(e.value)
+
+
+def test_unparsable_model_is_refused(tmp_path):
+    (tmp_path / "bad.xml").write_text("<mujoco><worldbody><body")
+    with pytest.raises(ProblemError, match=r"robot.model: bad.xml is not valid XML"):
+        loaders.load_robot({**FB_MJCF, "model": "bad.xml"}, tmp_path)
+    (tmp_path / "m.txt").write_text("x")
+    with pytest.raises(ProblemError, match=r"MJCF \(.xml\) or URDF \(.urdf\)"):
+        loaders.load_robot({**FB_MJCF, "model": "m.txt"}, tmp_path)
+
+
+def test_seed_on_a_singularity_is_refused(builtin):
+    # the five-bar's exact Type 2 point C = (0, sqrt(0.06)): B, C, D aligned
+    q = builtin.ik_guess(np.array([0.0, np.sqrt(0.06)]))
+    ref = dict(zip(["q1", "qB", "q2", "qD"], (float(v) for v in q), strict=True))
+    with pytest.raises(ProblemError, match=r"robot.reference: the seed sits on a Type 2"):
+        loaders.load_robot({**FB_MJCF, "reference": ref}, MODELS)
+
+
+# Python specs and entry points --------------------------------------------------------
+
+
+def test_spec_from_module():
+    assert loaders.spec_from_module("robots.five_bar:SPEC") is FIVE_BAR
+    for ref, match in [
+        ("robots.five_bar", "package.module:SPEC"),
+        ("no_such_mod:X", "cannot import"),
+        ("robots.five_bar:NOPE", "no attribute 'NOPE'"),
+        ("robots.five_bar:DEFAULTS", "not a RobotSpec"),
+    ]:
+        with pytest.raises(ProblemError, match=match):
+            loaders.spec_from_module(ref)
+
+
+def test_entry_point_group(monkeypatch):
+    class EP:
+        name = "my_bar"
+
+        def load(self):
+            return FIVE_BAR
+
+    monkeypatch.setattr(
+        loaders, "entry_points", lambda group: [EP()] if group == "crossing.robots" else []
+    )
+    eps = loaders.entry_point_robots()
+    assert list(eps) == ["my_bar"] and loaders.as_spec(eps["my_bar"].load()) is FIVE_BAR
