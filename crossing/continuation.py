@@ -191,14 +191,15 @@ def follow_path(
     s = np.asarray(s, float)
     groups = leg_groups(mech)
     counter = [0]
-    kin = _correct(mech, np.asarray(path(s[0]), float), np.asarray(q_seed, float), tol, 50, counter)
-    if kin is None:
-        raise UnreachablePoseError(
-            f"{mech.name}: the pose {_fmt(mech, path(s[0]))} at s = {s[0]:.6g} is not reachable "
-            "from the seed (Newton from the seed diverged); move the seed (robot.reference) "
-            "or the path start closer",
-            s=float(s[0]),
-        )
+    kin = _to_start(
+        mech,
+        np.asarray(path(s[0]), float),
+        np.asarray(q_seed, float),
+        max_step,
+        tol,
+        counter,
+        groups,
+    )
     kins = [kin]
     t1 = [leg_indicators(mech, kin, groups)]
     t2 = [type2_indicator(mech, kin)]
@@ -270,27 +271,51 @@ def continue_to(
     to ``x`` by a straight line followed by continuation (Type 2 crossings allowed: they
     are how the far side of the locus is reached; working-mode changes refused).
     """
-    q0 = np.asarray(q_seed, float)
-    x0 = mech.evaluate(q0).task
     x = np.asarray(x, float)
+    poses = follow_path(
+        mech, lambda _s: x, np.array([0.0]), q_seed, check_limits=check_limits, tol=tol
+    )
+    return poses.kin[0]
+
+
+def _to_start(mech, x, q_seed, max_step, tol, counter, groups) -> KinematicState:
+    """The pose at x reached from the assembled q_seed along the straight task line."""
+    kin = mech.evaluate(q_seed)
+    counter[0] += 1
+    res = float(np.max(np.abs(kin.closure))) if kin.closure.size else 0.0
+    if not res <= 1e-8:
+        raise UnreachablePoseError(
+            f"{mech.name}: the seed does not assemble (closure residual {res:.3g}); start "
+            "from an assembled configuration (mech.seed, or a pose solved before)",
+            residual=res,
+        )
+    x0 = kin.task
     if np.max(np.abs(x - x0)) <= tol * (1 + np.max(np.abs(x))):
-        return _solve_or_raise(mech, x, q0, tol)
+        return kin
 
     def line(si: float) -> np.ndarray:
         return x0 + si * (x - x0)
 
     line.tangent = lambda si: x - x0  # type: ignore[attr-defined]
-    poses = follow_path(
-        mech, line, np.array([0.0, 1.0]), q0, check_limits=check_limits, max_jump=np.inf
-    )
-    return poses.kin[-1]
-
-
-def _solve_or_raise(mech, x, q, tol):
-    kin = _correct(mech, x, q, tol, 50, [0])
-    if kin is None:
-        raise UnreachablePoseError(f"{mech.name}: pose {_fmt(mech, x)} is not reachable", x=x)
-    return kin
+    try:
+        new = _advance(mech, line, 0.0, 1.0, kin, max_step, tol, counter)
+    except UnreachablePoseError as e:
+        raise UnreachablePoseError(
+            f"{mech.name}: the pose {_fmt(mech, x)} is not reachable from the seed along the "
+            f"straight line from {_fmt(mech, x0)} ({e}); move the seed (robot.reference) or "
+            "the path start",
+            x=x,
+        ) from None
+    a, b = leg_indicators(mech, kin, groups), leg_indicators(mech, new, groups)
+    bad = np.flatnonzero(np.sign(a) * np.sign(b) < 0)
+    if bad.size:
+        what = groups[bad[0]].label if bad[0] < len(groups) else "[Jc; Jt]"
+        raise UnreachablePoseError(
+            f"{mech.name}: the pose {_fmt(mech, x)} is reached from the seed only through a "
+            f"working-mode change (Type 1 indicator of {what}); move the seed or the path",
+            x=x,
+        )
+    return new
 
 
 def _advance(mech, path, s0, s1, kin, max_step, tol, counter) -> KinematicState:
