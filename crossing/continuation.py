@@ -61,38 +61,35 @@ class LegGroup:
 
 
 def leg_groups(mech: ClosedLoopMechanism) -> list[LegGroup]:
-    """The legs of ``mech``: one square Jacobian block per closure side or task frame.
+    """The legs of ``mech`` whose working mode has its own sign: one Jacobian block each.
 
     For a closure, the joints that move one of its frames and not the other are that
-    side's leg; when they are as many as the closure rows, the determinant of those rows
-    and columns is the leg's Type 1 indicator (zero when the leg is stretched or folded,
-    its sign the leg's working mode). The same for the joints carrying the task frame
-    against the task rows. Duplicated blocks are listed once.
+    side's leg. When they are as many as the closure rows and move no other row of
+    ``[Jc; Jt]`` (no other closure, no task frame), ``det [Jc; Jt]`` is +-the block's
+    determinant times that of the rest, so the block's determinant is the leg's Type 1
+    indicator (zero when the leg is stretched or folded, its sign the leg's working
+    mode). Legs that share joints with other rows (the leg carrying the platform, the
+    inner loops of a pantograph) are watched through the sign of the whole ``[Jc; Jt]``.
     """
     m = mech.model
     names = {m.joints[j].idx_v: m.names[j] for j in range(1, m.njoints)}
-    groups: list[LegGroup] = []
-    seen: set[tuple[tuple[int, ...], tuple[int, ...]]] = set()
     row = 0
+    blocks = []  # (closure, rows, joints moving its rows, the two sides)
     for c, (fa, fb) in zip(mech.closures, mech._closure_frames, strict=True):
-        rows = tuple(range(row, row + c.n_rows))
-        row += c.n_rows
         sa, sb = set(_pin.frame_support(m, fa)), set(_pin.frame_support(m, fb))
-        for side in (sa - sb, sb - sa):
-            cols = tuple(sorted(side))
-            if len(cols) == len(rows) and (rows, cols) not in seen:
-                seen.add((rows, cols))
-                j = tuple(names[i] for i in cols)
-                groups.append(LegGroup(f"closure {c.name} (joints {', '.join(j)})", rows, cols, j))
-    nc = row
-    sup: set[int] = set()
+        blocks.append((c, tuple(range(row, row + c.n_rows)), sa ^ sb, (sa - sb, sb - sa)))
+        row += c.n_rows
+    task_cols: set[int] = set()
     for fid in mech._task_frames:
-        sup |= set(_pin.frame_support(m, fid))
-    cols = tuple(sorted(sup))
-    rows = tuple(range(nc, nc + mech.n_task))
-    if len(cols) == len(rows):
-        j = tuple(names[i] for i in cols)
-        groups.append(LegGroup(f"task frame leg (joints {', '.join(j)})", rows, cols, j))
+        task_cols |= set(_pin.frame_support(m, fid))
+    groups: list[LegGroup] = []
+    for i, (c, rows, _, sides) in enumerate(blocks):
+        others = task_cols.union(*(b[2] for k, b in enumerate(blocks) if k != i))
+        for side in sides:
+            cols = tuple(sorted(side))
+            if len(cols) == len(rows) and not (set(cols) & others):
+                j = tuple(names[v] for v in cols)
+                groups.append(LegGroup(f"closure {c.name} (joints {', '.join(j)})", rows, cols, j))
     return groups
 
 
