@@ -80,7 +80,8 @@ def test_seed_in_the_other_working_mode_is_kept(rrr):
     assert "b2" in g[0].label
     s0 = np.sign(leg_indicators(rrr, rrr.evaluate(rrr.seed), g))
     s1 = np.sign(leg_indicators(other, other.evaluate(other.seed), g))
-    assert s0[0] == -s1[0] and np.all(s0[1:3] == s1[1:3])  # only leg 2 differs
+    # legs 2, 3 and the whole [Jc; Jt]: leg 2 differs, and with it the whole
+    assert s0[0] == -s1[0] and s0[1] == s1[1] and s0[2] == -s1[2]
     pp = follow_path(other, RRR_LINE, np.linspace(0, 1, 41), solve_pose(other, RRR_LINE(0)).q)
     assert np.all(np.sign(pp.type1[:, 0]) == s1[0])
     # the analytic-free pose solve keeps the seed's mode at every pose of the line
