@@ -71,7 +71,8 @@ def test_problem_path_unknown_lists_problems():
 def test_every_registered_problem_loads(name):
     p = load_problem(name)
     spec = p.robot_spec()
-    assert p.robot in robots.REGISTRY and spec.name == p.robot
+    # a model-file robot (robot.model) is not registered: it is its file
+    assert (p.robot in robots.REGISTRY or p.data["robot"].get("model")) and spec.name == p.robot
     assert p.path_start.shape == p.path_end.shape == (len(spec.task_names),)
     assert set(p.robot_params) == set(spec.defaults)
     assert p.source == str(problems.REGISTRY[name])

@@ -391,6 +391,7 @@ def load_robot(table: Mapping[str, Any], base_dir: Path | str = ".") -> RobotSpe
     Raises:
         ProblemError: a bad table or model file (message names the key and the fix).
     """
+    table = {k: v for k, v in table.items() if v is not None}  # unset optional keys
     if "name" in table:
         raise ProblemError(
             "robot: give robot.name (a registered robot) or robot.model (a model file), not both",

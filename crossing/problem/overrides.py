@@ -154,7 +154,13 @@ def apply_overrides(
             raw[key] = value  # unknown top-level keys are reported by validation
             continue
         section, name = parts[0], ".".join(parts[1:])
-        if len(parts) > 2 or not section or not name or section not in SECTIONS:
+        dotted_robot_key = section == "robot" and parts[1] == "body" and len(parts) == 4
+        if (
+            (len(parts) > 2 and not dotted_robot_key)
+            or not section
+            or not name
+            or section not in SECTIONS
+        ):
             if section in SECTIONS and len(parts) > 2:
                 hint = f"keys of [{section}] have the form {section}.KEY"
             else:

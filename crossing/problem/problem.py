@@ -277,7 +277,9 @@ class Problem:
 def _build(raw: dict[str, Any], source: str) -> Problem:
     check_shape(raw)  # override values too
     spec, data = _validate(raw, source)
-    robot_params = {k: v for k, v in data["robot"].items() if k != "name"}
+    if data["robot"].get("model") is not None:  # absolute: data stays a valid source
+        data["robot"]["model"] = spec.notes["model"]
+    robot_params = {k: v for k, v in data["robot"].items() if k in spec.defaults}
     n_act = len(spec.actuator_names)
     frozen = _freeze(data)
     return Problem(

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import robots as _robots
-from crossing.problem.schema import Key, fail
+from crossing.problem.schema import REQUIRED, Key, fail
 from robots.base import RobotSpec
 
 __all__ = ["UNIT_BOUNDS", "get_robot", "known_robots", "robot_keys", "robot_section", "unit_bounds"]
@@ -46,8 +46,10 @@ def unit_bounds(unit: str) -> tuple[float, float]:
 
 
 def known_robots() -> str:
-    """The registered robot names, comma-separated, for messages."""
-    return ", ".join(sorted(_robots.REGISTRY))
+    """The registered robot names (built-in and entry points), comma-separated."""
+    from crossing.loaders import entry_point_robots
+
+    return ", ".join(sorted(set(_robots.REGISTRY) | set(entry_point_robots())))
 
 
 def get_robot(name: Any, key: str = "robot.name") -> RobotSpec:
@@ -65,6 +67,11 @@ def get_robot(name: Any, key: str = "robot.name") -> RobotSpec:
             f"{key} must be a string (one of {known_robots()}), got {name!r}", key=key, value=name
         )
     if name not in _robots.REGISTRY:
+        from crossing.loaders import as_spec, entry_point_robots
+
+        eps = entry_point_robots()
+        if name in eps:
+            return as_spec(eps[name].load(), key=key)
         raise fail(
             f"{key}: unknown robot {name!r}; known robots: {known_robots()}", key=key, value=name
         )
@@ -77,7 +84,10 @@ def robot_keys(spec: RobotSpec | None) -> dict[str, Key]:
     Args:
         spec: the robot, or None for the ``name`` key alone.
     """
-    keys = {"name": Key("choice", choices=tuple(sorted(_robots.REGISTRY)))}
+    from crossing.loaders import entry_point_robots
+
+    names = set(_robots.REGISTRY) | set(entry_point_robots())
+    keys = {"name": Key("choice", choices=tuple(sorted(names)))}
     if spec is None:
         return keys
     for pname, default in spec.defaults.items():
@@ -123,11 +133,43 @@ def robot_section(
     Raises:
         ProblemError: if the robot is missing or unknown.
     """
-    del source_dir  # named robots need no file; model files will
+    given = [k for k in ("name", "model", "module") if k in raw_robot]
+    if len(given) > 1:
+        raise fail(
+            f"robot: give one of robot.name, robot.model, robot.module, not "
+            f"{' and '.join('robot.' + k for k in given)}",
+            key=f"robot.{given[1]}",
+        )
+    if "model" in raw_robot:
+        from crossing.loaders import TABLE_KEYS, load_robot
+
+        base = Path.cwd() if source_dir is None else Path(source_dir)
+        spec = load_robot(raw_robot, base)
+        keys = {k: v for k, v in robot_keys(spec).items() if k != "name"}
+        notes = {
+            "model": "MJCF or URDF file, relative to the problem file",
+            "actuated": "actuated joint names (MJCF default: its <actuator>s)",
+            "reference": "{ joint = value } seed configuration [rad, m]",
+            "task": "{ name = { frame = ..., kind = x|y|z|rz } }, in order",
+            "closures": "URDF: [[robot.closures]] frame_a, frame_b, axes, rot_axes",
+            "body": "{ body = { mass, com, inertia } } inertial overrides",
+        }
+        for k in TABLE_KEYS:
+            if k not in keys:
+                keys[k] = Key("model", default=None, note=notes[k])
+        keys["model"] = Key("model", default=REQUIRED, note=notes["model"])
+        return spec, keys
+    if "module" in raw_robot:
+        from crossing.loaders import spec_from_module
+
+        spec = spec_from_module(raw_robot["module"])
+        keys = {k: v for k, v in robot_keys(spec).items() if k != "name"}
+        keys["module"] = Key("str", default=REQUIRED, note='"package.module:SPEC"')
+        return spec, keys
     if "name" not in raw_robot:
         raise fail(
             "missing required key 'robot.name'; add name = \"<robot>\" under [robot] "
-            f"(known robots: {known_robots()})",
+            f'(known robots: {known_robots()}), or model = "<file>" (docs/robots.md)',
             key="robot.name",
         )
     spec = get_robot(raw_robot["name"])

@@ -152,8 +152,9 @@ class Key:
 
     Attributes:
         kind: ``"str"``, ``"choice"``, ``"number"``, ``"int"``, ``"bool"``, ``"vector"``
-            (fixed-length array of numbers) or ``"limit"`` (none, a positive number or a
-            fixed-length array of positive numbers).
+            (fixed-length array of numbers), ``"limit"`` (none, a positive number or a
+            fixed-length array of positive numbers) or ``"model"`` (a structural value of a
+            model-file robot, checked by :mod:`crossing.loaders`, kept as given).
         unit: unit for messages, e.g. ``"s"``; empty if none.
         default: default value, or :data:`REQUIRED`.
         nullable: whether ``None`` (``none`` on the command line) is accepted.
@@ -199,6 +200,8 @@ class Key:
             text = f"an array of {count_text(self.names)}{unit}"
         elif self.kind == "limit":
             text = f"a number (for every actuator) or an array of {count_text(self.names)}{unit}"
+        elif self.kind == "model":
+            text = self.note or "a value checked by the model-file loader"
         else:  # pragma: no cover - schema bug
             raise AssertionError(self.kind)
         if self.nullable:
@@ -293,6 +296,8 @@ class Key:
         if self.kind == "str":
             if not isinstance(value, str):
                 raise wrong_type()
+            return value
+        if self.kind == "model":  # already checked by crossing.loaders.load_robot
             return value
         if self.kind == "choice":
             if not isinstance(value, str) or value not in self.choices:
