@@ -353,3 +353,111 @@ def test_entry_point_group(monkeypatch):
     )
     eps = loaders.entry_point_robots()
     assert list(eps) == ["my_bar"] and loaders.as_spec(eps["my_bar"].load()) is FIVE_BAR
+
+
+# through the problem and the CLI ------------------------------------------------------
+
+THESIS_TOML = (MODELS.parents[1] / "problems" / "five_bar_thesis.toml").read_text()
+MODEL_ROBOT = f"""[robot]
+model = "{(MODELS / "five_bar.xml").as_posix()}"
+
+[robot.task]
+x = {{ frame = "C_left", kind = "x" }}
+y = {{ frame = "C_left", kind = "y" }}
+"""
+
+
+def thesis_with(tmp_path, robot_block, name="p.toml"):
+    text = THESIS_TOML.replace('[robot]\nname = "five_bar"\n', robot_block)
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def test_thesis_problem_with_the_model_file(tmp_path, thesis_solution):
+    import crossing
+
+    p = crossing.load_problem(str(thesis_with(tmp_path, MODEL_ROBOT)))
+    assert p.robot == "five_bar" and p.robot_spec().actuator_names == ("q1", "q2")
+    sol = crossing.plan(p, "polynomial")
+    a, b = thesis_solution.trajectory, sol.trajectory
+    assert sol.found
+    ca, cb = thesis_solution.analysis, sol.analysis
+    assert abs(ca.s_star - cb.s_star) < 1e-9 and abs(ca.s_dd - cb.s_dd) < 1e-9
+    np.testing.assert_allclose(cb.t_s, ca.t_s, atol=1e-9)
+    np.testing.assert_allclose(b.t, a.t, atol=0)
+    np.testing.assert_allclose(b.q, a.q, atol=1e-9)
+    np.testing.assert_allclose(b.tau, a.tau, atol=1e-9)
+    np.testing.assert_allclose(b.type2, a.type2, atol=1e-9)
+    assert crossing.load_problem(p.data) == p  # the data (absolute model path) reloads
+    q = p.with_overrides(["robot.body.link1.mass=3.5"])
+    assert q.robot_params["body.link1.mass"] == 3.5
+
+
+def test_three_rrr_problem_columns_and_efforts(tmp_path):
+    import crossing
+    from crossing.cli import main
+
+    out = tmp_path / "r.csv"
+    assert main(["plan", "three_rrr_line", "--out", str(out)]) == 0
+    header = out.read_text().splitlines()[0]
+    assert header == (
+        "t,x,y,phi,x_d,y_d,phi_d,x_dd,y_dd,phi_dd,a1,a1_d,a1_dd,a2,a2_d,a2_dd,a3,a3_d,a3_dd,"
+        "tau_a1,tau_a2,tau_a3,type2,s,s_d,s_dd"
+    )
+    p = crossing.load_problem("three_rrr_line")
+    assert p.robot_spec().task_names == ("x", "y", "phi")
+
+
+@pytest.mark.parametrize(
+    ("block", "match"),
+    [
+        ('[robot]\nname = "five_bar"\nmodel = "x.xml"\n', r"robot.name and robot.model"),
+        ('[robot]\nmodel = "missing.xml"\n', r"robot.model: no file .*missing.xml"),
+        (
+            MODEL_ROBOT.replace('"C_left", kind = "y"', '"C_lft", kind = "y"'),
+            r"robot.task.y.frame: no frame 'C_lft' in the model; frames: .*C_left",
+        ),
+        (
+            MODEL_ROBOT.replace("[robot.task]", 'actuated = ["q1"]\n\n[robot.task]'),
+            r"closure rows.*1 actuated.*nv = 4",
+        ),
+        (
+            MODEL_ROBOT.replace(
+                "[robot.task]", "reference = { q1 = 3.14159, q2 = 0.0 }\n\n[robot.task]"
+            ),
+            r"robot.reference: the closure does not assemble.*residual",
+        ),
+        (MODEL_ROBOT.replace('y = { frame = "C_left", kind = "y" }\n', ""), r"1 task coordinates"),
+    ],
+)
+def test_cli_bad_robot_input(tmp_path, capsys, block, match):
+    import re
+
+    from crossing.cli import main
+
+    out = tmp_path / "o.csv"
+    p = thesis_with(tmp_path, block)
+    assert main(["plan", str(p), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and re.search(match, err), err
+    assert not out.exists()
+
+
+def test_cli_path_start_unreachable_and_body_override(tmp_path, capsys):
+    from crossing.cli import main
+
+    text = (
+        thesis_with(tmp_path, MODEL_ROBOT)
+        .read_text()
+        .replace("start = [0.1, 0.345]", "start = [0.1, 0.6]")
+    )
+    p = tmp_path / "far.toml"
+    p.write_text(text)
+    assert main(["check", str(p)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "path.start" in err, err
+    p = thesis_with(tmp_path, MODEL_ROBOT)
+    assert main(["check", str(p), "--set", "robot.body.link7.mass=2"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "robot.body.link7: no body" in err and "link1" in err, err

@@ -30,6 +30,7 @@ __all__ = [
     "TABLE_KEYS",
     "RESERVED_COLUMNS",
     "as_spec",
+    "check_start",
 ]
 
 ENTRY_POINT_GROUP = "crossing.robots"
@@ -79,3 +80,22 @@ def spec_from_module(ref: str) -> RobotSpec:
 def entry_point_robots() -> dict[str, Any]:
     """Map name -> entry point of every robot registered under ``crossing.robots``."""
     return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
+
+
+def check_start(spec: RobotSpec, params: Any, start: Any) -> None:
+    """Refuse a ``path.start`` that the seed of a model-file robot cannot reach.
+
+    Raises:
+        ProblemError: ``path.start`` is not reachable from the seed by continuation (the
+            message gives why: workspace boundary, working-mode change, joint limit).
+    """
+    import numpy as np
+
+    from crossing.continuation import continue_to
+    from crossing.errors import UnreachablePoseError
+
+    mech = spec.build(params)
+    try:
+        continue_to(mech, np.asarray(start, float), mech.seed)
+    except UnreachablePoseError as e:
+        raise ProblemError(f"path.start: {e}", key="path.start", value=list(start)) from None

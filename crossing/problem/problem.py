@@ -280,6 +280,10 @@ def _build(raw: dict[str, Any], source: str) -> Problem:
     if data["robot"].get("model") is not None:  # absolute: data stays a valid source
         data["robot"]["model"] = spec.notes["model"]
     robot_params = {k: v for k, v in data["robot"].items() if k in spec.defaults}
+    if data["robot"].get("model") is not None:
+        from crossing.loaders import check_start
+
+        check_start(spec, robot_params, data["path"]["start"])
     n_act = len(spec.actuator_names)
     frozen = _freeze(data)
     return Problem(
