@@ -351,8 +351,15 @@ def test_entry_point_group(monkeypatch):
     monkeypatch.setattr(
         loaders, "entry_points", lambda group: [EP()] if group == "crossing.robots" else []
     )
-    eps = loaders.entry_point_robots()
-    assert list(eps) == ["my_bar"] and loaders.as_spec(eps["my_bar"].load()) is FIVE_BAR
+    eps = loaders.entry_point_robots(refresh=True)
+    try:
+        assert list(eps) == ["my_bar"] and loaders.as_spec(eps["my_bar"].load()) is FIVE_BAR
+        from crossing.problem.robot import get_robot
+
+        assert get_robot("my_bar") is FIVE_BAR  # robot.name finds entry-point robots
+    finally:
+        monkeypatch.undo()
+        loaders.entry_point_robots(refresh=True)
 
 
 # through the problem and the CLI ------------------------------------------------------

@@ -77,9 +77,19 @@ def spec_from_module(ref: str) -> RobotSpec:
     return as_spec(getattr(m, attr))
 
 
-def entry_point_robots() -> dict[str, Any]:
-    """Map name -> entry point of every robot registered under ``crossing.robots``."""
-    return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
+_EP_CACHE: dict[str, Any] | None = None
+
+
+def entry_point_robots(refresh: bool = False) -> dict[str, Any]:
+    """Map name -> entry point of every robot registered under ``crossing.robots``.
+
+    Read once per process (a scan of the installed packages costs ~10 ms); ``refresh``
+    reads again.
+    """
+    global _EP_CACHE
+    if _EP_CACHE is None or refresh:
+        _EP_CACHE = {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
+    return dict(_EP_CACHE)
 
 
 def check_start(spec: RobotSpec, params: Any, start: Any) -> None:
