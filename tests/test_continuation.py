@@ -113,3 +113,38 @@ def test_seed_far_from_the_path_start_is_refused(rrr):
     far = LinePath(np.array([0.6, 0.0, 0.0]), np.array([0.7, 0.0, 0.0]))
     with pytest.raises(UnreachablePoseError, match=r"not reachable from the seed along"):
         follow_path(rrr, far, np.linspace(0, 1, 3), rrr.seed)
+
+
+def test_seed_in_the_other_assembly_mode_is_kept():
+    """Five-bar, actuators as the file's seed, C mirrored across B-D: the other assembly
+    mode (Type 2 sign flipped). Its poses keep its modes; none is switched silently."""
+    from crossing.singularity import type2_indicator
+
+    table = {
+        "model": "five_bar.xml",
+        "task": {"x": {"frame": "C_left", "kind": "x"}, "y": {"frame": "C_left", "kind": "y"}},
+    }
+    base = loaders.load_robot(table, MODELS).build({})
+    q1, _, q2, _ = base.seed
+    A, E = np.array([-0.2, 0.0]), np.array([0.2, 0.0])
+    B = A + 0.25 * np.array([np.cos(q1), np.sin(q1)])
+    D = E + 0.25 * np.array([np.cos(q2), np.sin(q2)])
+    C = base.evaluate(base.seed).task
+    u = (D - B) / np.linalg.norm(D - B)
+    Cm = B + 2 * np.dot(C - B, u) * u - (C - B)  # C reflected across the line B D
+    qB = np.arctan2(*(Cm - B)[::-1]) - q1
+    qD = np.arctan2(*(Cm - D)[::-1]) - q2
+    ref = {"q1": q1, "qB": qB + 0.01, "q2": q2, "qD": qD - 0.01}
+    other = loaders.load_robot({**table, "reference": ref}, MODELS).build({})
+    k0, k1 = base.evaluate(base.seed), other.evaluate(other.seed)
+    np.testing.assert_allclose(k1.task, Cm, atol=1e-12)
+    assert np.sign(type2_indicator(base, k0)) == -np.sign(type2_indicator(other, k1))
+    g = leg_groups(other)
+    s1 = np.sign(leg_indicators(other, k1, g))
+    path = LinePath(Cm, Cm + np.array([0.02, -0.02]))
+    pp = follow_path(other, path, np.linspace(0, 1, 11), other.seed)
+    assert np.all(np.sign(pp.type1) == s1)
+    assert np.all(np.sign(pp.type2) == np.sign(type2_indicator(other, k1)))
+    # the default pose solve of this robot starts from its seed, not from the base's
+    q = solve_pose(other, path(0.5)).q
+    np.testing.assert_allclose(q, pp.q[5], atol=1e-9)
