@@ -468,3 +468,30 @@ def test_cli_path_start_unreachable_and_body_override(tmp_path, capsys):
     assert main(["check", str(p), "--set", "robot.body.link7.mass=2"]) == 2
     err = capsys.readouterr().err.strip()
     assert "robot.body.link7: no body" in err and "link1" in err, err
+
+
+def test_load_problem_takes_a_spec_or_a_mechanism(thesis_solution):
+    import crossing
+
+    raw = crossing.load_problem("five_bar_thesis").data
+    rrr_spec = loaders.load_robot(RRR, MODELS)
+    mech = FIVE_BAR.build(FIVE_BAR.defaults)
+    mech.name = "my_five_bar"
+    p = crossing.load_problem({**raw, "robot": mech})
+    assert p.robot == "my_five_bar" and p.robot_spec().build({}) is mech
+    sol = crossing.plan(p, "polynomial")
+    np.testing.assert_allclose(sol.trajectory.tau, thesis_solution.trajectory.tau, atol=1e-12)
+    p = crossing.load_problem({**raw, "robot": FIVE_BAR})
+    assert p == crossing.load_problem("five_bar_thesis")
+    with pytest.raises(ProblemError, match=r"robot: a robot named 'five_bar' is already"):
+        crossing.load_problem({**raw, "robot": loaders.load_robot(FB_MJCF, MODELS)})
+    with pytest.raises(ProblemError, match=r"a RobotSpec or a ClosedLoopMechanism, got int"):
+        crossing.load_problem({**raw, "robot": 3})
+    p = crossing.load_problem(
+        {
+            **raw,
+            "robot": rrr_spec,
+            "path": {"kind": "line", "start": [0.03, 0.02, -0.45], "end": [-0.03, -0.02, -1.0]},
+        }
+    )
+    assert p.robot == "three_rrr" and "body.platform.mass" in p.robot_params

@@ -31,6 +31,8 @@ __all__ = [
     "RESERVED_COLUMNS",
     "as_spec",
     "check_start",
+    "register_object",
+    "runtime_robots",
 ]
 
 ENTRY_POINT_GROUP = "crossing.robots"
@@ -109,3 +111,63 @@ def check_start(spec: RobotSpec, params: Any, start: Any) -> None:
         continue_to(mech, np.asarray(start, float), mech.seed)
     except UnreachablePoseError as e:
         raise ProblemError(f"path.start: {e}", key="path.start", value=list(start)) from None
+
+
+_RUNTIME: dict[str, RobotSpec] = {}
+
+
+def runtime_robots() -> dict[str, RobotSpec]:
+    """Map name -> the robots given to ``load_problem`` as Python objects in this process."""
+    return dict(_RUNTIME)
+
+
+def register_object(obj: Any) -> str:
+    """Make a :class:`RobotSpec` or a built ``ClosedLoopMechanism`` nameable; its name.
+
+    ``crossing.load_problem`` calls this when a problem's ``robot`` is such an object in
+    place of the ``[robot]`` table; the problem then names it (``robot.name``) for the rest
+    of the process. A mechanism becomes a spec without parameters whose build returns it.
+
+    Raises:
+        ProblemError: not a spec or mechanism, or its name is taken by another robot.
+    """
+    import robots as _robots
+    from crossing.mechanism import ClosedLoopMechanism
+
+    if isinstance(obj, ClosedLoopMechanism):
+        mech = obj
+        spec = RobotSpec(
+            name=mech.name,
+            description=f"ClosedLoopMechanism {mech.name} given in Python",
+            task_names=tuple(mech.task_names),
+            actuator_names=tuple(mech.actuator_names),
+            defaults={},
+            units={},
+            build=lambda params: mech,
+        )
+    elif isinstance(obj, RobotSpec):
+        spec = obj
+    else:
+        raise ProblemError(
+            f"robot must be a table [robot], a RobotSpec or a ClosedLoopMechanism, got "
+            f"{type(obj).__name__}",
+            key="robot",
+        )
+    taken = _robots.REGISTRY.get(spec.name) or _RUNTIME.get(spec.name)
+    if (
+        taken is not None
+        and taken is not spec
+        and not (
+            isinstance(obj, ClosedLoopMechanism)
+            and spec.name in _RUNTIME
+            and spec.name not in _robots.REGISTRY
+        )
+    ):
+        raise ProblemError(
+            f"robot: a robot named {spec.name!r} is already registered; give yours another name",
+            key="robot.name",
+            value=spec.name,
+        )
+    if spec.name not in _robots.REGISTRY:
+        _RUNTIME[spec.name] = spec
+    return spec.name

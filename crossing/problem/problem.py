@@ -326,7 +326,8 @@ def load_problem(
     Args:
         source: a registered problem name (``problems.REGISTRY``, e.g.
             ``"five_bar_thesis"``), a path to a TOML file, or a nested dict with the same
-            structure as a file (``Problem.data`` is one).
+            structure as a file (``Problem.data`` is one); its ``robot`` may be a
+            ``RobotSpec`` or a built ``ClosedLoopMechanism`` in place of the table.
         overrides: ``["KEY=VALUE", ...]`` as given to ``--set`` (see
             :func:`parse_override`), or a mapping dot key -> value (values used as they
             are, ``None`` unsets an optional key). Applied in order before validation.
@@ -339,5 +340,9 @@ def load_problem(
             wrong type, of the wrong length or out of range. The message is one line and
             names the key.
     """
+    if isinstance(source, Mapping) and not isinstance(source.get("robot", {}), Mapping):
+        from crossing.loaders import register_object  # a RobotSpec or ClosedLoopMechanism
+
+        source = {**source, "robot": {"name": register_object(source["robot"])}}
     raw, where = read_source(source)
     return _build(apply_overrides(raw, overrides), where)

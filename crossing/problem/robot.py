@@ -67,8 +67,11 @@ def get_robot(name: Any, key: str = "robot.name") -> RobotSpec:
             f"{key} must be a string (one of {known_robots()}), got {name!r}", key=key, value=name
         )
     if name not in _robots.REGISTRY:
-        from crossing.loaders import as_spec, entry_point_robots
+        from crossing.loaders import as_spec, entry_point_robots, runtime_robots
 
+        runtime = runtime_robots()
+        if name in runtime:
+            return runtime[name]
         eps = entry_point_robots()
         if name in eps:
             return as_spec(eps[name].load(), key=key)
@@ -84,9 +87,9 @@ def robot_keys(spec: RobotSpec | None) -> dict[str, Key]:
     Args:
         spec: the robot, or None for the ``name`` key alone.
     """
-    from crossing.loaders import entry_point_robots
+    from crossing.loaders import entry_point_robots, runtime_robots
 
-    names = set(_robots.REGISTRY) | set(entry_point_robots())
+    names = set(_robots.REGISTRY) | set(entry_point_robots()) | set(runtime_robots())
     keys = {"name": Key("choice", choices=tuple(sorted(names)))}
     if spec is None:
         return keys
