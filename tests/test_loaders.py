@@ -436,6 +436,16 @@ def test_three_rrr_problem_columns_and_efforts(tmp_path):
             r"robot.reference: the closure does not assemble.*residual",
         ),
         (MODEL_ROBOT.replace('y = { frame = "C_left", kind = "y" }\n', ""), r"1 task coordinates"),
+        (
+            MODEL_ROBOT.replace(
+                'kind = "y" }', 'kind = "y" }\nz = { frame = "C_left", kind = "z" }'
+            ),
+            r"3 task coordinates.*nv = 4",
+        ),
+        (
+            MODEL_ROBOT.replace("[robot.task]", 'module = "robots.five_bar:SPEC"\n\n[robot.task]'),
+            r"robot.name, robot.model, robot.module, not robot.model and robot.module",
+        ),
     ],
 )
 def test_cli_bad_robot_input(tmp_path, capsys, block, match):
@@ -495,3 +505,16 @@ def test_load_problem_takes_a_spec_or_a_mechanism(thesis_solution):
         }
     )
     assert p.robot == "three_rrr" and "body.platform.mass" in p.robot_params
+
+
+def test_cli_module_robot_and_path_of_other_task_coordinates(tmp_path, capsys):
+    from crossing.cli import main
+
+    p = thesis_with(tmp_path, '[robot]\nmodule = "robots.five_bar:SPEC"\n')
+    assert main(["check", str(p)]) == 0
+    assert "s* = 0.5002551561" in capsys.readouterr().out
+    text = thesis_with(tmp_path, MODEL_ROBOT).read_text()
+    p.write_text(text.replace("start = [0.1, 0.345]", "start = [0.1, 0.345, 0.0]"))
+    assert main(["check", str(p)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "path.start" in err and "(x, y)" in err, err
