@@ -518,3 +518,31 @@ def test_cli_module_robot_and_path_of_other_task_coordinates(tmp_path, capsys):
     assert main(["check", str(p)]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "path.start" in err and "(x, y)" in err, err
+
+
+WELD = """<mujoco><worldbody>
+<body name="a"><joint name="j1" type="hinge" axis="0 0 1" ref="{ref}" range="-90 90"/>
+ <inertial pos="0.5 0 0" mass="1" diaginertia="1e-4 0.1 0.1"/><site name="tip" pos="1 0 0"/></body>
+<body name="b"><joint name="j2" type="hinge" axis="0 0 1" ref="{ref}"/>
+ <inertial pos="0.5 0 0" mass="2" diaginertia="1e-4 0.2 0.2"/></body>
+</worldbody><equality><weld name="W" body1="a" body2="b"/></equality></mujoco>"""
+
+
+def test_weld_and_degrees(tmp_path):
+    """A weld (6 rows, 1 independent here), angles in MuJoCo's default degrees."""
+    (tmp_path / "w.xml").write_text(WELD.format(ref=30))
+    mf = loaders.read_model_file(tmp_path / "w.xml")
+    np.testing.assert_allclose(mf.qpos0, np.deg2rad([30, 30]), atol=1e-15)
+    np.testing.assert_allclose(mf.model.upperPositionLimit, [np.pi / 2, np.inf])
+    assert [c[:2] for c in mf.closures] == [("W", "weld")]
+    spec = loaders.load_robot(
+        {"model": "w.xml", "actuated": ["j1"], "task": {"th": {"frame": "tip", "kind": "rz"}}},
+        tmp_path,
+    )
+    m = spec.build(spec.defaults)
+    assert [(c.name, c.axes, c.rot_axes) for c in m.closures] == [("W", (), ("z",))]
+    # the file's pose is the pose at qpos = ref (MuJoCo): the body angle is q - 30 deg
+    q = solve_pose(m, np.array([0.3])).q
+    np.testing.assert_allclose(q, [0.3 + np.pi / 6] * 2, atol=1e-12)
+    with pytest.raises(UnreachablePoseError, match=r"joint j1 = .* upper limit 1\.5708"):
+        solve_pose(m, np.array([1.1]))  # q1 = 1.62 rad
