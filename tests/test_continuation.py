@@ -9,7 +9,7 @@ import pytest
 
 from crossing import loaders
 from crossing.continuation import follow_path, leg_groups, leg_indicators
-from crossing.errors import UnreachablePoseError
+from crossing.errors import ProblemError, UnreachablePoseError
 from crossing.kinematics import solve_pose
 from crossing.path import LinePath
 from robots.five_bar import SPEC as FIVE_BAR
@@ -73,9 +73,16 @@ def test_agrees_with_the_analytic_inverse_kinematics():
         np.testing.assert_allclose(pp.q[k], q, atol=1e-10)
 
 
-def test_seed_in_the_other_working_mode_is_kept(rrr):
+def test_seed_in_the_other_working_mode_is_kept(rrr, tmp_path):
     ref = mirrored_leg2_reference(rrr)
-    other = loaders.load_robot({**RRR, "reference": ref}, MODELS).build({})
+    # the file's elbow ranges keep the legs in mode +1: free leg 2 of its range
+    text = (MODELS / "three_rrr.xml").read_text()
+    head, tail = text.split('name="b2"', 1)
+    tail = tail.replace(' range="-2.94 -0.2"', "", 1)
+    (tmp_path / "r.xml").write_text(head + 'name="b2"' + tail)
+    with pytest.raises(ProblemError, match=r"robot.reference: the seed has joint b2 .* limit"):
+        loaders.load_robot({**RRR, "reference": ref}, MODELS)
+    other = loaders.load_robot({**RRR, "model": "r.xml", "reference": ref}, tmp_path).build({})
     g = leg_groups(other)
     assert "b2" in g[0].label
     s0 = np.sign(leg_indicators(rrr, rrr.evaluate(rrr.seed), g))

@@ -546,3 +546,17 @@ def test_weld_and_degrees(tmp_path):
     np.testing.assert_allclose(q, [0.3 + np.pi / 6] * 2, atol=1e-12)
     with pytest.raises(UnreachablePoseError, match=r"joint j1 = .* upper limit 1\.5708"):
         solve_pose(m, np.array([1.1]))  # q1 = 1.62 rad
+
+
+def test_joint_ranges_are_the_linear_limits(rrr):
+    lims = rrr.linear_limits(rrr.seed)
+    assert [lim.name for lim in lims] == [f"range of joint b{i}" for i in (1, 2, 3)]
+    for lim in lims:
+        assert (lim.lower, lim.upper) == (-2.94, -0.2)
+        q = rrr.seed.copy()
+        k = int(np.argmax(lim.row))
+        assert lim.lower <= lim.row @ q <= lim.upper and rrr.check_workspace(q, None) is None
+        q[k] = -0.1  # beyond the range: the linear limit and the numeric check agree
+        assert lim.row @ q > lim.upper
+        assert lim.name.split()[-1] in rrr.check_workspace(q, None)
+    assert build(FB_MJCF).linear_limits is None  # no range in the file

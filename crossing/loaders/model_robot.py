@@ -15,7 +15,8 @@ dropped by rank; then ``closure rows + actuated = nv = closure rows + task`` mus
 The seed is the closure solved from ``reference`` with the actuated joints held; it picks
 the assembly and working modes, which the mechanism then keeps: its ``ik_guess`` carries
 the seed's pose to any pose by continuation (:func:`crossing.continuation.continue_to`)
-and its ``workspace_check`` refuses joint-limit violations and working-mode changes.
+and its ``workspace_check`` refuses joint-limit violations and working-mode changes; the
+finite joint ranges of the file are its ``linear_limits`` (what the free-path NLP keeps).
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ from crossing import _pin
 from crossing.continuation import continue_to, leg_groups, leg_indicators, limit_violation
 from crossing.errors import ProblemError
 from crossing.loaders.files import WRAPPER, read_model_file
-from crossing.mechanism import _AXES, ClosedLoopMechanism, Closure, TaskCoordinate
+from crossing.mechanism import _AXES, ClosedLoopMechanism, Closure, LinearLimit, TaskCoordinate
 from crossing.singularity import type1_indicator, type2_indicator
 from robots.base import RobotSpec
 
@@ -347,8 +348,18 @@ def _build(path: Path, table: Mapping[str, Any], params: Mapping[str, Any]) -> C
     def ik_guess(x):
         return continue_to(mech, x, q_seed).q
 
+    ranges = [
+        LinearLimit(f"range of joint {name}", np.eye(model.nq)[iq], lo, up)
+        for name, iq, lo, up in _pin.joint_table(model)
+        if np.isfinite(lo) or np.isfinite(up)
+    ]
+
+    def linear_limits(q_ref):
+        return ranges  # joint coordinates of the model: no angle branch to pick
+
     mech.workspace_check = workspace_check
     mech.ik_guess = ik_guess
+    mech.linear_limits = linear_limits if ranges else None
     return mech
 
 

@@ -4,7 +4,9 @@
      centre of mass at mid-length; platform joints on a circle of radius 0.12 m, platform
      1.5 kg, Izz 0.012 kg m^2 about its centre (site "centre"). Leg 1 carries the platform
      (joint c1); legs 2 and 3 close on it with <connect>. Written at the pose
-     x = 0.0, y = 0.0, phi = 0.0 (the joints' ref), all elbows in mode +1. -->
+     x = 0.0, y = 0.0, phi = 0.0 (the joints' ref), all elbows in mode +1; the
+     elbow ranges b_i in [-2.94, -0.2] rad keep every leg in that working mode, away from
+     its stretched and folded (Type 1) poses. -->
 <mujoco model="three_rrr">
 <compiler angle="radian"/>
 <option gravity="0 -9.81 0"/>
@@ -13,7 +15,7 @@
   <joint name="a1" type="hinge" axis="0 0 1" ref="-0.5738354525200304"/>
   <inertial pos="0.175 0 0" mass="1.0" diaginertia="1e-05 0.010208333333333331 0.010208333333333331"/>
   <body name="distal1" pos="0.35 0.0 0" euler="0 0 -1.993921748549732">
-  <joint name="b1" type="hinge" axis="0 0 1" ref="-1.993921748549732"/>
+  <joint name="b1" type="hinge" axis="0 0 1" ref="-1.993921748549732" range="-2.94 -0.2"/>
   <inertial pos="0.175 0 0" mass="0.8" diaginertia="1e-05 0.008166666666666666 0.008166666666666666"/>
   <site name="tip1" pos="0.35 0 0"/>
   <body name="platform" pos="0.35 0 0" euler="0 0 2.5677572010697625">
@@ -25,15 +27,15 @@
   <joint name="a2" type="hinge" axis="0 0 1" ref="1.5205596498731653"/>
   <inertial pos="0.175 0 0" mass="1.0" diaginertia="1e-05 0.010208333333333331 0.010208333333333331"/>
   <body name="distal2" pos="0.35 0.0 0" euler="0 0 -1.9939217485497323">
-  <joint name="b2" type="hinge" axis="0 0 1" ref="-1.9939217485497323"/>
+  <joint name="b2" type="hinge" axis="0 0 1" ref="-1.9939217485497323" range="-2.94 -0.2"/>
   <inertial pos="0.175 0 0" mass="0.8" diaginertia="1e-05 0.008166666666666666 0.008166666666666666"/>
   <site name="tip2" pos="0.35 0 0"/>
   </body></body>
 <body name="proximal3" pos="0.4330127018922192 -0.2500000000000002 0" euler="0 0 -2.6682305549132264">
   <joint name="a3" type="hinge" axis="0 0 1" ref="-2.6682305549132264"/>
   <inertial pos="0.175 0 0" mass="1.0" diaginertia="1e-05 0.010208333333333331 0.010208333333333331"/>
-  <body name="distal3" pos="0.35 0.0 0" euler="0 0 4.289263558629854">
-  <joint name="b3" type="hinge" axis="0 0 1" ref="4.289263558629854"/>
+  <body name="distal3" pos="0.35 0.0 0" euler="0 0 -1.9939217485497318">
+  <joint name="b3" type="hinge" axis="0 0 1" ref="-1.9939217485497318" range="-2.94 -0.2"/>
   <inertial pos="0.175 0 0" mass="0.8" diaginertia="1e-05 0.008166666666666666 0.008166666666666666"/>
   <site name="tip3" pos="0.35 0 0"/>
   </body></body>
