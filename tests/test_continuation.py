@@ -155,3 +155,20 @@ def test_seed_in_the_other_assembly_mode_is_kept():
     # the default pose solve of this robot starts from its seed, not from the base's
     q = solve_pose(other, path(0.5)).q
     np.testing.assert_allclose(q, pp.q[5], atol=1e-9)
+
+
+def test_paminsa_thesis_line_has_no_false_mode_change():
+    """The PAMINSA's inner pantograph loops change sign of non-factoring blocks along its
+    thesis line; only the legs whose block factors det [Jc; Jt] are watched."""
+    import crossing
+
+    p = crossing.load_problem("paminsa_thesis")
+    m = crossing.build_mechanism(p)
+    path = LinePath(np.asarray(p.path_start, float), np.asarray(p.path_end, float))
+    s = np.linspace(0, 1, 101)
+    pp = follow_path(m, path, s, m.ik_guess(path(0.0)))
+    q = None
+    for k in (0, 50, 100):
+        q = solve_pose(m, path(s[k]), pp.q[k - 1] if k else None).q
+        np.testing.assert_allclose(pp.q[k], q, atol=1e-9)
+    assert len(pp.type2_changes) == 1
