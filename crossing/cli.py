@@ -45,7 +45,13 @@ def _parser() -> argparse.ArgumentParser:
     ck = sub.add_parser("check", help="print the crossing analysis of a problem")
     common(ck)
 
-    sm = sub.add_parser("simulate", help="forward-simulate a planned trajectory CSV")
+    sm = sub.add_parser(
+        "simulate",
+        help="forward-simulate a planned trajectory CSV",
+        description="Simulate a planned CSV (the problem from the JSON record beside it). "
+        "Exit 0 status ok; 1 off_plan, extra_crossings, wrong_assembly_mode or diverged "
+        "(the CSV is still written); 2 misuse.",
+    )
     common(sm)
     sm.add_argument("trajectory", metavar="TRAJ.csv", help="a CSV written by 'crossing plan'")
     sm.add_argument(
@@ -85,6 +91,12 @@ def _parser() -> argparse.ArgumentParser:
         default=None,
         metavar="RAD_S",
         help="pd gains kp = w^2 Ma_ii, kd = 2 w Ma_ii from the actuated inertia (not with --kp)",
+    )
+    sm.add_argument(
+        "--tolerance",
+        default=None,
+        metavar="M[,RAD]",
+        help="largest task error of status ok: positions [m], angles [rad] (1e-3,1e-2)",
     )
     sm.add_argument("--out", metavar="SIM.csv", help="simulated motion CSV to write")
     sm.add_argument("--plot", metavar="SIM.png", help="plot to write")
@@ -176,10 +188,104 @@ def _cmd_check(args) -> int:
     return 0
 
 
-def _cmd_simulate(args) -> int:
-    from crossing.simulate import cli_run
+_SIM_FLAGS = {
+    "controller": "--controller",
+    "saturate": "--saturate",
+    "mismatch": "--mismatch",
+    "friction": "--friction",
+    "step": "--step",
+    "kp": "--kp",
+    "kd": "--kd",
+    "pd_bandwidth": "--pd-bandwidth",
+    "tolerance": "--tolerance",
+}
 
-    return cli_run(args)
+
+def _cmd_simulate(args) -> int:
+    """``crossing simulate``: exit 0 status ok, 1 not ok (CSV written as evidence)."""
+    import os
+    import time
+    from dataclasses import replace
+
+    from crossing.record import read_record
+    from crossing.sim import Gains, load_for_record, parse_gains, simulate
+
+    given = [
+        _SIM_FLAGS[f] for f in ("kp", "kd", "pd_bandwidth") if getattr(args, f, None) is not None
+    ]
+    if given and args.controller != "pd":
+        raise CrossingError(
+            f"{', '.join(given)} set the gains of --controller pd, not of {args.controller}: "
+            "add --controller pd or drop them",
+            flags=given,
+        )
+    if args.out and os.path.abspath(args.out) == os.path.abspath(args.trajectory):
+        raise CrossingError(
+            f"--out {args.out} is the input trajectory; give another file name", out=args.out
+        )
+    gains = Gains()
+    for flag in ("kp", "kd"):
+        value = getattr(args, flag, None)
+        if value is not None:
+            gains = replace(gains, **{flag: parse_gains(value, _SIM_FLAGS[flag])})
+    tolerance = None
+    if args.tolerance is not None:
+        tol = parse_gains(args.tolerance, "--tolerance")
+        tolerance = tol[0] if len(tol) == 1 else tol
+    start = time.monotonic()
+
+    def progress(t: float, fraction: float) -> None:
+        print(
+            f"crossing: simulate t = {t:.4g} s, {100 * fraction:.0f} % "
+            f"({time.monotonic() - start:.0f} s)",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    try:
+        record = read_record(args.trajectory)
+        problem = load_for_record(args.problem, args.overrides, record)
+        res = simulate(
+            problem,
+            args.trajectory,
+            controller=args.controller,
+            saturate=args.saturate,
+            mismatch=args.mismatch,
+            friction=args.friction if args.friction is not None else 0.0,
+            step=1e-3 if args.step is None else args.step,
+            gains=gains,
+            pd_bandwidth=args.pd_bandwidth,
+            tolerance=tolerance,
+            progress=progress,
+        )
+    except CrossingError as e:  # library errors name arguments; the CLI names its flags
+        name = e.data.get("argument")
+        flag = _SIM_FLAGS.get(name) if isinstance(name, str) else None
+        if flag and str(e).startswith(name):
+            raise type(e)(flag + str(e)[len(name) :], **e.data) from None
+        raise
+    for w in res.warnings:
+        print(f"crossing: warning: {w}", file=sys.stderr)
+    for line in res.summary():
+        print(line)
+    if args.out:
+        res.write_csv(args.out)
+        print(f"wrote {args.out} ({len(res.t)} samples)")
+    if args.plot:
+        from crossing.sim.plot import plot_simulation
+
+        plot_simulation(res, args.plot, title=problem.name)
+        print(f"wrote {args.plot}")
+    if not res.ok:
+        print(
+            f"crossing: simulation status {res.status} ({', '.join(res.findings)}): task error "
+            f"max {res.max_err_task:.3g} m, Type 2 crossings {res.crossings} (planned "
+            f"{res.crossings_planned}), end mode {res.final_mode:+d} (planned "
+            f"{res.planned_mode:+d}), to t = {res.t[-1]:.6g} s",
+            file=sys.stderr,
+        )
+        return 1
+    return 0
 
 
 def _cmd_bench(args) -> int:

@@ -226,6 +226,8 @@ def test_cli_writes_csv_and_plot(plans, tmp_path, capsys):
             str(plans["quintic"]),
             "--saturate",
             "0.687",
+            "--tolerance",  # measured 1.1e-3 m: off_plan at the default 1e-3 m
+            "5e-3",
             "--out",
             str(out),
             "--plot",
@@ -378,37 +380,28 @@ def test_gain_and_step_options(problem, plans):
             simulate(problem, p, step=step)
 
 
-def test_cli_run_takes_step_and_gains(plans, tmp_path, capsys):
-    """The simulate verb's options as cli_run reads them (``--step``, ``--kp``, ``--kd``,
-    ``--pd-bandwidth``); absent attributes mean the defaults."""
-    from argparse import Namespace
+def test_cli_takes_step_and_gains(plans, tmp_path, capsys):
+    """The simulate verb's options (``--step``, ``--kp``, ``--kd``, ``--pd-bandwidth``),
+    parsed in cli.py into the library's typed arguments."""
+    base = ["simulate", "five_bar_thesis", str(plans["polynomial"]), "--controller", "pd"]
+    base += ["--mismatch", "robot.m2=1.2", "--step", "1e-2"]
 
-    from crossing.simulate import cli_run
+    def run(*extra):
+        rc = main([*base, *extra])
+        return rc, capsys.readouterr().err
 
-    base = dict(
-        problem="five_bar_thesis",
-        overrides=[],
-        trajectory=str(plans["polynomial"]),
-        controller="pd",
-        saturate=None,
-        mismatch=["robot.m2=1.2"],
-        friction=0.0,
-        out=str(tmp_path / "a.csv"),
-        plot=None,
-    )
-    assert cli_run(Namespace(**base, step=1e-2, kp="100,200", kd="5", pd_bandwidth=None)) == 0
+    assert run("--kp", "100,200", "--kd", "5", "--out", str(tmp_path / "a.csv"))[0] == 0
     a = read_csv(tmp_path / "a.csv")["err_task"].max()
-    base["out"] = str(tmp_path / "b.csv")
-    assert cli_run(Namespace(**base, step=1e-2, kp=None, kd=None, pd_bandwidth=60.0)) == 0
+    assert run("--pd-bandwidth", "60", "--out", str(tmp_path / "b.csv"))[0] == 0
     b = read_csv(tmp_path / "b.csv")["err_task"].max()
     assert b < a  # stiffer gains track the heavier link better
-    base["out"] = str(tmp_path / "c.csv")
-    with pytest.raises(ProblemError, match="--kp"):
-        cli_run(Namespace(**base, step=1e-2, kp="1,2,3", kd=None, pd_bandwidth=None))
+    rc, err = run("--kp", "1,2,3", "--out", str(tmp_path / "c.csv"))
+    assert rc == 2 and "--kp" in err and err.count("\n") == 1
     assert not (tmp_path / "c.csv").exists()
     for ctrl in ("feedforward", "computed-torque"):  # gains of pd only: never ignored
-        base["controller"] = ctrl
-        with pytest.raises(ProblemError, match="--controller pd"):
-            cli_run(Namespace(**base, step=1e-2, kp=None, kd=None, pd_bandwidth=30.0))
+        rc = main(
+            ["simulate", "five_bar_thesis", str(plans["polynomial"]), "--controller", ctrl]
+            + ["--pd-bandwidth", "30", "--out", str(tmp_path / "c.csv")]
+        )
+        assert rc == 2 and "--controller pd" in capsys.readouterr().err
     assert not (tmp_path / "c.csv").exists()
-    capsys.readouterr()

@@ -12,13 +12,15 @@ import os
 
 import numpy as np
 
-from crossing.plotting import _locus_points
-
 __all__ = ["plot_simulation"]
 
 
 def plot_simulation(res, path_png: str | os.PathLike, title: str | None = None) -> None:
-    """Write the figure of a :class:`crossing.simulate.SimulationResult` to ``path_png``."""
+    """Write the figure of a :class:`crossing.sim.SimulationResult` to ``path_png``.
+
+    Raises:
+        OSError: the file cannot be written.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -26,9 +28,7 @@ def plot_simulation(res, path_png: str | os.PathLike, title: str | None = None) 
 
     plan = res.extra["plan"]
     fig, (ax1, ax2, ax3) = plt.subplots(1, 3, figsize=(16, 4.8))
-    units = list(getattr(res.extra.get("mechanism"), "effort_units", ())) or ["N m or N"] * len(
-        res.actuator_names
-    )
+    units = list(res.effort_units) or ["N m or N"] * len(res.actuator_names)
     axes = {units[0]: ax1}
     for u in units:  # N and N m on separate y axes (the PAMINSA's slider carries ~310 N)
         if u not in axes:
@@ -63,6 +63,8 @@ def plot_simulation(res, path_png: str | os.PathLike, title: str | None = None) 
     pad = 0.15 * max(float(np.max(hi - lo)), 0.05)
     try:  # the locus in the plane of the first two task coordinates, the others as planned
         # at the start (the PAMINSA's z and phi)
+        from crossing.plotting import _locus_points
+
         xs, ys, Z = _locus_points(
             res.extra["mechanism"],
             (lo[0] - pad, hi[0] + pad),
