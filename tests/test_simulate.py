@@ -344,6 +344,8 @@ def test_paminsa_pd_tracks_a_heavier_platform(pam_problem, pam_plan, pam_ff):
     ff = simulate(pam_problem, pam_plan, step=PAM_STEP, mismatch=mis)
     pd = simulate(pam_problem, pam_plan, "pd", step=PAM_STEP, mismatch=mis, pd_bandwidth=30.0)
     assert ff.max_err_task > 0.1 and not ff.mode_ok  # measured 0.64 m: the platform falls
+    assert ff.status == "wrong_assembly_mode"  # worst first; 4 crossings, 0.64 m
+    assert ff.findings == ["wrong_assembly_mode", "extra_crossings", "off_plan"]
     g = pd.extra["gains"]
     np.testing.assert_allclose(g.kp, [394.4, 394.4, 394.4, 48962], rtol=1e-3)
     assert pd.status == "ok" and pd.mode_ok and pd.crossings == 1

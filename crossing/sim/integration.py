@@ -108,14 +108,15 @@ def integrate(
     step: float = 1e-3,
     saturate: float | None = None,
     progress: Progress | None = None,
+    progress_every: float = 1.0,
 ) -> Integration:
     """RK4 from (q0 (nq,), v0 (nv,)) at ``times[0]``, sampled at ``times`` (N,) [s].
 
     The effort ``control(t, q, v)`` (na,) is evaluated at every stage and clipped to
     ``|tau| <= saturate`` when given. The run stops (``completed=False``) at the last
     sample before the state became non-finite or the KKT matrix singular (``Jc`` losing
-    rank, e.g. a leg folding flat in a collapse). ``progress(t, fraction)`` is called
-    about once a second of wall time.
+    rank, e.g. a leg folding flat in a collapse). ``progress(t, fraction)`` is called at
+    a sample once ``progress_every`` seconds of wall time have passed since the last call.
 
     Raises:
         ProblemError: ``times`` not increasing or of fewer than 2 samples, a bad step, or
@@ -188,7 +189,7 @@ def integrate(
                     lst.pop()
                 failure = f"the accelerations or efforts became non-finite at t = {t1:.6g} s"
                 break
-            if progress is not None and time.monotonic() - last >= 1.0:
+            if progress is not None and time.monotonic() - last >= progress_every:
                 last = time.monotonic()
                 progress(float(t1), float((t1 - times[0]) / span))
     m = len(Q)

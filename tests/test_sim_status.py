@@ -1,0 +1,234 @@
+"""Simulation outputs that tell the truth: statuses, the JSON record, the plan's coverage.
+
+Reference numbers (five_bar_thesis, 1 ms step; docs/simulation.md): the 8th-order law
+followed to 1.9e-10 m; the quintic saturated at 0.687 N m (twice the 8th-order peak)
+1.1e-3 m; a plan made for robot.m2 = 2.0 simulated on the default m2 = 1.41 falls off it.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from crossing.cli import main
+from crossing.errors import CrossingError, ProblemError, TrajectoryFileError
+from crossing.planning import plan
+from crossing.problem import load_problem
+from crossing.record import FORMAT, VERSION, jsonable
+from crossing.sim import DEFAULT_TOLERANCE, STATUSES, Gains, simulate
+from crossing.trajectory import read_csv, write_csv
+
+SAT = 0.687  # twice the 8th-order law's peak [N m]
+
+
+def _write_record(csv_path, problem, overrides, method="polynomial"):
+    """The record beside ``csv_path`` as crossing.record describes it (format 1)."""
+    cols = read_csv(csv_path)
+    rec = {
+        "format": FORMAT,
+        "version": VERSION,
+        "kind": "plan",
+        "problem": jsonable(problem.data),
+        "overrides": list(overrides),
+        "method": method,
+        "status": "ok",
+        "found": True,
+        "message": "",
+        "robot": problem.robot,
+        "columns": list(cols),
+        "samples": len(cols["t"]),
+        "duration": float(cols["t"][-1]),
+        "end_pose": [float(cols[n][-1]) for n in ("x", "y")],
+        "solver": {},
+        "versions": {},
+    }
+    csv_path.with_suffix(".json").write_text(json.dumps(rec))
+    return rec
+
+
+def _rewrite(src, dst, fn):
+    cols = fn(dict(read_csv(src)))
+    names = list(cols)
+    rows = np.column_stack([cols[n] for n in names])
+    with open(dst, "w") as fh:
+        fh.write(",".join(names) + "\n")
+        for row in rows:
+            fh.write(",".join(f"{v:.12g}" for v in row) + "\n")
+    return dst
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory, thesis_solution, quintic_solution):
+    d = tmp_path_factory.mktemp("simstatus")
+    out = {"dir": d}
+    for name, sol in (("polynomial", thesis_solution), ("quintic", quintic_solution)):
+        write_csv(sol.trajectory, d / f"{name}.csv")
+        out[name] = d / f"{name}.csv"
+    heavy = load_problem("five_bar_thesis", ["robot.m2=2.0"])
+    sol = plan(heavy, "polynomial")
+    assert sol.found
+    write_csv(sol.trajectory, d / "heavy.csv")
+    _write_record(d / "heavy.csv", heavy, ["robot.m2=2.0"])
+    shutil.copy(d / "heavy.csv", d / "heavy_bare.csv")  # the same CSV without its record
+    out["heavy"], out["heavy_bare"] = d / "heavy.csv", d / "heavy_bare.csv"
+    return out
+
+
+def test_statuses_are_the_documented_ones():
+    assert STATUSES == ("ok", "off_plan", "extra_crossings", "wrong_assembly_mode", "diverged")
+    assert (DEFAULT_TOLERANCE.position, DEFAULT_TOLERANCE.angle) == (1e-3, 1e-2)
+
+
+def test_saturated_quintic_is_off_plan(five_bar_problem, files):
+    r = simulate(five_bar_problem, files["quintic"], saturate=SAT, step=1e-2)
+    assert r.max_err_task > 1e-3  # measured 1.16e-3 m (1.13e-3 at a 1 ms step)
+    assert r.status == "off_plan" and r.findings == ["off_plan"] and not r.ok
+    assert r.mode_ok and r.crossings == r.crossings_planned == 1
+    assert any("no record" in w for w in r.warnings)  # written by write_csv alone
+    # (test_simulate's CLI run of the same case with --tolerance 5e-3 exits 0)
+    assert "status          off_plan" in r.summary()[1]
+
+
+def test_extra_crossings(five_bar_problem, files, tmp_path):
+    # a plan that says it stays on the negative side of the locus all along; the robot
+    # driven by its efforts crosses once (and ends on the negative side, as that plan says)
+    src = files["polynomial"]
+    p = _rewrite(src, tmp_path / "no_cross.csv", lambda c: {**c, "type2": -np.abs(c["type2"])})
+    r = simulate(five_bar_problem, p, step=1e-2)
+    assert r.crossings_planned == 0 and r.crossings == 1 and r.final_mode == r.planned_mode
+    assert r.status == "extra_crossings" and r.findings == ["extra_crossings"]
+
+
+def test_diverged_run_reports_where_it_stopped(five_bar_problem, files, tmp_path, capsys):
+    # pd at ~8e4 rad/s on a 10 ms step: RK4 is unstable, the state blows up
+    r = simulate(five_bar_problem, files["polynomial"], "pd", step=1e-2, gains=Gains(kp=1e9))
+    assert r.status == "diverged" and r.findings[0] == "diverged"
+    assert len(r.t) < r.planned_samples and "non-finite" in r.failure
+    assert np.all(np.isfinite(r.table()[1]))
+    out = tmp_path / "div.csv"
+    rc = main(
+        ["simulate", "five_bar_thesis", str(files["polynomial"]), "--controller", "pd"]
+        + ["--kp", "1e9", "--step", "1e-2", "--out", str(out)]
+    )
+    cap = capsys.readouterr()
+    assert rc == 1 and "status diverged" in cap.err and "Traceback" not in cap.err
+    assert len(read_csv(out)["t"]) == len(r.t)  # the evidence is written
+
+
+def test_cli_not_ok_exits_1_and_still_writes(files, tmp_path, capsys):
+    out = tmp_path / "q.csv"
+    rc = main(
+        ["simulate", "five_bar_thesis", str(files["quintic"]), "--saturate", str(SAT)]
+        + ["--step", "1e-2", "--out", str(out)]
+    )
+    cap = capsys.readouterr()
+    assert rc == 1 and out.exists() and read_csv(out)["err_task"].max() > 1e-3
+    assert "status          off_plan" in cap.out
+    assert "crossing: simulation status off_plan" in cap.err and "task error max" in cap.err
+    assert "crossing: warning: no record" in cap.err
+
+
+# ------------------------------------------------------------------- the record
+
+
+def test_record_gives_the_planned_robot_without_repeating_set(files, tmp_path, capsys):
+    out_rec, out_bare = tmp_path / "rec.csv", tmp_path / "bare.csv"
+    rc = main(
+        [
+            "simulate",
+            "five_bar_thesis",
+            str(files["heavy"]),
+            "--step",
+            "1e-2",
+            "--out",
+            str(out_rec),
+        ]
+    )
+    cap = capsys.readouterr()
+    assert rc == 0 and "status          ok" in cap.out and "warning" not in cap.err
+    assert read_csv(out_rec)["err_task"].max() < 1e-8  # the plan's own robot: as planned
+    rc = main(
+        ["simulate", "five_bar_thesis", str(files["heavy_bare"]), "--step", "1e-2"]
+        + ["--out", str(out_bare)]
+    )
+    cap = capsys.readouterr()
+    assert "no record" in cap.err  # without the record: warned, and simulated on m2 = 1.41
+    assert rc == 1 and read_csv(out_bare)["err_task"].max() > 1e-3
+
+
+def test_robot_differing_from_the_record_is_refused(files, capsys):
+    heavy = files["heavy"]
+    with pytest.raises(ProblemError, match=r"robot\.m2 = 1\.41 \(planned 2\.0\)") as e:
+        simulate(load_problem("five_bar_thesis"), heavy)
+    assert "robot.m2=0.705" in str(e.value) and e.value.data["keys"] == ["robot.m2"]
+    assert "\n" not in str(e.value)
+    rc = main(["simulate", "five_bar_thesis", str(heavy), "--set", "robot.m2=1.5"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "robot.m2 = 1.5 (planned 2.0)" in err and err.count("\n") == 1
+    assert "mismatch (robot.m2=0.75)" in err
+
+
+def test_difference_declared_as_mismatch_is_simulated(files, capsys):
+    given = load_problem("five_bar_thesis", ["robot.m2=2.4"])
+    r = simulate(given, files["heavy"], mismatch=["robot.m2=1.2"], step=1e-2)
+    assert r.mismatch == {"m2": 1.2}
+    assert r.extra["mechanism"].model.inertias[2].mass == pytest.approx(2.4)
+    assert r.extra["problem"].robot_params["m2"] == 2.0  # the controller's nominal model
+    assert r.max_err_task > 1e-3  # feedforward with the wrong mass
+    with pytest.raises(ProblemError, match="robot.m2"):  # a factor that does not give 2.4
+        simulate(given, files["heavy"], mismatch=["robot.m2=1.5"])
+    rc = main(
+        ["simulate", "five_bar_thesis", str(files["heavy"]), "--set", "robot.m2=2.4"]
+        + ["--mismatch", "robot.m2=1.2", "--step", "1e-2"]
+    )
+    assert rc == 1 and "robot.m2 x1.2" in capsys.readouterr().out  # off_plan, not refused
+
+
+def test_record_of_another_robot_or_malformed(files, tmp_path):
+    p = tmp_path / "other.csv"
+    shutil.copy(files["polynomial"], p)
+    _write_record(p, load_problem("paminsa_thesis"), [])
+    with pytest.raises(ProblemError, match="robot.name|planned for robot paminsa"):
+        simulate(load_problem("five_bar_thesis"), p)
+    p.with_suffix(".json").write_text("{not json")
+    with pytest.raises(TrajectoryFileError, match="not a readable crossing record"):
+        simulate(load_problem("five_bar_thesis"), p)
+
+
+# ------------------------------------------------------------------- coverage
+
+
+def test_truncated_csv_is_refused(five_bar_problem, files, tmp_path, capsys):
+    def cut(c):
+        keep = c["t"] <= 0.84
+        return {k: v[keep] for k, v in c.items()}
+
+    p = _rewrite(files["polynomial"], tmp_path / "cut.csv", cut)
+    with pytest.raises(TrajectoryFileError, match=r"ends at t = 0\.84 s .* lasts 2 s") as e:
+        simulate(five_bar_problem, p)
+    assert e.value.data["last_time"] == pytest.approx(0.84)
+    rc = main(["simulate", "five_bar_thesis", str(p)])
+    err = capsys.readouterr().err
+    assert rc == 2 and "1.16 s missing" in err and err.count("\n") == 1
+    # with a record, its duration is the reference
+    heavy = files["heavy"]
+    q = tmp_path / "heavy_cut.csv"
+    _rewrite(heavy, q, cut)
+    shutil.copy(heavy.with_suffix(".json"), q.with_suffix(".json"))
+    with pytest.raises(TrajectoryFileError, match="the record .*heavy_cut.json lasts 2 s"):
+        simulate(load_problem("five_bar_thesis", ["robot.m2=2.0"]), q)
+
+
+def test_plan_not_ending_on_path_end_is_refused(five_bar_problem, files, tmp_path):
+    def shift(c):
+        c["x"] = c["x"] + 1e-3 * c["t"] / c["t"][-1]  # ends 1 mm off path.end
+        return c
+
+    p = _rewrite(files["polynomial"], tmp_path / "off.csv", shift)
+    with pytest.raises(TrajectoryFileError, match="path.end") as e:
+        simulate(five_bar_problem, p)
+    assert e.value.data["key"] == "path.end" and e.value.data["gap"] == pytest.approx(1e-3)
+    assert isinstance(e.value, CrossingError)
