@@ -207,8 +207,7 @@ def _cmd_simulate(args) -> int:
     import time
     from dataclasses import replace
 
-    from crossing.record import read_record
-    from crossing.sim import Gains, load_for_record, parse_gains, simulate
+    from crossing.sim import Gains, load_for_record, parse_gains, record_of, simulate
 
     given = [
         _SIM_FLAGS[f] for f in ("kp", "kd", "pd_bandwidth") if getattr(args, f, None) is not None
@@ -243,7 +242,7 @@ def _cmd_simulate(args) -> int:
         )
 
     try:
-        record = read_record(args.trajectory)
+        record = record_of(args.trajectory)
         problem = load_for_record(args.problem, args.overrides, record)
         res = simulate(
             problem,

@@ -44,7 +44,7 @@ from crossing.sim.integration import (
     count_steps,
     integrate,
 )
-from crossing.sim.model import load_for_record, nominal_problem, parse_mismatch
+from crossing.sim.model import load_for_record, nominal_problem, parse_mismatch, record_of
 from crossing.sim.plan import PlannedMotion, read_plan
 from crossing.sim.result import (
     DEFAULT_TOLERANCE,
@@ -75,6 +75,7 @@ __all__ = [
     "parse_gains",
     "parse_mismatch",
     "read_plan",
+    "record_of",
     "simulate",
 ]
 

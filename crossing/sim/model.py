@@ -17,7 +17,26 @@ from typing import Any
 from crossing.errors import CrossingError, ProblemError, TrajectoryFileError
 from crossing.record import read_record, record_path
 
-__all__ = ["load_for_record", "nominal_problem", "parse_mismatch", "robot_differences"]
+__all__ = [
+    "load_for_record",
+    "nominal_problem",
+    "parse_mismatch",
+    "record_of",
+    "robot_differences",
+]
+
+
+def record_of(trajectory: Any) -> dict[str, Any] | None:
+    """The JSON record beside a trajectory CSV path (None: no record, or not a path).
+
+    Raises:
+        TrajectoryFileError: an empty path, or a record that is not a crossing record.
+    """
+    if not isinstance(trajectory, str | os.PathLike):
+        return None
+    if not os.fspath(trajectory):
+        raise TrajectoryFileError("trajectory: empty file name", argument="trajectory")
+    return read_record(trajectory)
 
 
 def parse_mismatch(items: Sequence[str] | Mapping[str, float] | None, problem) -> dict[str, float]:
@@ -163,7 +182,7 @@ def nominal_problem(problem, trajectory: Any, factors: Mapping[str, float]):
 
     if not isinstance(trajectory, str | os.PathLike):
         return problem, None, []
-    record = read_record(trajectory)
+    record = record_of(trajectory)
     if record is None:
         return (
             problem,

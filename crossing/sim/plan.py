@@ -9,6 +9,7 @@ at t = 0 on ``path.start`` and end at ``timing.duration`` on ``path.end``
 
 from __future__ import annotations
 
+import csv
 import os
 from collections.abc import Mapping
 
@@ -55,7 +56,14 @@ def read_columns(trajectory: object) -> tuple[dict[str, np.ndarray], str]:
         source = os.fspath(trajectory)
         if not source:
             raise TrajectoryFileError("trajectory: empty file name", argument="trajectory")
-        return read_csv(source), source
+        try:
+            return read_csv(source), source
+        except (UnicodeDecodeError, csv.Error, ValueError, OverflowError) as e:
+            raise TrajectoryFileError(
+                f"{source}: not a CSV of numbers ({type(e).__name__}); give a CSV written by "
+                "'crossing plan'",
+                source=source,
+            ) from None
     raise TrajectoryFileError(
         "trajectory: give a CSV path, a column mapping or a Trajectory, not "
         f"{type(trajectory).__name__}",

@@ -1,0 +1,172 @@
+"""The simulator refuses bad input cleanly (classes found by fuzzing, issue 10 part 3).
+
+Every refusal is a CrossingError with a one-line message and its data; the cost of a run
+is bounded (at most MAX_STEPS RK4 steps) and refused up front beyond the bound.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from crossing.cli import main
+from crossing.errors import CrossingError, ProblemError, TrajectoryFileError
+from crossing.kinematics import joint_velocity, solve_pose
+from crossing.problem import load_problem
+from crossing.sim import MAX_STEPS, ClosedLoopDynamics, Gains, bandwidth_gains, integrate, simulate
+from crossing.trajectory import read_csv, write_csv
+
+
+@pytest.fixture(scope="module")
+def csv_path(tmp_path_factory, thesis_solution):
+    p = tmp_path_factory.mktemp("simhard") / "p.csv"
+    write_csv(thesis_solution.trajectory, p)
+    return p
+
+
+def _rewrite(src, dst, fn):
+    cols = fn(dict(read_csv(src)))
+    names = list(cols)
+    with open(dst, "w") as fh:
+        fh.write(",".join(names) + "\n")
+        for row in np.column_stack([cols[n] for n in names]):
+            fh.write(",".join(f"{v:.17g}" for v in row) + "\n")
+    return dst
+
+
+def _one_line_with_data(e: CrossingError) -> None:
+    assert "\n" not in str(e) and e.data, (str(e), e.data)
+
+
+@pytest.mark.parametrize("step", [1e-9, 5e-324])
+def test_tiny_steps_are_refused_with_the_bound(five_bar_problem, csv_path, step, capsys):
+    with pytest.raises(ProblemError, match="at most 1,000,000 per run; use step >= ") as e:
+        simulate(five_bar_problem, csv_path, step=step)
+    _one_line_with_data(e.value)
+    assert e.value.data["bound"] == MAX_STEPS and e.value.data["argument"] == "step"
+    rc = main(["simulate", "five_bar_thesis", str(csv_path), "--step", repr(step)])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.startswith("crossing: error: --step ") and err.count("\n") == 1
+
+
+def test_very_long_trajectory_is_refused(tmp_path, csv_path):
+    problem = load_problem("five_bar_thesis", ["timing.duration=1e5"])
+    p = _rewrite(csv_path, tmp_path / "long.csv", lambda c: {**c, "t": c["t"] * 5e4})
+    with pytest.raises(ProblemError, match=r"1e\+08 RK4 steps over 100000 s") as e:
+        simulate(problem, p)
+    assert e.value.data["steps"] > MAX_STEPS
+    # the bound holds for the integrator itself, and for a last time of 1e300
+    mech = problem.robot_spec().build(problem.robot_params)
+    kin = solve_pose(mech, np.asarray(problem.path_start))
+    with pytest.raises(ProblemError, match="RK4 steps"):
+        integrate(ClosedLoopDynamics(mech), kin.q, kin.q * 0, [0.0, 1e300], lambda *a: [0, 0])
+
+
+def test_last_time_of_1e300_is_refused(five_bar_problem, tmp_path, csv_path, capsys):
+    def far(c):
+        c["t"] = c["t"].copy()
+        c["t"][-1] = 1e300
+        return c
+
+    p = _rewrite(csv_path, tmp_path / "far.csv", far)
+    with pytest.raises(TrajectoryFileError, match="ends at t = 1e.300 s but the problem lasts 2"):
+        simulate(five_bar_problem, p)
+    rc = main(["simulate", "five_bar_thesis", str(p)])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_huge_bandwidth_is_refused(five_bar_problem, five_bar, csv_path, capsys):
+    with pytest.raises(ProblemError, match=r"at most 2000 rad/s \(2 / step\)") as e:
+        simulate(five_bar_problem, csv_path, "pd", pd_bandwidth=1e300)
+    _one_line_with_data(e.value)
+    kin = solve_pose(five_bar, np.asarray(five_bar_problem.path_start))
+    with pytest.raises(ProblemError, match="overflow"):
+        bandwidth_gains(five_bar, kin, 1e300)
+    rc = main(
+        ["simulate", "five_bar_thesis", str(csv_path), "--controller", "pd"]
+        + ["--pd-bandwidth", "1e300"]
+    )
+    err = capsys.readouterr().err
+    assert (
+        rc == 2
+        and err.startswith("crossing: error: --pd-bandwidth 1e+300")
+        and err.count("\n") == 1
+    )
+
+
+BAD_CALLS = [
+    ("step", dict(step="0.01")),
+    ("step", dict(step=True)),
+    ("mismatch", dict(mismatch="robot.m1=2")),
+    ("mismatch", dict(mismatch=42)),
+    ("mismatch", dict(mismatch=[3])),
+    ("controller", dict(controller=3)),
+    ("saturate", dict(saturate="1")),
+    ("saturate", dict(saturate=float("inf"))),
+    ("friction", dict(friction=None)),
+    ("friction", dict(friction=float("nan"))),
+    ("gains", dict(gains={"kp": 1.0})),
+    ("kp", dict(controller="pd", gains=Gains(kp="abc"))),
+    ("task_kp", dict(gains=Gains(task_kp="x"))),
+    ("tolerance", dict(tolerance="x")),
+    ("tolerance", dict(tolerance=-1.0)),
+    ("tolerance", dict(tolerance=(1e-3,))),
+    ("pd_bandwidth", dict(controller="pd", pd_bandwidth="30")),
+    ("interp", dict(interp="quadratic")),
+    ("baumgarte", dict(baumgarte="x")),
+    ("baumgarte", dict(baumgarte=(1.0,))),
+]
+
+
+@pytest.mark.parametrize(("argument", "kwargs"), BAD_CALLS, ids=[repr(k) for _, k in BAD_CALLS])
+def test_bad_arguments_raise_library_errors(five_bar_problem, csv_path, argument, kwargs):
+    with pytest.raises(CrossingError) as e:
+        simulate(five_bar_problem, csv_path, **kwargs)
+    _one_line_with_data(e.value)
+    assert e.value.data.get("argument") == argument
+
+
+@pytest.mark.parametrize("trajectory", [None, 42, "", b"p.csv"])
+def test_bad_problem_or_trajectory_objects(five_bar_problem, csv_path, trajectory):
+    with pytest.raises(CrossingError) as e:
+        simulate(five_bar_problem, trajectory)
+    _one_line_with_data(e.value)
+    with pytest.raises(ProblemError, match="expected a Problem"):
+        simulate(None, csv_path)
+
+
+def test_binary_csv_is_a_trajectory_error(five_bar_problem, tmp_path, capsys):
+    p = tmp_path / "bin.csv"
+    p.write_bytes(bytes(range(256)) * 8)
+    with pytest.raises(TrajectoryFileError):
+        simulate(five_bar_problem, p)
+    rc = main(["simulate", "five_bar_thesis", str(p)])
+    assert rc == 2 and "Traceback" not in capsys.readouterr().err
+
+
+def test_out_is_not_the_input(csv_path, capsys):
+    before = csv_path.read_bytes()
+    rc = main(["simulate", "five_bar_thesis", str(csv_path), "--out", str(csv_path)])
+    assert rc == 2 and "is the input trajectory" in capsys.readouterr().err
+    assert csv_path.read_bytes() == before
+
+
+def test_progress_reports_time_and_fraction(five_bar_problem, five_bar):
+    kin = solve_pose(five_bar, np.array([0.1, 0.345]))
+    v0 = joint_velocity(kin, np.array([-0.3, -0.3]))
+    t = np.linspace(0.0, 0.2, 21)
+    seen = []
+    run = integrate(
+        ClosedLoopDynamics(five_bar),
+        kin.q,
+        v0,
+        t,
+        lambda *a: np.zeros(2),
+        step=1e-2,
+        progress=lambda tt, f: seen.append((tt, f)),
+        progress_every=0.0,
+    )
+    assert run.completed
+    np.testing.assert_allclose([s[0] for s in seen], t[1:])
+    np.testing.assert_allclose([s[1] for s in seen], t[1:] / 0.2)
