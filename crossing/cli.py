@@ -229,7 +229,14 @@ def _cmd_simulate(args) -> int:
             gains = replace(gains, **{flag: parse_gains(value, _SIM_FLAGS[flag])})
     tolerance = None
     if args.tolerance is not None:
-        tol = parse_gains(args.tolerance, "--tolerance")
+        try:
+            tol = tuple(float(v) for v in args.tolerance.split(","))
+        except ValueError:
+            raise CrossingError(
+                f"--tolerance {args.tolerance!r}: expected M or M,RAD (positions [m], angles "
+                "[rad]), e.g. 1e-3,1e-2",
+                tolerance=args.tolerance,
+            ) from None
         tolerance = tol[0] if len(tol) == 1 else tol
     start = time.monotonic()
 
@@ -267,14 +274,14 @@ def _cmd_simulate(args) -> int:
         print(f"crossing: warning: {w}", file=sys.stderr)
     for line in res.summary():
         print(line)
-    if args.out:
-        res.write_csv(args.out)
-        print(f"wrote {args.out} ({len(res.t)} samples)")
-    if args.plot:
+    if args.plot:  # first: a plot that fails leaves the CSV untouched
         from crossing.sim.plot import plot_simulation
 
         plot_simulation(res, args.plot, title=problem.name)
         print(f"wrote {args.plot}")
+    if args.out:
+        res.write_csv(args.out)
+        print(f"wrote {args.out} ({len(res.t)} samples)")
     if not res.ok:
         print(
             f"crossing: simulation status {res.status} ({', '.join(res.findings)}): task error "

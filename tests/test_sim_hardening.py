@@ -170,3 +170,10 @@ def test_progress_reports_time_and_fraction(five_bar_problem, five_bar):
     assert run.completed
     np.testing.assert_allclose([s[0] for s in seen], t[1:])
     np.testing.assert_allclose([s[1] for s in seen], t[1:] / 0.2)
+
+
+def test_cli_tolerance_values(csv_path, capsys):
+    for bad in ("x", "1e-3,abc", "0", "1,2,3", "-1e-3"):
+        rc = main(["simulate", "five_bar_thesis", str(csv_path), f"--tolerance={bad}"])
+        err = capsys.readouterr().err
+        assert rc == 2 and err.startswith("crossing: error: --tolerance") and err.count("\n") == 1
