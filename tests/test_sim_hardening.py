@@ -50,9 +50,11 @@ def test_tiny_steps_are_refused_with_the_bound(five_bar_problem, csv_path, step,
 
 
 def test_very_long_trajectory_is_refused(tmp_path, csv_path):
-    problem = load_problem("five_bar_thesis", ["timing.duration=1e5"])
-    p = _rewrite(csv_path, tmp_path / "long.csv", lambda c: {**c, "t": c["t"] * 5e4})
-    with pytest.raises(ProblemError, match=r"1e\+08 RK4 steps over 100000 s") as e:
+    # 1e5 s is beyond timing.duration's bound now; its largest value, 1e4 s, still needs
+    # 1e7 steps at the 1 ms default
+    problem = load_problem("five_bar_thesis", ["timing.duration=1e4"])
+    p = _rewrite(csv_path, tmp_path / "long.csv", lambda c: {**c, "t": c["t"] * 5e3})
+    with pytest.raises(ProblemError, match=r"1e\+07 RK4 steps over 10000 s") as e:
         simulate(problem, p)
     assert e.value.data["steps"] > MAX_STEPS
     # the bound holds for the integrator itself, and for a last time of 1e300
