@@ -179,3 +179,28 @@ def test_cli_tolerance_values(csv_path, capsys):
         rc = main(["simulate", "five_bar_thesis", str(csv_path), f"--tolerance={bad}"])
         err = capsys.readouterr().err
         assert rc == 2 and err.startswith("crossing: error: --tolerance") and err.count("\n") == 1
+
+
+def test_integrate_and_plot_validate_their_arguments(five_bar, tmp_path):
+    from crossing.sim.plot import plot_simulation
+
+    dyn = ClosedLoopDynamics(five_bar)
+    q = solve_pose(five_bar, np.array([0.1, 0.345])).q
+    zero = np.zeros(five_bar.model.nv)
+    t = [0.0, 0.01]
+    for kwargs, argument in (
+        (dict(dyn=None, q0=q, v0=zero), "dyn"),
+        (dict(dyn=dyn, q0=q[:-1], v0=zero), "q0"),
+        (dict(dyn=dyn, q0=q, v0="x"), "v0"),
+        (dict(dyn=dyn, q0=q, v0=zero, saturate="1"), "saturate"),
+        (dict(dyn=dyn, q0=q, v0=zero, times=[0.0]), "times"),
+        (dict(dyn=dyn, q0=q, v0=zero, times=[0.0, 0.0]), "times"),
+        (dict(dyn=dyn, q0=q, v0=zero, step="1e-3"), "step"),
+    ):
+        kwargs = {"times": t, "control": lambda *a: np.zeros(2), **kwargs}
+        with pytest.raises(ProblemError) as e:
+            integrate(**kwargs)
+        assert e.value.data["argument"] == argument
+    with pytest.raises(CrossingError):
+        plot_simulation(None, tmp_path / "x.png")
+    assert not (tmp_path / "x.png").exists()

@@ -119,10 +119,38 @@ def integrate(
     a sample once ``progress_every`` seconds of wall time have passed since the last call.
 
     Raises:
-        ProblemError: ``times`` not increasing or of fewer than 2 samples, a bad step, or
-            more than :data:`MAX_STEPS` steps.
+        ProblemError: ``dyn`` not a ClosedLoopDynamics, q0/v0 of the wrong shape or not
+            finite, ``times`` not increasing or of fewer than 2 samples, a bad step or
+            saturation, or more than :data:`MAX_STEPS` steps.
     """
-    times = np.asarray(times, float)
+    if not isinstance(dyn, ClosedLoopDynamics):
+        raise ProblemError(
+            f"dyn: expected a ClosedLoopDynamics, got {type(dyn).__name__}", argument="dyn"
+        )
+    model = dyn.mech.model
+    for name, x, n in (("q0", q0, model.nq), ("v0", v0, model.nv)):
+        try:
+            arr = np.asarray(x, float)
+        except (TypeError, ValueError):
+            arr = np.full(0, np.nan)
+        if arr.shape != (n,) or not np.all(np.isfinite(arr)):
+            raise ProblemError(
+                f"{name}: expected {n} finite numbers, got shape {arr.shape}",
+                argument=name,
+                shape=arr.shape,
+            )
+    if saturate is not None and (
+        isinstance(saturate, bool)
+        or not isinstance(saturate, int | float | np.floating)
+        or not (math.isfinite(saturate) and saturate > 0)
+    ):
+        raise ProblemError(
+            f"saturate {saturate!r}: must be a number > 0 [N m or N]", argument="saturate"
+        )
+    try:
+        times = np.asarray(times, float)
+    except (TypeError, ValueError):
+        raise ProblemError("times: must be numbers [s]", argument="times") from None
     if times.ndim != 1 or len(times) < 2 or not np.all(np.isfinite(times)):
         raise ProblemError("times: need at least 2 finite sample times", argument="times")
     if np.any(np.diff(times) <= 0):

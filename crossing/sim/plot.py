@@ -21,6 +21,15 @@ def plot_simulation(res, path_png: str | os.PathLike, title: str | None = None) 
     Raises:
         OSError: the file cannot be written.
     """
+    from crossing.errors import CrossingError
+    from crossing.sim.result import SimulationResult
+
+    if not isinstance(res, SimulationResult) or "plan" not in res.extra:
+        raise CrossingError(
+            f"plot_simulation: expected the SimulationResult of simulate(), got "
+            f"{type(res).__name__}",
+            argument="res",
+        )
     import matplotlib
 
     matplotlib.use("Agg")
