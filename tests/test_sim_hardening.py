@@ -204,3 +204,57 @@ def test_integrate_and_plot_validate_their_arguments(five_bar, tmp_path):
     with pytest.raises(CrossingError):
         plot_simulation(None, tmp_path / "x.png")
     assert not (tmp_path / "x.png").exists()
+
+
+def test_argument_checks_accept_or_refuse_cleanly(five_bar_problem):
+    """Property (hypothesis): any object given to the argument checks is either accepted as
+    a finite value in range or refused with a one-line CrossingError carrying data."""
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+
+    from crossing.sim.control import gain_vector
+    from crossing.sim.integration import check_step, count_steps
+    from crossing.sim.model import parse_mismatch
+    from crossing.sim.result import tolerance_of
+
+    scalar = st.one_of(
+        st.none(),
+        st.booleans(),
+        st.integers(min_value=-(10**400), max_value=10**400),
+        st.floats(allow_nan=True, allow_infinity=True),
+        st.text(max_size=12),
+        st.binary(max_size=4),
+    )
+    anything = st.one_of(
+        scalar,
+        st.lists(scalar, max_size=4),
+        st.tuples(scalar, scalar),
+        st.dictionaries(st.text(max_size=6), scalar, max_size=3),
+        st.lists(st.text(max_size=16).map(lambda s: f"robot.m1={s}"), max_size=3),
+    )
+
+    def refused(fn, *a):
+        try:
+            return fn(*a), None
+        except CrossingError as e:
+            _one_line_with_data(e)
+            return None, e
+
+    @settings(max_examples=150, deadline=None, suppress_health_check=list(HealthCheck))
+    @given(anything)
+    def prop(x):
+        h, e = refused(check_step, x)
+        if e is None:
+            assert np.isfinite(h) and h > 0
+            refused(count_steps, np.array([0.0, 2.0]), h)
+        tol, e = refused(tolerance_of, x)
+        if e is None:
+            assert tol.position > 0 and tol.angle > 0 and np.isfinite(tol.position)
+        f, e = refused(parse_mismatch, x, five_bar_problem)
+        if e is None:
+            assert all(np.isfinite(v) and v > 0 for v in f.values())
+        g, e = refused(gain_vector, x, "kp", 2)
+        if e is None:
+            assert g.shape == (2,) and np.all(np.isfinite(g)) and np.all(g >= 0)
+
+    prop()

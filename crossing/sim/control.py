@@ -75,7 +75,7 @@ def gain_vector(value: object, name: str, na: int) -> np.ndarray:
     """
     try:
         g = np.atleast_1d(np.asarray(value, dtype=float))
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ProblemError(
             f"{name} {value!r}: gains must be numbers", argument=name, value=repr(value)
         ) from None
@@ -106,6 +106,11 @@ def bandwidth_gains(
     ok = all(
         isinstance(x, int | float | np.floating) and not isinstance(x, bool) for x in (omega, zeta)
     )
+    if ok:
+        try:
+            omega, zeta = float(omega), float(zeta)
+        except OverflowError:
+            ok = False
     if not ok or not (math.isfinite(omega) and omega > 0 and math.isfinite(zeta) and zeta > 0):
         raise ProblemError(
             f"pd_bandwidth {omega!r} rad/s, damping {zeta!r}: both must be numbers > 0",
@@ -144,7 +149,7 @@ def parse_gains(text: str | float | Sequence[float], flag: str = "kp") -> tuple[
         if isinstance(text, str):
             return tuple(float(v) for v in text.split(","))
         return tuple(float(v) for v in np.atleast_1d(np.asarray(text, dtype=float)))
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ProblemError(
             f"{flag} {text!r}: expected a number or comma-separated numbers, one per "
             "actuator (e.g. 400,400,400,49000)",

@@ -37,7 +37,10 @@ def check_step(step: object) -> float:
             argument="step",
             value=repr(step),
         )
-    h = float(step)
+    try:
+        h = float(step)
+    except OverflowError:  # an integer beyond the float range
+        h = math.inf
     if not (math.isfinite(h) and h > 0):
         raise ProblemError(
             f"step {h:g}: the integrator step must be > 0 [s], e.g. 1e-3",

@@ -85,22 +85,24 @@ def parse_mismatch(items: Sequence[str] | Mapping[str, float] | None, problem) -
         key = k[len("robot.") :] if k.startswith("robot.") else None
         if key is None or key not in scalable:
             raise ProblemError(
-                f"mismatch {k}: not a scalable robot parameter of {problem.robot}; use one "
+                f"mismatch {k!r}: not a scalable robot parameter of {problem.robot}; use one "
                 "of: " + ", ".join(f"robot.{n}" for n in scalable),
                 argument="mismatch",
                 key=k,
             )
         if isinstance(v, bool):
-            raise ProblemError(f"mismatch {k}={v}: the factor must be a number", key=k)
+            raise ProblemError(
+                f"mismatch {k}={v!r}: the factor must be a number", argument="mismatch", key=k
+            )
         try:
             f = float(v)
         except (TypeError, ValueError, OverflowError):
             raise ProblemError(
-                f"mismatch {k}={v}: the factor must be a number", argument="mismatch", key=k
+                f"mismatch {k}={v!r}: the factor must be a number", argument="mismatch", key=k
             ) from None
         if not math.isfinite(f) or f <= 0:
             raise ProblemError(
-                f"mismatch {k}={v}: the factor must be > 0", argument="mismatch", key=k
+                f"mismatch {k}={v!r}: the factor must be > 0", argument="mismatch", key=k
             )
         out[key] = out.get(key, 1.0) * f
     return out

@@ -105,13 +105,17 @@ def tolerance_of(value: object) -> Tolerance:
             raise ProblemError(
                 f"tolerance {value!r}: not a number", argument="tolerance", value=repr(value)
             )
-        if not (math.isfinite(v) and v > 0):
+        try:
+            f = float(v)
+        except OverflowError:  # an integer beyond the float range
+            f = math.inf
+        if not (math.isfinite(f) and f > 0):
             raise ProblemError(
-                f"tolerance {v:g}: must be finite and > 0 [m or rad]",
+                f"tolerance {f:g}: must be finite and > 0 [m or rad]",
                 argument="tolerance",
-                value=float(v),
+                value=f,
             )
-        out.append(float(v))
+        out.append(f)
     return Tolerance(*out)
 
 
