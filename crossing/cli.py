@@ -280,8 +280,16 @@ def _cmd_simulate(args) -> int:
         plot_simulation(res, args.plot, title=problem.name)
         print(f"wrote {args.plot}")
     if args.out:
+        import json
+
+        from crossing.record import record_path
+
         res.write_csv(args.out)
-        print(f"wrote {args.out} ({len(res.t)} samples)")
+        rec = record_path(args.out)
+        tmp = rec.with_name(f".{rec.name}.{os.getpid()}.tmp")
+        tmp.write_text(json.dumps(res.record(args.overrides), indent=1), encoding="utf-8")
+        os.replace(tmp, rec)
+        print(f"wrote {args.out} ({len(res.t)} samples) and {rec}")
     if not res.ok:
         print(
             f"crossing: simulation status {res.status} ({', '.join(res.findings)}): task error "

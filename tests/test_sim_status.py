@@ -232,3 +232,18 @@ def test_plan_not_ending_on_path_end_is_refused(five_bar_problem, files, tmp_pat
         simulate(five_bar_problem, p)
     assert e.value.data["key"] == "path.end" and e.value.data["gap"] == pytest.approx(1e-3)
     assert isinstance(e.value, CrossingError)
+
+
+def test_simulated_csv_gets_its_record(files, tmp_path, capsys):
+    from crossing.record import read_record
+
+    out = tmp_path / "sim.csv"
+    rc = main(
+        ["simulate", "five_bar_thesis", str(files["heavy"]), "--step", "1e-2", "--out", str(out)]
+    )
+    assert rc == 0 and "sim.json" in capsys.readouterr().out
+    rec = read_record(out)
+    assert rec["kind"] == "simulation" and rec["status"] == "ok" and rec["found"] is True
+    assert rec["problem"]["robot"]["m2"] == 2.0  # the planned robot, from the plan's record
+    assert rec["columns"] == list(read_csv(out)) and rec["samples"] == len(read_csv(out)["t"])
+    assert rec["duration"] == pytest.approx(2.0) and rec["solver"]["crossings"] == 1

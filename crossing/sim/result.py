@@ -303,6 +303,51 @@ class SimulationResult:
         """
         write_csv(self.trajectory, path)
 
+    def record(self, overrides: Sequence[str] = ()) -> dict[str, Any]:
+        """The JSON record of this run (:mod:`crossing.record`, ``kind = "simulation"``).
+
+        Args:
+            overrides: the ``--set`` strings as given.
+        """
+        from crossing.record import FORMAT, VERSION, jsonable, versions
+
+        problem = self.extra.get("problem")
+        cols, _ = self.table()
+        return jsonable(
+            {
+                "format": FORMAT,
+                "version": VERSION,
+                "kind": "simulation",
+                "problem": problem.data if problem is not None else None,
+                "overrides": list(overrides),
+                "method": self.controller,
+                "status": self.status,
+                "found": self.ok,
+                "message": self.summary()[1],
+                "robot": self.robot,
+                "columns": cols,
+                "samples": len(self.t),
+                "duration": float(self.t[-1]),
+                "end_pose": self.x[-1],
+                "solver": {
+                    "findings": self.findings,
+                    "failure": self.failure,
+                    "max_err_task": self.max_err_task,
+                    "max_err_angle": self.max_err_angle,
+                    "tolerance": [self.tolerance.position, self.tolerance.angle],
+                    "crossings": self.crossings,
+                    "crossings_planned": self.crossings_planned,
+                    "final_mode": self.final_mode,
+                    "planned_mode": self.planned_mode,
+                    "saturation": self.saturation,
+                    "friction": self.friction,
+                    "mismatch": self.mismatch,
+                    "wall_time": self.wall_time,
+                },
+                "versions": versions(),
+            }
+        )
+
     def summary(self) -> list[str]:
         """Lines for humans: the status first, then the numbers it was decided on."""
         u = " ".join
