@@ -204,10 +204,16 @@ _SIM_FLAGS = {
 def _cmd_simulate(args) -> int:
     """``crossing simulate``: exit 0 status ok, 1 not ok (CSV written as evidence)."""
     import os
-    import time
     from dataclasses import replace
 
-    from crossing.sim import Gains, load_for_record, parse_gains, record_of, simulate
+    from crossing.sim import (
+        Gains,
+        load_for_record,
+        parse_gains,
+        record_of,
+        simulate,
+        stderr_progress,
+    )
 
     given = [
         _SIM_FLAGS[f] for f in ("kp", "kd", "pd_bandwidth") if getattr(args, f, None) is not None
@@ -238,16 +244,6 @@ def _cmd_simulate(args) -> int:
                 tolerance=args.tolerance,
             ) from None
         tolerance = tol[0] if len(tol) == 1 else tol
-    start = time.monotonic()
-
-    def progress(t: float, fraction: float) -> None:
-        print(
-            f"crossing: simulate t = {t:.4g} s, {100 * fraction:.0f} % "
-            f"({time.monotonic() - start:.0f} s)",
-            file=sys.stderr,
-            flush=True,
-        )
-
     try:
         record = record_of(args.trajectory)
         problem = load_for_record(args.problem, args.overrides, record)
@@ -262,7 +258,7 @@ def _cmd_simulate(args) -> int:
             gains=gains,
             pd_bandwidth=args.pd_bandwidth,
             tolerance=tolerance,
-            progress=progress,
+            progress=stderr_progress("simulate"),
         )
     except CrossingError as e:  # library errors name arguments; the CLI names its flags
         name = e.data.get("argument")
@@ -280,15 +276,7 @@ def _cmd_simulate(args) -> int:
         plot_simulation(res, args.plot, title=problem.name)
         print(f"wrote {args.plot}")
     if args.out:
-        import json
-
-        from crossing.record import record_path
-
-        res.write_csv(args.out)
-        rec = record_path(args.out)
-        tmp = rec.with_name(f".{rec.name}.{os.getpid()}.tmp")
-        tmp.write_text(json.dumps(res.record(args.overrides), indent=1), encoding="utf-8")
-        os.replace(tmp, rec)
+        rec = res.write(args.out, args.overrides)
         print(f"wrote {args.out} ({len(res.t)} samples) and {rec}")
     if not res.ok:
         print(

@@ -43,6 +43,7 @@ from crossing.sim.integration import (
     check_step,
     count_steps,
     integrate,
+    stderr_progress,
 )
 from crossing.sim.model import load_for_record, nominal_problem, parse_mismatch, record_of
 from crossing.sim.plan import PlannedMotion, read_plan
@@ -77,6 +78,7 @@ __all__ = [
     "read_plan",
     "record_of",
     "simulate",
+    "stderr_progress",
 ]
 
 

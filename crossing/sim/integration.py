@@ -19,7 +19,14 @@ import numpy as np
 from crossing.errors import ProblemError
 from crossing.sim.dynamics import ClosedLoopDynamics
 
-__all__ = ["MAX_STEPS", "Integration", "count_steps", "check_step", "integrate"]
+__all__ = [
+    "MAX_STEPS",
+    "Integration",
+    "check_step",
+    "count_steps",
+    "integrate",
+    "stderr_progress",
+]
 
 MAX_STEPS = 1_000_000
 """Largest number of RK4 steps of one run (about 10 min of the PAMINSA's dynamics on one
@@ -27,6 +34,24 @@ core; 2.4 s at the 1 ms default step is 2,400 steps)."""
 
 Progress = Callable[[float, float], None]
 """``progress(t, fraction)``: simulated time [s] and fraction of the grid done [-]."""
+
+
+def stderr_progress(label: str = "simulate", stream=None) -> Progress:
+    """A progress callback printing ``crossing: LABEL t = .. s, ..% (.. s)`` lines."""
+    import sys
+
+    start = time.monotonic()
+    out = sys.stderr if stream is None else stream
+
+    def progress(t: float, fraction: float) -> None:
+        print(
+            f"crossing: {label} t = {t:.4g} s, {100 * fraction:.0f} % "
+            f"({time.monotonic() - start:.0f} s)",
+            file=out,
+            flush=True,
+        )
+
+    return progress
 
 
 def check_step(step: object) -> float:

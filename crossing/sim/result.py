@@ -14,10 +14,12 @@ motion, plus ``err_task``.
 
 from __future__ import annotations
 
+import json
 import math
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -302,6 +304,29 @@ class SimulationResult:
             CrossingError: a value is not finite (nothing is written).
         """
         write_csv(self.trajectory, path)
+
+    def write(self, path: str | os.PathLike, overrides: Sequence[str] = ()) -> Path:
+        """Write the CSV (:meth:`write_csv`) and its JSON record beside it (:meth:`record`).
+
+        Returns:
+            The record's path (``SIM.json``).
+
+        Raises:
+            CrossingError: a value is not finite (nothing is written).
+            OSError: a file cannot be written.
+        """
+        from crossing.record import record_path
+
+        text = json.dumps(self.record(overrides), indent=1)
+        self.write_csv(path)
+        rec = record_path(path)
+        tmp = rec.with_name(f".{rec.name}.{os.getpid()}.tmp")
+        try:
+            tmp.write_text(text, encoding="utf-8")
+            os.replace(tmp, rec)
+        finally:
+            tmp.unlink(missing_ok=True)
+        return rec
 
     def record(self, overrides: Sequence[str] = ()) -> dict[str, Any]:
         """The JSON record of this run (:mod:`crossing.record`, ``kind = "simulation"``).
