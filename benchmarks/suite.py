@@ -513,13 +513,21 @@ def run(quick: bool, out: Path, update_readme: bool = False) -> dict:
     return results
 
 
-def cli_run(args) -> int:
-    """Entry point of ``crossing bench``."""
-    out = Path(args.out)
-    run(bool(args.quick), out, bool(getattr(args, "readme", False)))
-    print(f"wrote {out / 'report.md'}, {out / 'results.json'}")
+def cli_run(quick: bool = False, out: str | os.PathLike = "bench-out", readme: bool = False) -> int:
+    """Entry point of ``crossing bench``: run the suite, write into ``out``; exit code 0.
+
+    Args:
+        quick: the short run (fewer problems' variants, fewer repeats).
+        out: output folder (created if missing).
+        readme: also rewrite the README's benchmark block.
+    """
+    folder = Path(out)
+    if folder.exists() and not folder.is_dir():
+        raise CrossingError(f"bench output {folder} exists and is not a folder", path=str(folder))
+    run(bool(quick), folder, bool(readme))
+    print(f"wrote {folder / 'report.md'}, {folder / 'results.json'}")
     return 0
 
 
 if __name__ == "__main__":  # pragma: no cover
-    raise SystemExit(cli_run(type("A", (), {"quick": "--quick" in sys.argv, "out": os.getcwd()})))
+    raise SystemExit(cli_run(quick="--quick" in sys.argv, out=os.getcwd()))

@@ -9,6 +9,8 @@ Typical use::
         crossing.write_csv(sol.trajectory, "t.csv")
 """
 
+from typing import TYPE_CHECKING, Any
+
 from crossing.errors import (
     BoundaryConditionError,
     CrossingError,
@@ -18,9 +20,40 @@ from crossing.errors import (
     TrajectoryFileError,
     UnreachablePoseError,
 )
-from crossing.planning import METHODS, Solution, build_mechanism, plan
-from crossing.problem import Problem, load_problem
-from crossing.trajectory import Trajectory, read_csv, write_csv
+
+if TYPE_CHECKING:  # pragma: no cover
+    from crossing.planning import METHODS, Solution, build_mechanism, plan
+    from crossing.problem import Problem, load_problem
+    from crossing.trajectory import Trajectory, read_csv, write_csv
+
+_LAZY = {
+    "METHODS": "crossing.planning",
+    "Solution": "crossing.planning",
+    "build_mechanism": "crossing.planning",
+    "plan": "crossing.planning",
+    "Problem": "crossing.problem",
+    "load_problem": "crossing.problem",
+    "Trajectory": "crossing.trajectory",
+    "read_csv": "crossing.trajectory",
+    "write_csv": "crossing.trajectory",
+}
+
+
+def __getattr__(name: str) -> Any:
+    """Import the heavy parts on first use (``import crossing`` stays light)."""
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'crossing' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
 
 __all__ = [
     "BoundaryConditionError",

@@ -2,6 +2,10 @@
 
 import sys
 
-from crossing.cli import main
+try:
+    from crossing.cli import main
+except KeyboardInterrupt:  # Ctrl-C during start-up imports
+    sys.stderr.write("crossing: interrupted\n")
+    sys.exit(130)
 
 sys.exit(main())

@@ -1,19 +1,28 @@
-"""Command line: ``crossing plan|check|problems ...`` (thin: parse, call the API, report).
+"""Command line: ``crossing plan|check|simulate|bench|problems ...``.
+
+Thin: parse, call the API, report. One small ``_cmd_<verb>`` per verb; heavy modules are
+imported inside them.
 
 Exit codes: 0 success; 1 the method ran but produced no valid trajectory (refused law,
-infeasible NLP: nothing written); 2 misuse (bad problem, unreachable pose, ...), with a
-one-line message naming the problem and the fix.
+infeasible NLP: nothing written); 2 misuse (bad problem, unreachable pose, a file that
+cannot be written ...), with a one-line message naming the problem and the fix; 3 an
+internal error (a bug: one line asking for a report; ``CROSSING_DEBUG=1`` shows the
+traceback); 130 interrupted (Ctrl-C), 143 terminated (SIGTERM). Outputs are written
+atomically (:mod:`crossing.files`): all of them or none, never a partial file.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import signal
 import sys
 from collections.abc import Sequence
 
-import numpy as np
-
 from crossing.errors import CrossingError
+
+DEBUG_ENV = "CROSSING_DEBUG"
+"""Set this environment variable to 1 to see the traceback of an internal error."""
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -90,7 +99,9 @@ def _parser() -> argparse.ArgumentParser:
     sm.add_argument("--plot", metavar="SIM.png", help="plot to write")
 
     bn = sub.add_parser("bench", help="run the benchmark suite and write a report")
-    bn.add_argument("--quick", action="store_true", help="short run (about a minute)")
+    bn.add_argument(
+        "--quick", action="store_true", help="short run (a few minutes; the full run is longer)"
+    )
     bn.add_argument("--out", default="bench-out", metavar="DIR", help="output folder")
     bn.add_argument("--readme", action="store_true", help="rewrite the README's benchmark block")
 
@@ -99,13 +110,14 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _fmt_vec(v) -> str:
+    import numpy as np
+
     return "(" + ", ".join(f"{x:.6g}" for x in np.atleast_1d(v)) + ")"
 
 
 def _cmd_plan(args) -> int:
     from crossing.planning import build_mechanism, plan
     from crossing.problem import load_problem
-    from crossing.trajectory import write_csv
 
     problem = load_problem(args.problem, args.overrides)
     sol = plan(problem, args.method)
@@ -117,15 +129,33 @@ def _cmd_plan(args) -> int:
     for w in sol.warnings:
         print(f"crossing: warning: {w}", file=sys.stderr)
     print(sol.message)
-    if args.out:
-        write_csv(sol.trajectory, args.out)
-        print(f"wrote {args.out} ({len(sol.trajectory.t)} samples)")
-    if args.plot:
-        from crossing.plotting import plot_solution
+    outputs = {}
+    if args.out is not None:
+        from crossing.record import record_bytes, record_path, solution_record
+        from crossing.trajectory import csv_bytes
 
-        plot_solution(sol, build_mechanism(problem), args.plot, title=problem.name)
+        outputs[args.out] = csv_bytes(sol.trajectory)
+        outputs[record_path(args.out)] = record_bytes(solution_record(problem, sol, args.overrides))
+    if args.plot is not None:
+        from crossing.plotting import render_solution
+
+        outputs[args.plot] = render_solution(
+            sol, build_mechanism(problem), _plot_format(args.plot), title=problem.name
+        )
+    _write(outputs)
+    if args.out is not None:
+        print(f"wrote {args.out} ({len(sol.trajectory.t)} samples) and its record")
+    if args.plot is not None:
         print(f"wrote {args.plot}")
     return 0
+
+
+def _write(outputs: dict) -> None:
+    """Write every output or none (crossing.files)."""
+    if outputs:
+        from crossing import files
+
+        files.write_outputs(outputs)
 
 
 def _cmd_check(args) -> int:
@@ -136,6 +166,8 @@ def _cmd_check(args) -> int:
 
     problem = load_problem(args.problem, args.overrides)
     mech = build_mechanism(problem)
+    import numpy as np
+
     path = LinePath(np.asarray(problem.path_start, float), np.asarray(problem.path_end, float))
     ana = analyse_crossing(mech, path, problem.crossing_speed)
     names = mech.task_names
@@ -185,7 +217,7 @@ def _cmd_simulate(args) -> int:
 def _cmd_bench(args) -> int:
     from benchmarks.suite import cli_run
 
-    return cli_run(args)
+    return cli_run(quick=args.quick, out=args.out, readme=args.readme)
 
 
 def _cmd_problems(args) -> int:
@@ -199,49 +231,134 @@ def _cmd_problems(args) -> int:
 _PLOT_FORMATS = ("png", "pdf", "svg", "jpg", "jpeg")
 
 
+def _plot_format(path: str) -> str:
+    return os.path.splitext(path)[1].lower().lstrip(".")
+
+
 def _check_outputs(args) -> None:
     """Refuse output paths that cannot be written, before any work is done."""
-    import os
+    from crossing import files
 
+    targets = []
     for flag in ("out", "plot"):
         path = getattr(args, flag, None)
-        if not path or (args.verb == "bench" and flag == "out"):
+        if path is None or (args.verb == "bench" and flag == "out"):
             continue
-        folder = os.path.dirname(os.path.abspath(path))
-        if not os.path.isdir(folder):
-            raise CrossingError(f"--{flag} {path}: folder {folder} does not exist; create it first")
-        if not os.access(folder, os.W_OK):
-            raise CrossingError(f"--{flag} {path}: folder {folder} is not writable")
-        if flag == "plot":
-            ext = os.path.splitext(path)[1].lower().lstrip(".")
-            if ext not in _PLOT_FORMATS:
+        targets.append((f"--{flag}", path))
+        if flag == "out" and args.verb == "plan":
+            from crossing.record import record_path
+
+            if str(path).lower().endswith(".json"):
                 raise CrossingError(
-                    f"--plot {path}: unsupported image format {ext!r}; use one of: "
-                    + ", ".join(_PLOT_FORMATS)
+                    f"--out {path}: the trajectory is a CSV and its record goes beside it as "
+                    "<stem>.json; give a .csv name",
+                    path=path,
                 )
+            if path.strip():
+                targets.append(("--out (its record)", str(record_path(path))))
+        if flag == "plot" and path.strip() and _plot_format(path) not in _PLOT_FORMATS:
+            raise CrossingError(
+                f"--plot {path}: unsupported image format {_plot_format(path)!r}; use one of: "
+                + ", ".join(_PLOT_FORMATS),
+                path=path,
+            )
+    inputs = [getattr(args, "trajectory", None)] if getattr(args, "trajectory", None) else []
+    seen = {}
+    for flag, path in targets:
+        try:
+            files.check_target(path, inputs)
+        except CrossingError as e:
+            raise CrossingError(f"{flag} {path!r}: {e}", **e.data) from None
+        key = os.path.abspath(path)
+        if key in seen:
+            raise CrossingError(
+                f"{flag} {path}: the same file as {seen[key]}; use distinct files", path=path
+            )
+        seen[key] = flag
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised like Ctrl-C so that every ``finally`` (temporary files) runs."""
+
+
+def _on_sigterm(signum, frame):  # pragma: no cover - exercised in a subprocess test
+    raise Terminated()
+
+
+def _with_flag(e: CrossingError) -> str:
+    """The library's one-line message, plus the CLI flag that sets the key it names."""
+    msg = " ".join(str(e).split())
+    key = e.data.get("key")
+    if isinstance(key, str) and "." in key and "--set" not in msg:
+        msg += f" (set it with --set {key}=...)"
+    return msg
+
+
+def _internal_error(e: BaseException) -> int:
+    if os.environ.get(DEBUG_ENV, "") not in ("", "0"):
+        import traceback
+
+        traceback.print_exception(e, file=sys.stderr)
+    first = " ".join(str(e).split())[:200]
+    print(
+        f"crossing: internal error ({type(e).__name__}: {first}); this is a bug, please "
+        f"report it with the command line (set {DEBUG_ENV}=1 for the traceback)",
+        file=sys.stderr,
+    )
+    return 3
+
+
+def _run(args) -> int:
+    _check_outputs(args)
+    verbs = {
+        "plan": _cmd_plan,
+        "check": _cmd_check,
+        "simulate": _cmd_simulate,
+        "bench": _cmd_bench,
+        "problems": _cmd_problems,
+    }
+    return verbs[args.verb](args)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``crossing`` command; returns the exit code."""
-    args = _parser().parse_args(argv)
     try:
-        _check_outputs(args)
-        verbs = {
-            "plan": _cmd_plan,
-            "check": _cmd_check,
-            "simulate": _cmd_simulate,
-            "bench": _cmd_bench,
-            "problems": _cmd_problems,
-        }
-        return verbs[args.verb](args)
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:  # not the main thread (tests calling main() from a thread)
+        previous = None
+    try:
+        args = _parser().parse_args(argv)
+        return _run(args)
     except CrossingError as e:
-        print(f"crossing: error: {e}", file=sys.stderr)
+        print(f"crossing: error: {_with_flag(e)}", file=sys.stderr)
         return 2
-    except OSError as e:  # a file that cannot be written after all (permissions, disk)
-        print(f"crossing: error: {e.filename or ''}: {e.strerror or e}", file=sys.stderr)
+    except BrokenPipeError:  # stdout closed by the reader (crossing problems | head)
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        except (OSError, ValueError):
+            pass
+        return 0
+    except OSError as e:  # a file that cannot be read or written after all
+        name = e.filename or e.filename2 or "(file not named by the system)"
+        print(f"crossing: error: {name}: {e.strerror or e}", file=sys.stderr)
         return 2
+    except Terminated:
+        print("crossing: terminated (SIGTERM); no partial file left", file=sys.stderr)
+        return 143
     except KeyboardInterrupt:
+        print("crossing: interrupted; no partial file left", file=sys.stderr)
         return 130
+    except SystemExit:
+        raise
+    except Exception as e:  # noqa: BLE001 - the last line of defence: no traceback
+        return _internal_error(e)
+    finally:
+        if previous is not None:
+            try:
+                signal.signal(signal.SIGTERM, previous)
+            except (ValueError, TypeError):
+                pass
 
 
 if __name__ == "__main__":

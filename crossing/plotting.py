@@ -6,7 +6,7 @@ import os
 
 import numpy as np
 
-__all__ = ["plot_solution"]
+__all__ = ["plot_solution", "render_solution"]
 
 
 def _locus_points(mech, xlim, ylim, rest=None, n: int = 81):
@@ -37,14 +37,27 @@ def _locus_points(mech, xlim, ylim, rest=None, n: int = 81):
 
 
 def plot_solution(sol, mech, path_png: str | os.PathLike, title: str | None = None) -> None:
+    """Write :func:`render_solution` to ``path_png`` atomically (format from the suffix)."""
+    from crossing import files
+
+    fmt = os.path.splitext(os.fspath(path_png))[1].lower().lstrip(".") or "png"
+    files.write_bytes(path_png, render_solution(sol, mech, fmt, title))
+
+
+def render_solution(sol, mech, fmt: str = "png", title: str | None = None) -> bytes:
     """Efforts against time with the crossing marked, and the path over the Type 2 locus.
 
     Args:
         sol: a :class:`crossing.planning.Solution` with a trajectory.
         mech: the mechanism (for the locus).
-        path_png: output image path.
+        fmt: image format (png, pdf, svg, jpg).
         title: figure title.
+
+    Returns:
+        The image file's bytes (nothing is written).
     """
+    import io
+
     import matplotlib
 
     matplotlib.use("Agg")
@@ -94,5 +107,9 @@ def plot_solution(sol, mech, path_png: str | os.PathLike, title: str | None = No
     if title:
         fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path_png, dpi=110)
-    plt.close(fig)
+    buf = io.BytesIO()
+    try:
+        fig.savefig(buf, format=fmt, dpi=110)
+    finally:
+        plt.close(fig)
+    return buf.getvalue()

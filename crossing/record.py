@@ -28,7 +28,17 @@ from typing import Any
 
 from crossing.errors import TrajectoryFileError
 
-__all__ = ["FORMAT", "VERSION", "record_path", "versions", "jsonable", "read_record"]
+__all__ = [
+    "FORMAT",
+    "VERSION",
+    "record_path",
+    "versions",
+    "jsonable",
+    "read_record",
+    "solution_record",
+    "record_bytes",
+    "write_record",
+]
 
 FORMAT = "crossing-record"
 VERSION = 1
@@ -108,3 +118,97 @@ def read_record(csv_path: str | os.PathLike[str]) -> dict[str, Any] | None:
             path=str(path),
         )
     return data
+
+
+def solution_record(
+    problem: Any,
+    solution: Any,
+    overrides: Sequence[str] | Mapping[str, Any] = (),
+    kind: str = "plan",
+) -> dict[str, Any]:
+    """The record of a plan (see the module docstring for the keys).
+
+    Args:
+        problem: the resolved :class:`crossing.Problem` (overrides applied).
+        solution: the :class:`crossing.Solution` whose trajectory is written.
+        overrides: the ``--set`` strings (or mapping) as given, for humans; the problem
+            already has them applied.
+        kind: ``"plan"`` or ``"simulation"``.
+
+    Returns:
+        A dict of JSON types only.
+    """
+    traj = getattr(solution, "trajectory", None)
+    columns: list[str] = []
+    samples = 0
+    duration = None
+    end_pose: dict[str, float] | None = None
+    if traj is not None:
+        columns, table = traj.table()
+        samples = int(len(traj.t))
+        duration = float(traj.t[-1] - traj.t[0]) if samples else None
+        if samples:
+            end_pose = {n: float(v) for n, v in zip(traj.task_names, traj.x[-1], strict=True)}
+    solver: dict[str, Any] = {}
+    extra = getattr(solution, "extra", None) or {}
+    for k, v in extra.items():
+        if _is_data(v):
+            solver[str(k)] = jsonable(v)
+    timings = getattr(solution, "timings", None)
+    if timings:
+        solver["timings"] = jsonable(dict(timings))
+    if isinstance(overrides, Mapping):
+        given: Any = {str(k): jsonable(v) for k, v in overrides.items()}
+    elif isinstance(overrides, str):
+        given = [overrides]
+    else:
+        given = [str(o) for o in overrides]
+    return {
+        "format": FORMAT,
+        "version": VERSION,
+        "kind": kind,
+        "problem": jsonable(problem.data),
+        "overrides": given,
+        "method": getattr(solution, "method", None),
+        "status": getattr(solution, "status", None),
+        "found": bool(getattr(solution, "found", False)),
+        "message": getattr(solution, "message", None),
+        "robot": getattr(traj, "robot", None) or getattr(problem, "robot", None),
+        "columns": list(columns),
+        "samples": samples,
+        "duration": duration,
+        "end_pose": end_pose,
+        "crossing_time": jsonable(getattr(solution, "crossing_time", None)),
+        "warnings": [str(w) for w in getattr(solution, "warnings", ())],
+        "solver": solver,
+        "versions": versions(),
+    }
+
+
+def _is_data(value: Any) -> bool:
+    """Numbers, strings, arrays and containers of them (not models, laws or closures)."""
+    if value is None or isinstance(value, str | bytes | bool | int | float):
+        return not isinstance(value, bytes)
+    if hasattr(value, "dtype") and hasattr(value, "tolist"):
+        return getattr(value.dtype, "kind", "O") in "biuf"
+    if isinstance(value, Mapping):
+        return all(_is_data(v) for v in value.values())
+    if isinstance(value, Sequence):
+        return all(_is_data(v) for v in value)
+    return False
+
+
+def record_bytes(data: Mapping[str, Any]) -> bytes:
+    """``data`` as UTF-8 JSON text (indented, non-finite floats as null)."""
+    return (json.dumps(jsonable(data), indent=1, allow_nan=False) + "\n").encode("utf-8")
+
+
+def write_record(csv_path: str | os.PathLike[str], data: Mapping[str, Any]) -> Path:
+    """Write ``data`` atomically to the record beside ``csv_path``; return its path.
+
+    Raises:
+        CrossingError: the record path cannot be written (see :mod:`crossing.files`).
+    """
+    from crossing import files
+
+    return files.write_bytes(record_path(csv_path), record_bytes(data))

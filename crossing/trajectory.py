@@ -11,14 +11,17 @@ significant digits. Never a NaN: writing refuses non-finite values.
 from __future__ import annotations
 
 import csv
+import io
 import os
+import stat
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from crossing.errors import CrossingError, TrajectoryFileError
 
-__all__ = ["Trajectory", "write_csv", "read_csv", "csv_columns"]
+__all__ = ["Trajectory", "write_csv", "read_csv", "csv_columns", "csv_bytes"]
 
 
 @dataclass
@@ -89,51 +92,178 @@ def csv_columns(task_names, actuator_names) -> list[str]:
     return [*cols, "type2", "s", "s_d", "s_dd"]
 
 
-def write_csv(traj: Trajectory, path: str | os.PathLike) -> None:
-    """Write ``traj`` to ``path`` (see the module docstring for the columns).
+MAX_CSV_BYTES = 256 * 2**20
+"""Largest trajectory CSV :func:`read_csv` reads [bytes] (about 1.5 million samples)."""
+
+MAX_TIME = 1.0e6
+"""Largest |t| a trajectory CSV may hold [s] (about 11.6 days)."""
+
+
+def csv_bytes(traj: Trajectory) -> bytes:
+    """The CSV text of ``traj`` (see the module docstring), UTF-8 encoded.
 
     Raises:
-        CrossingError: if any value is not finite (nothing is written).
+        CrossingError: ``traj`` has no table, or a value is not finite (``data["columns"]``
+            lists the columns, ``data["rows"]`` the first offending row indices).
     """
+    if traj is None or not callable(getattr(traj, "table", None)):
+        raise CrossingError(
+            f"write_csv needs a Trajectory (e.g. Solution.trajectory), got {type(traj).__name__}"
+            + ("; the plan found no trajectory (check Solution.found)" if traj is None else ""),
+            value=traj,
+        )
     cols, data = traj.table()
-    if not np.all(np.isfinite(data)):
-        bad = sorted({cols[j] for j in np.where(~np.isfinite(data))[1]})
-        raise CrossingError(f"refusing to write non-finite values in columns {bad}")
-    tmp = f"{os.fspath(path)}.tmp"
-    with open(tmp, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(cols)
-        for row in data:
-            w.writerow([f"{v + 0.0:.12g}" for v in row])  # + 0.0: no "-0"
-    os.replace(tmp, path)
+    data = np.asarray(data, dtype=float)
+    bad = ~np.isfinite(data)
+    if np.any(bad):
+        rows, cj = np.where(bad)
+        columns = sorted({cols[j] for j in cj})
+        raise CrossingError(
+            f"refusing to write non-finite values in columns {columns} "
+            f"(first at sample {int(rows[0])})",
+            columns=columns,
+            rows=sorted({int(r) for r in rows})[:10],
+        )
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(cols)
+    for row in data:
+        w.writerow([f"{v + 0.0:.12g}" for v in row])  # + 0.0: no "-0"
+    return buf.getvalue().encode("utf-8")
+
+
+def write_csv(
+    traj: Trajectory, path: str | os.PathLike, record: dict[str, Any] | None = None
+) -> None:
+    """Write ``traj`` to ``path`` atomically (see the module docstring for the columns).
+
+    Args:
+        traj: the trajectory (anything with a :meth:`Trajectory.table`).
+        path: the CSV file; written through a unique temporary (:mod:`crossing.files`).
+        record: optional JSON record (:mod:`crossing.record`) written beside it, at
+            ``<stem>.json``, together with the CSV or not at all.
+
+    Raises:
+        CrossingError: ``traj`` is not a trajectory, a value is not finite, or ``path`` is
+            not a writable regular file path (a directory, a symlink, a device, read-only:
+            ``data["path"]``). Nothing is written then.
+    """
+    from crossing import files
+
+    content = csv_bytes(traj)
+    outputs: dict[Any, files.Content] = {path: content}
+    if record is not None:
+        from crossing.record import record_bytes, record_path
+
+        outputs[record_path(path)] = record_bytes(record)
+    files.write_outputs(outputs)
+
+
+def _fail(path, message: str, **data: Any) -> TrajectoryFileError:
+    return TrajectoryFileError(f"{path}: {message}", path=str(path), **data)
 
 
 def read_csv(path: str | os.PathLike) -> dict[str, np.ndarray]:
     """Read a trajectory CSV into ``{column: (N,) array}``.
 
+    A UTF-8 byte-order mark at the start is accepted (spreadsheets write one).
+
     Raises:
-        TrajectoryFileError: missing file, empty file, ragged rows, non-numeric or
-            non-finite values, times not increasing.
+        TrajectoryFileError: missing, non-regular, binary or too large file (over
+            :data:`MAX_CSV_BYTES`), empty file, empty or duplicate column names, ragged
+            rows (the line is named), non-numeric or non-finite values, times beyond
+            :data:`MAX_TIME` or not strictly increasing (the line is named). One-line
+            message; ``data`` has ``path`` and, where it applies, ``line``.
     """
+    if not isinstance(path, str | os.PathLike):
+        raise TrajectoryFileError(
+            f"a trajectory path must be a str or path, got {type(path).__name__}", path=path
+        )
     try:
-        with open(path, newline="") as fh:
-            rows = list(csv.reader(fh))
+        st = os.stat(path)
+        if not stat.S_ISREG(st.st_mode):
+            raise _fail(path, "not a regular file; give a trajectory CSV")
+        if st.st_size > MAX_CSV_BYTES:
+            raise _fail(
+                path,
+                f"{st.st_size} bytes, more than the {MAX_CSV_BYTES} a trajectory CSV may have",
+                size=st.st_size,
+            )
+        with open(path, "rb") as fh:
+            raw = fh.read(MAX_CSV_BYTES + 1)
     except OSError as e:
-        raise TrajectoryFileError(f"cannot read trajectory {path}: {e.strerror}") from None
-    if len(rows) < 3:
-        raise TrajectoryFileError(f"{path}: needs a header and at least two rows")
-    header = rows[0]
+        raise TrajectoryFileError(
+            f"cannot read trajectory {path}: {e.strerror or e}", path=str(path)
+        ) from None
     try:
-        data = np.array([[float(v) for v in r] for r in rows[1:]])
-    except ValueError as e:
-        raise TrajectoryFileError(f"{path}: non-numeric value ({e})") from None
-    if data.ndim != 2 or data.shape[1] != len(header):
-        raise TrajectoryFileError(f"{path}: rows do not all have {len(header)} values")
-    if not np.all(np.isfinite(data)):
-        raise TrajectoryFileError(f"{path}: contains non-finite values")
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        raise _fail(path, f"not a text CSV (binary data at byte {e.start})", byte=e.start) from None
+    if "\0" in text:
+        raise _fail(path, f"not a text CSV (NUL byte at character {text.index(chr(0))})")
+    try:
+        rows = list(csv.reader(io.StringIO(text, newline="")))
+    except csv.Error as e:
+        raise _fail(path, f"malformed CSV ({e})") from None
+    rows = [r for r in rows if r]  # blank lines
+    if len(rows) < 3:
+        raise _fail(path, "needs a header and at least two rows")
+    header = [h.strip() for h in rows[0]]
+    if any(not h for h in header):
+        raise _fail(path, "empty column name in the header (line 1)", line=1)
+    dup = sorted({h for h in header if header.count(h) > 1})
+    if dup:
+        raise _fail(path, f"duplicate column names {dup} in the header (line 1)", columns=dup)
+    n = len(header)
+    data = np.empty((len(rows) - 1, n))
+    for i, r in enumerate(rows[1:]):
+        if len(r) != n:
+            raise _fail(
+                path,
+                f"line {i + 2} has {len(r)} values, the header has {n}",
+                line=i + 2,
+            )
+        try:
+            data[i] = [float(v) for v in r]
+        except ValueError:
+            bad = next(v for v in r if not _is_float(v))
+            raise _fail(path, f"line {i + 2}: non-numeric value {bad[:40]!r}", line=i + 2) from None
+    finite = np.isfinite(data)
+    if not np.all(finite):
+        i, j = np.argwhere(~finite)[0]
+        raise _fail(
+            path,
+            f"line {i + 2}: non-finite value in column {header[j]!r}",
+            line=int(i) + 2,
+            column=header[j],
+        )
     out = {h: data[:, i] for i, h in enumerate(header)}
     if "t" not in out:
-        raise TrajectoryFileError(f"{path}: no 't' column")
-    if np.any(np.diff(out["t"]) <= 0):
-        raise TrajectoryFileError(f"{path}: times in column 't' are not strictly increasing")
+        raise _fail(path, f"no 't' column (columns: {', '.join(header[:8])}...)")
+    t = out["t"]
+    big = np.abs(t) > MAX_TIME
+    if np.any(big):
+        i = int(np.argmax(big))
+        raise _fail(
+            path,
+            f"line {i + 2}: t = {t[i]:.6g} s is beyond the {MAX_TIME:g} s a trajectory may last",
+            line=i + 2,
+        )
+    step = np.diff(t) <= 0
+    if np.any(step):
+        i = int(np.argmax(step)) + 1
+        raise _fail(
+            path,
+            f"line {i + 2}: times in column 't' are not strictly increasing "
+            f"({t[i - 1]:.12g} then {t[i]:.12g})",
+            line=i + 2,
+        )
     return out
+
+
+def _is_float(v: str) -> bool:
+    try:
+        float(v)
+    except ValueError:
+        return False
+    return True

@@ -104,3 +104,47 @@ def test_unwritable_outputs_are_refused_before_planning(tmp_path, capsys, extra,
     for w in words:
         assert w in err
     assert not out.exists()  # nothing written, the plan never ran
+
+
+@pytest.mark.parametrize(
+    "target, words",
+    [
+        ("", ["--out", "empty output path"]),
+        ("{tmp}", ["--out", "is a directory"]),
+        ("/dev/null", ["--out", "not a regular file"]),
+        ("{tmp}/link.csv", ["--out", "symbolic link"]),
+        ("{tmp}/ro.csv", ["--out", "read-only"]),
+        ("{tmp}/x.json", ["--out", ".csv"]),
+    ],
+)
+def test_refused_out_targets(tmp_path, capsys, target, words):
+    (tmp_path / "ro.csv").write_text("old")
+    (tmp_path / "ro.csv").chmod(0o444)
+    (tmp_path / "link.csv").symlink_to(tmp_path / "ro.csv")
+    before = sorted(p.name for p in tmp_path.iterdir())
+    code = main(["plan", "five_bar_thesis", "--out", target.replace("{tmp}", str(tmp_path))])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and "Traceback" not in err
+    for w in words:
+        assert w in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+    assert (tmp_path / "ro.csv").read_text() == "old"
+
+
+def test_failing_plot_leaves_the_old_csv(tmp_path, capsys, monkeypatch):
+    """The CSV, its record and the plot are written together or not at all."""
+    import crossing.plotting
+
+    out = tmp_path / "t.csv"
+    out.write_text("old")
+
+    def broken(*a, **k):
+        raise RuntimeError("renderer exploded")
+
+    monkeypatch.setattr(crossing.plotting, "render_solution", broken)
+    code = main(["plan", "five_bar_thesis", "--out", str(out), "--plot", str(tmp_path / "p.png")])
+    err = capsys.readouterr().err.strip().splitlines()[-1]  # after the plan's warnings
+    assert code == 3 and "Traceback" not in err
+    assert "internal error" in err and "RuntimeError" in err and "CROSSING_DEBUG" in err
+    assert out.read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["t.csv"]
