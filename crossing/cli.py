@@ -285,12 +285,23 @@ def _on_sigterm(signum, frame):  # pragma: no cover - exercised in a subprocess 
     raise Terminated()
 
 
-def _with_flag(e: CrossingError) -> str:
-    """The library's one-line message, plus the CLI flag that sets the key it names."""
+def _with_flag(e: CrossingError, given: Sequence[str] = ()) -> str:
+    """The library's one-line message, plus the CLI flag that sets the key it names.
+
+    No hint when the key came from a ``--set`` (the user used the flag already) or is
+    unknown (the message lists the valid keys).
+    """
     msg = " ".join(str(e).split())
     key = e.data.get("key")
-    if isinstance(key, str) and "." in key and "--set" not in msg:
-        msg += f" (set it with --set {key}=...)"
+    set_keys = {str(o).split("=", 1)[0].strip() for o in given}
+    if (
+        isinstance(key, str)
+        and "." in key
+        and key not in set_keys
+        and "--set" not in msg
+        and "unknown key" not in msg
+    ):
+        msg += f" (in the problem file, or override it with --set {key}=...)"
     return msg
 
 
@@ -326,11 +337,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         previous = signal.signal(signal.SIGTERM, _on_sigterm)
     except ValueError:  # not the main thread (tests calling main() from a thread)
         previous = None
+    args = None
     try:
         args = _parser().parse_args(argv)
         return _run(args)
     except CrossingError as e:
-        print(f"crossing: error: {_with_flag(e)}", file=sys.stderr)
+        given = getattr(args, "overrides", None) or ()
+        print(f"crossing: error: {_with_flag(e, given)}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # stdout closed by the reader (crossing problems | head)
         try:

@@ -148,3 +148,97 @@ def test_failing_plot_leaves_the_old_csv(tmp_path, capsys, monkeypatch):
     assert "internal error" in err and "RuntimeError" in err and "CROSSING_DEBUG" in err
     assert out.read_text() == "old"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["t.csv"]
+
+
+@pytest.mark.parametrize(
+    "exc, code, words",
+    [
+        (OSError(28, "No space left on device"), 2, ["No space left", "file not named"]),
+        (PermissionError(13, "Permission denied", "/x/y.csv"), 2, ["/x/y.csv", "Permission"]),
+        (KeyboardInterrupt(), 130, ["interrupted"]),
+        (ZeroDivisionError("float division by zero"), 3, ["internal error", "ZeroDivisionError"]),
+        (RecursionError("maximum recursion depth"), 3, ["internal error", "RecursionError"]),
+    ],
+)
+def test_no_traceback_ever(monkeypatch, capsys, exc, code, words):
+    import crossing.cli as cli
+
+    def boom(args):
+        raise exc
+
+    monkeypatch.setattr(cli, "_cmd_problems", boom)
+    monkeypatch.delenv(cli.DEBUG_ENV, raising=False)
+    assert main(["problems"]) == code
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    for w in words:
+        assert w in err
+
+
+def test_debug_env_shows_the_traceback(monkeypatch, capsys):
+    import crossing.cli as cli
+
+    def boom(args):
+        raise ValueError("a bug")
+
+    monkeypatch.setattr(cli, "_cmd_problems", boom)
+    monkeypatch.setenv(cli.DEBUG_ENV, "1")
+    assert main(["problems"]) == 3
+    err = capsys.readouterr().err
+    assert "Traceback" in err and err.strip().splitlines()[-1].startswith("crossing: internal")
+
+
+def test_flag_hint_only_for_keys_not_given_with_set():
+    from crossing.cli import _with_flag
+    from crossing.errors import ProblemError
+
+    e = ProblemError("timing.duration must be > 0 [s], got -1.0", key="timing.duration")
+    assert "--set timing.duration=" in _with_flag(e)
+    assert "--set" not in _with_flag(e, ["timing.duration=-1"])
+
+
+def test_sigterm_exits_143_with_one_line(tmp_path):
+    """SIGTERM to the command: one line, exit 143, no temporary left."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    env = dict(os.environ, PYTHONPATH=str(root) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    p = subprocess.Popen(
+        [sys.executable, "-m", "crossing", "bench", "--quick", "--out", str(tmp_path / "b")],
+        env=env,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    t0 = time.monotonic()
+    while not (tmp_path / "b").exists() and time.monotonic() - t0 < 60:
+        time.sleep(0.05)
+    p.send_signal(signal.SIGTERM)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 143
+    last = err.strip().splitlines()[-1].split("\r")[-1]
+    assert "Traceback" not in err and "terminated" in last
+
+
+def test_startup_imports_nothing_heavy():
+    """`import crossing` and `crossing problems` pull neither numpy, pinocchio nor matplotlib."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    env = dict(os.environ, PYTHONPATH=str(root) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    code = (
+        "import sys, crossing, crossing.cli; crossing.cli.main(['problems']); "
+        "print(sorted(m for m in ('numpy', 'pinocchio', 'matplotlib', 'casadi', 'scipy') "
+        "if m in sys.modules))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
+    ).stdout
+    assert "five_bar_thesis" in out and out.strip().splitlines()[-1] == "[]"
