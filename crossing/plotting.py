@@ -1,16 +1,31 @@
-"""Plots (matplotlib, imported lazily, Agg backend): efforts and the path over the locus."""
+"""Plots (matplotlib, imported lazily, Agg backend) of a plan.
+
+:func:`render_solution` draws three panels: the efforts per actuator against time (one
+y axis per unit), the Type 2 indicator against the path parameter ``s`` with the crossing
+marked, and the path over the Type 2 locus in the plane of the first two task
+coordinates, the other task coordinates held at the crossing pose (the slice through
+the crossing). The locus is traced as a curve from the crossing point (predictor along
+the secant, corrector along the normal, every pose solve warm-started from the previous
+point), a few hundred pose solves at most instead of a grid.
+"""
 
 from __future__ import annotations
 
 import os
+import sys
+import time
 
 import numpy as np
 
-__all__ = ["plot_solution", "render_solution"]
+__all__ = ["plot_solution", "render_solution", "locus_curve"]
 
 
 def _locus_points(mech, xlim, ylim, rest=None, n: int = 81):
-    """Type 2 indicator on a grid of the first two task coordinates (others = ``rest``)."""
+    """Type 2 indicator on a grid of the first two task coordinates (others = ``rest``).
+
+    Slow (n^2 pose solves): kept for :mod:`crossing.sim_plot`; plans use
+    :func:`locus_curve`.
+    """
     from crossing.errors import CrossingError
     from crossing.kinematics import solve_pose
     from crossing.singularity import type2_indicator
@@ -36,6 +51,147 @@ def _locus_points(mech, xlim, ylim, rest=None, n: int = 81):
     return xs, ys, Z
 
 
+def locus_curve(
+    mech,
+    point: np.ndarray,
+    q_seed: np.ndarray,
+    xlim: tuple[float, float],
+    ylim: tuple[float, float],
+    *,
+    steps: int = 45,
+    budget_s: float = 0.6,
+) -> np.ndarray:
+    """The Type 2 locus through ``point`` in the plane of the first two task coordinates.
+
+    The other task coordinates are held at ``point[2:]``. Traced in both directions from
+    ``point`` until it leaves the window, closes on itself, meets an unreachable pose, or
+    the time budget runs out.
+
+    Args:
+        mech: the mechanism.
+        point: (nt,) a pose on (or within round-off of) the locus [m, rad].
+        q_seed: (nq,) joint positions at ``point`` (the warm start).
+        xlim: the window in the first task coordinate (low, high) [m or rad].
+        ylim: the window in the second task coordinate (low, high) [m or rad].
+        steps: points per window diagonal (step length = diagonal / steps).
+        budget_s: wall-time budget [s] over both directions.
+
+    Returns:
+        (M, 2) points of the curve in order (may be empty if ``point`` is not on the locus).
+    """
+    from crossing.errors import CrossingError
+    from crossing.kinematics import solve_pose
+    from crossing.singularity import type2_indicator
+
+    base = np.asarray(point, float).copy()
+    span = np.array([xlim[1] - xlim[0], ylim[1] - ylim[0]], float)
+    span[span <= 0] = 1.0  # work in coordinates normalised by the window: u in [0, 1]^2
+    ds = 1.0 / steps
+    t_end = time.perf_counter() + budget_s
+
+    def to_xy(u):
+        return np.array([xlim[0], ylim[0]]) + u * span
+
+    def f(u, q):
+        pose = base.copy()
+        pose[:2] = to_xy(u)
+        kin = solve_pose(mech, pose, q, tol=1e-10)
+        return type2_indicator(mech, kin), kin.q
+
+    def correct(u, normal, q, slope):
+        """Secant along ``normal`` from ``u`` to f = 0; returns (u, q, slope) or None."""
+        try:
+            f0, q0 = f(u, q)
+        except CrossingError:
+            return None
+        a0, a1 = 0.0, -f0 / slope
+        for _ in range(6):
+            if abs(a1) > 3 * ds:  # jumped to another branch or diverged
+                return None
+            try:
+                f1, q1 = f(u + a1 * normal, q0)
+            except CrossingError:
+                return None
+            if abs(f1) < 1e-7:
+                return u + a1 * normal, q1, slope
+            if f1 == f0:
+                return None
+            slope_new = (f1 - f0) / (a1 - a0)
+            if slope_new != 0 and np.isfinite(slope_new):
+                slope = slope_new
+            a0, f0, q0, a1 = a1, f1, q1, a1 - f1 / slope
+        return None
+
+    u0 = (base[:2] - np.array([xlim[0], ylim[0]])) / span
+    # the gradient at the seed (two warm pose solves)
+    try:
+        g0, q0 = f(u0, q_seed)
+        h = 1e-5
+        gx = (f(u0 + [h, 0.0], q0)[0] - g0) / h
+        gy = (f(u0 + [0.0, h], q0)[0] - g0) / h
+    except CrossingError:
+        return np.zeros((0, 2))
+    grad = np.array([gx, gy])
+    gn = float(np.linalg.norm(grad))
+    if not np.isfinite(gn) or gn == 0:
+        return np.zeros((0, 2))
+    first = correct(u0, grad / gn, q0, gn)
+    if first is None:
+        return np.zeros((0, 2))
+    u_start, q_start, slope0 = first
+    tangent0 = np.array([-grad[1], grad[0]]) / gn
+    branches = []
+    for sign in (1.0, -1.0):
+        pts, q, slope, d = [u_start], q_start, slope0, sign * tangent0
+        while time.perf_counter() < t_end and len(pts) < 8 * steps:
+            normal = np.array([d[1], -d[0]])
+            got = correct(pts[-1] + ds * d, normal, q, slope)
+            if got is None:
+                break
+            u, q, slope = got
+            step = u - pts[-1]
+            if np.linalg.norm(step) < 0.2 * ds:
+                break
+            d = step / np.linalg.norm(step)
+            pts.append(u)
+            if np.any(u < -0.05) or np.any(u > 1.05):
+                break
+            if len(pts) > 4 and np.linalg.norm(u - u_start) < 0.6 * ds:  # closed loop
+                pts.append(u_start)
+                sign = 0.0
+                break
+        branches.append(pts)
+        if sign == 0.0:
+            break
+    back = branches[1][::-1] if len(branches) > 1 else []
+    uv = np.array(back[:-1] + branches[0]) if back else np.array(branches[0])
+    return np.array([to_xy(u) for u in uv])
+
+
+def _locus_seed(sol, mech):
+    """(pose, q) on the locus: the planned crossing, else the first sign change of type2."""
+    from crossing.errors import CrossingError
+    from crossing.kinematics import solve_pose
+    from crossing.singularity import type2_indicator
+
+    if sol.analysis is not None:
+        return np.asarray(sol.analysis.point, float), np.asarray(sol.analysis.kin.q, float)
+    traj = sol.trajectory
+    z = np.asarray(traj.type2)
+    ks = np.where(np.sign(z[:-1]) * np.sign(z[1:]) < 0)[0]
+    if len(ks) == 0 or traj.q_full is None:
+        return None
+    k = int(ks[0])
+    x0, x1, z0, z1 = traj.x[k], traj.x[k + 1], z[k], z[k + 1]
+    lam = z0 / (z0 - z1)
+    try:
+        kin = solve_pose(mech, x0 + lam * (x1 - x0), traj.q_full[k], check_workspace=False)
+        type2_indicator(mech, kin)
+    except CrossingError:
+        return None
+    return x0 + lam * (x1 - x0), kin.q
+
+
 def plot_solution(sol, mech, path_png: str | os.PathLike, title: str | None = None) -> None:
     """Write :func:`render_solution` to ``path_png`` atomically (format from the suffix)."""
     from crossing import files
@@ -44,28 +200,38 @@ def plot_solution(sol, mech, path_png: str | os.PathLike, title: str | None = No
     files.write_bytes(path_png, render_solution(sol, mech, fmt, title))
 
 
-def render_solution(sol, mech, fmt: str = "png", title: str | None = None) -> bytes:
-    """Efforts against time with the crossing marked, and the path over the Type 2 locus.
+def _task_unit(name: str) -> str:
+    return "rad" if name.lower() in ("phi", "theta", "psi", "rz", "rx", "ry", "alpha") else "m"
+
+
+def render_solution(
+    sol, mech, fmt: str = "png", title: str | None = None, progress: bool = True
+) -> bytes:
+    """The plan's figure: efforts, Type 2 indicator against s, path over the locus slice.
 
     Args:
         sol: a :class:`crossing.planning.Solution` with a trajectory.
         mech: the mechanism (for the locus).
         fmt: image format (png, pdf, svg, jpg).
         title: figure title.
+        progress: a line on stderr when the figure takes more than 1 s.
 
     Returns:
         The image file's bytes (nothing is written).
     """
     import io
 
+    t_start = time.perf_counter()
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     traj = sol.trajectory
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4.8))
-    units = sorted(set(traj.effort_units))
+    fig, (ax1, ax2, ax3) = plt.subplots(1, 3, figsize=(16, 4.8))
+
+    # 1. efforts per actuator, one y axis per unit
+    units = list(dict.fromkeys(traj.effort_units))
     axes = {units[0]: ax1}
     if len(units) > 1:  # N and N m on separate y axes
         axes[units[1]] = ax1.twinx()
@@ -75,9 +241,20 @@ def render_solution(sol, mech, fmt: str = "png", title: str | None = None) -> by
         axes[u].plot(traj.t, traj.tau[:, j], color=f"C{j}", label=f"tau_{name} [{u}]")
     if sol.crossing_time is not None:
         ax1.axvline(sol.crossing_time, color="k", ls="--", lw=0.8, label="crossing")
-    if sol.status == "crossing_violated":
-        lim = 5 * np.percentile(np.abs(traj.tau), 90)
-        ax1.set_ylim(-lim, lim)
+    if sol.status == "crossing_violated":  # the quintic: unbounded near the crossing
+        for u, ax in axes.items():
+            cols = [j for j, uj in enumerate(traj.effort_units) if uj == u]
+            lim = 5 * np.percentile(np.abs(traj.tau[:, cols]), 90)
+            ax.set_ylim(-lim, lim)
+        ax1.text(
+            0.5,
+            0.02,
+            "efforts unbounded near the crossing (clipped)",
+            transform=ax1.transAxes,
+            ha="center",
+            fontsize=8,
+            color="firebrick",
+        )
     ax1.set_xlabel("t [s]")
     ax1.set_ylabel(f"effort [{units[0]}]")
     ax1.set_title(f"efforts ({sol.method}: {sol.status})")
@@ -85,25 +262,57 @@ def render_solution(sol, mech, fmt: str = "png", title: str | None = None) -> by
     handles = [h for a in axes.values() for h in a.get_legend_handles_labels()[0]]
     ax1.legend(handles, [h.get_label() for h in handles], fontsize=8)
 
+    # 2. Type 2 indicator against s
+    ax2.plot(traj.s, traj.type2, "C0-", lw=1.5, label="type2 indicator")
+    ax2.axhline(0.0, color="r", lw=0.8)
+    s_star = None
+    if sol.analysis is not None:
+        s_star = float(sol.analysis.s_star)
+    elif traj.crossing_index is not None:
+        s_star = float(traj.s[traj.crossing_index])
+    if s_star is not None:
+        ax2.axvline(s_star, color="k", ls="--", lw=0.8, label=f"crossing s* = {s_star:.4g}")
+    ax2.set_xlabel("s (path parameter) [-]")
+    ax2.set_ylabel("signed Type 2 indicator [-]")
+    ax2.set_title("distance to the Type 2 locus along the path")
+    ax2.grid(True, alpha=0.3)
+    ax2.legend(fontsize=8)
+
+    # 3. path over the locus, in the slice through the crossing
     x, y = traj.x[:, 0], traj.x[:, 1]
     pad = 0.6 * max(np.ptp(x), np.ptp(y), 0.05)
     xlim = (x.min() - pad, x.max() + pad)
     ylim = (y.min() - pad, y.max() + pad)
-    xs, ys, Z = _locus_points(mech, xlim, ylim, traj.x[0, 2:])
-    if np.any(np.isfinite(Z)):
-        ax2.contourf(xs, ys, np.sign(Z), levels=[-1.5, 0, 1.5], colors=["#e8eef8", "#f8efe8"])
-        ax2.contour(xs, ys, Z, levels=[0.0], colors="r", linewidths=1.2)
-    ax2.plot(x, y, "b-", lw=2, label="planned path")
-    if sol.analysis is not None:
-        p = sol.analysis.point
-        ax2.plot(p[0], p[1], "ko", label="crossing point")
-    ax2.plot([], [], "r-", label="Type 2 locus")
-    ax2.set_aspect("equal")
-    ax2.set_xlabel(f"{traj.task_names[0]} [m]")
-    ax2.set_ylabel(f"{traj.task_names[1]} [m]")
-    ax2.set_title("path over the singular locus")
-    ax2.grid(True, alpha=0.3)
-    ax2.legend(fontsize=8)
+    seed = _locus_seed(sol, mech)
+    names = traj.task_names
+    slice_text = ""
+    if seed is not None:
+        point, q = seed
+        curve = locus_curve(mech, point, q, xlim, ylim)
+        if len(curve):
+            ax3.plot(curve[:, 0], curve[:, 1], "r-", lw=1.2, label="Type 2 locus")
+        ax3.plot(point[0], point[1], "ko", label="crossing point")
+        if len(names) > 2:
+            slice_text = ", ".join(
+                f"{n} = {v:.4g} {_task_unit(n)}" for n, v in zip(names[2:], point[2:], strict=True)
+            )
+    sign = np.sign(traj.type2)
+    for sg, color, label in ((1, "C0", "path, type2 > 0"), (-1, "C2", "path, type2 < 0")):
+        m = np.where(sign == sg, 1.0, np.nan)
+        if np.any(sign == sg):
+            ax3.plot(x * m, y * m, color=color, lw=2, label=label)
+    ax3.set_xlim(*xlim)
+    ax3.set_ylim(*ylim)
+    ax3.set_aspect("equal")
+    ax3.set_xlabel(f"{names[0]} [{_task_unit(names[0])}]")
+    ax3.set_ylabel(f"{names[1]} [{_task_unit(names[1])}]")
+    ax3.set_title(
+        "path over the Type 2 locus"
+        + (f"\n(slice at the crossing: {slice_text})" if slice_text else ""),
+        fontsize=10,
+    )
+    ax3.grid(True, alpha=0.3)
+    ax3.legend(fontsize=8)
     if title:
         fig.suptitle(title)
     fig.tight_layout()
@@ -112,4 +321,7 @@ def render_solution(sol, mech, fmt: str = "png", title: str | None = None) -> by
         fig.savefig(buf, format=fmt, dpi=110)
     finally:
         plt.close(fig)
+    elapsed = time.perf_counter() - t_start
+    if progress and elapsed > 1.0:
+        print(f"crossing: plot drawn in {elapsed:.1f} s", file=sys.stderr)
     return buf.getvalue()

@@ -1,0 +1,60 @@
+"""Plan plots: the traced Type 2 locus is singular (checked by fresh pose solves)."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import crossing
+from crossing.kinematics import solve_pose
+from crossing.plotting import locus_curve, render_solution
+from crossing.singularity import type2_indicator
+
+
+def test_five_bar_locus_is_singular_and_passes_the_crossing(thesis_solution, five_bar):
+    a = thesis_solution.analysis
+    curve = locus_curve(five_bar, a.point, a.kin.q, (-0.22, 0.22), (0.03, 0.46))
+    assert len(curve) > 20
+    # every point, solved afresh from the analytic IK (no warm start), is on the locus
+    ind = [type2_indicator(five_bar, solve_pose(five_bar, p)) for p in curve]
+    assert np.max(np.abs(ind)) < 1e-5
+    # the curve passes through the exact singular point of the thesis line, (0, sqrt(0.06))
+    assert np.min(np.linalg.norm(curve - [0.0, np.sqrt(0.06)], axis=1)) < 0.01
+    # and spans the window (not a stub)
+    assert np.ptp(curve[:, 0]) > 0.3
+
+
+@pytest.fixture(scope="module")
+def paminsa_piecewise():
+    problem = crossing.load_problem("paminsa_thesis")
+    return crossing.build_mechanism(problem), crossing.plan(problem, "piecewise")
+
+
+def test_paminsa_slice_through_the_crossing(paminsa_piecewise):
+    mech, sol = paminsa_piecewise
+    a = sol.analysis
+    curve = locus_curve(mech, a.point, a.kin.q, (-0.2, 0.5), (-0.2, 0.2))
+    assert len(curve) > 5
+    q = a.kin.q
+    for p in curve[:: max(1, len(curve) // 8)]:
+        pose = np.concatenate([p, a.point[2:]])  # the other coordinates at the crossing
+        kin = solve_pose(mech, pose, q)
+        assert abs(type2_indicator(mech, kin)) < 1e-5
+
+
+def test_render_solution_returns_an_image(thesis_solution, five_bar, quintic_solution):
+    png = render_solution(thesis_solution, five_bar, "png", title="t")
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+    svg = render_solution(quintic_solution, five_bar, "svg")
+    assert b"<svg" in svg[:500] and b"unbounded near the crossing" in svg
+
+
+def test_matplotlib_is_imported_only_when_drawing():
+    root = Path(__file__).resolve().parent.parent
+    env = dict(os.environ, PYTHONPATH=str(root) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    code = "import sys, crossing, crossing.plotting; print('matplotlib' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert out.stdout.strip() == "False"
