@@ -315,7 +315,8 @@ def render_solution(
     ax3.legend(fontsize=8)
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
+    # fixed margins: tight_layout measured every label (a quarter of the render time)
+    fig.subplots_adjust(left=0.05, right=0.95, bottom=0.11, top=0.86, wspace=0.45)
     buf = io.BytesIO()
     try:
         fig.savefig(buf, format=fmt, dpi=110)
