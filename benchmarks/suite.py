@@ -16,6 +16,8 @@ import json
 import os
 import sys
 import time
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -66,6 +68,29 @@ def thesis_paminsa() -> list[dict]:
     return thesis.thesis_paminsa()
 
 
+@dataclass(frozen=True)
+class Section:
+    """An extra section of the report, run after the built-in ones.
+
+    Attributes:
+        key: key under ``results["sections"]`` (and in results.json).
+        title: the report's heading.
+        run: ``run(quick) -> dict`` of JSON-able results (its own progress on stderr).
+        report: ``report(data) -> list[str]`` of Markdown lines (tables, notes).
+        readme: optional ``readme(data) -> list[str]`` of README bullet lines.
+    """
+
+    key: str
+    title: str
+    run: Callable[[bool], dict]
+    report: Callable[[dict], list[str]]
+    readme: Callable[[dict], list[str]] | None = None
+
+
+EXTRA_SECTIONS: list[Section] = []
+"""Extra sections (plan speed, TOPP, design, sweep ...): append a :class:`Section` here."""
+
+
 FREE_PATH_MAX_NV = 10
 """Trees benchmarked with nlp.path = free (the PAMINSA's 31-joint free-path NLP does not
 converge in reasonable time yet)."""
@@ -103,6 +128,8 @@ def _method_row(label: str, sol, mech, solve_s: float) -> dict:
     tr = sol.trajectory
     v = verify_trajectory(mech, tr)
     row.update(
+        actuators=list(tr.actuator_names),
+        effort_units=list(tr.effort_units),
         peak=tr.peak_effort.tolist(),
         rms=np.sqrt(np.mean(tr.tau**2, axis=0)).tolist(),
         duration=float(tr.t[-1]),
@@ -165,8 +192,7 @@ def compare_methods(problem_name: str, quick: bool, progress: Progress | None) -
         elif "nlp.path=free" in over and not free_ok:
             skip = (
                 f"free path not benchmarked on a {mech.nv}-joint tree: at 8 intervals it "
-                "takes ~30 s and its optimum breaks a fold limit between nodes (README, "
-                '"nlp" with nlp.path = free)'
+                "takes ~30 s and its optimum breaks a fold limit between nodes"
             )
         if skip:
             rows.append({"method": label, "status": "skipped", "message": skip})
@@ -366,9 +392,10 @@ def _report(results: dict) -> str:
     if results.get("plots"):
         lines += ["", "## Plots", ""] + [f"- `{f}`" for f in results["plots"]]
     if results.get("nlp"):
+        lines += _nlp_report(results["nlp"])
         tg = results["nlp"].get("targets") or []
         if tg:
-            lines += ["", "## NLP solve-time targets (issue 4, this machine)", ""]
+            lines += ["", "## NLP solve-time targets (this machine)", ""]
             lines.append("| target | target [s] | IPOPT solve [s] | first build [s] | met |")
             lines.append("| --- | --- | --- | --- | --- |")
             for r in tg:
@@ -376,33 +403,62 @@ def _report(results: dict) -> str:
                     f"| {r['target']} | {r['target_s']:g} | {_fmt(r['solve_s'])} "
                     f"| {_fmt(r['build_first_s'])} | {'yes' if r['met'] else 'no'} |"
                 )
-        lines += ["", "## NLP", "", "```", json.dumps(results["nlp"], indent=1), "```"]
+    for sec in EXTRA_SECTIONS:
+        data = (results.get("sections") or {}).get(sec.key)
+        if data is None:
+            continue
+        lines += ["", f"## {sec.title}", ""]
+        if "error" in data and len(data) == 1:
+            lines.append(f"Not measured: {data['error']}")
+        else:
+            lines += list(sec.report(data))
     return "\n".join(lines) + "\n"
 
 
+def _nlp_report(nlp: dict) -> list[str]:
+    """The NLP benchmark (benchmarks.nlp_bench) as a table, one row per robot and case."""
+    lines = ["", f"## NLP objectives (medians of {nlp.get('repeats', '?')} runs)", ""]
+    lines.append(
+        "| problem | case | status | iterations | IPOPT solve [s] | plan() [s] | first build [s] "
+        "| tf [s] | peak abs(tau) | integral tau^2 | max violation |"
+    )
+    lines.append("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    for name, rob in (nlp.get("robots") or {}).items():
+        if "skipped" in rob or "error" in rob:
+            lines.append(
+                f"| {name} | - | {_cell(rob.get('skipped') or rob.get('error'))} |" + " - |" * 8
+            )
+            continue
+        base = rob.get("baseline") or {}
+        if base:
+            lines.append(
+                f"| {name} | baseline ({base.get('method')}) | - | - | - "
+                f"| {_fmt(base.get('plan_time_median'))} | - | - "
+                f"| {_fmt(base.get('peak_effort'))} | {_fmt(base.get('effort_integral'))} | - |"
+            )
+        for case, r in rob.items():
+            if case == "baseline":
+                continue
+            label = case.removeprefix("nlp_").replace("_", " ")
+            if "error" in r:
+                lines.append(f"| {name} | {label} | error: {_cell(r['error'])} |" + " - |" * 8)
+                continue
+            lines.append(
+                f"| {name} | {label} | {r.get('status')} | {_fmt(r.get('iterations_median'))} "
+                f"| {_fmt(r.get('solve_time_median'))} | {_fmt(r.get('plan_time_median'))} "
+                f"| {_fmt(r.get('build_time_first'))} | {_fmt(r.get('tf'))} "
+                f"| {_fmt(r.get('peak_effort'))} | {_fmt(r.get('effort_integral'))} "
+                f"| {_fmt(r.get('max_violation'))} |"
+            )
+    return lines
+
+
 def _plot(results: dict, out: Path) -> list[str]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     files = []
     for name, rows in results["methods"].items():
-        ok = [r for r in rows if r.get("peak")]
-        if not ok:
-            continue
-        fig, ax = plt.subplots(figsize=(7, 3.5))
-        labels = [r["method"] for r in ok]
-        peaks = [max(r["peak"]) for r in ok]
-        ax.bar(labels, peaks, color="#4a7ab5")
-        ax.set_yscale("log")
-        ax.set_ylabel("peak |tau| (log)")
-        ax.set_title(f"{name}: peak effort per method")
-        fig.tight_layout()
-        f = out / f"{name}_methods.png"
-        fig.savefig(f, dpi=100)
-        plt.close(fig)
-        files.append(f.name)
+        f = _plot_methods(name, rows, out)
+        if f:
+            files.append(f)
     if results.get("nlp_scaling"):
         from benchmarks import scaling
 
@@ -410,6 +466,74 @@ def _plot(results: dict, out: Path) -> list[str]:
         scaling.plot(results["nlp_scaling"], f)
         files.append(f.name)
     return files
+
+
+def _plot_methods(name: str, rows: list[dict], out: Path) -> str | None:
+    """Peak effort per actuator and method, one panel per effort unit (N m, N).
+
+    A method whose efforts are unbounded near the crossing (status crossing_violated:
+    the quintic) is drawn as a hatched bar at the top of the axis, labelled, so that its
+    sampled peak (which only says how close a sample came to the pole) does not set the
+    scale of the others.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ok = [r for r in rows if r.get("peak")]
+    if not ok:
+        return None
+    actuators = ok[0].get("actuators") or [f"#{j + 1}" for j in range(len(ok[0]["peak"]))]
+    units = ok[0].get("effort_units") or ["N m or N"] * len(actuators)
+    groups = list(dict.fromkeys(units))
+    fig, axes = plt.subplots(
+        1, len(groups), figsize=(4.5 + 2.2 * len(ok) * len(groups), 4.2), squeeze=False
+    )
+    for ax, unit in zip(axes[0], groups, strict=True):
+        cols = [j for j, u in enumerate(units) if u == unit]
+        bounded = [r for r in ok if r.get("status") != "crossing_violated"]
+        top = max((max(r["peak"][j] for j in cols) for r in bounded), default=1.0) * 1.25
+        width = 0.8 / len(cols)
+        flags = [r.get("status") == "crossing_violated" for r in ok]
+        legend_at = flags.index(False) if False in flags else 0  # a plain bar in the legend
+        for k, j in enumerate(cols):
+            xs = np.arange(len(ok)) + (k - (len(cols) - 1) / 2) * width
+            for i, r in enumerate(ok):
+                unbounded = r.get("status") == "crossing_violated"
+                h = top * 0.97 if unbounded else r["peak"][j]
+                ax.bar(
+                    xs[i],
+                    h,
+                    width,
+                    color=f"C{j}",
+                    hatch="//" if unbounded else None,
+                    alpha=0.45 if unbounded else 1.0,
+                    label=f"tau_{actuators[j]}" if i == legend_at else None,
+                )
+        for i, r in enumerate(ok):
+            if r.get("status") == "crossing_violated":
+                ax.text(
+                    i,
+                    top * 0.5,
+                    "unbounded\nnear the\ncrossing",
+                    ha="center",
+                    fontsize=8,
+                    bbox={"facecolor": "white", "alpha": 0.8, "lw": 0},
+                )
+        ax.set_ylim(0, top)
+        ax.set_xticks(np.arange(len(ok)))
+        ax.set_xticklabels([r["method"] for r in ok], rotation=25, ha="right", fontsize=9)
+        ax.set_ylabel(f"peak |tau| [{unit}]")
+        ax.set_title(f"actuators in {unit}", fontsize=10)
+        ax.grid(True, axis="y", alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle(f"{name}: peak effort per actuator and method")
+    fig.tight_layout()
+    f = out / f"{name}_methods.png"
+    fig.savefig(f, dpi=100)
+    plt.close(fig)
+    return f.name
 
 
 README_START, README_END = "<!-- bench:start -->", "<!-- bench:end -->"
@@ -443,6 +567,10 @@ def _readme_block(results: dict) -> str:
                 f"- {sc['problem']} NLP, {r['nodes']} nodes: IPOPT {solve}, "
                 f"{_fmt(r['iterations_median'])} iterations, {', '.join(r['statuses'])}"
             )
+    for sec in EXTRA_SECTIONS:
+        data = (results.get("sections") or {}).get(sec.key)
+        if sec.readme is not None and data is not None and "error" not in data:
+            lines += list(sec.readme(data))
     for r in (results.get("nlp") or {}).get("targets") or []:
         lines.append(
             f"- NLP target, {r['target']}: IPOPT {_fmt(r['solve_s'])} s (target "
@@ -470,6 +598,7 @@ def run(quick: bool, out: Path, update_readme: bool = False) -> dict:
         + 1
         + len(nodes)
         + (1 if n_nlp else 0)
+        + len(EXTRA_SECTIONS)
         + 1
     )
     prog = Progress(total)
@@ -497,6 +626,13 @@ def run(quick: bool, out: Path, update_readme: bool = False) -> dict:
 
         results["nlp"] = nlp_bench.run(quick)
         prog.step("NLP objectives")
+    results["sections"] = {}
+    for sec in EXTRA_SECTIONS:
+        try:
+            results["sections"][sec.key] = sec.run(quick)
+        except Exception as e:  # noqa: BLE001 - one section's failure is reported, not fatal
+            results["sections"][sec.key] = {"error": f"{type(e).__name__}: {e}"}
+        prog.step(sec.title)
     prog.done = prog.total - 1  # the count above is exact; never end short of the bar
     prog.step("report")
     results["plots"] = _plot(results, out)

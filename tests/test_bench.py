@@ -168,3 +168,90 @@ def test_nlp_targets_compare_the_medians_with_the_issue_targets():
     assert not rows["five-bar free path, min effort"]["met"]  # 1.5 s > 1 s
     assert not rows["PAMINSA fixed path, min effort"]["met"]  # no trajectory: not met
     assert [r["target_s"] for r in nlp_bench.targets(out)] == [0.1, 1.0, 1.0]
+
+
+def _fake_results():
+    def row(method, status, peak):
+        return {
+            "method": method,
+            "status": status,
+            "found": True,
+            "solve_s": 0.1,
+            "actuators": ["q1", "q2", "qv"],
+            "effort_units": ["N m", "N m", "N"],
+            "peak": peak,
+            "rms": peak,
+            "duration": 2.0,
+            "crossing_speed": 1.0,
+            "effort_rel_error": 0.0,
+            "crossing_residual": 0.0,
+        }
+
+    return {
+        "when": "today",
+        "quick": True,
+        "thesis": [],
+        "methods": {
+            "robot": [
+                row("quintic", "crossing_violated", [900.0, 800.0, 5000.0]),
+                row("piecewise", "ok", [3.0, 0.5, 310.0]),
+            ]
+        },
+        "timings": {"robot: RNEA [us]": 3.0},
+        "nlp_scaling": None,
+        "nlp": {
+            "repeats": 1,
+            "robots": {
+                "robot": {
+                    "baseline": {"method": "piecewise", "plan_time_median": 0.2},
+                    "nlp_effort": {"status": "ok", "iterations_median": 9, "tf": 2.0},
+                }
+            },
+            "targets": [],
+        },
+        "sections": {"extra": {"value": 42}, "broken": {"error": "ValueError: no"}},
+    }
+
+
+def test_report_is_readable_and_has_extra_sections(tmp_path, monkeypatch):
+    sections = [
+        suite.Section("extra", "Extra things", lambda q: {}, lambda d: [f"value {d['value']}"]),
+        suite.Section("broken", "Broken things", lambda q: {}, lambda d: ["never"]),
+    ]
+    monkeypatch.setattr(suite, "EXTRA_SECTIONS", sections)
+    text = suite._report(_fake_results())
+    assert "```" not in text and "{" not in text  # no raw JSON dump
+    assert not re.search(r"\bissue\b|README", text)  # no internal references
+    assert "## NLP objectives" in text and "| robot | effort | ok | 9 |" in text
+    assert "## Extra things" in text and "value 42" in text
+    assert "## Broken things" in text and "Not measured: ValueError: no" in text
+
+
+def test_method_plot_per_actuator_and_unit(tmp_path):
+    name = suite._plot_methods("robot", _fake_results()["methods"]["robot"], tmp_path)
+    assert name == "robot_methods.png" and (tmp_path / name).stat().st_size > 10_000
+
+
+def test_extra_sections_run_and_survive_failures(tmp_path, monkeypatch):
+    def boom(quick):
+        raise RuntimeError("section failed")
+
+    monkeypatch.setattr(suite, "_problems", lambda: [])
+    monkeypatch.setattr(suite, "_nlp_variants", lambda quick: [])
+    monkeypatch.setattr(scaling, "nodes_for", lambda quick: ())
+    monkeypatch.setattr(suite, "core_timings", lambda repeats: {})
+    monkeypatch.setattr(
+        suite,
+        "EXTRA_SECTIONS",
+        [
+            suite.Section(
+                "a", "Section A", lambda q: {"quick": q}, lambda d: [f"quick={d['quick']}"]
+            ),
+            suite.Section("b", "Section B", boom, lambda d: []),
+        ],
+    )
+    res = suite.run(True, tmp_path)
+    assert res["sections"]["a"] == {"quick": True}
+    assert "RuntimeError: section failed" in res["sections"]["b"]["error"]
+    text = (tmp_path / "report.md").read_text()
+    assert "quick=True" in text and "Not measured" in text
