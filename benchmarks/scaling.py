@@ -146,5 +146,16 @@ def plot(result: dict, path) -> None:
         title += f" (solve ~ N^{k:.2f})"
     ax.set_title(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    _save(fig, path)
     plt.close(fig)
+
+
+def _save(fig, path) -> None:
+    """Render ``fig`` as PNG in memory, then write it atomically (crossing.files)."""
+    import io
+
+    from crossing import files
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100)
+    files.write_bytes(path, buf.getvalue())

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 import crossing
+from crossing import files
 from crossing.errors import CrossingError
 
 
@@ -531,7 +532,9 @@ def _plot_methods(name: str, rows: list[dict], out: Path) -> str | None:
     fig.suptitle(f"{name}: peak effort per actuator and method")
     fig.tight_layout()
     f = out / f"{name}_methods.png"
-    fig.savefig(f, dpi=100)
+    from benchmarks.scaling import _save
+
+    _save(fig, f)
     plt.close(fig)
     return f.name
 
@@ -637,15 +640,18 @@ def run(quick: bool, out: Path, update_readme: bool = False) -> dict:
     prog.step("report")
     results["plots"] = _plot(results, out)
     results["elapsed_s"] = time.perf_counter() - t_start
-    (out / "results.json").write_text(json.dumps(results, indent=1, default=str))
-    (out / "report.md").write_text(_report(results))
+    outputs = {
+        out / "results.json": json.dumps(results, indent=1, default=str),
+        out / "report.md": _report(results),
+    }
     if update_readme:
         readme = Path(__file__).resolve().parent.parent / "README.md"
         text = readme.read_text()
         if README_START in text and README_END in text:
             a = text.index(README_START)
             b = text.index(README_END) + len(README_END)
-            readme.write_text(text[:a] + _readme_block(results) + text[b:])
+            outputs[readme] = text[:a] + _readme_block(results) + text[b:]
+    files.write_outputs(outputs)  # together or not at all, never a partial file
     return results
 
 
@@ -657,6 +663,8 @@ def cli_run(quick: bool = False, out: str | os.PathLike = "bench-out", readme: b
         out: output folder (created if missing).
         readme: also rewrite the README's benchmark block.
     """
+    if not str(out).strip():
+        raise CrossingError("empty bench output folder; give a folder name", path=str(out))
     folder = Path(out)
     if folder.exists() and not folder.is_dir():
         raise CrossingError(f"bench output {folder} exists and is not a folder", path=str(folder))

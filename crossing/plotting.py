@@ -219,9 +219,27 @@ def render_solution(
     Returns:
         The image file's bytes (nothing is written).
     """
-    import io
+    import threading
 
     t_start = time.perf_counter()
+    notice = threading.Timer(
+        1.0, lambda: print("crossing: drawing the plot (locus, figure) ...", file=sys.stderr)
+    )
+    notice.daemon = True
+    if progress:
+        notice.start()
+    try:
+        return _render(sol, mech, fmt, title)
+    finally:
+        notice.cancel()
+        elapsed = time.perf_counter() - t_start
+        if progress and elapsed > 1.0:
+            print(f"crossing: plot drawn in {elapsed:.1f} s", file=sys.stderr)
+
+
+def _render(sol, mech, fmt: str, title: str | None) -> bytes:
+    import io
+
     import matplotlib
 
     matplotlib.use("Agg")
@@ -322,7 +340,4 @@ def render_solution(
         fig.savefig(buf, format=fmt, dpi=110)
     finally:
         plt.close(fig)
-    elapsed = time.perf_counter() - t_start
-    if progress and elapsed > 1.0:
-        print(f"crossing: plot drawn in {elapsed:.1f} s", file=sys.stderr)
     return buf.getvalue()
