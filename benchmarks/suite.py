@@ -88,7 +88,13 @@ class Section:
     readme: Callable[[dict], list[str]] | None = None
 
 
-EXTRA_SECTIONS: list[Section] = []
+def _startup_section() -> Section:
+    from benchmarks import startup
+
+    return Section("startup", "Start-up and plot cost", startup.run, startup.report, startup.readme)
+
+
+EXTRA_SECTIONS: list[Section] = [_startup_section()]
 """Extra sections (plan speed, TOPP, design, sweep ...): append a :class:`Section` here."""
 
 

@@ -120,6 +120,7 @@ def test_report_and_json_written(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(suite, "_nlp_variants", lambda quick: [])
     monkeypatch.setattr(scaling, "nodes_for", lambda quick: (20,))
     monkeypatch.setattr(scaling, "repeats_for", lambda quick: 1)
+    monkeypatch.setattr(suite, "EXTRA_SECTIONS", [])  # tested on their own below
     res = suite.run(True, tmp_path, update_readme=False)
     data = json.loads((tmp_path / "results.json").read_text())
     assert data["methods"]["five_bar_thesis"][1]["method"] == "polynomial"
@@ -255,3 +256,34 @@ def test_extra_sections_run_and_survive_failures(tmp_path, monkeypatch):
     assert "RuntimeError: section failed" in res["sections"]["b"]["error"]
     text = (tmp_path / "report.md").read_text()
     assert "quick=True" in text and "Not measured" in text
+
+
+def test_startup_section_measures_ratios(monkeypatch):
+    from benchmarks import startup
+
+    calls = []
+
+    def fake_wall(cmd, repeats):
+        calls.append(cmd[1:])
+        return 1.0 if cmd[1] == "-c" else 1.5
+
+    monkeypatch.setattr(startup, "_wall", fake_wall)
+    monkeypatch.setattr(
+        startup,
+        "_plot_cost",
+        lambda *a: {
+            "problem": a[0],
+            "method": a[1],
+            "plan_s": 0.1,
+            "figure_s_median": 0.5,
+            "locus_s": 0.1,
+            "locus_points": 9,
+            "met": True,
+        },
+    )
+    data = startup.run(True)
+    assert [r["ratio"] for r in data["rows"]] == [1.5, 1.5]
+    assert [r["met"] for r in data["rows"]] == [True, True]
+    assert data["import_crossing_loads"] == "[]"  # import crossing pulls nothing heavy
+    text = "\n".join(startup.report(data))
+    assert "| `crossing problems` | 1.5 | 1.5 | <= 2 | yes |" in text
