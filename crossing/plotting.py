@@ -272,6 +272,7 @@ def _render(sol, mech, fmt: str, title: str | None) -> bytes:
             ha="center",
             fontsize=8,
             color="firebrick",
+            bbox={"facecolor": "white", "alpha": 0.8, "lw": 0},
         )
     ax1.set_xlabel("t [s]")
     ax1.set_ylabel(f"effort [{units[0]}]")
