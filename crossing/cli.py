@@ -268,7 +268,8 @@ def _check_outputs(args) -> None:
         try:
             files.check_target(path, inputs)
         except CrossingError as e:
-            raise CrossingError(f"{flag} {path!r}: {e}", **e.data) from None
+            where = flag if path and str(path) in str(e) else f"{flag} {path!r}"
+            raise CrossingError(f"{where}: {e}", **e.data) from None
         key = os.path.abspath(path)
         if key in seen:
             raise CrossingError(

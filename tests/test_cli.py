@@ -242,3 +242,12 @@ def test_startup_imports_nothing_heavy():
         [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
     ).stdout
     assert "five_bar_thesis" in out and out.strip().splitlines()[-1] == "[]"
+
+
+def test_simulate_refuses_to_overwrite_its_input(tmp_path, capsys):
+    traj = tmp_path / "t.csv"
+    traj.write_text("t,x\n0,1\n1,2\n")
+    code = main(["simulate", "five_bar_thesis", str(traj), "--out", str(traj)])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and "also an input" in err
+    assert traj.read_text() == "t,x\n0,1\n1,2\n"
