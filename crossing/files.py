@@ -5,6 +5,8 @@ Each output is first written to a unique temporary file in its target's folder
 over its target with ``os.replace`` (atomic on one file system). So:
 
 - two writers on one target never interleave: the reader sees one whole file or the other;
+  the replacement of a set of files holds a lock on their folder (POSIX ``flock``), so
+  two writers of the same CSV and record leave a pair from one of them;
 - a failure while producing any output (a plot that cannot be rendered, a full disk)
   leaves every target as it was;
 - an interruption (Ctrl-C, SIGTERM turned into ``KeyboardInterrupt`` by the CLI) removes
@@ -17,6 +19,7 @@ a :class:`~crossing.errors.CrossingError` that names the path (``data["path"]``)
 
 from __future__ import annotations
 
+import contextlib
 import os
 import stat
 import tempfile
@@ -167,13 +170,14 @@ def write_outputs(
                 raise CrossingError(
                     f"cannot write {p}: {e.strerror or e}", path=str(p), reason=e.strerror
                 ) from None
-        for tmp, p in temps:
-            try:
-                os.replace(tmp, p)
-            except OSError as e:
-                raise CrossingError(
-                    f"cannot replace {p}: {e.strerror or e}", path=str(p), reason=e.strerror
-                ) from None
+        with _folders_locked([p.parent for _, p in temps]):
+            for tmp, p in temps:
+                try:
+                    os.replace(tmp, p)
+                except OSError as e:
+                    raise CrossingError(
+                        f"cannot replace {p}: {e.strerror or e}", path=str(p), reason=e.strerror
+                    ) from None
         temps = []
     finally:
         for tmp, _ in temps:
@@ -182,6 +186,38 @@ def write_outputs(
             except OSError:
                 pass
     return [p for p, _ in targets]
+
+
+@contextlib.contextmanager
+def _folders_locked(folders: Iterable[Path]):
+    """Hold an exclusive ``flock`` on each folder while a set of files is replaced.
+
+    So that two writers of the same set (a CSV and its record) replace it one after the
+    other: the files on disk always come from one writer. Best effort: where ``flock`` or
+    opening a folder is not possible (another OS, a file system without locks), it only
+    renames.
+    """
+    fds = []
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        fcntl = None
+    try:
+        if fcntl is not None:
+            for folder in sorted({os.path.abspath(f if str(f) else ".") for f in folders}):
+                try:
+                    fd = os.open(folder, os.O_RDONLY)
+                except OSError:
+                    continue
+                fds.append(fd)
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_EX)
+                except OSError:
+                    pass
+        yield
+    finally:
+        for fd in fds:
+            os.close(fd)  # closing releases the lock
 
 
 def write_bytes(path: str | os.PathLike[str], content: Content) -> Path:

@@ -14,6 +14,9 @@ does, so that ``crossing simulate`` can rebuild the exact problem without repeat
 - ``duration`` [s] and ``end_pose`` (task coordinates at the last sample).
 - ``solver``: method statistics (iterations, solve time ...), JSON-able values only.
 - ``versions``: crossing, python, numpy, pinocchio, casadi.
+- ``crossing_time`` [s] (or null), ``warnings`` (list of strings).
+- ``csv_sha256``: SHA-256 of the CSV's bytes, written by the CLI (the record and its CSV
+  are written together, :mod:`crossing.files`; a reader can check they belong together).
 """
 
 from __future__ import annotations

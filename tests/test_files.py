@@ -174,6 +174,7 @@ def test_signal_during_write_leaves_no_temporary(tmp_path, sig, code):
         import signal, sys, time
         from crossing import cli, files
         signal.signal(signal.SIGTERM, cli._on_sigterm)
+        signal.signal(signal.SIGINT, signal.default_int_handler)  # even if inherited ignored
         def slow(fh):
             fh.write(b"partial"); fh.flush()
             open({str(ready)!r}, "w").close()
@@ -195,3 +196,21 @@ def test_signal_during_write_leaves_no_temporary(tmp_path, sig, code):
     assert p.wait(timeout=30) == code
     assert target.read_text() == "old"
     assert _leftovers(tmp_path, keep={"ready"}) == ["t.csv"]
+
+
+def test_concurrent_writers_of_a_pair_leave_a_matching_pair(tmp_path):
+    """Two processes write a CSV and its record: both files end from the same writer."""
+    a, b = tmp_path / "t.csv", tmp_path / "t.json"
+    script = textwrap.dedent(
+        f"""
+        import sys
+        from crossing import files
+        w = sys.argv[1]
+        for i in range(25):
+            files.write_outputs({{{str(a)!r}: (w * 200000), {str(b)!r}: w}})
+        """
+    )
+    procs = [subprocess.Popen([sys.executable, "-c", script, w], env=_env()) for w in "AB"]
+    assert [p.wait(timeout=120) for p in procs] == [0, 0]
+    assert a.read_text() == b.read_text() * 200000
+    assert _leftovers(tmp_path) == ["t.csv", "t.json"]
