@@ -131,11 +131,16 @@ def _cmd_plan(args) -> int:
     print(sol.message)
     outputs = {}
     if args.out is not None:
+        import hashlib
+
         from crossing.record import record_bytes, record_path, solution_record
         from crossing.trajectory import csv_bytes
 
-        outputs[args.out] = csv_bytes(sol.trajectory)
-        outputs[record_path(args.out)] = record_bytes(solution_record(problem, sol, args.overrides))
+        csv = csv_bytes(sol.trajectory)
+        rec = solution_record(problem, sol, args.overrides)
+        rec["csv_sha256"] = hashlib.sha256(csv).hexdigest()
+        outputs[args.out] = csv
+        outputs[record_path(args.out)] = record_bytes(rec)
     if args.plot is not None:
         from crossing.plotting import render_solution
 

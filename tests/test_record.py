@@ -41,6 +41,9 @@ def test_plan_writes_the_record_beside_the_csv(planned):
     for lib in ("python", "numpy", "pinocchio", "casadi", "crossing"):
         assert lib in rec["versions"]
     assert isinstance(rec["solver"], dict)
+    import hashlib
+
+    assert rec["csv_sha256"] == hashlib.sha256(planned.read_bytes()).hexdigest()
 
 
 def test_record_rebuilds_the_problem_with_its_overrides(planned):
