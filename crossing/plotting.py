@@ -291,7 +291,8 @@ def _render(sol, mech, fmt: str, title: str | None) -> bytes:
         s_star = float(traj.s[traj.crossing_index])
     if s_star is not None:
         ax2.axvline(s_star, color="k", ls="--", lw=0.8, label=f"crossing s* = {s_star:.4g}")
-    ax2.set_xlabel("s (path parameter) [-]")
+    free = (sol.extra or {}).get("path") == "free"
+    ax2.set_xlabel("s = t/tf (free path) [-]" if free else "s (path parameter) [-]")
     ax2.set_ylabel("signed Type 2 indicator [-]")
     ax2.set_title("distance to the Type 2 locus along the path")
     ax2.grid(True, alpha=0.3)
