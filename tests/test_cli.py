@@ -251,3 +251,28 @@ def test_simulate_refuses_to_overwrite_its_input(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert code == 2 and len(err.splitlines()) == 1 and "also an input" in err
     assert traj.read_text() == "t,x\n0,1\n1,2\n"
+
+
+def test_ctrl_c_during_startup_imports_exits_130():
+    """A KeyboardInterrupt while `python -m crossing` imports its modules: one line, 130."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    env = dict(os.environ, PYTHONPATH=str(root) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    code = (
+        "import builtins, runpy, sys\n"
+        "orig = builtins.__import__\n"
+        "def imp(name, *a, **k):\n"
+        "    if name == 'argparse':\n"
+        "        raise KeyboardInterrupt\n"
+        "    return orig(name, *a, **k)\n"
+        "builtins.__import__ = imp\n"
+        "sys.argv = ['crossing', 'problems']\n"
+        "runpy.run_module('crossing', run_name='__main__')\n"
+    )
+    p = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert p.returncode == 130
+    assert p.stderr.strip() == "crossing: interrupted"
