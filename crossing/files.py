@@ -38,10 +38,17 @@ _TMP_PREFIX = "."
 _TMP_SUFFIX = ".crossing-tmp"
 
 
+_UMASK: int | None = None
+
+
 def _umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
+    """The process umask, read once (reading it means setting it for an instant)."""
+    global _UMASK
+    if _UMASK is None:
+        mask = os.umask(0o022)
+        os.umask(mask)
+        _UMASK = mask
+    return _UMASK
 
 
 def check_target(

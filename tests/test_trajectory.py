@@ -139,3 +139,38 @@ def test_property_reader_raises_only_one_line_trajectory_errors(tmp_path, header
 
 def test_public_api_is_reachable():
     assert crossing.read_csv is read_csv and crossing.write_csv is write_csv
+
+
+@settings(
+    max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    cells=st.lists(
+        st.tuples(
+            st.integers(0, 10**6), st.integers(0, 10**6), st.sampled_from([np.nan, np.inf, -np.inf])
+        ),
+        min_size=1,
+        max_size=4,
+    )
+)
+def test_property_no_nan_is_ever_written(thesis_solution, tmp_path, cells):
+    """Non-finite values anywhere: refused with their columns, the old file untouched."""
+    import dataclasses
+
+    traj = thesis_solution.trajectory
+    tau, x = traj.tau.copy(), traj.x.copy()
+    expect = set()
+    for i, j, v in cells:
+        if j % 2:
+            tau[i % len(tau), j % tau.shape[1]] = v
+            expect.add(f"tau_{traj.actuator_names[j % tau.shape[1]]}")
+        else:
+            x[i % len(x), j % x.shape[1]] = v
+            expect.add(traj.task_names[j % x.shape[1]])
+    target = tmp_path / "keep.csv"
+    target.write_text("old")
+    with pytest.raises(CrossingError) as ei:
+        write_csv(dataclasses.replace(traj, tau=tau, x=x), target)
+    assert set(ei.value.data["columns"]) == expect and len(str(ei.value).splitlines()) == 1
+    assert target.read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.csv"]
