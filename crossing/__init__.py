@@ -39,12 +39,19 @@ _LAZY = {
 }
 
 
+_SUBMODULES = ("record", "files", "trajectory", "plotting", "errors")
+"""Submodules reachable as attributes without an explicit import (``crossing.record``)."""
+
+
 def __getattr__(name: str) -> Any:
     """Import the heavy parts on first use (``import crossing`` stays light)."""
+    import importlib
+
+    if name in _SUBMODULES:
+        return importlib.import_module(f"crossing.{name}")
     module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module 'crossing' has no attribute {name!r}")
-    import importlib
 
     value = getattr(importlib.import_module(module), name)
     globals()[name] = value
@@ -52,7 +59,7 @@ def __getattr__(name: str) -> Any:
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY))
+    return sorted(set(globals()) | set(_LAZY) | set(_SUBMODULES))
 
 
 __all__ = [

@@ -235,6 +235,7 @@ def test_startup_imports_nothing_heavy():
     env = dict(os.environ, PYTHONPATH=str(root) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     code = (
         "import sys, crossing, crossing.cli; crossing.cli.main(['problems']); "
+        "assert crossing.record.read_record and crossing.files.write_outputs; "
         "print(sorted(m for m in ('numpy', 'pinocchio', 'matplotlib', 'casadi', 'scipy') "
         "if m in sys.modules))"
     )
