@@ -69,6 +69,8 @@ def check_target(
         raise CrossingError(f"an output path must be a str or path, got {path!r}", path=path)
     if not text.strip():
         raise CrossingError("empty output path; give a file name", path=text)
+    if text.endswith(("/", os.sep)):
+        raise CrossingError(f"{text} ends with a path separator; give a file name", path=text)
     p = Path(text)
     if p.is_symlink():
         raise CrossingError(

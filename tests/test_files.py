@@ -132,6 +132,8 @@ def test_missing_folder_and_input_target_are_refused(tmp_path):
     with pytest.raises(CrossingError, match="also an input"):
         files.write_outputs({src: "x"}, inputs=[src])
     assert src.read_text() == "input"
+    with pytest.raises(CrossingError, match="path separator"):
+        files.write_outputs({f"{tmp_path}/newdir/": "x"})
     with pytest.raises(CrossingError, match="given twice"):
         files.write_outputs({tmp_path / "a": "1", str(tmp_path / "a"): "2"})
 
