@@ -495,9 +495,12 @@ def _plot_methods(name: str, rows: list[dict], out: Path) -> str | None:
     units = ok[0].get("effort_units") or ["N m or N"] * len(actuators)
     groups = list(dict.fromkeys(units))
     fig, axes = plt.subplots(
-        1, len(groups), figsize=(4.5 + 2.2 * len(ok) * len(groups), 4.2), squeeze=False
+        len(groups),
+        1,
+        figsize=(max(6.0, 2.5 + 1.4 * len(ok)), 1.0 + 3.2 * len(groups)),
+        squeeze=False,
     )
-    for ax, unit in zip(axes[0], groups, strict=True):
+    for ax, unit in zip(axes[:, 0], groups, strict=True):
         cols = [j for j, u in enumerate(units) if u == unit]
         bounded = [r for r in ok if r.get("status") != "crossing_violated"]
         top = max((max(r["peak"][j] for j in cols) for r in bounded), default=1.0) * 1.25
