@@ -240,14 +240,19 @@ def _plot_format(path: str) -> str:
     return os.path.splitext(path)[1].lower().lstrip(".")
 
 
+OUTPUT_FILES = {"plan": ("out", "plot"), "simulate": ("out", "plot")}
+"""Per verb, the flags that name output FILES (checked before any work; a new verb that
+writes files adds its entry; folders such as ``bench --out`` are not listed)."""
+
+
 def _check_outputs(args) -> None:
     """Refuse output paths that cannot be written, before any work is done."""
     from crossing import files
 
     targets = []
-    for flag in ("out", "plot"):
+    for flag in OUTPUT_FILES.get(args.verb, ()):
         path = getattr(args, flag, None)
-        if path is None or (args.verb == "bench" and flag == "out"):
+        if path is None:
             continue
         targets.append((f"--{flag}", path))
         if flag == "out" and args.verb == "plan":
