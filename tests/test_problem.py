@@ -24,6 +24,7 @@ def _error(source, overrides=()) -> str:
     message = str(info.value)
     assert "\n" not in message and "\r" not in message, message
     assert message.strip()
+    assert info.value.data, message  # the offending data travels with the error
     return message
 
 
@@ -509,3 +510,366 @@ def test_problem_equality_is_by_content():
     assert load_problem(THESIS) == load_problem(THESIS)
     assert load_problem(THESIS) != load_problem(THESIS, ["plan.samples=12"])
     assert isinstance(load_problem(THESIS), Problem)
+
+
+# ------------------------------------------------------------------- physical bounds
+
+HUGE_INT = 10**400  # a 1 followed by 400 zeros: no float holds it
+
+
+def _keys_of_kind(robot: str, prefix: str) -> list[str]:
+    return [
+        line.split(":")[0]
+        for line in valid_keys(robot)
+        if line.split(": ", 1)[1].startswith(prefix)
+    ]
+
+
+NUMBER_KEYS = _keys_of_kind("five_bar", "a number [") + _keys_of_kind("five_bar", "a number (")
+VECTOR_KEYS = _keys_of_kind("five_bar", "an array of")
+
+
+def test_number_keys_found():
+    # the helper sees every kind of number key (guards the parametrisations below)
+    assert {"timing.duration", "robot.m1", "limits.effort"} <= set(NUMBER_KEYS)
+    assert {"path.start", "path.end", "nlp.crossing_point"} <= set(VECTOR_KEYS)
+
+
+def _toml_with(key: str, text: str) -> str:
+    """A small five-bar problem file in which ``key = text``."""
+    section, name = key.split(".")
+    tables = {
+        "robot": ['name = "five_bar"'],
+        "path": ["start = [0.1, 0.345]", "end = [-0.1, 0.145]"],
+        "timing": ["duration = 2.0", "crossing_time = 1.0"],
+    }
+    lines = [ln for ln in tables.setdefault(section, []) if not ln.startswith(f"{name} =")]
+    tables[section] = [*lines, f"{name} = {text}"]
+    return "\n".join(f"[{sec}]\n" + "\n".join(body) + "\n" for sec, body in tables.items())
+
+
+def test_toml_with_helper_writes_a_valid_problem(tmp_path):
+    f = tmp_path / "p.toml"
+    f.write_text(_toml_with("robot.m1", "3.5"))
+    assert load_problem(f).robot_params["m1"] == 3.5
+
+
+@pytest.mark.parametrize("key", NUMBER_KEYS + VECTOR_KEYS)
+@pytest.mark.parametrize("form", ["text", "mapping", "file"])
+def test_400_digit_integer_refused_for_every_number_key(key, form, tmp_path):
+    value = [HUGE_INT, 0] if key in VECTOR_KEYS else HUGE_INT
+    text = f"[{HUGE_INT}, 0]" if key in VECTOR_KEYS else str(HUGE_INT)
+    if form == "text":
+        msg = _error(THESIS, [f"{key}={text}"])
+    elif form == "mapping":
+        msg = _error(THESIS, {key: value})
+    else:
+        f = tmp_path / "p.toml"
+        f.write_text(_toml_with(key, text))
+        msg = _error(f)
+    assert msg.startswith(f"{key} must be ") and "401 digits" in msg and len(msg) < 400, msg
+
+
+BOUND_CASES = [
+    # (problem, override, the bound the message and valid_keys state, unit)
+    (THESIS, "timing.duration=1e300", "> 0, in [0.001, 10000]", "s"),
+    (THESIS, "timing.duration=1e-300", "> 0, in [0.001, 10000]", "s"),
+    (THESIS, "timing.crossing_speed=1e300", "> 0, in [1e-06, 1000]", "1/s"),
+    (THESIS, "timing.crossing_speed=1e-300", "> 0, in [1e-06, 1000]", "1/s"),
+    (THESIS, "robot.m1=1e300", "in [0, 10000]", "kg"),
+    (THESIS, "robot.m1=-1", "in [0, 10000]", "kg"),
+    (THESIS, "robot.I1=1e300", "in [0, 10000]", "kg m^2"),
+    (THESIS, "robot.L1=1e300", "in [-100, 100]", "m"),
+    (THESIS, "robot.gravity=1e300", "in [-1000, 1000]", "m/s^2"),
+    (THESIS, "robot.r1=1e300", "in [-1000, 1000]", "-"),
+    ("paminsa_thesis", "robot.L_B2=1e300", "in [-100, 100]", "m"),
+    ("paminsa_thesis", "robot.L_B10=1e300", "in [-100, 100]", "m"),
+    ("paminsa_thesis", "robot.fold_max=1e300", "in [-360, 360]", "deg"),
+    ("paminsa_thesis", "robot.m_cw=1e300", "in [0, 10000]", "kg"),
+    (THESIS, "path.start=[1e300, 0]", "in [-1000, 1000]", "m or rad"),
+    (THESIS, "nlp.crossing_point=[0, -1e300]", "in [-1000, 1000]", "m or rad"),
+    (THESIS, "limits.effort=1e-300", "> 0, in [1e-06, 1e+06]", "N m or N"),
+    (THESIS, "limits.effort=[1, 1e300]", "> 0, in [1e-06, 1e+06]", "N m or N"),
+    (THESIS, "limits.velocity=1e-300", "> 0, in [1e-06, 10000]", "rad/s or m/s"),
+    (THESIS, "plan.samples=10000000", "<= 100000", ""),
+    (THESIS, "plan.samples=1000000000", "<= 100000", ""),
+    (THESIS, "nlp.nodes=100000", "<= 1000", ""),
+]
+
+
+@pytest.mark.parametrize(("source", "override", "bound", "unit"), BOUND_CASES)
+def test_physical_bounds_refused_at_load(source, override, bound, unit):
+    key = override.split("=")[0]
+    unit_text = f" [{unit}]" if unit else ""
+    assert f"{key} must be {bound}{unit_text}, got " in _error(source, [override])
+
+
+@pytest.mark.parametrize(("source", "override", "bound", "unit"), BOUND_CASES)
+def test_bounds_are_in_valid_keys(source, override, bound, unit):
+    key = override.split("=")[0]
+    line = next(ln for ln in valid_keys(load_problem(source).robot) if ln.startswith(f"{key}: "))
+    assert bound in line and f"[{unit}]" in (line if unit else "[]"), line
+
+
+def test_bounds_at_the_edges_are_accepted():
+    p = load_problem(
+        THESIS,
+        {"plan.samples": 100_000, "nlp.nodes": 1000, "robot.m1": 1e4, "robot.gravity": 0.0,
+         "timing.duration": 1e4, "timing.crossing_time": 1.0, "limits.effort": 1e-6},
+    )  # fmt: skip
+    assert (p.samples, p.nlp_nodes, p.robot_params["m1"], p.duration) == (100_000, 1000, 1e4, 1e4)
+    assert (
+        load_problem(THESIS, ["timing.duration=0.001", "timing.crossing_time=0.0005"]).duration
+        == 1e-3
+    )
+
+
+@pytest.mark.parametrize("name", sorted(problems.REGISTRY))
+def test_shipped_problems_are_far_inside_the_bounds(name):
+    """Every robot parameter of a shipped problem can be scaled by 10 either way (angles,
+    bounded by a turn: by 2)."""
+    p = load_problem(name)
+    units = p.robot_spec().units
+    for key, value in p.robot_params.items():
+        if isinstance(value, float) and value != 0.0:
+            big = 2.0 if units.get(key) in ("deg", "rad") else 10.0
+            for factor in (big, 1.0 / big):
+                load_problem(name, {f"robot.{key}": value * factor})
+    for factor in (10.0, 0.1):
+        scaled = load_problem(
+            name,
+            {
+                "timing.duration": p.duration * factor,
+                "timing.crossing_time": p.crossing_time * factor,
+            },
+        )
+        assert scaled.duration == p.duration * factor
+    load_problem(name, {"plan.samples": p.samples * 10, "nlp.nodes": p.nlp_nodes * 10})
+
+
+@pytest.mark.parametrize("ts", [1e-300, 1e-7, 2.0 - 1e-7, 2.0 - 1e-15, 2.0 * (1 - 1e-7)])
+def test_crossing_time_too_near_an_end_refused(ts):
+    msg = _error(THESIS, {"timing.crossing_time": ts})
+    assert "timing.crossing_time must be in (0, timing.duration) = (0, 2.0)" in msg
+    assert "1e-06 timing.duration = 2e-06 s from both ends" in msg
+
+
+def test_crossing_time_just_inside_the_margin_loads():
+    assert load_problem(THESIS, {"timing.crossing_time": 2e-6}).crossing_time == 2e-6
+    assert load_problem(THESIS, {"timing.crossing_time": 2.0 - 2e-6}).crossing_time == 2.0 - 2e-6
+
+
+# ------------------------------------------------------------------------ TOML files
+
+
+def _thesis_file(tmp_path, text: str | bytes, name: str = "p.toml") -> Path:
+    f = tmp_path / name
+    if isinstance(text, bytes):
+        f.write_bytes(text)
+    else:
+        f.write_text(text, encoding="utf-8")
+    return f
+
+
+def _with_duration(value_text: str) -> str:
+    return (
+        problems.REGISTRY[THESIS].read_text().replace("duration = 2.0", f"duration = {value_text}")
+    )
+
+
+@pytest.mark.parametrize("depth", [17, 200, 5000])
+def test_toml_deeply_nested_arrays_refused(tmp_path, depth):
+    nested = "[" * depth + "]" * depth
+    msg = _error(_thesis_file(tmp_path, _with_duration(nested)))
+    assert "nested" in msg and "16 levels" in msg
+    msg = _error(THESIS, [f"timing.duration={nested}"])
+    assert "timing.duration" in msg or "10,000" in msg
+
+
+def test_override_nesting_within_the_text_limit_refused():
+    nested = "[" * 3000 + "]" * 3000  # 6,000 characters: parsed, too deep for the parser
+    msg = _error(THESIS, [f"timing.duration={nested}"])
+    assert msg.startswith("timing.duration: the value nests arrays too deeply"), msg
+
+
+def test_toml_byte_order_mark_accepted(tmp_path):
+    body = problems.REGISTRY[THESIS].read_text(encoding="utf-8")
+    f = _thesis_file(tmp_path, b"\xef\xbb\xbf" + body.encode("utf-8"), "five_bar_thesis.toml")
+    assert load_problem(f) == load_problem(THESIS)
+
+
+def test_toml_huge_array_refused_by_size_before_parsing(tmp_path):
+    two_million = "[" + ", ".join(["1"] * 2_000_000) + "]"
+    f = _thesis_file(tmp_path, _with_duration(two_million))
+    msg = _error(f)
+    assert "larger than 262,144 bytes" in msg and str(f) in msg
+
+
+def test_toml_array_of_many_numbers_under_the_file_limit_refused(tmp_path):
+    f = _thesis_file(tmp_path, _with_duration("[" + ", ".join(["1"] * 20_000) + "]"))
+    msg = _error(f)
+    assert msg.startswith("timing.duration: more than 10,000 values"), msg
+
+
+@pytest.mark.parametrize(
+    ("value_text", "expected"),
+    [
+        ("[2.0]", "timing.duration must be a number [s], got [2.0]"),
+        ("{ a = 1 }", "timing.duration must be a number [s], got {'a': 1}"),
+        ("1979-05-27", "timing.duration must be a number [s], got datetime.date(1979, 5, 27)"),
+        ('"2.0"', "timing.duration must be a number [s], got '2.0'"),
+        ("true", "timing.duration must be a number [s], got True"),
+        ("1" + "0" * 5000, "an integer of more than 4,300 digits"),
+        ("nan", "timing.duration must be a finite number"),
+    ],
+)
+def test_toml_wrong_values_one_line(tmp_path, value_text, expected):
+    assert expected in _error(_thesis_file(tmp_path, _with_duration(value_text)))
+
+
+@pytest.mark.parametrize(
+    "data",
+    [b"\xff\xfe\x00n\x00a", 'description = "caf\u00e9"\n'.encode("cp1252"), b'name = "\x80"\n'],
+)
+def test_toml_not_utf8(tmp_path, data):
+    msg = _error(_thesis_file(tmp_path, data))
+    assert "not UTF-8" in msg and "save the file as UTF-8" in msg
+
+
+def test_toml_device_is_not_a_regular_file():
+    assert "not a regular file" in _error("/dev/null")
+
+
+def test_long_string_values_refused():
+    msg = _error(THESIS, {"description": "x" * 20_000})
+    assert msg.startswith("description: a text of 20,000 characters") and len(msg) < 300
+    msg = _error(THESIS, ["description=" + "x" * 20_000])
+    assert "more than 10,000" in msg and len(msg) < 300
+
+
+# ------------------------------------------------------------------------ Python API
+
+BAD_SOURCES = [
+    10**400,
+    10**5000,
+    None,
+    [1, 2],
+    ("five_bar_thesis",),
+    b"five_bar_thesis",
+    bytearray(b"x"),
+    3.5,
+    object(),
+    "five\0bar",
+    "x" * 100_000,
+]
+
+
+@pytest.mark.parametrize("source", BAD_SOURCES, ids=lambda s: type(s).__name__)
+def test_bad_source_objects(source):
+    msg = _error(source)
+    assert len(msg) < 400, msg
+
+
+def _minimal(**extra) -> dict:
+    d = {"robot": {"name": "five_bar"}, "path": {"start": [0, 0.3], "end": [0, 0.2]},
+         "timing": {"duration": 1}}  # fmt: skip
+    d.update(extra)
+    return d
+
+
+def test_mapping_sources_with_odd_content():
+    assert "unknown key 1" in _error({1: 2, **_minimal()})
+    d = _minimal()
+    d["robot"][(1, 2)] = 3
+    assert "unknown key 'robot.(1, 2)'" in _error(d)
+    cycle = _minimal()
+    cycle["robot"]["self"] = cycle
+    assert "nested deeper than 16 levels" in _error(cycle)
+    d = _minimal()
+    d["path"]["start"] = np.zeros(2_000_000)
+    assert _error(d).startswith("path.start: more than 10,000 values")
+    d = _minimal()
+    d["path"]["start"] = range(10**30)
+    assert "path.start: more than 10,000 values" in _error(d)
+    d = _minimal()
+    d["path"]["start"] = __import__("threading").Lock()  # cannot be copied
+    assert "path.start must be an array of 2 numbers" in _error(d)
+    d = _minimal()
+    d["timing"]["duration"] = __import__("fractions").Fraction(10**400)
+    assert "timing.duration must be > 0, in [0.001, 10000] [s]" in _error(d)
+
+
+def test_mapping_source_is_not_modified():
+    d = _minimal()
+    before = repr(d)
+    load_problem(d, ["timing.duration=3", "robot.m1=2"])
+    assert repr(d) == before
+
+
+@pytest.mark.parametrize(
+    ("overrides", "expected"),
+    [
+        (b"plan.samples=20", "overrides must be a list"),
+        ({"plan.samples=20"}, "overrides must be a list"),
+        (3, "overrides must be a list"),
+        ([3], "an override must be a string"),
+        ([None], "an override must be a string"),
+        ({10**5000: 3}, "an override key must be a dot path string"),
+        ({("a",): 3}, "an override key must be a dot path string"),
+        ({"timing.duration": 10**5000}, "timing.duration must be > 0"),
+        ({"path.start": [[[[[[[[[[[[[[[[[[[0]]]]]]]]]]]]]]]]]]]}, "nested deeper"),
+        (["x"] * 10_001, "more than 10,000"),
+    ],
+)
+def test_bad_overrides_objects(overrides, expected):
+    assert expected in _error(THESIS, overrides)
+
+
+def test_overrides_none_is_no_override():
+    assert load_problem(THESIS, None) == load_problem(THESIS)
+
+
+def test_single_string_override_is_never_split_into_characters():
+    # a plain string is one KEY=VALUE, so a malformed one is one malformed override
+    assert "override 'plan' has no '='" in _error(THESIS, "plan")
+
+
+# ------------------------------------------------------------- crossing_time = none
+
+
+def test_crossing_time_none_is_documented_once():
+    line = next(ln for ln in valid_keys("five_bar") if ln.startswith("timing.crossing_time: "))
+    assert 'none: the instant is not fixed: plan.method = "nlp" chooses it' in line
+    assert '"polynomial" and "piecewise" refuse to plan, "quintic" does not use it' in line
+    assert "no crossing requested" not in line
+
+
+@pytest.mark.parametrize("method", ["polynomial", "piecewise"])
+def test_crossing_time_none_polynomial_laws_refuse(method):
+    import crossing
+
+    p = load_problem(THESIS, {"timing.crossing_time": None, "timing.crossing_speed": None,
+                              "plan.method": method, "plan.samples": 21})  # fmt: skip
+    with pytest.raises(ProblemError, match="timing.crossing_time"):
+        crossing.plan(p)
+
+
+def test_crossing_time_none_quintic_ignores_it():
+    import crossing
+
+    base = {"plan.method": "quintic", "plan.samples": 21}
+    with_ts = crossing.plan(load_problem(THESIS, base))
+    none = crossing.plan(load_problem(THESIS, {**base, "timing.crossing_time": None,
+                                               "timing.crossing_speed": None}))  # fmt: skip
+    assert none.found and with_ts.found
+    np.testing.assert_array_equal(none.trajectory.tau, with_ts.trajectory.tau)
+
+
+def test_crossing_time_none_nlp_chooses_it():
+    import crossing
+
+    unset = {"timing.crossing_time": None, "timing.crossing_speed": None}
+    p = load_problem(THESIS, {**unset, "plan.method": "nlp", "nlp.nodes": 10, "plan.samples": 41})
+    s = crossing.plan(p)
+    assert s.found, s.message
+    assert s.crossing_time is not None and 0.0 < s.crossing_time < p.duration
