@@ -2,10 +2,13 @@
 
 The package is split by concept:
 
-- :mod:`crossing.problem.schema`: the key-schema language (:class:`~.schema.Key`) and
-  the schemas of the sections;
+- :mod:`crossing.problem.keys`: the key-schema language (:class:`~.keys.Key`);
+- :mod:`crossing.problem.schema`: the schemas of the sections and the bounds of their
+  keys;
 - :mod:`crossing.problem.robot`: the ``[robot]`` section (which robot, its parameter
   keys);
+- :mod:`crossing.problem.source`: where a problem comes from (name, file, mapping) and
+  the limits on its size and shape;
 - :mod:`crossing.problem.overrides`: ``--set KEY=VALUE`` parsing and application;
 - :mod:`crossing.problem.problem`: :class:`Problem`, :func:`load_problem`,
   :func:`valid_keys` (the file format is documented there).

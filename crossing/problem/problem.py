@@ -1,14 +1,14 @@
 """A planning problem as data: loaded from TOML, with ``--set KEY=VALUE`` overrides.
 
 A problem file has these sections (every key is also a ``--set`` dot key; see
-:func:`valid_keys` for the types, units and defaults)::
+:func:`valid_keys` for the types, units, bounds and defaults)::
 
     name = "five_bar_thesis"          # default: the file stem
     description = "..."
 
     [robot]                           # name + any parameter of that robot's defaults
     name = "five_bar"
-    m1 = 2.81                         # robot.m1 [kg]
+    m1 = 2.81                         # robot.m1 [kg], in [0, 1e4]
 
     [path]
     kind = "line"
@@ -16,33 +16,60 @@ A problem file has these sections (every key is also a ``--set`` dot key; see
     end = [-0.1, 0.145]
 
     [timing]
-    duration = 2.0                    # tf [s]
-    crossing_time = 1.0               # ts [s], 0 < ts < tf; absent: no crossing
-    crossing_speed = 1.0              # s_d(ts) [1/s]; absent: none
+    duration = 2.0                    # tf [s], in [1e-3, 1e4]
+    crossing_time = 1.0               # ts [s], 1e-6 tf <= ts <= (1 - 1e-6) tf; none: not fixed
+    crossing_speed = 1.0              # s_d(ts) [1/s], in [1e-6, 1e3]; none: not fixed
 
     [plan]
     method = "polynomial"             # polynomial | piecewise | quintic | nlp
-    samples = 401
+    samples = 401                     # in [11, 100000]
 
     [nlp]
     objective = "effort"              # effort | peak | time
     path = "fixed"                    # fixed | free
-    nodes = 40
+    nodes = 40                        # in [4, 1000]
     enforce_crossing = true
 
     [limits]
     effort = 5.0                      # one bound for all actuators, or one per actuator
     velocity = [3.0, 3.0]
 
+Physical bounds (checked at load, before any model is built; the message names the key
+and the bound). Robot parameters are bounded by their unit
+(:data:`crossing.problem.robot.UNIT_BOUNDS`): lengths and offsets [m] within 100 m,
+masses [kg] in [0, 1e4], inertias [kg m^2] in [0, 1e4], gravity [m/s^2] within 1e3,
+angles [deg] within 360 (and [rad] within 2 pi), ratios [-] within 1e3, other units
+within 1e6; the robot's own checks (a length > 0, ...) come on top. The other keys:
+``timing.duration`` in [1e-3, 1e4] s; ``timing.crossing_time`` at least 1e-6
+``timing.duration`` from 0 and from ``timing.duration``; ``timing.crossing_speed`` in
+[1e-6, 1e3] 1/s; ``plan.samples`` in [11, 100000] (one pose solve per sample: about a
+minute at the maximum); ``nlp.nodes`` in [4, 1000] (the NLP's memory: about 1.4 GB at
+the maximum); ``limits.effort`` in [1e-6, 1e6] N m or N; ``limits.velocity`` in
+[1e-6, 1e4] rad/s or m/s; ``path.start``, ``path.end``, ``nlp.crossing_point`` within
+1e3 m or rad per coordinate. The shipped problems are far inside (a factor of 10 on
+every robot parameter, 2 on the angles).
+
+``timing.crossing_time = none`` (the default) means one thing: the crossing instant is
+not fixed. ``plan.method = "nlp"`` then chooses it (a decision variable);
+``"polynomial"`` and ``"piecewise"`` need it and refuse to plan; ``"quintic"`` does not
+use it. With ``nlp.objective = "time"`` a given ``ts`` is only the initial guess.
+``timing.crossing_speed = none`` likewise, and it needs ``timing.crossing_time``.
+
 ``--set`` semantics (:func:`parse_override`): ``KEY`` is a dot path into the file
 (``timing.duration``, ``robot.m1``, ``name``); ``VALUE`` is read as a TOML value
 (``2``, ``2.5``, ``[0.1, 0.2]``, ``"text"``, ``true``) and, if it is not one, taken as
 a string (a bare word such as ``time``). Values are then checked against the schema.
 Keys that may be absent (``timing.crossing_time``, ``timing.crossing_speed``,
-``limits.*``) are unset with the value ``none``.
+``limits.*``) are unset with the value ``none``. In Python, overrides are a list of such
+strings, one string alone (one override), a mapping dot key -> value, or None.
+
+Sizes (:mod:`crossing.problem.source`): a problem file of at most 256 KiB (a UTF-8
+byte-order mark is accepted), strings of at most 10,000 characters, at most 10,000
+values in all, nesting of at most 16 levels; beyond, refused before parsing or walking.
 
 Every misuse raises :class:`~crossing.errors.ProblemError` with a one-line message that
-names the key and says what to change.
+names the key and says what to change, and whose ``data`` holds the offending key or
+value.
 """
 
 from __future__ import annotations
@@ -200,14 +227,16 @@ class Problem:
         path_kind: ``"line"``.
         path_start: start pose, shape ``(n_task,)`` [m or rad]; read-only.
         path_end: end pose, shape ``(n_task,)`` [m or rad]; read-only.
-        duration: tf [s], > 0.
-        crossing_time: ts [s] with 0 < ts < tf, or None (no crossing requested).
-        crossing_speed: s_d(ts) [1/s] of the normalised path parameter, or None.
+        duration: tf [s], in [1e-3, 1e4].
+        crossing_time: ts [s], at least 1e-6 tf from 0 and tf, or None (not fixed: the
+            ``nlp`` method chooses it, the polynomial laws refuse to plan).
+        crossing_speed: s_d(ts) [1/s] of the normalised path parameter, in [1e-6, 1e3],
+            or None (not fixed).
         method: ``"polynomial"``, ``"piecewise"``, ``"quintic"`` or ``"nlp"``.
-        samples: number of time samples of the planned law (>= 11).
+        samples: number of time samples of the planned law, in [11, 100000].
         nlp_objective: ``"effort"``, ``"peak"`` or ``"time"``.
         nlp_path: ``"fixed"`` or ``"free"``.
-        nlp_nodes: number of collocation nodes (>= 4).
+        nlp_nodes: number of collocation nodes, in [4, 1000].
         nlp_enforce_crossing: whether the NLP must meet the singularity at ts.
         nlp_crossing_point: free path only: the locus point to cross, shape ``(n_task,)``
             [m or rad], or None (a decision variable).
@@ -313,7 +342,7 @@ def _build(raw: dict[str, Any], source: str) -> Problem:
 
 def load_problem(
     source: str | os.PathLike[str] | Mapping[str, Any],
-    overrides: Sequence[str] | Mapping[str, Any] = (),
+    overrides: Sequence[str] | Mapping[str, Any] | str | None = (),
 ) -> Problem:
     """Load and validate a planning problem.
 
@@ -322,16 +351,19 @@ def load_problem(
             ``"five_bar_thesis"``), a path to a TOML file, or a nested dict with the same
             structure as a file (``Problem.data`` is one).
         overrides: ``["KEY=VALUE", ...]`` as given to ``--set`` (see
-            :func:`parse_override`), or a mapping dot key -> value (values used as they
-            are, ``None`` unsets an optional key). Applied in order before validation.
+            :func:`parse_override`); one ``"KEY=VALUE"`` string alone (one override,
+            never split into characters); a mapping dot key -> value (values used as
+            they are, ``None`` unsets an optional key); or None (no override). Applied in
+            order before validation.
 
     Returns:
         The validated :class:`Problem`.
 
     Raises:
-        ProblemError: if the source is not found or malformed, or a key is unknown, of the
-            wrong type, of the wrong length or out of range. The message is one line and
-            names the key.
+        ProblemError: if the source is of another type, not found, too large or
+            malformed, or a key is unknown, of the wrong type, of the wrong length or
+            outside its bounds. The message is one line and names the key; ``data``
+            holds the key, value or source.
     """
     raw, where = read_source(source)
     return _build(apply_overrides(raw, overrides), where)

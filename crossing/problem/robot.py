@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import robots as _robots
-from crossing.problem.schema import Key, fail
+from crossing.problem.keys import Key, fail
 from robots.base import RobotSpec
 
 __all__ = ["UNIT_BOUNDS", "get_robot", "known_robots", "robot_keys", "robot_section", "unit_bounds"]

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 import problems as _problems
-from crossing.problem.schema import dot, fail, short
+from crossing.problem.keys import dot, fail, short
 
 __all__ = [
     "DICT_SOURCE",
