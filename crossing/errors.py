@@ -12,13 +12,24 @@ from typing import Any
 class CrossingError(Exception):
     """Base class of every error of the toolkit raised on misuse.
 
+    The message is kept to one line (line breaks become spaces), and the error survives
+    pickling with its data (e.g. from a Dask worker).
+
     Attributes:
         data: the offending values, for programs that want to react to them.
     """
 
     def __init__(self, message: str, **data: Any) -> None:
-        super().__init__(message)
+        super().__init__(" ".join(str(message).splitlines()))
         self.data = data
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (_rebuild, (type(self), str(self), self.data))
+
+
+def _rebuild(cls: type[CrossingError], message: str, data: dict[str, Any]) -> CrossingError:
+    """Unpickle a :class:`CrossingError` with its data."""
+    return cls(message, **data)
 
 
 class ProblemError(CrossingError):

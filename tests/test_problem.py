@@ -873,3 +873,26 @@ def test_crossing_time_none_nlp_chooses_it():
     s = crossing.plan(p)
     assert s.found, s.message
     assert s.crossing_time is not None and 0.0 < s.crossing_time < p.duration
+
+
+# ---------------------------------------------------------------------------- errors
+
+
+def test_crossing_error_is_one_line_and_pickles_with_its_data():
+    import pickle
+
+    from crossing.errors import CrossingError, UnreachablePoseError
+
+    err = UnreachablePoseError("first line\nsecond line\r\nthird", key="path.start", x=[1.0])
+    assert str(err) == "first line second line third"
+    back = pickle.loads(pickle.dumps(err))
+    assert type(back) is UnreachablePoseError and isinstance(back, CrossingError)
+    assert str(back) == str(err) and back.data == {"key": "path.start", "x": [1.0]}
+    refused = pickle.loads(pickle.dumps(_caught(THESIS, ["timing.duration=1e300"])))
+    assert refused.data["key"] == "timing.duration" and "10000" in str(refused)
+
+
+def _caught(source, overrides) -> ProblemError:
+    with pytest.raises(ProblemError) as info:
+        load_problem(source, overrides)
+    return info.value
