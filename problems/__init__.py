@@ -41,7 +41,16 @@ def problem_path(name: str) -> Path:
         return REGISTRY[name]
     except (KeyError, TypeError):
         raise ProblemError(
-            f"unknown problem {name!r}; registered problems: "
+            f"unknown problem {_short(name)}; registered problems: "
             + (", ".join(list_problems()) or "(none)"),
             problem=name,
         ) from None
+
+
+def _short(value: object) -> str:
+    """``repr(value)`` cut to 60 characters; never raises (huge integers, broken reprs)."""
+    try:
+        text = repr(value)
+    except Exception:  # noqa: BLE001 - e.g. an integer of more than 4300 digits
+        text = f"<{type(value).__name__}>"
+    return text if len(text) <= 60 else text[:55] + " ..."

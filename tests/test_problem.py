@@ -896,3 +896,12 @@ def _caught(source, overrides) -> ProblemError:
     with pytest.raises(ProblemError) as info:
         load_problem(source, overrides)
     return info.value
+
+
+@pytest.mark.parametrize(
+    "name", [10**5000, None, ["x"], "y" * 1000], ids=["int", "none", "list", "long"]
+)
+def test_problem_path_odd_names(name):
+    with pytest.raises(ProblemError, match="registered problems") as info:
+        problems.problem_path(name)
+    assert len(str(info.value)) < 200 and "problem" in info.value.data
