@@ -905,3 +905,15 @@ def test_problem_path_odd_names(name):
     with pytest.raises(ProblemError, match="registered problems") as info:
         problems.problem_path(name)
     assert len(str(info.value)) < 200 and "problem" in info.value.data
+
+
+def test_huge_integers_anywhere_in_a_mapping():
+    huge = 10**5000  # more digits than Python prints
+    assert "robot.name must be a string" in _error(_minimal(robot={"name": huge}))
+    d = _minimal()
+    d["robot"][huge] = 1
+    assert "unknown key 'robot.<an integer of about 5000 digits>'" in _error(d)
+    assert "unknown key <an integer of about 5000 digits>" in _error({huge: 1, **_minimal()})
+    assert "[timing]" in _error({**_minimal(), "timing": [huge]})
+    with pytest.raises(ProblemError, match="robot_name must be a string"):
+        valid_keys(huge)  # type: ignore[arg-type]

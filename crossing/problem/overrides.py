@@ -163,11 +163,11 @@ def apply_overrides(
                     + ", ".join(SECTIONS)
                     + " (every key: the README table, or crossing.problem.valid_keys(robot))"
                 )
-            raise fail(f"unknown key {key!r}; {hint}", key=key)
+            raise fail(f"unknown key {short(key)}; {hint}", key=key)
         table = raw.setdefault(section, {})
         if not isinstance(table, dict):
             raise fail(
-                f"cannot set {key!r}: {section} is {table!r} in the problem, not a table "
+                f"cannot set {short(key)}: {section} is {short(table)} in the problem, not a table "
                 f"[{section}]",
                 key=key,
             )

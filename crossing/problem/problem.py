@@ -94,6 +94,7 @@ from crossing.problem.schema import (
     fail,
     section_keys_text,
     sections,
+    short,
 )
 from crossing.problem.source import DICT_SOURCE, check_shape, plain, read_source
 from robots.base import RobotSpec
@@ -130,7 +131,7 @@ def _section_of(raw: Mapping[str, Any], section: str) -> Mapping[str, Any]:
     value = raw.get(section, {})
     if not isinstance(value, Mapping):
         raise fail(
-            f"{section} must be a table [{section}] of keys, got {value!r}; "
+            f"{section} must be a table [{section}] of keys, got {short(value)}; "
             f"write keys as {section}.KEY",
             key=section,
             value=value,
@@ -141,11 +142,11 @@ def _section_of(raw: Mapping[str, Any], section: str) -> Mapping[str, Any]:
 def _validate(raw: Mapping[str, Any], source: str) -> tuple[RobotSpec, dict[str, Any]]:
     """Validate a raw nested dict; return the robot and the complete normalised dict."""
     if not isinstance(raw, Mapping):
-        raise fail(f"a problem must be a table of keys, got {raw!r}", value=raw)
+        raise fail(f"a problem must be a table of keys, got {short(raw)}", value=raw)
     top_spec = sections(robot_keys(None))[""]
     for k in raw:
         if k not in SECTIONS and k not in top_spec:
-            raise fail(f"unknown key {k!r}; {section_keys_text('', top_spec)}", key=k)
+            raise fail(f"unknown key {short(k)}; {section_keys_text('', top_spec)}", key=k)
 
     source_dir = None if source == DICT_SOURCE else Path(source).parent
     spec, keys = robot_section(_section_of(raw, "robot"), source_dir)

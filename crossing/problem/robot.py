@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import robots as _robots
-from crossing.problem.keys import Key, fail
+from crossing.problem.keys import Key, fail, short
 from robots.base import RobotSpec
 
 __all__ = ["UNIT_BOUNDS", "get_robot", "known_robots", "robot_keys", "robot_section", "unit_bounds"]
@@ -62,11 +62,15 @@ def get_robot(name: Any, key: str = "robot.name") -> RobotSpec:
     """
     if not isinstance(name, str):
         raise fail(
-            f"{key} must be a string (one of {known_robots()}), got {name!r}", key=key, value=name
+            f"{key} must be a string (one of {known_robots()}), got {short(name)}",
+            key=key,
+            value=name,
         )
     if name not in _robots.REGISTRY:
         raise fail(
-            f"{key}: unknown robot {name!r}; known robots: {known_robots()}", key=key, value=name
+            f"{key}: unknown robot {short(name)}; known robots: {known_robots()}",
+            key=key,
+            value=name,
         )
     return _robots.REGISTRY[name]
 

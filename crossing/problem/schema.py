@@ -234,7 +234,7 @@ def check_section(
     """
     for k in given:
         if k not in keys:
-            dk = dot(section, str(k))
+            dk = dot(section, k if isinstance(k, str) else short(k))
             raise fail(f"unknown key {dk!r}; {section_keys_text(section, keys)}", key=dk)
     out: dict[str, Any] = {}
     for k, spec in keys.items():
