@@ -284,7 +284,7 @@ class Problem:
         """Return the :class:`~robots.base.RobotSpec` of :attr:`robot`."""
         return self._spec if self._spec is not None else get_robot(self.robot)
 
-    def with_overrides(self, overrides: Sequence[str] | Mapping[str, Any]) -> Problem:
+    def with_overrides(self, overrides: Sequence[str] | Mapping[str, Any] | str | None) -> Problem:
         """Return a copy with ``--set`` overrides applied, re-validated.
 
         The overrides apply to the keys as given in the source (not to the merged
@@ -292,8 +292,9 @@ class Problem:
         were given against the new robot, and the others take the new robot's defaults.
 
         Args:
-            overrides: ``["KEY=VALUE", ...]`` (see :func:`parse_override`) or a mapping
-                dot key -> value (values used as they are).
+            overrides: as for :func:`load_problem`: ``["KEY=VALUE", ...]`` (see
+                :func:`parse_override`), one such string, a mapping dot key -> value
+                (values used as they are), or None.
 
         Returns:
             A new :class:`Problem` with the same :attr:`source`.
