@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import robots as _robots
-from crossing.problem.schema import REQUIRED, Key, fail
+from crossing.problem.keys import REQUIRED, Key, fail, short
 from robots.base import RobotSpec
 
 __all__ = ["UNIT_BOUNDS", "get_robot", "known_robots", "robot_keys", "robot_section", "unit_bounds"]
@@ -64,7 +64,9 @@ def get_robot(name: Any, key: str = "robot.name") -> RobotSpec:
     """
     if not isinstance(name, str):
         raise fail(
-            f"{key} must be a string (one of {known_robots()}), got {name!r}", key=key, value=name
+            f"{key} must be a string (one of {known_robots()}), got {short(name)}",
+            key=key,
+            value=name,
         )
     if name not in _robots.REGISTRY:
         from crossing.loaders import as_spec, entry_point_robots, runtime_robots
@@ -76,7 +78,9 @@ def get_robot(name: Any, key: str = "robot.name") -> RobotSpec:
         if name in eps:
             return as_spec(eps[name].load(), key=key)
         raise fail(
-            f"{key}: unknown robot {name!r}; known robots: {known_robots()}", key=key, value=name
+            f"{key}: unknown robot {short(name)}; known robots: {known_robots()}",
+            key=key,
+            value=name,
         )
     return _robots.REGISTRY[name]
 
