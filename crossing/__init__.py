@@ -7,7 +7,15 @@ Typical use::
     sol = crossing.plan(problem)            # Solution(found, status, message, trajectory, ...)
     if sol.found:
         crossing.write_csv(sol.trajectory, "t.csv")
+
+The public names are imported on first use (``import crossing`` stays light: no
+SciPy optimiser, no CasADi).
 """
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING
 
 from crossing.errors import (
     BoundaryConditionError,
@@ -18,9 +26,12 @@ from crossing.errors import (
     TrajectoryFileError,
     UnreachablePoseError,
 )
-from crossing.planning import METHODS, Solution, build_mechanism, plan
-from crossing.problem import Problem, load_problem
-from crossing.trajectory import Trajectory, read_csv, write_csv
+
+if TYPE_CHECKING:
+    from crossing.planning import METHODS, build_mechanism, plan
+    from crossing.problem import Problem, load_problem
+    from crossing.solution import Solution
+    from crossing.trajectory import Trajectory, read_csv, write_csv
 
 __all__ = [
     "BoundaryConditionError",
@@ -40,3 +51,28 @@ __all__ = [
     "read_csv",
     "write_csv",
 ]
+
+_LAZY = {
+    "METHODS": "crossing.planning",
+    "build_mechanism": "crossing.planning",
+    "plan": "crossing.planning",
+    "Problem": "crossing.problem",
+    "load_problem": "crossing.problem",
+    "Solution": "crossing.solution",
+    "Trajectory": "crossing.trajectory",
+    "read_csv": "crossing.trajectory",
+    "write_csv": "crossing.trajectory",
+}
+
+
+def __getattr__(name: str):
+    mod = _LAZY.get(name)
+    if mod is None:
+        raise AttributeError(f"module 'crossing' has no attribute {name!r}")
+    value = getattr(importlib.import_module(mod), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

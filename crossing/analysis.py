@@ -6,10 +6,12 @@ path (with continuation of the closure solve), never by trusting a user-given po
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections import OrderedDict
+from dataclasses import dataclass, replace
 
 import numpy as np
 
+from crossing._poses import geometry_key, path_poses
 from crossing.dynamics import CrossingForm, PathCondition, crossing_form, path_condition
 from crossing.errors import NotSingularError
 from crossing.kinematics import solve_pose
@@ -22,7 +24,11 @@ from crossing.singularity import (
     uncontrollable_motion,
 )
 
-__all__ = ["PathScan", "scan_path", "CrossingAnalysis", "analyse_crossing"]
+__all__ = ["PathScan", "scan_path", "CrossingAnalysis", "analyse_crossing", "CACHE_SIZE"]
+
+CACHE_SIZE = 32
+"""Most (mechanism, path) analyses kept for the process (the oldest is dropped)."""
+_CACHE: OrderedDict[tuple, tuple] = OrderedDict()
 
 
 @dataclass(frozen=True)
@@ -47,14 +53,9 @@ def scan_path(mech: ClosedLoopMechanism, path: LinePath, n: int = 201) -> PathSc
         UnreachablePoseError: a point of the path is outside the workspace.
     """
     s = np.linspace(0.0, 1.0, n)
-    qs, vals = [], []
-    q = None
-    for si in s:
-        kin = solve_pose(mech, path(si), q)
-        q = kin.q
-        qs.append(q)
-        vals.append(type2_indicator(mech, kin))
-    qs_arr = np.array(qs)
+    kins = path_poses(mech, np.array([path(si) for si in s]))
+    vals = [type2_indicator(mech, kin) for kin in kins]
+    qs_arr = np.array([kin.q for kin in kins])
 
     def f(si: float) -> float:
         i = int(np.clip(np.searchsorted(s, si), 1, n - 1))
@@ -101,17 +102,54 @@ def analyse_crossing(
 ) -> CrossingAnalysis:
     """Locate where ``path`` meets the Type 2 locus and derive the crossing condition.
 
+    Nothing but ``s_dd`` depends on the crossing speed ``s_d`` [1/s]: the analysis of a
+    robot geometry and a :class:`~crossing.path.LinePath` is kept for the process
+    (:data:`CACHE_SIZE` entries) and only ``s_d``, ``s_dd`` are set per call.
+
     Raises:
         NotSingularError: the path never meets the locus, or meets it more than once
             (the polynomial laws plan exactly one crossing).
         UnreachablePoseError: part of the path is outside the workspace.
     """
+    key = _key(mech, path, n_scan)
+    hit = _CACHE.get(key) if key is not None else None
+    if hit is not None:
+        _CACHE.move_to_end(key)
+        base = hit[1]
+    else:
+        base = _analyse(mech, path, n_scan)
+        if key is not None:
+            _CACHE[key] = (None, base)
+            while len(_CACHE) > CACHE_SIZE:
+                _CACHE.popitem(last=False)
+    s_dd = None
+    if s_d is not None:
+        cond = base.condition
+        if abs(cond.a) < 1e-12 * (abs(cond.b) + abs(cond.c) + 1.0):
+            raise NotSingularError(
+                f"{mech.name}: the path is tangent to the uncontrollable motion at s = "
+                f"{base.s_star:.6g} (a = {cond.a:.3g}): no acceleration can satisfy the "
+                "crossing condition; choose path.start/path.end so that the path cuts the "
+                "locus transversally",
+                a=cond.a,
+            )
+        s_dd = cond.required_acceleration(s_d)
+    return replace(base, s_d=s_d, s_dd=s_dd)
+
+
+def _key(mech: ClosedLoopMechanism, path, n_scan: int) -> tuple | None:
+    g = geometry_key(mech, path)
+    return None if g is None else (*g, int(n_scan))
+
+
+def _analyse(mech: ClosedLoopMechanism, path, n_scan: int) -> CrossingAnalysis:
+    """The speed-independent analysis (``s_d = s_dd = None``)."""
     scan = scan_path(mech, path, n_scan)
     if not scan.crossings:
         raise NotSingularError(
             f"{mech.name}: the path from {path.start.tolist()} to {path.end.tolist()} never "
             "meets the Type 2 locus; move path.start/path.end to opposite sides of it, or "
-            "plan without a crossing (--method quintic)",
+            "plan without a crossing (plan.method = quintic)",
             indicator_start=float(scan.type2[0]),
             indicator_end=float(scan.type2[-1]),
         )
@@ -128,15 +166,6 @@ def analyse_crossing(
     um = uncontrollable_motion(mech, kin)
     form = crossing_form(mech, kin)
     cond = path_condition(form, path.tangent(s_star), path.curvature(s_star))
-    s_dd = None
-    if s_d is not None:
-        if abs(cond.a) < 1e-12 * (abs(cond.b) + abs(cond.c) + 1.0):
-            raise NotSingularError(
-                f"{mech.name}: the path is tangent to the uncontrollable motion at s = "
-                f"{s_star:.6g} (a = {cond.a:.3g}): no acceleration can satisfy the crossing "
-                "condition; choose a path that cuts the locus transversally",
-            )
-        s_dd = cond.required_acceleration(s_d)
     return CrossingAnalysis(
         s_star=s_star,
         point=path(s_star),
@@ -145,8 +174,8 @@ def analyse_crossing(
         t_s=um.t_s,
         form=form,
         condition=cond,
-        s_d=s_d,
-        s_dd=s_dd,
+        s_d=None,
+        s_dd=None,
         type1=type1_indicator(mech, kin),
         scan=scan,
     )

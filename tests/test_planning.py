@@ -159,7 +159,7 @@ def test_polynomial_laws_report_the_limits_they_exceed():
     assert sol.found and sol.status == "ok"
     lines = [w for w in sol.warnings if "limits." in w]
     assert len(lines) == 1 and "limits.effort exceeded by the polynomial law" in lines[0]
-    assert "q1 0.3435 > 0.1" in lines[0] and "--method nlp" in lines[0]
+    assert "q1 0.3435 > 0.1" in lines[0] and "plan.method = nlp" in lines[0]
     loose = crossing.plan(crossing.load_problem("five_bar_thesis", ["limits.effort=1"]))
     assert not [w for w in loose.warnings if "limits." in w]
 
@@ -167,3 +167,69 @@ def test_polynomial_laws_report_the_limits_they_exceed():
 def test_unknown_method_lists_every_method():
     with pytest.raises(ProblemError, match="nlp, piecewise, polynomial, quintic"):
         crossing.plan(crossing.load_problem("five_bar_thesis"), "foo")
+
+
+@pytest.mark.parametrize("ts", [1.4, 0.7])
+def test_grid_merges_a_crossing_instant_within_rounding_of_a_sample(ts):
+    """tf = 2: linspace gives 1.4000000000000001 and 0.7000000000000001 (1 ulp off ts)."""
+    from crossing.sampling import sample_times
+
+    grid = np.linspace(0.0, 2.0, 401)
+    assert np.min(np.abs(grid - ts)) < 1e-15 and not np.any(grid == ts)  # the trap exists
+    times, tc = sample_times(2.0, 401, ts)
+    assert tc == ts and np.sum(times == ts) == 1 and len(times) == 401
+    assert np.min(np.diff(times)) > 0.5 * (grid[1] - grid[0])
+    over = ["timing.duration=2", f"timing.crossing_time={ts}", "timing.crossing_speed=0.5"]
+    sol = crossing.plan(crossing.load_problem("five_bar_thesis", over), "piecewise")
+    assert sol.found and sol.status == "ok", sol.message
+    t = sol.trajectory.t
+    assert np.all(np.diff(t) > 1e-6) and t[sol.trajectory.crossing_index] == ts
+    assert np.all(np.isfinite(sol.trajectory.tau))
+    # the samples next to the crossing are regular solves, not near-pole ones
+    k = sol.trajectory.crossing_index
+    peak = np.max(np.abs(sol.trajectory.tau))
+    assert np.max(np.abs(sol.trajectory.tau[k - 1 : k + 2])) <= peak
+
+
+def test_batched_sampling_matches_the_per_sample_core(thesis_solution, five_bar):
+    """sample_law's batched indicator and efforts equal the per-sample core functions."""
+    from crossing.singularity import type2_indicator
+
+    tr = thesis_solution.trajectory
+    for k in (0, 57, 233, len(tr.t) - 1):
+        if k == tr.crossing_index:
+            continue
+        st = motion_state(five_bar, tr.x[k], tr.xd[k], tr.xdd[k], tr.q_full[k])
+        assert tr.type2[k] == pytest.approx(type2_indicator(five_bar, st.kin), abs=1e-14)
+        assert np.allclose(efforts(five_bar, st).tau, tr.tau[k], rtol=1e-10, atol=1e-13)
+
+
+def test_methods_registry_is_lazy_and_complete():
+    import subprocess
+    import sys
+
+    from crossing import methods
+
+    assert methods.NAMES == ("polynomial", "piecewise", "quintic", "nlp")
+    for n in methods.NAMES:
+        assert methods.get(n).name == n
+    code = (
+        "import sys, crossing; p = crossing.load_problem('five_bar_thesis'); "
+        "crossing.plan(p, 'polynomial'); "
+        "print('casadi' in sys.modules, 'scipy.optimize' in sys.modules)"
+    )
+    import os
+
+    env = dict(os.environ)
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    env["PYTHONPATH"] = root + os.pathsep + env.get("PYTHONPATH", "")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split()[0] == "False"  # no CasADi for a polynomial plan
+    bare = subprocess.run(
+        [sys.executable, "-c", "import sys, crossing; print('scipy.optimize' in sys.modules)"],
+        capture_output=True,
+        text=True,
+        env=env,
+    )
+    assert bare.stdout.strip() == "False"

@@ -37,14 +37,24 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import casadi as ca
 import numpy as np
 
 from crossing.nlp.path_model import PathDynamics
-from crossing.nlp.spline import TwoSegmentLaw, basis
+from crossing.nlp.result import NlpResult
+from crossing.nlp.spline import TwoSegmentLaw, basis, gauss_nodes
 
-__all__ = ["FixedPathSetup", "solve_fixed_path", "SOLVER_CACHE", "IPOPT_OPTIONS"]
+__all__ = [
+    "FixedPathSetup",
+    "FixedPathSolver",
+    "solve_fixed_path",
+    "StructureKey",
+    "structure_key",
+    "SOLVER_CACHE",
+    "IPOPT_OPTIONS",
+]
 
 IPOPT_OPTIONS: dict[str, object] = {
     "ipopt.tol": 1e-8,
@@ -75,7 +85,7 @@ class FixedPathSetup:
         objective: "effort" | "peak" | "time".
         tf: duration (fixed, or the initial guess for "time") [s].
         ts: crossing instant (None: free) [s], ts_guess: its initial guess [s].
-        sd_star: crossing speed s_d(ts) (None: free) [1/s].
+        crossing_speed: s_d(ts) (None: free) [1/s].
         effort_limit, velocity_limit: (na,) arrays or None [N m or N, rad/s or m/s].
         n_intervals: total B-spline intervals (split between the segments).
         degree: spline degree (>= 4 so that the jerk is continuous inside segments).
@@ -93,7 +103,7 @@ class FixedPathSetup:
     tf: float
     ts: float | None
     ts_guess: float
-    sd_star: float | None
+    crossing_speed: float | None
     effort_limit: np.ndarray | None
     velocity_limit: np.ndarray | None
     n_intervals: int
@@ -106,47 +116,57 @@ class FixedPathSetup:
     hessian: str = "exact"
 
 
-def _grid(n: int, m: int):
-    """Gauss-Legendre points and weights in tau on n intervals of [0, 1]."""
-    x, w = np.polynomial.legendre.leggauss(m)
-    x, w = 0.5 * (x + 1), 0.5 * w
-    k = np.arange(n)[:, None]
-    tau = ((k + x[None, :]) / n).ravel()
-    wt = np.tile(w / n, n)
-    iv = np.repeat(np.arange(n), m)
-    return tau, wt, iv
+def _split(setup: FixedPathSetup) -> tuple[int, int]:
+    ts0 = setup.ts if setup.ts is not None else setup.ts_guess
+    n1 = int(np.clip(round(setup.n_intervals * ts0 / setup.tf), 2, setup.n_intervals - 2))
+    return n1, setup.n_intervals - n1
 
 
-def _split(S: FixedPathSetup) -> tuple[int, int]:
-    ts0 = S.ts if S.ts is not None else S.ts_guess
-    n1 = int(np.clip(round(S.n_intervals * ts0 / S.tf), 2, S.n_intervals - 2))
-    return n1, S.n_intervals - n1
-
-
-def structure_key(S: FixedPathSetup) -> tuple:
+class StructureKey(NamedTuple):
     """What the NLP's graph depends on (everything else is a parameter or a bound)."""
-    free_tf = S.objective == "time"
-    free_ts = S.ts is None or free_tf
-    blocks = S.model.block_sizes
-    if S.velocity_limit is None:
+
+    objective: str
+    free_ts: bool
+    free_tf: bool
+    fixed_speed: bool
+    split: tuple[int, int]
+    degree: int
+    n_gauss: int
+    blocks: tuple[int, ...]
+    na: int
+    s_range: tuple[float, float]
+    has_effort_limit: bool
+    has_velocity_limit: bool
+    enforce_crossing: bool
+    hessian: str
+    tol: float
+    max_iter: int
+
+
+def structure_key(setup: FixedPathSetup) -> StructureKey:
+    """The :class:`StructureKey` of a setup (the :data:`SOLVER_CACHE` key)."""
+    free_tf = setup.objective == "time"
+    free_ts = setup.ts is None or free_tf
+    blocks = setup.model.block_sizes
+    if setup.velocity_limit is None:
         blocks = blocks[:3] + (0,)
-    return (
-        S.objective,
+    return StructureKey(
+        setup.objective,
         free_ts,
         free_tf,
-        S.sd_star is not None,
-        _split(S),
-        S.degree,
-        S.n_gauss,
+        setup.crossing_speed is not None,
+        _split(setup),
+        setup.degree,
+        setup.n_gauss,
         blocks,
-        S.model.na,
-        (S.model.s_lo, S.model.s_hi),
-        S.effort_limit is not None,
-        S.velocity_limit is not None,
-        bool(S.enforce_crossing),
-        S.hessian,
-        float(S.tol),
-        int(S.max_iter),
+        setup.model.na,
+        (setup.model.s_lo, setup.model.s_hi),
+        setup.effort_limit is not None,
+        setup.velocity_limit is not None,
+        bool(setup.enforce_crossing),
+        setup.hessian,
+        float(setup.tol),
+        int(setup.max_iter),
     )
 
 
@@ -193,12 +213,12 @@ def _chebyshev_rows(u, coef_sym: list, n_rows: int) -> list:
     return out
 
 
-def _build(S: FixedPathSetup, key: tuple) -> _Built:
+def _build(setup: FixedPathSetup, key: tuple) -> _Built:
     t_build = time.perf_counter()
-    p, model, na = S.degree, S.model, S.model.na
-    free_ts, free_tf = key[1], key[2]
-    n1, n2 = key[4]
-    blocks = key[7]
+    p, model, na = setup.degree, setup.model, setup.model.na
+    free_ts, free_tf = key.free_ts, key.free_tf
+    n1, n2 = key.split
+    blocks = key.blocks
     nb1, nb2 = n1 + p, n2 + p
     # ---- parameters
     p_parts: list = []
@@ -216,7 +236,7 @@ def _build(S: FixedPathSetup, key: tuple) -> _Built:
     abc = par("abc", 3)
     g_star = par("g_star", 6 * na)  # G(s*) and G'(s*): (GA, GB, GC, GA', GB', GC')
     t_fix = par("t_fix", 2)  # (ts, tf - ts) when fixed; (., tf) with free ts
-    sd_fix = par("sd_star", 1)
+    sd_fix = par("crossing_speed", 1)
     tau_ref = par("tau_ref", na)  # epigraph row scale
     tau_lim = par("tau_lim", na)  # effort limits (rows are tau / limit in [-1, 1])
     vel_lim = par("vel_lim", na)
@@ -227,7 +247,7 @@ def _build(S: FixedPathSetup, key: tuple) -> _Built:
     xs = [c1, c2]
     lbx = [-0.5] * (nb1 + nb2)
     ubx = [1.5] * (nb1 + nb2)
-    tf_guess = S.tf
+    tf_guess = setup.tf
     if free_tf:
         T1, T2 = ca.SX.sym("T1"), ca.SX.sym("T2")
         xs += [T1, T2]
@@ -245,7 +265,7 @@ def _build(S: FixedPathSetup, key: tuple) -> _Built:
         T1, T2 = t_fix[0], t_fix[1]
         n_dur = 0
     z = None
-    if S.objective == "peak":
+    if setup.objective == "peak":
         z = ca.SX.sym("z")
         xs += [z]
         lbx += [0.0]
@@ -270,9 +290,9 @@ def _build(S: FixedPathSetup, key: tuple) -> _Built:
     add(ca.vertcat(e1_1[0] - s_star, e2_0[0] - s_star), 0.0, 0.0)
     add(ca.vertcat(*[e1_1[k] / T1**k - e2_0[k] / T2**k for k in (1, 2, 3)]), 0.0, 0.0)
     sd_x, sdd_x, sddd_x = e1_1[1] / T1, e1_1[2] / T1**2, e1_1[3] / T1**3
-    if S.enforce_crossing:
+    if setup.enforce_crossing:
         add(abc[0] * sdd_x + abc[1] * sd_x**2 + abc[2], 0.0, 0.0)
-    if S.sd_star is not None:
+    if setup.crossing_speed is not None:
         add(sd_x - sd_fix, 0.0, 0.0)
     else:
         add(sd_x, 1e-3 / tf_guess, ca.inf)
@@ -288,7 +308,7 @@ def _build(S: FixedPathSetup, key: tuple) -> _Built:
     taus, qds, obj_terms = [], [], []
     tau_s_index: list[int] = []
     for seg, (n, cc, T) in enumerate(((n1, c1, T1), (n2, c2, T2))):
-        tt, ww, iv = _grid(n, S.n_gauss)
+        tt, ww, iv = gauss_nodes(n, setup.n_gauss)
         m = len(tt)
         B = [ca.sparsify(ca.DM(basis(n, p, tt, k))) for k in range(3)]
         sv, vv, wv = (ca.SX.sym(f"{nm}{seg}", m) for nm in ("s", "v", "w"))
@@ -302,7 +322,7 @@ def _build(S: FixedPathSetup, key: tuple) -> _Built:
         add(wv * T**2 - ca.mtimes(B[2], cc), 0.0, 0.0)
         # diagnostic mode: the model is singular next to the crossing, drop that interval
         near = (iv == n - 1) if seg == 0 else (iv == 0)
-        idx = np.where(np.ones(m, bool) if S.enforce_crossing else ~near)[0].tolist()
+        idx = np.where(np.ones(m, bool) if setup.enforce_crossing else ~near)[0].tolist()
         su, vu, wu = sv[idx], vv[idx], wv[idx]
         tau_s_index += [off - 3 * m + i for i in idx]
         k = len(idx)
@@ -320,9 +340,9 @@ def _build(S: FixedPathSetup, key: tuple) -> _Built:
         taus.append(tau.T)
         if VQ is not None:
             qds.append((VQ * ca.mtimes(vu, rep)).T)
-        if S.objective == "effort":
+        if setup.objective == "effort":
             obj_terms.append(T * ca.dot(ca.DM(ww[idx]), ca.sum2(tau**2)))
-    if S.enforce_crossing:
+    if setup.enforce_crossing:
         GA, GB = g_star[0:na], g_star[na : 2 * na]
         dA, dB, dC = g_star[3 * na : 4 * na], g_star[4 * na : 5 * na], g_star[5 * na : 6 * na]
         dnum = (dA * sdd_x + dB * sd_x**2 + dC) * sd_x + GA * sddd_x + 2 * GB * sd_x * sdd_x
@@ -330,17 +350,17 @@ def _build(S: FixedPathSetup, key: tuple) -> _Built:
         tau_s_index.append(-1)
     tau_all = ca.horzcat(*taus)  # (na, N)
     n_tau = tau_all.shape[1]
-    if S.effort_limit is not None:
+    if setup.effort_limit is not None:
         add(ca.vec(tau_all / ca.repmat(tau_lim, 1, n_tau)), -1.0, 1.0)
-    if S.velocity_limit is not None:
+    if setup.velocity_limit is not None:
         qd_all = ca.horzcat(*qds)
         add(ca.vec(qd_all / ca.repmat(vel_lim, 1, qd_all.shape[1])), -1.0, 1.0)
-    if S.objective == "peak":
+    if setup.objective == "peak":
         ref = ca.repmat(tau_ref, 1, n_tau)
         add(ca.vec((tau_all - z) / ref), -ca.inf, 0.0)
         add(ca.vec((tau_all + z) / ref), 0.0, ca.inf)
         f_raw = z
-    elif S.objective == "effort":
+    elif setup.objective == "effort":
         f_raw = ca.sum1(ca.vertcat(*obj_terms))
     else:
         f_raw = T1 + T2
@@ -351,11 +371,11 @@ def _build(S: FixedPathSetup, key: tuple) -> _Built:
         "ipopt.print_level": 0,
         "print_time": False,
         "ipopt.sb": "yes",
-        "ipopt.max_iter": int(S.max_iter),
+        "ipopt.max_iter": int(setup.max_iter),
         **IPOPT_OPTIONS,
-        "ipopt.tol": float(S.tol),
+        "ipopt.tol": float(setup.tol),
     }
-    if S.hessian != "exact":
+    if setup.hessian != "exact":
         opts["ipopt.hessian_approximation"] = "limited-memory"
     nlp = {"x": x, "f": f_raw * f_scale, "g": gg, "p": pv}
     solver = ca.nlpsol("crossing_fixed", "ipopt", nlp, opts)
@@ -383,113 +403,110 @@ def _build(S: FixedPathSetup, key: tuple) -> _Built:
     )
 
 
-def _parameters(S: FixedPathSetup, bt: _Built, key: tuple) -> np.ndarray:
-    model, na = S.model, S.model.na
-    blocks = key[7]
+def _parameters(setup: FixedPathSetup, bt: _Built, key: tuple) -> np.ndarray:
+    model, na = setup.model, setup.model.na
+    blocks = key.blocks
     pv = np.zeros(bt.n_p)
     lay = bt.p_layout
     for b in range(4):
         if blocks[b]:
             cb = model.coef[: blocks[b], b * na : (b + 1) * na]
             pv[lay[f"coef{b}"]] = cb.ravel(order="F")
-    a, b_, c = S.cond
+    a, b_, c = setup.cond
     scale = abs(a) + abs(b_) + abs(c)
-    pv[lay["s_star"]] = S.s_star
+    pv[lay["s_star"]] = setup.s_star
     pv[lay["abc"]] = np.array([a, b_, c]) / scale
-    v = model.numpy_eval(np.array([S.s_star]))[0, : 3 * na]
-    dv = model.numpy_eval(np.array([S.s_star]), der=1)[0, : 3 * na]
+    v = model.numpy_eval(np.array([setup.s_star]))[0, : 3 * na]
+    dv = model.numpy_eval(np.array([setup.s_star]), der=1)[0, : 3 * na]
     pv[lay["g_star"]] = np.concatenate([v, dv])
-    ts0 = S.ts if S.ts is not None else S.ts_guess
-    pv[lay["t_fix"]] = [ts0, S.tf - ts0] if S.ts is not None else [ts0, S.tf]
-    pv[lay["sd_star"]] = S.sd_star if S.sd_star is not None else 0.0
+    ts0 = setup.ts if setup.ts is not None else setup.ts_guess
+    pv[lay["t_fix"]] = [ts0, setup.tf - ts0] if setup.ts is not None else [ts0, setup.tf]
+    pv[lay["crossing_speed"]] = setup.crossing_speed if setup.crossing_speed is not None else 0.0
     pv[lay["tau_ref"]] = 1.0
-    pv[lay["tau_lim"]] = S.effort_limit if S.effort_limit is not None else 1.0
-    pv[lay["vel_lim"]] = S.velocity_limit if S.velocity_limit is not None else 1.0
+    pv[lay["tau_lim"]] = setup.effort_limit if setup.effort_limit is not None else 1.0
+    pv[lay["vel_lim"]] = setup.velocity_limit if setup.velocity_limit is not None else 1.0
     pv[lay["f_scale"]] = 1.0
     return pv
 
 
-def _initial_guess(S: FixedPathSetup, bt: _Built, key: tuple) -> np.ndarray:
+def _initial_guess(setup: FixedPathSetup, bt: _Built, key: tuple) -> np.ndarray:
     """Least squares of the warm law on each segment, durations, lifted states."""
-    p = S.degree
-    ts0 = S.ts if S.ts is not None else S.ts_guess
-    law0 = S.warm
+    p = setup.degree
+    ts0 = setup.ts if setup.ts is not None else setup.ts_guess
+    law0 = setup.warm
     n1, n2, nb1, nb2 = bt.n1, bt.n2, bt.nb1, bt.nb2
     tt1 = np.linspace(0, 1, 8 * nb1)
     tt2 = np.linspace(0, 1, 8 * nb2)
     c10 = np.linalg.lstsq(basis(n1, p, tt1, 0), law0(tt1 * ts0, 0), rcond=None)[0]
-    c20 = np.linalg.lstsq(basis(n2, p, tt2, 0), law0(ts0 + tt2 * (S.tf - ts0), 0), rcond=None)[0]
+    c20 = np.linalg.lstsq(basis(n2, p, tt2, 0), law0(ts0 + tt2 * (setup.tf - ts0), 0), rcond=None)[
+        0
+    ]
     x0 = np.zeros(bt.n_variables)
     x0[:nb1], x0[nb1 : nb1 + nb2] = c10, c20
     k = nb1 + nb2
     if bt.n_dur == 2:
-        x0[k : k + 2] = [ts0, S.tf - ts0]
+        x0[k : k + 2] = [ts0, setup.tf - ts0]
     elif bt.n_dur == 1:
         x0[k] = ts0
-    for (o, m, n), cc, T in zip(bt.lift, (c10, c20), (ts0, S.tf - ts0), strict=True):
-        tt, _, _ = _grid(n, S.n_gauss)
+    for (o, m, n), cc, T in zip(bt.lift, (c10, c20), (ts0, setup.tf - ts0), strict=True):
+        tt, _, _ = gauss_nodes(n, setup.n_gauss)
         for j in range(3):
             x0[o + j * m : o + (j + 1) * m] = basis(n, p, tt, j) @ cc / T**j
     return x0
 
 
-def _law_from(S: FixedPathSetup, bt: _Built, xs: np.ndarray) -> tuple[TwoSegmentLaw, float, float]:
+def _law_from(
+    setup: FixedPathSetup, bt: _Built, xs: np.ndarray
+) -> tuple[TwoSegmentLaw, float, float]:
     c1v, c2v = xs[: bt.nb1], xs[bt.nb1 : bt.nb1 + bt.nb2]
     k = bt.nb1 + bt.nb2
     if bt.n_dur == 2:
         T1v, T2v = xs[k], xs[k + 1]
     elif bt.n_dur == 1:
-        T1v, T2v = xs[k], S.tf - xs[k]
+        T1v, T2v = xs[k], setup.tf - xs[k]
     else:
-        T1v, T2v = S.ts, S.tf - S.ts
-    law = TwoSegmentLaw(c1v, c2v, bt.n1, bt.n2, S.degree, T1v, T1v + T2v)
+        T1v, T2v = setup.ts, setup.tf - setup.ts
+    law = TwoSegmentLaw(c1v, c2v, bt.n1, bt.n2, setup.degree, T1v, T1v + T2v)
     return law, float(T1v), float(T1v + T2v)
 
 
-def solve_fixed_path(S: FixedPathSetup) -> dict:
-    """Build (or reuse) and solve the NLP; returns a dict with the law and IPOPT statistics.
+class FixedPathSolver:
+    """The built (or cached) NLP of a setup, its parameters and initial guess.
 
-    Keys: law, x, ts, tf, objective_value (unscaled), return_status, success, iterations,
-    solve_time, build_time (0 when the structure was cached), cached, n_variables,
-    n_constraints, intervals, peak_scale (the epigraph rows' per-actuator scale, "peak"),
-    resolve (``resolve(x_init, effort_limit, velocity_limit=None)`` re-solves warm with
-    other limits, (na,) arrays or None for the setup's).
+    ``FixedPathSolver(setup).solve()`` solves from the warm start; :meth:`resolve`
+    re-solves warm from a previous :class:`~crossing.nlp.result.NlpResult` with other
+    limits (the refinement of :func:`crossing.nlp.result.refine_limits`).
     """
-    key = structure_key(S)
-    t0 = time.perf_counter()
-    bt = SOLVER_CACHE.get(key)
-    cached = bt is not None
-    if bt is None:
-        bt = _build(S, key)
-        while len(SOLVER_CACHE) >= CACHE_SIZE:
-            SOLVER_CACHE.pop(next(iter(SOLVER_CACHE)))  # the oldest structure
-        SOLVER_CACHE[key] = bt
-    build_s = 0.0 if cached else time.perf_counter() - t0
-    bt.uses += 1
-    pv = _parameters(S, bt, key)
-    x0 = _initial_guess(S, bt, key)
-    lay = bt.p_layout
-    tau0, f0 = (np.array(v) for v in bt.probe(x0, pv))
-    peak0 = np.max(np.abs(tau0), axis=1)  # (na,) warm start's grid peaks
-    peak_scale = None
-    if S.objective == "peak":
-        # row scales away from s* (a warm start that violates the crossing condition has
-        # a pole there), the bound z starts above every grid effort (feasible epigraph)
-        ix = bt.tau_s_index
-        s_grid = np.where(ix >= 0, x0[np.maximum(ix, 0)], S.s_star)
-        far = np.abs(s_grid - S.s_star) > 0.02
-        ref = np.max(np.abs(tau0[:, far]), axis=1) if np.any(far) else peak0
-        peak_scale = np.maximum(ref, 1e-9 * max(float(np.max(ref)), 1e-300))
-        pv[lay["tau_ref"]] = peak_scale
-        x0[bt.nb1 + bt.nb2 + bt.n_dur] = 1.05 * float(np.max(peak0))
-        pv[lay["f_scale"]] = 1.0 / float(np.max(peak_scale))
-    elif S.objective == "effort":
-        pv[lay["f_scale"]] = 1.0 / max(float(f0.ravel()[0]), 1e-300)
-    else:
-        pv[lay["f_scale"]] = 1.0 / S.tf
 
-    def run(x_init, effort_limit, velocity_limit=None):
-        pr = pv.copy()
+    def __init__(self, setup: FixedPathSetup):
+        self.setup = setup
+        key = structure_key(setup)
+        t0 = time.perf_counter()
+        bt = SOLVER_CACHE.get(key)
+        self.cached = bt is not None
+        if bt is None:
+            bt = _build(setup, key)
+            while len(SOLVER_CACHE) >= CACHE_SIZE:
+                SOLVER_CACHE.pop(next(iter(SOLVER_CACHE)))  # the oldest structure
+            SOLVER_CACHE[key] = bt
+        self.build_time = 0.0 if self.cached else time.perf_counter() - t0
+        bt.uses += 1
+        self.built = bt
+        self.p = _parameters(setup, bt, key)
+        self.x0 = _initial_guess(setup, bt, key)
+        self.peak_scale = _scale_objective(setup, bt, self.p, self.x0)
+
+    def solve(self) -> NlpResult:
+        """Solve from the warm start with the setup's limits."""
+        return self._run(self.x0, self.setup.effort_limit, self.setup.velocity_limit)
+
+    def resolve(self, previous: NlpResult, effort_limit=None, velocity_limit=None) -> NlpResult:
+        """Re-solve warm from ``previous`` with other (na,) limits (None: the setup's)."""
+        return self._run(previous.x, effort_limit, velocity_limit)
+
+    def _run(self, x_init, effort_limit, velocity_limit) -> NlpResult:
+        setup, bt, lay = self.setup, self.built, self.built.p_layout
+        pr = self.p.copy()
         if effort_limit is not None:
             pr[lay["tau_lim"]] = effort_limit
         if velocity_limit is not None:
@@ -499,24 +516,54 @@ def solve_fixed_path(S: FixedPathSetup) -> dict:
         solve_s = time.perf_counter() - t1
         st = bt.solver.stats()
         xs = np.array(r["x"]).ravel()
-        law, ts_v, tf_v = _law_from(S, bt, xs)
-        return {
-            "law": law,
-            "x": xs,
-            "ts": ts_v,
-            "tf": tf_v,
-            "objective_value": float(r["f"]) / float(pr[lay["f_scale"]][0]),
-            "return_status": st.get("return_status", "?"),
-            "success": bool(st.get("success", False)),
-            "iterations": int(st.get("iter_count", -1)),
-            "solve_time": solve_s,
-            "build_time": build_s,
-            "cached": cached,
-            "n_variables": bt.n_variables,
-            "n_constraints": bt.n_constraints,
-            "intervals": (bt.n1, bt.n2),
-            "peak_scale": None if peak_scale is None else peak_scale.tolist(),
-            "resolve": run,
-        }
+        law, ts_v, tf_v = _law_from(setup, bt, xs)
+        return NlpResult(
+            law=law,
+            x=xs,
+            ts=ts_v,
+            tf=tf_v,
+            objective_value=float(r["f"]) / float(pr[lay["f_scale"]][0]),
+            ipopt_status=st.get("return_status", "?"),
+            iterations=int(st.get("iter_count", -1)),
+            solve_time=solve_s,
+            build_time=self.build_time,
+            cached=self.cached,
+            n_variables=bt.n_variables,
+            n_constraints=bt.n_constraints,
+            intervals=(bt.n1, bt.n2),
+            effort_limit=effort_limit,
+            velocity_limit=velocity_limit,
+            details={"peak_scale": None if self.peak_scale is None else self.peak_scale.tolist()},
+        )
 
-    return run(x0, S.effort_limit, S.velocity_limit)
+
+def _scale_objective(setup: FixedPathSetup, bt: _Built, pv: np.ndarray, x0: np.ndarray):
+    """Set the objective and epigraph scales in ``pv`` (and ``z`` in ``x0``) in place.
+
+    Returns the epigraph rows' (na,) scale for ``"peak"`` (else None).
+    """
+    lay = bt.p_layout
+    tau0, f0 = (np.array(v) for v in bt.probe(x0, pv))
+    peak0 = np.max(np.abs(tau0), axis=1)  # (na,) warm start's grid peaks
+    peak_scale = None
+    if setup.objective == "peak":
+        # row scales away from s* (a warm start that violates the crossing condition has
+        # a pole there), the bound z starts above every grid effort (feasible epigraph)
+        ix = bt.tau_s_index
+        s_grid = np.where(ix >= 0, x0[np.maximum(ix, 0)], setup.s_star)
+        far = np.abs(s_grid - setup.s_star) > 0.02
+        ref = np.max(np.abs(tau0[:, far]), axis=1) if np.any(far) else peak0
+        peak_scale = np.maximum(ref, 1e-9 * max(float(np.max(ref)), 1e-300))
+        pv[lay["tau_ref"]] = peak_scale
+        x0[bt.nb1 + bt.nb2 + bt.n_dur] = 1.05 * float(np.max(peak0))
+        pv[lay["f_scale"]] = 1.0 / float(np.max(peak_scale))
+    elif setup.objective == "effort":
+        pv[lay["f_scale"]] = 1.0 / max(float(f0.ravel()[0]), 1e-300)
+    else:
+        pv[lay["f_scale"]] = 1.0 / setup.tf
+    return peak_scale
+
+
+def solve_fixed_path(setup: FixedPathSetup) -> NlpResult:
+    """Build (or reuse) and solve the NLP of ``setup`` from its warm start."""
+    return FixedPathSolver(setup).solve()

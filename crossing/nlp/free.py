@@ -43,44 +43,24 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
-from scipy.interpolate import BSpline
 
 from crossing.dynamics import efforts, efforts_limit
 from crossing.kinematics import motion_state
-from crossing.nlp import joint_position_bounds, limit_violations
-from crossing.nlp.spline import basis, clamped_knots
+from crossing.nlp.limits import joint_position_bounds
+from crossing.nlp.result import NlpResult
+from crossing.nlp.spline import TwoSegmentMotion, basis, gauss_nodes
 from crossing.nlp.symbolic import SymbolicMechanism, time_derivative
 from crossing.singularity import uncontrollable_motion
 
-__all__ = ["TwoSegmentMotion", "FreePathSetup", "solve_free_path", "node_functions"]
-
-
-class TwoSegmentMotion:
-    """Task motion ``x(t)`` (nt,) from two clamped B-splines joined at ``ts``.
-
-    Attributes:
-        c1, c2: (n_i + degree, nt) control points [m or rad].
-        n1, n2, degree: intervals per segment and spline degree.
-        ts, tf: junction (crossing) and final instants [s].
-    """
-
-    def __init__(self, c1, c2, n1: int, n2: int, degree: int, ts: float, tf: float):
-        self.c1, self.c2 = np.asarray(c1, float), np.asarray(c2, float)
-        self.n1, self.n2, self.degree = n1, n2, degree
-        self.ts, self.tf = float(ts), float(tf)
-        s1 = BSpline(clamped_knots(n1, degree), self.c1, degree)
-        s2 = BSpline(clamped_knots(n2, degree), self.c2, degree)
-        self._d1 = [s1] + [s1.derivative(k) for k in (1, 2, 3)]
-        self._d2 = [s2] + [s2.derivative(k) for k in (1, 2, 3)]
-
-    def __call__(self, t: float, order: int = 0) -> np.ndarray:
-        """(nt,) ``d^order x / dt^order`` at ``t`` [s]."""
-        t = float(t)
-        if t <= self.ts:
-            T = self.ts
-            return self._d1[order](np.clip(t / T, 0.0, 1.0)) / T**order
-        T = self.tf - self.ts
-        return self._d2[order](np.clip((t - self.ts) / T, 0.0, 1.0)) / T**order
+__all__ = [
+    "TwoSegmentMotion",
+    "FreePathSetup",
+    "FreePathSolver",
+    "build_free_path",
+    "solve_free_path",
+    "node_functions",
+    "warm_states_from",
+]
 
 
 def node_functions(sm: SymbolicMechanism) -> tuple[ca.Function, ca.Function]:
@@ -125,7 +105,7 @@ class FreePathSetup:
         sm: symbolic twin of the mechanism (``sm.mech`` the numeric one).
         start, end: (nt,) rest poses [m or rad].
         objective: "effort" | "peak" | "time"; tf: duration (guess for "time").
-        ts: crossing instant (None: free); sd_star: chord rate at ts [1/s] (None: free).
+        ts: crossing instant (None: free); crossing_speed: chord rate at ts [1/s] (None: free).
         effort_limit, velocity_limit: (na,) or None.
         n_intervals: spline intervals in total; n_gauss: nodes per interval.
         warm_motion: ``x(t, order)`` on [0, tf] with crossing at ``ts_guess``.
@@ -139,7 +119,7 @@ class FreePathSetup:
     tf: float
     ts: float | None
     ts_guess: float
-    sd_star: float | None
+    crossing_speed: float | None
     effort_limit: np.ndarray | None
     velocity_limit: np.ndarray | None
     n_intervals: int
@@ -178,13 +158,6 @@ five-bar, nv = 4, builds in 0.8 s expanded; the PAMINSA, nv = 31, does not finis
 min, so it keeps the MX graph of mapped node functions)."""
 
 
-def _gauss(n: int, m: int):
-    x, w = np.polynomial.legendre.leggauss(m)
-    x, w = 0.5 * (x + 1), 0.5 * w
-    k = np.arange(n)[:, None]
-    return ((k + x[None, :]) / n).ravel(), np.tile(w / n, n)
-
-
 def _fit_segment(wm, n: int, p: int, ta: float, tb: float) -> np.ndarray:
     """(n + p, nt) control points of one segment fitted to the warm motion on [ta, tb].
 
@@ -204,8 +177,31 @@ def _fit_segment(wm, n: int, p: int, ta: float, tb: float) -> np.ndarray:
     return np.linalg.lstsq(K, rhs, rcond=None)[0][: n + p]
 
 
-def solve_free_path(S: FreePathSetup) -> dict:
-    """Build and solve the free-path NLP; returns the motion and IPOPT statistics."""
+class FreePathSolver:
+    """A built free-path NLP: :meth:`solve` from the warm start, :meth:`resolve` warm."""
+
+    def __init__(self, run, x0: np.ndarray, effort_limit):
+        self._run, self._x0, self._effort_limit = run, x0, effort_limit
+
+    def solve(self) -> NlpResult:
+        """Solve from the warm start with the setup's effort limit."""
+        return self._run(self._x0, self._effort_limit)
+
+    def resolve(self, previous: NlpResult, effort_limit=None, velocity_limit=None) -> NlpResult:
+        """Re-solve warm (primal and multipliers of ``previous``) with another effort bound.
+
+        ``velocity_limit`` is unused: the free path's velocity bounds stay the setup's.
+        """
+        return self._run(previous.x, effort_limit, previous.lam)
+
+
+def solve_free_path(S: FreePathSetup) -> NlpResult:
+    """Build and solve the free-path NLP from its warm start."""
+    return build_free_path(S).solve()
+
+
+def build_free_path(S: FreePathSetup) -> FreePathSolver:
+    """Build the free-path NLP of ``S`` (variables, constraints, objective, IPOPT)."""
     t_build = time.perf_counter()
     sm, p = S.sm, S.degree
     mech = sm.mech
@@ -254,8 +250,8 @@ def solve_free_path(S: FreePathSetup) -> dict:
         T1, T2 = S.ts, S.tf - S.ts
 
     # node times and warm states
-    g1, w1 = _gauss(n1, S.n_gauss)
-    g2, w2 = _gauss(n2, S.n_gauss)
+    g1, w1, _ = gauss_nodes(n1, S.n_gauss)
+    g2, w2, _ = gauss_nodes(n2, S.n_gauss)
     t_nodes = np.concatenate([g1 * ts0, ts0 + g2 * (S.tf - ts0)])
     N = len(t_nodes)
     qlo, qhi = joint_position_bounds(mech)
@@ -321,8 +317,8 @@ def solve_free_path(S: FreePathSetup) -> dict:
     chord_rate = ca.dot(ca.DM(d / (d @ d)), xs[1])
     if S.crossing_point is not None:
         ineq(xs[0] - ca.DM(S.crossing_point), -CROSSING_POINT_TOL, CROSSING_POINT_TOL)
-    if S.sd_star is not None:
-        eq(chord_rate, S.sd_star)
+    if S.crossing_speed is not None:
+        eq(chord_rate, S.crossing_speed)
     else:
         ineq(chord_rate, 1e-3 / S.tf, np.inf)
 
@@ -458,30 +454,32 @@ def solve_free_path(S: FreePathSetup) -> dict:
         motion = TwoSegmentMotion(
             get("c1").reshape(nt, nb1).T, get("c2").reshape(nt, nb2).T, n1, n2, p, T1v, T1v + T2v
         )
-        return {
-            "motion": motion,
-            "x": xs_,
-            "lam": (np.array(r["lam_x"]).ravel(), np.array(r["lam_g"]).ravel()),
-            "ts": T1v,
-            "tf": T1v + T2v,
-            "q_nodes": get("q").reshape(N, nv),
-            "q_crossing": get("qx"),
-            "tau_crossing": get("taux"),
-            "objective_value": float(r["f"])
-            * (max(abs(f0), 1e-12) if S.objective != "peak" else 1.0),
-            "return_status": st.get("return_status", "?"),
-            "iterations": int(st.get("iter_count", -1)),
-            "solve_time": solve_s,
-            "build_time": build_s,
-            "n_variables": int(xv.numel()),
-            "n_constraints": int(len(lbg)),
-            "intervals": (n1, n2),
-            "nodes": N + 1,
-            "resolve": run,
-            "progress": printer,  # CasADi keeps no reference to its callback: we must
-        }
+        return NlpResult(
+            law=motion,
+            x=xs_,
+            lam=(np.array(r["lam_x"]).ravel(), np.array(r["lam_g"]).ravel()),
+            ts=T1v,
+            tf=T1v + T2v,
+            objective_value=float(r["f"]) * (max(abs(f0), 1e-12) if S.objective != "peak" else 1.0),
+            ipopt_status=st.get("return_status", "?"),
+            iterations=int(st.get("iter_count", -1)),
+            solve_time=solve_s,
+            build_time=build_s,
+            cached=False,
+            n_variables=int(xv.numel()),
+            n_constraints=int(len(lbg)),
+            intervals=(n1, n2),
+            effort_limit=effort_limit,
+            details={
+                "q_nodes": get("q").reshape(N, nv),
+                "q_crossing": get("qx"),
+                "tau_crossing": get("taux"),
+                "nodes": N + 1,
+                "progress": printer,  # CasADi keeps no reference to its callback: we must
+            },
+        )
 
-    return run(x0, S.effort_limit)
+    return FreePathSolver(run, x0, S.effort_limit)
 
 
 def warm_states_from(mech, path, law):
@@ -495,289 +493,3 @@ def warm_states_from(mech, path, law):
         return st
 
     return state_at
-
-
-# ------------------------------------------------------------------------ planning
-
-
-def _fail(status, message, ana, ts, timings, extra, law=None):
-    from crossing.planning import refused
-
-    return refused(
-        "nlp",
-        status,
-        message,
-        analysis=ana,
-        crossing_time=ts,
-        law=law,
-        timings=timings,
-        extra=extra,
-    )
-
-
-def _checked_crossing_point(mech, point: np.ndarray) -> np.ndarray:
-    """``nlp.crossing_point`` if it is a reachable pose on the Type 2 locus, else raise."""
-    from crossing.errors import NotSingularError
-    from crossing.kinematics import solve_pose
-    from crossing.singularity import type2_indicator
-
-    kin = solve_pose(mech, point)  # UnreachablePoseError names the pose and the fix
-    ind = type2_indicator(mech, kin)
-    if abs(ind) > CROSSING_POINT_SINGULAR:
-        raise NotSingularError(
-            f"nlp.crossing_point = {point.tolist()} is not on the Type 2 locus (indicator "
-            f"{ind:.3g}, singular below {CROSSING_POINT_SINGULAR:g}); give a point of the "
-            "locus (`crossing check` prints where a line meets it) or set it to none",
-            point=point.tolist(),
-            indicator=ind,
-        )
-    return point
-
-
-def _warm_fixed(problem):
-    """Fixed-path NLP solution for the warm start (same objective, then plain effort)."""
-    from crossing.planning import plan
-
-    fixed_pb = problem.with_overrides({"nlp.path": "fixed"})
-    sol = plan(fixed_pb, "nlp")
-    if sol.found and sol.status == "ok":
-        return sol, f"fixed-path nlp ({problem.nlp_objective})"
-    relaxed = fixed_pb.with_overrides(
-        {"nlp.objective": "effort", "limits.effort": None, "limits.velocity": None}
-    )
-    sol2 = plan(relaxed, "nlp")
-    if sol2.found and sol2.status == "ok":
-        return sol2, "fixed-path nlp (effort, no limits)"
-    return sol, None
-
-
-def plan_free(problem, mech, path):
-    """The ``nlp`` method with ``nlp.path = "free"`` (see the module docstring)."""
-    from crossing import planning
-    from crossing.analysis import analyse_crossing
-    from crossing.errors import ProblemError, UnreachablePoseError
-    from crossing.path import TimedPath
-
-    if not problem.nlp_enforce_crossing:
-        raise ProblemError(
-            "nlp.enforce_crossing = false is a fixed-path diagnostic (it shows the pole along "
-            'the given line); use it with nlp.path = "fixed"',
-            key="nlp.enforce_crossing",
-        )
-    point = None
-    if problem.nlp_crossing_point is not None:
-        point = _checked_crossing_point(mech, np.asarray(problem.nlp_crossing_point, float))
-    timings: dict[str, float] = {}
-    obj = problem.nlp_objective
-    t0 = time.perf_counter()
-    warm, warm_name = _warm_fixed(problem.with_overrides({"nlp.crossing_point": None}))
-    timings["warm_start"] = time.perf_counter() - t0
-    extra: dict = {"objective": obj, "path": "free", "warm_start": warm_name}
-    if warm_name is None:
-        return _fail(
-            warm.status,
-            f"nlp ({obj}, free path): no warm start: the fixed-path NLP failed ({warm.message})",
-            warm.analysis,
-            warm.crossing_time,
-            timings,
-            extra,
-        )
-    law, tf0, ts0 = warm.law, float(warm.extra["tf"]), float(warm.extra["ts"])
-    line = path
-
-    def warm_motion(t, k):
-        if k == 3:  # a line has no curvature: the jerk is the tangent times s_ddd
-            return line.tangent(0.0) * float(law(t, 3))
-        s, sd, sdd = float(law(t, 0)), float(law(t, 1)), float(law(t, 2))
-        return line.motion(s, sd, sdd)[k]
-
-    t0 = time.perf_counter()
-    sm = SymbolicMechanism(mech)
-    timings["symbolic"] = time.perf_counter() - t0
-    fixed_ts = obj != "time" and problem.crossing_time is not None
-    setup = FreePathSetup(
-        sm=sm,
-        start=np.asarray(problem.path_start, float),
-        end=np.asarray(problem.path_end, float),
-        objective=obj,
-        tf=tf0 if obj == "time" else float(problem.duration),
-        ts=problem.crossing_time if fixed_ts else None,
-        ts_guess=ts0,
-        sd_star=problem.crossing_speed if obj != "time" else None,
-        effort_limit=problem.effort_limit,
-        velocity_limit=problem.velocity_limit,
-        n_intervals=int(problem.nlp_nodes),
-        warm_motion=warm_motion,
-        warm_states=warm_states_from(mech, line, law),
-        crossing_point=point,
-    )
-    res = solve_free_path(setup)
-    refinements = 0
-    lim = problem.effort_limit
-    tighter = None if lim is None else np.asarray(lim, float).copy()
-    head = ""
-    while True:
-        status_ipopt = res["return_status"]
-        head = (
-            f"nlp ({obj}, free path): IPOPT {status_ipopt} after {res['iterations']} "
-            f"iterations in {res['solve_time'] * 1e3:.1f} ms"
-        )
-        extra.update(
-            ipopt_status=status_ipopt,
-            iterations=res["iterations"],
-            solve_time=res["solve_time"],
-            objective_value=res["objective_value"],
-            n_variables=res["n_variables"],
-            n_constraints=res["n_constraints"],
-            intervals=res["intervals"],
-            nodes=res["nodes"],
-            refinements=refinements,
-            ts=res["ts"],
-            tf=res["tf"],
-        )
-        timings["nlp_build"] = res["build_time"]
-        timings["nlp_solve"] = timings.get("nlp_solve", 0.0) + res["solve_time"]
-        if status_ipopt not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
-            status = (
-                "infeasible" if status_ipopt == "Infeasible_Problem_Detected" else ("solver_failed")
-            )
-            hint = ""
-            if lim is not None:
-                hint = (
-                    f"; limits.effort = {np.array2string(lim, precision=4)} may be too tight: "
-                    "raise it or lengthen timing.duration"
-                )
-            return _fail(status, head + hint, warm.analysis, res["ts"], timings, extra)
-        motion = res["motion"]
-        ts, tf = res["ts"], res["tf"]
-        tpath = TimedPath(motion, tf)
-        t1 = time.perf_counter()
-        times = np.unique(np.concatenate([np.linspace(0.0, tf, problem.samples), [ts]]))
-        try:
-            traj = planning.sample_law(mech, tpath, tpath.law, times, crossing_time=ts)
-        except UnreachablePoseError as e:
-            return _fail(
-                "invalid_motion",
-                f"{head}; motion refused: {e}",
-                warm.analysis,
-                ts,
-                timings,
-                extra,
-                tpath.law,
-            )
-        timings["verify"] = time.perf_counter() - t1
-        if lim is None or refinements >= 3:
-            break
-        peak = np.max(np.abs(traj.tau), axis=0)
-        if np.all(peak <= lim * (1 + 1e-4)):
-            break
-        refinements += 1
-        shrink = np.minimum(1.0, lim / peak) * (1 - 2e-5)
-        tighter = tighter * shrink
-        it = res["iterations"]
-        res = res["resolve"](res["x"], tighter, res["lam"])
-        res["iterations"] += it
-    # the numeric core, independently of the NLP
-    ana = analyse_crossing(mech, tpath, 1.0 / tf)
-    k = traj.crossing_index
-    residual = planning.residual_of_law(mech, tpath, tpath.law, ts, traj.q_full[k])
-    locus = planning.locus_times(mech, tpath, tpath.law, traj)
-    # same assembly / working mode as the NLP (the core's continuation from t = 0)
-    branch = float(np.max(np.abs(traj.q_full[k] - res["q_crossing"])))
-    if branch > 1e-6:
-        return _fail(
-            "invalid_motion",
-            f"{head}; the NLP's configuration at the crossing differs from the core's "
-            f"continuation by {branch:.3g} (another assembly or working mode); raise nlp.nodes",
-            ana, ts, timings, extra, tpath.law,
-        )  # fmt: skip
-    viol, rel = limit_violations(traj, problem)
-    d = setup.end - setup.start
-    xd_x = motion(ts, 1)
-    dev = np.array(
-        [np.linalg.norm(x - line(np.clip((x - setup.start) @ d / (d @ d), 0, 1))) for x in traj.x]
-    )
-    extra.update(
-        max_violation=viol,
-        max_violation_rel=rel,
-        crossing_residual=float(residual),
-        peak_effort=traj.peak_effort.tolist(),
-        effort_integral=traj.effort_integral,
-        crossing_point=motion(ts, 0).tolist(),
-        crossing_velocity=xd_x.tolist(),
-        crossing_speed=float(d @ xd_x / (d @ d)),
-        crossing_effort_nlp=res["tau_crossing"].tolist(),
-        branch_gap=branch,
-        max_path_deviation=float(np.max(dev)),
-        warm_objective=float(warm.extra.get("objective_value", np.nan)),
-    )
-    pk = ", ".join(f"{v:.4g}" for v in traj.peak_effort)
-    message = (
-        f"{head}; crosses the Type 2 locus at t = {ts:.6g} s at x = "
-        + np.array2string(motion(ts, 0), precision=5)
-        + f" (chord rate {extra['crossing_speed']:.4g} 1/s), tf = {tf:.6g} s, peak |tau| = "
-        f"{pk}, integral tau^2 = {traj.effort_integral:.6g}, largest distance from the line "
-        f"{extra['max_path_deviation']:.3g} m, re-verified max violation = {viol:.3g}, "
-        f"residual = {residual:.2e}"
-    )
-    notes = []
-    if rel > 1e-3:
-        notes.append(
-            f"the re-verified limits are exceeded by {rel:.2%} between NLP nodes; raise nlp.nodes"
-        )
-    sol = planning.sampled_solution(
-        "nlp",
-        message,
-        traj,
-        law=tpath.law,
-        analysis=ana,
-        crossing_time=ts,
-        crossing_residual=float(residual),
-        locus=locus,
-        timings=timings,
-        warnings=notes,
-        refusal=f"{head}; ",
-        extra=extra,
-    )
-    if not sol.found:
-        return sol
-    return _no_worse_than(sol, warm, problem)
-
-
-def _score(sol, objective: str) -> float:
-    """The objective of a verified solution, recomputed on its samples."""
-    tr = sol.trajectory
-    if objective == "time":
-        return float(tr.t[-1])
-    if objective == "peak":
-        return float(np.max(tr.peak_effort))
-    return float(tr.effort_integral)
-
-
-def _no_worse_than(sol, warm, problem):
-    """The free-path result, or the fixed-path warm start when that one scores better.
-
-    The line is one of the free motions, so the free optimum can only be lower; a local
-    optimum that is worse (measured: min time 0.912 s against 0.879 s on a vertical line
-    of the five-bar) is replaced by the warm start, and the solution says so.
-    """
-    if (
-        warm.trajectory is None
-        or warm.status != "ok"
-        or problem.nlp_objective != warm.extra.get("objective")
-        or problem.nlp_crossing_point is not None  # the line need not cross there
-    ):
-        return sol
-    obj = problem.nlp_objective
-    free_v, fixed_v = _score(sol, obj), _score(warm, obj)
-    if free_v <= fixed_v * (1 + 1e-6):
-        return sol
-    note = (
-        f"the free-path NLP ended in a local optimum worse than its warm start ({obj}: "
-        f"{free_v:.6g} against {fixed_v:.6g} on the problem's line): the line's solution is "
-        "returned (raise nlp.nodes or change timing.* to explore)"
-    )
-    warm.warnings = list(warm.warnings) + [note]
-    warm.extra = dict(warm.extra, path="free (line kept)", free_path_result=free_v)
-    warm.message = f"{warm.message}; {note}"
-    return warm

@@ -31,7 +31,13 @@ from numpy.polynomial import chebyshev as cheb
 from crossing.dynamics import efforts
 from crossing.kinematics import MotionState, joint_acceleration, joint_velocity, solve_pose
 
-__all__ = ["PathDynamics", "fit_path_dynamics"]
+__all__ = [
+    "PathDynamics",
+    "fit_path_dynamics",
+    "model_efforts",
+    "cached_path_dynamics",
+    "MODEL_CACHE",
+]
 
 
 def _coefficients(mech, path, s: float, s_star: float | None, q_guess):
@@ -185,3 +191,41 @@ def _truncate(coef: np.ndarray, na: int, rtol: float) -> tuple[np.ndarray, list[
         out[k:, b * na : (b + 1) * na] = 0.0
     n = max(max(sizes), 2)
     return out[:n], sizes
+
+
+def model_efforts(model: PathDynamics, s, sd, sdd) -> np.ndarray:
+    """(N, na) efforts of the fitted model at (N,) path states [N m or N]."""
+    v = model.numpy_eval(s)
+    na = model.na
+    num = v[:, :na] * sdd[:, None] + v[:, na : 2 * na] * sd[:, None] ** 2 + v[:, 2 * na : 3 * na]
+    return num / (s - model.s_star)[:, None]
+
+
+CHEB_DEGREE = 40
+"""Fitted degree of the Chebyshev path-dynamics model, truncated by ``CHEB_RTOL``."""
+CHEB_RTOL = 1e-8
+"""Truncation tolerance of the model (relative to each block's largest coefficient)."""
+MODEL_CACHE: dict[tuple, PathDynamics] = {}
+"""Fitted path dynamics by (robot geometry, path, s*, degree, rtol), for the process."""
+CACHE_SIZE = 16
+"""Most models kept in :data:`MODEL_CACHE` (the oldest is dropped)."""
+
+
+def cached_path_dynamics(mech, path, s_star: float) -> tuple[PathDynamics, bool]:
+    """The fitted path dynamics of ``mech`` along ``path`` (kept for the process).
+
+    Returns ``(model, was_cached)``.
+    """
+    from crossing._poses import geometry_key
+
+    g = geometry_key(mech, path)
+    key = None if g is None else (*g, float(s_star), CHEB_DEGREE, CHEB_RTOL)
+    model = MODEL_CACHE.get(key) if key is not None else None
+    if model is not None:
+        return model, True
+    model = fit_path_dynamics(mech, path, s_star, degree=CHEB_DEGREE, rtol=CHEB_RTOL)
+    if key is not None:
+        while len(MODEL_CACHE) >= CACHE_SIZE:
+            MODEL_CACHE.pop(next(iter(MODEL_CACHE)))
+        MODEL_CACHE[key] = model
+    return model, False

@@ -1,0 +1,283 @@
+"""A timing law on a path -> samples: the time grid around the pole, poses, efforts.
+
+One place for what every method does after choosing a law ``s(t)`` on a path ``x(s)``:
+
+* :func:`sample_times`: the problem's uniform grid with the crossing instant merged in
+  (the finite limit is evaluated exactly there) or, for a law that violates the crossing
+  condition, kept off the pole;
+* :func:`sample_law`: joint motion (closure solve with continuation), efforts through the
+  closure (numeric Pinocchio at every sample) and the Type 2 indicator, with the
+  per-sample linear algebra batched;
+* :func:`law_remarks`, :func:`locus_times`, :func:`residual_of_law`: the checks every
+  sampled law gets.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from crossing._poses import path_poses
+from crossing.dynamics import crossing_residual, efforts_limit
+from crossing.errors import UnreachablePoseError
+from crossing.kinematics import (
+    MotionState,
+    joint_acceleration,
+    joint_velocity,
+    motion_state,
+    solve_pose,
+)
+from crossing.mechanism import ClosedLoopMechanism, KinematicState
+from crossing.singularity import find_sign_changes, type2_indicator, type2_matrix
+from crossing.trajectory import Trajectory
+
+__all__ = [
+    "sample_times",
+    "sample_law",
+    "law_remarks",
+    "locus_times",
+    "residual_of_law",
+    "residual_at",
+]
+
+
+def _merge_tol(tf: float, dt: float) -> float:
+    """Grid points closer than this to the crossing instant are merged into it [s]."""
+    return max(1e-9 * max(1.0, abs(tf)), 1e-6 * dt)
+
+
+def sample_times(
+    tf: float,
+    samples: int,
+    crossing_time: float | None = None,
+    *,
+    pole: float | None = None,
+) -> tuple[np.ndarray, float | None]:
+    """The sample instants [s] on ``[0, tf]`` and the crossing instant on the grid.
+
+    Args:
+        tf: duration [s].
+        samples: number of uniform samples (the problem's ``plan.samples``).
+        crossing_time: an instant that must be a sample (the planned crossing, where the
+            efforts are the finite limit): uniform points within rounding of it (closer
+            than ``max(1e-9 max(1, tf), 1e-6 dt)``) are replaced by it, so that no two
+            samples are a few ulp apart (a near-pole solve and duplicate ``t`` rows).
+        pole: an instant where the efforts have a pole (a law that violates the crossing
+            condition): a uniform point that close to it moves half a step earlier.
+
+    Returns:
+        ``(times, crossing_time)``: (N,) strictly increasing instants, and
+        ``crossing_time`` (None when not given).
+    """
+    t = np.linspace(0.0, float(tf), int(samples))
+    dt = t[1] - t[0]
+    tol = _merge_tol(tf, dt)
+    if crossing_time is not None:
+        ts = float(crossing_time)
+        t = np.concatenate([t[np.abs(t - ts) >= tol], [ts]])
+        t.sort()
+        return t, ts
+    if pole is not None:
+        close = np.abs(t - pole) < tol
+        t[close] = pole - 0.5 * dt
+        t.sort()
+    return t, None
+
+
+def _signed_rcond_batch(A: np.ndarray) -> np.ndarray:
+    """:func:`crossing.singularity.type2_indicator`'s scale for a stack (N, n, n) at once."""
+    norms = np.linalg.norm(A, axis=2)
+    norms[norms == 0] = 1.0
+    An = A / norms[:, :, None]
+    sign, _ = np.linalg.slogdet(An)
+    sv = np.linalg.svd(An, compute_uv=False)
+    out = np.where(sv[:, 0] > 0.0, sign * sv[:, -1] / np.where(sv[:, 0] > 0, sv[:, 0], 1.0), 0.0)
+    out[sign == 0.0] = 0.0
+    return out
+
+
+def type2_indicators(mech: ClosedLoopMechanism, kins: list[KinematicState]) -> np.ndarray:
+    """(N,) Type 2 indicators of many configurations (batched :func:`type2_indicator`)."""
+    if not kins:
+        return np.zeros(0)
+    return _signed_rcond_batch(np.array([type2_matrix(mech, k) for k in kins]))
+
+
+def sample_law(
+    mech: ClosedLoopMechanism,
+    path,
+    law: Callable[..., Any],
+    times: np.ndarray,
+    crossing_time: float | None = None,
+) -> Trajectory:
+    """Sample ``x(s(t))`` on ``times``: joint motion, efforts and the Type 2 indicator.
+
+    Args:
+        mech: the mechanism.
+        path: the path ``x(s)`` (:class:`~crossing.path.LinePath` or ``TimedPath``).
+        law: ``law(t, order)``: ``d^order s / dt^order`` at the (N,) times [1/s^order].
+        times: (N,) increasing sample instants [s] (see :func:`sample_times`).
+        crossing_time: the planned crossing instant [s], one of ``times``: there the
+            efforts are the finite limit of :func:`~crossing.dynamics.efforts_limit`;
+            elsewhere the direct solve of the balance through the closure.
+
+    Raises:
+        UnreachablePoseError: a sample is outside the workspace (message names t and s).
+    """
+    times = np.asarray(times, float)
+    n = len(times)
+    s, sd, sdd = (np.asarray(law(times, k), float) * np.ones(n) for k in range(3))
+    mot = [path.motion(s[k], sd[k], sdd[k]) for k in range(n)]
+    X = np.array([m[0] for m in mot], float)
+    XD = np.array([m[1] for m in mot], float)
+    XDD = np.array([m[2] for m in mot], float)
+    kins = path_poses(mech, X, labels=lambda k: f"at t = {times[k]:.6g} s (s = {s[k]:.6g})")
+    nc, na = kins[0].closure.size, mech.n_act
+    A1 = np.array([np.vstack([k.closure_jacobian, k.task_jacobian]) for k in kins])
+    z = np.zeros((n, nc))
+    QD = np.linalg.solve(A1, np.concatenate([z, XD], axis=1)[:, :, None])[:, :, 0]
+    drift = [mech.drifts(k.q, QD[i]) for i, k in enumerate(kins)]
+    rhs = np.array([np.concatenate([-c, XDD[i] - t]) for i, (c, t) in enumerate(drift)])
+    QDD = np.linalg.solve(A1, rhs[:, :, None])[:, :, 0]
+    Q = np.array([k.q for k in kins])
+    B = np.array([mech.rnea(Q[i], QD[i], QDD[i]) for i in range(n)])
+    M = np.array([np.vstack([mech.S, k.closure_jacobian]).T for k in kins])
+    cidx = None
+    if crossing_time is not None:
+        hit = np.flatnonzero(times == crossing_time)
+        cidx = int(hit[0]) if hit.size else None
+    regular = np.ones(n, bool)
+    if cidx is not None:
+        regular[cidx] = False
+    tau = np.zeros((n, na))
+    tau[regular] = np.linalg.solve(M[regular], B[regular][:, :, None])[:, :na, 0]
+    if cidx is not None:
+
+        def state_at(t: float) -> MotionState:
+            x, xd, xdd = path.motion(float(law(t, 0)), float(law(t, 1)), float(law(t, 2)))
+            return motion_state(mech, x, xd, xdd, Q[cidx], check_workspace=False)
+
+        eff, _ = efforts_limit(mech, state_at, float(crossing_time))
+        tau[cidx] = eff.tau
+    ai = mech.actuated_indices
+    return Trajectory(
+        robot=mech.name,
+        task_names=tuple(mech.task_names),
+        actuator_names=tuple(mech.actuator_names),
+        effort_units=tuple(mech.effort_units),
+        t=times,
+        s=s,
+        s_d=sd,
+        s_dd=sdd,
+        x=X,
+        xd=XD,
+        xdd=XDD,
+        q=Q[:, ai],
+        qd=QD[:, ai],
+        qdd=QDD[:, ai],
+        tau=tau,
+        type2=type2_indicators(mech, kins),
+        q_full=Q,
+        crossing_index=cidx,
+    )
+
+
+def law_remarks(
+    mech: ClosedLoopMechanism,
+    path,
+    law: Callable[..., Any],
+    t0: float,
+    tf: float,
+    n: int = 2001,
+    *,
+    s_star: float | None = None,
+) -> tuple[list[str], str | None]:
+    """(warnings, refusal) for a timing law ``s(t)`` on ``[t0, tf]`` [s].
+
+    ``law(t, order)`` gives ``d^order s / dt^order`` [1/s^order] at the (n,) times ``t``;
+    it is checked on ``n`` uniform times. Leaving [0, 1] or going backwards is a warning
+    (a string of the list) while the poses stay reachable (a line extends beyond its
+    ends); an unreachable extreme pose is a refusal (the second item, else None).
+    ``s_star``: the crossing's path parameter; the "runs backwards" warning then names
+    the ``timing.crossing_time`` of a uniform pace through it (``s* tf``).
+    """
+    tt = np.linspace(t0, tf, n)
+    s, sd = law(tt, 0), law(tt, 1)
+    notes: list[str] = []
+    tol = 1e-9
+    for k in (int(np.argmin(s)), int(np.argmax(s))):
+        try:
+            solve_pose(mech, path(s[k]))
+        except UnreachablePoseError as e:
+            return notes, f"the law reaches s = {s[k]:.4g} at t = {tt[k]:.4g} s: {e}"
+    if np.min(s) < -tol or np.max(s) > 1 + tol:
+        k = int(np.argmin(s)) if np.min(s) < -tol else int(np.argmax(s))
+        notes.append(
+            f"the law leaves the segment [0, 1] of the path: s = {s[k]:.4g} at t = {tt[k]:.4g} s"
+            " (the poses stay reachable)"
+        )
+    if np.min(sd) < -tol * max(1.0, np.max(np.abs(sd))):
+        k = int(np.argmin(sd))
+        msg = f"the law runs backwards: s_d = {sd[k]:.4g} 1/s at t = {tt[k]:.4g} s"
+        if s_star is not None:
+            msg += (
+                f"; a timing.crossing_time near s* tf = {s_star * (tf - t0) + t0:.4g} s "
+                "(the crossing at a uniform pace) avoids it"
+            )
+        notes.append(msg)
+    return notes, None
+
+
+def locus_times(
+    mech: ClosedLoopMechanism, path, law: Callable[..., Any], traj: Trajectory
+) -> list[float]:
+    """Instants [s] at which the sampled motion ``traj`` of ``law`` meets the Type 2 locus.
+
+    Sign changes of ``traj.type2`` (N,) between samples, refined by root-finding the
+    indicator of the pose ``path(law(t))`` (to 1e-12 s); the planned crossing sample
+    (``traj.crossing_index``) counts as a zero.
+    """
+    t = traj.t
+
+    def f(tk: float) -> float:
+        k = int(np.clip(np.searchsorted(t, tk), 1, len(t) - 1))
+        kin = solve_pose(mech, path(float(law(tk, 0))), traj.q_full[k - 1], check_workspace=False)
+        return type2_indicator(mech, kin)
+
+    vals = traj.type2.copy()
+    if traj.crossing_index is not None:
+        vals[traj.crossing_index] = 0.0
+    return find_sign_changes(f, t, vals, xtol=1e-12)
+
+
+def residual_of_law(
+    mech: ClosedLoopMechanism,
+    path,
+    law: Callable[..., Any],
+    t: float,
+    q_guess: np.ndarray | None = None,
+) -> float:
+    """``n . RNEA`` (``t_s . W_p``) of the motion ``path(law(t))`` at the instant ``t`` [s].
+
+    ``q_guess``: (nq,) joint positions near the pose (closure solve start), e.g. the
+    nearest sample's ``q_full``. Returns N or N m (0 when the crossing condition holds).
+    """
+    x, xd, xdd = path.motion(float(law(t, 0)), float(law(t, 1)), float(law(t, 2)))
+    st = motion_state(mech, x, xd, xdd, q_guess, check_workspace=False)
+    return float(crossing_residual(mech, st.kin, st.qd, st.qdd))
+
+
+def residual_at(mech: ClosedLoopMechanism, traj: Trajectory, k: int | None) -> float | None:
+    """``n . RNEA`` recomputed from the task motion of sample ``k`` of ``traj`` [N or N m].
+
+    The pose is solved again from the sample's ``x`` (numeric Pinocchio), not taken
+    from the trajectory. None when ``k`` is None.
+    """
+    if k is None:
+        return None
+    kin = solve_pose(mech, traj.x[k], traj.q_full[k], check_workspace=False)
+    qd = joint_velocity(kin, traj.xd[k])
+    qdd = joint_acceleration(mech, kin, qd, traj.xdd[k])
+    return crossing_residual(mech, kin, qd, qdd)
