@@ -7,11 +7,11 @@ CSV has the documented columns and round-trips through read_csv.
 """
 
 import numpy as np
-import problems
 import pytest
-import robots
 
 import crossing
+import problems
+import robots
 from crossing.trajectory import csv_columns
 from crossing.verify import verify_trajectory
 
