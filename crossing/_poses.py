@@ -6,15 +6,48 @@ better continuation solver replaces this one function.
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from collections.abc import Callable
 
 import numpy as np
+from numpy.polynomial import chebyshev as cheb
 
 from crossing.errors import UnreachablePoseError
 from crossing.kinematics import solve_pose
 from crossing.mechanism import ClosedLoopMechanism, KinematicState
 
-__all__ = ["path_poses"]
+__all__ = ["path_poses", "geometry_key", "TABLE_DEGREE", "CACHE_SIZE"]
+
+TABLE_DEGREE = 64
+"""Degree of the Chebyshev interpolant of q(s) on [0, 1] used as the solve's start."""
+CACHE_SIZE = 32
+"""Most (robot geometry, path) pose interpolants kept for the process."""
+_TABLES: OrderedDict[tuple, np.ndarray | None] = OrderedDict()
+
+
+def _pose_table(mech: ClosedLoopMechanism, path, key: tuple) -> np.ndarray | None:
+    """Chebyshev coefficients (deg + 1, nq) of q(s) on [0, 1] (kept per geometry), or None.
+
+    Interpolates the closure solutions at Chebyshev points of [0, 1] (continuation from
+    s = 0 with the analytic guess, the branch every motion from the path's start takes);
+    q(s) is analytic wherever ``[Jc; Jt]`` is regular, Type 2 crossings included. None
+    when part of the path has no assembly.
+    """
+    if key in _TABLES:
+        _TABLES.move_to_end(key)
+        return _TABLES[key]
+    u = np.cos(np.pi * (np.arange(TABLE_DEGREE + 1) + 0.5) / (TABLE_DEGREE + 1))[::-1]
+    s = 0.5 * (u + 1.0)
+    coef = None
+    try:
+        kins = _continue(mech, np.array([path(float(v)) for v in s]), None, False, None)
+        coef = cheb.chebfit(u, np.array([k.q for k in kins]), TABLE_DEGREE)
+    except UnreachablePoseError:
+        coef = None
+    _TABLES[key] = coef
+    while len(_TABLES) > CACHE_SIZE:
+        _TABLES.popitem(last=False)
+    return coef
 
 
 def path_poses(
@@ -24,24 +57,44 @@ def path_poses(
     *,
     check_workspace: bool = True,
     labels: Callable[[int], str] | None = None,
+    path=None,
+    s: np.ndarray | None = None,
 ) -> list[KinematicState]:
     """Closure solutions along the (N, nt) task poses ``X``, in order, by continuation.
 
-    Each solve starts from a secant prediction through the two previous solutions
-    (scaled by the projection of the pose step on the previous step), which usually
-    needs a single Newton step; it falls back to the previous solution, then to the
-    robot's analytic guess. ``q0``: (nq,) start for the first pose (else the analytic
-    inverse kinematics).
+    With ``path`` (a :class:`~crossing.path.LinePath`) and the (N,) path parameters
+    ``s`` of ``X``, each solve on [0, 1] starts from the cached interpolant of q(s)
+    along that path (accurate to about 1e-13: one Newton check, rarely a step); else
+    from a secant prediction through the two previous solutions (scaled by the
+    projection of the pose step on the previous step), which usually needs a single
+    Newton step; it falls back to the previous solution. ``q0``: (nq,) start for the
+    first pose (else the analytic inverse kinematics). Every pose is solved by Newton
+    on the numeric model: the interpolant is only a starting guess.
 
     Raises:
         UnreachablePoseError: a pose has no assembly or violates a workspace limit;
             ``labels(k)`` (e.g. ``"at t = 0.3 s"``) prefixes the message.
     """
     X = np.atleast_2d(np.asarray(X, float))
+    starts = None
+    if path is not None and s is not None:
+        key = geometry_key(mech, path)
+        coef = None if key is None else _pose_table(mech, path, key)
+        if coef is not None:
+            s = np.asarray(s, float)
+            inside = (s >= 0.0) & (s <= 1.0)
+            qs = cheb.chebval(2.0 * np.clip(s, 0.0, 1.0) - 1.0, coef).T  # (N, nq)
+            starts = [qs[k] if inside[k] else None for k in range(len(X))]
+    return _continue(mech, X, q0, check_workspace, labels, starts)
+
+
+def _continue(mech, X, q0, check_workspace, labels, starts=None) -> list[KinematicState]:
     out: list[KinematicState] = []
     q_prev = q0
     for k in range(len(X)):
         guesses = []
+        if starts is not None and starts[k] is not None:
+            guesses.append(starts[k])
         if k >= 2:
             d0 = X[k - 1] - X[k - 2]
             n0 = float(d0 @ d0)

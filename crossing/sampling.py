@@ -133,7 +133,9 @@ def sample_law(
     X = np.array([m[0] for m in mot], float)
     XD = np.array([m[1] for m in mot], float)
     XDD = np.array([m[2] for m in mot], float)
-    kins = path_poses(mech, X, labels=lambda k: f"at t = {times[k]:.6g} s (s = {s[k]:.6g})")
+    kins = path_poses(
+        mech, X, labels=lambda k: f"at t = {times[k]:.6g} s (s = {s[k]:.6g})", path=path, s=s
+    )
     nc, na = kins[0].closure.size, mech.n_act
     A1 = np.array([np.vstack([k.closure_jacobian, k.task_jacobian]) for k in kins])
     z = np.zeros((n, nc))

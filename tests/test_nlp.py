@@ -330,3 +330,23 @@ def test_paminsa_min_time_under_piecewise_peaks(pam_piecewise):
     assert sol.extra["tf"] < 2.4
     assert np.all(sol.trajectory.peak_effort <= p.effort_limit * (1 + 1e-4))
     assert abs(sol.crossing_residual) < 1e-8
+
+
+def test_min_time_says_it_frees_the_crossing_keys(min_time):
+    _, sol = min_time
+    freed = [w for w in sol.warnings if "frees" in w]
+    assert len(freed) == 1
+    assert "timing.crossing_time and timing.crossing_speed" in freed[0]
+    # they really were free: the optimum crosses at another speed than the given one
+    p = load_problem(PB)
+    assert abs(sol.extra["crossing_speed"] - p.crossing_speed) > 1e-3
+    effort = plan(load_problem(PB, ["plan.samples=51"]), "nlp")
+    assert not [w for w in effort.warnings if "frees" in w]
+
+
+def test_ipopt_statuses_map_once():
+    from crossing.nlp.result import IPOPT_INFEASIBLE, IPOPT_OK, solution_status
+
+    assert {solution_status(s) for s in IPOPT_OK} == {"ok"}
+    assert {solution_status(s) for s in IPOPT_INFEASIBLE} == {"infeasible"}
+    assert solution_status("Maximum_Iterations_Exceeded") == "solver_failed"

@@ -233,3 +233,24 @@ def test_methods_registry_is_lazy_and_complete():
         env=env,
     )
     assert bare.stdout.strip() == "False"
+
+
+def test_backwards_warning_names_the_crossing_time_that_avoids_it():
+    import re
+
+    over = ["timing.crossing_time=0.5", "plan.samples=51"]
+    sol = crossing.plan(crossing.load_problem("five_bar_thesis", over), "piecewise")
+    back = [w for w in sol.warnings if "runs backwards" in w]
+    assert len(back) == 1 and "--" not in back[0]
+    s_star, tf = sol.analysis.s_star, 2.0
+    assert f"near s* tf = {s_star * tf:.4g} s" in back[0]
+    m = re.search(
+        r"timing.crossing_time = ([0-9.]+) s with timing.crossing_speed = ([0-9.]+) 1/s avoids",
+        back[0],
+    )
+    assert m, back[0]
+    # following the advice removes the warning (an independent plan, sampled densely)
+    fixed = [f"timing.crossing_time={m.group(1)}", f"timing.crossing_speed={m.group(2)}"]
+    sol2 = crossing.plan(crossing.load_problem("five_bar_thesis", fixed), "piecewise")
+    assert sol2.status == "ok" and not [w for w in sol2.warnings if "runs backwards" in w]
+    assert np.all(sol2.trajectory.s_d >= -1e-9)

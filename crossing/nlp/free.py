@@ -200,286 +200,365 @@ def solve_free_path(S: FreePathSetup) -> NlpResult:
     return build_free_path(S).solve()
 
 
-def build_free_path(S: FreePathSetup) -> FreePathSolver:
-    """Build the free-path NLP of ``S`` (variables, constraints, objective, IPOPT)."""
-    t_build = time.perf_counter()
-    sm, p = S.sm, S.degree
-    mech = sm.mech
-    nv, nc, nt, na = sm.nv, sm.nc, sm.nt, sm.na
-    ts0 = S.ts if S.ts is not None else S.ts_guess
-    n1 = int(np.clip(round(S.n_intervals * ts0 / S.tf), 2, S.n_intervals - 2))
-    n2 = S.n_intervals - n1
-    nb1, nb2 = n1 + p, n2 + p
-    free_tf = S.objective == "time"
-    free_ts = free_tf or S.ts is None
+class _Draft:
+    """The free-path NLP while it is assembled: variables, rows, bounds and guess.
 
-    # ---------------------------------------------------------------- variables
-    blocks: dict[str, tuple[int, int]] = {}
-    sym, lbx, ubx, x0 = [], [], [], []
+    :func:`build_free_path` runs the steps in order: :meth:`segments`,
+    :meth:`variables`, :meth:`ends_and_junction`, :meth:`node_rows`,
+    :meth:`workspace_rows`, :meth:`objective`, then :meth:`solver`.
+    """
 
-    def var(name, n, lo, hi, guess):
-        k0 = sum(v.numel() for v in sym)
+    def __init__(self, S: FreePathSetup):
+        self.S = S
+        self.sym: list = []
+        self.blocks: dict[str, tuple[int, int]] = {}
+        self.lbx: list = []
+        self.ubx: list = []
+        self.x0: list = []
+        self.g: list = []
+        self.lbg: list = []
+        self.ubg: list = []
+
+    # ---------------------------------------------------------------- helpers
+    def var(self, name, n, lo, hi, guess):
+        """A block of ``n`` variables with bounds and initial guess."""
+        k0 = sum(v.numel() for v in self.sym)
         v = ca.MX.sym(name, n)
-        sym.append(v)
-        blocks[name] = (k0, n)
-        lbx.extend(np.broadcast_to(lo, (n,)).tolist())
-        ubx.extend(np.broadcast_to(hi, (n,)).tolist())
-        x0.extend(np.broadcast_to(guess, (n,)).tolist())
+        self.sym.append(v)
+        self.blocks[name] = (k0, n)
+        self.lbx.extend(np.broadcast_to(lo, (n,)).tolist())
+        self.ubx.extend(np.broadcast_to(hi, (n,)).tolist())
+        self.x0.extend(np.broadcast_to(guess, (n,)).tolist())
         return v
 
-    span = np.abs(S.end - S.start).max()
-    # a loose box on the control points (10 chord lengths): keeps IPOPT off absurd poses
-    lo_c = np.minimum(S.start, S.end) - 10 * span
-    hi_c = np.maximum(S.start, S.end) + 10 * span
-    # warm control points: least squares on each segment
-    wm = S.warm_motion
-    C10 = _fit_segment(wm, n1, p, 0.0, ts0)
-    C20 = _fit_segment(wm, n2, p, ts0, S.tf)
-    # control points stored column-major per task coordinate: (nb, nt) -> vec
-    c1 = var("c1", nb1 * nt, np.repeat(lo_c, nb1), np.repeat(hi_c, nb1), C10.T.ravel())
-    c2 = var("c2", nb2 * nt, np.repeat(lo_c, nb2), np.repeat(hi_c, nb2), C20.T.ravel())
-    C1 = ca.reshape(c1, nb1, nt)
-    C2 = ca.reshape(c2, nb2, nt)
-    if free_tf:
-        T1 = var("T1", 1, 1e-3 * S.tf, 100 * S.tf, ts0)
-        T2 = var("T2", 1, 1e-3 * S.tf, 100 * S.tf, S.tf - ts0)
-    elif free_ts:
-        T1 = var("T1", 1, 0.02 * S.tf, 0.98 * S.tf, ts0)
-        T2 = S.tf - T1
-    else:
-        T1, T2 = S.ts, S.tf - S.ts
+    def ineq(self, expr, lo, hi):
+        """Rows ``lo <= expr <= hi``."""
+        self.g.append(expr)
+        self.lbg.extend(np.broadcast_to(lo, (expr.numel(),)).tolist())
+        self.ubg.extend(np.broadcast_to(hi, (expr.numel(),)).tolist())
 
-    # node times and warm states
-    g1, w1, _ = gauss_nodes(n1, S.n_gauss)
-    g2, w2, _ = gauss_nodes(n2, S.n_gauss)
-    t_nodes = np.concatenate([g1 * ts0, ts0 + g2 * (S.tf - ts0)])
-    N = len(t_nodes)
-    qlo, qhi = joint_position_bounds(mech)
-    ai = mech.actuated_indices
-    vlo, vhi = np.full(nv, -np.inf), np.full(nv, np.inf)
-    if S.velocity_limit is not None:
-        vlo[ai], vhi[ai] = -S.velocity_limit, S.velocity_limit
-    elim = np.full(na, np.inf) if S.effort_limit is None else S.effort_limit
-    W = [S.warm_states(t) for t in t_nodes]
-    E = [efforts(mech, st) for st in W]
-    Q = var("q", nv * N, np.tile(qlo, N), np.tile(qhi, N), np.concatenate([w.q for w in W]))
-    QD = var("qd", nv * N, np.tile(vlo, N), np.tile(vhi, N), np.concatenate([w.qd for w in W]))
-    QDD = var("qdd", nv * N, -np.inf, np.inf, np.concatenate([w.qdd for w in W]))
-    TAU = var(
-        "tau", na * N, np.tile(-elim, N), np.tile(elim, N), np.concatenate([e.tau for e in E])
-    )
-    LAM = var("lam", nc * N, -np.inf, np.inf, np.concatenate([e.closure_forces for e in E]))
-    # crossing node
-    wx = S.warm_states(ts0)
-    h = 1e-5 * max(1.0, S.tf)
-    qddd0 = (S.warm_states(ts0 + h).qdd - S.warm_states(ts0 - h).qdd) / (2 * h)
-    ex, _ = efforts_limit(mech, S.warm_states, ts0)
-    n0 = uncontrollable_motion(mech, wx.kin).n
-    n0 = n0 / np.linalg.norm(n0)
-    qx = var("qx", nv, qlo, qhi, wx.q)
-    qdx = var("qdx", nv, vlo, vhi, wx.qd)
-    qddx = var("qddx", nv, -np.inf, np.inf, wx.qdd)
-    qdddx = var("qdddx", nv, -np.inf, np.inf, qddd0)
-    nx = var("n", nv, -2.0, 2.0, n0)
-    taux = var("taux", na, -elim, elim, ex.tau)
-    lamx = var("lamx", nc, -np.inf, np.inf, ex.closure_forces)
-    z = None
-    if S.objective == "peak":
-        peak0 = np.maximum(np.max(np.abs(np.array([e.tau for e in E] + [ex.tau])), axis=0), 1e-9)
-        z = var("z", 1, 0.0, np.inf, 1.0)
-    xv = ca.vertcat(*sym)
+    def eq(self, expr, val=0.0):
+        """Rows ``expr = val``."""
+        self.ineq(expr, val, val)
 
-    # ---------------------------------------------------------------- constraints
-    g, lbg, ubg = [], [], []
+    def at(self, n, C, tau, k):
+        """(nt, 1) k-th derivative in normalised time of a segment at ``tau``."""
+        return ca.mtimes(ca.DM(basis(n, self.S.degree, [tau], k)), C).T
 
-    def eq(expr, val=0.0):
-        g.append(expr)
-        lbg.extend(np.broadcast_to(val, (expr.numel(),)).tolist())
-        ubg.extend(np.broadcast_to(val, (expr.numel(),)).tolist())
+    # ---------------------------------------------------------------- steps
+    def segments(self):
+        """Split of the intervals between the segments, which durations are free."""
+        S = self.S
+        self.ts0 = S.ts if S.ts is not None else S.ts_guess
+        self.n1 = int(np.clip(round(S.n_intervals * self.ts0 / S.tf), 2, S.n_intervals - 2))
+        self.n2 = S.n_intervals - self.n1
+        self.nb1, self.nb2 = self.n1 + S.degree, self.n2 + S.degree
+        self.free_tf = S.objective == "time"
+        self.free_ts = self.free_tf or S.ts is None
 
-    def ineq(expr, lo, hi):
-        g.append(expr)
-        lbg.extend(np.broadcast_to(lo, (expr.numel(),)).tolist())
-        ubg.extend(np.broadcast_to(hi, (expr.numel(),)).tolist())
+    def variables(self):
+        """Control points, durations, node states and efforts, crossing node, epigraph."""
+        S, sm, p = self.S, self.S.sm, self.S.degree
+        mech = sm.mech
+        nv, nc, nt, na = sm.nv, sm.nc, sm.nt, sm.na
+        n1, n2, nb1, nb2, ts0 = self.n1, self.n2, self.nb1, self.nb2, self.ts0
+        span = np.abs(S.end - S.start).max()
+        # a loose box on the control points (10 chord lengths): keeps IPOPT off absurd poses
+        lo_c = np.minimum(S.start, S.end) - 10 * span
+        hi_c = np.maximum(S.start, S.end) + 10 * span
+        wm = S.warm_motion
+        C10 = _fit_segment(wm, n1, p, 0.0, ts0)
+        C20 = _fit_segment(wm, n2, p, ts0, S.tf)
+        # control points stored column-major per task coordinate: (nb, nt) -> vec
+        c1 = self.var("c1", nb1 * nt, np.repeat(lo_c, nb1), np.repeat(hi_c, nb1), C10.T.ravel())
+        c2 = self.var("c2", nb2 * nt, np.repeat(lo_c, nb2), np.repeat(hi_c, nb2), C20.T.ravel())
+        self.C1, self.C2 = ca.reshape(c1, nb1, nt), ca.reshape(c2, nb2, nt)
+        if self.free_tf:
+            self.T1 = self.var("T1", 1, 1e-3 * S.tf, 100 * S.tf, ts0)
+            self.T2 = self.var("T2", 1, 1e-3 * S.tf, 100 * S.tf, S.tf - ts0)
+        elif self.free_ts:
+            self.T1 = self.var("T1", 1, 0.02 * S.tf, 0.98 * S.tf, ts0)
+            self.T2 = S.tf - self.T1
+        else:
+            self.T1, self.T2 = S.ts, S.tf - S.ts
+        # node times and warm states
+        self.g1, self.w1, _ = gauss_nodes(n1, S.n_gauss)
+        self.g2, self.w2, _ = gauss_nodes(n2, S.n_gauss)
+        t_nodes = np.concatenate([self.g1 * ts0, ts0 + self.g2 * (S.tf - ts0)])
+        N = self.N = len(t_nodes)
+        qlo, qhi = joint_position_bounds(mech)
+        ai = mech.actuated_indices
+        vlo, vhi = np.full(nv, -np.inf), np.full(nv, np.inf)
+        if S.velocity_limit is not None:
+            vlo[ai], vhi[ai] = -S.velocity_limit, S.velocity_limit
+        elim = np.full(na, np.inf) if S.effort_limit is None else S.effort_limit
+        W = self.W = [S.warm_states(t) for t in t_nodes]
+        E = [efforts(mech, st) for st in W]
+        var = self.var
+        self.Q = var(
+            "q", nv * N, np.tile(qlo, N), np.tile(qhi, N), np.concatenate([w.q for w in W])
+        )
+        self.QD = var(
+            "qd", nv * N, np.tile(vlo, N), np.tile(vhi, N), np.concatenate([w.qd for w in W])
+        )
+        self.QDD = var("qdd", nv * N, -np.inf, np.inf, np.concatenate([w.qdd for w in W]))
+        self.TAU = var(
+            "tau", na * N, np.tile(-elim, N), np.tile(elim, N), np.concatenate([e.tau for e in E])
+        )
+        self.LAM = var(
+            "lam", nc * N, -np.inf, np.inf, np.concatenate([e.closure_forces for e in E])
+        )
+        # crossing node
+        wx = S.warm_states(ts0)
+        h = 1e-5 * max(1.0, S.tf)
+        qddd0 = (S.warm_states(ts0 + h).qdd - S.warm_states(ts0 - h).qdd) / (2 * h)
+        ex, _ = efforts_limit(mech, S.warm_states, ts0)
+        n0 = uncontrollable_motion(mech, wx.kin).n
+        n0 = n0 / np.linalg.norm(n0)
+        self.qx = var("qx", nv, qlo, qhi, wx.q)
+        self.qdx = var("qdx", nv, vlo, vhi, wx.qd)
+        self.qddx = var("qddx", nv, -np.inf, np.inf, wx.qdd)
+        self.qdddx = var("qdddx", nv, -np.inf, np.inf, qddd0)
+        self.nx = var("n", nv, -2.0, 2.0, n0)
+        self.taux = var("taux", na, -elim, elim, ex.tau)
+        self.lamx = var("lamx", nc, -np.inf, np.inf, ex.closure_forces)
+        self.z = None
+        if S.objective == "peak":
+            taus = np.array([e.tau for e in E] + [ex.tau])
+            self.peak0 = np.maximum(np.max(np.abs(taus), axis=0), 1e-9)
+            self.z = var("z", 1, 0.0, np.inf, 1.0)
+        self.xv = ca.vertcat(*self.sym)
 
-    def at(n, C, tau, k):
-        return ca.mtimes(ca.DM(basis(n, p, [tau], k)), C).T  # (nt, 1)
+    def ends_and_junction(self):
+        """Rest at both ends, C3 junction, crossing point and chord rate at ts."""
+        S, at = self.S, self.at
+        n1, n2, C1, C2, T1, T2 = self.n1, self.n2, self.C1, self.C2, self.T1, self.T2
+        self.eq(ca.vertcat(at(n1, C1, 0.0, 0)), S.start)
+        self.eq(ca.vertcat(at(n1, C1, 0.0, 1), at(n1, C1, 0.0, 2)))
+        self.eq(ca.vertcat(at(n2, C2, 1.0, 0)), S.end)
+        self.eq(ca.vertcat(at(n2, C2, 1.0, 1), at(n2, C2, 1.0, 2)))
+        self.eq(at(n1, C1, 1.0, 0) - at(n2, C2, 0.0, 0))
+        for k in (1, 2, 3):
+            self.eq(at(n1, C1, 1.0, k) / T1**k - at(n2, C2, 0.0, k) / T2**k)
+        self.xs = [at(n1, C1, 1.0, k) / T1**k for k in range(4)]
+        d = S.end - S.start
+        chord_rate = ca.dot(ca.DM(d / (d @ d)), self.xs[1])
+        if S.crossing_point is not None:
+            self.ineq(self.xs[0] - ca.DM(S.crossing_point), -CROSSING_POINT_TOL, CROSSING_POINT_TOL)
+        if S.crossing_speed is not None:
+            self.eq(chord_rate, S.crossing_speed)
+        else:
+            self.ineq(chord_rate, 1e-3 / S.tf, np.inf)
 
-    eq(ca.vertcat(at(n1, C1, 0.0, 0)), S.start)
-    eq(ca.vertcat(at(n1, C1, 0.0, 1), at(n1, C1, 0.0, 2)))
-    eq(ca.vertcat(at(n2, C2, 1.0, 0)), S.end)
-    eq(ca.vertcat(at(n2, C2, 1.0, 1), at(n2, C2, 1.0, 2)))
-    eq(at(n1, C1, 1.0, 0) - at(n2, C2, 0.0, 0))
-    for k in (1, 2, 3):
-        eq(at(n1, C1, 1.0, k) / T1**k - at(n2, C2, 0.0, k) / T2**k)
-    xs = [at(n1, C1, 1.0, k) / T1**k for k in range(4)]
-    d = S.end - S.start
-    chord_rate = ca.dot(ca.DM(d / (d @ d)), xs[1])
-    if S.crossing_point is not None:
-        ineq(xs[0] - ca.DM(S.crossing_point), -CROSSING_POINT_TOL, CROSSING_POINT_TOL)
-    if S.crossing_speed is not None:
-        eq(chord_rate, S.crossing_speed)
-    else:
-        ineq(chord_rate, 1e-3 / S.tf, np.inf)
+    def node_rows(self):
+        """The closed-loop model at every node and at the crossing node."""
+        sm, p, N = self.S.sm, self.S.degree, self.N
+        nv, nc, na = sm.nv, sm.nc, sm.na
+        n1, n2, C1, C2, T1, T2 = self.n1, self.n2, self.C1, self.C2, self.T1, self.T2
+        # task motion at the nodes: (nt, N) per derivative order
+        Xk = []
+        for k in range(3):
+            B1 = ca.DM(basis(n1, p, self.g1, k))
+            B2 = ca.DM(basis(n2, p, self.g2, k))
+            Xk.append(ca.horzcat((ca.mtimes(B1, C1) / T1**k).T, (ca.mtimes(B2, C2) / T2**k).T))
+        F, Fx = node_functions(sm)
+        R = F.map(N)(
+            ca.reshape(self.Q, nv, N),
+            ca.reshape(self.QD, nv, N),
+            ca.reshape(self.QDD, nv, N),
+            ca.reshape(self.TAU, na, N),
+            ca.reshape(self.LAM, nc, N),
+            Xk[0],
+            Xk[1],
+            Xk[2],
+        )
+        self.eq(ca.vec(R))
+        xs = self.xs
+        self.eq(
+            Fx(self.qx, self.qdx, self.qddx, self.qdddx, self.nx, self.taux, self.lamx, *xs[:4])
+        )
 
-    # task motion at the nodes: (nt, N) per derivative order
-    Xk = []
-    for k in range(3):
-        B1 = ca.DM(basis(n1, p, g1, k))
-        B2 = ca.DM(basis(n2, p, g2, k))
-        Xk.append(ca.horzcat((ca.mtimes(B1, C1) / T1**k).T, (ca.mtimes(B2, C2) / T2**k).T))
-    F, Fx = node_functions(sm)
-    Fm = F.map(N)
-    R = Fm(
-        ca.reshape(Q, nv, N),
-        ca.reshape(QD, nv, N),
-        ca.reshape(QDD, nv, N),
-        ca.reshape(TAU, na, N),
-        ca.reshape(LAM, nc, N),
-        Xk[0],
-        Xk[1],
-        Xk[2],
-    )
-    eq(ca.vec(R))
-    eq(Fx(qx, qdx, qddx, qdddx, nx, taux, lamx, xs[0], xs[1], xs[2], xs[3]))
-    # the robot's workspace limits that are linear in q (strokes, fold angles), on the
-    # angle branch of the warm start, at every node and at the crossing
-    lin = list(mech.linear_limits(W[0].q)) if mech.linear_limits is not None else []
-    if lin:
+    def workspace_rows(self):
+        """The robot's workspace limits linear in q (strokes, fold angles) at every node.
+
+        On the angle branch of the warm start, at every node and at the crossing, with a
+        margin for the motion between nodes (re-verified by the core afterwards).
+        """
+        mech, nv, N = self.S.sm.mech, self.S.sm.nv, self.N
+        lin = list(mech.linear_limits(self.W[0].q)) if mech.linear_limits is not None else []
+        if not lin:
+            return
         A = ca.DM(np.array([lim.row for lim in lin]))
         lo_l = np.array([lim.lower for lim in lin])
         hi_l = np.array([lim.upper for lim in lin])
-        # a margin for the motion between nodes (re-verified by the core afterwards)
         margin = LIMIT_MARGIN * (hi_l - lo_l)
         lo_l, hi_l = lo_l + margin, hi_l - margin
-        ineq(ca.vec(ca.mtimes(A, ca.reshape(Q, nv, N))), np.tile(lo_l, N), np.tile(hi_l, N))
-        ineq(ca.mtimes(A, qx), lo_l, hi_l)
-
-    # ---------------------------------------------------------------- objective
-    TAUm = ca.reshape(TAU, na, N)
-    if S.objective == "effort":
-        k1 = len(w1)
-        f1 = ca.mtimes(ca.sum1(TAUm[:, :k1] ** 2), ca.DM(w1)) * T1
-        f2 = ca.mtimes(ca.sum1(TAUm[:, k1:] ** 2), ca.DM(w2)) * T2
-        f = f1 + f2
-    elif S.objective == "peak":
-        sc = ca.DM(np.tile(1.0 / peak0, N))
-        allt = ca.vertcat(TAU * sc, taux * ca.DM(1.0 / peak0))
-        ineq(allt - z, -np.inf, 0.0)
-        ineq(allt + z, 0.0, np.inf)
-        f = z
-    else:
-        f = T1 + T2
-
-    # objective scaled to O(1) at the warm start (the PAMINSA's integral of tau^2 is ~2e5)
-    f0 = float(ca.Function("f0", [xv], [f])(np.array(x0)))
-    f = f / max(abs(f0), 1e-12) if S.objective != "peak" else f
-    w_jerk = SMOOTHING if S.smoothing is None else S.smoothing
-    if w_jerk > 0:
-        # integral of the squared task jerk (Gauss quadrature), relative to the warm start
-        J1 = ca.mtimes(ca.DM(basis(n1, p, g1, 3)), C1) / T1**3
-        J2 = ca.mtimes(ca.DM(basis(n2, p, g2, 3)), C2) / T2**3
-        jerk = ca.mtimes(ca.DM(w1).T, ca.sum2(J1**2)) * T1
-        jerk = jerk + ca.mtimes(ca.DM(w2).T, ca.sum2(J2**2)) * T2
-        j0 = float(ca.Function("j0", [xv], [jerk])(np.array(x0)))
-        f = f + w_jerk * jerk / max(j0, 1e-12)
-    opts = {
-        "ipopt.print_level": 0,
-        "print_time": False,
-        "ipopt.tol": S.tol,
-        "ipopt.max_iter": S.max_iter,
-        "ipopt.sb": "yes",
-        # start near the warm start and its multipliers (a default mu = 0.1 pushes a
-        # good start far into the interior, and a re-solve then wanders off)
-        "ipopt.mu_init": 1e-4,
-        "ipopt.warm_start_init_point": "yes",
-        "expand": S.expand if S.expand is not None else nv <= EXPAND_MAX_NV,
-    }
-    if S.verbose:
-        # which constraint blocks the warm start violates (diagnostics of a bad start)
-        gv = np.array(ca.Function("g0", [xv], [ca.vertcat(*g)])(np.array(x0))).ravel()
-        viol = np.maximum(gv - np.array(ubg), np.array(lbg) - gv)
-        off = np.cumsum([0] + [e.numel() for e in g])
-        for bi in range(len(g)):
-            seg = viol[off[bi] : off[bi + 1]]
-            if seg.size and seg.max() > 1e-6:
-                print(f"warm start violates block {bi} by {seg.max():.3g}", file=sys.stderr)
-        opts["ipopt.print_level"] = 5
-    slow = nv > EXPAND_MAX_NV
-    printer = None
-    if slow or S.verbose:
-        from crossing.nlp.progress import IterationPrinter
-
-        label = f"free-path NLP ({mech.name})"
-        print(
-            f"{label}: {xv.numel()} variables, {len(lbg)} constraints; building (large tree: "
-            "this takes a while)",
-            file=sys.stderr,
-            flush=True,
+        self.ineq(
+            ca.vec(ca.mtimes(A, ca.reshape(self.Q, nv, N))), np.tile(lo_l, N), np.tile(hi_l, N)
         )
-        printer = IterationPrinter(xv.numel(), len(lbg), label)
-        opts["iteration_callback"] = printer
-    solver = ca.nlpsol("crossing_free", "ipopt", {"x": xv, "f": f, "g": ca.vertcat(*g)}, opts)
-    if printer is not None:
-        print(f"{label}: built in {time.perf_counter() - t_build:.1f} s", file=sys.stderr)
-    build_s = time.perf_counter() - t_build
-    lbx, ubx, x0 = np.array(lbx), np.array(ubx), np.array(x0)
-    lbg, ubg = np.array(lbg), np.array(ubg)
+        self.ineq(ca.mtimes(A, self.qx), lo_l, hi_l)
 
-    def run(x_init, effort_limit, lam=None):
-        lo, hi = lbx.copy(), ubx.copy()
-        if effort_limit is not None:
-            k0, n = blocks["tau"]
-            lo[k0 : k0 + n], hi[k0 : k0 + n] = -np.tile(effort_limit, N), np.tile(effort_limit, N)
-            k0, n = blocks["taux"]
-            lo[k0 : k0 + n], hi[k0 : k0 + n] = -effort_limit, effort_limit
-        t0 = time.perf_counter()
-        kw = {} if lam is None else {"lam_x0": lam[0], "lam_g0": lam[1]}
-        r = solver(x0=x_init, lbx=lo, ubx=hi, lbg=lbg, ubg=ubg, **kw)
-        solve_s = time.perf_counter() - t0
-        st = solver.stats()
-        xs_ = np.array(r["x"]).ravel()
-
-        def get(name):
-            k0, n = blocks[name]
-            return xs_[k0 : k0 + n]
-
-        if free_tf:
-            T1v, T2v = float(get("T1")[0]), float(get("T2")[0])
-        elif free_ts:
-            T1v = float(get("T1")[0])
-            T2v = S.tf - T1v
+    def objective(self):
+        """Effort, peak (epigraph) or time, scaled at the warm start, plus the jerk term."""
+        S, p, N, na = self.S, self.S.degree, self.N, self.S.sm.na
+        n1, n2, C1, C2, T1, T2 = self.n1, self.n2, self.C1, self.C2, self.T1, self.T2
+        w1, w2, g1, g2 = self.w1, self.w2, self.g1, self.g2
+        TAUm = ca.reshape(self.TAU, na, N)
+        if S.objective == "effort":
+            k1 = len(w1)
+            f1 = ca.mtimes(ca.sum1(TAUm[:, :k1] ** 2), ca.DM(w1)) * T1
+            f2 = ca.mtimes(ca.sum1(TAUm[:, k1:] ** 2), ca.DM(w2)) * T2
+            f = f1 + f2
+        elif S.objective == "peak":
+            sc = ca.DM(np.tile(1.0 / self.peak0, N))
+            allt = ca.vertcat(self.TAU * sc, self.taux * ca.DM(1.0 / self.peak0))
+            self.ineq(allt - self.z, -np.inf, 0.0)
+            self.ineq(allt + self.z, 0.0, np.inf)
+            f = self.z
         else:
-            T1v, T2v = S.ts, S.tf - S.ts
-        motion = TwoSegmentMotion(
-            get("c1").reshape(nt, nb1).T, get("c2").reshape(nt, nb2).T, n1, n2, p, T1v, T1v + T2v
-        )
-        return NlpResult(
-            law=motion,
-            x=xs_,
-            lam=(np.array(r["lam_x"]).ravel(), np.array(r["lam_g"]).ravel()),
-            ts=T1v,
-            tf=T1v + T2v,
-            objective_value=float(r["f"]) * (max(abs(f0), 1e-12) if S.objective != "peak" else 1.0),
-            ipopt_status=st.get("return_status", "?"),
-            iterations=int(st.get("iter_count", -1)),
-            solve_time=solve_s,
-            build_time=build_s,
-            cached=False,
-            n_variables=int(xv.numel()),
-            n_constraints=int(len(lbg)),
-            intervals=(n1, n2),
-            effort_limit=effort_limit,
-            details={
-                "q_nodes": get("q").reshape(N, nv),
-                "q_crossing": get("qx"),
-                "tau_crossing": get("taux"),
-                "nodes": N + 1,
-                "progress": printer,  # CasADi keeps no reference to its callback: we must
-            },
-        )
+            f = T1 + T2
+        # objective scaled to O(1) at the warm start (the PAMINSA's integral of tau^2 is ~2e5)
+        x0 = np.array(self.x0)
+        self.f0 = float(ca.Function("f0", [self.xv], [f])(x0))
+        f = f / max(abs(self.f0), 1e-12) if S.objective != "peak" else f
+        w_jerk = SMOOTHING if S.smoothing is None else S.smoothing
+        if w_jerk > 0:
+            # integral of the squared task jerk (Gauss quadrature), relative to the warm start
+            J1 = ca.mtimes(ca.DM(basis(n1, p, g1, 3)), C1) / T1**3
+            J2 = ca.mtimes(ca.DM(basis(n2, p, g2, 3)), C2) / T2**3
+            jerk = ca.mtimes(ca.DM(w1).T, ca.sum2(J1**2)) * T1
+            jerk = jerk + ca.mtimes(ca.DM(w2).T, ca.sum2(J2**2)) * T2
+            j0 = float(ca.Function("j0", [self.xv], [jerk])(x0))
+            f = f + w_jerk * jerk / max(j0, 1e-12)
+        self.f = f
 
-    return FreePathSolver(run, x0, S.effort_limit)
+    def solver(self, t_build: float) -> FreePathSolver:
+        """IPOPT on the assembled NLP (progress on stderr for big trees), and its runner."""
+        S, sm = self.S, self.S.sm
+        mech, nv, nt = sm.mech, sm.nv, sm.nt
+        xv, g, N = self.xv, self.g, self.N
+        opts = {
+            "ipopt.print_level": 0,
+            "print_time": False,
+            "ipopt.tol": S.tol,
+            "ipopt.max_iter": S.max_iter,
+            "ipopt.sb": "yes",
+            # start near the warm start and its multipliers (a default mu = 0.1 pushes a
+            # good start far into the interior, and a re-solve then wanders off)
+            "ipopt.mu_init": 1e-4,
+            "ipopt.warm_start_init_point": "yes",
+            "expand": S.expand if S.expand is not None else nv <= EXPAND_MAX_NV,
+        }
+        if S.verbose:
+            # which constraint blocks the warm start violates (diagnostics of a bad start)
+            gv = np.array(ca.Function("g0", [xv], [ca.vertcat(*g)])(np.array(self.x0))).ravel()
+            viol = np.maximum(gv - np.array(self.ubg), np.array(self.lbg) - gv)
+            off = np.cumsum([0] + [e.numel() for e in g])
+            for bi in range(len(g)):
+                seg = viol[off[bi] : off[bi + 1]]
+                if seg.size and seg.max() > 1e-6:
+                    print(f"warm start violates block {bi} by {seg.max():.3g}", file=sys.stderr)
+            opts["ipopt.print_level"] = 5
+        printer = None
+        label = f"free-path NLP ({mech.name})"
+        if nv > EXPAND_MAX_NV or S.verbose:
+            from crossing.nlp.progress import IterationPrinter
+
+            print(
+                f"{label}: {xv.numel()} variables, {len(self.lbg)} constraints; building "
+                "(large tree: this takes a while)",
+                file=sys.stderr,
+                flush=True,
+            )
+            printer = IterationPrinter(xv.numel(), len(self.lbg), label)
+            opts["iteration_callback"] = printer
+        solver = ca.nlpsol(
+            "crossing_free", "ipopt", {"x": xv, "f": self.f, "g": ca.vertcat(*g)}, opts
+        )
+        if printer is not None:
+            print(f"{label}: built in {time.perf_counter() - t_build:.1f} s", file=sys.stderr)
+        build_s = time.perf_counter() - t_build
+        lbx, ubx, x0 = np.array(self.lbx), np.array(self.ubx), np.array(self.x0)
+        lbg, ubg = np.array(self.lbg), np.array(self.ubg)
+        blocks, f0 = self.blocks, self.f0
+        n1, n2, nb1, nb2, p = self.n1, self.n2, self.nb1, self.nb2, S.degree
+        free_tf, free_ts = self.free_tf, self.free_ts
+
+        def run(x_init, effort_limit, lam=None) -> NlpResult:
+            lo, hi = lbx.copy(), ubx.copy()
+            if effort_limit is not None:
+                k0, n = blocks["tau"]
+                lo[k0 : k0 + n] = -np.tile(effort_limit, N)
+                hi[k0 : k0 + n] = np.tile(effort_limit, N)
+                k0, n = blocks["taux"]
+                lo[k0 : k0 + n], hi[k0 : k0 + n] = -effort_limit, effort_limit
+            t0 = time.perf_counter()
+            kw = {} if lam is None else {"lam_x0": lam[0], "lam_g0": lam[1]}
+            r = solver(x0=x_init, lbx=lo, ubx=hi, lbg=lbg, ubg=ubg, **kw)
+            solve_s = time.perf_counter() - t0
+            st = solver.stats()
+            xs_ = np.array(r["x"]).ravel()
+
+            def get(name):
+                k0, n = blocks[name]
+                return xs_[k0 : k0 + n]
+
+            if free_tf:
+                T1v, T2v = float(get("T1")[0]), float(get("T2")[0])
+            elif free_ts:
+                T1v = float(get("T1")[0])
+                T2v = S.tf - T1v
+            else:
+                T1v, T2v = S.ts, S.tf - S.ts
+            motion = TwoSegmentMotion(
+                get("c1").reshape(nt, nb1).T,
+                get("c2").reshape(nt, nb2).T,
+                n1,
+                n2,
+                p,
+                T1v,
+                T1v + T2v,
+            )
+            scale = max(abs(f0), 1e-12) if S.objective != "peak" else 1.0
+            return NlpResult(
+                law=motion,
+                x=xs_,
+                lam=(np.array(r["lam_x"]).ravel(), np.array(r["lam_g"]).ravel()),
+                ts=T1v,
+                tf=T1v + T2v,
+                objective_value=float(r["f"]) * scale,
+                ipopt_status=st.get("return_status", "?"),
+                iterations=int(st.get("iter_count", -1)),
+                solve_time=solve_s,
+                build_time=build_s,
+                cached=False,
+                n_variables=int(xv.numel()),
+                n_constraints=int(len(lbg)),
+                intervals=(n1, n2),
+                effort_limit=effort_limit,
+                details={
+                    "q_nodes": get("q").reshape(N, nv),
+                    "q_crossing": get("qx"),
+                    "tau_crossing": get("taux"),
+                    "nodes": N + 1,
+                    "progress": printer,  # CasADi keeps no reference to its callback
+                },
+            )
+
+        return FreePathSolver(run, x0, S.effort_limit)
+
+
+def build_free_path(S: FreePathSetup) -> FreePathSolver:
+    """Build the free-path NLP of ``S`` (variables, constraints, objective, IPOPT)."""
+    t_build = time.perf_counter()
+    d = _Draft(S)
+    d.segments()
+    d.variables()
+    d.ends_and_junction()
+    d.node_rows()
+    d.workspace_rows()
+    d.objective()
+    return d.solver(t_build)
 
 
 def warm_states_from(mech, path, law):
