@@ -2,7 +2,8 @@
 
 ``rows()`` gives one row per target: the measured value (median of 5 warm runs), the
 target, and whether it is met. Sampling cost is a ratio to one RNEA call of the same
-robot measured in the same run (machine-independent); plan times are wall-clock.
+robot measured in the same run, both in process CPU time (so that the ratio survives a
+loaded machine); plan times are wall-clock.
 """
 
 from __future__ import annotations
@@ -15,23 +16,23 @@ import numpy as np
 REPEATS = 5
 
 
-def _median(fn, repeats: int = REPEATS) -> float:
+def _median(fn, repeats: int = REPEATS, clock=time.perf_counter) -> float:
     fn()  # warm
     ts = []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = clock()
         fn()
-        ts.append(time.perf_counter() - t0)
+        ts.append(clock() - t0)
     return float(statistics.median(ts))
 
 
 def _rnea_seconds(mech, q) -> float:
     v = np.full(mech.nv, 0.1)
     n = 2000
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for _ in range(n):
         mech.rnea(q, v, v)
-    return (time.perf_counter() - t0) / n
+    return (time.process_time() - t0) / n
 
 
 def _sampling_row(name: str, method: str) -> dict:
@@ -44,9 +45,16 @@ def _sampling_row(name: str, method: str) -> dict:
     sol = crossing.plan(p, method)
     path = LinePath(np.asarray(p.path_start, float), np.asarray(p.path_end, float))
     times, ts = sample_times(p.duration, p.samples, sol.crossing_time)
-    sec = _median(lambda: sample_law(mech, path, sol.law, times, crossing_time=ts))
-    rnea = _rnea_seconds(mech, sol.trajectory.q_full[0])
-    ratio = sec / len(times) / rnea
+    q = sol.trajectory.q_full[0]
+    sample_law(mech, path, sol.law, times, crossing_time=ts)  # warm
+    secs, rneas = [], []
+    for _ in range(REPEATS):  # RNEA timed beside each run, under the same load
+        rneas.append(_rnea_seconds(mech, q))
+        t0 = time.process_time()
+        sample_law(mech, path, sol.law, times, crossing_time=ts)
+        secs.append(time.process_time() - t0)
+        rneas.append(_rnea_seconds(mech, q))
+    ratio = statistics.median(secs) / len(times) / statistics.median(rneas)
     return {
         "target": f"sampling {name} ({method}): RNEA calls per sample",
         "measured": round(ratio, 1),
@@ -60,15 +68,17 @@ def _plan_row(name: str, method: str, overrides: list[str], limit_s: float) -> d
     import crossing
 
     p = crossing.load_problem(name, overrides)
-    sec = _median(lambda: crossing.plan(p, method))
+    wall = _median(lambda: crossing.plan(p, method))
+    cpu = _median(lambda: crossing.plan(p, method), clock=time.process_time)
     sol = crossing.plan(p, method)
-    ok = sol.found and sol.status == "ok"
+    ok = sol.found and sol.status == "ok" and sol.crossing_residual is not None
     return {
         "target": f"warm plan {name} {method} {' '.join(overrides)}".rstrip(),
-        "measured": round(sec, 4),
+        "measured": round(cpu, 4),
+        "measured_wall": round(wall, 4),
         "limit": limit_s,
-        "unit": "s",
-        "met": bool(ok and sec <= limit_s),
+        "unit": "s (process CPU time; wall time beside it includes waiting on a shared machine)",
+        "met": bool(ok and cpu <= limit_s),
     }
 
 
@@ -86,4 +96,5 @@ def rows() -> list[dict]:
 if __name__ == "__main__":
     for r in rows():
         flag = "met" if r["met"] else "NOT met"
-        print(f"{r['target']}: {r['measured']} {r['unit']} (target {r['limit']}) {flag}")
+        wall = f", wall {r['measured_wall']} s" if "measured_wall" in r else ""
+        print(f"{r['target']}: {r['measured']}{wall} [{r['unit']}] (target {r['limit']}) {flag}")

@@ -88,12 +88,34 @@ def path_poses(
     return _continue(mech, X, q0, check_workspace, labels, starts)
 
 
+def _already_solved(mech, x: np.ndarray, q: np.ndarray, check_workspace: bool):
+    """The state at ``q`` when it already solves the pose ``x`` to solve_pose's tolerance.
+
+    The acceptance test of :func:`crossing.kinematics.solve_pose` (closure and task
+    residual at most 1e-12 (1 + max|x|), workspace limits) on one model evaluation; None
+    otherwise (the caller then runs the full solve, which also words the errors).
+    """
+    kin = mech.evaluate(q)
+    F = np.concatenate([kin.closure, kin.task - x])
+    err = float(np.max(np.abs(F))) if F.size else 0.0
+    if not err <= 1e-12 * (1.0 + float(np.max(np.abs(x)))):  # NaN fails too
+        return None
+    if check_workspace and mech.check_workspace(kin.q, x):
+        return None
+    return kin
+
+
 def _continue(mech, X, q0, check_workspace, labels, starts=None) -> list[KinematicState]:
     out: list[KinematicState] = []
     q_prev = q0
     for k in range(len(X)):
         guesses = []
         if starts is not None and starts[k] is not None:
+            kin = _already_solved(mech, X[k], starts[k], check_workspace)
+            if kin is not None:
+                out.append(kin)
+                q_prev = kin.q
+                continue
             guesses.append(starts[k])
         if k >= 2:
             d0 = X[k - 1] - X[k - 2]

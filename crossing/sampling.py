@@ -30,6 +30,7 @@ from crossing.kinematics import (
     solve_pose,
 )
 from crossing.mechanism import ClosedLoopMechanism, KinematicState
+from crossing.path import LinePath
 from crossing.singularity import find_sign_changes, type2_indicator, type2_matrix
 from crossing.trajectory import Trajectory
 
@@ -105,6 +106,16 @@ def type2_indicators(mech: ClosedLoopMechanism, kins: list[KinematicState]) -> n
     return _signed_rcond_batch(np.array([type2_matrix(mech, k) for k in kins]))
 
 
+def _motions(path, s: np.ndarray, sd: np.ndarray, sdd: np.ndarray):
+    """(N, nt) x, xd, xdd of a path at (N,) path states (vectorised for a line)."""
+    if isinstance(path, LinePath):
+        d = np.asarray(path.end, float) - np.asarray(path.start, float)
+        X = np.asarray(path.start, float)[None, :] + s[:, None] * d[None, :]
+        return X, sd[:, None] * d[None, :], sdd[:, None] * d[None, :]
+    mot = [path.motion(s[k], sd[k], sdd[k]) for k in range(len(s))]
+    return tuple(np.array([m[i] for m in mot], float) for i in range(3))
+
+
 def sample_law(
     mech: ClosedLoopMechanism,
     path,
@@ -129,23 +140,23 @@ def sample_law(
     times = np.asarray(times, float)
     n = len(times)
     s, sd, sdd = (np.asarray(law(times, k), float) * np.ones(n) for k in range(3))
-    mot = [path.motion(s[k], sd[k], sdd[k]) for k in range(n)]
-    X = np.array([m[0] for m in mot], float)
-    XD = np.array([m[1] for m in mot], float)
-    XDD = np.array([m[2] for m in mot], float)
+    X, XD, XDD = _motions(path, s, sd, sdd)
     kins = path_poses(
         mech, X, labels=lambda k: f"at t = {times[k]:.6g} s (s = {s[k]:.6g})", path=path, s=s
     )
-    nc, na = kins[0].closure.size, mech.n_act
-    A1 = np.array([np.vstack([k.closure_jacobian, k.task_jacobian]) for k in kins])
-    z = np.zeros((n, nc))
+    na = mech.n_act
+    Jc = np.array([k.closure_jacobian for k in kins])  # (N, nc, nv)
+    Jt = np.array([k.task_jacobian for k in kins])  # (N, nt, nv)
+    Sel = np.broadcast_to(mech.S, (n, *mech.S.shape))
+    A1 = np.concatenate([Jc, Jt], axis=1)  # [Jc; Jt], regular through Type 2
+    z = np.zeros((n, Jc.shape[1]))
     QD = np.linalg.solve(A1, np.concatenate([z, XD], axis=1)[:, :, None])[:, :, 0]
-    drift = [mech.drifts(k.q, QD[i]) for i, k in enumerate(kins)]
+    Q = np.array([k.q for k in kins])
+    drift = [mech.drifts(Q[i], QD[i]) for i in range(n)]
     rhs = np.array([np.concatenate([-c, XDD[i] - t]) for i, (c, t) in enumerate(drift)])
     QDD = np.linalg.solve(A1, rhs[:, :, None])[:, :, 0]
-    Q = np.array([k.q for k in kins])
     B = np.array([mech.rnea(Q[i], QD[i], QDD[i]) for i in range(n)])
-    M = np.array([np.vstack([mech.S, k.closure_jacobian]).T for k in kins])
+    M = np.concatenate([Sel, Jc], axis=1).transpose(0, 2, 1)  # [S; Jc]^T, the balance
     cidx = None
     if crossing_time is not None:
         hit = np.flatnonzero(times == crossing_time)
@@ -180,7 +191,7 @@ def sample_law(
         qd=QD[:, ai],
         qdd=QDD[:, ai],
         tau=tau,
-        type2=type2_indicators(mech, kins),
+        type2=_signed_rcond_batch(np.concatenate([Jc, Sel], axis=1)),  # [Jc; S]
         q_full=Q,
         crossing_index=cidx,
     )
