@@ -20,6 +20,10 @@ __all__ = ["path_poses", "geometry_key", "TABLE_DEGREE", "CACHE_SIZE"]
 
 TABLE_DEGREE = 64
 """Degree of the Chebyshev interpolant of q(s) on [0, 1] used as the solve's start."""
+TABLE_TOL = 1e-15
+"""Closure tolerance of the interpolated poses (relative, as solve_pose's ``tol``): the
+interpolant must be accurate to round-off for its predictions to pass solve_pose's test
+without a Newton step and stay at round-off (not merely within 1e-12)."""
 CACHE_SIZE = 32
 """Most (robot geometry, path) pose interpolants kept for the process."""
 _TABLES: OrderedDict[tuple, np.ndarray | None] = OrderedDict()
@@ -40,7 +44,8 @@ def _pose_table(mech: ClosedLoopMechanism, path, key: tuple) -> np.ndarray | Non
     s = 0.5 * (u + 1.0)
     coef = None
     try:
-        kins = _continue(mech, np.array([path(float(v)) for v in s]), None, False, None)
+        X = np.array([path(float(v)) for v in s])
+        kins = _continue(mech, X, None, False, None, tol=TABLE_TOL)
         coef = cheb.chebfit(u, np.array([k.q for k in kins]), TABLE_DEGREE)
     except UnreachablePoseError:
         coef = None
@@ -105,7 +110,9 @@ def _already_solved(mech, x: np.ndarray, q: np.ndarray, check_workspace: bool):
     return kin
 
 
-def _continue(mech, X, q0, check_workspace, labels, starts=None) -> list[KinematicState]:
+def _continue(
+    mech, X, q0, check_workspace, labels, starts=None, tol: float = 1e-12
+) -> list[KinematicState]:
     out: list[KinematicState] = []
     q_prev = q0
     for k in range(len(X)):
@@ -127,7 +134,14 @@ def _continue(mech, X, q0, check_workspace, labels, starts=None) -> list[Kinemat
         err = None
         for g in guesses:
             try:
-                kin = solve_pose(mech, X[k], g, check_workspace=check_workspace)
+                kin = solve_pose(
+                    mech,
+                    X[k],
+                    g,
+                    check_workspace=check_workspace,
+                    tol=tol,
+                    max_iter=50 if tol >= 1e-12 else 6,
+                )
                 break
             except UnreachablePoseError as e:
                 err = e

@@ -77,8 +77,10 @@ class CrossingAnalysis:
         t_s: (nt,) uncontrollable platform twist (unit).
         form: the crossing residual as a polynomial in the task motion (eq. 5.28/5.48).
         condition: the condition along the path, ``a s_dd + b s_d^2 + c = 0``.
-        s_d: chosen path rate at the crossing [1/s] (None if not given).
-        s_dd: required path acceleration at the crossing [1/s^2] (None if s_d is None).
+        crossing_speed: the chosen path rate s_d(ts) at the crossing [1/s] (None if not
+            given); ``s_d`` is the same value (the former name).
+        s_dd: required path acceleration at the crossing [1/s^2] (None without a
+            crossing speed).
         type1: Type 1 indicator at the crossing (away from 0: the pose is not doubly
             singular).
         scan: the indicator scan along the path.
@@ -91,20 +93,29 @@ class CrossingAnalysis:
     t_s: np.ndarray
     form: CrossingForm
     condition: PathCondition
-    s_d: float | None
+    crossing_speed: float | None
     s_dd: float | None
     type1: float
     scan: PathScan
 
+    @property
+    def s_d(self) -> float | None:
+        """The crossing speed [1/s] (former name of :attr:`crossing_speed`)."""
+        return self.crossing_speed
+
 
 def analyse_crossing(
-    mech: ClosedLoopMechanism, path: LinePath, s_d: float | None = None, n_scan: int = 201
+    mech: ClosedLoopMechanism,
+    path: LinePath,
+    crossing_speed: float | None = None,
+    n_scan: int = 201,
 ) -> CrossingAnalysis:
     """Locate where ``path`` meets the Type 2 locus and derive the crossing condition.
 
-    Nothing but ``s_dd`` depends on the crossing speed ``s_d`` [1/s]: the analysis of a
+    Nothing but ``s_dd`` depends on the crossing speed s_d(ts) [1/s]: the analysis of a
     robot geometry and a :class:`~crossing.path.LinePath` is kept for the process
-    (:data:`CACHE_SIZE` entries) and only ``s_d``, ``s_dd`` are set per call.
+    (:data:`CACHE_SIZE` entries) and only ``crossing_speed`` and ``s_dd`` are set per
+    call.
 
     Raises:
         NotSingularError: the path never meets the locus, or meets it more than once
@@ -123,7 +134,7 @@ def analyse_crossing(
             while len(_CACHE) > CACHE_SIZE:
                 _CACHE.popitem(last=False)
     s_dd = None
-    if s_d is not None:
+    if crossing_speed is not None:
         cond = base.condition
         if abs(cond.a) < 1e-12 * (abs(cond.b) + abs(cond.c) + 1.0):
             raise NotSingularError(
@@ -133,8 +144,8 @@ def analyse_crossing(
                 "locus transversally",
                 a=cond.a,
             )
-        s_dd = cond.required_acceleration(s_d)
-    return replace(base, s_d=s_d, s_dd=s_dd)
+        s_dd = cond.required_acceleration(crossing_speed)
+    return replace(base, crossing_speed=crossing_speed, s_dd=s_dd)
 
 
 def _key(mech: ClosedLoopMechanism, path, n_scan: int) -> tuple | None:
@@ -143,7 +154,7 @@ def _key(mech: ClosedLoopMechanism, path, n_scan: int) -> tuple | None:
 
 
 def _analyse(mech: ClosedLoopMechanism, path, n_scan: int) -> CrossingAnalysis:
-    """The speed-independent analysis (``s_d = s_dd = None``)."""
+    """The speed-independent analysis (``crossing_speed = s_dd = None``)."""
     scan = scan_path(mech, path, n_scan)
     if not scan.crossings:
         raise NotSingularError(
@@ -174,7 +185,7 @@ def _analyse(mech: ClosedLoopMechanism, path, n_scan: int) -> CrossingAnalysis:
         t_s=um.t_s,
         form=form,
         condition=cond,
-        s_d=None,
+        crossing_speed=None,
         s_dd=None,
         type1=type1_indicator(mech, kin),
         scan=scan,

@@ -161,9 +161,9 @@ class PathCondition:
     b: float
     c: float
 
-    def required_acceleration(self, s_d: float) -> float:
-        """s_dd at the crossing for the chosen s_d [1/s^2]: ``-(b s_d^2 + c) / a``."""
-        return -(self.b * s_d**2 + self.c) / self.a
+    def required_acceleration(self, crossing_speed: float) -> float:
+        """s_dd(ts) [1/s^2] for the crossing speed s_d(ts) [1/s]: ``-(b s_d^2 + c) / a``."""
+        return -(self.b * crossing_speed**2 + self.c) / self.a
 
 
 def path_condition(form: CrossingForm, dx_ds: np.ndarray, d2x_ds2: np.ndarray) -> PathCondition:

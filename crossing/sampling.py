@@ -144,6 +144,12 @@ def sample_law(
     kins = path_poses(
         mech, X, labels=lambda k: f"at t = {times[k]:.6g} s (s = {s[k]:.6g})", path=path, s=s
     )
+    cidx = None
+    if crossing_time is not None:
+        hit = np.flatnonzero(times == crossing_time)
+        cidx = int(hit[0]) if hit.size else None
+    if cidx is not None:  # the singular sample: its pose to round-off (residual, limit)
+        kins[cidx] = solve_pose(mech, X[cidx], kins[cidx].q, tol=1e-16, max_iter=4)
     na = mech.n_act
     Jc = np.array([k.closure_jacobian for k in kins])  # (N, nc, nv)
     Jt = np.array([k.task_jacobian for k in kins])  # (N, nt, nv)
@@ -157,10 +163,6 @@ def sample_law(
     QDD = np.linalg.solve(A1, rhs[:, :, None])[:, :, 0]
     B = np.array([mech.rnea(Q[i], QD[i], QDD[i]) for i in range(n)])
     M = np.concatenate([Sel, Jc], axis=1).transpose(0, 2, 1)  # [S; Jc]^T, the balance
-    cidx = None
-    if crossing_time is not None:
-        hit = np.flatnonzero(times == crossing_time)
-        cidx = int(hit[0]) if hit.size else None
     regular = np.ones(n, bool)
     if cidx is not None:
         regular[cidx] = False

@@ -97,14 +97,14 @@ def eighth_order_crossing_law(
     s0: float,
     s_s: float,
     sf: float,
-    sd_s: float,
-    sdd_s: float,
+    crossing_speed: float,
+    crossing_acceleration: float,
 ) -> Polynomial:
     """Eighth-order law through the crossing state (thesis eqs 5.29-5.38 and 5.49-5.58).
 
     Nine conditions: ``s(t0) = s0``, ``s(ts) = s_s``, ``s(tf) = sf``;
-    ``s_d(t0) = s_d(tf) = 0``, ``s_d(ts) = sd_s``; ``s_dd(t0) = s_dd(tf) = 0``,
-    ``s_dd(ts) = sdd_s``.
+    ``s_d(t0) = s_d(tf) = 0``, ``s_d(ts) = crossing_speed``; ``s_dd(t0) = s_dd(tf) = 0``,
+    ``s_dd(ts) = crossing_acceleration``.
 
     Args:
         t0: start time [s].
@@ -113,8 +113,9 @@ def eighth_order_crossing_law(
         s0: value at ``t0`` [-].
         s_s: value at the crossing [-].
         sf: value at ``tf`` [-].
-        sd_s: velocity at the crossing [1/s].
-        sdd_s: acceleration at the crossing [1/s^2] (from the crossing condition, eq. 5.11).
+        crossing_speed: velocity at the crossing [1/s].
+        crossing_acceleration: acceleration at the crossing [1/s^2] (from the crossing
+            condition, eq. 5.11).
 
     Returns:
         The degree-8 :class:`~crossing.polynomial.Polynomial` on ``[t0, tf]``.
@@ -130,10 +131,10 @@ def eighth_order_crossing_law(
             Condition(tf, 0, sf),
             Condition(t0, 1, 0.0),
             Condition(tf, 1, 0.0),
-            Condition(ts, 1, sd_s),
+            Condition(ts, 1, crossing_speed),
             Condition(t0, 2, 0.0),
             Condition(tf, 2, 0.0),
-            Condition(ts, 2, sdd_s),
+            Condition(ts, 2, crossing_acceleration),
         ],
         interval=(t0, tf),
     )
@@ -146,17 +147,18 @@ def piecewise_crossing_law(
     s0: float,
     s_s: float,
     sf: float,
-    sd_s: float,
-    sdd_s: float,
+    crossing_speed: float,
+    crossing_acceleration: float,
     jerk_s: float = 0.0,
 ) -> PiecewisePolynomial:
     """Two sixth-order segments joined C3 at the crossing (thesis eqs 5.59-5.62).
 
     Segment 1 on ``[t0, ts]``: ``(s, s_d, s_dd) = (s0, 0, 0)`` at ``t0`` and
-    ``(s, s_d, s_dd, s_ddd) = (s_s, sd_s, sdd_s, jerk_s)`` at ``ts``. Segment 2 on ``[ts, tf]``:
-    the same four at ``ts`` and ``(sf, 0, 0)`` at ``tf``. Both segments share position,
-    velocity, acceleration and jerk at ``ts``, so the law is C3 there. At ``t = ts`` the law
-    evaluates segment 2 (see :class:`~crossing.polynomial.PiecewisePolynomial`).
+    ``(s, s_d, s_dd, s_ddd) = (s_s, crossing_speed, crossing_acceleration, jerk_s)`` at
+    ``ts``. Segment 2 on ``[ts, tf]``: the same four at ``ts`` and ``(sf, 0, 0)`` at
+    ``tf``. Both segments share position, velocity, acceleration and jerk at ``ts``, so
+    the law is C3 there. At ``t = ts`` the law evaluates segment 2 (see
+    :class:`~crossing.polynomial.PiecewisePolynomial`).
 
     Args:
         t0: start time [s].
@@ -165,8 +167,8 @@ def piecewise_crossing_law(
         s0: value at ``t0`` [-].
         s_s: value at the crossing [-].
         sf: value at ``tf`` [-].
-        sd_s: velocity at the crossing [1/s].
-        sdd_s: acceleration at the crossing [1/s^2].
+        crossing_speed: velocity at the crossing [1/s].
+        crossing_acceleration: acceleration at the crossing [1/s^2].
         jerk_s: jerk at the crossing [1/s^3] (the thesis uses 0).
 
     Returns:
@@ -178,8 +180,8 @@ def piecewise_crossing_law(
     _check_times(t0, ts, tf)
     crossing = [
         Condition(ts, 0, s_s),
-        Condition(ts, 1, sd_s),
-        Condition(ts, 2, sdd_s),
+        Condition(ts, 1, crossing_speed),
+        Condition(ts, 2, crossing_acceleration),
         Condition(ts, 3, jerk_s),
     ]
     start = [Condition(t0, 0, s0), Condition(t0, 1, 0.0), Condition(t0, 2, 0.0)]

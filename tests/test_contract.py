@@ -62,3 +62,82 @@ def test_shipped_problem_plans_and_reverifies(name, planned, tmp_path):
     assert len(back["t"]) == len(tr.t) and np.all(np.diff(back["t"]) > 0)
     for j, a in enumerate(tr.actuator_names):
         assert np.allclose(back[f"tau_{a}"], tr.tau[:, j], rtol=1e-10, atol=1e-12 * scale)
+
+
+# ---------------------------------------------------------------- the import graph
+
+
+def _import_graph() -> dict[str, set[str]]:
+    """crossing module -> crossing modules it imports (anywhere in the file, lazily too)."""
+    import ast
+    from pathlib import Path
+
+    root = Path(crossing.__file__).resolve().parent
+    mods = {}
+    for f in root.rglob("*.py"):
+        rel = f.relative_to(root.parent).with_suffix("")
+        parts = list(rel.parts)
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        mods[".".join(parts)] = f
+    graph: dict[str, set[str]] = {m: set() for m in mods}
+    for m, f in mods.items():
+        pkg = m if f.name == "__init__.py" else m.rsplit(".", 1)[0]
+        tree = ast.parse(f.read_text())
+        typing_only = {  # `if TYPE_CHECKING:` imports are annotations, never run
+            id(n)
+            for blk in ast.walk(tree)
+            if isinstance(blk, ast.If) and getattr(blk.test, "id", None) == "TYPE_CHECKING"
+            for n in ast.walk(blk)
+        }
+        for node in ast.walk(tree):
+            if id(node) in typing_only:
+                continue
+            names = []
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                base = node.module or ""
+                if node.level:
+                    base = ".".join(pkg.split(".")[: len(pkg.split(".")) - node.level + 1])
+                    base = f"{base}.{node.module}" if node.module else base
+                names = [base] + [f"{base}.{a.name}" for a in node.names]
+            for n in names:
+                while n and n not in mods:
+                    n = n.rsplit(".", 1)[0] if "." in n else ""
+                if n and n != m and n != "crossing":
+                    graph[m].add(n)
+                    # importing a submodule runs its packages' __init__ first
+                    parent = n.rsplit(".", 1)[0]
+                    while parent != "crossing" and parent in mods and parent != m:
+                        graph[m].add(parent)
+                        parent = parent.rsplit(".", 1)[0]
+    return graph
+
+
+def test_no_import_cycle_and_no_back_edge():
+    graph = _import_graph()
+    state: dict[str, int] = {}
+    cycles = []
+
+    def visit(m, stack):
+        state[m] = 1
+        for n in sorted(graph[m]):
+            if state.get(n) == 1:
+                cycles.append(stack[stack.index(n) :] + [n])
+            elif n not in state:
+                visit(n, [*stack, n])
+        state[m] = 2
+
+    for m in sorted(graph):
+        if m not in state:
+            visit(m, [m])
+    assert not cycles, cycles
+    # layers: the result type is a leaf; transcriptions never import methods or planning;
+    # methods never import planning
+    assert graph["crossing.solution"] == set()
+    for m, deps in graph.items():
+        if m.startswith("crossing.nlp"):
+            assert not {d for d in deps if d.startswith(("crossing.methods", "crossing.planning"))}
+        if m.startswith("crossing.methods"):
+            assert "crossing.planning" not in deps, m

@@ -1,7 +1,7 @@
 """``nlp`` with ``nlp.path = "free"``: warm start, solve, re-verification (orchestration).
 
 The transcription is :mod:`crossing.nlp.free`; the warm start is the fixed-path NLP
-solution along the problem's line (:func:`crossing.methods.nlp.plan_fixed`, called
+solution along the problem's line (:func:`crossing.methods._nlp_fixed.plan_fixed`, called
 directly: no planning round trip).
 """
 
@@ -61,7 +61,7 @@ def _checked_crossing_point(mech, point: np.ndarray) -> np.ndarray:
 
 def _warm_fixed(problem, mech, path):
     """Fixed-path NLP solution for the warm start (same objective, then plain effort)."""
-    from crossing.methods.nlp import plan_fixed
+    from crossing.methods._nlp_fixed import plan_fixed
 
     fixed_pb = problem.with_overrides({"nlp.path": "fixed"})
     sol = plan_fixed(fixed_pb, mech, path)
@@ -78,7 +78,7 @@ def _warm_fixed(problem, mech, path):
 
 def plan_free(problem, mech, path):
     """The ``nlp`` method with ``nlp.path = "free"`` (see the module docstring)."""
-    from crossing.methods.nlp import freed_timing_warning
+    from crossing.methods._nlp_fixed import freed_timing_warning
 
     if not problem.nlp_enforce_crossing:
         raise ProblemError(

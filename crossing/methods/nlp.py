@@ -1,323 +1,41 @@
 """``nlp``: CasADi/IPOPT planning that enforces the crossing condition.
 
-Level (a), ``nlp.path = "fixed"`` (this module): the timing ``s(t)`` along the
-problem's path is optimised (:mod:`crossing.nlp.fixed`). Objectives
+Level (a), ``nlp.path = "fixed"`` (:mod:`crossing.methods._nlp_fixed`): the timing
+``s(t)`` along the problem's path is optimised (:mod:`crossing.nlp.fixed`). Objectives
 (``nlp.objective``): ``"effort"`` (integral of sum tau^2), ``"peak"`` (min max |tau|
 over actuators and time, epigraph), ``"time"`` (min tf under ``limits.effort``;
 ``timing.duration`` / ``timing.crossing_time`` are the initial guess and
 ``timing.crossing_time`` / ``timing.crossing_speed`` are freed, which the solution
 says in a warning). For ``"effort"`` and ``"peak"``, ``timing.crossing_time`` and
 ``timing.crossing_speed`` are kept when given and are decision variables when unset.
-Level (b), ``nlp.path = "free"``: :mod:`crossing.methods._nlp_free`.
+
+Level (b), ``nlp.path = "free"`` (:mod:`crossing.methods._nlp_free`): the task motion
+itself is optimised (:mod:`crossing.nlp.free`), warm-started from level (a).
 
 Joint positions along a fixed path do not depend on the timing: a path that leaves the
-finite joint limits of the Pinocchio model is refused before any NLP is built.
-
-Every result is re-verified by the core on the problem's sample grid (numeric
-Pinocchio, the finite limit at ts): ``extra["max_violation"]`` and
-``crossing_residual`` never come from the NLP.
+finite joint limits of the Pinocchio model is refused before any NLP is built. Every
+result is re-verified by the core on the problem's sample grid (numeric Pinocchio, the
+finite limit at ts): ``extra["max_violation"]`` and ``crossing_residual`` never come
+from the NLP.
 """
 
 from __future__ import annotations
 
-import time
-from dataclasses import dataclass
-
-import numpy as np
-
-from crossing.analysis import analyse_crossing
-from crossing.errors import ProblemError, UnreachablePoseError
+from crossing.methods._nlp_fixed import NlpOptions, freed_timing_warning, options, plan_fixed
 from crossing.methods.base import Method
-from crossing.nlp.fixed import FixedPathSetup, FixedPathSolver
-from crossing.nlp.limits import joint_limit_violation, path_joint_limits
-from crossing.nlp.path_model import cached_path_dynamics, model_efforts
-from crossing.nlp.result import failure_hint, refine_limits
-from crossing.nlp.verification import verify_sampled
-from crossing.sampling import law_remarks, sample_law, sample_times
-from crossing.solution import (
-    CROSSING_VIOLATED,
-    INVALID_MOTION,
-    OK,
-    Solution,
-    refused,
-    sampled_solution,
-)
-from crossing.timing import eighth_order_crossing_law, piecewise_crossing_law, rest_to_rest_quintic
+from crossing.solution import Solution
 
-__all__ = ["METHOD", "NlpOptions", "options", "plan", "plan_fixed"]
-
-
-@dataclass(frozen=True)
-class NlpOptions:
-    """The ``nlp.*`` keys of a problem.
-
-    Attributes:
-        objective: "effort" | "peak" | "time"; path: "fixed" | "free";
-        nodes: B-spline intervals; enforce_crossing: impose the crossing condition;
-        crossing_point: (nt,) locus point of the free path, or None.
-    """
-
-    objective: str
-    path: str
-    nodes: int
-    enforce_crossing: bool
-    crossing_point: tuple | None
-
-
-def options(problem) -> NlpOptions:
-    """The method's options; ``"time"`` without ``limits.effort`` is refused."""
-    o = NlpOptions(
-        objective=str(problem.nlp_objective),
-        path=str(problem.nlp_path),
-        nodes=int(problem.nlp_nodes),
-        enforce_crossing=bool(problem.nlp_enforce_crossing),
-        crossing_point=None
-        if problem.nlp_crossing_point is None
-        else tuple(float(v) for v in problem.nlp_crossing_point),
-    )
-    if o.objective == "time" and problem.effort_limit is None:
-        raise ProblemError(
-            'nlp.objective = "time" needs limits.effort (e.g. limits.effort = 0.3435)',
-            key="limits.effort",
-        )
-    return o
-
-
-def freed_timing_warning(problem) -> list[str]:
-    """The warning that ``nlp.objective = "time"`` frees the given timing.crossing_* keys."""
-    given = [
-        k
-        for k, v in (
-            ("timing.crossing_time", problem.crossing_time),
-            ("timing.crossing_speed", problem.crossing_speed),
-        )
-        if v is not None
-    ]
-    if problem.nlp_objective != "time" or not given:
-        return []
-    return [
-        f'nlp.objective = "time" frees {" and ".join(given)} (decision variables; the '
-        "given values are only the initial guess of the crossing instant)"
-    ]
+__all__ = ["METHOD", "NlpOptions", "options", "plan", "plan_fixed", "freed_timing_warning"]
 
 
 def plan(problem, mech, path) -> Solution:
-    """The ``nlp`` method (see the module docstring)."""
+    """The ``nlp`` method: the fixed path, or the free path when ``nlp.path = "free"``."""
     o = options(problem)
     if o.path == "free":
-        from crossing.methods._nlp_free import plan_free
+        from crossing.methods._nlp_free import plan_free  # CasADi's SX twin of the robot
 
         return plan_free(problem, mech, path)
     return plan_fixed(problem, mech, path)
-
-
-def _warm_law(mech, path, ana, tf, ts, sd):
-    """The warm start: a crossing law through (ts, s*) that stays on [0, 1], else the quintic.
-
-    The 8th-order thesis law first, then the two-piece 6th-order law (both meet the
-    crossing condition; PAMINSA: the 8th-order law swings out, the piecewise law does
-    not), at the crossing speed ``sd`` when given, else at the first of a few candidate
-    speeds (fractions of the mean speed s*/ts) for which one of them stays on [0, 1]. The
-    quintic (which violates the condition: a pole at ts) is the last resort.
-    """
-    tt = np.linspace(0, tf, 401)
-    mean = ana.s_star / ts
-    speeds = [sd] if sd is not None else [1.875 / tf, mean, 0.5 * mean, 0.25 * mean, 0.1 * mean]
-    for v in speeds:
-        sdd = ana.condition.required_acceleration(v)
-        for name, make in (
-            ("polynomial (8th order)", eighth_order_crossing_law),
-            ("piecewise (6th order)", piecewise_crossing_law),
-        ):
-            try:
-                law = make(0.0, ts, tf, 0.0, ana.s_star, 1.0, v, sdd)
-                s = law(tt, 0)
-                if np.min(s) >= -1e-3 and np.max(s) <= 1 + 1e-3:
-                    return law, name
-            except Exception:  # noqa: BLE001 - any refusal: try the next one
-                pass
-    return rest_to_rest_quintic(0.0, tf, 0.0, 1.0), "quintic"
-
-
-def _sampler(problem, mech, path, enforce: bool):
-    """``sample(result) -> (trajectory, None) or (None, refusal)`` on the problem's grid."""
-
-    def sample(res):
-        if enforce:
-            times, ctime = sample_times(res.tf, problem.samples, res.ts)
-        else:  # the efforts have a pole at ts: never sample there (like the quintic)
-            times, ctime = sample_times(res.tf, problem.samples, pole=res.ts)
-        try:
-            return sample_law(mech, path, res.law, times, crossing_time=ctime), None
-        except UnreachablePoseError as e:
-            return None, str(e)
-
-    return sample
-
-
-def plan_fixed(problem, mech, path) -> Solution:
-    """The ``nlp`` method on the problem's fixed path."""
-    o = options(problem)
-    timings: dict[str, float] = {}
-    obj = o.objective
-    if o.crossing_point is not None:
-        raise ProblemError(
-            'nlp.crossing_point needs nlp.path = "free"; on the fixed path the crossing is '
-            "where the line meets the locus (`crossing check` prints it): set it to none",
-            key="nlp.crossing_point",
-        )
-    tf = float(problem.duration)
-    if obj == "time":
-        ts_fixed, sd_fixed = None, None
-    else:
-        ts_fixed, sd_fixed = problem.crossing_time, problem.crossing_speed
-    ts0 = problem.crossing_time if problem.crossing_time is not None else 0.5 * tf
-    t0 = time.perf_counter()
-    sd0 = problem.crossing_speed
-    # (a, b, c) do not depend on the speed; without one, the quintic's peak speed
-    ana = analyse_crossing(mech, path, sd0 if sd0 is not None else 1.875 / tf)
-    timings["analysis"] = time.perf_counter() - t0
-    joints = path_joint_limits(mech, path)
-    if joints is not None:
-        return refused(
-            "nlp",
-            INVALID_MOTION,
-            f"nlp ({obj}, fixed path): the path leaves the joint limits: {joints}; no timing "
-            "can change the joint positions along a fixed path: change path.start/path.end",
-            analysis=ana,
-            timings=timings,
-        )
-    t0 = time.perf_counter()
-    warm, warm_name = _warm_law(mech, path, ana, tf, ts0, sd0)
-    model, model_cached = cached_path_dynamics(mech, path, ana.s_star)
-    timings["model"] = time.perf_counter() - t0
-    cond = (ana.condition.a, ana.condition.b, ana.condition.c)
-    enforce = o.enforce_crossing
-    setup = FixedPathSetup(
-        model=model,
-        s_star=ana.s_star,
-        cond=cond,
-        objective=obj,
-        tf=tf,
-        ts=ts_fixed,
-        ts_guess=ts0,
-        crossing_speed=sd_fixed,
-        effort_limit=problem.effort_limit,
-        velocity_limit=problem.velocity_limit,
-        n_intervals=o.nodes,
-        enforce_crossing=enforce,
-        warm=warm,
-    )
-    solver = FixedPathSolver(setup)
-    res, traj, bad, refinements, t_ver = refine_limits(
-        solver.solve(),
-        solver.resolve,
-        _sampler(problem, mech, path, enforce),
-        problem.effort_limit,
-        problem.velocity_limit,
-    )
-    timings["nlp_build"] = res.build_time
-    timings["nlp_solve"] = res.solve_time
-    extra = {
-        "objective": obj,
-        "path": "fixed",
-        "ipopt_status": res.ipopt_status,
-        "iterations": res.iterations,
-        "solve_time": res.solve_time,
-        "build_time": res.build_time,
-        "nlp_cached": res.cached,
-        "model_cached": model_cached,
-        "objective_value": res.objective_value,
-        "n_variables": res.n_variables,
-        "n_constraints": res.n_constraints,
-        "intervals": res.intervals,
-        "warm_start": warm_name,
-        "refinements": refinements,
-        "model_fit_error": model.fit_error.tolist(),
-        "model_degree": int(model.coef.shape[0] - 1),
-        "model_block_sizes": list(model.block_sizes),
-        "peak_scale": res.details.get("peak_scale"),
-        "enforce_crossing": enforce,
-        "ts": res.ts,
-        "tf": res.tf,
-    }
-    law, ts = res.law, res.ts
-    head = (
-        f"nlp ({obj}, fixed path): IPOPT {res.ipopt_status} after {res.iterations} iterations "
-        f"in {res.solve_time * 1e3:.1f} ms"
-    )
-    kw = {"analysis": ana, "crossing_time": ts, "law": law, "timings": timings, "extra": extra}
-    if not res.ok:
-        return refused(
-            "nlp",
-            res.status,
-            head + failure_hint(problem.effort_limit, problem.velocity_limit),
-            **kw,
-        )
-    t1 = time.perf_counter()
-    notes, refusal = law_remarks(mech, path, law, 0.0, res.tf, s_star=ana.s_star)
-    if refusal is None and traj is None:
-        refusal = bad
-    if refusal is None:
-        refusal = joint_limit_violation(mech, traj.q_full, [f"t = {t:.6g} s" for t in traj.t])
-    if refusal is not None:
-        return refused("nlp", INVALID_MOTION, f"{head}; law refused: {refusal}", **kw)
-    timings["verify"] = t_ver + time.perf_counter() - t1
-    return _verified(problem, mech, path, ana, model, traj, notes, head, kw)
-
-
-def _verified(problem, mech, path, ana, model, traj, notes, head, kw) -> Solution:
-    """Recompute everything from the core's sampled trajectory (never from the NLP)."""
-    t1 = time.perf_counter()
-    law, ts, timings, extra = kw["law"], kw["crossing_time"], kw["timings"], kw["extra"]
-    tf = float(traj.t[-1])
-    enforce = bool(problem.nlp_enforce_crossing)
-    v = verify_sampled(mech, path, law, traj, ts, problem, "grid points")
-    # agreement of the NLP model with the core, away from the crossing sample
-    mask = np.ones(len(traj.t), bool)
-    if traj.crossing_index is not None:
-        mask[traj.crossing_index] = False
-    mask &= np.abs(traj.s - ana.s_star) > 1e-3
-    tm = model_efforts(model, traj.s[mask], traj.s_d[mask], traj.s_dd[mask])
-    scale = max(float(np.max(np.abs(traj.tau))), 1e-12)
-    extra.update(
-        max_violation=v.violation,
-        max_violation_rel=v.violation_rel,
-        crossing_residual=v.residual,
-        peak_effort=traj.peak_effort.tolist(),
-        peak_velocity=np.max(np.abs(traj.qd), axis=0).tolist(),
-        effort_integral=traj.effort_integral,
-        model_error_rel=float(np.max(np.abs(tm - traj.tau[mask]))) / scale,
-        crossing_speed=float(law(ts, 1)),
-        crossing_acceleration=float(law(ts, 2)),
-    )
-    timings["verify"] = timings.get("verify", 0.0) + time.perf_counter() - t1
-    peak = ", ".join(f"{p:.4g}" for p in traj.peak_effort)
-    if not enforce:
-        msg = (
-            f"{head}; diagnostic without the crossing condition: t_s.W_p = {v.residual:.4g} "
-            f"at ts = {ts:.6g} s, efforts unbounded next to ts (sampled peak |tau| = {peak})"
-        )
-        status = CROSSING_VIOLATED
-    else:
-        msg = (
-            f"{head}; crosses the Type 2 locus at t = {ts:.6g} s (s* = {ana.s_star:.9g}, "
-            f"s_d = {extra['crossing_speed']:.6g} 1/s), tf = {tf:.6g} s, peak |tau| = {peak}, "
-            f"integral tau^2 = {traj.effort_integral:.6g}, re-verified max violation = "
-            f"{v.violation:.3g}, residual = {v.residual:.2e}"
-        )
-        status = OK
-    return sampled_solution(
-        "nlp",
-        msg,
-        traj,
-        crossing_residual=v.residual,
-        locus=v.locus,
-        warnings=notes + v.warnings + freed_timing_warning(problem),
-        refusal=f"{head}; law refused: ",
-        status=status,
-        **kw,
-    )
 
 
 METHOD = Method(

@@ -195,9 +195,9 @@ class FreePathSolver:
         return self._run(previous.x, effort_limit, previous.lam)
 
 
-def solve_free_path(S: FreePathSetup) -> NlpResult:
+def solve_free_path(setup: FreePathSetup) -> NlpResult:
     """Build and solve the free-path NLP from its warm start."""
-    return build_free_path(S).solve()
+    return build_free_path(setup).solve()
 
 
 class _Draft:
@@ -208,8 +208,8 @@ class _Draft:
     :meth:`workspace_rows`, :meth:`objective`, then :meth:`solver`.
     """
 
-    def __init__(self, S: FreePathSetup):
-        self.S = S
+    def __init__(self, setup: FreePathSetup):
+        self.setup = setup
         self.sym: list = []
         self.blocks: dict[str, tuple[int, int]] = {}
         self.lbx: list = []
@@ -243,56 +243,57 @@ class _Draft:
 
     def at(self, n, C, tau, k):
         """(nt, 1) k-th derivative in normalised time of a segment at ``tau``."""
-        return ca.mtimes(ca.DM(basis(n, self.S.degree, [tau], k)), C).T
+        return ca.mtimes(ca.DM(basis(n, self.setup.degree, [tau], k)), C).T
 
     # ---------------------------------------------------------------- steps
     def segments(self):
         """Split of the intervals between the segments, which durations are free."""
-        S = self.S
-        self.ts0 = S.ts if S.ts is not None else S.ts_guess
-        self.n1 = int(np.clip(round(S.n_intervals * self.ts0 / S.tf), 2, S.n_intervals - 2))
-        self.n2 = S.n_intervals - self.n1
-        self.nb1, self.nb2 = self.n1 + S.degree, self.n2 + S.degree
-        self.free_tf = S.objective == "time"
-        self.free_ts = self.free_tf or S.ts is None
+        setup = self.setup
+        self.ts0 = setup.ts if setup.ts is not None else setup.ts_guess
+        n = setup.n_intervals
+        self.n1 = int(np.clip(round(n * self.ts0 / setup.tf), 2, n - 2))
+        self.n2 = setup.n_intervals - self.n1
+        self.nb1, self.nb2 = self.n1 + setup.degree, self.n2 + setup.degree
+        self.free_tf = setup.objective == "time"
+        self.free_ts = self.free_tf or setup.ts is None
 
     def variables(self):
         """Control points, durations, node states and efforts, crossing node, epigraph."""
-        S, sm, p = self.S, self.S.sm, self.S.degree
+        setup, sm, p = self.setup, self.setup.sm, self.setup.degree
         mech = sm.mech
         nv, nc, nt, na = sm.nv, sm.nc, sm.nt, sm.na
         n1, n2, nb1, nb2, ts0 = self.n1, self.n2, self.nb1, self.nb2, self.ts0
-        span = np.abs(S.end - S.start).max()
+        span = np.abs(setup.end - setup.start).max()
         # a loose box on the control points (10 chord lengths): keeps IPOPT off absurd poses
-        lo_c = np.minimum(S.start, S.end) - 10 * span
-        hi_c = np.maximum(S.start, S.end) + 10 * span
-        wm = S.warm_motion
+        lo_c = np.minimum(setup.start, setup.end) - 10 * span
+        hi_c = np.maximum(setup.start, setup.end) + 10 * span
+        wm = setup.warm_motion
         C10 = _fit_segment(wm, n1, p, 0.0, ts0)
-        C20 = _fit_segment(wm, n2, p, ts0, S.tf)
+        C20 = _fit_segment(wm, n2, p, ts0, setup.tf)
         # control points stored column-major per task coordinate: (nb, nt) -> vec
         c1 = self.var("c1", nb1 * nt, np.repeat(lo_c, nb1), np.repeat(hi_c, nb1), C10.T.ravel())
         c2 = self.var("c2", nb2 * nt, np.repeat(lo_c, nb2), np.repeat(hi_c, nb2), C20.T.ravel())
         self.C1, self.C2 = ca.reshape(c1, nb1, nt), ca.reshape(c2, nb2, nt)
         if self.free_tf:
-            self.T1 = self.var("T1", 1, 1e-3 * S.tf, 100 * S.tf, ts0)
-            self.T2 = self.var("T2", 1, 1e-3 * S.tf, 100 * S.tf, S.tf - ts0)
+            self.T1 = self.var("T1", 1, 1e-3 * setup.tf, 100 * setup.tf, ts0)
+            self.T2 = self.var("T2", 1, 1e-3 * setup.tf, 100 * setup.tf, setup.tf - ts0)
         elif self.free_ts:
-            self.T1 = self.var("T1", 1, 0.02 * S.tf, 0.98 * S.tf, ts0)
-            self.T2 = S.tf - self.T1
+            self.T1 = self.var("T1", 1, 0.02 * setup.tf, 0.98 * setup.tf, ts0)
+            self.T2 = setup.tf - self.T1
         else:
-            self.T1, self.T2 = S.ts, S.tf - S.ts
+            self.T1, self.T2 = setup.ts, setup.tf - setup.ts
         # node times and warm states
-        self.g1, self.w1, _ = gauss_nodes(n1, S.n_gauss)
-        self.g2, self.w2, _ = gauss_nodes(n2, S.n_gauss)
-        t_nodes = np.concatenate([self.g1 * ts0, ts0 + self.g2 * (S.tf - ts0)])
+        self.g1, self.w1, _ = gauss_nodes(n1, setup.n_gauss)
+        self.g2, self.w2, _ = gauss_nodes(n2, setup.n_gauss)
+        t_nodes = np.concatenate([self.g1 * ts0, ts0 + self.g2 * (setup.tf - ts0)])
         N = self.N = len(t_nodes)
         qlo, qhi = joint_position_bounds(mech)
         ai = mech.actuated_indices
         vlo, vhi = np.full(nv, -np.inf), np.full(nv, np.inf)
-        if S.velocity_limit is not None:
-            vlo[ai], vhi[ai] = -S.velocity_limit, S.velocity_limit
-        elim = np.full(na, np.inf) if S.effort_limit is None else S.effort_limit
-        W = self.W = [S.warm_states(t) for t in t_nodes]
+        if setup.velocity_limit is not None:
+            vlo[ai], vhi[ai] = -setup.velocity_limit, setup.velocity_limit
+        elim = np.full(na, np.inf) if setup.effort_limit is None else setup.effort_limit
+        W = self.W = [setup.warm_states(t) for t in t_nodes]
         E = [efforts(mech, st) for st in W]
         var = self.var
         self.Q = var(
@@ -309,10 +310,10 @@ class _Draft:
             "lam", nc * N, -np.inf, np.inf, np.concatenate([e.closure_forces for e in E])
         )
         # crossing node
-        wx = S.warm_states(ts0)
-        h = 1e-5 * max(1.0, S.tf)
-        qddd0 = (S.warm_states(ts0 + h).qdd - S.warm_states(ts0 - h).qdd) / (2 * h)
-        ex, _ = efforts_limit(mech, S.warm_states, ts0)
+        wx = setup.warm_states(ts0)
+        h = 1e-5 * max(1.0, setup.tf)
+        qddd0 = (setup.warm_states(ts0 + h).qdd - setup.warm_states(ts0 - h).qdd) / (2 * h)
+        ex, _ = efforts_limit(mech, setup.warm_states, ts0)
         n0 = uncontrollable_motion(mech, wx.kin).n
         n0 = n0 / np.linalg.norm(n0)
         self.qx = var("qx", nv, qlo, qhi, wx.q)
@@ -323,7 +324,7 @@ class _Draft:
         self.taux = var("taux", na, -elim, elim, ex.tau)
         self.lamx = var("lamx", nc, -np.inf, np.inf, ex.closure_forces)
         self.z = None
-        if S.objective == "peak":
+        if setup.objective == "peak":
             taus = np.array([e.tau for e in E] + [ex.tau])
             self.peak0 = np.maximum(np.max(np.abs(taus), axis=0), 1e-9)
             self.z = var("z", 1, 0.0, np.inf, 1.0)
@@ -331,28 +332,29 @@ class _Draft:
 
     def ends_and_junction(self):
         """Rest at both ends, C3 junction, crossing point and chord rate at ts."""
-        S, at = self.S, self.at
+        setup, at = self.setup, self.at
         n1, n2, C1, C2, T1, T2 = self.n1, self.n2, self.C1, self.C2, self.T1, self.T2
-        self.eq(ca.vertcat(at(n1, C1, 0.0, 0)), S.start)
+        self.eq(ca.vertcat(at(n1, C1, 0.0, 0)), setup.start)
         self.eq(ca.vertcat(at(n1, C1, 0.0, 1), at(n1, C1, 0.0, 2)))
-        self.eq(ca.vertcat(at(n2, C2, 1.0, 0)), S.end)
+        self.eq(ca.vertcat(at(n2, C2, 1.0, 0)), setup.end)
         self.eq(ca.vertcat(at(n2, C2, 1.0, 1), at(n2, C2, 1.0, 2)))
         self.eq(at(n1, C1, 1.0, 0) - at(n2, C2, 0.0, 0))
         for k in (1, 2, 3):
             self.eq(at(n1, C1, 1.0, k) / T1**k - at(n2, C2, 0.0, k) / T2**k)
         self.xs = [at(n1, C1, 1.0, k) / T1**k for k in range(4)]
-        d = S.end - S.start
+        d = setup.end - setup.start
         chord_rate = ca.dot(ca.DM(d / (d @ d)), self.xs[1])
-        if S.crossing_point is not None:
-            self.ineq(self.xs[0] - ca.DM(S.crossing_point), -CROSSING_POINT_TOL, CROSSING_POINT_TOL)
-        if S.crossing_speed is not None:
-            self.eq(chord_rate, S.crossing_speed)
+        if setup.crossing_point is not None:
+            tol = CROSSING_POINT_TOL
+            self.ineq(self.xs[0] - ca.DM(setup.crossing_point), -tol, tol)
+        if setup.crossing_speed is not None:
+            self.eq(chord_rate, setup.crossing_speed)
         else:
-            self.ineq(chord_rate, 1e-3 / S.tf, np.inf)
+            self.ineq(chord_rate, 1e-3 / setup.tf, np.inf)
 
     def node_rows(self):
         """The closed-loop model at every node and at the crossing node."""
-        sm, p, N = self.S.sm, self.S.degree, self.N
+        sm, p, N = self.setup.sm, self.setup.degree, self.N
         nv, nc, na = sm.nv, sm.nc, sm.na
         n1, n2, C1, C2, T1, T2 = self.n1, self.n2, self.C1, self.C2, self.T1, self.T2
         # task motion at the nodes: (nt, N) per derivative order
@@ -384,7 +386,7 @@ class _Draft:
         On the angle branch of the warm start, at every node and at the crossing, with a
         margin for the motion between nodes (re-verified by the core afterwards).
         """
-        mech, nv, N = self.S.sm.mech, self.S.sm.nv, self.N
+        mech, nv, N = self.setup.sm.mech, self.setup.sm.nv, self.N
         lin = list(mech.linear_limits(self.W[0].q)) if mech.linear_limits is not None else []
         if not lin:
             return
@@ -400,16 +402,16 @@ class _Draft:
 
     def objective(self):
         """Effort, peak (epigraph) or time, scaled at the warm start, plus the jerk term."""
-        S, p, N, na = self.S, self.S.degree, self.N, self.S.sm.na
+        setup, p, N, na = self.setup, self.setup.degree, self.N, self.setup.sm.na
         n1, n2, C1, C2, T1, T2 = self.n1, self.n2, self.C1, self.C2, self.T1, self.T2
         w1, w2, g1, g2 = self.w1, self.w2, self.g1, self.g2
         TAUm = ca.reshape(self.TAU, na, N)
-        if S.objective == "effort":
+        if setup.objective == "effort":
             k1 = len(w1)
             f1 = ca.mtimes(ca.sum1(TAUm[:, :k1] ** 2), ca.DM(w1)) * T1
             f2 = ca.mtimes(ca.sum1(TAUm[:, k1:] ** 2), ca.DM(w2)) * T2
             f = f1 + f2
-        elif S.objective == "peak":
+        elif setup.objective == "peak":
             sc = ca.DM(np.tile(1.0 / self.peak0, N))
             allt = ca.vertcat(self.TAU * sc, self.taux * ca.DM(1.0 / self.peak0))
             self.ineq(allt - self.z, -np.inf, 0.0)
@@ -420,8 +422,8 @@ class _Draft:
         # objective scaled to O(1) at the warm start (the PAMINSA's integral of tau^2 is ~2e5)
         x0 = np.array(self.x0)
         self.f0 = float(ca.Function("f0", [self.xv], [f])(x0))
-        f = f / max(abs(self.f0), 1e-12) if S.objective != "peak" else f
-        w_jerk = SMOOTHING if S.smoothing is None else S.smoothing
+        f = f / max(abs(self.f0), 1e-12) if setup.objective != "peak" else f
+        w_jerk = SMOOTHING if setup.smoothing is None else setup.smoothing
         if w_jerk > 0:
             # integral of the squared task jerk (Gauss quadrature), relative to the warm start
             J1 = ca.mtimes(ca.DM(basis(n1, p, g1, 3)), C1) / T1**3
@@ -434,22 +436,22 @@ class _Draft:
 
     def solver(self, t_build: float) -> FreePathSolver:
         """IPOPT on the assembled NLP (progress on stderr for big trees), and its runner."""
-        S, sm = self.S, self.S.sm
+        setup, sm = self.setup, self.setup.sm
         mech, nv, nt = sm.mech, sm.nv, sm.nt
         xv, g, N = self.xv, self.g, self.N
         opts = {
             "ipopt.print_level": 0,
             "print_time": False,
-            "ipopt.tol": S.tol,
-            "ipopt.max_iter": S.max_iter,
+            "ipopt.tol": setup.tol,
+            "ipopt.max_iter": setup.max_iter,
             "ipopt.sb": "yes",
             # start near the warm start and its multipliers (a default mu = 0.1 pushes a
             # good start far into the interior, and a re-solve then wanders off)
             "ipopt.mu_init": 1e-4,
             "ipopt.warm_start_init_point": "yes",
-            "expand": S.expand if S.expand is not None else nv <= EXPAND_MAX_NV,
+            "expand": setup.expand if setup.expand is not None else nv <= EXPAND_MAX_NV,
         }
-        if S.verbose:
+        if setup.verbose:
             # which constraint blocks the warm start violates (diagnostics of a bad start)
             gv = np.array(ca.Function("g0", [xv], [ca.vertcat(*g)])(np.array(self.x0))).ravel()
             viol = np.maximum(gv - np.array(self.ubg), np.array(self.lbg) - gv)
@@ -461,7 +463,7 @@ class _Draft:
             opts["ipopt.print_level"] = 5
         printer = None
         label = f"free-path NLP ({mech.name})"
-        if nv > EXPAND_MAX_NV or S.verbose:
+        if nv > EXPAND_MAX_NV or setup.verbose:
             from crossing.nlp.progress import IterationPrinter
 
             print(
@@ -481,7 +483,7 @@ class _Draft:
         lbx, ubx, x0 = np.array(self.lbx), np.array(self.ubx), np.array(self.x0)
         lbg, ubg = np.array(self.lbg), np.array(self.ubg)
         blocks, f0 = self.blocks, self.f0
-        n1, n2, nb1, nb2, p = self.n1, self.n2, self.nb1, self.nb2, S.degree
+        n1, n2, nb1, nb2, p = self.n1, self.n2, self.nb1, self.nb2, setup.degree
         free_tf, free_ts = self.free_tf, self.free_ts
 
         def run(x_init, effort_limit, lam=None) -> NlpResult:
@@ -507,9 +509,9 @@ class _Draft:
                 T1v, T2v = float(get("T1")[0]), float(get("T2")[0])
             elif free_ts:
                 T1v = float(get("T1")[0])
-                T2v = S.tf - T1v
+                T2v = setup.tf - T1v
             else:
-                T1v, T2v = S.ts, S.tf - S.ts
+                T1v, T2v = setup.ts, setup.tf - setup.ts
             motion = TwoSegmentMotion(
                 get("c1").reshape(nt, nb1).T,
                 get("c2").reshape(nt, nb2).T,
@@ -519,7 +521,7 @@ class _Draft:
                 T1v,
                 T1v + T2v,
             )
-            scale = max(abs(f0), 1e-12) if S.objective != "peak" else 1.0
+            scale = max(abs(f0), 1e-12) if setup.objective != "peak" else 1.0
             return NlpResult(
                 law=motion,
                 x=xs_,
@@ -545,13 +547,13 @@ class _Draft:
                 },
             )
 
-        return FreePathSolver(run, x0, S.effort_limit)
+        return FreePathSolver(run, x0, setup.effort_limit)
 
 
-def build_free_path(S: FreePathSetup) -> FreePathSolver:
-    """Build the free-path NLP of ``S`` (variables, constraints, objective, IPOPT)."""
+def build_free_path(setup: FreePathSetup) -> FreePathSolver:
+    """Build the free-path NLP of ``setup`` (variables, constraints, objective, IPOPT)."""
     t_build = time.perf_counter()
-    d = _Draft(S)
+    d = _Draft(setup)
     d.segments()
     d.variables()
     d.ends_and_junction()
