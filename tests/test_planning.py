@@ -254,3 +254,38 @@ def test_backwards_warning_names_the_crossing_time_that_avoids_it():
     sol2 = crossing.plan(crossing.load_problem("five_bar_thesis", fixed), "piecewise")
     assert sol2.status == "ok" and not [w for w in sol2.warnings if "runs backwards" in w]
     assert np.all(sol2.trajectory.s_d >= -1e-9)
+
+
+def test_plan_refuses_bad_objects_with_library_errors():
+    p = crossing.load_problem("five_bar_thesis")
+    for args in ((None,), (p, ["nlp"]), (p, 3)):
+        with pytest.raises(ProblemError) as e:
+            crossing.plan(*args)
+        assert "\n" not in str(e.value)
+    with pytest.raises(ProblemError, match="plan.method"):
+        crossing.plan(p, "foo")
+
+
+def test_caches_follow_the_geometry(five_bar_problem):
+    """A model edited in place, or other robot parameters, is never served a stale analysis."""
+    import pinocchio as pin
+
+    from crossing.analysis import _analyse, analyse_crossing
+    from crossing.path import LinePath
+
+    p = five_bar_problem
+    path = LinePath(np.asarray(p.path_start, float), np.asarray(p.path_end, float))
+    mech = crossing.build_mechanism(p)
+    a0 = analyse_crossing(mech, path, 1.0)
+    assert analyse_crossing(mech, path, 1.0).condition == a0.condition  # cached
+    j = mech.model.njoints - 1
+    old = mech.model.inertias[j]
+    mech.model.inertias[j] = pin.Inertia(old.mass * 3.0, old.lever, old.inertia * 3.0)
+    mech.data = mech.model.createData()
+    a1 = analyse_crossing(mech, path, 1.0)
+    fresh = _analyse(mech, path, 201)  # computed from scratch, no cache
+    assert a1.condition == fresh.condition and a1.condition != a0.condition
+    other = crossing.load_problem("five_bar_thesis", ["robot.m2=2.0"])
+    a2 = analyse_crossing(crossing.build_mechanism(other), path, 1.0)
+    assert a2.condition != a0.condition
+    assert a2.condition == _analyse(crossing.build_mechanism(other), path, 201).condition
