@@ -57,7 +57,11 @@ def scan_path(mech: ClosedLoopMechanism, path: LinePath, n: int = 201) -> PathSc
     vals = [type2_indicator(mech, kin) for kin in kins]
     qs_arr = np.array([kin.q for kin in kins])
 
+    known = dict(zip(s.tolist(), vals, strict=True))  # brackets keep the scan's own signs
+
     def f(si: float) -> float:
+        if si in known:
+            return known[si]
         i = int(np.clip(np.searchsorted(s, si), 1, n - 1))
         return type2_indicator(mech, solve_pose(mech, path(si), qs_arr[i - 1]))
 

@@ -255,15 +255,18 @@ def locus_times(
     (``traj.crossing_index``) counts as a zero.
     """
     t = traj.t
+    vals = traj.type2.copy()
+    if traj.crossing_index is not None:
+        vals[traj.crossing_index] = 0.0
+    known = dict(zip(t.tolist(), vals.tolist(), strict=True))  # brackets keep the samples' signs
 
     def f(tk: float) -> float:
+        if tk in known:
+            return known[tk]
         k = int(np.clip(np.searchsorted(t, tk), 1, len(t) - 1))
         kin = solve_pose(mech, path(float(law(tk, 0))), traj.q_full[k - 1], check_workspace=False)
         return type2_indicator(mech, kin)
 
-    vals = traj.type2.copy()
-    if traj.crossing_index is not None:
-        vals[traj.crossing_index] = 0.0
     return find_sign_changes(f, t, vals, xtol=1e-12)
 
 

@@ -28,8 +28,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.polynomial import chebyshev as cheb
 
+from crossing._poses import path_poses
 from crossing.dynamics import efforts
-from crossing.kinematics import MotionState, joint_acceleration, joint_velocity, solve_pose
+from crossing.kinematics import MotionState, joint_acceleration, joint_velocity
 
 __all__ = [
     "PathDynamics",
@@ -40,8 +41,7 @@ __all__ = [
 ]
 
 
-def _coefficients(mech, path, s: float, s_star: float | None, q_guess):
-    kin = solve_pose(mech, path(s), q_guess, check_workspace=False)
+def _coefficients(mech, path, s: float, s_star: float | None, kin):
     t1, t2 = path.tangent(s), path.curvature(s)
     out = []
     for sd, sdd in ((0.0, 0.0), (0.0, 1.0), (1.0, 0.0)):
@@ -54,7 +54,7 @@ def _coefficients(mech, path, s: float, s_star: float | None, q_guess):
     A, B = c_a - c0, c_b - c0
     f = 1.0 if s_star is None else (s - s_star)
     qp = joint_velocity(kin, t1)[mech.actuated_indices]
-    return np.concatenate([f * A, f * B, f * c0, qp]), kin.q
+    return np.concatenate([f * A, f * B, f * c0, qp])
 
 
 @dataclass
@@ -132,10 +132,12 @@ def fit_path_dynamics(
     else:
         keep = np.ones_like(s_sorted, bool)
     vals = np.full((len(s_sorted), 4 * mech.n_act), np.nan)
-    q = None
-    for i, s in enumerate(s_sorted):
-        if keep[i]:
-            vals[i], q = _coefficients(mech, path, float(s), s_star, q)
+    sk = s_sorted[keep]
+    kins = path_poses(
+        mech, np.array([path(float(v)) for v in sk]), check_workspace=False, path=path, s=sk
+    )
+    for i, kin in zip(np.flatnonzero(keep), kins, strict=True):
+        vals[i] = _coefficients(mech, path, float(s_sorted[i]), s_star, kin)
     is_fit = np.zeros(len(s_all), bool)
     is_fit[:m] = True
     is_fit = is_fit[order] & keep
