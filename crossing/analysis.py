@@ -6,10 +6,12 @@ path (with continuation of the closure solve), never by trusting a user-given po
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections import OrderedDict
+from dataclasses import dataclass, replace
 
 import numpy as np
 
+from crossing._poses import geometry_key, path_poses
 from crossing.dynamics import CrossingForm, PathCondition, crossing_form, path_condition
 from crossing.errors import NotSingularError
 from crossing.kinematics import solve_pose
@@ -22,7 +24,11 @@ from crossing.singularity import (
     uncontrollable_motion,
 )
 
-__all__ = ["PathScan", "scan_path", "CrossingAnalysis", "analyse_crossing"]
+__all__ = ["PathScan", "scan_path", "CrossingAnalysis", "analyse_crossing", "CACHE_SIZE"]
+
+CACHE_SIZE = 32
+"""Most (mechanism, path) analyses kept for the process (the oldest is dropped)."""
+_CACHE: OrderedDict[tuple, tuple] = OrderedDict()
 
 
 @dataclass(frozen=True)
@@ -47,16 +53,15 @@ def scan_path(mech: ClosedLoopMechanism, path: LinePath, n: int = 201) -> PathSc
         UnreachablePoseError: a point of the path is outside the workspace.
     """
     s = np.linspace(0.0, 1.0, n)
-    qs, vals = [], []
-    q = None
-    for si in s:
-        kin = solve_pose(mech, path(si), q)
-        q = kin.q
-        qs.append(q)
-        vals.append(type2_indicator(mech, kin))
-    qs_arr = np.array(qs)
+    kins = path_poses(mech, np.array([path(si) for si in s]))
+    vals = [type2_indicator(mech, kin) for kin in kins]
+    qs_arr = np.array([kin.q for kin in kins])
+
+    known = dict(zip(s.tolist(), vals, strict=True))  # brackets keep the scan's own signs
 
     def f(si: float) -> float:
+        if si in known:
+            return known[si]
         i = int(np.clip(np.searchsorted(s, si), 1, n - 1))
         return type2_indicator(mech, solve_pose(mech, path(si), qs_arr[i - 1]))
 
@@ -76,8 +81,10 @@ class CrossingAnalysis:
         t_s: (nt,) uncontrollable platform twist (unit).
         form: the crossing residual as a polynomial in the task motion (eq. 5.28/5.48).
         condition: the condition along the path, ``a s_dd + b s_d^2 + c = 0``.
-        s_d: chosen path rate at the crossing [1/s] (None if not given).
-        s_dd: required path acceleration at the crossing [1/s^2] (None if s_d is None).
+        crossing_speed: the chosen path rate s_d(ts) at the crossing [1/s] (None if not
+            given); ``s_d`` is the same value (the former name).
+        s_dd: required path acceleration at the crossing [1/s^2] (None without a
+            crossing speed).
         type1: Type 1 indicator at the crossing (away from 0: the pose is not doubly
             singular).
         scan: the indicator scan along the path.
@@ -90,28 +97,74 @@ class CrossingAnalysis:
     t_s: np.ndarray
     form: CrossingForm
     condition: PathCondition
-    s_d: float | None
+    crossing_speed: float | None
     s_dd: float | None
     type1: float
     scan: PathScan
 
+    @property
+    def s_d(self) -> float | None:
+        """The crossing speed [1/s] (former name of :attr:`crossing_speed`)."""
+        return self.crossing_speed
+
 
 def analyse_crossing(
-    mech: ClosedLoopMechanism, path: LinePath, s_d: float | None = None, n_scan: int = 201
+    mech: ClosedLoopMechanism,
+    path: LinePath,
+    crossing_speed: float | None = None,
+    n_scan: int = 201,
 ) -> CrossingAnalysis:
     """Locate where ``path`` meets the Type 2 locus and derive the crossing condition.
+
+    Nothing but ``s_dd`` depends on the crossing speed s_d(ts) [1/s]: the analysis of a
+    robot geometry and a :class:`~crossing.path.LinePath` is kept for the process
+    (:data:`CACHE_SIZE` entries) and only ``crossing_speed`` and ``s_dd`` are set per
+    call.
 
     Raises:
         NotSingularError: the path never meets the locus, or meets it more than once
             (the polynomial laws plan exactly one crossing).
         UnreachablePoseError: part of the path is outside the workspace.
     """
+    key = _key(mech, path, n_scan)
+    hit = _CACHE.get(key) if key is not None else None
+    if hit is not None:
+        _CACHE.move_to_end(key)
+        base = hit[1]
+    else:
+        base = _analyse(mech, path, n_scan)
+        if key is not None:
+            _CACHE[key] = (None, base)
+            while len(_CACHE) > CACHE_SIZE:
+                _CACHE.popitem(last=False)
+    s_dd = None
+    if crossing_speed is not None:
+        cond = base.condition
+        if abs(cond.a) < 1e-12 * (abs(cond.b) + abs(cond.c) + 1.0):
+            raise NotSingularError(
+                f"{mech.name}: the path is tangent to the uncontrollable motion at s = "
+                f"{base.s_star:.6g} (a = {cond.a:.3g}): no acceleration can satisfy the "
+                "crossing condition; choose path.start/path.end so that the path cuts the "
+                "locus transversally",
+                a=cond.a,
+            )
+        s_dd = cond.required_acceleration(crossing_speed)
+    return replace(base, crossing_speed=crossing_speed, s_dd=s_dd)
+
+
+def _key(mech: ClosedLoopMechanism, path, n_scan: int) -> tuple | None:
+    g = geometry_key(mech, path)
+    return None if g is None else (*g, int(n_scan))
+
+
+def _analyse(mech: ClosedLoopMechanism, path, n_scan: int) -> CrossingAnalysis:
+    """The speed-independent analysis (``crossing_speed = s_dd = None``)."""
     scan = scan_path(mech, path, n_scan)
     if not scan.crossings:
         raise NotSingularError(
             f"{mech.name}: the path from {path.start.tolist()} to {path.end.tolist()} never "
             "meets the Type 2 locus; move path.start/path.end to opposite sides of it, or "
-            "plan without a crossing (--method quintic)",
+            "plan without a crossing (plan.method = quintic)",
             indicator_start=float(scan.type2[0]),
             indicator_end=float(scan.type2[-1]),
         )
@@ -128,15 +181,6 @@ def analyse_crossing(
     um = uncontrollable_motion(mech, kin)
     form = crossing_form(mech, kin)
     cond = path_condition(form, path.tangent(s_star), path.curvature(s_star))
-    s_dd = None
-    if s_d is not None:
-        if abs(cond.a) < 1e-12 * (abs(cond.b) + abs(cond.c) + 1.0):
-            raise NotSingularError(
-                f"{mech.name}: the path is tangent to the uncontrollable motion at s = "
-                f"{s_star:.6g} (a = {cond.a:.3g}): no acceleration can satisfy the crossing "
-                "condition; choose a path that cuts the locus transversally",
-            )
-        s_dd = cond.required_acceleration(s_d)
     return CrossingAnalysis(
         s_star=s_star,
         point=path(s_star),
@@ -145,8 +189,8 @@ def analyse_crossing(
         t_s=um.t_s,
         form=form,
         condition=cond,
-        s_d=s_d,
-        s_dd=s_dd,
+        crossing_speed=None,
+        s_dd=None,
         type1=type1_indicator(mech, kin),
         scan=scan,
     )

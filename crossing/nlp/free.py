@@ -37,84 +37,40 @@ Everything is re-verified afterwards by the numeric core on the problem's sample
 
 from __future__ import annotations
 
-import sys
 import time
 from dataclasses import dataclass
 
-import casadi as ca
 import numpy as np
-from scipy.interpolate import BSpline
 
-from crossing.dynamics import efforts, efforts_limit
 from crossing.kinematics import motion_state
-from crossing.nlp import joint_position_bounds, limit_violations
-from crossing.nlp.spline import basis, clamped_knots
-from crossing.nlp.symbolic import SymbolicMechanism, time_derivative
-from crossing.singularity import uncontrollable_motion
+from crossing.nlp.free_graph import (
+    CROSSING_POINT_SINGULAR,
+    CROSSING_POINT_TOL,
+    EXPAND_MAX_NV,
+    LIMIT_MARGIN,
+    SMOOTHING,
+    FreePathSolver,
+    _Draft,
+    node_functions,
+)
+from crossing.nlp.result import NlpResult
+from crossing.nlp.spline import TwoSegmentMotion
+from crossing.nlp.symbolic import SymbolicMechanism
 
-__all__ = ["TwoSegmentMotion", "FreePathSetup", "solve_free_path", "node_functions"]
-
-
-class TwoSegmentMotion:
-    """Task motion ``x(t)`` (nt,) from two clamped B-splines joined at ``ts``.
-
-    Attributes:
-        c1, c2: (n_i + degree, nt) control points [m or rad].
-        n1, n2, degree: intervals per segment and spline degree.
-        ts, tf: junction (crossing) and final instants [s].
-    """
-
-    def __init__(self, c1, c2, n1: int, n2: int, degree: int, ts: float, tf: float):
-        self.c1, self.c2 = np.asarray(c1, float), np.asarray(c2, float)
-        self.n1, self.n2, self.degree = n1, n2, degree
-        self.ts, self.tf = float(ts), float(tf)
-        s1 = BSpline(clamped_knots(n1, degree), self.c1, degree)
-        s2 = BSpline(clamped_knots(n2, degree), self.c2, degree)
-        self._d1 = [s1] + [s1.derivative(k) for k in (1, 2, 3)]
-        self._d2 = [s2] + [s2.derivative(k) for k in (1, 2, 3)]
-
-    def __call__(self, t: float, order: int = 0) -> np.ndarray:
-        """(nt,) ``d^order x / dt^order`` at ``t`` [s]."""
-        t = float(t)
-        if t <= self.ts:
-            T = self.ts
-            return self._d1[order](np.clip(t / T, 0.0, 1.0)) / T**order
-        T = self.tf - self.ts
-        return self._d2[order](np.clip((t - self.ts) / T, 0.0, 1.0)) / T**order
-
-
-def node_functions(sm: SymbolicMechanism) -> tuple[ca.Function, ca.Function]:
-    """SX residual functions of a regular node and of the crossing node.
-
-    Returns:
-        ``F(q, qd, qdd, tau, lam, x, xd, xdd) -> (4 nv,)`` and
-        ``Fx(q, qd, qdd, qddd, n, tau, lam, x, xd, xdd, xddd) -> (6 nv + 2,)``.
-    """
-    nv, nc, nt, na = sm.nv, sm.nc, sm.nt, sm.na
-    q, qd, qdd, qddd, n = (ca.SX.sym(k, nv) for k in ("q", "qd", "qdd", "qddd", "n"))
-    tau, lam = ca.SX.sym("tau", na), ca.SX.sym("lam", nc)
-    x, xd, xdd, xddd = (ca.SX.sym(k, nt) for k in ("x", "xd", "xdd", "xddd"))
-    cl, tk = sm.closure(q), sm.task(q)
-    H = ca.jacobian(ca.vertcat(cl, tk), q)
-    Jc = H[:nc, :]
-    S = ca.DM(sm.S)
-    z = ca.DM.zeros(nc)
-    vel = ca.mtimes(H, qd)
-    acc = time_derivative(vel, [(q, qd), (qd, qdd)])
-    r = sm.rnea(q, qd, qdd)
-    dyn = r - ca.mtimes(S.T, tau) - ca.mtimes(Jc.T, lam)
-    common = [cl, tk - x, vel - ca.vertcat(z, xd), acc - ca.vertcat(z, xdd), dyn]
-    F = ca.Function("node", [q, qd, qdd, tau, lam, x, xd, xdd], [ca.vertcat(*common)])
-    jerk = time_derivative(acc, [(q, qd), (qd, qdd), (qdd, qddd)])
-    sing = ca.vertcat(ca.mtimes(S, n), ca.mtimes(Jc, n), ca.dot(n, n) - 1.0)
-    dr = time_derivative(r, [(q, qd), (qd, qdd), (qdd, qddd)])
-    lim = ca.dot(n, ca.jtimes(ca.mtimes(Jc.T, lam), q, qd) - dr)
-    Fx = ca.Function(
-        "crossing_node",
-        [q, qd, qdd, qddd, n, tau, lam, x, xd, xdd, xddd],
-        [ca.vertcat(*common, jerk - ca.vertcat(z, xddd), sing, lim)],
-    )
-    return F, Fx
+__all__ = [
+    "CROSSING_POINT_SINGULAR",
+    "CROSSING_POINT_TOL",
+    "EXPAND_MAX_NV",
+    "LIMIT_MARGIN",
+    "SMOOTHING",
+    "TwoSegmentMotion",
+    "FreePathSetup",
+    "FreePathSolver",
+    "build_free_path",
+    "solve_free_path",
+    "node_functions",
+    "warm_states_from",
+]
 
 
 @dataclass
@@ -125,7 +81,7 @@ class FreePathSetup:
         sm: symbolic twin of the mechanism (``sm.mech`` the numeric one).
         start, end: (nt,) rest poses [m or rad].
         objective: "effort" | "peak" | "time"; tf: duration (guess for "time").
-        ts: crossing instant (None: free); sd_star: chord rate at ts [1/s] (None: free).
+        ts: crossing instant (None: free); crossing_speed: chord rate at ts [1/s] (None: free).
         effort_limit, velocity_limit: (na,) or None.
         n_intervals: spline intervals in total; n_gauss: nodes per interval.
         warm_motion: ``x(t, order)`` on [0, tf] with crossing at ``ts_guess``.
@@ -139,7 +95,7 @@ class FreePathSetup:
     tf: float
     ts: float | None
     ts_guess: float
-    sd_star: float | None
+    crossing_speed: float | None
     effort_limit: np.ndarray | None
     velocity_limit: np.ndarray | None
     n_intervals: int
@@ -161,327 +117,22 @@ class FreePathSetup:
     None: expand when nv <= EXPAND_MAX_NV."""
 
 
-SMOOTHING = 0.01
-"""Default weight of the jerk regularisation (see :class:`FreePathSetup`)."""
-CROSSING_POINT_TOL = 1e-6
-"""Box around ``nlp.crossing_point`` the crossing must hit [m or rad]: a point given to a
-few digits is then reachable exactly on the locus."""
-CROSSING_POINT_SINGULAR = 1e-5
-"""Largest |Type 2 indicator| (inverse condition number) of an ``nlp.crossing_point``:
-above, the point is refused as not singular."""
-LIMIT_MARGIN = 0.02
-"""Fraction of each linear workspace limit's range kept free at the nodes, for the motion
-between them (the core re-verifies every sample afterwards)."""
-EXPAND_MAX_NV = 10
-"""Largest tree (nv) whose free-path NLP is expanded to SX by default (measured: the
-five-bar, nv = 4, builds in 0.8 s expanded; the PAMINSA, nv = 31, does not finish in 8
-min, so it keeps the MX graph of mapped node functions)."""
+def solve_free_path(setup: FreePathSetup) -> NlpResult:
+    """Build and solve the free-path NLP from its warm start."""
+    return build_free_path(setup).solve()
 
 
-def _gauss(n: int, m: int):
-    x, w = np.polynomial.legendre.leggauss(m)
-    x, w = 0.5 * (x + 1), 0.5 * w
-    k = np.arange(n)[:, None]
-    return ((k + x[None, :]) / n).ravel(), np.tile(w / n, n)
-
-
-def _fit_segment(wm, n: int, p: int, ta: float, tb: float) -> np.ndarray:
-    """(n + p, nt) control points of one segment fitted to the warm motion on [ta, tb].
-
-    Least squares on positions, with the segment's ends held exactly (position and the
-    first three derivatives, in normalised time): the warm start then meets the rest
-    conditions and the C3 junction, whatever the warm law's own knots were.
-    """
-    T = tb - ta
-    tt = np.linspace(0.0, 1.0, 8 * (n + p))
-    B = basis(n, p, tt, 0)
-    X = np.array([wm(ta + u * T, 0) for u in tt])
-    E = np.vstack([basis(n, p, [u], k) for u in (0.0, 1.0) for k in range(4)])
-    e = np.array([np.asarray(wm(ta + u * T, k)) * T**k for u in (0.0, 1.0) for k in range(4)])
-    m = E.shape[0]
-    K = np.block([[B.T @ B, E.T], [E, np.zeros((m, m))]])
-    rhs = np.vstack([B.T @ X, e])
-    return np.linalg.lstsq(K, rhs, rcond=None)[0][: n + p]
-
-
-def solve_free_path(S: FreePathSetup) -> dict:
-    """Build and solve the free-path NLP; returns the motion and IPOPT statistics."""
+def build_free_path(setup: FreePathSetup) -> FreePathSolver:
+    """Build the free-path NLP of ``setup`` (variables, constraints, objective, IPOPT)."""
     t_build = time.perf_counter()
-    sm, p = S.sm, S.degree
-    mech = sm.mech
-    nv, nc, nt, na = sm.nv, sm.nc, sm.nt, sm.na
-    ts0 = S.ts if S.ts is not None else S.ts_guess
-    n1 = int(np.clip(round(S.n_intervals * ts0 / S.tf), 2, S.n_intervals - 2))
-    n2 = S.n_intervals - n1
-    nb1, nb2 = n1 + p, n2 + p
-    free_tf = S.objective == "time"
-    free_ts = free_tf or S.ts is None
-
-    # ---------------------------------------------------------------- variables
-    blocks: dict[str, tuple[int, int]] = {}
-    sym, lbx, ubx, x0 = [], [], [], []
-
-    def var(name, n, lo, hi, guess):
-        k0 = sum(v.numel() for v in sym)
-        v = ca.MX.sym(name, n)
-        sym.append(v)
-        blocks[name] = (k0, n)
-        lbx.extend(np.broadcast_to(lo, (n,)).tolist())
-        ubx.extend(np.broadcast_to(hi, (n,)).tolist())
-        x0.extend(np.broadcast_to(guess, (n,)).tolist())
-        return v
-
-    span = np.abs(S.end - S.start).max()
-    # a loose box on the control points (10 chord lengths): keeps IPOPT off absurd poses
-    lo_c = np.minimum(S.start, S.end) - 10 * span
-    hi_c = np.maximum(S.start, S.end) + 10 * span
-    # warm control points: least squares on each segment
-    wm = S.warm_motion
-    C10 = _fit_segment(wm, n1, p, 0.0, ts0)
-    C20 = _fit_segment(wm, n2, p, ts0, S.tf)
-    # control points stored column-major per task coordinate: (nb, nt) -> vec
-    c1 = var("c1", nb1 * nt, np.repeat(lo_c, nb1), np.repeat(hi_c, nb1), C10.T.ravel())
-    c2 = var("c2", nb2 * nt, np.repeat(lo_c, nb2), np.repeat(hi_c, nb2), C20.T.ravel())
-    C1 = ca.reshape(c1, nb1, nt)
-    C2 = ca.reshape(c2, nb2, nt)
-    if free_tf:
-        T1 = var("T1", 1, 1e-3 * S.tf, 100 * S.tf, ts0)
-        T2 = var("T2", 1, 1e-3 * S.tf, 100 * S.tf, S.tf - ts0)
-    elif free_ts:
-        T1 = var("T1", 1, 0.02 * S.tf, 0.98 * S.tf, ts0)
-        T2 = S.tf - T1
-    else:
-        T1, T2 = S.ts, S.tf - S.ts
-
-    # node times and warm states
-    g1, w1 = _gauss(n1, S.n_gauss)
-    g2, w2 = _gauss(n2, S.n_gauss)
-    t_nodes = np.concatenate([g1 * ts0, ts0 + g2 * (S.tf - ts0)])
-    N = len(t_nodes)
-    qlo, qhi = joint_position_bounds(mech)
-    ai = mech.actuated_indices
-    vlo, vhi = np.full(nv, -np.inf), np.full(nv, np.inf)
-    if S.velocity_limit is not None:
-        vlo[ai], vhi[ai] = -S.velocity_limit, S.velocity_limit
-    elim = np.full(na, np.inf) if S.effort_limit is None else S.effort_limit
-    W = [S.warm_states(t) for t in t_nodes]
-    E = [efforts(mech, st) for st in W]
-    Q = var("q", nv * N, np.tile(qlo, N), np.tile(qhi, N), np.concatenate([w.q for w in W]))
-    QD = var("qd", nv * N, np.tile(vlo, N), np.tile(vhi, N), np.concatenate([w.qd for w in W]))
-    QDD = var("qdd", nv * N, -np.inf, np.inf, np.concatenate([w.qdd for w in W]))
-    TAU = var(
-        "tau", na * N, np.tile(-elim, N), np.tile(elim, N), np.concatenate([e.tau for e in E])
-    )
-    LAM = var("lam", nc * N, -np.inf, np.inf, np.concatenate([e.closure_forces for e in E]))
-    # crossing node
-    wx = S.warm_states(ts0)
-    h = 1e-5 * max(1.0, S.tf)
-    qddd0 = (S.warm_states(ts0 + h).qdd - S.warm_states(ts0 - h).qdd) / (2 * h)
-    ex, _ = efforts_limit(mech, S.warm_states, ts0)
-    n0 = uncontrollable_motion(mech, wx.kin).n
-    n0 = n0 / np.linalg.norm(n0)
-    qx = var("qx", nv, qlo, qhi, wx.q)
-    qdx = var("qdx", nv, vlo, vhi, wx.qd)
-    qddx = var("qddx", nv, -np.inf, np.inf, wx.qdd)
-    qdddx = var("qdddx", nv, -np.inf, np.inf, qddd0)
-    nx = var("n", nv, -2.0, 2.0, n0)
-    taux = var("taux", na, -elim, elim, ex.tau)
-    lamx = var("lamx", nc, -np.inf, np.inf, ex.closure_forces)
-    z = None
-    if S.objective == "peak":
-        peak0 = np.maximum(np.max(np.abs(np.array([e.tau for e in E] + [ex.tau])), axis=0), 1e-9)
-        z = var("z", 1, 0.0, np.inf, 1.0)
-    xv = ca.vertcat(*sym)
-
-    # ---------------------------------------------------------------- constraints
-    g, lbg, ubg = [], [], []
-
-    def eq(expr, val=0.0):
-        g.append(expr)
-        lbg.extend(np.broadcast_to(val, (expr.numel(),)).tolist())
-        ubg.extend(np.broadcast_to(val, (expr.numel(),)).tolist())
-
-    def ineq(expr, lo, hi):
-        g.append(expr)
-        lbg.extend(np.broadcast_to(lo, (expr.numel(),)).tolist())
-        ubg.extend(np.broadcast_to(hi, (expr.numel(),)).tolist())
-
-    def at(n, C, tau, k):
-        return ca.mtimes(ca.DM(basis(n, p, [tau], k)), C).T  # (nt, 1)
-
-    eq(ca.vertcat(at(n1, C1, 0.0, 0)), S.start)
-    eq(ca.vertcat(at(n1, C1, 0.0, 1), at(n1, C1, 0.0, 2)))
-    eq(ca.vertcat(at(n2, C2, 1.0, 0)), S.end)
-    eq(ca.vertcat(at(n2, C2, 1.0, 1), at(n2, C2, 1.0, 2)))
-    eq(at(n1, C1, 1.0, 0) - at(n2, C2, 0.0, 0))
-    for k in (1, 2, 3):
-        eq(at(n1, C1, 1.0, k) / T1**k - at(n2, C2, 0.0, k) / T2**k)
-    xs = [at(n1, C1, 1.0, k) / T1**k for k in range(4)]
-    d = S.end - S.start
-    chord_rate = ca.dot(ca.DM(d / (d @ d)), xs[1])
-    if S.crossing_point is not None:
-        ineq(xs[0] - ca.DM(S.crossing_point), -CROSSING_POINT_TOL, CROSSING_POINT_TOL)
-    if S.sd_star is not None:
-        eq(chord_rate, S.sd_star)
-    else:
-        ineq(chord_rate, 1e-3 / S.tf, np.inf)
-
-    # task motion at the nodes: (nt, N) per derivative order
-    Xk = []
-    for k in range(3):
-        B1 = ca.DM(basis(n1, p, g1, k))
-        B2 = ca.DM(basis(n2, p, g2, k))
-        Xk.append(ca.horzcat((ca.mtimes(B1, C1) / T1**k).T, (ca.mtimes(B2, C2) / T2**k).T))
-    F, Fx = node_functions(sm)
-    Fm = F.map(N)
-    R = Fm(
-        ca.reshape(Q, nv, N),
-        ca.reshape(QD, nv, N),
-        ca.reshape(QDD, nv, N),
-        ca.reshape(TAU, na, N),
-        ca.reshape(LAM, nc, N),
-        Xk[0],
-        Xk[1],
-        Xk[2],
-    )
-    eq(ca.vec(R))
-    eq(Fx(qx, qdx, qddx, qdddx, nx, taux, lamx, xs[0], xs[1], xs[2], xs[3]))
-    # the robot's workspace limits that are linear in q (strokes, fold angles), on the
-    # angle branch of the warm start, at every node and at the crossing
-    lin = list(mech.linear_limits(W[0].q)) if mech.linear_limits is not None else []
-    if lin:
-        A = ca.DM(np.array([lim.row for lim in lin]))
-        lo_l = np.array([lim.lower for lim in lin])
-        hi_l = np.array([lim.upper for lim in lin])
-        # a margin for the motion between nodes (re-verified by the core afterwards)
-        margin = LIMIT_MARGIN * (hi_l - lo_l)
-        lo_l, hi_l = lo_l + margin, hi_l - margin
-        ineq(ca.vec(ca.mtimes(A, ca.reshape(Q, nv, N))), np.tile(lo_l, N), np.tile(hi_l, N))
-        ineq(ca.mtimes(A, qx), lo_l, hi_l)
-
-    # ---------------------------------------------------------------- objective
-    TAUm = ca.reshape(TAU, na, N)
-    if S.objective == "effort":
-        k1 = len(w1)
-        f1 = ca.mtimes(ca.sum1(TAUm[:, :k1] ** 2), ca.DM(w1)) * T1
-        f2 = ca.mtimes(ca.sum1(TAUm[:, k1:] ** 2), ca.DM(w2)) * T2
-        f = f1 + f2
-    elif S.objective == "peak":
-        sc = ca.DM(np.tile(1.0 / peak0, N))
-        allt = ca.vertcat(TAU * sc, taux * ca.DM(1.0 / peak0))
-        ineq(allt - z, -np.inf, 0.0)
-        ineq(allt + z, 0.0, np.inf)
-        f = z
-    else:
-        f = T1 + T2
-
-    # objective scaled to O(1) at the warm start (the PAMINSA's integral of tau^2 is ~2e5)
-    f0 = float(ca.Function("f0", [xv], [f])(np.array(x0)))
-    f = f / max(abs(f0), 1e-12) if S.objective != "peak" else f
-    w_jerk = SMOOTHING if S.smoothing is None else S.smoothing
-    if w_jerk > 0:
-        # integral of the squared task jerk (Gauss quadrature), relative to the warm start
-        J1 = ca.mtimes(ca.DM(basis(n1, p, g1, 3)), C1) / T1**3
-        J2 = ca.mtimes(ca.DM(basis(n2, p, g2, 3)), C2) / T2**3
-        jerk = ca.mtimes(ca.DM(w1).T, ca.sum2(J1**2)) * T1
-        jerk = jerk + ca.mtimes(ca.DM(w2).T, ca.sum2(J2**2)) * T2
-        j0 = float(ca.Function("j0", [xv], [jerk])(np.array(x0)))
-        f = f + w_jerk * jerk / max(j0, 1e-12)
-    opts = {
-        "ipopt.print_level": 0,
-        "print_time": False,
-        "ipopt.tol": S.tol,
-        "ipopt.max_iter": S.max_iter,
-        "ipopt.sb": "yes",
-        # start near the warm start and its multipliers (a default mu = 0.1 pushes a
-        # good start far into the interior, and a re-solve then wanders off)
-        "ipopt.mu_init": 1e-4,
-        "ipopt.warm_start_init_point": "yes",
-        "expand": S.expand if S.expand is not None else nv <= EXPAND_MAX_NV,
-    }
-    if S.verbose:
-        # which constraint blocks the warm start violates (diagnostics of a bad start)
-        gv = np.array(ca.Function("g0", [xv], [ca.vertcat(*g)])(np.array(x0))).ravel()
-        viol = np.maximum(gv - np.array(ubg), np.array(lbg) - gv)
-        off = np.cumsum([0] + [e.numel() for e in g])
-        for bi in range(len(g)):
-            seg = viol[off[bi] : off[bi + 1]]
-            if seg.size and seg.max() > 1e-6:
-                print(f"warm start violates block {bi} by {seg.max():.3g}", file=sys.stderr)
-        opts["ipopt.print_level"] = 5
-    slow = nv > EXPAND_MAX_NV
-    printer = None
-    if slow or S.verbose:
-        from crossing.nlp.progress import IterationPrinter
-
-        label = f"free-path NLP ({mech.name})"
-        print(
-            f"{label}: {xv.numel()} variables, {len(lbg)} constraints; building (large tree: "
-            "this takes a while)",
-            file=sys.stderr,
-            flush=True,
-        )
-        printer = IterationPrinter(xv.numel(), len(lbg), label)
-        opts["iteration_callback"] = printer
-    solver = ca.nlpsol("crossing_free", "ipopt", {"x": xv, "f": f, "g": ca.vertcat(*g)}, opts)
-    if printer is not None:
-        print(f"{label}: built in {time.perf_counter() - t_build:.1f} s", file=sys.stderr)
-    build_s = time.perf_counter() - t_build
-    lbx, ubx, x0 = np.array(lbx), np.array(ubx), np.array(x0)
-    lbg, ubg = np.array(lbg), np.array(ubg)
-
-    def run(x_init, effort_limit, lam=None):
-        lo, hi = lbx.copy(), ubx.copy()
-        if effort_limit is not None:
-            k0, n = blocks["tau"]
-            lo[k0 : k0 + n], hi[k0 : k0 + n] = -np.tile(effort_limit, N), np.tile(effort_limit, N)
-            k0, n = blocks["taux"]
-            lo[k0 : k0 + n], hi[k0 : k0 + n] = -effort_limit, effort_limit
-        t0 = time.perf_counter()
-        kw = {} if lam is None else {"lam_x0": lam[0], "lam_g0": lam[1]}
-        r = solver(x0=x_init, lbx=lo, ubx=hi, lbg=lbg, ubg=ubg, **kw)
-        solve_s = time.perf_counter() - t0
-        st = solver.stats()
-        xs_ = np.array(r["x"]).ravel()
-
-        def get(name):
-            k0, n = blocks[name]
-            return xs_[k0 : k0 + n]
-
-        if free_tf:
-            T1v, T2v = float(get("T1")[0]), float(get("T2")[0])
-        elif free_ts:
-            T1v = float(get("T1")[0])
-            T2v = S.tf - T1v
-        else:
-            T1v, T2v = S.ts, S.tf - S.ts
-        motion = TwoSegmentMotion(
-            get("c1").reshape(nt, nb1).T, get("c2").reshape(nt, nb2).T, n1, n2, p, T1v, T1v + T2v
-        )
-        return {
-            "motion": motion,
-            "x": xs_,
-            "lam": (np.array(r["lam_x"]).ravel(), np.array(r["lam_g"]).ravel()),
-            "ts": T1v,
-            "tf": T1v + T2v,
-            "q_nodes": get("q").reshape(N, nv),
-            "q_crossing": get("qx"),
-            "tau_crossing": get("taux"),
-            "objective_value": float(r["f"])
-            * (max(abs(f0), 1e-12) if S.objective != "peak" else 1.0),
-            "return_status": st.get("return_status", "?"),
-            "iterations": int(st.get("iter_count", -1)),
-            "solve_time": solve_s,
-            "build_time": build_s,
-            "n_variables": int(xv.numel()),
-            "n_constraints": int(len(lbg)),
-            "intervals": (n1, n2),
-            "nodes": N + 1,
-            "resolve": run,
-            "progress": printer,  # CasADi keeps no reference to its callback: we must
-        }
-
-    return run(x0, S.effort_limit)
+    d = _Draft(setup)
+    d.segments()
+    d.variables()
+    d.ends_and_junction()
+    d.node_rows()
+    d.workspace_rows()
+    d.objective()
+    return d.solver(t_build)
 
 
 def warm_states_from(mech, path, law):
@@ -495,289 +146,3 @@ def warm_states_from(mech, path, law):
         return st
 
     return state_at
-
-
-# ------------------------------------------------------------------------ planning
-
-
-def _fail(status, message, ana, ts, timings, extra, law=None):
-    from crossing.planning import refused
-
-    return refused(
-        "nlp",
-        status,
-        message,
-        analysis=ana,
-        crossing_time=ts,
-        law=law,
-        timings=timings,
-        extra=extra,
-    )
-
-
-def _checked_crossing_point(mech, point: np.ndarray) -> np.ndarray:
-    """``nlp.crossing_point`` if it is a reachable pose on the Type 2 locus, else raise."""
-    from crossing.errors import NotSingularError
-    from crossing.kinematics import solve_pose
-    from crossing.singularity import type2_indicator
-
-    kin = solve_pose(mech, point)  # UnreachablePoseError names the pose and the fix
-    ind = type2_indicator(mech, kin)
-    if abs(ind) > CROSSING_POINT_SINGULAR:
-        raise NotSingularError(
-            f"nlp.crossing_point = {point.tolist()} is not on the Type 2 locus (indicator "
-            f"{ind:.3g}, singular below {CROSSING_POINT_SINGULAR:g}); give a point of the "
-            "locus (`crossing check` prints where a line meets it) or set it to none",
-            point=point.tolist(),
-            indicator=ind,
-        )
-    return point
-
-
-def _warm_fixed(problem):
-    """Fixed-path NLP solution for the warm start (same objective, then plain effort)."""
-    from crossing.planning import plan
-
-    fixed_pb = problem.with_overrides({"nlp.path": "fixed"})
-    sol = plan(fixed_pb, "nlp")
-    if sol.found and sol.status == "ok":
-        return sol, f"fixed-path nlp ({problem.nlp_objective})"
-    relaxed = fixed_pb.with_overrides(
-        {"nlp.objective": "effort", "limits.effort": None, "limits.velocity": None}
-    )
-    sol2 = plan(relaxed, "nlp")
-    if sol2.found and sol2.status == "ok":
-        return sol2, "fixed-path nlp (effort, no limits)"
-    return sol, None
-
-
-def plan_free(problem, mech, path):
-    """The ``nlp`` method with ``nlp.path = "free"`` (see the module docstring)."""
-    from crossing import planning
-    from crossing.analysis import analyse_crossing
-    from crossing.errors import ProblemError, UnreachablePoseError
-    from crossing.path import TimedPath
-
-    if not problem.nlp_enforce_crossing:
-        raise ProblemError(
-            "nlp.enforce_crossing = false is a fixed-path diagnostic (it shows the pole along "
-            'the given line); use it with nlp.path = "fixed"',
-            key="nlp.enforce_crossing",
-        )
-    point = None
-    if problem.nlp_crossing_point is not None:
-        point = _checked_crossing_point(mech, np.asarray(problem.nlp_crossing_point, float))
-    timings: dict[str, float] = {}
-    obj = problem.nlp_objective
-    t0 = time.perf_counter()
-    warm, warm_name = _warm_fixed(problem.with_overrides({"nlp.crossing_point": None}))
-    timings["warm_start"] = time.perf_counter() - t0
-    extra: dict = {"objective": obj, "path": "free", "warm_start": warm_name}
-    if warm_name is None:
-        return _fail(
-            warm.status,
-            f"nlp ({obj}, free path): no warm start: the fixed-path NLP failed ({warm.message})",
-            warm.analysis,
-            warm.crossing_time,
-            timings,
-            extra,
-        )
-    law, tf0, ts0 = warm.law, float(warm.extra["tf"]), float(warm.extra["ts"])
-    line = path
-
-    def warm_motion(t, k):
-        if k == 3:  # a line has no curvature: the jerk is the tangent times s_ddd
-            return line.tangent(0.0) * float(law(t, 3))
-        s, sd, sdd = float(law(t, 0)), float(law(t, 1)), float(law(t, 2))
-        return line.motion(s, sd, sdd)[k]
-
-    t0 = time.perf_counter()
-    sm = SymbolicMechanism(mech)
-    timings["symbolic"] = time.perf_counter() - t0
-    fixed_ts = obj != "time" and problem.crossing_time is not None
-    setup = FreePathSetup(
-        sm=sm,
-        start=np.asarray(problem.path_start, float),
-        end=np.asarray(problem.path_end, float),
-        objective=obj,
-        tf=tf0 if obj == "time" else float(problem.duration),
-        ts=problem.crossing_time if fixed_ts else None,
-        ts_guess=ts0,
-        sd_star=problem.crossing_speed if obj != "time" else None,
-        effort_limit=problem.effort_limit,
-        velocity_limit=problem.velocity_limit,
-        n_intervals=int(problem.nlp_nodes),
-        warm_motion=warm_motion,
-        warm_states=warm_states_from(mech, line, law),
-        crossing_point=point,
-    )
-    res = solve_free_path(setup)
-    refinements = 0
-    lim = problem.effort_limit
-    tighter = None if lim is None else np.asarray(lim, float).copy()
-    head = ""
-    while True:
-        status_ipopt = res["return_status"]
-        head = (
-            f"nlp ({obj}, free path): IPOPT {status_ipopt} after {res['iterations']} "
-            f"iterations in {res['solve_time'] * 1e3:.1f} ms"
-        )
-        extra.update(
-            ipopt_status=status_ipopt,
-            iterations=res["iterations"],
-            solve_time=res["solve_time"],
-            objective_value=res["objective_value"],
-            n_variables=res["n_variables"],
-            n_constraints=res["n_constraints"],
-            intervals=res["intervals"],
-            nodes=res["nodes"],
-            refinements=refinements,
-            ts=res["ts"],
-            tf=res["tf"],
-        )
-        timings["nlp_build"] = res["build_time"]
-        timings["nlp_solve"] = timings.get("nlp_solve", 0.0) + res["solve_time"]
-        if status_ipopt not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
-            status = (
-                "infeasible" if status_ipopt == "Infeasible_Problem_Detected" else ("solver_failed")
-            )
-            hint = ""
-            if lim is not None:
-                hint = (
-                    f"; limits.effort = {np.array2string(lim, precision=4)} may be too tight: "
-                    "raise it or lengthen timing.duration"
-                )
-            return _fail(status, head + hint, warm.analysis, res["ts"], timings, extra)
-        motion = res["motion"]
-        ts, tf = res["ts"], res["tf"]
-        tpath = TimedPath(motion, tf)
-        t1 = time.perf_counter()
-        times = np.unique(np.concatenate([np.linspace(0.0, tf, problem.samples), [ts]]))
-        try:
-            traj = planning.sample_law(mech, tpath, tpath.law, times, crossing_time=ts)
-        except UnreachablePoseError as e:
-            return _fail(
-                "invalid_motion",
-                f"{head}; motion refused: {e}",
-                warm.analysis,
-                ts,
-                timings,
-                extra,
-                tpath.law,
-            )
-        timings["verify"] = time.perf_counter() - t1
-        if lim is None or refinements >= 3:
-            break
-        peak = np.max(np.abs(traj.tau), axis=0)
-        if np.all(peak <= lim * (1 + 1e-4)):
-            break
-        refinements += 1
-        shrink = np.minimum(1.0, lim / peak) * (1 - 2e-5)
-        tighter = tighter * shrink
-        it = res["iterations"]
-        res = res["resolve"](res["x"], tighter, res["lam"])
-        res["iterations"] += it
-    # the numeric core, independently of the NLP
-    ana = analyse_crossing(mech, tpath, 1.0 / tf)
-    k = traj.crossing_index
-    residual = planning.residual_of_law(mech, tpath, tpath.law, ts, traj.q_full[k])
-    locus = planning.locus_times(mech, tpath, tpath.law, traj)
-    # same assembly / working mode as the NLP (the core's continuation from t = 0)
-    branch = float(np.max(np.abs(traj.q_full[k] - res["q_crossing"])))
-    if branch > 1e-6:
-        return _fail(
-            "invalid_motion",
-            f"{head}; the NLP's configuration at the crossing differs from the core's "
-            f"continuation by {branch:.3g} (another assembly or working mode); raise nlp.nodes",
-            ana, ts, timings, extra, tpath.law,
-        )  # fmt: skip
-    viol, rel = limit_violations(traj, problem)
-    d = setup.end - setup.start
-    xd_x = motion(ts, 1)
-    dev = np.array(
-        [np.linalg.norm(x - line(np.clip((x - setup.start) @ d / (d @ d), 0, 1))) for x in traj.x]
-    )
-    extra.update(
-        max_violation=viol,
-        max_violation_rel=rel,
-        crossing_residual=float(residual),
-        peak_effort=traj.peak_effort.tolist(),
-        effort_integral=traj.effort_integral,
-        crossing_point=motion(ts, 0).tolist(),
-        crossing_velocity=xd_x.tolist(),
-        crossing_speed=float(d @ xd_x / (d @ d)),
-        crossing_effort_nlp=res["tau_crossing"].tolist(),
-        branch_gap=branch,
-        max_path_deviation=float(np.max(dev)),
-        warm_objective=float(warm.extra.get("objective_value", np.nan)),
-    )
-    pk = ", ".join(f"{v:.4g}" for v in traj.peak_effort)
-    message = (
-        f"{head}; crosses the Type 2 locus at t = {ts:.6g} s at x = "
-        + np.array2string(motion(ts, 0), precision=5)
-        + f" (chord rate {extra['crossing_speed']:.4g} 1/s), tf = {tf:.6g} s, peak |tau| = "
-        f"{pk}, integral tau^2 = {traj.effort_integral:.6g}, largest distance from the line "
-        f"{extra['max_path_deviation']:.3g} m, re-verified max violation = {viol:.3g}, "
-        f"residual = {residual:.2e}"
-    )
-    notes = []
-    if rel > 1e-3:
-        notes.append(
-            f"the re-verified limits are exceeded by {rel:.2%} between NLP nodes; raise nlp.nodes"
-        )
-    sol = planning.sampled_solution(
-        "nlp",
-        message,
-        traj,
-        law=tpath.law,
-        analysis=ana,
-        crossing_time=ts,
-        crossing_residual=float(residual),
-        locus=locus,
-        timings=timings,
-        warnings=notes,
-        refusal=f"{head}; ",
-        extra=extra,
-    )
-    if not sol.found:
-        return sol
-    return _no_worse_than(sol, warm, problem)
-
-
-def _score(sol, objective: str) -> float:
-    """The objective of a verified solution, recomputed on its samples."""
-    tr = sol.trajectory
-    if objective == "time":
-        return float(tr.t[-1])
-    if objective == "peak":
-        return float(np.max(tr.peak_effort))
-    return float(tr.effort_integral)
-
-
-def _no_worse_than(sol, warm, problem):
-    """The free-path result, or the fixed-path warm start when that one scores better.
-
-    The line is one of the free motions, so the free optimum can only be lower; a local
-    optimum that is worse (measured: min time 0.912 s against 0.879 s on a vertical line
-    of the five-bar) is replaced by the warm start, and the solution says so.
-    """
-    if (
-        warm.trajectory is None
-        or warm.status != "ok"
-        or problem.nlp_objective != warm.extra.get("objective")
-        or problem.nlp_crossing_point is not None  # the line need not cross there
-    ):
-        return sol
-    obj = problem.nlp_objective
-    free_v, fixed_v = _score(sol, obj), _score(warm, obj)
-    if free_v <= fixed_v * (1 + 1e-6):
-        return sol
-    note = (
-        f"the free-path NLP ended in a local optimum worse than its warm start ({obj}: "
-        f"{free_v:.6g} against {fixed_v:.6g} on the problem's line): the line's solution is "
-        "returned (raise nlp.nodes or change timing.* to explore)"
-    )
-    warm.warnings = list(warm.warnings) + [note]
-    warm.extra = dict(warm.extra, path="free (line kept)", free_path_result=free_v)
-    warm.message = f"{warm.message}; {note}"
-    return warm

@@ -1,0 +1,189 @@
+"""Poses along a motion: closure solves with continuation (the ONE place that does it).
+
+Every sequence of task poses (a path's scan, a law's samples) is solved here, so that a
+better continuation solver replaces this one function.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from collections.abc import Callable
+
+import numpy as np
+from numpy.polynomial import chebyshev as cheb
+
+from crossing.errors import UnreachablePoseError
+from crossing.kinematics import solve_pose
+from crossing.mechanism import ClosedLoopMechanism, KinematicState
+
+__all__ = ["path_poses", "geometry_key", "TABLE_DEGREE", "CACHE_SIZE"]
+
+TABLE_DEGREE = 64
+"""Degree of the Chebyshev interpolant of q(s) on [0, 1] used as the solve's start."""
+TABLE_TOL = 1e-15
+"""Closure tolerance of the interpolated poses (relative, as solve_pose's ``tol``): the
+interpolant must be accurate to round-off for its predictions to pass solve_pose's test
+without a Newton step and stay at round-off (not merely within 1e-12)."""
+CACHE_SIZE = 32
+"""Most (robot geometry, path) pose interpolants kept for the process."""
+_TABLES: OrderedDict[tuple, np.ndarray | None] = OrderedDict()
+
+
+def _pose_table(mech: ClosedLoopMechanism, path, key: tuple) -> np.ndarray | None:
+    """Chebyshev coefficients (deg + 1, nq) of q(s) on [0, 1] (kept per geometry), or None.
+
+    Interpolates the closure solutions at Chebyshev points of [0, 1] (continuation from
+    s = 0 with the analytic guess, the branch every motion from the path's start takes);
+    q(s) is analytic wherever ``[Jc; Jt]`` is regular, Type 2 crossings included. None
+    when part of the path has no assembly.
+    """
+    if key in _TABLES:
+        _TABLES.move_to_end(key)
+        return _TABLES[key]
+    u = np.cos(np.pi * (np.arange(TABLE_DEGREE + 1) + 0.5) / (TABLE_DEGREE + 1))[::-1]
+    s = 0.5 * (u + 1.0)
+    coef = None
+    try:
+        X = np.array([path(float(v)) for v in s])
+        kins = _continue(mech, X, None, False, None, tol=TABLE_TOL)
+        coef = cheb.chebfit(u, np.array([k.q for k in kins]), TABLE_DEGREE)
+    except UnreachablePoseError:
+        coef = None
+    _TABLES[key] = coef
+    while len(_TABLES) > CACHE_SIZE:
+        _TABLES.popitem(last=False)
+    return coef
+
+
+def path_poses(
+    mech: ClosedLoopMechanism,
+    X: np.ndarray,
+    q0: np.ndarray | None = None,
+    *,
+    check_workspace: bool = True,
+    labels: Callable[[int], str] | None = None,
+    path=None,
+    s: np.ndarray | None = None,
+) -> list[KinematicState]:
+    """Closure solutions along the (N, nt) task poses ``X``, in order, by continuation.
+
+    With ``path`` (a :class:`~crossing.path.LinePath`) and the (N,) path parameters
+    ``s`` of ``X``, each solve on [0, 1] starts from the cached interpolant of q(s)
+    along that path (accurate to about 1e-13: one Newton check, rarely a step); else
+    from a secant prediction through the two previous solutions (scaled by the
+    projection of the pose step on the previous step), which usually needs a single
+    Newton step; it falls back to the previous solution. ``q0``: (nq,) start for the
+    first pose (else the analytic inverse kinematics). Every pose is solved by Newton
+    on the numeric model: the interpolant is only a starting guess.
+
+    Raises:
+        UnreachablePoseError: a pose has no assembly or violates a workspace limit;
+            ``labels(k)`` (e.g. ``"at t = 0.3 s"``) prefixes the message.
+    """
+    X = np.atleast_2d(np.asarray(X, float))
+    starts = None
+    if path is not None and s is not None:
+        key = geometry_key(mech, path)
+        coef = None if key is None else _pose_table(mech, path, key)
+        if coef is not None:
+            s = np.asarray(s, float)
+            inside = (s >= 0.0) & (s <= 1.0)
+            qs = cheb.chebval(2.0 * np.clip(s, 0.0, 1.0) - 1.0, coef).T  # (N, nq)
+            starts = [qs[k] if inside[k] else None for k in range(len(X))]
+    return _continue(mech, X, q0, check_workspace, labels, starts)
+
+
+def _already_solved(mech, x: np.ndarray, q: np.ndarray, check_workspace: bool):
+    """The state at ``q`` when it already solves the pose ``x`` to solve_pose's tolerance.
+
+    The acceptance test of :func:`crossing.kinematics.solve_pose` (closure and task
+    residual at most 1e-12 (1 + max|x|), workspace limits) on one model evaluation; None
+    otherwise (the caller then runs the full solve, which also words the errors).
+    """
+    kin = mech.evaluate(q)
+    F = np.concatenate([kin.closure, kin.task - x])
+    err = float(np.max(np.abs(F))) if F.size else 0.0
+    if not err <= 1e-12 * (1.0 + float(np.max(np.abs(x)))):  # NaN fails too
+        return None
+    if check_workspace and mech.check_workspace(kin.q, x):
+        return None
+    return kin
+
+
+def _continue(
+    mech, X, q0, check_workspace, labels, starts=None, tol: float = 1e-12
+) -> list[KinematicState]:
+    out: list[KinematicState] = []
+    q_prev = q0
+    for k in range(len(X)):
+        guesses = []
+        if starts is not None and starts[k] is not None:
+            kin = _already_solved(mech, X[k], starts[k], check_workspace)
+            if kin is not None:
+                out.append(kin)
+                q_prev = kin.q
+                continue
+            guesses.append(starts[k])
+        if k >= 2:
+            d0 = X[k - 1] - X[k - 2]
+            n0 = float(d0 @ d0)
+            if n0 > 0.0:
+                r = float(np.clip((X[k] - X[k - 1]) @ d0 / n0, -2.0, 2.0))
+                guesses.append(out[-1].q + r * (out[-1].q - out[-2].q))
+        guesses.append(q_prev)
+        err = None
+        for g in guesses:
+            try:
+                kin = solve_pose(
+                    mech,
+                    X[k],
+                    g,
+                    check_workspace=check_workspace,
+                    tol=tol,
+                    max_iter=50 if tol >= 1e-12 else 6,
+                )
+                break
+            except UnreachablePoseError as e:
+                err = e
+        else:
+            assert err is not None
+            if labels is None:
+                raise err
+            raise UnreachablePoseError(f"{labels(k)}: {err}", x=X[k], index=k) from None
+        out.append(kin)
+        q_prev = kin.q
+    return out
+
+
+def geometry_key(mech: ClosedLoopMechanism, path) -> tuple | None:
+    """A hashable key of what a timing-independent cache along ``path`` depends on.
+
+    The robot (name, parameters and a fingerprint of the Pinocchio model's placements,
+    inertias, gravity and joint limits, so that a model edited in place is a new key)
+    and the path (a :class:`~crossing.path.LinePath`'s ends). None for other paths (a
+    free-path motion is not cached).
+    """
+    from crossing.path import LinePath
+
+    if not isinstance(path, LinePath):
+        return None
+    m = mech.model
+    parts = [np.asarray(m.gravity.linear, float).ravel()]
+    for j in range(m.njoints):
+        parts.append(np.asarray(m.jointPlacements[j].translation, float).ravel())
+        parts.append(np.asarray(m.jointPlacements[j].rotation, float).ravel())
+        inert = m.inertias[j]
+        parts.append(np.array([inert.mass], float))
+        parts.append(np.asarray(inert.lever, float).ravel())
+        parts.append(np.asarray(inert.inertia, float).ravel())
+    parts.append(np.asarray(m.lowerPositionLimit, float).ravel())
+    parts.append(np.asarray(m.upperPositionLimit, float).ravel())
+    fp = np.concatenate(parts).tobytes()
+    return (
+        mech.name,
+        repr(sorted((str(k), repr(v)) for k, v in dict(mech.params).items())),
+        hash(fp),
+        fp,
+        np.asarray(path.start, float).tobytes(),
+        np.asarray(path.end, float).tobytes(),
+    )
