@@ -109,7 +109,13 @@ def _import_graph() -> dict[str, set[str]]:
                     graph[m].add(n)
                     # importing a submodule runs its packages' __init__ first
                     parent = n.rsplit(".", 1)[0]
-                    while parent != "crossing" and parent in mods and parent != m:
+                    # (not for a module inside that package: its __init__ already runs)
+                    while (
+                        parent != "crossing"
+                        and parent in mods
+                        and parent != m
+                        and not m.startswith(parent + ".")
+                    ):
                         graph[m].add(parent)
                         parent = parent.rsplit(".", 1)[0]
     return graph
