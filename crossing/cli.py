@@ -263,7 +263,6 @@ _SIM_FLAGS = {
 
 def _cmd_simulate(args) -> int:
     """``crossing simulate``: exit 0 status ok, 1 not ok (CSV written as evidence)."""
-    import os
     from dataclasses import replace
 
     from crossing.sim import (
@@ -283,10 +282,6 @@ def _cmd_simulate(args) -> int:
             f"{', '.join(given)} set the gains of --controller pd, not of {args.controller}: "
             "add --controller pd or drop them",
             flags=given,
-        )
-    if args.out and os.path.abspath(args.out) == os.path.abspath(args.trajectory):
-        raise CrossingError(
-            f"--out {args.out} is the input trajectory; give another file name", out=args.out
         )
     gains = Gains()
     for flag in ("kp", "kd"):
@@ -330,14 +325,16 @@ def _cmd_simulate(args) -> int:
         print(f"crossing: warning: {w}", file=sys.stderr)
     for line in res.summary():
         print(line)
-    if args.plot:  # first: a plot that fails leaves the CSV untouched
-        from crossing.sim.plot import plot_simulation
+    if args.out or args.plot:  # SIM.csv, SIM.json and the plot: all written or none
+        from crossing import files
+        from crossing.record import record_path
 
-        plot_simulation(res, args.plot, title=problem.name)
-        print(f"wrote {args.plot}")
-    if args.out:
-        rec = res.write(args.out, args.overrides)
-        print(f"wrote {args.out} ({len(res.t)} samples) and {rec}")
+        outputs = res.outputs(args.out, args.overrides, args.plot, title=problem.name)
+        files.write_outputs(outputs, [args.trajectory, record_path(args.trajectory)])
+        if args.out:
+            print(f"wrote {args.out} ({len(res.t)} samples) and {record_path(args.out)}")
+        if args.plot:
+            print(f"wrote {args.plot}")
     if not res.ok:
         print(
             f"crossing: simulation status {res.status} ({', '.join(res.findings)}): task error "

@@ -20,37 +20,6 @@ import numpy as np
 __all__ = ["plot_solution", "render_solution", "locus_curve"]
 
 
-def _locus_points(mech, xlim, ylim, rest=None, n: int = 81):
-    """Type 2 indicator on a grid of the first two task coordinates (others = ``rest``).
-
-    Slow (n^2 pose solves): kept for :mod:`crossing.sim_plot`; plans use
-    :func:`locus_curve`.
-    """
-    from crossing.errors import CrossingError
-    from crossing.kinematics import solve_pose
-    from crossing.singularity import type2_indicator
-
-    xs = np.linspace(*xlim, n)
-    ys = np.linspace(*ylim, n)
-    Z = np.full((n, n), np.nan)
-    base = None if rest is None or len(rest) == 0 else np.asarray(rest, float)
-    for i, y in enumerate(ys):
-        q = None
-        for j, x in enumerate(xs):
-            pose = np.array([x, y]) if base is None else np.concatenate([[x, y], base])
-            try:
-                kin = solve_pose(mech, pose, q)
-            except CrossingError:
-                try:
-                    kin = solve_pose(mech, pose)
-                except CrossingError:
-                    q = None
-                    continue
-            q = kin.q
-            Z[i, j] = type2_indicator(mech, kin)
-    return xs, ys, Z
-
-
 def locus_curve(
     mech,
     point: np.ndarray,

@@ -71,7 +71,8 @@ def test_last_time_of_1e300_is_refused(five_bar_problem, tmp_path, csv_path, cap
         return c
 
     p = _rewrite(csv_path, tmp_path / "far.csv", far)
-    with pytest.raises(TrajectoryFileError, match="ends at t = 1e.300 s but the problem lasts 2"):
+    # refused when read (crossing.trajectory.MAX_TIME), the line named
+    with pytest.raises(TrajectoryFileError, match=r"line 402: t = 1e\+300 s is beyond"):
         simulate(five_bar_problem, p)
     rc = main(["simulate", "five_bar_thesis", str(p)])
     err = capsys.readouterr().err
@@ -150,7 +151,8 @@ def test_binary_csv_is_a_trajectory_error(five_bar_problem, tmp_path, capsys):
 def test_out_is_not_the_input(csv_path, capsys):
     before = csv_path.read_bytes()
     rc = main(["simulate", "five_bar_thesis", str(csv_path), "--out", str(csv_path)])
-    assert rc == 2 and "is the input trajectory" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert rc == 2 and "--out" in err and "is also an input of this command" in err
     assert csv_path.read_bytes() == before
 
 

@@ -2,24 +2,66 @@
 
 Left: planned and applied efforts against time (like thesis figs 5.4/5.5), with the
 saturation limit and the planned crossing. Middle: planned vs simulated path over the
-task plane with the Type 2 locus (zero contour of the indicator). Right: the task-space
-tracking error against time (log scale).
+task plane with the Type 2 locus through the planned crossing, traced as a curve by
+:func:`crossing.plotting.locus_curve` (the other task coordinates held at the crossing
+pose). Right: the task-space tracking error against time (log scale).
 """
 
 from __future__ import annotations
 
+import io
 import os
 
 import numpy as np
 
-__all__ = ["plot_simulation"]
+__all__ = ["plot_simulation", "render_simulation"]
 
 
 def plot_simulation(res, path_png: str | os.PathLike, title: str | None = None) -> None:
-    """Write the figure of a :class:`crossing.sim.SimulationResult` to ``path_png``.
+    """Write :func:`render_simulation` to ``path_png`` atomically (format from the suffix).
 
     Raises:
-        OSError: the file cannot be written.
+        CrossingError: not a result of :func:`crossing.sim.simulate`, or ``path_png``
+            cannot be written (:mod:`crossing.files`; nothing is written then).
+    """
+    from crossing import files
+
+    fmt = os.path.splitext(os.fspath(path_png))[1].lower().lstrip(".") or "png"
+    files.write_bytes(path_png, render_simulation(res, fmt, title))
+
+
+def _locus_seed(res, plan):
+    """(pose (nt,), q (nq,)) at the planned crossing (else the simulated one), or None."""
+    from crossing.kinematics import solve_pose
+
+    for t, x, z in ((plan.t, plan.x, plan.type2), (res.t, res.x, res.type2)):
+        z = np.asarray(z, float)
+        ks = np.where(np.sign(z[:-1]) * np.sign(z[1:]) < 0)[0]
+        if len(ks) == 0:
+            continue
+        k = int(ks[0])
+        lam = z[k] / (z[k] - z[k + 1])
+        pose = x[k] + lam * (x[k + 1] - x[k])
+        tk = t[k] + lam * (t[k + 1] - t[k])
+        j = int(np.argmin(np.abs(res.t - tk)))  # the simulated joints nearest in time
+        kin = solve_pose(res.extra["mechanism"], pose, res.q_full[j], check_workspace=False)
+        return pose, kin.q
+    return None
+
+
+def render_simulation(res, fmt: str = "png", title: str | None = None) -> bytes:
+    """The figure of a :class:`crossing.sim.SimulationResult` as image bytes.
+
+    Args:
+        res: the result of :func:`crossing.sim.simulate`.
+        fmt: image format (png, pdf, svg, jpg).
+        title: figure title.
+
+    Returns:
+        The image file's bytes (nothing is written).
+
+    Raises:
+        CrossingError: ``res`` is not a result of :func:`crossing.sim.simulate`.
     """
     from crossing.errors import CrossingError
     from crossing.sim.result import SimulationResult
@@ -70,21 +112,21 @@ def plot_simulation(res, path_png: str | os.PathLike, title: str | None = None) 
     lo = np.minimum(plan.x.min(0), res.x.min(0))[:2]
     hi = np.maximum(plan.x.max(0), res.x.max(0))[:2]
     pad = 0.15 * max(float(np.max(hi - lo)), 0.05)
-    try:  # the locus in the plane of the first two task coordinates, the others as planned
-        # at the start (the PAMINSA's z and phi)
-        from crossing.plotting import _locus_points
+    try:  # the locus through the crossing, the other task coordinates as there (decoration)
+        from crossing.plotting import locus_curve
 
-        xs, ys, Z = _locus_points(
-            res.extra["mechanism"],
-            (lo[0] - pad, hi[0] + pad),
-            (lo[1] - pad, hi[1] + pad),
-            plan.x[0, 2:],
-            n=61,
-        )
-        if np.nanmin(Z) < 0 < np.nanmax(Z):
-            ax2.contour(xs, ys, Z, levels=[0.0], colors="r", linewidths=1)
-            ax2.plot([], [], "r", label="Type 2 locus")
-    except Exception:  # the locus is decoration only
+        seed = _locus_seed(res, plan)
+        if seed is not None:
+            curve = locus_curve(
+                res.extra["mechanism"],
+                seed[0],
+                seed[1],
+                (lo[0] - pad, hi[0] + pad),
+                (lo[1] - pad, hi[1] + pad),
+            )
+            if len(curve):
+                ax2.plot(curve[:, 0], curve[:, 1], "r", lw=1, label="Type 2 locus")
+    except (CrossingError, ValueError, ArithmeticError):  # unreachable pose: no locus
         pass
     ax2.set_xlabel(f"{res.task_names[0]} [m]")
     if len(res.task_names) > 1:
@@ -100,5 +142,9 @@ def plot_simulation(res, path_png: str | os.PathLike, title: str | None = None) 
     if title:
         fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path_png, dpi=110)
-    plt.close(fig)
+    buf = io.BytesIO()
+    try:
+        fig.savefig(buf, format=fmt, dpi=110)
+    finally:
+        plt.close(fig)
+    return buf.getvalue()

@@ -14,7 +14,6 @@ motion, plus ``err_task``.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from collections.abc import Sequence
@@ -305,28 +304,77 @@ class SimulationResult:
         """
         write_csv(self.trajectory, path)
 
-    def write(self, path: str | os.PathLike, overrides: Sequence[str] = ()) -> Path:
-        """Write the CSV (:meth:`write_csv`) and its JSON record beside it (:meth:`record`).
+    def outputs(
+        self,
+        path: str | os.PathLike | None,
+        overrides: Sequence[str] = (),
+        plot: str | os.PathLike | None = None,
+        title: str | None = None,
+    ) -> dict[str | os.PathLike, bytes]:
+        """The files of this run, ``{target: bytes}``, for :func:`crossing.files.write_outputs`.
+
+        Args:
+            path: the CSV (``SIM.csv``; its record ``SIM.json`` goes beside it), or None.
+            overrides: the ``--set`` strings as given (in the record).
+            plot: the figure's file (format from its suffix), or None.
+            title: the figure's title.
+
+        Raises:
+            CrossingError: a value is not finite (no CSV then).
+        """
+        import hashlib
+
+        from crossing.record import record_bytes, record_path
+        from crossing.trajectory import csv_bytes
+
+        out: dict[str | os.PathLike, bytes] = {}
+        if path is not None:
+            csv = csv_bytes(self.trajectory)
+            rec = self.record(overrides)
+            rec["csv_sha256"] = hashlib.sha256(csv).hexdigest()
+            out[path] = csv
+            out[record_path(path)] = record_bytes(rec)
+        if plot is not None:
+            from crossing.sim.plot import render_simulation
+
+            fmt = os.path.splitext(os.fspath(plot))[1].lower().lstrip(".") or "png"
+            out[plot] = render_simulation(self, fmt, title)
+        return out
+
+    def write(
+        self,
+        path: str | os.PathLike,
+        overrides: Sequence[str] = (),
+        *,
+        plot: str | os.PathLike | None = None,
+        title: str | None = None,
+        inputs: Sequence[str | os.PathLike] = (),
+    ) -> Path:
+        """Write the CSV, its JSON record beside it and the plot: all of them or none.
+
+        Through :func:`crossing.files.write_outputs` (:meth:`outputs`): unique temporaries
+        then atomic replacement; a target that is a symbolic link, a directory, a device,
+        read-only or one of ``inputs`` is refused before anything is written.
+
+        Args:
+            path: the CSV (``SIM.csv``).
+            overrides: the ``--set`` strings as given (in the record).
+            plot: also write the figure there (:func:`crossing.sim.plot.render_simulation`).
+            title: the figure's title.
+            inputs: files the caller read (the planned CSV); none may be a target.
 
         Returns:
             The record's path (``SIM.json``).
 
         Raises:
-            CrossingError: a value is not finite (nothing is written).
-            OSError: a file cannot be written.
+            CrossingError: a value is not finite, a refused target, or an OS error while
+                writing (nothing is written or replaced then).
         """
+        from crossing import files
         from crossing.record import record_path
 
-        text = json.dumps(self.record(overrides), indent=1)
-        self.write_csv(path)
-        rec = record_path(path)
-        tmp = rec.with_name(f".{rec.name}.{os.getpid()}.tmp")
-        try:
-            tmp.write_text(text, encoding="utf-8")
-            os.replace(tmp, rec)
-        finally:
-            tmp.unlink(missing_ok=True)
-        return rec
+        files.write_outputs(self.outputs(path, overrides, plot, title), inputs)
+        return record_path(path)
 
     def record(self, overrides: Sequence[str] = ()) -> dict[str, Any]:
         """The JSON record of this run (:mod:`crossing.record`, ``kind = "simulation"``).
