@@ -247,3 +247,110 @@ def test_simulated_csv_gets_its_record(files, tmp_path, capsys):
     assert rec["problem"]["robot"]["m2"] == 2.0  # the planned robot, from the plan's record
     assert rec["columns"] == list(read_csv(out)) and rec["samples"] == len(read_csv(out)["t"])
     assert rec["duration"] == pytest.approx(2.0) and rec["solver"]["crossings"] == 1
+
+
+# ------------------------------------------------- outputs: all or none, the CSV's hash
+
+
+@pytest.fixture(scope="module")
+def run(five_bar_problem, files):
+    r = simulate(five_bar_problem, files["polynomial"], step=1e-2)
+    assert r.ok
+    return r
+
+
+def test_sim_outputs_are_written_all_or_none(run, tmp_path, monkeypatch):
+    import hashlib
+    import os
+
+    from crossing.record import read_record
+
+    out, png = tmp_path / "sim.csv", tmp_path / "sim.png"
+    rec = run.write(out, ["robot.m2=1.41"], plot=png)
+    assert rec == tmp_path / "sim.json" and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    record = read_record(out)
+    assert record["csv_sha256"] == hashlib.sha256(out.read_bytes()).hexdigest()
+    assert record["overrides"] == ["robot.m2=1.41"]
+    assert sorted(os.listdir(tmp_path)) == ["sim.csv", "sim.json", "sim.png"]  # no temporary
+    before = {p: p.read_bytes() for p in (out, rec, png)}
+
+    # the record's target is a symbolic link: refused, the CSV and plot are not replaced
+    rec.unlink()
+    (tmp_path / "elsewhere.json").write_text("{}")
+    rec.symlink_to(tmp_path / "elsewhere.json")
+    with pytest.raises(CrossingError, match="symbolic link") as e:
+        run.write(out, plot=png)
+    assert e.value.data["path"] == str(rec)
+    assert out.read_bytes() == before[out] and png.read_bytes() == before[png]
+    assert (tmp_path / "elsewhere.json").read_text() == "{}"
+    rec.unlink()
+
+    # the plot cannot be drawn: neither the CSV nor its record is written
+    import crossing.sim.plot as sim_plot
+
+    def broken(*a, **k):
+        raise RuntimeError("no figure")
+
+    monkeypatch.setattr(sim_plot, "render_simulation", broken)
+    fresh = tmp_path / "fresh.csv"
+    with pytest.raises(RuntimeError):
+        run.write(fresh, plot=tmp_path / "fresh.png")
+    assert not fresh.exists() and not fresh.with_suffix(".json").exists()
+
+    # an input of the command is refused as a target
+    with pytest.raises(CrossingError, match="also an input"):
+        run.write(out, inputs=[out])
+
+
+def test_cli_plot_failure_writes_no_csv(files, tmp_path, capsys, monkeypatch):
+    import crossing.sim.plot as sim_plot
+
+    def broken(*a, **k):
+        raise CrossingError("plot: cannot draw", argument="plot")
+
+    monkeypatch.setattr(sim_plot, "render_simulation", broken)
+    out, png = tmp_path / "s.csv", tmp_path / "s.png"
+    argv = ["simulate", "five_bar_thesis", str(files["polynomial"]), "--step", "1e-2"]
+    rc = main([*argv, "--out", str(out), "--plot", str(png)])
+    err = capsys.readouterr().err
+    assert rc == 2 and "cannot draw" in err and "Traceback" not in err
+    assert not out.exists() and not out.with_suffix(".json").exists() and not png.exists()
+
+
+def test_csv_edited_after_planning_is_refused(five_bar_problem, tmp_path, capsys):
+    import hashlib
+
+    planned = tmp_path / "p.csv"
+    assert main(["plan", "five_bar_thesis", "--method", "polynomial", "--out", str(planned)]) == 0
+    capsys.readouterr()
+    rec = json.loads(planned.with_suffix(".json").read_text())
+    assert rec["csv_sha256"] == hashlib.sha256(planned.read_bytes()).hexdigest()
+    r = simulate(five_bar_problem, planned, step=1e-2)  # as planned: the hash matches
+    assert r.ok and not r.warnings
+
+    # the same numbers and a blank line appended: other bytes, no longer the record's CSV
+    edited = tmp_path / "e.csv"
+    _rewrite(planned, edited, lambda c: c)
+    edited.write_text(edited.read_text() + "\n")
+    shutil.copy(planned.with_suffix(".json"), edited.with_suffix(".json"))
+    with pytest.raises(TrajectoryFileError, match="changed after planning") as e:
+        simulate(five_bar_problem, edited, step=1e-2)
+    assert e.value.data["key"] == "csv_sha256" and e.value.data["expected"] == rec["csv_sha256"]
+    assert "re-plan, or delete" in str(e.value) and str(edited.with_suffix(".json")) in str(e.value)
+    out = tmp_path / "sim.csv"
+    rc = main(["simulate", "five_bar_thesis", str(edited), "--step", "1e-2", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1 and "changed after planning" in err
+    assert not out.exists()
+
+    # the fix the message gives: without the record it is simulated (with a warning)
+    edited.with_suffix(".json").unlink()
+    r = simulate(five_bar_problem, edited, step=1e-2)
+    assert r.ok and any("no record" in w for w in r.warnings)
+
+    # a record whose csv_sha256 is not a string is refused too
+    bad = dict(rec, csv_sha256=12)
+    shutil.copy(planned, tmp_path / "b.csv")
+    (tmp_path / "b.json").write_text(json.dumps(bad))
+    with pytest.raises(TrajectoryFileError, match="csv_sha256 is not"):
+        simulate(five_bar_problem, tmp_path / "b.csv", step=1e-2)

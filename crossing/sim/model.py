@@ -18,6 +18,7 @@ from crossing.errors import CrossingError, ProblemError, TrajectoryFileError
 from crossing.record import read_record, record_path
 
 __all__ = [
+    "check_csv_hash",
     "load_for_record",
     "nominal_problem",
     "parse_mismatch",
@@ -37,6 +38,53 @@ def record_of(trajectory: Any) -> dict[str, Any] | None:
     if not os.fspath(trajectory):
         raise TrajectoryFileError("trajectory: empty file name", argument="trajectory")
     return read_record(trajectory)
+
+
+def check_csv_hash(trajectory: str | os.PathLike, record: Mapping[str, Any]) -> None:
+    """Refuse a CSV whose bytes are not those its record was written with.
+
+    The record's ``csv_sha256`` (written by ``crossing plan``, :mod:`crossing.record`) is
+    the SHA-256 of the CSV as written; a CSV edited after planning no longer belongs to its
+    record (problem, robot, duration), so it is refused rather than simulated against a
+    record that does not describe it. A record without the key (older records,
+    hand-written ones) is not checked.
+
+    Raises:
+        TrajectoryFileError: the hash differs (``data["key"] == "csv_sha256"``), or the
+            record's ``csv_sha256`` is not a hex string; the message says how to go on.
+    """
+    import hashlib
+
+    want = record.get("csv_sha256")
+    if want is None:
+        return
+    where = record_path(trajectory)
+    fix = f"re-plan, or delete {where} to simulate the CSV without its record"
+    if not isinstance(want, str):
+        raise TrajectoryFileError(
+            f"{where}: csv_sha256 is not a SHA-256 hex string; {fix}",
+            key="csv_sha256",
+            path=str(where),
+        )
+    from crossing.trajectory import MAX_CSV_BYTES
+
+    try:
+        if os.stat(trajectory).st_size > MAX_CSV_BYTES:
+            return  # the CSV reader refuses it with its own message
+        with open(trajectory, "rb") as fh:
+            got = hashlib.sha256(fh.read()).hexdigest()
+    except OSError:
+        return  # the CSV reader reports an unreadable file with its own message
+    if got != want.strip().lower():
+        raise TrajectoryFileError(
+            f"{os.fspath(trajectory)} was changed after planning (its SHA-256 is not the "
+            f"csv_sha256 of its record {where}); {fix}",
+            key="csv_sha256",
+            path=os.fspath(trajectory),
+            record=str(where),
+            expected=want,
+            actual=got,
+        )
 
 
 def parse_mismatch(items: Sequence[str] | Mapping[str, float] | None, problem) -> dict[str, float]:
@@ -178,7 +226,8 @@ def nominal_problem(problem, trajectory: Any, factors: Mapping[str, float]):
     Raises:
         ProblemError: the robots differ on a key not declared as a mismatch, or whose
             factor does not give the given value (the message lists the keys and the fix).
-        TrajectoryFileError: the record is malformed or its problem does not load.
+        TrajectoryFileError: the record is malformed or its problem does not load, or
+            the CSV was changed after the record was written (:func:`check_csv_hash`).
     """
     from crossing import load_problem
 
@@ -195,6 +244,7 @@ def nominal_problem(problem, trajectory: Any, factors: Mapping[str, float]):
             ],
         )
     where = record_path(trajectory)
+    check_csv_hash(trajectory, record)
     try:
         planned = load_problem(record["problem"])
     except (CrossingError, KeyError, TypeError) as e:
