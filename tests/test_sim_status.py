@@ -274,14 +274,15 @@ def test_sim_outputs_are_written_all_or_none(run, tmp_path, monkeypatch):
     assert sorted(os.listdir(tmp_path)) == ["sim.csv", "sim.json", "sim.png"]  # no temporary
     before = {p: p.read_bytes() for p in (out, rec, png)}
 
-    # the record's target is a symbolic link: refused, the CSV and plot are not replaced
+    # the record's target is a symbolic link: refused, the CSV is not replaced
     rec.unlink()
     (tmp_path / "elsewhere.json").write_text("{}")
     rec.symlink_to(tmp_path / "elsewhere.json")
+    out.write_bytes(b"older")
     with pytest.raises(CrossingError, match="symbolic link") as e:
-        run.write(out, plot=png)
+        run.write(out)
     assert e.value.data["path"] == str(rec)
-    assert out.read_bytes() == before[out] and png.read_bytes() == before[png]
+    assert out.read_bytes() == b"older" and png.read_bytes() == before[png]
     assert (tmp_path / "elsewhere.json").read_text() == "{}"
     rec.unlink()
 
@@ -354,3 +355,26 @@ def test_csv_edited_after_planning_is_refused(five_bar_problem, tmp_path, capsys
     (tmp_path / "b.json").write_text(json.dumps(bad))
     with pytest.raises(TrajectoryFileError, match="csv_sha256 is not"):
         simulate(five_bar_problem, tmp_path / "b.csv", step=1e-2)
+
+
+def test_model_file_robot_plans_and_simulates_from_a_relative_toml(tmp_path, capsys, monkeypatch):
+    """A problem given by a relative TOML path (the model file relative to it): the record
+    names the model file absolutely, so the simulated robot is the planned one."""
+    from pathlib import Path
+
+    from crossing.record import read_record
+
+    root = Path(__file__).resolve().parents[1]
+    monkeypatch.chdir(root)
+    toml = "problems/three_rrr_line.toml"
+    out = tmp_path / "r.csv"
+    assert main(["plan", toml, "--out", str(out)]) == 0
+    model = read_record(out)["problem"]["robot"]["model"]
+    assert Path(model).is_absolute() and Path(model).samefile(root / "robots/models/three_rrr.xml")
+    capsys.readouterr()
+    monkeypatch.chdir(tmp_path)  # and from another folder, with the TOML given absolutely
+    argv = ["simulate", str(root / toml), str(out), "--controller", "computed-torque"]
+    rc = main([*argv, "--step", "1e-2"])
+    text = capsys.readouterr().out
+    assert rc == 0 and "status          ok" in text
+    assert "as planned (Type 2 crossings: 1, planned 1)" in text

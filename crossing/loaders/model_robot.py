@@ -21,6 +21,7 @@ finite joint ranges of the file are its ``linear_limits`` (what the free-path NL
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -420,8 +421,8 @@ def load_robot(table: Mapping[str, Any], base_dir: Path | str = ".") -> RobotSpe
             'robot.model must be a file name, e.g. model = "my_robot.xml"', key="robot.model"
         )
     path = Path(table["model"])
-    if not path.is_absolute():
-        path = Path(base_dir) / path
+    if not path.is_absolute():  # absolute and normalised: a record holds the same file name
+        path = Path(os.path.abspath(Path(base_dir) / path))  # from any folder
     mf = read_model_file(path)
     defaults: dict[str, Any] = {"gravity": [float(v) for v in mf.gravity]}
     units: dict[str, str] = {"gravity": "m/s^2"}
