@@ -11,6 +11,11 @@ the bounds below are set from:
     robot.m2 x 1.2, 8th-order law: feedforward 1.3e-2 m, pd 8.4e-4 m,
         computed-torque 4.2e-5 m.
     8th-order law, computed-torque, exact model: 2.1e-11 m.
+At the coarser step COARSE = 2.5 ms (two RK4 steps per 5 ms plan sample) the tests that
+do not reproduce the default-step reference run 2.5x fewer steps; measured there: the
+8th-order law 2.0e-10 m, closure 6.5e-11; computed-torque exact 1.8e-10 m; quintic
+unclipped 2.3e-7 m, saturated 1.2e-3 m; robot.m2 x 1.2: feedforward 1.3e-2 m, pd 8.4e-4 m,
+computed-torque 4.2e-5 m, closure <= 6.8e-11; friction 0.01: 3.6e-2 m, s ends at 0.873.
 """
 
 from __future__ import annotations
@@ -34,6 +39,8 @@ from crossing.simulate import (
 )
 from crossing.singularity import type2_indicator
 from crossing.trajectory import csv_columns, read_csv, write_csv
+
+COARSE = 2.5e-3  # [s] RK4 step of the tests below that the 1 ms default does not need
 
 
 @pytest.fixture(scope="module")
@@ -94,8 +101,8 @@ def test_eighth_order_law_is_reproduced(eighth, problem, plans):
 
 
 def test_computed_torque_reproduces_the_eighth_order_law(problem, plans):
-    r = simulate(problem, plans["polynomial_traj"], controller="computed-torque")
-    assert r.max_err_task < 1e-9  # measured 2.1e-11 m
+    r = simulate(problem, plans["polynomial_traj"], controller="computed-torque", step=COARSE)
+    assert r.max_err_task < 1e-9  # measured 2.1e-11 m (1 ms), 1.8e-10 m (COARSE)
     assert r.mode_ok and not r.saturated
 
 
@@ -110,7 +117,7 @@ def test_simulated_csv_has_plan_columns_plus_err_task(eighth, tmp_path):
 
 
 def test_quintic_unclipped_still_crosses_on_the_ideal_model(problem, plans):
-    r = simulate(problem, plans["quintic"])
+    r = simulate(problem, plans["quintic"], step=COARSE)
     assert r.status == "ok" and r.mode_ok
     assert r.max_err_task < 1e-5  # measured 2.3e-7 m: the rigid ideal model follows
     assert np.max(r.max_effort) > 20  # but the plan demands ~27.6 N m near the pole
@@ -118,8 +125,8 @@ def test_quintic_unclipped_still_crosses_on_the_ideal_model(problem, plans):
 
 def test_saturation_breaks_the_quintic_not_the_eighth_order_law(problem, plans, eighth, peak8):
     lim = 2 * peak8
-    r8 = simulate(problem, plans["polynomial"], saturate=lim)
-    rq = simulate(problem, plans["quintic"], saturate=lim)
+    r8 = simulate(problem, plans["polynomial"], saturate=lim)  # the default step, as eighth
+    rq = simulate(problem, plans["quintic"], saturate=lim, step=COARSE)
     assert not r8.saturated
     assert r8.max_err_task == pytest.approx(eighth.max_err_task, rel=1e-9)
     assert rq.saturated and np.all(rq.max_effort <= lim + 1e-12)
@@ -128,9 +135,10 @@ def test_saturation_breaks_the_quintic_not_the_eighth_order_law(problem, plans, 
 
 
 def test_mismatch_raises_error_and_feedback_reduces_it(problem, plans, eighth):
-    ff = simulate(problem, plans["polynomial"], mismatch=["robot.m2=1.2"])
-    pd = simulate(problem, plans["polynomial"], controller="pd", mismatch=["robot.m2=1.2"])
-    ct = simulate(problem, plans["polynomial"], controller="computed-torque", mismatch={"m2": 1.2})
+    p, mis = plans["polynomial"], ["robot.m2=1.2"]
+    ff = simulate(problem, p, mismatch=mis, step=COARSE)
+    pd = simulate(problem, p, controller="pd", mismatch=mis, step=COARSE)
+    ct = simulate(problem, p, controller="computed-torque", mismatch={"m2": 1.2}, step=COARSE)
     assert ff.mismatch == {"m2": 1.2}
     assert ff.max_err_task > 1e-3 > 1e3 * eighth.max_err_task  # measured 1.3e-2 m
     assert pd.max_err_task < ff.max_err_task / 5  # measured 8.4e-4 m
@@ -140,7 +148,7 @@ def test_mismatch_raises_error_and_feedback_reduces_it(problem, plans, eighth):
 
 
 def test_friction_slows_the_motion(problem, plans, eighth):
-    r = simulate(problem, plans["polynomial"], friction=0.01)
+    r = simulate(problem, plans["polynomial"], friction=0.01, step=COARSE)
     assert r.max_err_task > 1e3 * eighth.max_err_task
     assert r.s[-1] < 1.0  # lags behind the plan
 
@@ -226,8 +234,10 @@ def test_cli_writes_csv_and_plot(plans, tmp_path, capsys):
             str(plans["quintic"]),
             "--saturate",
             "0.687",
-            "--tolerance",  # measured 1.1e-3 m: off_plan at the default 1e-3 m
+            "--tolerance",  # measured 1.2e-3 m: off_plan at the default 1e-3 m
             "5e-3",
+            "--step",
+            "2.5e-3",
             "--out",
             str(out),
             "--plot",
