@@ -64,9 +64,10 @@ def render_simulation(res, fmt: str = "png", title: str | None = None) -> bytes:
         CrossingError: ``res`` is not a result of :func:`crossing.sim.simulate`.
     """
     from crossing.errors import CrossingError
-    from crossing.sim.result import SimulationResult
 
-    if not isinstance(res, SimulationResult) or "plan" not in res.extra:
+    # duck-typed: importing SimulationResult here would make result <-> plot a cycle
+    extra = getattr(res, "extra", None)
+    if not isinstance(extra, dict) or "plan" not in extra or not hasattr(res, "x"):
         raise CrossingError(
             f"plot_simulation: expected the SimulationResult of simulate(), got "
             f"{type(res).__name__}",
