@@ -1,0 +1,271 @@
+"""Sweep grids: ``KEY=V1,V2,...`` or ``KEY=LO:HI:N`` specs -> the Cartesian product of cases.
+
+Values are TOML values, as for ``--set`` (:func:`crossing.problem.parse_override`):
+``0.5``, ``2``, ``true``, ``"text"`` or a bare word, and arrays ``[-0.1, 0.145]``.
+Values are separated by commas *outside* brackets and quotes, so a list of arrays is
+written ``path.end=[-0.1,0.145],[-0.1,0.15]``. ``LO:HI:N`` is ``N`` evenly spaced
+numbers from ``LO`` to ``HI``, both included (``numpy.linspace``).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import tomllib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from crossing.errors import ProblemError
+from crossing.problem import load_problem, parse_override, valid_keys
+
+__all__ = [
+    "Case",
+    "parse_grid",
+    "parse_grid_spec",
+    "split_values",
+    "value_text",
+    "expand",
+    "result_columns",
+    "FIXED_COLUMNS",
+    "TAIL_COLUMNS",
+]
+
+FIXED_COLUMNS = ("method", "status", "found")
+"""Columns after the grid keys, before the peak efforts."""
+TAIL_COLUMNS = (
+    "effort_integral",
+    "duration",
+    "crossing_time",
+    "crossing_residual",
+    "max_limit_violation",
+    "solve_time",
+    "message",
+)
+"""Columns after the peak efforts."""
+
+_RESERVED = {
+    "plan.method": "give the methods with --method (methods=...), not a grid",
+    "robot.name": "sweep one robot at a time (the effort columns are the robot's)",
+}
+
+
+@dataclass(frozen=True)
+class Case:
+    """One point of the grid and one method.
+
+    Attributes:
+        index: position in the sweep (grid order, methods innermost).
+        values: grid key -> value (TOML-typed: float, int, bool, str or list).
+        method: planning method name.
+    """
+
+    index: int
+    values: Mapping[str, Any]
+    method: str
+
+    @property
+    def key(self) -> tuple[str, ...]:
+        """Identity of the case in a results file: the value texts and the method."""
+        return (*(value_text(v) for v in self.values.values()), self.method)
+
+
+def value_text(value: Any) -> str:
+    """A grid value as written in the CSV (TOML text; floats round-trip exactly)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "nan"
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        return repr(value)
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, str):
+        return value
+    if isinstance(value, Sequence):
+        return "[" + ", ".join(value_text(v) for v in value) + "]"
+    return str(value)
+
+
+def split_values(text: str) -> list[str]:
+    """Split ``V1,V2,...`` on the commas outside brackets and quotes."""
+    parts, depth, quote, cur = [], 0, None, []
+    for ch in text:
+        if quote:
+            quote = None if ch == quote else quote
+        elif ch in "\"'":
+            quote = ch
+        elif ch == "[":
+            depth += 1
+        elif ch == "]":
+            depth -= 1
+        elif ch == "," and depth == 0:
+            parts.append("".join(cur).strip())
+            cur = []
+            continue
+        cur.append(ch)
+    parts.append("".join(cur).strip())
+    return parts
+
+
+def _number(text: str) -> float | None:
+    try:
+        v = tomllib.loads("v = " + text.strip())["v"]
+    except tomllib.TOMLDecodeError:
+        return None
+    return float(v) if isinstance(v, int | float) and not isinstance(v, bool) else None
+
+
+def _range(key: str, text: str) -> list[float] | None:
+    """``LO:HI:N`` -> N floats, or None if ``text`` is not a range."""
+    parts = text.split(":")
+    if len(parts) != 3 or "[" in text or '"' in text:
+        return None
+    lo, hi = _number(parts[0]), _number(parts[1])
+    if lo is None or hi is None:
+        return None
+    n = _number(parts[2])
+    if n is None or n != int(n) or n < 1:
+        raise ProblemError(
+            f"grid {key}={text}: N in LO:HI:N must be an integer >= 1, got {parts[2]!r}",
+            key=key,
+            value=text,
+        )
+    return [float(v) for v in np.linspace(lo, hi, int(n))]
+
+
+def parse_grid_spec(spec: str) -> tuple[str, list[Any]]:
+    """Parse one ``--grid`` argument.
+
+    Args:
+        spec: ``"KEY=V1,V2,..."`` or ``"KEY=LO:HI:N"``, e.g.
+            ``"timing.crossing_speed=0.5:1.5:11"`` or ``"path.end=[-0.1,0.145],[-0.1,0.15]"``.
+
+    Returns:
+        ``(key, values)``, values TOML-typed.
+
+    Raises:
+        ProblemError: no ``=``, no key, an empty value, or a bad ``N``.
+    """
+    if not isinstance(spec, str) or "=" not in spec:
+        raise ProblemError(
+            f"grid {spec!r} has no '='; write KEY=V1,V2,... or KEY=LO:HI:N, e.g. "
+            "timing.crossing_speed=0.5:1.5:5",
+            value=spec,
+        )
+    key, _, text = spec.partition("=")
+    key, text = key.strip(), text.strip()
+    if not key:
+        raise ProblemError(f"grid {spec!r} has no key before '='", value=spec)
+    rng = _range(key, text)
+    if rng is not None:
+        return key, rng
+    pieces = split_values(text)
+    if any(not p for p in pieces):
+        raise ProblemError(
+            f"grid {key}={text!r}: empty value; give V1,V2,... or LO:HI:N", key=key, value=text
+        )
+    return key, [parse_override(f"{key}={p}")[1] for p in pieces]
+
+
+def parse_grid(specs: Sequence[str] | Mapping[str, Any]) -> dict[str, list[Any]]:
+    """``--grid`` strings, or a mapping key -> values, as an ordered dict key -> values.
+
+    A mapping value may be a sequence of values, a single value, or a ``"LO:HI:N"`` /
+    ``"V1,V2"`` string (parsed as on the command line).
+
+    Raises:
+        ProblemError: a key given twice, a malformed spec, or an empty grid.
+    """
+    grid: dict[str, list[Any]] = {}
+    if isinstance(specs, Mapping):
+        items = []
+        for k, v in specs.items():
+            if isinstance(v, str):
+                items.append(parse_grid_spec(f"{k}={v}"))
+            elif isinstance(v, Sequence) or isinstance(v, np.ndarray):
+                vals = [x.item() if isinstance(x, np.generic) else x for x in v]
+                items.append((str(k).strip(), vals))
+            else:
+                items.append((str(k).strip(), [v]))
+    elif isinstance(specs, str):
+        items = [parse_grid_spec(specs)]
+    else:
+        items = [parse_grid_spec(s) for s in specs]
+    for key, vals in items:
+        if key in grid:
+            raise ProblemError(
+                f"grid key {key} is given twice; give all its values in one grid", key=key
+            )
+        if not vals:
+            raise ProblemError(f"grid key {key} has no values", key=key)
+        grid[key] = list(vals)
+    if not grid:
+        raise ProblemError(
+            "empty grid: give at least one --grid KEY=V1,V2,... (e.g. "
+            "timing.crossing_speed=0.5:1.5:5)"
+        )
+    return grid
+
+
+def _dot_keys(robot: str) -> list[str]:
+    return [line.split(":", 1)[0] for line in valid_keys(robot)]
+
+
+def expand(problem, grid: Mapping[str, Sequence[Any]], methods: Sequence[str]) -> list[Case]:
+    """Every case of the grid for each method, each validated against the problem.
+
+    Args:
+        problem: the base :class:`~crossing.problem.Problem` (``--set`` applied).
+        grid: key -> values (see :func:`parse_grid`).
+        methods: method names (validated as ``plan.method`` values).
+
+    Returns:
+        Cases in grid order (the last key varies fastest), methods innermost.
+
+    Raises:
+        ProblemError: an unknown key (the message lists the valid keys), a value of the
+            wrong type or out of range (the message names the key and value), an unknown
+            method, ``plan.method`` in the grid.
+    """
+    if not grid:
+        raise ProblemError("empty grid: give at least one --grid KEY=V1,V2,...")
+    if not methods:
+        raise ProblemError("no method: give --method M[,M...] (e.g. polynomial)")
+    keys = _dot_keys(problem.robot)
+    base = problem.data
+    for key in grid:
+        if key in _RESERVED:
+            raise ProblemError(f"grid key {key}: {_RESERVED[key]}", key=key)
+        if key not in keys:
+            raise ProblemError(
+                f"grid key {key!r} is not a problem key; valid keys: {', '.join(keys)}",
+                key=key,
+            )
+    for m in methods:
+        load_problem(base, {"plan.method": m})
+    cases = []
+    for combo in itertools.product(*grid.values()):
+        values = dict(zip(grid, combo, strict=True))
+        try:
+            load_problem(base, values)
+        except ProblemError as e:
+            where = ", ".join(f"{k}={value_text(v)}" for k, v in values.items())
+            raise ProblemError(f"grid case {where}: {e}", **e.data) from None
+        for m in methods:
+            cases.append(Case(len(cases), values, m))
+    return cases
+
+
+def result_columns(grid_keys: Sequence[str], actuators: Sequence[str]) -> list[str]:
+    """CSV columns of a sweep: grid keys, method, status, found, peaks, the rest."""
+    return [
+        *grid_keys,
+        *FIXED_COLUMNS,
+        *(f"peak_tau_{a}" for a in actuators),
+        *TAIL_COLUMNS,
+    ]

@@ -1,0 +1,221 @@
+"""Running sweep cases on Dask: a local cluster by default, or an existing scheduler.
+
+Cases go to the workers in batches (a few cases per task keeps the scheduling overhead
+small against a plan); each worker is a long-lived process, so the planning caches
+(robot models, path analyses, built NLP solvers) serve every case it runs. A batch
+whose worker dies is re-run by Dask on another worker; a batch that kills its worker
+every time (``distributed.KilledWorker``) is split into single cases, and a case that
+still kills its worker is recorded as ``worker_lost``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from typing import Any, TextIO
+
+from crossing.errors import CrossingError
+from crossing.sweep.grid import Case
+from crossing.sweep.worker import failure_row, run_batch
+
+__all__ = ["CONNECT_TIMEOUT", "MAX_BATCH", "Progress", "dask_client", "run_cases", "batches"]
+
+CONNECT_TIMEOUT = 8.0
+"""Seconds to wait for a scheduler (``--scheduler``) or for its first worker."""
+MAX_BATCH = 16
+"""Most cases per Dask task."""
+
+
+class Progress:
+    """``sweep: 12/200 cases, 1 failed, 8.3 cases/s, 22 s left`` on stderr.
+
+    Redrawn in place on a terminal; elsewhere a line every 10 % (and at the end).
+    """
+
+    def __init__(self, total: int, skipped: int = 0, stream: TextIO | None = None) -> None:
+        self.total, self.skipped = total, skipped
+        self.done = self.failed = 0
+        self.stream = stream or sys.stderr
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.t0 = time.perf_counter()
+        self._next = 0.1
+        self._drawn = 0.0
+
+    def start(self) -> None:
+        """Restart the clock (when the workers are ready: the rate excludes start-up)."""
+        self.t0 = time.perf_counter()
+
+    def text(self) -> str:
+        """The current progress line."""
+        dt = time.perf_counter() - self.t0
+        rate = self.done / dt if dt > 0 else 0.0
+        left = (self.total - self.done) / rate if rate > 0 else math.inf
+        width = 24
+        fill = int(width * self.done / self.total) if self.total else width
+        eta = f", {left:.0f} s left" if math.isfinite(left) and self.done < self.total else ""
+        return (
+            f"sweep [{'#' * fill}{'.' * (width - fill)}] {self.done}/{self.total} cases, "
+            f"{self.failed} failed, {rate:.3g} cases/s{eta}"
+        )
+
+    def update(self, done: int, failed: int) -> None:
+        """Count ``done`` more cases, ``failed`` of them without a trajectory."""
+        self.done += done
+        self.failed += failed
+        now = time.perf_counter()
+        frac = self.done / self.total if self.total else 1.0
+        if self.tty:
+            if now - self._drawn > 0.1 or self.done == self.total:
+                self.stream.write("\r" + self.text())
+                self._drawn = now
+        elif frac >= self._next or self.done == self.total:
+            self.stream.write(self.text() + "\n")
+            while self._next <= frac:
+                self._next += 0.1
+        self.stream.flush()
+
+    def close(self) -> None:
+        """End the in-place line."""
+        if self.tty:
+            self.stream.write("\r" + self.text() + "\n")
+            self.stream.flush()
+
+
+@contextmanager
+def dask_client(
+    client: Any = None, scheduler: str | None = None, workers: int | None = None
+) -> Iterator[Any]:
+    """The Dask client to run on, closed on exit if it was opened here.
+
+    ``client`` as given; else one connected to ``scheduler``; else one on a new local
+    cluster of ``workers`` processes (default: the number of cores).
+
+    Raises:
+        CrossingError: the scheduler does not answer within :data:`CONNECT_TIMEOUT`, has
+            no worker, or its workers cannot import ``crossing``.
+    """
+    import logging
+
+    import distributed
+
+    if client is not None:
+        _check_workers(client, "the given client")
+        yield client
+        return
+    if scheduler:
+        try:
+            own = distributed.Client(scheduler, timeout=CONNECT_TIMEOUT, set_as_default=False)
+        except Exception as e:  # noqa: BLE001  (OSError, TimeoutError, ValueError ...)
+            raise CrossingError(
+                f"scheduler {scheduler}: no Dask scheduler answered within "
+                f"{CONNECT_TIMEOUT:g} s ({type(e).__name__}: {' '.join(str(e).split())}); "
+                "start one with 'dask scheduler' and give the tcp://HOST:PORT it prints",
+                scheduler=scheduler,
+            ) from None
+        try:
+            _check_workers(own, f"scheduler {scheduler}")
+            yield own
+        finally:
+            own.close()
+        return
+    n = workers or os.cpu_count() or 1
+    if n < 1:
+        raise CrossingError(f"workers must be >= 1, got {n}", workers=n)
+    cluster = distributed.LocalCluster(
+        n_workers=n,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
+        silence_logs=logging.CRITICAL,
+    )
+    try:
+        own = distributed.Client(cluster, set_as_default=False)
+        try:
+            yield own
+        finally:
+            own.close()
+    finally:
+        cluster.close()
+
+
+def _check_workers(client: Any, what: str) -> None:
+    try:
+        client.wait_for_workers(1, timeout=CONNECT_TIMEOUT)
+    except Exception:  # noqa: BLE001  (TimeoutError, and OSError if it went away)
+        raise CrossingError(
+            f"{what}: no Dask worker within {CONNECT_TIMEOUT:g} s; start one with "
+            "'dask worker tcp://HOST:PORT' (with crossing importable there)"
+        ) from None
+    try:  # a builtin by reference: it unpickles on a worker without crossing
+        client.run(eval, "__import__('crossing.sweep.worker') and None")
+    except ImportError as e:
+        raise CrossingError(
+            f"{what}: a worker cannot import crossing ({e}); start the workers with the "
+            "crossing folder on PYTHONPATH or crossing installed"
+        ) from None
+
+
+def batches(cases: Sequence[Case], n_workers: int, size: int | None = None) -> list[list[Case]]:
+    """Cases cut into tasks: about 8 tasks per worker, at most :data:`MAX_BATCH` cases."""
+    if size is None:
+        size = max(1, min(MAX_BATCH, math.ceil(len(cases) / (8 * max(n_workers, 1)))))
+    return [list(cases[i : i + size]) for i in range(0, len(cases), size)]
+
+
+def run_cases(
+    client: Any,
+    base: dict,
+    cases: Sequence[Case],
+    on_rows: Callable[[list[tuple[Case, dict]]], None],
+    plan_fn: Callable[..., Any] | None = None,
+    batch_size: int | None = None,
+    on_start: Callable[[], None] | None = None,
+) -> None:
+    """Run ``cases`` on ``client``'s workers; ``on_rows`` gets each finished batch.
+
+    ``on_start`` is called once the cases are submitted.
+
+    Never raises for a failing case (its row says why). Raises ``CrossingError`` if the
+    scheduler is lost (the rows already passed to ``on_rows`` are kept).
+    """
+    import distributed
+
+    n_workers = max(1, len(client.scheduler_info(n_workers=-1).get("workers", {})))
+    by_future = {}
+
+    def submit(batch: list[Case]) -> None:
+        payload = [(c.index, dict(c.values), c.method) for c in batch]
+        fut = client.submit(run_batch, base, payload, plan_fn, pure=False)
+        by_future[fut] = batch
+
+    for batch in batches(cases, n_workers, batch_size):
+        submit(batch)
+    if on_start is not None:
+        on_start()
+    pending = distributed.as_completed(list(by_future), loop=client.loop)
+    for fut in pending:
+        batch = by_future.pop(fut)
+        if fut.status == "finished":
+            result = dict(fut.result())
+            on_rows([(c, result[c.index]) for c in batch])
+            continue
+        if fut.status == "cancelled":
+            raise CrossingError(
+                "lost the Dask scheduler before the sweep ended; the rows written so far "
+                "are kept: run the same sweep again to resume"
+            )
+        exc = fut.exception()
+        if isinstance(exc, distributed.KilledWorker) and len(batch) > 1:
+            for c in batch:  # find the case that kills its worker; re-run the others
+                submit([c])
+                pending.add(list(by_future)[-1])
+            continue
+        if isinstance(exc, distributed.KilledWorker):
+            status, msg = "worker_lost", "the worker died on this case every time it ran"
+        else:
+            status, msg = "exception", f"{type(exc).__name__}: {exc}"
+        on_rows([(c, failure_row(c.values, c.method, status, msg)) for c in batch])

@@ -1,0 +1,205 @@
+"""The results file of a sweep: a CSV appended row by row, and its identity beside it.
+
+``sweep.csv`` holds one row per case and method (columns: :func:`result_columns`);
+``sweep.json`` (same stem) records what the rows belong to: format
+``"crossing-sweep"``, version 1, ``problem`` (the resolved problem data the grid
+applies to), ``columns``, ``grid`` (key -> value texts), ``methods``, ``overrides``
+(the ``--set`` strings) and ``versions``. Rows are written as soon as their cases finish
+and flushed to disk, so an interrupted sweep keeps what it had; opening the same file
+again for the same problem and columns skips the cases it already holds (resume), and
+a file of another sweep is refused rather than mixed.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from crossing.errors import CrossingError
+from crossing.problem import parse_override
+from crossing.record import jsonable, versions
+from crossing.sweep.grid import TAIL_COLUMNS, value_text
+
+__all__ = ["FORMAT", "VERSION", "ResultStore", "identity_path", "row_cells", "parse_cells"]
+
+FORMAT = "crossing-sweep"
+VERSION = 1
+
+
+def identity_path(csv_path: str | os.PathLike[str]) -> Path:
+    """``run/sweep.csv`` -> ``run/sweep.json``."""
+    return Path(csv_path).with_suffix(".json")
+
+
+def _float_text(x: Any) -> str:
+    if x is None:
+        return ""
+    x = float(x)
+    return repr(x) if math.isfinite(x) else ""
+
+
+def row_cells(row: Mapping[str, Any], columns: Sequence[str], grid_keys: Sequence[str]) -> list:
+    """A worker row (see :func:`crossing.sweep.worker.run_case`) as CSV cells.
+
+    Missing values (a failed case has no peak) are empty cells, never NaN.
+    """
+    cells = [value_text(row["values"][k]) for k in grid_keys]
+    cells += [row["method"], row["status"], "true" if row["found"] else "false"]
+    for col in columns[len(cells) : len(columns) - len(TAIL_COLUMNS)]:
+        cells.append(_float_text(row["peaks"].get(col.removeprefix("peak_tau_"))))
+    cells += [_float_text(row[c]) for c in TAIL_COLUMNS[:-1]]
+    cells.append(" ".join(str(row["message"]).split()))
+    return cells
+
+
+def parse_cells(cells: Sequence[str], columns: Sequence[str], n_grid: int) -> dict[str, Any]:
+    """CSV cells -> column -> value (grid values TOML-typed, numbers float, NaN if empty)."""
+    out: dict[str, Any] = {}
+    for i, (col, cell) in enumerate(zip(columns, cells, strict=True)):
+        if i < n_grid:
+            out[col] = parse_override(f"{col}={cell}")[1]
+        elif col in ("method", "status", "message"):
+            out[col] = cell
+        elif col == "found":
+            out[col] = cell == "true"
+        else:
+            out[col] = float(cell) if cell else math.nan
+    return out
+
+
+def _same_problem(a: Any, b: Any) -> bool:
+    return json.dumps(jsonable(a), sort_keys=True) == json.dumps(jsonable(b), sort_keys=True)
+
+
+class ResultStore:
+    """An append-only sweep CSV with its identity record.
+
+    Args:
+        path: the CSV path.
+        problem: the resolved problem data (``Problem.data``).
+        columns: the CSV columns; the first ``n_grid`` are the grid keys.
+        n_grid: number of grid keys.
+        grid: key -> value texts of this run; methods: this run's methods;
+        overrides: the ``--set`` strings (recorded only).
+
+    Raises:
+        CrossingError: the file exists and belongs to another sweep (another problem or
+            other columns), has no identity record, or is malformed; the message says to
+            choose another ``--out`` or delete the file.
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        problem: Mapping[str, Any],
+        columns: Sequence[str],
+        n_grid: int,
+        grid: Mapping[str, Sequence[str]],
+        methods: Sequence[str],
+        overrides: Sequence[str] = (),
+    ) -> None:
+        self.path = Path(path)
+        self.columns = list(columns)
+        self.n_grid = n_grid
+        self.rows: dict[tuple[str, ...], list[str]] = {}
+        self._file: io.TextIOWrapper | None = None
+        ident = identity_path(self.path)
+        record = {
+            "format": FORMAT,
+            "version": VERSION,
+            "problem": jsonable(problem),
+            "columns": self.columns,
+            "grid": {k: list(v) for k, v in grid.items()},
+            "methods": list(methods),
+            "overrides": list(overrides),
+            "versions": versions(),
+        }
+        if self.path.exists() and self.path.stat().st_size > 0:
+            old = self._check(ident, record)
+            self._read()
+            for k, v in old.get("grid", {}).items():  # the file holds both runs' values
+                record["grid"][k] = list(dict.fromkeys([*v, *record["grid"].get(k, [])]))
+            record["methods"] = list(dict.fromkeys([*old.get("methods", []), *methods]))
+        self._write_record(ident, record)
+
+    def _refuse(self, why: str) -> CrossingError:
+        return CrossingError(
+            f"--out {self.path}: {why}; choose another --out, or delete it to start over",
+            path=str(self.path),
+        )
+
+    def _check(self, ident: Path, record: dict) -> dict:
+        if not ident.is_file():
+            raise self._refuse(f"exists but has no sweep record {ident.name} beside it")
+        try:
+            old = json.loads(ident.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+            raise self._refuse(f"its record {ident.name} is not readable JSON") from None
+        if not isinstance(old, dict) or old.get("format") != FORMAT:
+            raise self._refuse(f"{ident.name} is not a sweep record (format {FORMAT!r})")
+        if old.get("version") != VERSION:
+            raise self._refuse(f"sweep record version {old.get('version')!r}, not {VERSION}")
+        if old.get("columns") != record["columns"]:
+            raise self._refuse(
+                "belongs to another sweep (columns "
+                + ", ".join(old.get("columns") or [])
+                + ", not "
+                + ", ".join(record["columns"])
+                + ")"
+            )
+        if not _same_problem(old.get("problem"), record["problem"]):
+            raise self._refuse("belongs to another sweep (another problem or other --set values)")
+        return old
+
+    def _read(self) -> None:
+        raw = self.path.read_bytes()
+        if raw and not raw.endswith(b"\n"):  # a row torn by an interruption: drop it
+            raw = raw[: raw.rfind(b"\n") + 1]
+            with self.path.open("r+b") as f:
+                f.truncate(len(raw))
+        reader = csv.reader(io.StringIO(raw.decode("utf-8"), newline=""))
+        header = next(reader, None)
+        if header != self.columns:
+            raise self._refuse("its header is not the columns of its sweep record")
+        for n, cells in enumerate(reader, start=2):
+            if len(cells) != len(self.columns):
+                raise self._refuse(f"line {n} has {len(cells)} cells, not {len(self.columns)}")
+            self.rows[self.key(cells)] = cells
+
+    def key(self, cells: Sequence[str]) -> tuple[str, ...]:
+        """Case identity of a row: its grid value texts and its method."""
+        return (*cells[: self.n_grid], cells[self.n_grid])
+
+    def _write_record(self, ident: Path, record: dict) -> None:
+        tmp = ident.with_suffix(".json.tmp")
+        tmp.write_text(json.dumps(record, indent=1) + "\n", encoding="utf-8")
+        os.replace(tmp, ident)
+
+    def __contains__(self, key: tuple[str, ...]) -> bool:
+        return key in self.rows
+
+    def append(self, rows: Sequence[Sequence[str]]) -> None:
+        """Append rows (cells) and push them to disk before returning."""
+        if self._file is None:
+            new = not self.path.exists() or self.path.stat().st_size == 0
+            self._file = self.path.open("a", encoding="utf-8", newline="")
+            if new:
+                csv.writer(self._file, lineterminator="\n").writerow(self.columns)
+        writer = csv.writer(self._file, lineterminator="\n")
+        for cells in rows:
+            writer.writerow(cells)
+            self.rows[self.key(cells)] = list(cells)
+        self._file.flush()
+        os.fsync(self._file.fileno())
+
+    def close(self) -> None:
+        """Close the file (rows are already on disk)."""
+        if self._file is not None:
+            self._file.close()
+            self._file = None
