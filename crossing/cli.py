@@ -95,6 +95,21 @@ def _parser() -> argparse.ArgumentParser:
     bn.add_argument("--readme", action="store_true", help="rewrite the README's benchmark block")
 
     sub.add_parser("problems", help="list the registered problems")
+
+    sw = sub.add_parser("sweep", help="plan a grid of cases in parallel (Dask), one CSV row each")
+    common(sw)
+    sw.add_argument(
+        "--grid",
+        action="append",
+        default=[],
+        metavar="KEY=V1,V2,...|KEY=LO:HI:N",
+        help="a swept problem key (TOML values; arrays: [a,b],[c,d]); repeatable: product",
+    )
+    sw.add_argument("--method", help="M[,M...] (default: the problem's plan.method)")
+    sw.add_argument("--out", default="sweep.csv", metavar="FILE.csv", help="results (resumed)")
+    sw.add_argument("--plot", metavar="FILE.png", help="plot of one or two grid keys")
+    sw.add_argument("--workers", type=int, default=None, help="local processes (default: cores)")
+    sw.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="an existing Dask scheduler")
     return p
 
 
@@ -196,6 +211,12 @@ def _cmd_problems(args) -> int:
     return 0
 
 
+def _cmd_sweep(args) -> int:
+    from crossing.sweep.command import run
+
+    return run(args)
+
+
 _PLOT_FORMATS = ("png", "pdf", "svg", "jpg", "jpeg")
 
 
@@ -232,6 +253,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             "simulate": _cmd_simulate,
             "bench": _cmd_bench,
             "problems": _cmd_problems,
+            "sweep": _cmd_sweep,
         }
         return verbs[args.verb](args)
     except CrossingError as e:

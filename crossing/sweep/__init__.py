@@ -43,7 +43,7 @@ from crossing.sweep.store import ResultStore, parse_cells, row_cells
 if TYPE_CHECKING:
     import pandas
 
-__all__ = ["sweep", "prepare", "Sweep", "parse_grid", "parse_grid_spec"]
+__all__ = ["sweep", "prepare", "run", "Sweep", "parse_grid", "parse_grid_spec"]
 
 
 def _plain(value: Any) -> Any:
@@ -186,11 +186,35 @@ def sweep(
         CrossingError: an ``out`` of another sweep, an unreachable scheduler (within
             :data:`crossing.sweep.runner.CONNECT_TIMEOUT` s), workers without crossing.
     """
+    sw = prepare(problem, grid, methods, overrides)
+    return run(
+        sw,
+        client,
+        out,
+        workers=workers,
+        scheduler=scheduler,
+        progress=progress,
+        plan_fn=plan_fn,
+        batch_size=batch_size,
+    )
+
+
+def run(
+    sw: Sweep,
+    client: Any = None,
+    out: str | os.PathLike[str] | None = None,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: bool = True,
+    plan_fn: Callable[..., Any] | None = None,
+    batch_size: int | None = None,
+) -> pandas.DataFrame:
+    """Run a sweep validated by :func:`prepare`; arguments and result as :func:`sweep`."""
     import pandas
 
     from crossing.sweep.runner import Progress, dask_client, run_cases
 
-    sw = prepare(problem, grid, methods, overrides)
     store = sw.store(out) if out is not None else None
     todo = [c for c in sw.cases if store is None or c.key not in store]
     done: dict[int, list[str]] = {}

@@ -1,0 +1,178 @@
+"""Figures of a sweep (matplotlib imported lazily, Agg backend).
+
+One grid key: the peak efforts per actuator against it (a curve per actuator and
+method; failed cases leave gaps) and the status of each case against it. Two grid keys:
+a map of the status and one map per chosen metric (default: the peak efforts), one row
+of maps per method, failed cases (no trajectory) marked with a cross.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from crossing.errors import CrossingError
+from crossing.sweep.grid import value_text
+
+__all__ = ["plot_sweep", "check_plottable"]
+
+
+def check_plottable(grid_keys: Sequence[str]) -> None:
+    """Refuse a plot of a grid that is not one or two keys (before the sweep runs)."""
+    if not 1 <= len(grid_keys) <= 2:
+        raise CrossingError(
+            f"--plot draws sweeps of one or two grid keys, this one has {len(grid_keys)} "
+            f"({', '.join(grid_keys)}); drop --plot or plot the CSV yourself",
+            keys=list(grid_keys),
+        )
+
+
+def _axis(values: Sequence[Any]) -> tuple[list[Any], np.ndarray | None]:
+    """Distinct values in order (numbers sorted), and their numbers (None if not numeric)."""
+    uniq = list(dict.fromkeys(value_text(v) for v in values))
+    try:
+        nums = np.array([float(t) for t in uniq])
+    except ValueError:
+        return uniq, None
+    order = np.argsort(nums)
+    return [uniq[i] for i in order], nums[order]
+
+
+def _ticks(ax, which: str, labels: Sequence[str]) -> None:
+    step = max(1, len(labels) // 8)
+    pos = list(range(0, len(labels), step))
+    getattr(ax, f"set_{which}ticks")(pos)
+    getattr(ax, f"set_{which}ticklabels")([_short(labels[i]) for i in pos])
+
+
+def _short(text: str) -> str:
+    try:
+        return f"{float(text):.4g}"
+    except ValueError:
+        return text
+
+
+def plot_sweep(
+    table,
+    grid_keys: Sequence[str],
+    path: str | os.PathLike[str],
+    metrics: Sequence[str] | None = None,
+    title: str | None = None,
+) -> None:
+    """Write the figure of a sweep.
+
+    Args:
+        table: the DataFrame of :func:`crossing.sweep.sweep`.
+        grid_keys: the grid keys (one or two).
+        path: image file (``.png``, ``.pdf``, ``.svg`` ...).
+        metrics: columns to map for two keys (default: every ``peak_tau_*`` column).
+        title: figure title.
+    """
+    check_plottable(grid_keys)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    peaks = [c for c in table.columns if c.startswith("peak_tau_")]
+    methods = list(dict.fromkeys(table["method"]))
+    statuses = sorted(set(table["status"]), key=lambda s: (s != "ok", s))
+    if len(grid_keys) == 1:
+        fig = _plot_1d(plt, table, grid_keys[0], peaks, methods, statuses)
+    else:
+        fig = _plot_2d(plt, table, grid_keys, metrics or peaks, methods, statuses)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _plot_1d(plt, table, key, peaks, methods, statuses):
+    labels, nums = _axis(table[key])
+    pos = {t: (nums[i] if nums is not None else i) for i, t in enumerate(labels)}
+    fig, (ax1, ax2) = plt.subplots(
+        2, 1, figsize=(8, 6.5), sharex=True, gridspec_kw={"height_ratios": [3, 1.3]}
+    )
+    markers = "os^vD<>"
+    for k, m in enumerate(methods):
+        rows = table[table["method"] == m]
+        x = np.array([pos[value_text(v)] for v in rows[key]], float)
+        order = np.argsort(x)
+        for col in peaks:
+            y = np.where(rows["found"], rows[col], np.nan)[order]
+            name = col.removeprefix("peak_")
+            label = name if len(methods) == 1 else f"{name} ({m})"
+            ax1.plot(x[order], y, marker=markers[k % len(markers)], ms=4, label=label)
+        ys = [statuses.index(s) for s in rows["status"]]
+        ax2.scatter(x, ys, marker=markers[k % len(markers)], label=m)
+    ax1.set_ylabel("peak |effort| [N m or N]")
+    ax1.grid(alpha=0.3)
+    ax1.legend(fontsize=8)
+    ax2.set_yticks(range(len(statuses)))
+    ax2.set_yticklabels(statuses, fontsize=8)
+    ax2.set_ylim(-0.5, len(statuses) - 0.5)
+    ax2.grid(alpha=0.3)
+    if len(methods) > 1:
+        ax2.legend(fontsize=8)
+    if nums is None:
+        _ticks(ax2, "x", labels)
+    ax2.set_xlabel(key)
+    return fig
+
+
+def _plot_2d(plt, table, keys, metrics, methods, statuses):
+    (kx, ky) = keys[1], keys[0]  # the last key varies fastest: along x
+    xl, _ = _axis(table[kx])
+    yl, _ = _axis(table[ky])
+    ncol = 1 + len(metrics)
+    fig, axes = plt.subplots(
+        len(methods), ncol, figsize=(4.2 * ncol, 3.6 * len(methods)), squeeze=False
+    )
+    cmap = plt.get_cmap("tab10")
+    for r, m in enumerate(methods):
+        rows = table[table["method"] == m]
+        ix = np.array([xl.index(value_text(v)) for v in rows[kx]])
+        iy = np.array([yl.index(value_text(v)) for v in rows[ky]])
+        failed = ~rows["found"].to_numpy(bool)
+        st = np.full((len(yl), len(xl)), np.nan)
+        st[iy, ix] = [statuses.index(s) for s in rows["status"]]
+        ax = axes[r, 0]
+        colors = matplotlib_colors(cmap, statuses)
+        ax.imshow(
+            st,
+            origin="lower",
+            aspect="auto",
+            cmap=colors,
+            vmin=-0.5,
+            vmax=len(statuses) - 0.5,
+            interpolation="nearest",
+        )
+        handles = [plt.Rectangle((0, 0), 1, 1, color=cmap(i % 10)) for i in range(len(statuses))]
+        ax.legend(handles, statuses, fontsize=7, loc="upper right")
+        ax.set_title(f"status ({m})", fontsize=9)
+        for c, col in enumerate(metrics, start=1):
+            z = np.full((len(yl), len(xl)), np.nan)
+            vals = rows[col].to_numpy(float)
+            z[iy, ix] = np.where(failed, np.nan, vals)
+            ax = axes[r, c]
+            im = ax.imshow(z, origin="lower", aspect="auto", interpolation="nearest")
+            fig.colorbar(im, ax=ax)
+            ax.set_title(f"{col} ({m})", fontsize=9)
+        for ax in axes[r]:
+            ax.scatter(ix[failed], iy[failed], marker="x", color="k", s=18)
+            _ticks(ax, "x", xl)
+            _ticks(ax, "y", yl)
+            ax.set_xlabel(kx, fontsize=8)
+            ax.set_ylabel(ky, fontsize=8)
+    return fig
+
+
+def matplotlib_colors(cmap, statuses):
+    """A listed colormap: one tab10 colour per status."""
+    from matplotlib.colors import ListedColormap
+
+    return ListedColormap([cmap(i % 10) for i in range(len(statuses))])
