@@ -1,0 +1,408 @@
+"""Parameter sweeps on Dask: local cluster, a scheduler started by hand, lost workers,
+resume, failing cases, bad input. Cases: the five-bar polynomial law on 41 samples.
+"""
+
+import csv
+import functools
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import crossing
+from crossing.cli import main
+from crossing.errors import CrossingError, ProblemError
+from crossing.sweep import parse_grid, prepare, sweep
+from crossing.sweep.grid import parse_grid_spec, split_values, value_text
+from crossing.sweep.store import identity_path
+
+ROOT = Path(__file__).resolve().parents[1]
+SETS = ["plan.samples=41"]
+SPEEDS = [0.6, 0.8, 1.0, 1.2]
+COLUMNS = [
+    "timing.crossing_speed",
+    "method",
+    "status",
+    "found",
+    "peak_tau_q1",
+    "peak_tau_q2",
+    "effort_integral",
+    "duration",
+    "crossing_time",
+    "crossing_residual",
+    "max_limit_violation",
+    "solve_time",
+    "message",
+]
+
+distributed = pytest.importorskip("distributed")
+
+
+@pytest.fixture(scope="module")
+def client():
+    """A local cluster of 2 worker processes, shared by the tests of this file."""
+    import logging
+
+    cluster = distributed.LocalCluster(
+        n_workers=2,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
+        silence_logs=logging.CRITICAL,
+    )
+    c = distributed.Client(cluster, set_as_default=False)
+    yield c
+    c.close()
+    cluster.close()
+
+
+@pytest.fixture(scope="module")
+def reference():
+    """The cases planned one by one in this process (crossing.plan, no sweep machinery)."""
+    out = {}
+    for v in SPEEDS:
+        p = crossing.load_problem("five_bar_thesis", [*SETS, f"timing.crossing_speed={v}"])
+        out[v] = crossing.plan(p, "polynomial")
+    return out
+
+
+def _rows(path):
+    with open(path, newline="") as f:
+        return list(csv.reader(f))
+
+
+# --- planners run on the workers (module-level: Dask pickles them by reference) ---
+
+
+def _raising_plan(problem, method, bad=0.8):
+    if problem.crossing_speed == bad:
+        raise RuntimeError("boom in a worker")
+    return crossing.plan(problem, method)
+
+
+def _killing_plan(problem, method, marker, victim=0.8):
+    """Kill the worker process the first time it plans ``victim`` (marker file: once)."""
+    if problem.crossing_speed == victim and not os.path.exists(marker):
+        Path(marker).write_text("killed")
+        os._exit(1)
+    return crossing.plan(problem, method)
+
+
+def _refusing_plan(problem, method, kept=()):
+    if problem.crossing_speed in kept:
+        raise RuntimeError("a case already in --out was planned again")
+    return crossing.plan(problem, method)
+
+
+# --- grids ----------------------------------------------------------------------
+
+
+def test_grid_specs():
+    key, vals = parse_grid_spec("timing.crossing_speed=0.5:1.5:5")
+    assert key == "timing.crossing_speed"
+    assert vals == list(np.linspace(0.5, 1.5, 5))
+    assert parse_grid_spec("robot.m2=1,2.5, 3")[1] == [1, 2.5, 3]
+    assert parse_grid_spec("path.end=[-0.1,0.145],[-0.1, 0.15]")[1] == [
+        [-0.1, 0.145],
+        [-0.1, 0.15],
+    ]
+    assert split_values('"a,b",[1,2],c') == ['"a,b"', "[1,2]", "c"]
+    for v in (0.1 + 0.2, 1e-300, 3, True, [-0.1, 0.145], "effort"):
+        assert parse_grid_spec(f"k={value_text(v)}")[1] == [v]  # the CSV text round-trips
+    assert parse_grid({"timing.crossing_speed": np.array([0.5, 1.0])}) == {
+        "timing.crossing_speed": [0.5, 1.0]
+    }
+
+
+@pytest.mark.parametrize(
+    ("grid", "sets", "methods", "words"),
+    [
+        ([], [], None, ["empty grid"]),
+        (["timing.speed=1,2"], [], None, ["timing.speed", "valid keys", "timing.crossing_speed"]),
+        (["robot.m_cw=1,2"], [], None, ["robot.m_cw", "robot.m2"]),
+        (["timing.crossing_speed=0.5,abc"], [], None, ["timing.crossing_speed", "abc"]),
+        (["path.end=[1,2,3]"], [], None, ["path.end", "2 numbers"]),
+        (["timing.crossing_speed=0:1:2.5"], [], None, ["LO:HI:N", "integer"]),
+        (["timing.crossing_speed=1,"], [], None, ["empty value"]),
+        (["timing.crossing_speed"], [], None, ["no '='"]),
+        (["plan.method=polynomial,quintic"], [], None, ["--method"]),
+        (["timing.crossing_speed=1"], [], "polynomial,sideways", ["plan.method", "sideways"]),
+        (["timing.crossing_speed=1", "timing.crossing_speed=2"], [], None, ["twice"]),
+        (["timing.crossing_speed=1"], ["timing.crossing_speed=2"], None, ["both swept"]),
+    ],
+)
+def test_bad_input_refused_before_any_case(grid, sets, methods, words):
+    with pytest.raises(ProblemError) as e:
+        prepare("five_bar_thesis", grid, methods, sets)
+    msg = str(e.value)
+    assert "\n" not in msg
+    for w in words:
+        assert w in msg
+
+
+def test_cli_bad_input_exit_2_without_workers(monkeypatch, tmp_path, capsys):
+    import crossing.sweep.runner as runner
+
+    def no_cluster(*a, **k):
+        raise AssertionError("a cluster was started for a refused sweep")
+
+    monkeypatch.setattr(runner, "dask_client", no_cluster)
+    out = str(tmp_path / "s.csv")
+    base = ["sweep", "five_bar_thesis", "--out", out]
+    for extra, word in (
+        ([], "empty grid"),
+        (["--grid", "timing.nope=1"], "timing.crossing_speed"),
+        (["--grid", "timing.crossing_speed=x,y"], "timing.crossing_speed"),
+        (["--grid", "a.b=1", "--grid", "c.d=1", "--grid", "e.f=1"], "a.b"),
+        (
+            [f"--grid=timing.crossing_speed={v}" for v in (1,)]
+            + ["--grid", "robot.m2=1", "--grid", "robot.m3=1", "--plot", str(tmp_path / "p.png")],
+            "one or two grid keys",
+        ),
+    ):
+        assert main(base + extra) == 2
+        err = capsys.readouterr().err
+        assert word in err and "Traceback" not in err
+    assert not os.path.exists(out)
+
+
+def test_unreachable_scheduler_is_a_clear_error(monkeypatch, capsys):
+    import socket
+
+    import crossing.sweep.runner as runner
+
+    monkeypatch.setattr(runner, "CONNECT_TIMEOUT", 1.0)
+    with socket.socket() as s:  # a free port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    with pytest.raises(CrossingError, match="no Dask scheduler answered within 1 s"):
+        sweep(
+            "five_bar_thesis",
+            ["timing.crossing_speed=1"],
+            overrides=SETS,
+            scheduler=f"tcp://127.0.0.1:{port}",
+            progress=False,
+        )
+
+
+# --- running ----------------------------------------------------------------------
+
+
+def test_local_cluster_sweep_matches_serial_plans(client, reference, tmp_path):
+    out = tmp_path / "s.csv"
+    grid = {"timing.crossing_speed": SPEEDS}
+    table = sweep("five_bar_thesis", grid, "polynomial", client=client, out=out, overrides=SETS)
+    assert list(table.columns) == COLUMNS
+    assert list(table["timing.crossing_speed"]) == SPEEDS
+    for _, row in table.iterrows():
+        ref = reference[row["timing.crossing_speed"]]
+        assert row["status"] == ref.status == "ok" and row["found"]
+        np.testing.assert_allclose(
+            [row["peak_tau_q1"], row["peak_tau_q2"]], ref.trajectory.peak_effort, rtol=1e-12
+        )
+        assert row["effort_integral"] == pytest.approx(ref.trajectory.effort_integral, 1e-12)
+        assert row["duration"] == 2.0 and row["crossing_time"] == 1.0
+        assert abs(row["crossing_residual"]) < 1e-9
+        assert row["max_limit_violation"] == 0.0
+        assert row["message"].startswith(ref.message)
+        assert all(f"warning: {w}" in row["message"] for w in ref.warnings)
+    rows = _rows(out)
+    assert rows[0] == COLUMNS and len(rows) == 1 + len(SPEEDS)
+    assert all("nan" not in cell.lower() for r in rows for cell in r)
+    record = json.loads(identity_path(out).read_text())
+    assert record["format"] == "crossing-sweep"
+    assert record["problem"]["plan"]["samples"] == 41
+    assert record["grid"] == {"timing.crossing_speed": [repr(v) for v in SPEEDS]}
+
+
+def test_failing_cases_are_rows(client, tmp_path):
+    """An exception in a worker and an unreachable end pose: rows, not the end."""
+    out = tmp_path / "f.csv"
+    table = sweep(
+        "five_bar_thesis",
+        ["timing.crossing_speed=0.6,0.8", "path.end=[-0.1,0.145],[0.9,0.9]"],
+        "polynomial",
+        client=client,
+        out=out,
+        overrides=SETS,
+        plan_fn=_raising_plan,
+        progress=False,
+    )
+    st = {(r["timing.crossing_speed"], tuple(r["path.end"])): r for _, r in table.iterrows()}
+    assert len(st) == 4
+    assert st[(0.6, (-0.1, 0.145))]["status"] == "ok"
+    boom = st[(0.8, (-0.1, 0.145))]
+    assert boom["status"] == "exception" and "RuntimeError: boom in a worker" in boom["message"]
+    assert st[(0.8, (0.9, 0.9))]["status"] == "exception"
+    far = st[(0.6, (0.9, 0.9))]
+    assert far["status"] == "unreachable_pose" and not far["found"]
+    assert "path.end" in far["message"] and np.isnan(far["peak_tau_q1"])
+    rows = _rows(out)
+    assert len(rows) == 5
+    failed = [r for r in rows[1:] if r[3] == "false"]
+    assert all(r[COLUMNS.index("peak_tau_q1") + 1] == "" for r in failed)  # empty, not NaN
+
+
+def test_killed_worker_mid_sweep_loses_nothing(client, reference, tmp_path):
+    marker = tmp_path / "killed"
+    out = tmp_path / "k.csv"
+    table = sweep(
+        "five_bar_thesis",
+        {"timing.crossing_speed": SPEEDS},
+        "polynomial",
+        client=client,
+        out=out,
+        overrides=SETS,
+        plan_fn=functools.partial(_killing_plan, marker=str(marker)),
+        batch_size=1,
+        progress=False,
+    )
+    assert marker.exists()  # a worker did die on 0.8 ...
+    assert list(table["status"]) == ["ok"] * len(SPEEDS)  # ... and its case was re-run
+    np.testing.assert_allclose(
+        table[["peak_tau_q1", "peak_tau_q2"]].to_numpy(),
+        [reference[v].trajectory.peak_effort for v in SPEEDS],
+        rtol=1e-12,
+    )
+    assert len(_rows(out)) == 1 + len(SPEEDS)
+
+
+def test_resume_after_interruption_and_other_sweeps_refused(client, tmp_path):
+    out = tmp_path / "r.csv"
+    grid = {"timing.crossing_speed": SPEEDS}
+    first = sweep("five_bar_thesis", grid, "polynomial", client=client, out=out, overrides=SETS)
+    lines = out.read_text().splitlines(keepends=True)
+    kept = lines[:3]  # header + 2 rows; then a row torn by the interruption
+    out.write_text("".join(kept) + lines[3][:20])
+    kept_speeds = tuple(float(line.split(",")[0]) for line in kept[1:])
+    again = sweep(
+        "five_bar_thesis",
+        grid,
+        "polynomial",
+        client=client,
+        out=out,
+        overrides=SETS,
+        plan_fn=functools.partial(_refusing_plan, kept=kept_speeds),
+        progress=False,
+    )
+    new = out.read_text().splitlines(keepends=True)
+    assert new[:3] == kept and len(new) == 1 + len(SPEEDS)
+    assert list(again["status"]) == ["ok"] * len(SPEEDS)
+    np.testing.assert_allclose(again["peak_tau_q1"], first["peak_tau_q1"], rtol=1e-15)
+    # nothing left to do: no case is planned (the planner would raise for every one)
+    done = sweep(
+        "five_bar_thesis",
+        grid,
+        "polynomial",
+        out=out,
+        overrides=SETS,
+        plan_fn=functools.partial(_refusing_plan, kept=tuple(SPEEDS)),
+        scheduler="tcp://127.0.0.1:9",  # never contacted
+        progress=False,
+    )
+    assert len(done) == len(SPEEDS)
+    with pytest.raises(CrossingError, match="another sweep"):  # other problem data
+        sweep("five_bar_thesis", grid, out=out, overrides=["plan.samples=51"], client=client)
+    with pytest.raises(CrossingError, match="another sweep"):  # other columns
+        sweep("five_bar_thesis", {"robot.m2": [1.0]}, out=out, overrides=SETS, client=client)
+    assert out.read_text().splitlines(keepends=True) == new
+
+
+def test_plots_one_and_two_keys(client, tmp_path):
+    from crossing.sweep.plot import plot_sweep
+
+    table = sweep(
+        "five_bar_thesis",
+        ["timing.crossing_speed=0.6,1.0", "path.end=[-0.1,0.145],[0.9,0.9]"],
+        "polynomial",
+        client=client,
+        overrides=SETS,
+        progress=False,
+    )
+    assert len(table) == 4
+    for keys, name in ((["timing.crossing_speed", "path.end"], "two.png"),):
+        plot_sweep(table, keys, tmp_path / name)
+        assert (tmp_path / name).stat().st_size > 10_000
+    one = table[table["path.end"].map(tuple) == (-0.1, 0.145)]
+    plot_sweep(one, ["timing.crossing_speed"], tmp_path / "one.png")
+    assert (tmp_path / "one.png").stat().st_size > 10_000
+
+
+# --- a scheduler and a worker started by hand ------------------------------------------
+
+
+def test_cli_on_a_scheduler_started_by_hand(tmp_path, reference, capsys):
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    sched_file = tmp_path / "scheduler.json"
+    procs = [
+        subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "distributed.cli.dask_scheduler",
+                "--host",
+                "127.0.0.1",
+                "--port",
+                "0",
+                "--no-dashboard",
+                "--scheduler-file",
+                str(sched_file),
+            ],
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+    ]
+    try:
+        deadline = time.monotonic() + 30
+        while not sched_file.exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        time.sleep(0.2)
+        address = json.loads(sched_file.read_text())["address"]
+        procs.append(
+            subprocess.Popen(
+                [
+                    sys.executable,
+                    "-m",
+                    "distributed.cli.dask_worker",
+                    address,
+                    "--nthreads",
+                    "1",
+                    "--no-nanny",
+                    "--no-dashboard",
+                ],
+                env=env,
+                cwd=tmp_path,  # not the repo: crossing comes from PYTHONPATH
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )
+        )
+        out = tmp_path / "cli.csv"
+        argv = ["sweep", "five_bar_thesis", "--set", SETS[0], "--method", "polynomial"]
+        argv += ["--grid", "timing.crossing_speed=0.6,0.8,1.0,1.2", "--out", str(out)]
+        argv += ["--scheduler", address]
+        assert main(argv) == 0
+        io = capsys.readouterr()
+        assert f"results in {out}" in io.out and "4/4 cases" in io.err
+        rows = _rows(out)
+        assert rows[0] == COLUMNS and len(rows) == 5
+        for r in rows[1:]:
+            ref = reference[float(r[0])]
+            assert r[2] == "ok"
+            np.testing.assert_allclose(
+                [float(r[4]), float(r[5])], ref.trajectory.peak_effort, rtol=1e-12
+            )
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in procs:
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
