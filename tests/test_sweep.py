@@ -85,10 +85,8 @@ def _raising_plan(problem, method, bad=0.8):
     return crossing.plan(problem, method)
 
 
-def _killing_plan(problem, method, marker, victim=0.8):
-    """Kill the worker process the first time it plans ``victim`` (marker file: once)."""
-    if problem.crossing_speed == victim and not os.path.exists(marker):
-        Path(marker).write_text("killed")
+def _always_killing_plan(problem, method, victim=0.8):
+    if problem.crossing_speed == victim:
         os._exit(1)
     return crossing.plan(problem, method)
 
@@ -248,30 +246,6 @@ def test_failing_cases_are_rows(client, tmp_path):
     assert all(r[COLUMNS.index("peak_tau_q1") + 1] == "" for r in failed)  # empty, not NaN
 
 
-def test_killed_worker_mid_sweep_loses_nothing(client, reference, tmp_path):
-    marker = tmp_path / "killed"
-    out = tmp_path / "k.csv"
-    table = sweep(
-        "five_bar_thesis",
-        {"timing.crossing_speed": SPEEDS},
-        "polynomial",
-        client=client,
-        out=out,
-        overrides=SETS,
-        plan_fn=functools.partial(_killing_plan, marker=str(marker)),
-        batch_size=1,
-        progress=False,
-    )
-    assert marker.exists()  # a worker did die on 0.8 ...
-    assert list(table["status"]) == ["ok"] * len(SPEEDS)  # ... and its case was re-run
-    np.testing.assert_allclose(
-        table[["peak_tau_q1", "peak_tau_q2"]].to_numpy(),
-        [reference[v].trajectory.peak_effort for v in SPEEDS],
-        rtol=1e-12,
-    )
-    assert len(_rows(out)) == 1 + len(SPEEDS)
-
-
 def test_resume_after_interruption_and_other_sweeps_refused(client, tmp_path):
     out = tmp_path / "r.csv"
     grid = {"timing.crossing_speed": SPEEDS}
@@ -336,7 +310,10 @@ def test_plots_one_and_two_keys(client, tmp_path):
 # --- a scheduler and a worker started by hand ------------------------------------------
 
 
-def test_cli_on_a_scheduler_started_by_hand(tmp_path, reference, capsys):
+def test_cli_on_a_scheduler_started_by_hand(tmp_path, reference, capsys, monkeypatch):
+    import crossing.sweep.runner as runner
+
+    monkeypatch.setattr(runner, "CONNECT_TIMEOUT", 60.0)  # the worker may start slowly here
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join([str(ROOT), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
     sched_file = tmp_path / "scheduler.json"
@@ -406,3 +383,39 @@ def test_cli_on_a_scheduler_started_by_hand(tmp_path, reference, capsys):
                 p.wait(timeout=10)
             except subprocess.TimeoutExpired:
                 p.kill()
+
+
+# --- lost workers (last: the cluster restarts its workers after this) ---
+
+
+def test_killed_worker_mid_sweep_loses_nothing(client, reference, tmp_path, monkeypatch):
+    """A case kills its worker each time: its batch-mates are re-run, it is worker_lost."""
+    import crossing.sweep.runner as runner
+
+    monkeypatch.setattr(runner, "LOST_RETRIES", 0)  # one death alone is enough here
+    scheduler = client.cluster.scheduler  # in this process: give up at the first death
+    allowed, scheduler.allowed_failures = scheduler.allowed_failures, 0
+    speeds = [0.6, 0.8, 1.0]
+    try:
+        table = sweep(
+            "five_bar_thesis",
+            {"timing.crossing_speed": speeds},
+            "polynomial",
+            client=client,
+            out=tmp_path / "w.csv",
+            overrides=SETS,
+            plan_fn=_always_killing_plan,
+            batch_size=3,  # one task: it dies, then each case runs alone
+            progress=False,
+        )
+    finally:
+        scheduler.allowed_failures = allowed
+    assert list(table["status"]) == ["ok", "worker_lost", "ok"]
+    assert "died" in table["message"][1] and not table["found"][1]
+    for k in (0, 2):
+        np.testing.assert_allclose(
+            table[["peak_tau_q1", "peak_tau_q2"]].to_numpy()[k],
+            reference[speeds[k]].trajectory.peak_effort,
+            rtol=1e-12,
+        )
+    assert len(_rows(tmp_path / "w.csv")) == 1 + len(speeds)

@@ -4,8 +4,9 @@ Cases go to the workers in batches (a few cases per task keeps the scheduling ov
 small against a plan); each worker is a long-lived process, so the planning caches
 (robot models, path analyses, built NLP solvers) serve every case it runs. A batch
 whose worker dies is re-run by Dask on another worker; a batch that kills its worker
-every time (``distributed.KilledWorker``) is split into single cases, and a case that
-still kills its worker is recorded as ``worker_lost``.
+every time (``distributed.KilledWorker``) is split into single cases run one at a time,
+and a case that kills its worker again (:data:`LOST_RETRIES`) is recorded as
+``worker_lost``.
 """
 
 from __future__ import annotations
@@ -28,6 +29,8 @@ CONNECT_TIMEOUT = 8.0
 """Seconds to wait for a scheduler (``--scheduler``) or for its first worker."""
 MAX_BATCH = 16
 """Most cases per Dask task."""
+LOST_RETRIES = 1
+"""Extra runs, alone on a worker, of a case whose worker died (then: ``worker_lost``)."""
 
 
 class Progress:
@@ -182,15 +185,21 @@ def run_cases(
     Never raises for a failing case (its row says why). Raises ``CrossingError`` if the
     scheduler is lost (the rows already passed to ``on_rows`` are kept).
     """
+    import collections
+
     import distributed
 
     n_workers = max(1, len(client.scheduler_info(n_workers=-1).get("workers", {})))
-    by_future = {}
+    by_future: dict[Any, list[Case]] = {}
+    isolate: collections.deque[Case] = collections.deque()
+    attempts: dict[int, int] = {}
+    alone: list[Any] = []  # the isolated case in flight (at most one)
 
-    def submit(batch: list[Case]) -> None:
+    def submit(batch: list[Case]) -> Any:
         payload = [(c.index, dict(c.values), c.method) for c in batch]
         fut = client.submit(run_batch, base, payload, plan_fn, pure=False)
         by_future[fut] = batch
+        return fut
 
     for batch in batches(cases, n_workers, batch_size):
         submit(batch)
@@ -199,23 +208,31 @@ def run_cases(
     pending = distributed.as_completed(list(by_future), loop=client.loop)
     for fut in pending:
         batch = by_future.pop(fut)
+        if alone and fut is alone[0]:
+            alone.clear()
         if fut.status == "finished":
             result = dict(fut.result())
             on_rows([(c, result[c.index]) for c in batch])
-            continue
-        if fut.status == "cancelled":
+        elif fut.status == "cancelled":
             raise CrossingError(
                 "lost the Dask scheduler before the sweep ended; the rows written so far "
                 "are kept: run the same sweep again to resume"
             )
-        exc = fut.exception()
-        if isinstance(exc, distributed.KilledWorker) and len(batch) > 1:
-            for c in batch:  # find the case that kills its worker; re-run the others
-                submit([c])
-                pending.add(list(by_future)[-1])
-            continue
-        if isinstance(exc, distributed.KilledWorker):
-            status, msg = "worker_lost", "the worker died on this case every time it ran"
         else:
-            status, msg = "exception", f"{type(exc).__name__}: {exc}"
-        on_rows([(c, failure_row(c.values, c.method, status, msg)) for c in batch])
+            exc = fut.exception()
+            if isinstance(exc, distributed.KilledWorker) and len(batch) > 1:
+                isolate.extend(batch)  # find the case that kills its worker
+            elif isinstance(exc, distributed.KilledWorker):
+                c = batch[0]
+                attempts[c.index] = attempts.get(c.index, 0) + 1
+                if attempts[c.index] <= LOST_RETRIES:
+                    isolate.append(c)
+                else:
+                    msg = f"the worker died on this case each of the {attempts[c.index]} times"
+                    on_rows([(c, failure_row(c.values, c.method, "worker_lost", msg))])
+            else:
+                msg = f"{type(exc).__name__}: {exc}"
+                on_rows([(c, failure_row(c.values, c.method, "exception", msg)) for c in batch])
+        if isolate and not alone:  # one case at a time, so a killer takes no one with it
+            alone.append(submit([isolate.popleft()]))
+            pending.add(alone[0])
