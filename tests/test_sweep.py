@@ -85,6 +85,17 @@ def _raising_plan(problem, method, bad=0.8):
     return crossing.plan(problem, method)
 
 
+_CALLS = [0]
+
+
+def _counting_plan(problem, method):
+    """Tag the message with the worker's pid and how many cases this process planned."""
+    _CALLS[0] += 1
+    sol = crossing.plan(problem, method)
+    sol.message = f"pid {os.getpid()} call {_CALLS[0]}"
+    return sol
+
+
 def _always_killing_plan(problem, method, victim=0.8):
     if problem.crossing_speed == victim:
         os._exit(1)
@@ -216,6 +227,29 @@ def test_local_cluster_sweep_matches_serial_plans(client, reference, tmp_path):
     assert record["format"] == "crossing-sweep"
     assert record["problem"]["plan"]["samples"] == 41
     assert record["grid"] == {"timing.crossing_speed": [repr(v) for v in SPEEDS]}
+
+
+def test_workers_are_long_lived_processes(client):
+    """Module state (the planning caches) survives from case to case and task to task."""
+    table = sweep(
+        "five_bar_thesis",
+        {"timing.crossing_speed": [0.6, 0.7, 0.8, 0.9, 1.0, 1.1]},
+        "polynomial",
+        client=client,
+        overrides=SETS,
+        plan_fn=_counting_plan,
+        batch_size=1,  # 6 tasks
+        progress=False,
+    )
+    calls: dict[str, list[int]] = {}
+    for msg in table["message"]:
+        _, pid, _, n = msg.split(";")[0].split()
+        calls.setdefault(pid, []).append(int(n))
+    assert str(os.getpid()) not in calls
+    assert sum(len(v) for v in calls.values()) == 6
+    for v in calls.values():  # one import per process: its counter only grows
+        assert sorted(v) == list(range(min(v), min(v) + len(v)))
+    assert max(len(v) for v in calls.values()) >= 2
 
 
 def test_failing_cases_are_rows(client, tmp_path):
