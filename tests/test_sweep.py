@@ -166,6 +166,8 @@ def test_cli_bad_input_exit_2_without_workers(monkeypatch, tmp_path, capsys):
     for extra, word in (
         ([], "empty grid"),
         (["--grid", "timing.nope=1"], "timing.crossing_speed"),
+        (["--grid", "timing.crossing_speed=1", "--out", str(tmp_path / "s.json")], ".csv"),
+        (["--grid", "timing.crossing_speed=1", "--workers", "0"], "--workers"),
         (["--grid", "timing.crossing_speed=x,y"], "timing.crossing_speed"),
         (["--grid", "a.b=1", "--grid", "c.d=1", "--grid", "e.f=1"], "a.b"),
         (

@@ -32,7 +32,9 @@ def run(args) -> int:
     sw = prepare(args.problem, args.grid, args.method, args.overrides)
     if args.plot:
         check_plottable(list(sw.grid))
-    sw.store(args.out).close()  # refuse another sweep's --out before starting workers
+    store = sw.store(args.out)  # refuse another sweep's --out before starting workers
+    store.close()
+    resumed = sum(c.key in store for c in sw.cases)
     t0 = time.perf_counter()
     try:
         table = run_sweep(
@@ -50,8 +52,9 @@ def run(args) -> int:
         return 130
     n = len(table)
     found = int(table["found"].sum())
+    again = f"; {resumed} of them were already there" if resumed else ""
     print(
-        f"sweep: {n} cases ({found} with a trajectory, {n - found} without) in "
+        f"sweep: {n} cases ({found} with a trajectory, {n - found} without{again}) in "
         f"{time.perf_counter() - t0:.1f} s; results in {args.out} (sweep record "
         f"{identity_path(args.out)})"
     )

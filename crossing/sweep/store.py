@@ -110,6 +110,11 @@ class ResultStore:
         self.rows: dict[tuple[str, ...], list[str]] = {}
         self._file: io.TextIOWrapper | None = None
         ident = identity_path(self.path)
+        if ident == self.path:
+            raise CrossingError(
+                f"--out {self.path}: .json is the sweep record's name; give a .csv file",
+                path=str(self.path),
+            )
         record = {
             "format": FORMAT,
             "version": VERSION,
