@@ -77,7 +77,7 @@ def _on_cluster(n_workers: int, grid, folder: Path) -> tuple[float, float]:
         )
         wall = time.perf_counter() - t0
         cpu = _cpu(client) - c0
-    if len(table) != 200 or not table["found"].all():
+    if not table["found"].all():
         raise RuntimeError(
             f"benchmark sweep on {n_workers} workers: {len(table)} rows, "
             f"{int((~table['found']).sum())} without a trajectory"
@@ -85,8 +85,13 @@ def _on_cluster(n_workers: int, grid, folder: Path) -> tuple[float, float]:
     return wall, cpu
 
 
-def rows(workers: tuple[int, ...] = (1, 2)) -> list[dict]:
+def rows(workers: tuple[int, ...] = (1, 2), grid=GRID) -> list[dict]:
     """Throughput rows: serial, then each worker count, then the per-case overhead.
+
+    Args:
+        workers: local cluster sizes to time.
+        grid: the swept grid (default: :data:`GRID`, 200 cases; a smaller one for a
+            quick run, e.g. ``["timing.crossing_speed=0.5:1.5:40"]``).
 
     Returns:
         Dicts with ``name``, ``cases``, ``wall_s`` [s], ``cases_per_s``, ``ratio`` (to the
@@ -98,7 +103,7 @@ def rows(workers: tuple[int, ...] = (1, 2)) -> list[dict]:
     """
     from crossing.sweep import prepare
 
-    sw = prepare(PROBLEM, GRID, METHOD, SETS)
+    sw = prepare(PROBLEM, grid, METHOD, SETS)
     cases = [[f"{k}={v!r}" for k, v in c.values.items()] for c in sw.cases]
     n = len(cases)
     serial, serial_cpu = _serial(cases)
@@ -115,7 +120,7 @@ def rows(workers: tuple[int, ...] = (1, 2)) -> list[dict]:
     walls, cpus = {}, {}
     with tempfile.TemporaryDirectory() as tmp:
         for w in workers:
-            walls[w], cpu = _on_cluster(w, GRID, Path(tmp))
+            walls[w], cpu = _on_cluster(w, grid, Path(tmp))
             row = {
                 "name": f"crossing sweep, local cluster of {w} worker{'s' * (w > 1)}",
                 "cases": n,
