@@ -40,8 +40,13 @@ def _cpu(client) -> float:
     return time.process_time() + sum(client.run(time.process_time).values())
 
 
-def _on_cluster(n_workers: int, grid, folder: Path) -> tuple[float, float]:
-    """(wall, CPU) seconds of the sweep on a warmed local cluster of ``n_workers``."""
+IDLE_S = 3.0
+"""Seconds the warmed cluster is left idle to measure its background CPU rate."""
+
+
+def _on_cluster(n_workers: int, grid, folder: Path) -> tuple[float, float, float]:
+    """(wall, CPU) seconds of the sweep on a warmed local cluster of ``n_workers``, and
+    the cluster's idle CPU rate [CPU s per s] (event loops, heartbeats)."""
     import distributed
 
     from crossing.sweep import sweep
@@ -66,6 +71,9 @@ def _on_cluster(n_workers: int, grid, folder: Path) -> tuple[float, float]:
             progress=False,
         )
         c0, t0 = _cpu(client), time.perf_counter()
+        time.sleep(IDLE_S)
+        idle = (_cpu(client) - c0) / (time.perf_counter() - t0)
+        c0, t0 = _cpu(client), time.perf_counter()
         table = sweep(
             PROBLEM,
             grid,
@@ -82,7 +90,7 @@ def _on_cluster(n_workers: int, grid, folder: Path) -> tuple[float, float]:
             f"benchmark sweep on {n_workers} workers: {len(table)} rows, "
             f"{int((~table['found']).sum())} without a trajectory"
         )
-    return wall, cpu
+    return wall, cpu, idle
 
 
 def rows(workers: tuple[int, ...] = (1, 2), grid=GRID) -> list[dict]:
@@ -95,11 +103,16 @@ def rows(workers: tuple[int, ...] = (1, 2), grid=GRID) -> list[dict]:
 
     Returns:
         Dicts with ``name``, ``cases``, ``wall_s`` [s], ``cases_per_s``, ``ratio`` (to the
-        serial rate), ``cpu_s`` (CPU seconds of every process involved); the 2-worker row
+        serial rate), ``cpu_s`` (CPU seconds of every process involved),
+        ``idle_cpu_per_s`` (the warmed cluster's CPU rate at rest); the 2-worker row
         and the overhead row carry ``target`` and ``met`` (on the wall-clock numbers);
         the overhead row has ``overhead_s`` (per case [s]), ``plan_s`` (serial time per
-        case [s]), ``overhead_fraction`` [-], and the same in CPU time
-        (``cpu_overhead_s``, ``cpu_overhead_fraction``: robust to a loaded machine).
+        case [s]), ``overhead_fraction`` [-], the same in CPU time of every process
+        (``cpu_overhead_s``, ``cpu_overhead_fraction``), the share of it the idle
+        cluster burns anyway per case of wall time (``background_cpu_s``: event loops
+        and heartbeats, which grow with the wall time on a loaded machine) and the rest
+        (``net_cpu_overhead_fraction``). ``met``: the larger of the wall and CPU
+        fractions is <= 10 %.
     """
     from crossing.sweep import prepare
 
@@ -117,10 +130,10 @@ def rows(workers: tuple[int, ...] = (1, 2), grid=GRID) -> list[dict]:
             "cpu_s": serial_cpu,
         }
     ]
-    walls, cpus = {}, {}
+    walls, cpus, idles = {}, {}, {}
     with tempfile.TemporaryDirectory() as tmp:
         for w in workers:
-            walls[w], cpu = _on_cluster(w, grid, Path(tmp))
+            walls[w], cpu, idle = _on_cluster(w, grid, Path(tmp))
             row = {
                 "name": f"crossing sweep, local cluster of {w} worker{'s' * (w > 1)}",
                 "cases": n,
@@ -128,8 +141,9 @@ def rows(workers: tuple[int, ...] = (1, 2), grid=GRID) -> list[dict]:
                 "cases_per_s": n / walls[w],
                 "ratio": serial / walls[w],
                 "cpu_s": cpu,
+                "idle_cpu_per_s": idle,
             }
-            cpus[w] = cpu
+            cpus[w], idles[w] = cpu, idle
             if w == 2:
                 row["target"] = ">= 1.7x serial"
                 row["met"] = row["ratio"] >= 1.7
@@ -138,6 +152,7 @@ def rows(workers: tuple[int, ...] = (1, 2), grid=GRID) -> list[dict]:
         plan_s = serial / n
         overhead = (walls[1] - serial) / n
         cpu_overhead = (cpus[1] - serial_cpu) / n
+        background = idles[1] * walls[1] / n  # the part that grows with wall time
         out.append(
             {
                 "name": "sweep machinery overhead per case (1 worker - serial)",
@@ -147,8 +162,10 @@ def rows(workers: tuple[int, ...] = (1, 2), grid=GRID) -> list[dict]:
                 "overhead_fraction": overhead / plan_s,
                 "cpu_overhead_s": cpu_overhead,
                 "cpu_overhead_fraction": cpu_overhead / (serial_cpu / n),
+                "background_cpu_s": background,
+                "net_cpu_overhead_fraction": (cpu_overhead - background) / (serial_cpu / n),
                 "target": "<= 10 % of a plan",
-                "met": overhead / plan_s <= 0.10,
+                "met": max(overhead / plan_s, cpu_overhead / (serial_cpu / n)) <= 0.10,
             }
         )
     return out
