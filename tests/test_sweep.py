@@ -115,6 +115,8 @@ def test_grid_specs():
     key, vals = parse_grid_spec("timing.crossing_speed=0.5:1.5:5")
     assert key == "timing.crossing_speed"
     assert vals == list(np.linspace(0.5, 1.5, 5))
+    tenths = [0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5]  # no 0.15000000000000002
+    assert parse_grid_spec("k=0.05:0.5:10")[1] == tenths
     assert parse_grid_spec("robot.m2=1,2.5, 3")[1] == [1, 2.5, 3]
     assert parse_grid_spec("path.end=[-0.1,0.145],[-0.1, 0.15]")[1] == [
         [-0.1, 0.145],
@@ -398,7 +400,7 @@ def test_cli_on_a_scheduler_started_by_hand(tmp_path, reference, capsys, monkeyp
         )
         out = tmp_path / "cli.csv"
         argv = ["sweep", "five_bar_thesis", "--set", SETS[0], "--method", "polynomial"]
-        argv += ["--grid", "timing.crossing_speed=0.6,0.8,1.0,1.2", "--out", str(out)]
+        argv += ["--grid", "timing.crossing_speed=0.6:1.2:4", "--out", str(out)]
         argv += ["--scheduler", address]
         assert main(argv) == 0
         io = capsys.readouterr()

@@ -4,7 +4,8 @@ Values are TOML values, as for ``--set`` (:func:`crossing.problem.parse_override
 ``0.5``, ``2``, ``true``, ``"text"`` or a bare word, and arrays ``[-0.1, 0.145]``.
 Values are separated by commas *outside* brackets and quotes, so a list of arrays is
 written ``path.end=[-0.1,0.145],[-0.1,0.15]``. ``LO:HI:N`` is ``N`` evenly spaced
-numbers from ``LO`` to ``HI``, both included (``numpy.linspace``).
+numbers from ``LO`` to ``HI``, both included (``numpy.linspace``, rounded to 12
+significant digits).
 """
 
 from __future__ import annotations
@@ -135,7 +136,8 @@ def _range(key: str, text: str) -> list[float] | None:
             key=key,
             value=text,
         )
-    return [float(v) for v in np.linspace(lo, hi, int(n))]
+    # 12 significant digits: 0.15, not 0.15000000000000002, in the CSV and the record
+    return [float(f"{v:.12g}") for v in np.linspace(lo, hi, int(n))]
 
 
 def parse_grid_spec(spec: str) -> tuple[str, list[Any]]:
