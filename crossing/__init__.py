@@ -9,6 +9,8 @@ Typical use::
         crossing.write_csv(sol.trajectory, "t.csv")
 """
 
+from typing import TYPE_CHECKING, Any
+
 from crossing.errors import (
     BoundaryConditionError,
     CrossingError,
@@ -18,9 +20,47 @@ from crossing.errors import (
     TrajectoryFileError,
     UnreachablePoseError,
 )
-from crossing.planning import METHODS, Solution, build_mechanism, plan
-from crossing.problem import Problem, load_problem
-from crossing.trajectory import Trajectory, read_csv, write_csv
+
+if TYPE_CHECKING:  # pragma: no cover
+    from crossing.planning import METHODS, Solution, build_mechanism, plan
+    from crossing.problem import Problem, load_problem
+    from crossing.trajectory import Trajectory, read_csv, write_csv
+
+_LAZY = {
+    "METHODS": "crossing.planning",
+    "Solution": "crossing.planning",
+    "build_mechanism": "crossing.planning",
+    "plan": "crossing.planning",
+    "Problem": "crossing.problem",
+    "load_problem": "crossing.problem",
+    "Trajectory": "crossing.trajectory",
+    "read_csv": "crossing.trajectory",
+    "write_csv": "crossing.trajectory",
+}
+
+
+_SUBMODULES = ("record", "files", "trajectory", "plotting", "errors")
+"""Submodules reachable as attributes without an explicit import (``crossing.record``)."""
+
+
+def __getattr__(name: str) -> Any:
+    """Import the heavy parts on first use (``import crossing`` stays light)."""
+    import importlib
+
+    if name in _SUBMODULES:
+        return importlib.import_module(f"crossing.{name}")
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'crossing' has no attribute {name!r}")
+
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY) | set(_SUBMODULES))
+
 
 __all__ = [
     "BoundaryConditionError",

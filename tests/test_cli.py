@@ -104,3 +104,176 @@ def test_unwritable_outputs_are_refused_before_planning(tmp_path, capsys, extra,
     for w in words:
         assert w in err
     assert not out.exists()  # nothing written, the plan never ran
+
+
+@pytest.mark.parametrize(
+    "target, words",
+    [
+        ("", ["--out", "empty output path"]),
+        ("{tmp}", ["--out", "is a directory"]),
+        ("/dev/null", ["--out", "not a regular file"]),
+        ("{tmp}/link.csv", ["--out", "symbolic link"]),
+        ("{tmp}/ro.csv", ["--out", "read-only"]),
+        ("{tmp}/x.json", ["--out", ".csv"]),
+    ],
+)
+def test_refused_out_targets(tmp_path, capsys, target, words):
+    (tmp_path / "ro.csv").write_text("old")
+    (tmp_path / "ro.csv").chmod(0o444)
+    (tmp_path / "link.csv").symlink_to(tmp_path / "ro.csv")
+    before = sorted(p.name for p in tmp_path.iterdir())
+    code = main(["plan", "five_bar_thesis", "--out", target.replace("{tmp}", str(tmp_path))])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and "Traceback" not in err
+    for w in words:
+        assert w in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+    assert (tmp_path / "ro.csv").read_text() == "old"
+
+
+def test_failing_plot_leaves_the_old_csv(tmp_path, capsys, monkeypatch):
+    """The CSV, its record and the plot are written together or not at all."""
+    import crossing.plotting
+
+    out = tmp_path / "t.csv"
+    out.write_text("old")
+
+    def broken(*a, **k):
+        raise RuntimeError("renderer exploded")
+
+    monkeypatch.setattr(crossing.plotting, "render_solution", broken)
+    code = main(["plan", "five_bar_thesis", "--out", str(out), "--plot", str(tmp_path / "p.png")])
+    err = capsys.readouterr().err.strip().splitlines()[-1]  # after the plan's warnings
+    assert code == 3 and "Traceback" not in err
+    assert "internal error" in err and "RuntimeError" in err and "CROSSING_DEBUG" in err
+    assert out.read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["t.csv"]
+
+
+@pytest.mark.parametrize(
+    "exc, code, words",
+    [
+        (OSError(28, "No space left on device"), 2, ["No space left", "file not named"]),
+        (PermissionError(13, "Permission denied", "/x/y.csv"), 2, ["/x/y.csv", "Permission"]),
+        (KeyboardInterrupt(), 130, ["interrupted"]),
+        (ZeroDivisionError("float division by zero"), 3, ["internal error", "ZeroDivisionError"]),
+        (RecursionError("maximum recursion depth"), 3, ["internal error", "RecursionError"]),
+    ],
+)
+def test_no_traceback_ever(monkeypatch, capsys, exc, code, words):
+    import crossing.cli as cli
+
+    def boom(args):
+        raise exc
+
+    monkeypatch.setattr(cli, "_cmd_problems", boom)
+    monkeypatch.delenv(cli.DEBUG_ENV, raising=False)
+    assert main(["problems"]) == code
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    for w in words:
+        assert w in err
+
+
+def test_debug_env_shows_the_traceback(monkeypatch, capsys):
+    import crossing.cli as cli
+
+    def boom(args):
+        raise ValueError("a bug")
+
+    monkeypatch.setattr(cli, "_cmd_problems", boom)
+    monkeypatch.setenv(cli.DEBUG_ENV, "1")
+    assert main(["problems"]) == 3
+    err = capsys.readouterr().err
+    assert "Traceback" in err and err.strip().splitlines()[-1].startswith("crossing: internal")
+
+
+def test_flag_hint_only_for_keys_not_given_with_set():
+    from crossing.cli import _with_flag
+    from crossing.errors import ProblemError
+
+    e = ProblemError("timing.duration must be > 0 [s], got -1.0", key="timing.duration")
+    assert "--set timing.duration=" in _with_flag(e)
+    assert "--set" not in _with_flag(e, ["timing.duration=-1"])
+
+
+def test_sigterm_exits_143_with_one_line(tmp_path):
+    """SIGTERM to the command: one line, exit 143, no temporary left."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    env = dict(os.environ, PYTHONPATH=str(root) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    p = subprocess.Popen(
+        [sys.executable, "-m", "crossing", "bench", "--quick", "--out", str(tmp_path / "b")],
+        env=env,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    t0 = time.monotonic()
+    while not (tmp_path / "b").exists() and time.monotonic() - t0 < 60:
+        time.sleep(0.05)
+    p.send_signal(signal.SIGTERM)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 143
+    last = err.strip().splitlines()[-1].split("\r")[-1]
+    assert "Traceback" not in err and "terminated" in last
+
+
+def test_startup_imports_nothing_heavy():
+    """`import crossing` and `crossing problems` pull neither numpy, pinocchio nor matplotlib."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    env = dict(os.environ, PYTHONPATH=str(root) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    code = (
+        "import sys, crossing, crossing.cli; crossing.cli.main(['problems']); "
+        "assert crossing.record.read_record and crossing.files.write_outputs; "
+        "print(sorted(m for m in ('numpy', 'pinocchio', 'matplotlib', 'casadi', 'scipy') "
+        "if m in sys.modules))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
+    ).stdout
+    assert "five_bar_thesis" in out and out.strip().splitlines()[-1] == "[]"
+
+
+def test_simulate_refuses_to_overwrite_its_input(tmp_path, capsys):
+    traj = tmp_path / "t.csv"
+    traj.write_text("t,x\n0,1\n1,2\n")
+    code = main(["simulate", "five_bar_thesis", str(traj), "--out", str(traj)])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and "also an input" in err
+    assert traj.read_text() == "t,x\n0,1\n1,2\n"
+
+
+def test_ctrl_c_during_startup_imports_exits_130():
+    """A KeyboardInterrupt while `python -m crossing` imports its modules: one line, 130."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    env = dict(os.environ, PYTHONPATH=str(root) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    code = (
+        "import builtins, runpy, sys\n"
+        "orig = builtins.__import__\n"
+        "def imp(name, *a, **k):\n"
+        "    if name == 'argparse':\n"
+        "        raise KeyboardInterrupt\n"
+        "    return orig(name, *a, **k)\n"
+        "builtins.__import__ = imp\n"
+        "sys.argv = ['crossing', 'problems']\n"
+        "runpy.run_module('crossing', run_name='__main__')\n"
+    )
+    p = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert p.returncode == 130
+    assert p.stderr.strip() == "crossing: interrupted"

@@ -277,7 +277,13 @@ class Problem:
 def _build(raw: dict[str, Any], source: str) -> Problem:
     check_shape(raw)  # override values too
     spec, data = _validate(raw, source)
-    robot_params = {k: v for k, v in data["robot"].items() if k != "name"}
+    if data["robot"].get("model") is not None:  # absolute: data stays a valid source
+        data["robot"]["model"] = spec.notes["model"]
+    robot_params = {k: v for k, v in data["robot"].items() if k in spec.defaults}
+    if data["robot"].get("model") is not None:
+        from crossing.loaders import check_start
+
+        check_start(spec, robot_params, data["path"]["start"])
     n_act = len(spec.actuator_names)
     frozen = _freeze(data)
     return Problem(
@@ -320,7 +326,8 @@ def load_problem(
     Args:
         source: a registered problem name (``problems.REGISTRY``, e.g.
             ``"five_bar_thesis"``), a path to a TOML file, or a nested dict with the same
-            structure as a file (``Problem.data`` is one).
+            structure as a file (``Problem.data`` is one); its ``robot`` may be a
+            ``RobotSpec`` or a built ``ClosedLoopMechanism`` in place of the table.
         overrides: ``["KEY=VALUE", ...]`` as given to ``--set`` (see
             :func:`parse_override`), or a mapping dot key -> value (values used as they
             are, ``None`` unsets an optional key). Applied in order before validation.
@@ -333,5 +340,9 @@ def load_problem(
             wrong type, of the wrong length or out of range. The message is one line and
             names the key.
     """
+    if isinstance(source, Mapping) and not isinstance(source.get("robot", {}), Mapping):
+        from crossing.loaders import register_object  # a RobotSpec or ClosedLoopMechanism
+
+        source = {**source, "robot": {"name": register_object(source["robot"])}}
     raw, where = read_source(source)
     return _build(apply_overrides(raw, overrides), where)

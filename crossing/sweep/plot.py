@@ -87,8 +87,13 @@ def plot_sweep(
     if title:
         fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    from crossing.files import write_bytes
+
+    fmt = os.path.splitext(os.fspath(path))[1].lower().lstrip(".") or "png"
+    try:  # all or nothing: never a partial image
+        write_bytes(path, lambda fh: fig.savefig(fh, format=fmt, dpi=110))
+    finally:
+        plt.close(fig)
 
 
 def _plot_1d(plt, table, key, peaks, methods, statuses):
