@@ -133,7 +133,7 @@ def _range(key: str, text: str) -> list[float] | None:
     if n is None or n != int(n) or n < 1:
         raise ProblemError(
             f"grid {key}={text}: N in LO:HI:N must be an integer >= 1, got {parts[2]!r}",
-            key=key,
+            grid_key=key,
             value=text,
         )
     # 12 significant digits: 0.15, not 0.15000000000000002, in the CSV and the record
@@ -169,7 +169,7 @@ def parse_grid_spec(spec: str) -> tuple[str, list[Any]]:
     pieces = split_values(text)
     if any(not p for p in pieces):
         raise ProblemError(
-            f"grid {key}={text!r}: empty value; give V1,V2,... or LO:HI:N", key=key, value=text
+            f"grid {key}={text!r}: empty value; give V1,V2,... or LO:HI:N", grid_key=key, value=text
         )
     return key, [parse_override(f"{key}={p}")[1] for p in pieces]
 
@@ -201,10 +201,10 @@ def parse_grid(specs: Sequence[str] | Mapping[str, Any]) -> dict[str, list[Any]]
     for key, vals in items:
         if key in grid:
             raise ProblemError(
-                f"grid key {key} is given twice; give all its values in one grid", key=key
+                f"grid key {key} is given twice; give all its values in one grid", grid_key=key
             )
         if not vals:
-            raise ProblemError(f"grid key {key} has no values", key=key)
+            raise ProblemError(f"grid key {key} has no values", grid_key=key)
         grid[key] = list(vals)
     if not grid:
         raise ProblemError(
@@ -242,11 +242,11 @@ def expand(problem, grid: Mapping[str, Sequence[Any]], methods: Sequence[str]) -
     base = problem.data
     for key in grid:
         if key in _RESERVED:
-            raise ProblemError(f"grid key {key}: {_RESERVED[key]}", key=key)
+            raise ProblemError(f"grid key {key}: {_RESERVED[key]}", grid_key=key)
         if key not in keys:
             raise ProblemError(
                 f"grid key {key!r} is not a problem key; valid keys: {', '.join(keys)}",
-                key=key,
+                grid_key=key,
             )
     for m in methods:
         load_problem(base, {"plan.method": m})
@@ -257,7 +257,8 @@ def expand(problem, grid: Mapping[str, Sequence[Any]], methods: Sequence[str]) -
             load_problem(base, values)
         except ProblemError as e:
             where = ", ".join(f"{k}={value_text(v)}" for k, v in values.items())
-            raise ProblemError(f"grid case {where}: {e}", **e.data) from None
+            data = {("grid_key" if k == "key" else k): v for k, v in e.data.items()}
+            raise ProblemError(f"grid case {where}: {e}", **data) from None
         for m in methods:
             cases.append(Case(len(cases), values, m))
     return cases
