@@ -156,6 +156,15 @@ def test_bad_input_refused_before_any_case(grid, sets, methods, words):
         assert w in msg
 
 
+def test_the_module_is_callable():
+    import crossing.sweep
+
+    with pytest.raises(ProblemError, match="empty grid"):  # crossing.sweep(...) is sweep(...)
+        crossing.sweep.__call__("five_bar_thesis", [])
+    with pytest.raises(ProblemError, match="empty grid"):
+        crossing.sweep("five_bar_thesis", {})
+
+
 def test_cli_bad_input_exit_2_without_workers(monkeypatch, tmp_path, capsys):
     import crossing.sweep.runner as runner
 

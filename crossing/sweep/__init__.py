@@ -2,9 +2,11 @@
 
 Typical use::
 
-    from crossing.sweep import sweep
-    table = sweep("five_bar_thesis", {"timing.crossing_speed": "0.5:1.5:11"},
-                  methods=["polynomial"], out="sweep.csv")
+    import crossing.sweep
+    table = crossing.sweep("five_bar_thesis", {"timing.crossing_speed": "0.5:1.5:11"},
+                           methods=["polynomial"], out="sweep.csv")
+
+(the module is callable: ``crossing.sweep(...)`` is ``crossing.sweep.sweep(...)``).
 
 Each case is the base problem with the grid values applied (``--set`` semantics),
 planned with each method by :func:`crossing.plan` (which re-verifies the solve with
@@ -25,6 +27,8 @@ CSV. Statuses: those of :class:`crossing.Solution` plus the sweep's own
 from __future__ import annotations
 
 import os
+import sys
+import types
 from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
@@ -249,3 +253,13 @@ def run(
         if cells is not None:
             records.append(parse_cells(cells, sw.columns, len(keys)))
     return pandas.DataFrame.from_records(records, columns=sw.columns)
+
+
+class _CallableModule(types.ModuleType):
+    """``crossing.sweep(...)`` calls :func:`sweep` (the package stays a package)."""
+
+    def __call__(self, *args: Any, **kwargs: Any) -> pandas.DataFrame:
+        return sweep(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallableModule
