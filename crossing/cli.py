@@ -137,6 +137,21 @@ def _parser() -> argparse.ArgumentParser:
     dg.add_argument("--out", metavar="FILE.json", help="design result (JSON) to write")
     dg.add_argument("--plot", metavar="FILE.png", help="objective against the varied key")
     dg.add_argument("--csv", metavar="FILE.csv", help="re-planned trajectory CSV to write")
+
+    sw = sub.add_parser("sweep", help="plan a grid of cases in parallel (Dask), one CSV row each")
+    common(sw)
+    sw.add_argument(
+        "--grid",
+        action="append",
+        default=[],
+        metavar="KEY=V1,V2,...|KEY=LO:HI:N",
+        help="a swept problem key (TOML values; arrays: [a,b],[c,d]); repeatable: product",
+    )
+    sw.add_argument("--method", help="M[,M...] (default: the problem's plan.method)")
+    sw.add_argument("--out", default="sweep.csv", metavar="FILE.csv", help="results (resumed)")
+    sw.add_argument("--plot", metavar="FILE.png", help="plot of one or two grid keys")
+    sw.add_argument("--workers", type=int, default=None, help="local processes (default: cores)")
+    sw.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="an existing Dask scheduler")
     return p
 
 
@@ -367,6 +382,12 @@ def _cmd_design(args) -> int:
     return cli_run(args)
 
 
+def _cmd_sweep(args) -> int:
+    from crossing.sweep.command import run
+
+    return run(args)
+
+
 _PLOT_FORMATS = ("png", "pdf", "svg", "jpg", "jpeg")
 
 
@@ -378,6 +399,7 @@ OUTPUT_FILES = {
     "plan": ("out", "plot"),
     "simulate": ("out", "plot"),
     "design": ("out", "plot", "csv"),
+    "sweep": ("out", "plot"),
 }
 """Per verb, the flags that name output FILES (checked before any work; a new verb that
 writes files adds its entry; folders such as ``bench --out`` are not listed)."""
@@ -477,6 +499,7 @@ def _run(args) -> int:
         "bench": _cmd_bench,
         "problems": _cmd_problems,
         "design": _cmd_design,
+        "sweep": _cmd_sweep,
     }
     return verbs[args.verb](args)
 
