@@ -268,3 +268,59 @@ def test_a_path_without_crossing_is_plain_topp(fb):
     assert out.crossing_time is None and out.trajectory.crossing_index is None
     assert out.extra["max_violation_rel"] <= 1e-4
     assert np.max(np.abs(out.trajectory.tau)) >= LIMIT * (1 - 1e-2)
+
+
+# ---------------------------------------------------------------- the nlp method's route
+
+
+def test_cli_nlp_time_is_the_true_optimum(tmp_path):
+    """`crossing plan --method nlp --set nlp.objective=time`: TOPP-RA through the crossing.
+
+    References: the issue's fine-grid TOPP-RA time (1.5971 s) and the NLP's 1.6236 s; the
+    CSV's efforts are the core's (numeric Pinocchio) on the sample grid.
+    """
+    import os
+    import pathlib
+    import subprocess
+    import sys
+
+    root = pathlib.Path(__file__).resolve().parents[1]
+    env = dict(os.environ, PYTHONPATH=str(root) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    out = tmp_path / "mt.csv"
+    cmd = [sys.executable, "-m", "crossing", "plan", "five_bar_thesis", "--method", "nlp"]
+    cmd += ["--set", "nlp.objective=time", "--set", f"limits.effort={LIMIT}", "--out", str(out)]
+    r = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "TOPP-RA" in r.stdout + r.stderr
+    data = crossing.read_csv(out)  # refuses NaN / non-finite values
+    tf = float(data["t"][-1])
+    assert abs(tf / FINE_TOPP - 1) <= 1e-3  # within 0.1 % of the fine-grid optimum
+    assert tf < NLP_TIME * (1 - 1e-2)
+    tau = np.column_stack([data["tau_q1"], data["tau_q2"]])
+    assert np.max(np.abs(tau)) <= LIMIT * (1 + 1e-4)
+    assert np.max(np.abs(tau)) >= LIMIT * (1 - 1e-3)  # the limit is active
+
+
+def test_nlp_method_time_routes_to_topp_and_beats_the_spline_nlp(fb):
+    from crossing.methods._nlp_fixed import plan_fixed
+
+    p, mech, path, _ = fb
+    sol = crossing.plan(p, "nlp")
+    assert sol.found and sol.status == "ok", sol.message
+    assert sol.extra["algorithm"].startswith("topp-ra")
+    assert abs(sol.crossing_residual) < 1e-8
+    assert any("frees timing.crossing_time" in w for w in sol.warnings)
+    # a second method on the same path and limits: the B-spline NLP's own time optimum
+    spline = plan_fixed(p, mech, path, time_optimal=False)
+    assert spline.found and spline.status == "ok", spline.message
+    assert "ipopt_status" in spline.extra
+    assert sol.extra["tf"] < spline.extra["tf"]
+    assert spline.extra["tf"] == pytest.approx(NLP_TIME, rel=5e-3)
+    assert np.max(spline.trajectory.peak_effort) <= LIMIT * (1 + 1e-4)
+
+
+def test_nlp_method_time_without_the_crossing_condition_stays_on_the_nlp(fb):
+    p = _problem(f"limits.effort={LIMIT}", "nlp.enforce_crossing=false")
+    sol = crossing.plan(p, "nlp")
+    assert "ipopt_status" in sol.extra and "IPOPT" in sol.message
+    assert "algorithm" not in sol.extra

@@ -129,8 +129,22 @@ def _sampler(problem, mech, path, enforce: bool):
     return sample
 
 
-def plan_fixed(problem, mech, path) -> Solution:
-    """The ``nlp`` method on the problem's fixed path."""
+def plan_fixed(problem, mech, path, *, time_optimal: bool = True) -> Solution:
+    """The ``nlp`` method on the problem's fixed path.
+
+    With ``nlp.objective = "time"`` and ``nlp.enforce_crossing`` true, the result is the
+    true time optimum of the path (:func:`crossing.time_optimal.plan_time_optimal`:
+    TOPP-RA with the crossing exact, law :class:`~crossing.time_optimal.ConstantAccelerationLaw`)
+    unless ``time_optimal`` is false, which keeps the B-spline NLP's own minimum-time law
+    (e.g. a warm start that needs a smooth spline law). ``nlp.enforce_crossing = false``
+    always runs the NLP (a diagnostic: the pole at ts).
+
+    Args:
+        problem: the problem (its ``nlp.*``, ``limits.*``, ``timing.*`` keys).
+        mech: its mechanism.
+        path: the path x(s), s in [0, 1].
+        time_optimal: route the ``"time"`` objective to the TOPP-RA planner.
+    """
     o = options(problem)
     timings: dict[str, float] = {}
     obj = o.objective
@@ -161,6 +175,8 @@ def plan_fixed(problem, mech, path) -> Solution:
             analysis=ana,
             timings=timings,
         )
+    if obj == "time" and o.enforce_crossing and time_optimal:
+        return _time_optimal(problem, mech, path, timings)
     t0 = time.perf_counter()
     warm, warm_name = _warm_law(mech, path, ana, tf, ts0, sd0)
     model, model_cached = cached_path_dynamics(mech, path, ana.s_star)
@@ -238,6 +254,17 @@ def plan_fixed(problem, mech, path) -> Solution:
         return refused("nlp", INVALID_MOTION, f"{head}; law refused: {refusal}", **kw)
     timings["verify"] = t_ver + time.perf_counter() - t1
     return _verified(problem, mech, path, ana, model, traj, notes, head, kw)
+
+
+def _time_optimal(problem, mech, path, timings) -> Solution:
+    """The true minimum time on the fixed path (TOPP-RA through the crossing, re-verified)."""
+    from crossing.time_optimal import plan_time_optimal  # imported on first use
+
+    sol = plan_time_optimal(problem, mech, path)
+    sol.timings = {**timings, **dict(sol.timings or {})}
+    if sol.found:
+        sol.warnings = list(sol.warnings) + freed_timing_warning(problem)
+    return sol
 
 
 def _verified(problem, mech, path, ana, model, traj, notes, head, kw) -> Solution:

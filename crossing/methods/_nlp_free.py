@@ -64,7 +64,7 @@ def _warm_fixed(problem, mech, path):
     from crossing.methods._nlp_fixed import plan_fixed
 
     fixed_pb = problem.with_overrides({"nlp.path": "fixed"})
-    sol = plan_fixed(fixed_pb, mech, path)
+    sol = plan_fixed(fixed_pb, mech, path, time_optimal=False)  # the NLP's own spline law
     if sol.found and sol.status == "ok":
         return sol, f"fixed-path nlp ({problem.nlp_objective})"
     relaxed = fixed_pb.with_overrides(
@@ -248,6 +248,11 @@ def plan_free(problem, mech, path):
     )
     if not sol.found:
         return sol
+    if obj == "time":  # the line's true minimum time (TOPP-RA), not the warm start's
+        from crossing.methods._nlp_fixed import plan_fixed
+
+        best = plan_fixed(problem.with_overrides({"nlp.path": "fixed"}), mech, path)
+        warm = best if best.found and best.status == "ok" else warm
     return _no_worse_than(sol, warm, problem)
 
 
