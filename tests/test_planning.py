@@ -289,3 +289,17 @@ def test_caches_follow_the_geometry(five_bar_problem):
     a2 = analyse_crossing(crossing.build_mechanism(other), path, 1.0)
     assert a2.condition != a0.condition
     assert a2.condition == _analyse(crossing.build_mechanism(other), path, 201).condition
+
+
+def test_plan_method_choices_are_the_registry():
+    """One source of truth: the schema's plan.method choices are crossing.methods.NAMES."""
+    import crossing.problem as problem_pkg
+    from crossing import methods
+    from crossing.problem import schema
+    from crossing.problem.robot import robot_keys
+
+    assert schema.METHODS is methods.NAMES and problem_pkg.METHODS is methods.NAMES
+    assert schema.sections(robot_keys(None))["plan"]["method"].choices == methods.NAMES
+    with pytest.raises(ProblemError, match="plan.method must be one of") as e:
+        crossing.load_problem("five_bar_thesis", ["plan.method=nope"])
+    assert all(n in str(e.value) for n in methods.NAMES)

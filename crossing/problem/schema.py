@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from crossing.methods import NAMES  # the registry only: no method module is imported
 from crossing.problem.keys import (
     NONE_WORDS,
     REQUIRED,
@@ -58,8 +59,8 @@ __all__ = [
 
 PATH_KINDS: tuple[str, ...] = ("line",)
 """Accepted values of ``path.kind``."""
-METHODS: tuple[str, ...] = ("polynomial", "piecewise", "quintic", "nlp")
-"""Accepted values of ``plan.method``."""
+METHODS: tuple[str, ...] = NAMES
+"""Accepted values of ``plan.method``: the registry's :data:`crossing.methods.NAMES`."""
 NLP_OBJECTIVES: tuple[str, ...] = ("effort", "peak", "time")
 """Accepted values of ``nlp.objective``."""
 NLP_PATHS: tuple[str, ...] = ("fixed", "free")
