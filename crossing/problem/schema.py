@@ -39,6 +39,7 @@ __all__ = [
     "NLP_PATHS",
     "NONE_WORDS",
     "PATH_KINDS",
+    "PAYLOAD_BOUNDS",
     "REQUIRED",
     "SECTIONS",
     "TASK_BOUNDS",
@@ -94,6 +95,8 @@ EFFORT_BOUNDS: tuple[float, float] = (1e-6, 1e6)
 """Each bound of ``limits.effort`` [N m or N]."""
 VELOCITY_BOUNDS: tuple[float, float] = (1e-6, 1e4)
 """Each bound of ``limits.velocity`` [rad/s or m/s]."""
+PAYLOAD_BOUNDS: tuple[float, float] = (0.0, 1e4)
+"""Each end of ``plan.payload`` [kg]."""
 
 SECTIONS: tuple[str, ...] = ("robot", "path", "timing", "plan", "nlp", "limits")
 """The sections of a problem, in file order."""
@@ -166,6 +169,18 @@ def sections(
                 minimum=MIN_SAMPLES,
                 maximum=MAX_SAMPLES,
                 note="one pose solve per sample: the cost grows with it",
+            ),
+            "payload": Key(
+                "vector",
+                unit="kg",
+                names=("lo", "hi"),
+                default=None,
+                nullable=True,
+                bounds=PAYLOAD_BOUNDS,
+                note="[lo, hi], 0 <= lo < hi: plan one motion whose crossing condition "
+                "holds for every payload mass robot.m_pl in the range "
+                "(crossing.design.plan_payload_robust; robots with robot.m_pl only); "
+                "none: plan for the robot's own robot.m_pl",
             ),
         },
         "nlp": {
