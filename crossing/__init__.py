@@ -64,7 +64,19 @@ _LAZY = {
     "write_csv": "crossing.trajectory",
 }
 
-_SUBMODULES = ("record", "files", "trajectory", "plotting", "errors")
+_SUBMODULES = (
+    "design",
+    "errors",
+    "files",
+    "methods",
+    "plotting",
+    "record",
+    "regressor",
+    "sim",
+    "sweep",
+    "time_optimal",
+    "trajectory",
+)
 """Submodules reachable as attributes without an explicit import (``crossing.record``)."""
 
 
