@@ -18,9 +18,44 @@ M_CW = (0.0, 10.0)
 R_BOUNDS = (0.0, 1.0)
 
 
+def _printer(progress: bool):
+    if not progress:
+        return None
+    import sys
+
+    return lambda line: print(f"design: {line}", file=sys.stderr, flush=True)
+
+
+def _cli_default_row() -> dict:
+    """``crossing design paminsa_thesis --vary robot.m_cw=0:10``, run through the CLI."""
+    import contextlib
+    import io
+    import json
+    import tempfile
+    from pathlib import Path
+
+    from crossing.cli import main
+
+    with tempfile.TemporaryDirectory() as d:
+        out = Path(d) / "design.json"
+        buf = io.StringIO()
+        with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(io.StringIO()):
+            rc = main(["design", "paminsa_thesis", "--vary", "robot.m_cw=0:10", "--out", str(out)])
+        data = json.loads(out.read_text())
+    first = buf.getvalue().splitlines()[0]
+    return row(
+        "CLI default design: smallest m_cw with a valid piecewise crossing [kg]",
+        None,
+        data["optimum"]["robot.m_cw"] if data["found"] else None,
+        f"`crossing design paminsa_thesis --vary robot.m_cw=0:10` (exit {rc}, objective "
+        f"{data['objective']['name']}, {data['evaluations']} plans): '{first[:60]}...'; the "
+        "lower edge of the valid window",
+    )
+
+
 def _paminsa_rows(progress: bool) -> list[dict]:
     p = crossing.load_problem("paminsa_thesis")
-    out = []
+    out = [_cli_default_row()]
     ana, rows, pi = dz.crossing_rows_of(p)
     xdd_28 = 0.3 * rows.required_acceleration(pi, p.crossing_speed)
     m557 = dz.value_for_acceleration(p, "robot.m_cw", -1.32583 / 0.3)
@@ -50,7 +85,7 @@ def _paminsa_rows(progress: bool) -> list[dict]:
         "peak",
         "piecewise",
         actuators=["q1", "q2", "q3"],
-        progress=progress,
+        progress=_printer(progress),
     )
     feas = sorted(h["values"]["robot.m_cw"] for h in res.history if h["objective"] is not None)
     window = f"[{feas[0]:.4f}, {feas[-1]:.4f}] kg" if feas else "empty"
@@ -78,7 +113,7 @@ def _paminsa_rows(progress: bool) -> list[dict]:
         )
     win, seg = dz.law_acceleration_window(p, "polynomial")
     poly = dz.design(
-        p, {"robot.m_cw": M_CW}, "added_mass", "polynomial", progress=progress, n_grid=5
+        p, {"robot.m_cw": M_CW}, "added_mass", "polynomial", progress=_printer(progress), n_grid=5
     )
     if win is None:
         why = "no s_dd(ts) keeps the 8th-order law on the reachable line"
@@ -110,7 +145,7 @@ def _five_bar_rows(progress: bool, quick: bool) -> list[dict]:
         "peak",
         "polynomial",
         max_plans=20 if quick else 60,
-        progress=progress,
+        progress=_printer(progress),
     )
     shown = ", ".join(f"{k[6:]} = {v:.3f}" for k, v in res.optimum.items())
     out = [
@@ -140,7 +175,8 @@ def _five_bar_rows(progress: bool, quick: bool) -> list[dict]:
 
 
 def rows(quick: bool = False, progress: bool = False) -> list[dict]:
-    """Design rows of the thesis table (PAMINSA 5.57, 6.3.1, 6.3.2, 5.58; five-bar)."""
+    """Design rows of the thesis table (PAMINSA CLI default, 5.57, 6.3.1, 6.3.2, 5.58;
+    five-bar); ``progress``: one line per plan on stderr."""
     return _paminsa_rows(progress) + _five_bar_rows(progress, quick)
 
 

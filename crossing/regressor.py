@@ -15,15 +15,17 @@ Everything the crossing needs is then linear in ``pi`` for a fixed motion:
   (:func:`sensitivities`);
 * the actuator efforts of a regular instant, ``tau = E pi`` (:func:`effort_rows`).
 
-Problem keys (``robot.m_cw``, ``robot.r1``, ...) map to ``pi`` through the robot module
-that builds the model (the single source of truth): :func:`parameter_map` differentiates
-that map by central differences, exact for the affine (masses) and quadratic (centre of
-mass position along a link) dependencies of the built-in robots.
+Problem keys (``robot.m_cw``, ``robot.r1``, ...; a component of a vector key is written
+``robot.body.<b>.com[1]``, see :func:`key_value`) map to ``pi`` through the robot module
+or model file that builds the model (the single source of truth): :func:`parameter_map`
+differentiates that map by central differences, exact for the affine (masses, inertias)
+and quadratic (centre of mass positions) dependencies.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import re
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,6 +49,8 @@ __all__ = [
     "effort_rows",
     "form_rows",
     "parameter_map",
+    "key_value",
+    "with_key_values",
     "Sensitivity",
     "sensitivities",
 ]
@@ -201,15 +205,80 @@ def effort_rows(
     return np.linalg.solve(M, Y)[: mech.n_act]
 
 
+_COMPONENT = re.compile(r"^(?P<base>[^\[\]]+)\[(?P<i>\d+)\]$")
+
+
+def _split(key: str) -> tuple[str, int | None]:
+    m = _COMPONENT.match(key)
+    return (m["base"], int(m["i"])) if m else (key, None)
+
+
+def key_value(problem, key: str) -> float:
+    """The value of a numeric ``robot.*`` key of ``problem``, or of one vector component.
+
+    Args:
+        problem: a :class:`crossing.problem.Problem`.
+        key: ``robot.<parameter>`` (a number), or ``robot.<parameter>[i]`` for the
+            component ``i`` (from 0) of a vector parameter such as
+            ``robot.body.<b>.com`` (x, y, z [m]) or ``robot.body.<b>.inertia``
+            (Ixx, Iyy, Izz, Ixy, Ixz, Iyz [kg m^2]).
+
+    Raises:
+        ProblemError: not a parameter of the robot, a vector without a component, or a
+            component out of range (``data["key"]``).
+    """
+    base, i = _split(key)
+    name = base.removeprefix("robot.")
+    if not base.startswith("robot.") or name not in problem.robot_params:
+        raise ProblemError(f"{key} is not a parameter of robot {problem.robot!r}", key=key)
+    v = problem.robot_params[name]
+    if i is None:
+        if isinstance(v, bool) or not isinstance(v, int | float):
+            n = len(v) if isinstance(v, Sequence) and not isinstance(v, str) else 0
+            hint = f"; give one component, {base}[0] ... {base}[{n - 1}]" if n else ""
+            raise ProblemError(f"{key} is not a number{hint}", key=key)
+        return float(v)
+    if not isinstance(v, Sequence) or isinstance(v, str) or not 0 <= i < len(v):
+        n = len(v) if isinstance(v, Sequence) and not isinstance(v, str) else 0
+        raise ProblemError(
+            f"{key}: {base} has no component {i}"
+            + (f" (components 0 ... {n - 1})" if n else " (it is not a vector)"),
+            key=key,
+        )
+    return float(v[i])
+
+
+def with_key_values(problem, values: Mapping[str, float]):
+    """``problem`` with the ``robot.*`` keys or vector components (:func:`key_value`) set.
+
+    Raises:
+        ProblemError: a key :func:`key_value` refuses, or a value the robot refuses.
+    """
+    over: dict[str, object] = {}
+    for key, x in values.items():
+        key_value(problem, key)
+        base, i = _split(key)
+        if i is None:
+            over[base] = float(x)
+        else:
+            vec = over.get(base)
+            if vec is None:
+                vec = [float(c) for c in problem.robot_params[base.removeprefix("robot.")]]
+            vec[i] = float(x)
+            over[base] = vec
+    return problem.with_overrides(over)
+
+
 def parameter_map(problem, keys: Sequence[str], steps: Sequence[float] | None = None):
     """``pi`` of ``problem``'s robot and its derivatives with respect to problem keys.
 
     Args:
         problem: a :class:`crossing.problem.Problem`.
-        keys: ``robot.<parameter>`` keys (numbers), e.g. ``["robot.m_cw"]``.
+        keys: ``robot.<parameter>`` keys (numbers) or vector components
+            (:func:`key_value`), e.g. ``["robot.m_cw"]``, ``["robot.body.platform.com[1]"]``.
         steps: central-difference steps per key (default ``1e-3 max(1, |value|)``, in the
-            key's unit). Exact for dependencies of degree <= 2 (masses, centre of mass
-            positions along links); one-sided at a physical bound (a zero mass).
+            key's unit). Exact for dependencies of degree <= 2 (masses, inertias, centre
+            of mass positions); one-sided at a physical bound (a zero mass or inertia).
 
     Returns:
         (pi (10 nb,), J (10 nb, len(keys))): ``pi(v + dv) ~= pi + J dv``.
@@ -219,11 +288,13 @@ def parameter_map(problem, keys: Sequence[str], steps: Sequence[float] | None = 
     pi0 = parameters(build_mechanism(problem))
     J = np.zeros((pi0.size, len(keys)))
     for j, key in enumerate(keys):
-        v = float(problem.robot_params[key.removeprefix("robot.")])
+        v = key_value(problem, key)
         h = 1e-3 * max(1.0, abs(v)) if steps is None else float(steps[j])
+        if steps is None and "inertia[" in key:
+            h = 1e-3 * max(abs(v), 1e-6)  # inertias are small numbers [kg m^2]
 
         def pi_at(x: float, key: str = key) -> np.ndarray:
-            return parameters(build_mechanism(problem.with_overrides({key: x})))
+            return parameters(build_mechanism(with_key_values(problem, {key: x})))
 
         try:
             minus = pi_at(v - h)

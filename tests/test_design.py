@@ -93,12 +93,27 @@ def test_design_refuses_bad_input(five_bar, paminsa):
         dz.design(five_bar, {"robot.m2": (2.0, 1.0)}, progress=False)
     with pytest.raises(ProblemError, match="physical limits"):
         dz.design(five_bar, {"robot.m2": (-1.0, 1.0)}, progress=False)
-    with pytest.raises(ProblemError, match="unknown design objective"):
+    with pytest.raises(ProblemError, match="^objective: unknown design objective"):
         dz.design(five_bar, {"robot.m2": (1.0, 2.0)}, "fast", progress=False)
-    with pytest.raises(ProblemError, match="limits.effort is required"):
+    with pytest.raises(ProblemError, match="limits.effort is required") as e:
         dz.design(paminsa, {"robot.m_cw": (0.0, 10.0)}, "peak", progress=False)
-    with pytest.raises(ProblemError, match="KEY=LO:HI"):
-        dz.parse_vary(["robot.m_cw=3"])
+    assert e.value.data["key"] == "limits.effort"
+    with pytest.raises(ProblemError, match="^actuators: q9 unknown"):
+        dz.design(five_bar, {"robot.m2": (1.0, 2.0)}, "peak", actuators=["q9"])
+
+
+def test_cli_design_misuse_names_flags(capsys):
+    for argv, want in (
+        (["--vary", "robot.m_cw=3"], "--vary 'robot.m_cw=3': expected KEY=LO:HI"),
+        (["--vary", "robot.m_cw=0:1", "--objective", "fast"], "--objective: unknown design"),
+        (["--vary", "robot.m_cw=0:1", "--actuators", "q9"], "--actuators: q9 unknown"),
+        (["--vary", "robot.m_cw=2:1"], "--vary robot.m_cw=2:1: robot.m_cw: bounds 2:1"),
+        (["--vary", "robot.m_cw=0:1", "--objective", "peak"], "limits.effort is required"),
+    ):
+        assert main(["design", "paminsa_thesis", *argv]) == 2
+        err = capsys.readouterr().err
+        assert want in err and "Traceback" not in err and "--set robot.m_cw" not in err
+        assert len(err.strip().splitlines()) == 1
 
 
 def test_design_infeasible_bounds_say_what_binds(paminsa):
@@ -110,7 +125,7 @@ def test_design_infeasible_bounds_say_what_binds(paminsa):
 
 
 def test_cli_design_writes_json_and_csv(tmp_path, capsys):
-    out, csv = tmp_path / "d.json", tmp_path / "d.csv"
+    out, csv = tmp_path / "design.json", tmp_path / "d.csv"
     rc = main(
         [
             "design",
@@ -130,6 +145,42 @@ def test_cli_design_writes_json_and_csv(tmp_path, capsys):
     assert data["objective"]["before"] == pytest.approx(data["objective"]["after"])
     assert csv.read_text().startswith("t,")
     assert "optimum        robot.r2 = 0.5" in capsys.readouterr().out
+    rec = crossing.record.read_record(csv)  # the CSV's record, written with it
+    assert rec["kind"] == "plan" and rec["found"] is True
+    assert rec["problem"]["robot"]["r2"] == 0.5
+    assert rec["design"]["optimum"] == {"robot.r2": 0.5}
+    # the record beside the CSV and --out cannot be one file
+    assert (
+        main(
+            [
+                "design",
+                "five_bar_thesis",
+                "--vary",
+                "robot.r2=0.5:0.5",
+                "--out",
+                str(tmp_path / "d.json"),
+                "--csv",
+                str(csv),
+            ]
+        )
+        == 2
+    )
+    assert "is the record of --csv" in capsys.readouterr().err
+
+
+def test_cli_design_outputs_all_or_none(tmp_path, monkeypatch, capsys):
+    out, csv, png = tmp_path / "design.json", tmp_path / "d.csv", tmp_path / "d.png"
+    out.write_text("old")
+
+    def broken(*a, **k):
+        raise RuntimeError("no renderer")
+
+    monkeypatch.setattr(dz, "render_design", broken)
+    argv = ["design", "five_bar_thesis", "--vary", "robot.r2=0.5:0.5"]
+    rc = main([*argv, "--out", str(out), "--csv", str(csv), "--plot", str(png)])
+    assert rc == 3 and "no renderer" in capsys.readouterr().err
+    assert out.read_text() == "old" and not csv.exists() and not png.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["design.json"]  # no temporaries
 
 
 def test_cli_design_exit_codes(tmp_path, capsys):

@@ -1,0 +1,157 @@
+"""What a design minimises: peak effort, effort integral, or added mass.
+
+* ``peak``: the largest |tau| over the planned motion [N m or N]; ``effort``: the
+  integral of the sum of tau^2 [(N m)^2 s]. Where the efforts mix units (the PAMINSA's
+  N m and N) each actuator is weighed by its ``limits.effort`` entry, which is then
+  required (the values become fractions of the limits).
+* ``added_mass``: the total mass of the bodies above its value at the lower bounds [kg],
+  subject to a valid crossing under ``limits.*``.
+
+:func:`default_objective` picks ``peak`` when it is defined without further input, and
+``added_mass`` otherwise.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from crossing import regressor as rg
+from crossing.errors import ProblemError
+
+__all__ = [
+    "OBJECTIVES",
+    "weights",
+    "total_mass",
+    "limits_violation",
+    "objective_value",
+    "default_objective",
+    "require_weights",
+]
+
+OBJECTIVES = ("peak", "effort", "added_mass")
+
+
+def _units(problem, actuators: Sequence[str] | None) -> list[str]:
+    from crossing.planning import build_mechanism
+
+    mech = build_mechanism(problem)
+    names = list(mech.actuator_names)
+    units = list(mech.effort_units)
+    if actuators:
+        unknown = [a for a in actuators if a not in names]
+        if unknown:
+            raise ProblemError(
+                f"actuators: {', '.join(unknown)} unknown; choose among {', '.join(names)}",
+                argument="actuators",
+                actuators=list(actuators),
+            )
+        units = [units[names.index(a)] for a in actuators]
+    return sorted(set(units))
+
+
+def default_objective(problem, actuators: Sequence[str] | None = None) -> tuple[str, str]:
+    """(objective, why) when none is asked for.
+
+    ``peak`` when the efforts seen (``actuators``, default all) share one unit or
+    ``limits.effort`` weighs them; otherwise ``added_mass`` (peak and effort would need
+    ``limits.effort``), and ``why`` says so in one phrase.
+    """
+    units = _units(problem, actuators)
+    if len(units) <= 1 or problem.effort_limit is not None:
+        return "peak", ""
+    return "added_mass", (
+        f"the efforts mix units ({', '.join(units)}) and limits.effort is not set, so peak "
+        "and effort have no weights"
+    )
+
+
+def require_weights(problem, objective: str, actuators: Sequence[str] | None) -> None:
+    """Refuse ``peak``/``effort`` on mixed effort units without ``limits.effort``, early.
+
+    Raises:
+        ProblemError: key ``limits.effort``.
+    """
+    if objective == "added_mass":
+        return
+    units = _units(problem, actuators)
+    if len(units) > 1 and problem.effort_limit is None:
+        raise ProblemError(
+            f"limits.effort is required by the {objective} objective: the efforts mix "
+            f"units ({', '.join(units)}) and are weighed by their limits; set "
+            "limits.effort (one value per actuator) or choose actuators of one unit",
+            key="limits.effort",
+        )
+
+
+def weights(problem, traj, actuators: Sequence[str] | None, objective: str):
+    """(indices of the actuators seen, (k,) weights): ``limits.effort`` for mixed units."""
+    names = list(traj.actuator_names)
+    idx = list(range(len(names)))
+    if actuators:
+        unknown = [a for a in actuators if a not in names]
+        if unknown:
+            raise ProblemError(
+                f"actuators: {', '.join(unknown)} unknown; choose among {', '.join(names)}",
+                argument="actuators",
+                actuators=list(actuators),
+            )
+        idx = [names.index(a) for a in actuators]
+    units = {traj.effort_units[i] for i in idx}
+    if len(units) > 1:
+        if problem.effort_limit is None:
+            raise ProblemError(
+                f"limits.effort is required by the {objective} objective: the efforts mix "
+                f"units ({', '.join(sorted(units))}) and are weighed by their limits; set "
+                "limits.effort (one value per actuator) or restrict the actuators",
+                key="limits.effort",
+            )
+        w = np.asarray(problem.effort_limit, float)[idx]
+    else:
+        w = np.ones(len(idx))
+    return idx, w
+
+
+def total_mass(problem) -> float:
+    """Total mass of the robot's moving bodies [kg] (from ``pi``)."""
+    from crossing.planning import build_mechanism
+
+    return float(np.sum(rg.parameters(build_mechanism(problem)).reshape(-1, 10)[:, 0]))
+
+
+def limits_violation(problem, traj) -> str | None:
+    """The first ``limits.effort`` / ``limits.velocity`` the trajectory exceeds, or None."""
+    for key, lim, val in (
+        ("limits.effort", problem.effort_limit, traj.tau),
+        ("limits.velocity", problem.velocity_limit, traj.qd),
+    ):
+        if lim is None:
+            continue
+        peak = np.max(np.abs(val), axis=0)
+        for n, p, v in zip(traj.actuator_names, peak, lim, strict=True):
+            if p > v * (1 + 1e-9):
+                return f"{key}: {n} reaches {p:.4g} > {v:.4g}"
+    return None
+
+
+def objective_value(
+    problem, solution, objective: str, actuators: Sequence[str] | None, mass0: float
+) -> float:
+    """The objective of a valid planned ``solution`` of ``problem`` (see the module).
+
+    Args:
+        problem: the problem with the candidate values.
+        solution: its planned :class:`crossing.Solution` (valid).
+        objective: one of :data:`OBJECTIVES`.
+        actuators: actuator names seen by ``peak``/``effort`` (None: all).
+        mass0: the total mass at the lower bounds [kg] (``added_mass`` is measured from it).
+    """
+    if objective == "added_mass":
+        return total_mass(problem) - mass0
+    traj = solution.trajectory
+    idx, w = weights(problem, traj, actuators, objective)
+    tau = traj.tau[:, idx] / w
+    if objective == "peak":
+        return float(np.max(np.abs(tau)))
+    return float(np.trapezoid(np.sum(tau**2, axis=1), traj.t))
