@@ -311,3 +311,34 @@ def test_residual_sensitivity_against_the_replanned_motion(paminsa):
         )
     assert s.d_residual == pytest.approx((r[0] - r[1]) / (2 * h), rel=1e-6)
     assert abs(s.d_residual) > 0.1
+
+
+def test_cli_design_default_objective_on_mixed_units(tmp_path, capsys):
+    # the "done when": no flag but --vary; the PAMINSA's efforts mix N m and N and
+    # the problem has no limits.effort, so the default is added_mass, said in one line
+    out = tmp_path / "design.json"
+    rc = main(["design", "paminsa_thesis", "--vary", "robot.m_cw=0:10", "--out", str(out)])
+    assert rc == 0
+    std = capsys.readouterr().out
+    line = next(ln for ln in std.splitlines() if ln.startswith("objective      added_mass"))
+    assert "default" in line and "limits.effort" in line and "--actuators" in line
+    data = json.loads(out.read_text())
+    assert data["found"] is True and data["objective"]["name"] == "added_mass"
+    m = data["optimum"]["robot.m_cw"]
+    # independent: valid at the optimum, refused just below it (the smallest added mass)
+    p = crossing.load_problem("paminsa_thesis")
+    ok = crossing.plan(p.with_overrides({"robot.m_cw": m}))
+    assert ok.found and ok.status == "ok"
+    below = crossing.plan(p.with_overrides({"robot.m_cw": m - 2e-3}))
+    assert not (below.found and below.status == "ok")
+    # added mass measured from the lower bound: three counterweights of m kg
+    assert data["objective"]["after"] == pytest.approx(3 * m, rel=1e-9)
+
+
+def test_default_objective_is_peak_when_it_is_defined(paminsa, five_bar):
+    assert dz.default_objective(five_bar) == ("peak", "")  # one unit (N m)
+    assert dz.default_objective(paminsa, ["q1", "q2", "q3"])[0] == "peak"
+    limited = paminsa.with_overrides({"limits.effort": [50.0, 50.0, 50.0, 500.0]})
+    assert dz.default_objective(limited)[0] == "peak"
+    name, why = dz.default_objective(paminsa)
+    assert name == "added_mass" and "N m" in why and "limits.effort" in why
