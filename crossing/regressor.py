@@ -29,6 +29,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 
 from crossing import _pin
 from crossing.errors import ProblemError
@@ -42,6 +43,7 @@ __all__ = [
     "parameters",
     "parameter_names",
     "parameter_units",
+    "joint_labels",
     "regressor",
     "crossing_row",
     "ConditionRows",
@@ -70,6 +72,24 @@ def parameter_names(mech: ClosedLoopMechanism) -> list[str]:
     """Names ``<joint>.<parameter>`` of the entries of :func:`parameters` (10 nb)."""
     names = list(mech.model.names)[1:]
     return [f"{j}.{p}" for j in names for p in PARAMETERS]
+
+
+def joint_labels(mech: ClosedLoopMechanism) -> list[str]:
+    """One label per moving joint: ``joint`` or ``joint (body)`` when the body is named."""
+    model = mech.model
+    out = []
+    for j in range(1, model.njoints):
+        jname = model.names[j]
+        body = next(
+            (
+                f.name
+                for f in model.frames
+                if f.type == pin.FrameType.BODY and f.parentJoint == j and f.name != jname
+            ),
+            None,
+        )
+        out.append(jname if body is None else f"{jname} ({body})")
+    return out
 
 
 def parameter_units(mech: ClosedLoopMechanism) -> list[str]:

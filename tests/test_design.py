@@ -314,25 +314,28 @@ def test_residual_sensitivity_against_the_replanned_motion(paminsa):
 
 
 def test_cli_design_default_objective_on_mixed_units(tmp_path, capsys):
-    # the "done when": no flag but --vary; the PAMINSA's efforts mix N m and N and
-    # the problem has no limits.effort, so the default is added_mass, said in one line
+    # the "done when" with no flag but --vary: the PAMINSA's efforts mix N m and N
+    # and the problem has no limits.effort, so the default is added_mass, said in one line
+    # (the full 0:10 search, 16 plans, is the benchmark's "CLI default design" row; here
+    # one value, to keep the suite short)
     out = tmp_path / "design.json"
-    rc = main(["design", "paminsa_thesis", "--vary", "robot.m_cw=0:10", "--out", str(out)])
+    rc = main(["design", "paminsa_thesis", "--vary", "robot.m_cw=2.75:2.75", "--out", str(out)])
     assert rc == 0
     std = capsys.readouterr().out
-    line = next(ln for ln in std.splitlines() if ln.startswith("objective      added_mass"))
-    assert "default" in line and "limits.effort" in line and "--actuators" in line
+    lines = [ln for ln in std.splitlines() if ln.startswith("objective      added_mass")]
+    assert len(lines) == 2  # the default, then before/after
+    assert "default" in lines[0] and "limits.effort" in lines[0] and "--actuators" in lines[0]
     data = json.loads(out.read_text())
     assert data["found"] is True and data["objective"]["name"] == "added_mass"
-    m = data["optimum"]["robot.m_cw"]
-    # independent: valid at the optimum, refused just below it (the smallest added mass)
-    p = crossing.load_problem("paminsa_thesis")
-    ok = crossing.plan(p.with_overrides({"robot.m_cw": m}))
-    assert ok.found and ok.status == "ok"
-    below = crossing.plan(p.with_overrides({"robot.m_cw": m - 2e-3}))
-    assert not (below.found and below.status == "ok")
-    # added mass measured from the lower bound: three counterweights of m kg
-    assert data["objective"]["after"] == pytest.approx(3 * m, rel=1e-9)
+    assert data["optimum"] == {"robot.m_cw": 2.75}
+    # added mass measured from the lower bound: 0 here; before: three counterweights of
+    # 2.8 - 2.75 kg more (the problem's own 2.8 kg)
+    assert data["objective"]["after"] == pytest.approx(0.0, abs=1e-12)
+    assert data["objective"]["before"] == pytest.approx(3 * 0.05, rel=1e-9)
+    # an explicit peak keeps the rule: limits.effort is required
+    argv = ["design", "paminsa_thesis", "--vary", "robot.m_cw=2.75:2.75", "--objective", "peak"]
+    assert main(argv) == 2
+    assert "limits.effort is required" in capsys.readouterr().err
 
 
 def test_default_objective_is_peak_when_it_is_defined(paminsa, five_bar):
@@ -342,3 +345,90 @@ def test_default_objective_is_peak_when_it_is_defined(paminsa, five_bar):
     assert dz.default_objective(limited)[0] == "peak"
     name, why = dz.default_objective(paminsa)
     assert name == "added_mass" and "N m" in why and "limits.effort" in why
+
+
+@pytest.fixture(scope="module")
+def three_rrr():
+    return crossing.load_problem("three_rrr_line")
+
+
+def test_model_file_body_keys_are_design_keys(three_rrr):
+    keys = dz.design_parameters(three_rrr)
+    for b in ("proximal1", "distal2", "platform"):
+        assert f"robot.body.{b}.mass" in keys
+        assert f"robot.body.{b}.com[2]" in keys and f"robot.body.{b}.inertia[5]" in keys
+    assert "robot.gravity" not in keys
+    dz.check_vary(three_rrr, {"robot.body.platform.inertia[2]": (0.001, 0.05)})
+
+
+def test_model_file_body_keys_bad_input(three_rrr):
+    bodies = "proximal1, distal1, platform, proximal2, distal2, proximal3, distal3"
+    for vary, want in (
+        ({"robot.body.nope.mass": (1.0, 2.0)}, f"no body 'nope' in the model; bodies: {bodies}"),
+        ({"robot.body.platform.mass": (-1.0, 2.0)}, "bound -1 is outside the physical limits"),
+        (
+            {"robot.body.platform.com": (0.0, 1.0)},
+            r"vary one component, robot.body.platform.com\[0\]",
+        ),
+        ({"robot.body.platform.size": (0.0, 1.0)}, "unknown body field 'size'"),
+        ({"robot.body.platform.mass": (2.0, 1.0)}, "LO <= HI"),
+        # Ixx Iyy = 1e-10 < Ixy^2: not positive definite although every entry is >= 0
+        (
+            {"robot.body.platform.inertia[3]": (0.0, 0.001)},
+            "inertia of body platform is not positive definite",
+        ),
+    ):
+        with pytest.raises(ProblemError, match=want) as e:
+            dz.check_vary(three_rrr, vary)
+        assert e.value.data["key"] == next(iter(vary))
+    with pytest.raises(ProblemError, match="belong to model-file robots"):
+        dz.check_vary(crossing.load_problem("five_bar_thesis"), {"robot.body.x.mass": (1, 2)})
+
+
+def test_cli_design_model_file_body_mass(tmp_path, capsys):
+    csv = tmp_path / "rrr.csv"
+    argv = ["design", "three_rrr_line", "--vary", "robot.body.platform.mass=1.2:1.2"]
+    assert main([*argv, "--csv", str(csv)]) == 0
+    out = capsys.readouterr().out
+    assert "optimum        robot.body.platform.mass = 1.2" in out
+    assert "objective      peak" in out and "default" not in out  # one unit: N m
+    rec = crossing.record.read_record(csv)
+    assert rec["problem"]["robot"]["body.platform.mass"] == 1.2
+    assert rec["design"]["optimum"] == {"robot.body.platform.mass": 1.2}
+    # independent: the CSV's peak is the plan's at that mass
+    sol = crossing.plan(
+        crossing.load_problem("three_rrr_line").with_overrides({"robot.body.platform.mass": 1.2})
+    )
+    data = crossing.read_csv(csv)
+    taus = [c for c in data if c.startswith("tau_")]
+    peak = max(float(np.max(np.abs(data[c]))) for c in taus)
+    assert peak == pytest.approx(float(np.max(np.abs(sol.trajectory.tau))), rel=1e-9)
+
+
+def test_check_prints_sensitivities_on_a_model_file_robot(three_rrr, capsys):
+    from crossing import regressor as rg
+
+    assert main(["check", "three_rrr_line"]) == 0
+    out = capsys.readouterr().out
+    assert "Traceback" not in out and "nan" not in out
+    line = next(ln for ln in out.splitlines() if ln.strip().startswith("robot.body.distal2.mass"))
+    got = float(line.split()[1])
+    # independent: re-analysed problems at +-1e-4 kg
+    path = _path(three_rrr)
+    sdd = []
+    for dv in (1e-4, -1e-4):
+        p = rg.with_key_values(three_rrr, {"robot.body.distal2.mass": 0.8 + dv})
+        ana = analyse_crossing(crossing.build_mechanism(p), path, p.crossing_speed, n_scan=41)
+        sdd.append(ana.s_dd)
+    assert got == pytest.approx((sdd[0] - sdd[1]) / 2e-4, rel=1e-3)  # printed to 4 digits
+    assert any("(platform)" in ln for ln in out.splitlines() if ln.strip().startswith("body "))
+    # the proximal links do not move along n: their masses do not show
+    assert "robot.body.proximal1.mass" not in out
+
+
+def test_cli_design_unknown_body_lists_bodies(capsys):
+    argv = ["design", "three_rrr_line", "--vary", "robot.body.nope.mass=1:2"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("crossing: error: --vary robot.body.nope.mass=1:2: ")
+    assert "bodies: proximal1, distal1, platform" in err and "--set" not in err

@@ -10,7 +10,7 @@ from crossing.dynamics import crossing_residual, efforts
 from crossing.kinematics import motion_state
 from crossing.path import LinePath
 
-PROBLEMS = ["five_bar_thesis", "paminsa_thesis"]
+PROBLEMS = ["five_bar_thesis", "paminsa_thesis", "three_rrr_line"]  # last: a model file
 
 
 def _path(problem):
@@ -128,3 +128,80 @@ def test_form_rows_match_core_crossing_form(case):
     assert names == [k for k, _ in ana.form.terms()]
     for k, v in zip(names, vals, strict=True):
         assert v == pytest.approx(ref[k], abs=1e-9 * scale)
+
+
+@pytest.fixture(scope="module")
+def three_rrr():
+    return crossing.load_problem("three_rrr_line")
+
+
+def _inertia_block(problem, body):
+    """pi of one model-file body from its keys, by pin.Inertia (not through the loader)."""
+    import pinocchio as pin
+
+    rp = problem.robot_params
+    ixx, iyy, izz, ixy, ixz, iyz = rp[f"body.{body}.inertia"]
+    Ic = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+    inertia = pin.Inertia(rp[f"body.{body}.mass"], np.array(rp[f"body.{body}.com"]), Ic)
+    return inertia.toDynamicParameters()
+
+
+def test_body_keys_map_to_the_body_parameters_on_a_model_file_robot(three_rrr):
+    # the platform hangs on joint c1, distal2 on b2 (the joint frames are the body frames)
+    mech = crossing.build_mechanism(three_rrr)
+    names = list(mech.model.names)
+    pi = rg.parameters(mech)
+    blocks = {"platform": names.index("c1") - 1, "distal2": names.index("b2") - 1}
+    for body, j in blocks.items():
+        assert np.allclose(pi[10 * j : 10 * j + 10], _inertia_block(three_rrr, body), atol=1e-14)
+    keys = [
+        "robot.body.platform.mass",
+        "robot.body.platform.com[1]",
+        "robot.body.platform.inertia[2]",
+        "robot.body.distal2.inertia[1]",
+        "robot.body.distal2.com[0]",
+    ]
+    pi0, J = rg.parameter_map(three_rrr, keys)
+    assert np.array_equal(pi0, pi)
+    for col, key in enumerate(keys):
+        body = key.split(".")[2]
+        j = blocks[body]
+        h = 1e-4
+        v = rg.key_value(three_rrr, key)
+        ref = [_inertia_block(rg.with_key_values(three_rrr, {key: v + d}), body) for d in (h, -h)]
+        fd = (ref[0] - ref[1]) / (2 * h)
+        assert np.allclose(J[10 * j : 10 * j + 10, col], fd, atol=1e-9)
+        others = np.delete(J[:, col], np.arange(10 * j, 10 * j + 10))
+        assert np.all(others == 0)  # no other body moves
+        assert np.max(np.abs(fd)) > 0.01  # a real test
+
+
+def test_body_mass_sensitivity_against_finite_differences_on_a_model_file_robot(three_rrr):
+    problem = three_rrr
+    mech = crossing.build_mechanism(problem)
+    path = _path(problem)
+    ana = analyse_crossing(mech, path, problem.crossing_speed, n_scan=41)
+    keys = ["robot.body.distal2.mass", "robot.body.platform.com[1]"]
+    pi, J = rg.parameter_map(problem, keys)
+    rows = rg.condition_rows(mech, ana.kin, path.tangent(0.0), path.curvature(0.0))
+    sens = rg.sensitivities(rows, pi, problem.crossing_speed, keys, ["kg", "m"], J)
+    h = 1e-4
+    for s, key in zip(sens, keys, strict=True):
+        v = rg.key_value(problem, key)
+        sdd = []
+        for dv in (h, -h):
+            m2 = crossing.build_mechanism(rg.with_key_values(problem, {key: v + dv}))
+            sdd.append(analyse_crossing(m2, path, problem.crossing_speed, n_scan=41).s_dd)
+        fd = (sdd[0] - sdd[1]) / (2 * h)
+        assert s.d_s_dd == pytest.approx(fd, rel=1e-5)
+        assert abs(fd) > 1.0
+
+
+def test_key_value_refuses_vectors_without_a_component(three_rrr):
+    from crossing.errors import ProblemError
+
+    assert rg.key_value(three_rrr, "robot.body.platform.com[1]") == -0.12
+    with pytest.raises(ProblemError, match=r"give one component, robot.body.platform.com\[0\]"):
+        rg.key_value(three_rrr, "robot.body.platform.com")
+    with pytest.raises(ProblemError, match="has no component 3"):
+        rg.key_value(three_rrr, "robot.body.platform.com[3]")

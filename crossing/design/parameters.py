@@ -52,7 +52,9 @@ def design_parameters(problem) -> list[str]:
 
     A key qualifies when a small change of it changes ``pi`` (the bodies' masses, first
     moments, inertias) but not the kinematics (closure and task values and Jacobians at a
-    reference configuration): masses, inertias, centre of mass positions.
+    reference configuration): masses, inertias, centre of mass positions. For a model-file
+    robot: ``robot.body.<b>.mass`` of every body that moves, and its components
+    ``robot.body.<b>.com[0..2]`` and ``robot.body.<b>.inertia[0..5]``.
     """
     from crossing.planning import build_mechanism
 
@@ -199,6 +201,8 @@ def check_vary(problem, vary: Mapping[str, tuple[float, float]]) -> None:
                 key=key,
                 value=(lo, hi),
             )
+    _check_body_inertias(problem, vary)
+    for key, (lo, hi) in vary.items():
         for b in (lo, hi):
             try:
                 mech = build_mechanism(rg.with_key_values(problem, {key: b}))
@@ -213,12 +217,11 @@ def check_vary(problem, vary: Mapping[str, tuple[float, float]]) -> None:
                 raise ProblemError(
                     f"{key}: bound {b:g} makes {bad}; narrow the bounds", key=key, value=b
                 )
-    _check_body_inertias(problem, vary)
 
 
 def _unphysical_body(mech) -> str | None:
     pi = rg.parameters(mech).reshape(-1, 10)
-    names = list(mech.model.names)[1:]
+    names = rg.joint_labels(mech)
     for name, p in zip(names, pi, strict=True):
         m = p[0]
         if m < 0:

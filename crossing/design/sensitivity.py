@@ -14,27 +14,7 @@ from crossing import regressor as rg
 from crossing.design.linear import crossing_rows_of, mech_of
 from crossing.design.parameters import design_parameters
 
-__all__ = ["sensitivity_lines", "joint_body_labels"]
-
-
-def joint_body_labels(mech) -> list[str]:
-    """One label per moving joint: ``joint`` or ``joint (body)`` when the body is named."""
-    from crossing._pin import pin
-
-    model = mech.model
-    out = []
-    for j in range(1, model.njoints):
-        jname = model.names[j]
-        body = next(
-            (
-                f.name
-                for f in model.frames
-                if f.type == pin.FrameType.BODY and f.parentJoint == j and f.name != jname
-            ),
-            None,
-        )
-        out.append(jname if body is None else f"{jname} ({body})")
-    return out
+__all__ = ["sensitivity_lines"]
 
 
 def sensitivity_lines(problem, top: int = 6) -> list[str]:
@@ -66,7 +46,7 @@ def sensitivity_lines(problem, top: int = 6) -> list[str]:
         out.append(
             f"  {s.name:<{width}} {s.d_s_dd:+.4g} 1/s^2 per kg, n.RNEA {s.d_residual:+.4g} per kg"
         )
-    labels = joint_body_labels(mech)
+    labels = rg.joint_labels(mech)
     names = [f"{lab}.{p}" for lab in labels for p in rg.PARAMETERS]
     body = rg.sensitivities(rows, pi, sd, names, rg.parameter_units(mech))
     body = [s for s in body if s.value != 0 and np.isfinite(s.d_s_dd)]
