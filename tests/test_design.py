@@ -432,3 +432,16 @@ def test_cli_design_unknown_body_lists_bodies(capsys):
     err = capsys.readouterr().err
     assert err.startswith("crossing: error: --vary robot.body.nope.mass=1:2: ")
     assert "bodies: proximal1, distal1, platform" in err and "--set" not in err
+
+
+def test_check_survives_sensitivities_that_cannot_be_computed(monkeypatch, capsys):
+    from crossing import regressor as rg
+
+    def refuse(*a, **k):
+        raise ProblemError("robot.m_cw must be in [0, 10000] [kg], got -0.001", key="robot.m_cw")
+
+    monkeypatch.setattr(rg, "parameter_map", refuse)
+    assert main(["check", "five_bar_thesis"]) == 0
+    out = capsys.readouterr().out
+    assert "sensitivity    not available: robot.m_cw must be" in out
+    assert "required       s_dd(ts)" in out  # the rest of the report is there

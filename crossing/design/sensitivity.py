@@ -13,6 +13,7 @@ import numpy as np
 from crossing import regressor as rg
 from crossing.design.linear import crossing_rows_of, mech_of
 from crossing.design.parameters import design_parameters
+from crossing.errors import CrossingError
 
 __all__ = ["sensitivity_lines"]
 
@@ -27,6 +28,13 @@ def sensitivity_lines(problem, top: int = 6) -> list[str]:
     """
     if problem.crossing_speed is None:
         return []
+    try:
+        return _lines(problem, top)
+    except CrossingError as e:  # a robot whose keys cannot be perturbed: say so, no crash
+        return [f"sensitivity    not available: {' '.join(str(e).split())}"]
+
+
+def _lines(problem, top: int) -> list[str]:
     _, rows, pi = crossing_rows_of(problem)
     sd = problem.crossing_speed
     mech = mech_of(problem)
@@ -46,6 +54,10 @@ def sensitivity_lines(problem, top: int = 6) -> list[str]:
         out.append(
             f"  {s.name:<{width}} {s.d_s_dd:+.4g} 1/s^2 per kg, n.RNEA {s.d_residual:+.4g} per kg"
         )
+    out.append(
+        "  body parameters about each joint origin, one at a time (a mass key above moves "
+        "m, mc and I of its body together):"
+    )
     labels = rg.joint_labels(mech)
     names = [f"{lab}.{p}" for lab in labels for p in rg.PARAMETERS]
     body = rg.sensitivities(rows, pi, sd, names, rg.parameter_units(mech))
