@@ -93,12 +93,27 @@ def test_design_refuses_bad_input(five_bar, paminsa):
         dz.design(five_bar, {"robot.m2": (2.0, 1.0)}, progress=False)
     with pytest.raises(ProblemError, match="physical limits"):
         dz.design(five_bar, {"robot.m2": (-1.0, 1.0)}, progress=False)
-    with pytest.raises(ProblemError, match="unknown design objective"):
+    with pytest.raises(ProblemError, match="^objective: unknown design objective"):
         dz.design(five_bar, {"robot.m2": (1.0, 2.0)}, "fast", progress=False)
-    with pytest.raises(ProblemError, match="limits.effort is required"):
+    with pytest.raises(ProblemError, match="limits.effort is required") as e:
         dz.design(paminsa, {"robot.m_cw": (0.0, 10.0)}, "peak", progress=False)
-    with pytest.raises(ProblemError, match="KEY=LO:HI"):
-        dz.parse_vary(["robot.m_cw=3"])
+    assert e.value.data["key"] == "limits.effort"
+    with pytest.raises(ProblemError, match="^actuators: q9 unknown"):
+        dz.design(five_bar, {"robot.m2": (1.0, 2.0)}, "peak", actuators=["q9"])
+
+
+def test_cli_design_misuse_names_flags(capsys):
+    for argv, want in (
+        (["--vary", "robot.m_cw=3"], "--vary 'robot.m_cw=3': expected KEY=LO:HI"),
+        (["--vary", "robot.m_cw=0:1", "--objective", "fast"], "--objective: unknown design"),
+        (["--vary", "robot.m_cw=0:1", "--actuators", "q9"], "--actuators: q9 unknown"),
+        (["--vary", "robot.m_cw=2:1"], "--vary robot.m_cw=2:1: robot.m_cw: bounds 2:1"),
+        (["--vary", "robot.m_cw=0:1", "--objective", "peak"], "limits.effort is required"),
+    ):
+        assert main(["design", "paminsa_thesis", *argv]) == 2
+        err = capsys.readouterr().err
+        assert want in err and "Traceback" not in err and "--set robot.m_cw" not in err
+        assert len(err.strip().splitlines()) == 1
 
 
 def test_design_infeasible_bounds_say_what_binds(paminsa):
@@ -110,7 +125,7 @@ def test_design_infeasible_bounds_say_what_binds(paminsa):
 
 
 def test_cli_design_writes_json_and_csv(tmp_path, capsys):
-    out, csv = tmp_path / "d.json", tmp_path / "d.csv"
+    out, csv = tmp_path / "design.json", tmp_path / "d.csv"
     rc = main(
         [
             "design",
@@ -130,6 +145,42 @@ def test_cli_design_writes_json_and_csv(tmp_path, capsys):
     assert data["objective"]["before"] == pytest.approx(data["objective"]["after"])
     assert csv.read_text().startswith("t,")
     assert "optimum        robot.r2 = 0.5" in capsys.readouterr().out
+    rec = crossing.record.read_record(csv)  # the CSV's record, written with it
+    assert rec["kind"] == "plan" and rec["found"] is True
+    assert rec["problem"]["robot"]["r2"] == 0.5
+    assert rec["design"]["optimum"] == {"robot.r2": 0.5}
+    # the record beside the CSV and --out cannot be one file
+    assert (
+        main(
+            [
+                "design",
+                "five_bar_thesis",
+                "--vary",
+                "robot.r2=0.5:0.5",
+                "--out",
+                str(tmp_path / "d.json"),
+                "--csv",
+                str(csv),
+            ]
+        )
+        == 2
+    )
+    assert "is the record of --csv" in capsys.readouterr().err
+
+
+def test_cli_design_outputs_all_or_none(tmp_path, monkeypatch, capsys):
+    out, csv, png = tmp_path / "design.json", tmp_path / "d.csv", tmp_path / "d.png"
+    out.write_text("old")
+
+    def broken(*a, **k):
+        raise RuntimeError("no renderer")
+
+    monkeypatch.setattr(dz, "render_design", broken)
+    argv = ["design", "five_bar_thesis", "--vary", "robot.r2=0.5:0.5"]
+    rc = main([*argv, "--out", str(out), "--csv", str(csv), "--plot", str(png)])
+    assert rc == 3 and "no renderer" in capsys.readouterr().err
+    assert out.read_text() == "old" and not csv.exists() and not png.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["design.json"]  # no temporaries
 
 
 def test_cli_design_exit_codes(tmp_path, capsys):
@@ -260,3 +311,137 @@ def test_residual_sensitivity_against_the_replanned_motion(paminsa):
         )
     assert s.d_residual == pytest.approx((r[0] - r[1]) / (2 * h), rel=1e-6)
     assert abs(s.d_residual) > 0.1
+
+
+def test_cli_design_default_objective_on_mixed_units(tmp_path, capsys):
+    # the "done when" with no flag but --vary: the PAMINSA's efforts mix N m and N
+    # and the problem has no limits.effort, so the default is added_mass, said in one line
+    # (the full 0:10 search, 16 plans, is the benchmark's "CLI default design" row; here
+    # one value, to keep the suite short)
+    out = tmp_path / "design.json"
+    rc = main(["design", "paminsa_thesis", "--vary", "robot.m_cw=2.75:2.75", "--out", str(out)])
+    assert rc == 0
+    std = capsys.readouterr().out
+    lines = [ln for ln in std.splitlines() if ln.startswith("objective      added_mass")]
+    assert len(lines) == 2  # the default, then before/after
+    assert "default" in lines[0] and "limits.effort" in lines[0] and "--actuators" in lines[0]
+    data = json.loads(out.read_text())
+    assert data["found"] is True and data["objective"]["name"] == "added_mass"
+    assert data["optimum"] == {"robot.m_cw": 2.75}
+    # added mass measured from the lower bound: 0 here; before: three counterweights of
+    # 2.8 - 2.75 kg more (the problem's own 2.8 kg)
+    assert data["objective"]["after"] == pytest.approx(0.0, abs=1e-12)
+    assert data["objective"]["before"] == pytest.approx(3 * 0.05, rel=1e-9)
+    # an explicit peak keeps the rule: limits.effort is required
+    argv = ["design", "paminsa_thesis", "--vary", "robot.m_cw=2.75:2.75", "--objective", "peak"]
+    assert main(argv) == 2
+    assert "limits.effort is required" in capsys.readouterr().err
+
+
+def test_default_objective_is_peak_when_it_is_defined(paminsa, five_bar):
+    assert dz.default_objective(five_bar) == ("peak", "")  # one unit (N m)
+    assert dz.default_objective(paminsa, ["q1", "q2", "q3"])[0] == "peak"
+    limited = paminsa.with_overrides({"limits.effort": [50.0, 50.0, 50.0, 500.0]})
+    assert dz.default_objective(limited)[0] == "peak"
+    name, why = dz.default_objective(paminsa)
+    assert name == "added_mass" and "N m" in why and "limits.effort" in why
+
+
+@pytest.fixture(scope="module")
+def three_rrr():
+    return crossing.load_problem("three_rrr_line")
+
+
+def test_model_file_body_keys_are_design_keys(three_rrr):
+    keys = dz.design_parameters(three_rrr)
+    for b in ("proximal1", "distal2", "platform"):
+        assert f"robot.body.{b}.mass" in keys
+        assert f"robot.body.{b}.com[2]" in keys and f"robot.body.{b}.inertia[5]" in keys
+    assert "robot.gravity" not in keys
+    dz.check_vary(three_rrr, {"robot.body.platform.inertia[2]": (0.001, 0.05)})
+
+
+def test_model_file_body_keys_bad_input(three_rrr):
+    bodies = "proximal1, distal1, platform, proximal2, distal2, proximal3, distal3"
+    for vary, want in (
+        ({"robot.body.nope.mass": (1.0, 2.0)}, f"no body 'nope' in the model; bodies: {bodies}"),
+        ({"robot.body.platform.mass": (-1.0, 2.0)}, "bound -1 is outside the physical limits"),
+        (
+            {"robot.body.platform.com": (0.0, 1.0)},
+            r"vary one component, robot.body.platform.com\[0\]",
+        ),
+        ({"robot.body.platform.size": (0.0, 1.0)}, "unknown body field 'size'"),
+        ({"robot.body.platform.mass": (2.0, 1.0)}, "LO <= HI"),
+        # Ixx Iyy = 1e-10 < Ixy^2: not positive definite although every entry is >= 0
+        (
+            {"robot.body.platform.inertia[3]": (0.0, 0.001)},
+            "inertia of body platform is not positive definite",
+        ),
+    ):
+        with pytest.raises(ProblemError, match=want) as e:
+            dz.check_vary(three_rrr, vary)
+        assert e.value.data["key"] == next(iter(vary))
+    with pytest.raises(ProblemError, match="belong to model-file robots"):
+        dz.check_vary(crossing.load_problem("five_bar_thesis"), {"robot.body.x.mass": (1, 2)})
+
+
+def test_cli_design_model_file_body_mass(tmp_path, capsys):
+    csv = tmp_path / "rrr.csv"
+    argv = ["design", "three_rrr_line", "--vary", "robot.body.platform.mass=1.2:1.2"]
+    assert main([*argv, "--csv", str(csv)]) == 0
+    out = capsys.readouterr().out
+    assert "optimum        robot.body.platform.mass = 1.2" in out
+    assert "objective      peak" in out and "default" not in out  # one unit: N m
+    rec = crossing.record.read_record(csv)
+    assert rec["problem"]["robot"]["body.platform.mass"] == 1.2
+    assert rec["design"]["optimum"] == {"robot.body.platform.mass": 1.2}
+    # independent: the CSV's peak is the plan's at that mass
+    sol = crossing.plan(
+        crossing.load_problem("three_rrr_line").with_overrides({"robot.body.platform.mass": 1.2})
+    )
+    data = crossing.read_csv(csv)
+    taus = [c for c in data if c.startswith("tau_")]
+    peak = max(float(np.max(np.abs(data[c]))) for c in taus)
+    assert peak == pytest.approx(float(np.max(np.abs(sol.trajectory.tau))), rel=1e-9)
+
+
+def test_check_prints_sensitivities_on_a_model_file_robot(three_rrr, capsys):
+    from crossing import regressor as rg
+
+    assert main(["check", "three_rrr_line"]) == 0
+    out = capsys.readouterr().out
+    assert "Traceback" not in out and "nan" not in out
+    line = next(ln for ln in out.splitlines() if ln.strip().startswith("robot.body.distal2.mass"))
+    got = float(line.split()[1])
+    # independent: re-analysed problems at +-1e-4 kg
+    path = _path(three_rrr)
+    sdd = []
+    for dv in (1e-4, -1e-4):
+        p = rg.with_key_values(three_rrr, {"robot.body.distal2.mass": 0.8 + dv})
+        ana = analyse_crossing(crossing.build_mechanism(p), path, p.crossing_speed, n_scan=41)
+        sdd.append(ana.s_dd)
+    assert got == pytest.approx((sdd[0] - sdd[1]) / 2e-4, rel=1e-3)  # printed to 4 digits
+    assert any("(platform)" in ln for ln in out.splitlines() if ln.strip().startswith("body "))
+    # the proximal links do not move along n: their masses do not show
+    assert "robot.body.proximal1.mass" not in out
+
+
+def test_cli_design_unknown_body_lists_bodies(capsys):
+    argv = ["design", "three_rrr_line", "--vary", "robot.body.nope.mass=1:2"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("crossing: error: --vary robot.body.nope.mass=1:2: ")
+    assert "bodies: proximal1, distal1, platform" in err and "--set" not in err
+
+
+def test_check_survives_sensitivities_that_cannot_be_computed(monkeypatch, capsys):
+    from crossing import regressor as rg
+
+    def refuse(*a, **k):
+        raise ProblemError("robot.m_cw must be in [0, 10000] [kg], got -0.001", key="robot.m_cw")
+
+    monkeypatch.setattr(rg, "parameter_map", refuse)
+    assert main(["check", "five_bar_thesis"]) == 0
+    out = capsys.readouterr().out
+    assert "sensitivity    not available: robot.m_cw must be" in out
+    assert "required       s_dd(ts)" in out  # the rest of the report is there
