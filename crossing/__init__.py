@@ -28,7 +28,8 @@ from crossing.errors import (
 )
 
 if TYPE_CHECKING:  # pragma: no cover
-    from crossing.planning import METHODS, build_mechanism, plan
+    from crossing.api import plan
+    from crossing.planning import METHODS, build_mechanism
     from crossing.problem import Problem, load_problem
     from crossing.solution import Solution
     from crossing.trajectory import Trajectory, read_csv, write_csv
@@ -55,7 +56,7 @@ __all__ = [
 _LAZY = {
     "METHODS": "crossing.planning",
     "build_mechanism": "crossing.planning",
-    "plan": "crossing.planning",
+    "plan": "crossing.api",
     "Problem": "crossing.problem",
     "load_problem": "crossing.problem",
     "Solution": "crossing.solution",

@@ -167,7 +167,8 @@ def _fmt_vec(v) -> str:
 
 
 def _cmd_plan(args) -> int:
-    from crossing.planning import build_mechanism, plan
+    from crossing.api import plan
+    from crossing.planning import build_mechanism
     from crossing.problem import load_problem
 
     problem = load_problem(args.problem, args.overrides)

@@ -9,7 +9,6 @@ The names below ``plan`` are re-exported for the code that imported them from he
 
 from __future__ import annotations
 
-import importlib
 import time
 import warnings
 from collections.abc import Mapping
@@ -74,14 +73,12 @@ def _check_end_poses(mech: ClosedLoopMechanism, path: LinePath) -> None:
 def plan(problem, method: str | None = None) -> Solution:
     """Plan ``problem`` with ``method`` (default: the problem's ``plan.method``).
 
-    With ``plan.payload = [lo, hi]`` [kg], the motion is planned so that its crossing
-    condition holds for every payload mass ``robot.m_pl`` in the range
-    (:func:`crossing.design.plan_payload_robust`; ``extra["payload"]`` has the residual
-    re-computed at both ends).
+    One plan for one robot. ``plan.payload`` (a plan over a payload range, which needs
+    several) is handled one layer up, by :func:`crossing.api.plan` (``crossing.plan``).
 
     Raises only on misuse (``CrossingError`` subclasses: unreachable start/end, a path
     that never meets the locus for a crossing method, bad settings such as
-    ``plan.payload`` on a robot without ``robot.m_pl``); numerical failure and refused
+    ``plan.payload`` given here); numerical failure and refused
     laws come back as a :class:`Solution` with ``found=False``.
     """
     if not hasattr(problem, "robot_spec"):
@@ -91,9 +88,12 @@ def plan(problem, method: str | None = None) -> Solution:
         )
     method = method or problem.method
     m = methods.get(method)  # ProblemError naming plan.method for an unknown one
-    payload = (problem.data.get("plan") or {}).get("payload")
-    if payload is not None:
-        return _payload_robust(problem, payload, method)
+    if (problem.data.get("plan") or {}).get("payload") is not None:
+        raise ProblemError(
+            "plan.payload is planned by crossing.plan (crossing.api.plan), which plans over "
+            "the payload range; call it, or set plan.payload = none for one plan",
+            key="plan.payload",
+        )
     t0 = time.perf_counter()
     mech = build_mechanism(problem)
     path = LinePath(np.asarray(problem.path_start, float), np.asarray(problem.path_end, float))
@@ -104,39 +104,6 @@ def plan(problem, method: str | None = None) -> Solution:
     sol.timings["total"] = time.perf_counter() - t0
     if not m.plans_limits and sol.trajectory is not None:
         sol.warnings += _limit_warnings(problem, sol.trajectory, method)
-    return sol
-
-
-PAYLOAD_KEY = "robot.m_pl"
-"""The robot parameter ``plan.payload`` ranges over (the payload mass [kg])."""
-
-
-def _payload_robust(problem, payload, method: str) -> Solution:
-    """``plan.payload = [lo, hi]``: the payload-robust motion of the problem."""
-    lo, hi = (float(v) for v in payload)
-    name = PAYLOAD_KEY.split(".", 1)[1]
-    if name not in problem.robot_params:
-        raise ProblemError(
-            f"plan.payload needs a robot with a payload mass {PAYLOAD_KEY}; robot "
-            f"{problem.robot!r} has none: set plan.payload = none (or plan a robot that has "
-            f"{PAYLOAD_KEY}, e.g. paminsa)",
-            key="plan.payload",
-            value=(lo, hi),
-        )
-    if not lo < hi:
-        raise ProblemError(
-            f"plan.payload = [{lo:g}, {hi:g}] must have lo < hi [kg]; swap them, or set "
-            f"plan.payload = none and {PAYLOAD_KEY} = {lo:g} for one payload",
-            key="plan.payload",
-            value=(lo, hi),
-        )
-    # an upward call, on purpose: design sits above planning and re-plans through plan()
-    # with plan.payload stripped (one level deep). Resolved at run time, like the methods
-    # registry, so that importing planning never imports design (nor its regressor).
-    design = importlib.import_module("crossing.design")
-    t0 = time.perf_counter()
-    sol = design.plan_payload_robust(problem, lo, hi, key=PAYLOAD_KEY, method=method)
-    sol.timings["total"] = time.perf_counter() - t0
     return sol
 
 

@@ -219,19 +219,6 @@ class ConstantAccelerationLaw:
         return float(out[0]) if tt.ndim == 0 else out
 
 
-def _sampling():
-    """The core's sampler and verification helpers (crossing.sampling, else planning)."""
-    import crossing.planning as planning
-
-    try:  # the sampler may move to crossing.sampling; planning keeps a re-export
-        from crossing import sampling as smp
-
-        sample_law = smp.sample_law
-    except ImportError:
-        sample_law = planning.sample_law
-    return sample_law, planning
-
-
 def cached_path_coefficients(
     problem, mech, path, n_grid: int, ana, grading: float = GRADING
 ) -> tuple[PathCoefficients, bool]:
@@ -330,17 +317,18 @@ def plan_time_optimal(problem, mech, path, n_grid: int = DEFAULT_GRID, grading: 
     Raises:
         ProblemError: ``limits.effort`` is unset or ``n_grid`` < 4.
     """
+    from crossing import sampling
     from crossing.errors import ProblemError, UnreachablePoseError
-    from crossing.planning import Solution, refused
+    from crossing.solution import Solution, refused, sampled_solution
 
     if problem.effort_limit is None:
         raise ProblemError(
-            'nlp.objective = "time" needs limits.effort (e.g. --set limits.effort=0.3435)',
+            'nlp.objective = "time" needs limits.effort (e.g. limits.effort = 0.3435)',
             key="limits.effort",
         )
     if int(n_grid) < 4:
         raise ProblemError(f"the time-optimal grid needs >= 4 stages, got {n_grid}", n_grid=n_grid)
-    sample_law, planning = _sampling()
+    sample_law = sampling.sample_law
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     ana = _analysis(problem, mech, path)
@@ -413,8 +401,8 @@ def plan_time_optimal(problem, mech, path, n_grid: int = DEFAULT_GRID, grading: 
     locus: list[float] = []
     if ts is not None:
         k = int(np.argmin(np.abs(traj.t - ts)))
-        residual = planning.residual_of_law(mech, path, law, ts, traj.q_full[k])
-        locus = planning.locus_times(mech, path, law, traj)
+        residual = sampling.residual_of_law(mech, path, law, ts, traj.q_full[k])
+        locus = sampling.locus_times(mech, path, law, traj)
     timings["verify"] = t_ver + time.perf_counter() - t0
     extra.update(
         ts=ts,
@@ -436,7 +424,7 @@ def plan_time_optimal(problem, mech, path, n_grid: int = DEFAULT_GRID, grading: 
         )
     if ts is None:
         return Solution(found=True, status="ok", message=msg, method="nlp", trajectory=traj, **kw)
-    return planning.sampled_solution(
+    return sampled_solution(
         "nlp",
         msg,
         traj,

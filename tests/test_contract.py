@@ -147,3 +147,30 @@ def test_no_import_cycle_and_no_back_edge():
             assert not {d for d in deps if d.startswith(("crossing.methods", "crossing.planning"))}
         if m.startswith("crossing.methods"):
             assert "crossing.planning" not in deps, m
+
+
+def test_lower_layers_never_import_higher_ones():
+    """planning below api/design/sweep/sim/cli; methods, nlp and the time optimum below
+    planning; design below api, sweep and cli (lazy imports count)."""
+    graph = _import_graph()
+
+    def above(deps, *prefixes):
+        return sorted(d for d in deps if d.startswith(prefixes))
+
+    upper = ("crossing.api", "crossing.design", "crossing.sweep", "crossing.sim", "crossing.cli")
+    for m, deps in graph.items():
+        if m == "crossing.planning":
+            assert not above(deps, *upper), m
+        if m.startswith(("crossing.methods", "crossing.nlp", "crossing.time_optimal")):
+            assert not above(deps, "crossing.planning", *upper), m
+        if m.startswith("crossing.design"):
+            assert not above(deps, "crossing.api", "crossing.sweep", "crossing.cli"), m
+
+
+def test_planning_refuses_payload_and_names_the_public_plan():
+    p = crossing.load_problem("paminsa_thesis", ["plan.payload=[1,4]"])
+    from crossing.planning import plan as plan_one
+
+    with pytest.raises(crossing.ProblemError, match="crossing.plan") as e:
+        plan_one(p)
+    assert e.value.data["key"] == "plan.payload"

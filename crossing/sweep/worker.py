@@ -90,7 +90,7 @@ def run_case(
         ``crossing_time`` [s], ``crossing_residual`` [N m or N],
         ``max_limit_violation`` [N m, N, rad/s or m/s], ``solve_time`` [s], ``message``.
     """
-    from crossing.planning import plan
+    from crossing.api import plan
     from crossing.problem import load_problem
 
     plan_fn = plan_fn or plan
