@@ -37,7 +37,21 @@ class MotionState:
 
 
 def _stack(kin: KinematicState) -> np.ndarray:
+    """(nv, nv) ``[Jc; Jt]`` (the state's own stack when it has one)."""
+    if kin.jacobian is not None:
+        return kin.jacobian
     return np.vstack([kin.closure_jacobian, kin.task_jacobian])
+
+
+def _residual(kin: KinematicState, x: np.ndarray) -> tuple[np.ndarray, float]:
+    """(``[closure; task - x]`` (nv,), its max-norm; NaN if any entry is not finite)."""
+    if kin.values is not None:
+        F = kin.values.copy()
+        F[kin.closure.size :] -= x
+    else:
+        F = np.concatenate([kin.closure, kin.task - x])
+    err = float(np.abs(F).max()) if F.size else 0.0
+    return F, (err if err < np.inf else np.nan)
 
 
 def solve_pose(
@@ -73,13 +87,10 @@ def solve_pose(
     else:
         q = np.array(q_guess, dtype=float)
     kin = mech.evaluate(q)
-    scale = 1.0 + np.max(np.abs(x))
+    scale = 1.0 + np.abs(x).max()
+    F, err = _residual(kin, x)
     for _ in range(max_iter):
-        F = np.concatenate([kin.closure, kin.task - x])
-        if not np.all(np.isfinite(F)):
-            break
-        err = np.max(np.abs(F))
-        if err <= tol * scale:
+        if err <= tol * scale or err != err:  # converged, or NaN (refused below)
             break
         J = _stack(kin)
         try:
@@ -90,17 +101,16 @@ def solve_pose(
         step = 1.0
         for _ls in range(20):
             kin_new = mech.evaluate(q + step * dq)
-            Fn = np.concatenate([kin_new.closure, kin_new.task - x])
-            if np.all(np.isfinite(Fn)) and np.max(np.abs(Fn)) < err:
+            Fn, err_n = _residual(kin_new, x)
+            if err_n < err:  # False for NaN
                 break
             step *= 0.5
         q = q + step * dq
-        kin = kin_new
-    F = np.concatenate([kin.closure, kin.task - x])
-    if not np.all(np.isfinite(F)) or np.max(np.abs(F)) > 1e-9 * scale:
+        kin, F, err = kin_new, Fn, err_n
+    if not err <= 1e-9 * scale:  # NaN fails too
         raise UnreachablePoseError(
             f"{mech.name}: pose {_fmt(mech, x)} is not reachable (closure residual "
-            f"{np.max(np.abs(F)):.2e}); move it inside the workspace",
+            f"{err:.2e}); move it inside the workspace",
             x=x,
         )
     if check_workspace:

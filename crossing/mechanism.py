@@ -147,6 +147,7 @@ class ClosedLoopMechanism:
         for t in self.tasks:
             if t.kind not in ("x", "y", "z", "rz"):
                 raise CrossingError(f"task coordinate {t.name}: unknown kind {t.kind!r}")
+        self._index_rows()
         self._act_idx = []
         for j in self.actuated:
             jid = _pin.joint_id(m, j)
@@ -209,43 +210,82 @@ class ClosedLoopMechanism:
         """Indices of the actuated joints in q and v."""
         return list(self._act_idx)
 
+    def _index_rows(self) -> None:
+        """Index arrays that gather every closure and task row from one stack per quantity.
+
+        Each frame that appears (closure ends, task frames) is read once per evaluation,
+        stacked with a zero frame after them; row ``r`` of ``[closure; task]`` is
+        ``W[ia[r], ka[r]] - W[ib[r], ka[r]]`` of the stacked (nf + 1, 6, ...) frame
+        quantities ``W`` (Jacobians, classical accelerations; ``ka``: axis 0-2
+        translation, 3-5 rotation), ``ib`` pointing at the zero frame for task rows.
+        Positions use ``min(ka, 0..2)``; rotation rows and ``rz`` tasks are then
+        overwritten from the frame rotations.
+        """
+        frames: list[int] = []
+
+        def slot(fid: int) -> int:
+            if fid not in frames:
+                frames.append(fid)
+            return frames.index(fid)
+
+        ia, ib, ka, rot = [], [], [], []
+        for (fa, fb), (ax, rx) in zip(self._closure_frames, self._closure_axes, strict=True):
+            a, b = slot(fa), slot(fb)
+            for k in ax:
+                ia.append(a), ib.append(b), ka.append(k)
+            for k in rx:
+                rot.append((len(ka), fa, fb, k))
+                ia.append(a), ib.append(b), ka.append(3 + k)
+        nc = len(ka)
+        rz = []
+        for i, (t, fid) in enumerate(zip(self.tasks, self._task_frames, strict=True)):
+            ia.append(slot(fid)), ib.append(-1)
+            ka.append(5 if t.kind == "rz" else _AXES[t.kind])
+            if t.kind == "rz":
+                rz.append((nc + i, fid))
+        nf = len(frames)
+        self._frames = frames
+        self._ia = np.array(ia, dtype=int)
+        self._ib = np.array([nf if b < 0 else b for b in ib], dtype=int)
+        self._ka = np.array(ka, dtype=int)
+        self._kp = np.minimum(self._ka, 2)  # position column (rotation rows overwritten)
+        # the same rows as flat indices into the frames' stacks, read with one take each
+        self._fa, self._fb = 6 * self._ia + self._ka, 6 * self._ib + self._ka
+        self._pa, self._pb = 3 * self._ia + self._kp, 3 * self._ib + self._kp
+        self._rot_rows = rot
+        self._rz_rows = rz
+        self._nc = nc
+        self._zero_j = np.zeros((6, self.model.nv))
+        self._zero_p = np.zeros(3)
+        self._zero_a = np.zeros(6)
+        self._zero_v = np.zeros(self.model.nv)
+
     # kinematics at q ---------------------------------------------------------
     def evaluate(self, q: np.ndarray) -> KinematicState:
-        """Closure residual, task coordinates and their Jacobians at ``q`` (nq,)."""
+        """Closure residual, task coordinates and their Jacobians at ``q`` (nq,).
+
+        One forward kinematics pass and one Jacobian read per distinct frame (the values
+        are Pinocchio's, only gathered into rows); the state also holds the stacked
+        ``[closure; task]`` and ``[Jc; Jt]`` that the closure solve uses.
+        """
         m, d = self.model, self.data
-        q = np.asarray(q, dtype=float)
+        q = np.array(q, dtype=float)
         _pin.kinematics(m, d, q)
-        res, jac = [], []
-        for (fa, fb), (ax, rx) in zip(self._closure_frames, self._closure_axes, strict=True):
-            pa, Ra = _pin.frame_pose(d, fa)
-            pb, Rb = _pin.frame_pose(d, fb)
-            Ja = _pin.frame_jacobian(m, d, fa)
-            Jb = _pin.frame_jacobian(m, d, fb)
-            if ax:
-                res.append((pa - pb)[ax])
-                jac.append((Ja[:3] - Jb[:3])[ax])
-            if rx:
-                w = Ra @ _pin.pin.log3(Ra.T @ Rb)  # rotation a -> b, world axes
-                res.append(-w[rx])
-                jac.append((Ja[3:] - Jb[3:])[rx])
-        tval, tjac = [], []
-        for t, fid in zip(self.tasks, self._task_frames, strict=True):
-            p, R = _pin.frame_pose(d, fid)
-            J = _pin.frame_jacobian(m, d, fid)
-            if t.kind == "rz":
-                tval.append(np.arctan2(R[1, 0], R[0, 0]))
-                tjac.append(J[5])
-            else:
-                k = _AXES[t.kind]
-                tval.append(p[k])
-                tjac.append(J[k])
-        return KinematicState(
-            q=q.copy(),
-            closure=np.concatenate(res) if res else np.zeros(0),
-            closure_jacobian=np.vstack(jac) if jac else np.zeros((0, self.nv)),
-            task=np.array(tval),
-            task_jacobian=np.vstack(tjac),
-        )
+        oMf = d.oMf
+        fr = self._frames
+        J = np.concatenate([_pin.frame_jacobian(m, d, f) for f in fr] + [self._zero_j])
+        P = np.concatenate([oMf[f].translation for f in fr] + [self._zero_p])  # (3 nf + 3,)
+        jac = J.take(self._fa, axis=0) - J.take(self._fb, axis=0)  # (nv, nv) [Jc; Jt]
+        val = P.take(self._pa) - P.take(self._pb)  # (nv,) [closure; task]
+        for r, fa, fb, k in self._rot_rows:
+            Ra, Rb = oMf[fa].rotation, oMf[fb].rotation
+            w = Ra @ _pin.pin.log3(Ra.T @ Rb)  # rotation a -> b, world axes
+            val[r] = -w[k]
+        for r, fid in self._rz_rows:
+            R = oMf[fid].rotation
+            val[r] = np.arctan2(R[1, 0], R[0, 0])
+        nc = self._nc
+        return KinematicState._of(q, val[:nc], jac[:nc], val[nc:], jac[nc:], val, jac)
 
     def drifts(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(closure drift (nc,), task drift (nt,)): ``Jdot v`` of closure rows and tasks.
@@ -254,20 +294,10 @@ class ClosedLoopMechanism:
         of a task coordinate is its drift; so ``J qdd = xdd - drift`` propagates accelerations.
         """
         m, d = self.model, self.data
-        _pin.frame_classical_acceleration(m, d, q, v, np.zeros(self.nv))
-        cd = []
-        for (fa, fb), (ax, rx) in zip(self._closure_frames, self._closure_axes, strict=True):
-            aa = _pin.frame_acc(m, d, fa)
-            ab = _pin.frame_acc(m, d, fb)
-            if ax:
-                cd.append((aa[:3] - ab[:3])[ax])
-            if rx:
-                cd.append((aa[3:] - ab[3:])[rx])
-        td = []
-        for t, fid in zip(self.tasks, self._task_frames, strict=True):
-            a = _pin.frame_acc(m, d, fid)
-            td.append(a[5] if t.kind == "rz" else a[_AXES[t.kind]])
-        return (np.concatenate(cd) if cd else np.zeros(0)), np.array(td)
+        _pin.frame_classical_acceleration(m, d, q, v, self._zero_v)
+        A = np.concatenate([_pin.frame_acc(m, d, f) for f in self._frames] + [self._zero_a])
+        acc = A.take(self._fa) - A.take(self._fb)
+        return acc[: self._nc], acc[self._nc :]
 
     def rnea(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """(nv,) tree inverse dynamics RNEA(q, v, a) [N m or N] (gravity included)."""
@@ -288,6 +318,8 @@ class KinematicState:
         closure_jacobian: (nc, nv).
         task: (nt,) task coordinates [m or rad].
         task_jacobian: (nt, nv).
+        values: optional (nv,) ``[closure; task]`` (closure and task are views of it).
+        jacobian: optional (nv, nv) ``[Jc; Jt]`` (the two Jacobians are views of it).
     """
 
     q: np.ndarray
@@ -295,3 +327,20 @@ class KinematicState:
     closure_jacobian: np.ndarray
     task: np.ndarray
     task_jacobian: np.ndarray
+    values: np.ndarray | None = field(default=None, repr=False, compare=False)
+    jacobian: np.ndarray | None = field(default=None, repr=False, compare=False)
+
+    @classmethod
+    def _of(cls, q, closure, closure_jacobian, task, task_jacobian, values, jacobian):
+        """A state from its fields without the frozen dataclass's per-field ``__init__``."""
+        obj = object.__new__(cls)
+        obj.__dict__.update(
+            q=q,
+            closure=closure,
+            closure_jacobian=closure_jacobian,
+            task=task,
+            task_jacobian=task_jacobian,
+            values=values,
+            jacobian=jacobian,
+        )
+        return obj
