@@ -13,7 +13,7 @@ import numpy as np
 from numpy.polynomial import chebyshev as cheb
 
 from crossing.errors import UnreachablePoseError
-from crossing.kinematics import _residual, solve_pose
+from crossing.kinematics import residual_norm, solve_pose
 from crossing.mechanism import ClosedLoopMechanism, KinematicState
 
 __all__ = ["path_poses", "geometry_key", "TABLE_DEGREE", "CACHE_SIZE"]
@@ -101,7 +101,7 @@ def _already_solved(mech, x: np.ndarray, q: np.ndarray, check_workspace: bool):
     otherwise (the caller then runs the full solve, which also words the errors).
     """
     kin = mech.evaluate(q)
-    _, err = _residual(kin, x)
+    err = residual_norm(kin, x)
     if not err <= 1e-12 * (1.0 + max(map(abs, x.tolist()))):  # NaN fails too
         return None
     if check_workspace and mech.check_workspace(kin.q, x):

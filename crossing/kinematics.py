@@ -7,6 +7,7 @@ Type 1 (serial) singularities, so it stays invertible through a Type 2 crossing.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,15 +44,24 @@ def _stack(kin: KinematicState) -> np.ndarray:
     return np.vstack([kin.closure_jacobian, kin.task_jacobian])
 
 
-def _residual(kin: KinematicState, x: np.ndarray) -> tuple[np.ndarray, float]:
-    """(``[closure; task - x]`` (nv,), its max-norm; NaN if any entry is not finite)."""
-    if kin.values is not None:
-        F = kin.values.copy()
-        F[kin.closure.size :] -= x
-    else:
-        F = np.concatenate([kin.closure, kin.task - x])
-    err = float(np.abs(F).max()) if F.size else 0.0
-    return F, (err if err < np.inf else np.nan)
+def _residual(kin: KinematicState, x: np.ndarray) -> np.ndarray:
+    """(nv,) ``[closure; task - x]``."""
+    return np.concatenate([kin.closure, kin.task - x])
+
+
+def residual_norm(kin: KinematicState, x: np.ndarray) -> float:
+    """``max |[closure; task - x]|`` at ``kin`` for the pose ``x`` (nt,); NaN if not finite.
+
+    On Python floats: for a few dozen entries that is several times cheaper than numpy's
+    ufuncs (whose dispatch is slowed by the dtypes Pinocchio's bindings register).
+    """
+    c = kin.closure.tolist()
+    e = [abs(a - b) for a, b in zip(kin.task.tolist(), x.tolist(), strict=True)]
+    c = [abs(a) for a in c]
+    total = sum(c) + sum(e)
+    if not total < math.inf:  # NaN or inf somewhere (max() would skip a NaN)
+        return math.nan
+    return max(c + e) if c or e else 0.0
 
 
 def solve_pose(
@@ -74,7 +84,8 @@ def solve_pose(
             not converge, or a workspace limit of the robot is violated).
     """
     x = np.asarray(x, dtype=float)
-    if x.shape != (mech.n_task,) or not np.all(np.isfinite(x)):
+    xs = x.tolist() if x.shape == (mech.n_task,) else None
+    if xs is None or not all(map(math.isfinite, xs)):
         raise UnreachablePoseError(
             f"pose must be {mech.n_task} finite numbers ({', '.join(mech.task_names)}), got {x}",
             x=x,
@@ -87,11 +98,12 @@ def solve_pose(
     else:
         q = np.array(q_guess, dtype=float)
     kin = mech.evaluate(q)
-    scale = 1.0 + np.abs(x).max()
-    F, err = _residual(kin, x)
+    scale = 1.0 + max(map(abs, xs), default=0.0)
+    err = residual_norm(kin, x)
     for _ in range(max_iter):
         if err <= tol * scale or err != err:  # converged, or NaN (refused below)
             break
+        F = _residual(kin, x)
         J = _stack(kin)
         try:
             dq = np.linalg.solve(J, -F)
@@ -101,12 +113,12 @@ def solve_pose(
         step = 1.0
         for _ls in range(20):
             kin_new = mech.evaluate(q + step * dq)
-            Fn, err_n = _residual(kin_new, x)
+            err_n = residual_norm(kin_new, x)
             if err_n < err:  # False for NaN
                 break
             step *= 0.5
         q = q + step * dq
-        kin, F, err = kin_new, Fn, err_n
+        kin, err = kin_new, err_n
     if not err <= 1e-9 * scale:  # NaN fails too
         raise UnreachablePoseError(
             f"{mech.name}: pose {_fmt(mech, x)} is not reachable (closure residual "

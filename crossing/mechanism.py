@@ -250,8 +250,8 @@ class ClosedLoopMechanism:
         self._ka = np.array(ka, dtype=int)
         self._kp = np.minimum(self._ka, 2)  # position column (rotation rows overwritten)
         # the same rows as flat indices into the frames' stacks, read with one take each
-        self._fa, self._fb = 6 * self._ia + self._ka, 6 * self._ib + self._ka
-        self._pa, self._pb = 3 * self._ia + self._kp, 3 * self._ib + self._kp
+        self._fab = np.concatenate([6 * self._ia + self._ka, 6 * self._ib + self._ka])
+        self._pab = np.concatenate([3 * self._ia + self._kp, 3 * self._ib + self._kp])
         self._rot_rows = rot
         self._rz_rows = rz
         self._nc = nc
@@ -271,12 +271,14 @@ class ClosedLoopMechanism:
         m, d = self.model, self.data
         q = np.array(q, dtype=float)
         _pin.kinematics(m, d, q)
-        oMf = d.oMf
+        oMf = d.oMf.tolist()  # the placements by reference (one call, not one per frame)
         fr = self._frames
         J = np.concatenate([_pin.frame_jacobian(m, d, f) for f in fr] + [self._zero_j])
         P = np.concatenate([oMf[f].translation for f in fr] + [self._zero_p])  # (3 nf + 3,)
-        jac = J.take(self._fa, axis=0) - J.take(self._fb, axis=0)  # (nv, nv) [Jc; Jt]
-        val = P.take(self._pa) - P.take(self._pb)  # (nv,) [closure; task]
+        n = len(self._ka)
+        Jab, Pab = J.take(self._fab, axis=0), P.take(self._pab)  # rows of the a, then b ends
+        jac = Jab[:n] - Jab[n:]  # (nv, nv) [Jc; Jt]
+        val = Pab[:n] - Pab[n:]  # (nv,) [closure; task]
         for r, fa, fb, k in self._rot_rows:
             Ra, Rb = oMf[fa].rotation, oMf[fb].rotation
             w = Ra @ _pin.pin.log3(Ra.T @ Rb)  # rotation a -> b, world axes
@@ -295,8 +297,11 @@ class ClosedLoopMechanism:
         """
         m, d = self.model, self.data
         _pin.frame_classical_acceleration(m, d, q, v, self._zero_v)
-        A = np.concatenate([_pin.frame_acc(m, d, f) for f in self._frames] + [self._zero_a])
-        acc = A.take(self._fa) - A.take(self._fb)
+        get, lwa = _pin.pin.getFrameClassicalAcceleration, _pin.LWA  # as _pin.frame_acc
+        A = np.concatenate([get(m, d, f, lwa).vector for f in self._frames] + [self._zero_a])
+        n = len(self._ka)
+        Aab = A.take(self._fab)
+        acc = Aab[:n] - Aab[n:]
         return acc[: self._nc], acc[self._nc :]
 
     def rnea(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
