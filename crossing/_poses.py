@@ -45,7 +45,10 @@ def _pose_table(mech: ClosedLoopMechanism, path, key: tuple) -> np.ndarray | Non
     coef = None
     try:
         X = np.array([path(float(v)) for v in s])
-        kins = _continue(mech, X, None, False, None, tol=TABLE_TOL)
+        if mech.seed is not None:  # no analytic IK: continuation from the seed
+            kins = _follow(mech, X, None, False, None, TABLE_TOL)
+        else:
+            kins = _continue(mech, X, None, False, None, tol=TABLE_TOL)
         coef = cheb.chebfit(u, np.array([k.q for k in kins]), TABLE_DEGREE)
     except UnreachablePoseError:
         coef = None
@@ -90,7 +93,66 @@ def path_poses(
             inside = (s >= 0.0) & (s <= 1.0)
             qs = cheb.chebval(2.0 * np.clip(s, 0.0, 1.0) - 1.0, coef).T  # (N, nq)
             starts = [qs[k] if inside[k] else None for k in range(len(X))]
+            if mech.seed is not None and not all(inside):
+                starts = None  # poses off the interpolant: follow them all
+    if mech.seed is not None and starts is None:
+        return _follow(mech, X, q0, check_workspace, labels)
     return _continue(mech, X, q0, check_workspace, labels, starts)
+
+
+def _follow(mech, X, q0, check_workspace, labels, tol: float = 1e-12) -> list[KinematicState]:
+    """The poses ``X`` (N, nt) by :func:`crossing.continuation.follow_path` from the seed.
+
+    For robots with no analytic inverse kinematics (``mech.seed`` set): the poses are
+    joined by straight segments (parameter = sample index) and followed by predictor +
+    Newton with step control from ``q0`` (else the seed), so that a switch of working
+    mode, a jump of a joint or a joint limit is refused, never taken; the Type 2 sign
+    changes are those of the motion (the planned crossing; callers refuse extra ones).
+    Each pose then passes the robot's workspace check (``check_workspace``).
+    """
+    from crossing.continuation import follow_path
+
+    X = np.atleast_2d(np.asarray(X, float))
+    n = len(X)
+    if n == 0:
+        return []
+
+    def poly(sig: float) -> np.ndarray:
+        j = int(sig)
+        if j == sig and 0 <= j < n:
+            return X[j]  # the samples exactly
+        k = min(max(int(np.floor(sig)), 0), max(n - 2, 0))
+        return X[k] + (sig - k) * (X[min(k + 1, n - 1)] - X[k])
+
+    def tangent(sig: float) -> np.ndarray:
+        k = min(max(int(np.floor(sig)), 0), max(n - 2, 0))
+        if n == 1:
+            return np.zeros(X.shape[1])
+        # on a knot, the segment ahead (continuation always moves forward)
+        return X[k + 1] - X[k]
+
+    poly.tangent = tangent  # type: ignore[attr-defined]
+    seed = mech.seed if q0 is None else np.asarray(q0, float)
+    try:
+        pp = follow_path(
+            mech, poly, np.arange(n, dtype=float), seed, check_limits=check_workspace, tol=tol
+        )
+    except UnreachablePoseError as e:
+        k = e.data.get("s")
+        if labels is None or k is None:
+            raise
+        k = int(round(float(k)))
+        raise UnreachablePoseError(f"{labels(k)}: {e}", x=X[k], index=k) from None
+    out = pp.kin
+    if check_workspace:
+        for k, kin in enumerate(out):
+            msg = mech.check_workspace(kin.q, X[k])
+            if msg:
+                m = f"{mech.name}: pose {X[k].tolist()} violates {msg}"
+                raise UnreachablePoseError(
+                    m if labels is None else f"{labels(k)}: {m}", x=X[k], index=k, limit=msg
+                )
+    return out
 
 
 def _already_solved(mech, x: np.ndarray, q: np.ndarray, check_workspace: bool):

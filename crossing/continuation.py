@@ -17,7 +17,8 @@ Modes are watched between samples, never switched silently:
 - joint limits of the model: a pose outside them is refused with the joint and limit.
 
 Cost per sample on fine grids: one kinematics call for the predictor, one or two for the
-corrector, plus one SVD for the Type 2 indicator.
+corrector, the sign of the Type 2 indicator (one LU); the indicator's values (one SVD
+each) are computed for all samples at once at the end.
 """
 
 from __future__ import annotations
@@ -29,8 +30,9 @@ import numpy as np
 
 from crossing import _pin
 from crossing.errors import UnreachablePoseError
+from crossing.kinematics import _residual, _stack, residual_norm
 from crossing.mechanism import ClosedLoopMechanism, KinematicState
-from crossing.singularity import type2_indicator
+from crossing.singularity import type2_indicators, type2_sign
 
 __all__ = [
     "PathPoses",
@@ -101,7 +103,7 @@ def leg_indicators(
     Each is ``det / prod(row norms)`` of the block (dimensionless, 0 at the leg's Type 1
     singularity, its sign the working mode).
     """
-    A = np.vstack([kin.closure_jacobian, kin.task_jacobian])
+    A = _stack(kin)
     out = [_normdet(A[np.ix_(g.rows, g.cols)]) for g in (groups or leg_groups(mech))]
     out.append(_normdet(A))
     return np.array(out)
@@ -199,7 +201,7 @@ def follow_path(
     )
     kins = [kin]
     t1 = [leg_indicators(mech, kin, groups)]
-    t2 = [type2_indicator(mech, kin)]
+    t2 = [type2_sign(mech, kin)]  # the indicator's own sign; its values batched below
     changes: list[int] = []
     _check_pose(mech, kin.q, 0, s[0], check_limits)
     for k in range(1, len(s)):
@@ -227,7 +229,7 @@ def follow_path(
                 s=float(s[k]),
                 leg=what,
             )
-        v2 = type2_indicator(mech, kin)
+        v2 = type2_sign(mech, kin)
         if v2 * t2[-1] < 0 or (v2 == 0.0) != (t2[-1] == 0.0):
             changes.append(k)
             if allowed_type2 is not None and len(changes) > allowed_type2:
@@ -246,7 +248,7 @@ def follow_path(
         s=s,
         q=np.array([k.q for k in kins]),
         x=np.array([k.task for k in kins]),
-        type2=np.array(t2),
+        type2=type2_indicators(mech, kins),
         type1=np.array(t1),
         type2_changes=changes,
         kin=kins,
@@ -321,7 +323,7 @@ def _advance(mech, path, s0, s1, kin, max_step, tol, counter) -> KinematicState:
     h = s1 - s0
     hmin = 1e-9 * max(abs(s1 - s0), 1e-12)
     while sig < s1:
-        A = np.vstack([kin.closure_jacobian, kin.task_jacobian])
+        A = _stack(kin)
         rhs = np.concatenate([np.zeros(kin.closure.size), _tangent(path, sig)])
         try:
             dqds = np.linalg.solve(A, rhs)
@@ -352,24 +354,23 @@ def _advance(mech, path, s0, s1, kin, max_step, tol, counter) -> KinematicState:
 
 def _correct(mech, x, q, tol, max_iter, counter) -> KinematicState | None:
     """Newton on [closure; task - x] from q; None if it does not converge."""
-    scale = 1.0 + float(np.max(np.abs(x)))
+    scale = 1.0 + max(map(abs, x.tolist()), default=0.0)
     kin = mech.evaluate(q)
     counter[0] += 1
     for _ in range(max_iter):
-        F = np.concatenate([kin.closure, kin.task - x])
-        if not np.all(np.isfinite(F)):
+        err = residual_norm(kin, x)
+        if err != err:  # not finite
             return None
-        if np.max(np.abs(F)) <= tol * scale:
+        if err <= tol * scale:
             return kin
-        A = np.vstack([kin.closure_jacobian, kin.task_jacobian])
         try:
-            dq = np.linalg.solve(A, -F)
+            dq = np.linalg.solve(_stack(kin), -_residual(kin, x))
         except np.linalg.LinAlgError:
             return None
         kin = mech.evaluate(kin.q + dq)
         counter[0] += 1
-    F = np.concatenate([kin.closure, kin.task - x])
-    return kin if np.all(np.isfinite(F)) and np.max(np.abs(F)) <= 1e3 * tol * scale else None
+    err = residual_norm(kin, x)
+    return kin if err <= 1e3 * tol * scale else None  # NaN fails too
 
 
 def _check_pose(mech, q, k, sk, check_limits) -> None:

@@ -39,24 +39,44 @@ from crossing.mechanism import ClosedLoopMechanism, KinematicState
 __all__ = [
     "type1_indicator",
     "type2_indicator",
+    "type2_sign",
+    "type2_indicators",
     "UncontrollableMotion",
     "uncontrollable_motion",
     "find_sign_changes",
 ]
 
 
-def _signed_rcond(A: np.ndarray) -> float:
-    """``sign(det An) * sigma_min(An) / sigma_max(An)``, ``An`` = ``A`` with unit rows."""
-    norms = np.linalg.norm(A, axis=1)
+def _normalised(A: np.ndarray) -> np.ndarray:
+    norms = np.linalg.norm(A, axis=-1)
     norms[norms == 0] = 1.0
-    An = A / norms[:, None]
+    return A / norms[..., None]
+
+
+def _signed_rcond(A: np.ndarray, sign_only: bool = False) -> float:
+    """``sign(det An) * sigma_min(An) / sigma_max(An)``, ``An`` = ``A`` with unit rows.
+
+    With ``sign_only``: ``sign(det An)`` alone (no SVD).
+    """
+    An = _normalised(A)
     sign, _ = np.linalg.slogdet(An)
-    if sign == 0.0:
-        return 0.0
+    if sign == 0.0 or sign_only:
+        return float(sign)
     sv = np.linalg.svd(An, compute_uv=False)
     if not sv[0] > 0.0:
         return 0.0
     return float(sign * sv[-1] / sv[0])
+
+
+def _signed_rcond_batch(A: np.ndarray) -> np.ndarray:
+    """:func:`_signed_rcond` of a stack (N, n, n), the slogdets and SVDs batched."""
+    An = _normalised(A)
+    sign, _ = np.linalg.slogdet(An)
+    sv = np.linalg.svd(An, compute_uv=False)
+    big = sv[:, 0] > 0.0
+    out = np.where(big, sign * sv[:, -1] / np.where(big, sv[:, 0], 1.0), 0.0)
+    out[sign == 0.0] = 0.0
+    return out
 
 
 def type2_matrix(mech: ClosedLoopMechanism, kin: KinematicState) -> np.ndarray:
@@ -71,6 +91,22 @@ def type2_indicator(mech: ClosedLoopMechanism, kin: KinematicState) -> float:
     determinant's (the assembly mode), the magnitude the inverse condition number.
     """
     return _signed_rcond(type2_matrix(mech, kin))
+
+
+def type2_sign(mech: ClosedLoopMechanism, kin: KinematicState) -> float:
+    """The sign (-1, 0 or 1) of :func:`type2_indicator` without its SVD (one LU).
+
+    The same ``slogdet`` of the same row-normalised matrix as the indicator, so the same
+    sign bit for bit; for loops that only watch sign changes.
+    """
+    return _signed_rcond(type2_matrix(mech, kin), sign_only=True)
+
+
+def type2_indicators(mech: ClosedLoopMechanism, kins) -> np.ndarray:
+    """(N,) :func:`type2_indicator` of many states, the SVDs batched (same values)."""
+    if not len(kins):
+        return np.zeros(0)
+    return _signed_rcond_batch(np.array([type2_matrix(mech, k) for k in kins]))
 
 
 def type1_indicator(mech: ClosedLoopMechanism, kin: KinematicState) -> float:

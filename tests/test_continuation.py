@@ -172,3 +172,35 @@ def test_paminsa_thesis_line_has_no_false_mode_change():
         q = solve_pose(m, path(s[k]), pp.q[k - 1] if k else None).q
         np.testing.assert_allclose(pp.q[k], q, atol=1e-9)
     assert len(pp.type2_changes) == 1
+
+
+def test_path_poses_of_a_model_file_robot_follow_the_path(rrr):
+    """Robots with no analytic IK get their poses from follow_path through path_poses: the
+    same poses as follow_path (the interpolant only seeds Newton), the seed's working
+    modes, one Type 2 sign change (the planned crossing)."""
+    from crossing._poses import path_poses
+    from crossing.singularity import type2_indicators
+
+    s = np.linspace(0, 1, 41)
+    X = np.array([RRR_LINE(v) for v in s])
+    ref = follow_path(rrr, RRR_LINE, s, rrr.seed)
+    for kins in (path_poses(rrr, X), path_poses(rrr, X, path=RRR_LINE, s=s)):
+        q = np.array([k.q for k in kins])
+        np.testing.assert_allclose(q, ref.q, atol=1e-9)
+        for k, x in zip(kins, X, strict=True):
+            assert np.max(np.abs(k.closure)) < 1e-12 and np.max(np.abs(k.task - x)) < 1e-12
+        g = leg_groups(rrr)
+        signs = np.array([np.sign(leg_indicators(rrr, k, g)) for k in kins])
+        assert np.all(signs == signs[0])
+        t2 = np.sign(type2_indicators(rrr, kins))
+        assert np.count_nonzero(t2[1:] != t2[:-1]) == 1
+
+
+def test_path_poses_refuse_a_jump_between_distant_samples(rrr):
+    """Two samples far apart are joined by continuation (not a Newton jump): a pose only
+    reachable through a working-mode change or a joint limit is refused, with the sample."""
+    from crossing._poses import path_poses
+
+    X = np.array([RRR_LINE(0.0), [0.3, 0.3, 2.5]])
+    with pytest.raises(UnreachablePoseError, match="sample 1"):
+        path_poses(rrr, X, labels=lambda k: f"sample {k}")

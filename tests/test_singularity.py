@@ -78,3 +78,25 @@ def test_indicator_scale_is_size_independent_on_the_paminsa():
     np.testing.assert_allclose(slopes, slopes[-1], rtol=2e-2)
     assert abs(type2_indicator(mech, solve_pose(mech, ps))) < 1e-12
     assert abs(type1_indicator(mech, solve_pose(mech, ps))) > 1e-3  # -5.2e-3: not Type 1
+
+
+def test_type2_sign_and_batched_indicators_match_the_indicator():
+    """type2_sign (LU only) has the indicator's sign, type2_indicators its values, on poses
+    on both sides of the five-bar's and the PAMINSA's locus."""
+    import crossing
+    from crossing.kinematics import solve_pose
+    from crossing.path import LinePath
+    from crossing.singularity import type2_indicator, type2_indicators, type2_sign
+
+    for name in ("five_bar_thesis", "paminsa_thesis"):
+        p = crossing.load_problem(name)
+        m = crossing.build_mechanism(p)
+        path = LinePath(np.asarray(p.path_start, float), np.asarray(p.path_end, float))
+        kins, q = [], None
+        for s in np.linspace(0.0, 1.0, 9):
+            kins.append(solve_pose(m, path(s), q))
+            q = kins[-1].q
+        one = np.array([type2_indicator(m, k) for k in kins])
+        assert np.any(one > 0) and np.any(one < 0)
+        np.testing.assert_array_equal(type2_indicators(m, kins), one)
+        np.testing.assert_array_equal([type2_sign(m, k) for k in kins], np.sign(one))
