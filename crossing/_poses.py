@@ -13,7 +13,7 @@ import numpy as np
 from numpy.polynomial import chebyshev as cheb
 
 from crossing.errors import UnreachablePoseError
-from crossing.kinematics import residual_norm, solve_pose
+from crossing.kinematics import solve_pose
 from crossing.mechanism import ClosedLoopMechanism, KinematicState
 
 __all__ = ["path_poses", "geometry_key", "TABLE_DEGREE", "CACHE_SIZE"]
@@ -91,7 +91,9 @@ def path_poses(
         if coef is not None:
             s = np.asarray(s, float)
             inside = (s >= 0.0) & (s <= 1.0)
-            qs = cheb.chebval(2.0 * np.clip(s, 0.0, 1.0) - 1.0, coef).T  # (N, nq)
+            # (N, nq): the Chebyshev basis at the samples times the coefficients (one BLAS
+            # product; Clenshaw's chebval costs ~10x more ufunc calls)
+            qs = cheb.chebvander(2.0 * np.clip(s, 0.0, 1.0) - 1.0, TABLE_DEGREE) @ coef
             starts = [qs[k] if inside[k] else None for k in range(len(X))]
             if mech.seed is not None and not all(inside):
                 starts = None  # poses off the interpolant: follow them all
@@ -155,20 +157,27 @@ def _follow(mech, X, q0, check_workspace, labels, tol: float = 1e-12) -> list[Ki
     return out
 
 
-def _already_solved(mech, x: np.ndarray, q: np.ndarray, check_workspace: bool):
-    """The state at ``q`` when it already solves the pose ``x`` to solve_pose's tolerance.
+def _already_solved(mech, X: np.ndarray, starts: list) -> dict[int, KinematicState]:
+    """The states at the starts that already solve their poses to solve_pose's tolerance.
 
-    The acceptance test of :func:`crossing.kinematics.solve_pose` (closure and task
-    residual at most 1e-12 (1 + max|x|), workspace limits) on one model evaluation; None
-    otherwise (the caller then runs the full solve, which also words the errors).
+    The residual part of the acceptance test of :func:`crossing.kinematics.solve_pose`
+    (closure and task residual at most 1e-12 (1 + max|x|)) on one model evaluation per
+    pose, the tests batched; the caller still applies the workspace check. Poses not in
+    the result get the full solve (which also words the errors).
     """
-    kin = mech.evaluate(q)
-    err = residual_norm(kin, x)
-    if not err <= 1e-12 * (1.0 + max(map(abs, x.tolist()))):  # NaN fails too
-        return None
-    if check_workspace and mech.check_workspace(kin.q, x):
-        return None
-    return kin
+    idx = [k for k, q in enumerate(starts) if q is not None]
+    if not idx:
+        return {}
+    kins = [mech.evaluate(starts[k]) for k in idx]
+    nc = kins[0].closure.size
+    F = np.array(  # (n, nv) [closure; task]
+        [np.concatenate([k.closure, k.task]) if k.values is None else k.values for k in kins]
+    )
+    Xi = X[idx]
+    F[:, nc:] -= Xi
+    err = np.abs(F).max(axis=1)  # NaN stays NaN and fails the test below
+    ok = err <= 1e-12 * (1.0 + np.abs(Xi).max(axis=1))
+    return {k: kin for k, kin, good in zip(idx, kins, ok.tolist(), strict=True) if good}
 
 
 def _continue(
@@ -176,14 +185,15 @@ def _continue(
 ) -> list[KinematicState]:
     out: list[KinematicState] = []
     q_prev = q0
+    solved = _already_solved(mech, X, starts) if starts is not None else {}
     for k in range(len(X)):
         guesses = []
+        kin = solved.get(k)
+        if kin is not None and not (check_workspace and mech.check_workspace(kin.q, X[k])):
+            out.append(kin)
+            q_prev = kin.q
+            continue
         if starts is not None and starts[k] is not None:
-            kin = _already_solved(mech, X[k], starts[k], check_workspace)
-            if kin is not None:
-                out.append(kin)
-                q_prev = kin.q
-                continue
             guesses.append(starts[k])
         if k >= 2:
             d0 = X[k - 1] - X[k - 2]

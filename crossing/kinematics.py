@@ -8,6 +8,7 @@ Type 1 (serial) singularities, so it stays invertible through a Type 2 crossing.
 from __future__ import annotations
 
 import math
+import operator
 from dataclasses import dataclass
 
 import numpy as np
@@ -55,13 +56,11 @@ def residual_norm(kin: KinematicState, x: np.ndarray) -> float:
     On Python floats: for a few dozen entries that is several times cheaper than numpy's
     ufuncs (whose dispatch is slowed by the dtypes Pinocchio's bindings register).
     """
-    c = kin.closure.tolist()
-    e = [abs(a - b) for a, b in zip(kin.task.tolist(), x.tolist(), strict=True)]
-    c = [abs(a) for a in c]
-    total = sum(c) + sum(e)
-    if not total < math.inf:  # NaN or inf somewhere (max() would skip a NaN)
+    c, t = kin.closure.tolist(), kin.task.tolist()
+    if not math.isfinite(sum(c) + sum(t)):  # NaN or inf somewhere (max() may skip a NaN)
         return math.nan
-    return max(c + e) if c or e else 0.0
+    e = max(map(abs, map(operator.sub, t, x.tolist())), default=0.0)
+    return max(max(map(abs, c), default=0.0), e)
 
 
 def solve_pose(
