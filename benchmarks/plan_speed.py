@@ -64,6 +64,37 @@ def _sampling_row(name: str, method: str) -> dict:
     }
 
 
+def _poses_row(name: str, n: int = 201) -> dict:
+    """Poses along the problem's line: follow_path against the analytic guess + secant.
+
+    The built-in robots keep their analytic inverse kinematics while this ratio is above
+    1 (same poses to round-off); model-file robots have only follow_path.
+    """
+    import crossing
+    from crossing._poses import path_poses
+    from crossing.continuation import follow_path
+    from crossing.path import LinePath
+
+    p = crossing.load_problem(name)
+    mech = crossing.build_mechanism(p)
+    path = LinePath(np.asarray(p.path_start, float), np.asarray(p.path_end, float))
+    s = np.linspace(0.0, 1.0, n)
+    X = np.array([path(v) for v in s])
+    q0 = path_poses(mech, X[:1])[0].q
+    clock = time.process_time
+    t_an = _median(lambda: path_poses(mech, X), clock=clock)
+    t_fp = _median(lambda: follow_path(mech, path, s, q0, allowed_type2=1), clock=clock)
+    return {
+        "target": f"poses {name} ({n} samples): follow_path / analytic guess",
+        "measured": round(t_fp / t_an, 2),
+        "measured_wall": round(t_fp, 4),
+        "limit": 1.0,
+        "unit": "ratio of process CPU times (follow_path's time beside it) -- informative: "
+        "above 1 the built-in robots keep their analytic guesses",
+        "met": t_fp / t_an <= 1.0,
+    }
+
+
 def _plan_row(name: str, method: str, overrides: list[str], limit_s: float) -> dict:
     import crossing
 
@@ -90,6 +121,9 @@ def rows() -> list[dict]:
         _plan_row("five_bar_thesis", "polynomial", [], 0.050),
         _plan_row("paminsa_thesis", "piecewise", [], 0.150),
         _plan_row("five_bar_thesis", "nlp", ["nlp.objective=effort"], 0.100),
+        _sampling_row("three_rrr_line", "polynomial"),
+        _poses_row("five_bar_thesis"),
+        _poses_row("paminsa_thesis"),
     ]
 
 

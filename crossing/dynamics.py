@@ -15,7 +15,8 @@ inertia, gravity and external loads along the uncontrollable motion.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -42,14 +43,24 @@ class Efforts:
     Attributes:
         tau: (na,) actuator efforts [N m or N].
         closure_forces: (nc,) closure multipliers [N or N m].
-        rcond: reciprocal condition number of ``[S; Jc]^T`` (0 at a Type 2 singularity).
         method: "direct" (regular solve) or "limit" (finite limit at a crossing instant).
+        balance: (nv, nv) the balance matrix ``[S; Jc]^T`` the efforts were solved with.
+        rcond: reciprocal condition number of ``[S; Jc]^T`` (0 at a Type 2 singularity),
+            computed (one SVD) only when read: most callers want ``tau`` alone.
     """
 
     tau: np.ndarray
     closure_forces: np.ndarray
-    rcond: float
     method: str = "direct"
+    balance: np.ndarray | None = field(default=None, repr=False, compare=False)
+
+    @cached_property
+    def rcond(self) -> float:
+        """``sigma_min / sigma_max`` of :attr:`balance` (NaN without it)."""
+        if self.balance is None:
+            return float("nan")
+        sv = np.linalg.svd(self.balance, compute_uv=False)
+        return float(sv[-1] / sv[0])
 
 
 def _balance_matrix(mech: ClosedLoopMechanism, kin: KinematicState) -> np.ndarray:
@@ -65,10 +76,9 @@ def efforts(mech: ClosedLoopMechanism, state: MotionState) -> Efforts:
     """
     M = _balance_matrix(mech, state.kin)
     b = mech.rnea(state.q, state.qd, state.qdd)
-    sv = np.linalg.svd(M, compute_uv=False)
     y = np.linalg.solve(M, b)
     na = mech.n_act
-    return Efforts(tau=y[:na], closure_forces=y[na:], rcond=float(sv[-1] / sv[0]))
+    return Efforts(tau=y[:na], closure_forces=y[na:], balance=M)
 
 
 def crossing_residual(
@@ -213,7 +223,6 @@ def efforts_limit(
     A = np.vstack([M0, n @ dM])
     rhs = np.concatenate([b0, [n @ db]])
     y = np.linalg.lstsq(A, rhs, rcond=None)[0]
-    sv = np.linalg.svd(M0, compute_uv=False)
     na = mech.n_act
-    eff = Efforts(tau=y[:na], closure_forces=y[na:], rcond=float(sv[-1] / sv[0]), method="limit")
+    eff = Efforts(tau=y[:na], closure_forces=y[na:], method="limit", balance=M0)
     return eff, float(n @ b0)

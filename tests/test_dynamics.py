@@ -208,3 +208,16 @@ def test_mass_matrix_gives_the_kinetic_energy(problem):
         ke, _ = _pin.energies(mech.model, mech.data, q, v)
         assert 0.5 * v @ M @ v == pytest.approx(ke, rel=1e-10)
     assert (problem == "paminsa_thesis") != _pin.tree_is_depth_first(mech.model.parents)
+
+
+def test_efforts_rcond_is_computed_when_read_and_is_the_inverse_condition_number():
+    """Efforts.rcond (lazy: sampling and verification read tau only) is 1 / cond_2 of
+    the balance [S; Jc]^T, as numpy's cond computes it independently."""
+    import crossing
+
+    p = crossing.load_problem("five_bar_thesis")
+    m = crossing.build_mechanism(p)
+    st = motion_state(m, np.asarray(p.path_start, float), np.full(2, 0.1), np.zeros(2))
+    e = efforts(m, st)
+    ref = 1.0 / np.linalg.cond(np.vstack([m.S, st.kin.closure_jacobian]).T, 2)
+    assert e.rcond == pytest.approx(ref, rel=1e-12)
