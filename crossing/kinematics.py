@@ -7,6 +7,8 @@ Type 1 (serial) singularities, so it stays invertible through a Type 2 crossing.
 
 from __future__ import annotations
 
+import math
+import operator
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,7 +39,28 @@ class MotionState:
 
 
 def _stack(kin: KinematicState) -> np.ndarray:
+    """(nv, nv) ``[Jc; Jt]`` (the state's own stack when it has one)."""
+    if kin.jacobian is not None:
+        return kin.jacobian
     return np.vstack([kin.closure_jacobian, kin.task_jacobian])
+
+
+def _residual(kin: KinematicState, x: np.ndarray) -> np.ndarray:
+    """(nv,) ``[closure; task - x]``."""
+    return np.concatenate([kin.closure, kin.task - x])
+
+
+def residual_norm(kin: KinematicState, x: np.ndarray) -> float:
+    """``max |[closure; task - x]|`` at ``kin`` for the pose ``x`` (nt,); NaN if not finite.
+
+    On Python floats: for a few dozen entries that is several times cheaper than numpy's
+    ufuncs (whose dispatch is slowed by the dtypes Pinocchio's bindings register).
+    """
+    c, t = kin.closure.tolist(), kin.task.tolist()
+    if not math.isfinite(sum(c) + sum(t)):  # NaN or inf somewhere (max() may skip a NaN)
+        return math.nan
+    e = max(map(abs, map(operator.sub, t, x.tolist())), default=0.0)
+    return max(max(map(abs, c), default=0.0), e)
 
 
 def solve_pose(
@@ -60,7 +83,8 @@ def solve_pose(
             not converge, or a workspace limit of the robot is violated).
     """
     x = np.asarray(x, dtype=float)
-    if x.shape != (mech.n_task,) or not np.all(np.isfinite(x)):
+    xs = x.tolist() if x.shape == (mech.n_task,) else None
+    if xs is None or not all(map(math.isfinite, xs)):
         raise UnreachablePoseError(
             f"pose must be {mech.n_task} finite numbers ({', '.join(mech.task_names)}), got {x}",
             x=x,
@@ -73,14 +97,12 @@ def solve_pose(
     else:
         q = np.array(q_guess, dtype=float)
     kin = mech.evaluate(q)
-    scale = 1.0 + np.max(np.abs(x))
+    scale = 1.0 + max(map(abs, xs), default=0.0)
+    err = residual_norm(kin, x)
     for _ in range(max_iter):
-        F = np.concatenate([kin.closure, kin.task - x])
-        if not np.all(np.isfinite(F)):
+        if err <= tol * scale or err != err:  # converged, or NaN (refused below)
             break
-        err = np.max(np.abs(F))
-        if err <= tol * scale:
-            break
+        F = _residual(kin, x)
         J = _stack(kin)
         try:
             dq = np.linalg.solve(J, -F)
@@ -90,17 +112,16 @@ def solve_pose(
         step = 1.0
         for _ls in range(20):
             kin_new = mech.evaluate(q + step * dq)
-            Fn = np.concatenate([kin_new.closure, kin_new.task - x])
-            if np.all(np.isfinite(Fn)) and np.max(np.abs(Fn)) < err:
+            err_n = residual_norm(kin_new, x)
+            if err_n < err:  # False for NaN
                 break
             step *= 0.5
         q = q + step * dq
-        kin = kin_new
-    F = np.concatenate([kin.closure, kin.task - x])
-    if not np.all(np.isfinite(F)) or np.max(np.abs(F)) > 1e-9 * scale:
+        kin, err = kin_new, err_n
+    if not err <= 1e-9 * scale:  # NaN fails too
         raise UnreachablePoseError(
             f"{mech.name}: pose {_fmt(mech, x)} is not reachable (closure residual "
-            f"{np.max(np.abs(F)):.2e}); move it inside the workspace",
+            f"{err:.2e}); move it inside the workspace",
             x=x,
         )
     if check_workspace:
