@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 
-__all__ = ["plot_solution", "render_solution", "locus_curve"]
+__all__ = ["figure_bytes", "locus_curve", "plot_solution", "render_solution"]
 
 
 def locus_curve(
@@ -207,8 +207,6 @@ def render_solution(
 
 
 def _render(sol, mech, fmt: str, title: str | None) -> bytes:
-    import io
-
     import matplotlib
 
     matplotlib.use("Agg")
@@ -306,9 +304,18 @@ def _render(sol, mech, fmt: str, title: str | None) -> bytes:
         fig.suptitle(title)
     # fixed margins: tight_layout measured every label (a quarter of the render time)
     fig.subplots_adjust(left=0.05, right=0.95, bottom=0.11, top=0.86, wspace=0.45)
+    return figure_bytes(fig, fmt)
+
+
+def figure_bytes(fig, fmt: str, dpi: int = 110) -> bytes:
+    """The image file of a matplotlib figure in format ``fmt`` (the figure is closed)."""
+    import io
+
+    import matplotlib.pyplot as plt
+
     buf = io.BytesIO()
     try:
-        fig.savefig(buf, format=fmt, dpi=110)
+        fig.savefig(buf, format=fmt, dpi=dpi)
     finally:
         plt.close(fig)
     return buf.getvalue()

@@ -29,9 +29,13 @@ from crossing.kinematics import (
     motion_state,
     solve_pose,
 )
-from crossing.mechanism import ClosedLoopMechanism, KinematicState
+from crossing.mechanism import ClosedLoopMechanism
 from crossing.path import LinePath
-from crossing.singularity import find_sign_changes, type2_indicator, type2_matrix
+from crossing.singularity import (
+    find_sign_changes,
+    signed_rcond_batch,
+    type2_indicator,
+)
 from crossing.trajectory import Trajectory
 
 __all__ = [
@@ -85,25 +89,6 @@ def sample_times(
         t[close] = pole - 0.5 * dt
         t.sort()
     return t, None
-
-
-def _signed_rcond_batch(A: np.ndarray) -> np.ndarray:
-    """:func:`crossing.singularity.type2_indicator`'s scale for a stack (N, n, n) at once."""
-    norms = np.linalg.norm(A, axis=2)
-    norms[norms == 0] = 1.0
-    An = A / norms[:, :, None]
-    sign, _ = np.linalg.slogdet(An)
-    sv = np.linalg.svd(An, compute_uv=False)
-    out = np.where(sv[:, 0] > 0.0, sign * sv[:, -1] / np.where(sv[:, 0] > 0, sv[:, 0], 1.0), 0.0)
-    out[sign == 0.0] = 0.0
-    return out
-
-
-def type2_indicators(mech: ClosedLoopMechanism, kins: list[KinematicState]) -> np.ndarray:
-    """(N,) Type 2 indicators of many configurations (batched :func:`type2_indicator`)."""
-    if not kins:
-        return np.zeros(0)
-    return _signed_rcond_batch(np.array([type2_matrix(mech, k) for k in kins]))
 
 
 def _motions(path, s: np.ndarray, sd: np.ndarray, sdd: np.ndarray):
@@ -193,7 +178,7 @@ def sample_law(
         qd=QD[:, ai],
         qdd=QDD[:, ai],
         tau=tau,
-        type2=_signed_rcond_batch(np.concatenate([Jc, Sel], axis=1)),  # [Jc; S]
+        type2=signed_rcond_batch(np.concatenate([Jc, Sel], axis=1)),  # [Jc; S]
         q_full=Q,
         crossing_index=cidx,
     )

@@ -40,6 +40,7 @@ __all__ = [
     "type1_indicator",
     "type2_indicator",
     "type2_sign",
+    "signed_rcond_batch",
     "type2_indicators",
     "UncontrollableMotion",
     "uncontrollable_motion",
@@ -68,8 +69,11 @@ def _signed_rcond(A: np.ndarray, sign_only: bool = False) -> float:
     return float(sign * sv[-1] / sv[0])
 
 
-def _signed_rcond_batch(A: np.ndarray) -> np.ndarray:
-    """:func:`_signed_rcond` of a stack (N, n, n), the slogdets and SVDs batched."""
+def signed_rcond_batch(A: np.ndarray) -> np.ndarray:
+    """(N,) signed rcond of a stack (N, n, n) with unit rows, slogdets and SVDs batched.
+
+    The scale of :func:`type2_indicator` (and :func:`type1_indicator`) for many matrices.
+    """
     An = _normalised(A)
     sign, _ = np.linalg.slogdet(An)
     sv = np.linalg.svd(An, compute_uv=False)
@@ -106,7 +110,7 @@ def type2_indicators(mech: ClosedLoopMechanism, kins) -> np.ndarray:
     """(N,) :func:`type2_indicator` of many states, the SVDs batched (same values)."""
     if not len(kins):
         return np.zeros(0)
-    return _signed_rcond_batch(np.array([type2_matrix(mech, k) for k in kins]))
+    return signed_rcond_batch(np.array([type2_matrix(mech, k) for k in kins]))
 
 
 def type1_indicator(mech: ClosedLoopMechanism, kin: KinematicState) -> float:

@@ -33,22 +33,26 @@ __all__ = [
 OBJECTIVES = ("peak", "effort", "added_mass")
 
 
+def _seen(names: Sequence[str], actuators: Sequence[str] | None) -> list[int]:
+    """Indices of the actuators an objective sees (``actuators``, default all)."""
+    names = list(names)
+    if not actuators:
+        return list(range(len(names)))
+    unknown = [a for a in actuators if a not in names]
+    if unknown:
+        raise ProblemError(
+            f"actuators: {', '.join(unknown)} unknown; choose among {', '.join(names)}",
+            argument="actuators",
+            actuators=list(actuators),
+        )
+    return [names.index(a) for a in actuators]
+
+
 def _units(problem, actuators: Sequence[str] | None) -> list[str]:
     from crossing.planning import build_mechanism
 
     mech = build_mechanism(problem)
-    names = list(mech.actuator_names)
-    units = list(mech.effort_units)
-    if actuators:
-        unknown = [a for a in actuators if a not in names]
-        if unknown:
-            raise ProblemError(
-                f"actuators: {', '.join(unknown)} unknown; choose among {', '.join(names)}",
-                argument="actuators",
-                actuators=list(actuators),
-            )
-        units = [units[names.index(a)] for a in actuators]
-    return sorted(set(units))
+    return sorted({mech.effort_units[i] for i in _seen(mech.actuator_names, actuators)})
 
 
 def default_objective(problem, actuators: Sequence[str] | None = None) -> tuple[str, str]:
@@ -87,17 +91,7 @@ def require_weights(problem, objective: str, actuators: Sequence[str] | None) ->
 
 def weights(problem, traj, actuators: Sequence[str] | None, objective: str):
     """(indices of the actuators seen, (k,) weights): ``limits.effort`` for mixed units."""
-    names = list(traj.actuator_names)
-    idx = list(range(len(names)))
-    if actuators:
-        unknown = [a for a in actuators if a not in names]
-        if unknown:
-            raise ProblemError(
-                f"actuators: {', '.join(unknown)} unknown; choose among {', '.join(names)}",
-                argument="actuators",
-                actuators=list(actuators),
-            )
-        idx = [names.index(a) for a in actuators]
+    idx = _seen(traj.actuator_names, actuators)
     units = {traj.effort_units[i] for i in idx}
     if len(units) > 1:
         if problem.effort_limit is None:

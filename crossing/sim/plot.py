@@ -9,7 +9,6 @@ pose). Right: the task-space tracking error against time (log scale).
 
 from __future__ import annotations
 
-import io
 import os
 
 import numpy as np
@@ -143,9 +142,6 @@ def render_simulation(res, fmt: str = "png", title: str | None = None) -> bytes:
     if title:
         fig.suptitle(title)
     fig.tight_layout()
-    buf = io.BytesIO()
-    try:
-        fig.savefig(buf, format=fmt, dpi=110)
-    finally:
-        plt.close(fig)
-    return buf.getvalue()
+    from crossing.plotting import figure_bytes
+
+    return figure_bytes(fig, fmt)
