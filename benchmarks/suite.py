@@ -79,6 +79,8 @@ class Section:
         run: ``run(quick) -> dict`` of JSON-able results (its own progress on stderr).
         report: ``report(data) -> list[str]`` of Markdown lines (tables, notes).
         readme: optional ``readme(data) -> list[str]`` of README bullet lines.
+        thesis_rows: ``data["rows"]`` are thesis-table rows (:func:`benchmarks.thesis.row`):
+            they are added to the thesis table (the design rows).
     """
 
     key: str
@@ -86,6 +88,7 @@ class Section:
     run: Callable[[bool], dict]
     report: Callable[[dict], list[str]]
     readme: Callable[[dict], list[str]] | None = None
+    thesis_rows: bool = False
 
 
 def _startup_section() -> Section:
@@ -94,9 +97,20 @@ def _startup_section() -> Section:
     return Section("startup", "Start-up and plot cost", startup.run, startup.report, startup.readme)
 
 
-EXTRA_SECTIONS: list[Section] = [_startup_section()]
-"""Extra sections (plan speed, TOPP, design, sweep ...): append a :class:`Section` here."""
+def _extra_sections() -> list[Section]:
+    from benchmarks import sections
 
+    return [_startup_section(), *sections.all_sections()]
+
+
+EXTRA_SECTIONS: list[Section] = _extra_sections()
+"""Extra sections (start-up, plan speed, TOPP, design, sweep, free path; see
+:mod:`benchmarks.sections`): append a :class:`Section` here."""
+
+
+QUICK_FREE_PATH = ("five_bar_thesis",)
+"""Problems with free-path rows in a quick run (the 3-RRR's free min-time NLP alone
+takes ~16 s on this machine)."""
 
 FREE_PATH_MAX_NV = 10
 """Trees benchmarked with nlp.path = free (the PAMINSA's 31-joint free-path NLP does not
@@ -196,6 +210,8 @@ def compare_methods(problem_name: str, quick: bool, progress: Progress | None) -
         skip = None
         if needs_peak and ref_peak is None:
             skip = "no reference peak: neither the polynomial nor the piecewise law gave one"
+        elif "nlp.path=free" in over and quick and problem_name not in QUICK_FREE_PATH:
+            skip = "free path: quick run (benchmarked on " + ", ".join(QUICK_FREE_PATH) + ")"
         elif "nlp.path=free" in over and not free_ok:
             skip = (
                 f"free path not benchmarked on a {mech.nv}-joint tree: at 8 intervals it "
@@ -644,6 +660,9 @@ def run(quick: bool, out: Path, update_readme: bool = False) -> dict:
             results["sections"][sec.key] = sec.run(quick)
         except Exception as e:  # noqa: BLE001 - one section's failure is reported, not fatal
             results["sections"][sec.key] = {"error": f"{type(e).__name__}: {e}"}
+        data = results["sections"][sec.key]
+        if sec.thesis_rows and "error" not in data:
+            results["thesis"] += data.get("rows") or []
         prog.step(sec.title)
     prog.done = prog.total - 1  # the count above is exact; never end short of the bar
     prog.step("report")

@@ -1,5 +1,6 @@
 """The benchmark suite: thesis table, NLP scaling, report (figures, never wall-clock times)."""
 
+import dataclasses
 import json
 import math
 import re
@@ -287,3 +288,245 @@ def test_startup_section_measures_ratios(monkeypatch):
     assert data["import_crossing_loads"] == "[]"  # import crossing pulls nothing heavy
     text = "\n".join(startup.report(data))
     assert "| `crossing problems` | 1.5 | 1.5 | <= 2 | yes |" in text
+
+
+# ------------------------------------------------------------------ the extra sections
+
+
+def _plan_speed_rows():
+    return [
+        {
+            "target": "sampling five_bar_thesis (polynomial): RNEA calls per sample",
+            "measured": 60.0,
+            "limit": 30.0,
+            "unit": "RNEA calls",
+            "met": False,
+        },
+        {
+            "target": "warm plan five_bar_thesis polynomial",
+            "measured": 0.02,
+            "measured_wall": 0.03,
+            "limit": 0.05,
+            "unit": "s (process CPU time)",
+            "met": True,
+        },
+    ]
+
+
+def test_every_section_is_wired_in_report_order():
+    keys = [s.key for s in suite.EXTRA_SECTIONS]
+    assert keys == ["startup", "plan_speed", "topp", "design", "sweep", "free_path"]
+    assert [s.key for s in suite.EXTRA_SECTIONS if s.thesis_rows] == ["design"]
+    assert all(s.readme is not None for s in suite.EXTRA_SECTIONS)
+
+
+def test_plan_speed_section_ratio_and_reason_only_when_not_met(monkeypatch):
+    from benchmarks import plan_speed, sections
+
+    monkeypatch.setattr(plan_speed, "rows", _plan_speed_rows)
+    asked = []
+    monkeypatch.setattr(sections, "_why", lambda r: asked.append(r["target"]) or "slow IK")
+    data = sections.run_plan_speed(True)
+    assert [r["ratio"] for r in data["rows"]] == [2.0, pytest.approx(0.4)]
+    assert asked == [_plan_speed_rows()[0]["target"]]  # the met target is not profiled
+    text = "\n".join(sections.report_plan_speed(data))
+    assert "| not met: 2.00x the target | slow IK |" in text
+    assert "| warm plan five_bar_thesis polynomial | 0.02 | 0.03 | <= 0.05 s | met | - |" in text
+    readme = sections.readme_plan_speed(data)
+    assert readme[0].endswith("60 RNEA calls (target <= 30, not met, 2.00x)")
+    assert readme[1].endswith("0.02 s CPU (target <= 0.05, met)")
+
+
+def test_profile_names_where_the_time_goes():
+    import time
+
+    from benchmarks import sections
+
+    def work():
+        time.sleep(0.05)
+        sum(range(10))
+
+    text = sections._profile_top(work, n=1)
+    assert text.startswith("own time in ") and "sleep" in text and "(1 calls)" in text
+
+
+def test_topp_section_quick_inputs_and_targets(monkeypatch):
+    from benchmarks import sections, topp_bench
+
+    seen = []
+
+    def fake_rows(**kw):
+        seen.append(kw)
+        ref = [
+            {"n": 500, "tf": 1.6, "solve_time": 0.02},
+            {"n": 1000, "tf": 1.599, "solve_time": 0.03},
+        ]
+        return [
+            {
+                "problem": "five_bar_thesis",
+                "tf": 1.5977,
+                "tf_reference": 1.5971,
+                "time_ratio": 1.0004,
+                "within_target": True,
+                "solve_time": 0.007,
+                "solve_time_reference": 0.03,
+                "solve_ratio": 0.23,
+                "grid_stages": 1000,
+                "max_violation_rel": 1e-15,
+                "crossing_residual": 1e-11,
+                "reference": ref,
+            },
+            {
+                "problem": "paminsa_thesis",
+                "tf": 0.96,
+                "tf_reference": 0.95,
+                "time_ratio": 1.0105,
+                "within_target": False,
+                "solve_time": 0.05,
+                "solve_time_reference": 0.04,
+                "solve_ratio": 1.25,
+                "grid_stages": 1000,
+                "max_violation_rel": 1e-15,
+                "crossing_residual": 1e-11,
+                "reference": ref,
+            },
+        ]
+
+    monkeypatch.setattr(topp_bench, "rows", fake_rows)
+    data = sections.run_topp(True)
+    sections.run_topp(False)
+    assert seen == [{"grids": (500, 1000), "n_grid": 1000}, {}]
+    text = "\n".join(sections.report_topp(data))
+    assert "| five_bar_thesis | 1.597700 | 1.597100 | 1.00040 |" in text
+    assert "- five_bar_thesis: time ratio 1.0004 (met), solve ratio 0.23 (met)" in text
+    assert "- paminsa_thesis: time ratio 1.0105 (not met), solve ratio 1.25 (not met)" in text
+    readme = sections.readme_topp(data)
+    assert "within 0.1 %" in readme[0] and "outside 0.1 %" in readme[1]
+
+
+def test_design_rows_join_the_thesis_table(tmp_path, monkeypatch):
+    from benchmarks import sections
+
+    design_rows = [
+        thesis.row("6.3.1 static balancing counterweight m_cw [kg]", 2.783, 2.783, decimals=3),
+        thesis.row("6.3.2 m_cw minimising the peak rotary torque [kg]", 1.3, 2.72, "other motion"),
+    ]
+    sec = sections.design_section()
+    stub = dataclasses.replace(sec, run=lambda q: {"rows": design_rows})
+    monkeypatch.setattr(suite, "EXTRA_SECTIONS", [stub])
+    monkeypatch.setattr(suite, "_problems", lambda: [])
+    monkeypatch.setattr(suite, "_nlp_variants", lambda quick: [])
+    monkeypatch.setattr(scaling, "nodes_for", lambda quick: ())
+    monkeypatch.setattr(suite, "core_timings", lambda repeats: {})
+    monkeypatch.setattr(suite, "thesis_five_bar", lambda: [])
+    res = suite.run(True, tmp_path)
+    assert [r["quantity"] for r in res["thesis"]] == [r["quantity"] for r in design_rows]
+    assert suite.thesis_summary(res["thesis"])["explained_differences"] == 1
+    text = (tmp_path / "report.md").read_text()
+    assert "| 6.3.2 m_cw minimising the peak rotary torque [kg] | 1.3 | 2.72 | 109 % |" in text
+    assert "2 rows of the dynamic-parameter design" in text
+    block = suite._readme_block(res)
+    assert "- design, 6.3.2 m_cw minimising the peak rotary torque [kg]: 2.72 (thesis 1.3)" in block
+
+
+def _sweep_rows():
+    return [
+        {
+            "name": "serial, one process",
+            "cases": 40,
+            "wall_s": 4.0,
+            "cases_per_s": 10.0,
+            "ratio": 1.0,
+            "cpu_s": 4.0,
+        },
+        {
+            "name": "crossing sweep, local cluster of 1 worker",
+            "cases": 40,
+            "wall_s": 4.4,
+            "cases_per_s": 40 / 4.4,
+            "ratio": 4.0 / 4.4,
+            "cpu_s": 4.5,
+        },
+        {
+            "name": "crossing sweep, local cluster of 2 workers",
+            "cases": 40,
+            "wall_s": 2.5,
+            "cases_per_s": 16.0,
+            "ratio": 1.6,
+            "cpu_s": 4.6,
+            "target": ">= 1.7x serial",
+            "met": False,
+        },
+        {
+            "name": "sweep machinery overhead per case (1 worker - serial)",
+            "cases": 40,
+            "overhead_s": 0.01,
+            "plan_s": 0.1,
+            "overhead_fraction": 0.1,
+            "cpu_overhead_s": 0.0125,
+            "cpu_overhead_fraction": 0.125,
+            "background_cpu_s": 0.005,
+            "net_cpu_overhead_fraction": 0.075,
+            "target": "<= 10 % of a plan",
+            "met": False,
+        },
+    ]
+
+
+def test_sweep_section_quick_grid_targets_and_load(monkeypatch):
+    from benchmarks import sections, sweep_bench
+
+    grids = []
+    monkeypatch.setattr(sweep_bench, "rows", lambda grid=None: grids.append(grid) or _sweep_rows())
+    data = sections.run_sweep(True)
+    assert grids == [["timing.crossing_speed=0.5:1.5:40"]]
+    assert "on" in data["load_before"] and "cores" in data["load_after"]
+    text = "\n".join(sections.report_sweep(data))
+    row2 = "| crossing sweep, local cluster of 2 workers | 40 | 2.5 | 16 | 1.6 | >= 1.7x serial |"
+    assert row2 + " not met |" in text
+    assert "1.60x serial, 0.94 of the 1.7x target" in text
+    assert "| 0.01 | 0.1 | 0.1 | 0.125 | 0.075 | <= 10 % of a plan | not met |" in text
+    readme = sections.readme_sweep(data)
+    assert readme[1] == "- sweep, 2 workers: 16 cases/s, 1.60x serial (target 1.7x, not met)"
+    assert readme[2].startswith("- sweep overhead per case: 10.0 % of a plan (wall), 12.5 % (CPU)")
+
+
+def test_free_path_section_optional_module(tmp_path, monkeypatch):
+    from benchmarks import sections
+
+    monkeypatch.setattr(sections, "FREE_MODULE", "benchmarks.no_such_free_bench")
+    data = sections.run_free(True)
+    assert data == {
+        "available": False,
+        "message": "benchmarks.no_such_free_bench is not in this tree",
+    }
+    assert sections.report_free(data) == [
+        "Not available: benchmarks.no_such_free_bench is not in this tree."
+    ]
+    assert sections.readme_free(data) == []
+    (tmp_path / "fake_free_bench.py").write_text(
+        "def rows(quick=False):\n"
+        "    return [{'case': 'five-bar', 'quick': quick, 'tf': 1.5, 'grid': {'n': 8}},\n"
+        "            {'case': 'paminsa', 'peak': [1.0, 2.0]}]\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr(sections, "FREE_MODULE", "fake_free_bench")
+    data = sections.run_free(True)
+    assert data["available"] and data["rows"][0]["quick"] is True
+    text = sections.report_free(data)
+    assert text[0] == "| case | quick | tf | grid | peak |"
+    assert text[2] == "| five-bar | True | 1.5 | n=8 | - |"
+    assert text[3] == "| paminsa | - | - | - | 1, 2 |"
+    assert sections.readme_free(data)[0] == "- free path, five-bar: quick True, tf 1.5"
+
+
+def test_three_rrr_model_file_robot_in_the_method_comparison(monkeypatch):
+    """Issue 11: bench works on the 3-RRR model-file robot (nlp rows run in the bench)."""
+    assert "three_rrr_line" in suite._problems()
+    monkeypatch.setattr(suite, "_nlp_variants", lambda quick: [])
+    rows = {r["method"]: r for r in suite.compare_methods("three_rrr_line", True, None)}
+    assert rows["quintic"]["status"] == "crossing_violated"
+    for m in ("polynomial", "piecewise"):
+        assert rows[m]["status"] == "ok", rows[m]
+        assert rows[m]["crossing_residual"] < 1e-8 and rows[m]["effort_rel_error"] < 1e-8
+        assert len(rows[m]["peak"]) == 3

@@ -1,0 +1,423 @@
+"""Extra sections of the bench report: plan speed, TOPP, design, sweep, free path.
+
+Each ``*_section()`` returns a :class:`benchmarks.suite.Section` built on one benchmark
+module (its ``rows()`` keeps its own measurements; this module only picks the quick
+inputs, adds the comparison with the issue's target and renders Markdown). Sections
+whose module is missing (``benchmarks.free_bench``) report "not available", not an error.
+"""
+
+from __future__ import annotations
+
+import cProfile
+import importlib
+import importlib.util
+import inspect
+import os
+import pstats
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from benchmarks.suite import Section as _Section
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def _fmt(v) -> str:
+    from benchmarks.suite import _fmt as fmt  # the suite imports this module at its end
+
+    return fmt(v)
+
+
+def _cell(text) -> str:
+    from benchmarks.suite import _cell as cell
+
+    return cell(text)
+
+
+def _section(*args, **kw):
+    from benchmarks.suite import Section
+
+    return Section(*args, **kw)
+
+
+def _table(header: list[str], body: list[list]) -> list[str]:
+    """A Markdown table; cells through :func:`_cell` (a bare | would split them)."""
+    lines = ["| " + " | ".join(header) + " |", "|" + " --- |" * len(header)]
+    lines += ["| " + " | ".join(_cell(_fmt(c)) for c in r) + " |" for r in body]
+    return lines
+
+
+def _load() -> str:
+    """The 1-minute load average beside the cores (the reason a ratio of walls drops)."""
+    try:
+        la = os.getloadavg()[0]
+    except OSError:  # pragma: no cover - platform without getloadavg
+        return "load average unknown"
+    return f"load average {la:.1f} on {os.cpu_count()} cores"
+
+
+def _profile_top(fn, n: int = 3) -> str:
+    """Where ``fn()`` spends its time: the top ``n`` functions by own time, in % of it."""
+    prof = cProfile.Profile()
+    prof.enable()
+    fn()
+    prof.disable()
+    st = pstats.Stats(prof)
+    total = st.total_tt or 1.0
+    top = sorted(st.stats.items(), key=lambda kv: kv[1][2], reverse=True)[:n]
+    parts = []
+    for (file, _line, func), (_, ncalls, tt, _, _) in top:
+        where = func if file == "~" else f"{os.path.basename(file)}:{func}"
+        parts.append(f"{where} {100 * tt / total:.0f} % ({ncalls} calls)")
+    return "own time in " + ", ".join(parts)
+
+
+# --------------------------------------------------------------------------- plan speed
+
+
+def _sampling_call(target: str):
+    """A call of ``sample_law`` as timed by the row ``target`` (``sampling NAME (METHOD)``)."""
+    import numpy as np
+
+    import crossing
+    from crossing.path import LinePath
+    from crossing.sampling import sample_law, sample_times
+
+    name, method = target.split()[1], target.split("(")[1].split(")")[0]
+    p = crossing.load_problem(name)
+    mech = crossing.build_mechanism(p)
+    sol = crossing.plan(p, method)
+    path = LinePath(np.asarray(p.path_start, float), np.asarray(p.path_end, float))
+    times, ts = sample_times(p.duration, p.samples, sol.crossing_time)
+    return lambda: sample_law(mech, path, sol.law, times, crossing_time=ts)
+
+
+def _plan_call(target: str):
+    """A call of ``plan`` as timed by the row ``target`` (``warm plan NAME METHOD SETS``)."""
+    import crossing
+
+    words = target.split()
+    p = crossing.load_problem(words[2], words[4:])
+    crossing.plan(p, words[3])  # warm, as the row
+    return lambda: crossing.plan(p, words[3])
+
+
+def _why(row: dict) -> str:
+    """The reason an unmet target is not met: the profile of the call it times."""
+    t = row["target"]
+    try:
+        call = _sampling_call(t) if t.startswith("sampling") else _plan_call(t)
+        return _profile_top(call)
+    except Exception as e:  # noqa: BLE001 - the reason is a note, not a measurement
+        return f"not profiled ({type(e).__name__}: {e})"
+
+
+def run_plan_speed(quick: bool) -> dict:
+    """Issue 13's planning-speed targets (:func:`benchmarks.plan_speed.rows`) with ratios."""
+    from benchmarks import plan_speed
+
+    rows = plan_speed.rows()
+    for r in rows:
+        r["ratio"] = r["measured"] / r["limit"]
+        if not r["met"]:
+            r["reason"] = _why(r)
+    return {"rows": rows}
+
+
+def _target_cell(r: dict) -> str:
+    unit = "RNEA calls" if r["unit"] == "RNEA calls" else "s"
+    return f"<= {r['limit']:g} {unit}"
+
+
+def report_plan_speed(data: dict) -> list[str]:
+    lines = [
+        "Issue 13's targets in one process: sampling in RNEA calls per sample (process CPU "
+        "time of `sample_law` over the CPU time of one RNEA call of the same robot, timed "
+        "beside it); warm `plan()` in process CPU seconds, wall seconds beside (medians of "
+        "5 warm runs). A target not met shows the measured / target ratio and where the "
+        "time goes (a profile of the same call).",
+        "",
+    ]
+    body = []
+    for r in data["rows"]:
+        met = "met" if r["met"] else f"not met: {r['ratio']:.2f}x the target"
+        body.append(
+            [
+                r["target"],
+                r["measured"],
+                r.get("measured_wall"),
+                _target_cell(r),
+                met,
+                r.get("reason", "-"),
+            ]
+        )
+    return lines + _table(["target", "measured", "wall [s]", "target", "met", "reason"], body)
+
+
+def readme_plan_speed(data: dict) -> list[str]:
+    out = []
+    for r in data["rows"]:
+        unit = "RNEA calls" if r["unit"] == "RNEA calls" else "s CPU"
+        state = "met" if r["met"] else f"not met, {r['ratio']:.2f}x"
+        out.append(
+            f"- plan speed, {r['target']}: {r['measured']:g} {unit} "
+            f"(target <= {r['limit']:g}, {state})"
+        )
+    return out
+
+
+def plan_speed_section() -> _Section:
+    return _section(
+        "plan_speed",
+        "Planning speed (issue 13 targets)",
+        run_plan_speed,
+        report_plan_speed,
+        readme_plan_speed,
+    )
+
+
+# --------------------------------------------------------------------------- TOPP
+
+TOPP_QUICK = {"grids": (500, 1000), "n_grid": 1000}
+
+
+def run_topp(quick: bool) -> dict:
+    """Time-optimal vs plain TOPP-RA (:func:`benchmarks.topp_bench.rows`)."""
+    from benchmarks import topp_bench
+
+    kw = TOPP_QUICK if quick else {}
+    return {"rows": topp_bench.rows(**kw), "rtol": topp_bench.TIME_RTOL, "inputs": kw}
+
+
+def report_topp(data: dict) -> list[str]:
+    from benchmarks import topp_bench
+
+    rtol = data.get("rtol", 1e-3)
+    lines = [
+        "The project's time-optimal plan through the crossing (`nlp.objective = time`, "
+        "fixed path) against plain TOPP-RA on uniform grids skipping the pole, "
+        "Richardson-extrapolated over its two finest grids. Targets: time ratio within "
+        f"{100 * rtol:g} % of 1; solve ratio (ours warm / finest TOPP-RA) <= 1."
+        + (" Quick run: coarser grids." if data.get("inputs") else ""),
+        "",
+    ]
+    lines += topp_bench.report(data["rows"]).splitlines()
+    lines.append("")
+    for r in data["rows"]:
+        tr, sr = r.get("time_ratio"), r.get("solve_ratio")
+        t_ok = "met" if r.get("within_target") else "not met"
+        s_ok = "-" if sr is None else ("met" if sr <= 1 else "not met")
+        lines.append(
+            f"- {r['problem']}: time ratio {_fmt(tr)} ({t_ok}), solve ratio {_fmt(sr)} ({s_ok})"
+        )
+    return lines
+
+
+def readme_topp(data: dict) -> list[str]:
+    out = []
+    for r in data["rows"]:
+        tr, sr = r.get("time_ratio"), r.get("solve_ratio")
+        out.append(
+            f"- time-optimal vs TOPP-RA, {r['problem']}: tf {_fmt(r.get('tf'))} s vs "
+            f"{_fmt(r.get('tf_reference'))} s (ratio {_fmt(tr)}, "
+            f"{'within' if r.get('within_target') else 'outside'} 0.1 %), solve "
+            f"{_fmt(r.get('solve_time'))} s vs {_fmt(r.get('solve_time_reference'))} s "
+            f"(ratio {_fmt(sr)})"
+        )
+    return out
+
+
+def topp_section() -> _Section:
+    return _section(
+        "topp", "Time-optimal vs TOPP-RA (fixed path)", run_topp, report_topp, readme_topp
+    )
+
+
+# --------------------------------------------------------------------------- design
+
+
+def run_design(quick: bool) -> dict:
+    """The design rows of the thesis table (:func:`benchmarks.design_bench.rows`)."""
+    from benchmarks import design_bench
+
+    return {"rows": design_bench.rows(quick=quick)}
+
+
+def report_design(data: dict) -> list[str]:
+    rows = data["rows"]
+    lines = [
+        f"{len(rows)} rows of the dynamic-parameter design (thesis 5.3.1, 5.3.2, 6.3) are in "
+        "the thesis table above (their values computed by `crossing.design` in this run):",
+        "",
+    ]
+    return lines + [f"- {r['quantity']}" for r in rows]
+
+
+def readme_design(data: dict) -> list[str]:
+    out = []
+    for r in data["rows"]:
+        thesis = "" if r["thesis"] is None else f" (thesis {r['thesis']:g})"
+        out.append(f"- design, {r['quantity']}: {_fmt(r['ours'])}{thesis}")
+    return out
+
+
+def design_section() -> _Section:
+    return _section(
+        "design",
+        "Dynamic-parameter design",
+        run_design,
+        report_design,
+        readme_design,
+        thesis_rows=True,
+    )
+
+
+# --------------------------------------------------------------------------- sweep
+
+SWEEP_QUICK = ["timing.crossing_speed=0.5:1.5:40"]
+
+
+def run_sweep(quick: bool) -> dict:
+    """Sweep throughput (:func:`benchmarks.sweep_bench.rows`), with the machine's load."""
+    from benchmarks import sweep_bench
+
+    load0 = _load()
+    rows = sweep_bench.rows(grid=SWEEP_QUICK) if quick else sweep_bench.rows()
+    return {"rows": rows, "load_before": load0, "load_after": _load()}
+
+
+def report_sweep(data: dict) -> list[str]:
+    rows = data["rows"]
+    runs = [r for r in rows if "cases_per_s" in r]
+    over = [r for r in rows if "overhead_fraction" in r]
+    lines = [
+        f"{runs[0]['cases'] if runs else '?'} cases of the five-bar polynomial sweep, serial "
+        "in one process against `crossing sweep` on warmed local Dask clusters (wall "
+        f"clock). Machine: {data.get('load_before')} before, {data.get('load_after')} "
+        "after: the 2-worker ratio is bounded by the cores actually free.",
+        "",
+    ]
+    body = []
+    for r in runs:
+        met = "-" if "met" not in r else ("met" if r["met"] else "not met")
+        body.append(
+            [r["name"], r["cases"], r["wall_s"], r["cases_per_s"], r["ratio"], r.get("target"), met]
+        )
+    lines += _table(
+        ["run", "cases", "wall [s]", "cases/s", "x serial", "target", "met"],
+        body,
+    )
+    for r in runs:
+        if r.get("target") and not r["met"]:
+            lines.append(
+                f"\n{r['name']}: {r['ratio']:.2f}x serial, {r['ratio'] / 1.7:.2f} of the 1.7x "
+                f"target ({data.get('load_after')})"
+            )
+    if over:
+        o = over[0]
+        lines += [""] + _table(
+            [
+                "overhead per case [s]",
+                "plan per case [s]",
+                "fraction (wall)",
+                "fraction (CPU)",
+                "fraction (CPU, idle cluster excluded)",
+                "target",
+                "met",
+            ],
+            [
+                [
+                    o["overhead_s"],
+                    o["plan_s"],
+                    o["overhead_fraction"],
+                    o["cpu_overhead_fraction"],
+                    o["net_cpu_overhead_fraction"],
+                    o["target"],
+                    "met" if o["met"] else "not met",
+                ]
+            ],
+        )
+    return lines
+
+
+def readme_sweep(data: dict) -> list[str]:
+    out = []
+    for r in data["rows"]:
+        if r.get("cases_per_s") and "worker" in r["name"]:
+            tgt = ""
+            if "met" in r:
+                tgt = f" (target 1.7x, {'met' if r['met'] else 'not met'})"
+            out.append(
+                f"- sweep, {r['name'].split('of ')[-1]}: {r['cases_per_s']:.3g} cases/s, "
+                f"{r['ratio']:.2f}x serial{tgt}"
+            )
+        elif "overhead_fraction" in r:
+            out.append(
+                f"- sweep overhead per case: {100 * r['overhead_fraction']:.1f} % of a plan "
+                f"(wall), {100 * r['cpu_overhead_fraction']:.1f} % (CPU) (target 10 %, "
+                f"{'met' if r['met'] else 'not met'})"
+            )
+    return out + [f"- sweep machine: {data.get('load_after')}"]
+
+
+def sweep_section() -> _Section:
+    return _section("sweep", "Sweep throughput (Dask)", run_sweep, report_sweep, readme_sweep)
+
+
+# --------------------------------------------------------------------------- free path
+
+FREE_MODULE = "benchmarks.free_bench"
+
+
+def run_free(quick: bool) -> dict:
+    """``benchmarks.free_bench.rows()`` if that module exists; else "not available"."""
+    if importlib.util.find_spec(FREE_MODULE) is None:
+        return {"available": False, "message": f"{FREE_MODULE} is not in this tree"}
+    mod = importlib.import_module(FREE_MODULE)
+    params = inspect.signature(mod.rows).parameters
+    rows = mod.rows(quick=quick) if "quick" in params else mod.rows()
+    return {"available": True, "rows": [dict(r) for r in rows]}
+
+
+def _scalar(v) -> object:
+    """A cell of the generic table: dicts as k=v pairs, nested lists flattened."""
+    if isinstance(v, dict):
+        return "; ".join(f"{k}={_fmt(x)}" for k, x in v.items())
+    if isinstance(v, list | tuple) and not all(isinstance(x, int | float) for x in v):
+        return "; ".join(str(_scalar(x)) for x in v)
+    if isinstance(v, tuple):
+        return list(v)
+    return v
+
+
+def report_free(data: dict) -> list[str]:
+    if not data.get("available"):
+        return [f"Not available: {data.get('message')}."]
+    rows = data["rows"]
+    if not rows:
+        return ["No rows."]
+    keys = list(dict.fromkeys(k for r in rows for k in r))
+    return _table(keys, [[_scalar(r.get(k)) for k in keys] for r in rows])
+
+
+def readme_free(data: dict) -> list[str]:
+    if not data.get("available"):
+        return []
+    out = []
+    for r in data["rows"]:
+        items = [(k, v) for k, v in r.items() if isinstance(v, str | int | float | bool)]
+        if not items:
+            continue
+        (_, head), rest = items[0], items[1:5]
+        out.append(f"- free path, {head}: " + ", ".join(f"{k} {_fmt(v)}" for k, v in rest))
+    return out
+
+
+def free_section() -> _Section:
+    return _section("free_path", "Free path", run_free, report_free, readme_free)
+
+
+def all_sections() -> list[_Section]:
+    """The extra sections in report order."""
+    return [plan_speed_section(), topp_section(), design_section(), sweep_section(), free_section()]
