@@ -29,6 +29,11 @@ def _fmt(v) -> str:
     return fmt(v)
 
 
+def _g(v, digits: int = 4) -> str:
+    """A number to ``digits`` significant digits ("-" for none)."""
+    return "-" if v is None else f"{v:.{digits}g}"
+
+
 def _cell(text) -> str:
     from benchmarks.suite import _cell as cell
 
@@ -209,7 +214,7 @@ def report_topp(data: dict) -> list[str]:
         t_ok = "met" if r.get("within_target") else "not met"
         s_ok = "-" if sr is None else ("met" if sr <= 1 else "not met")
         lines.append(
-            f"- {r['problem']}: time ratio {_fmt(tr)} ({t_ok}), solve ratio {_fmt(sr)} ({s_ok})"
+            f"- {r['problem']}: time ratio {_g(tr, 6)} ({t_ok}), solve ratio {_g(sr, 3)} ({s_ok})"
         )
     return lines
 
@@ -219,11 +224,11 @@ def readme_topp(data: dict) -> list[str]:
     for r in data["rows"]:
         tr, sr = r.get("time_ratio"), r.get("solve_ratio")
         out.append(
-            f"- time-optimal vs TOPP-RA, {r['problem']}: tf {_fmt(r.get('tf'))} s vs "
-            f"{_fmt(r.get('tf_reference'))} s (ratio {_fmt(tr)}, "
+            f"- time-optimal vs TOPP-RA, {r['problem']}: tf {_g(r.get('tf'), 6)} s vs "
+            f"{_g(r.get('tf_reference'), 6)} s (ratio {_g(tr, 6)}, "
             f"{'within' if r.get('within_target') else 'outside'} 0.1 %), solve "
-            f"{_fmt(r.get('solve_time'))} s vs {_fmt(r.get('solve_time_reference'))} s "
-            f"(ratio {_fmt(sr)})"
+            f"{_g(r.get('solve_time'), 3)} s vs {_g(r.get('solve_time_reference'), 3)} s "
+            f"(ratio {_g(sr, 3)})"
         )
     return out
 
@@ -258,7 +263,8 @@ def readme_design(data: dict) -> list[str]:
     out = []
     for r in data["rows"]:
         thesis = "" if r["thesis"] is None else f" (thesis {r['thesis']:g})"
-        out.append(f"- design, {r['quantity']}: {_fmt(r['ours'])}{thesis}")
+        ours = "none found (report.md)" if r["ours"] is None else _g(r["ours"])
+        out.append(f"- design, {r['quantity']}: {ours}{thesis}")
     return out
 
 
@@ -302,7 +308,15 @@ def report_sweep(data: dict) -> list[str]:
     for r in runs:
         met = "-" if "met" not in r else ("met" if r["met"] else "not met")
         body.append(
-            [r["name"], r["cases"], r["wall_s"], r["cases_per_s"], r["ratio"], r.get("target"), met]
+            [
+                r["name"],
+                r["cases"],
+                _g(r["wall_s"], 3),
+                _g(r["cases_per_s"], 3),
+                _g(r["ratio"], 3),
+                r.get("target"),
+                met,
+            ]
         )
     lines += _table(
         ["run", "cases", "wall [s]", "cases/s", "x serial", "target", "met"],
@@ -328,11 +342,11 @@ def report_sweep(data: dict) -> list[str]:
             ],
             [
                 [
-                    o["overhead_s"],
-                    o["plan_s"],
-                    o["overhead_fraction"],
-                    o["cpu_overhead_fraction"],
-                    o["net_cpu_overhead_fraction"],
+                    _g(o["overhead_s"], 3),
+                    _g(o["plan_s"], 3),
+                    _g(o["overhead_fraction"], 3),
+                    _g(o["cpu_overhead_fraction"], 3),
+                    _g(o["net_cpu_overhead_fraction"], 3),
                     o["target"],
                     "met" if o["met"] else "not met",
                 ]

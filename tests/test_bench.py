@@ -410,6 +410,7 @@ def test_design_rows_join_the_thesis_table(tmp_path, monkeypatch):
     design_rows = [
         thesis.row("6.3.1 static balancing counterweight m_cw [kg]", 2.783, 2.783, decimals=3),
         thesis.row("6.3.2 m_cw minimising the peak rotary torque [kg]", 1.3, 2.72, "other motion"),
+        thesis.row("5.58 smallest m_cw with a valid 8th-order law [kg]", None, None, "none"),
     ]
     sec = sections.design_section()
     stub = dataclasses.replace(sec, run=lambda q: {"rows": design_rows})
@@ -421,12 +422,18 @@ def test_design_rows_join_the_thesis_table(tmp_path, monkeypatch):
     monkeypatch.setattr(suite, "thesis_five_bar", lambda: [])
     res = suite.run(True, tmp_path)
     assert [r["quantity"] for r in res["thesis"]] == [r["quantity"] for r in design_rows]
-    assert suite.thesis_summary(res["thesis"])["explained_differences"] == 1
+    sm = suite.thesis_summary(res["thesis"])
+    assert (sm["within_rounding"] + sm["agree"], sm["explained_differences"], sm["unpaired"]) == (
+        1,
+        1,
+        1,
+    )
     text = (tmp_path / "report.md").read_text()
     assert "| 6.3.2 m_cw minimising the peak rotary torque [kg] | 1.3 | 2.72 | 109 % |" in text
-    assert "2 rows of the dynamic-parameter design" in text
+    assert "3 rows of the dynamic-parameter design" in text
     block = suite._readme_block(res)
     assert "- design, 6.3.2 m_cw minimising the peak rotary torque [kg]: 2.72 (thesis 1.3)" in block
+    assert "- design, 5.58 smallest m_cw with a valid 8th-order law [kg]: none found" in block
 
 
 def _sweep_rows():
@@ -530,3 +537,13 @@ def test_three_rrr_model_file_robot_in_the_method_comparison(monkeypatch):
         assert rows[m]["status"] == "ok", rows[m]
         assert rows[m]["crossing_residual"] < 1e-8 and rows[m]["effort_rel_error"] < 1e-8
         assert len(rows[m]["peak"]) == 3
+
+
+def test_readme_block_is_compact():
+    res = _fake_results()
+    res["methods"]["robot"].append({"method": "nlp free time", "status": "skipped"})
+    res["timings"] = {"robot: RNEA [us]": 3.0, "robot: closure Jacobian / RNEA": 19.4}
+    block = suite._readme_block(res)
+    assert "- robot timings in RNEA calls: one RNEA 3 us, closure Jacobian 19.4" in block
+    assert "nlp free time" not in block  # skipped rows stay in report.md
+    assert "- robot, piecewise: peak |tau| 3, 0.5, 310, status ok" in block
