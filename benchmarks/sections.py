@@ -184,7 +184,7 @@ def plan_speed_section() -> _Section:
 
 # --------------------------------------------------------------------------- TOPP
 
-TOPP_QUICK = {"grids": (500, 1000), "n_grid": 1000}
+TOPP_QUICK = {"grids": (1000, 2000)}  # ours at its default 2000 stages: what plan() uses
 
 
 def run_topp(quick: bool) -> dict:

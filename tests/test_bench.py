@@ -395,7 +395,7 @@ def test_topp_section_quick_inputs_and_targets(monkeypatch):
     monkeypatch.setattr(topp_bench, "rows", fake_rows)
     data = sections.run_topp(True)
     sections.run_topp(False)
-    assert seen == [{"grids": (500, 1000), "n_grid": 1000}, {}]
+    assert seen == [sections.TOPP_QUICK, {}] and "n_grid" not in sections.TOPP_QUICK
     text = "\n".join(sections.report_topp(data))
     assert "| five_bar_thesis | 1.597700 | 1.597100 | 1.00040 |" in text
     assert "- five_bar_thesis: time ratio 1.0004 (met), solve ratio 0.23 (met)" in text
