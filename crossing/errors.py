@@ -36,6 +36,16 @@ class ProblemError(CrossingError):
     """A problem file or a ``--set`` override is malformed, unknown or of the wrong type."""
 
 
+class ModelError(ProblemError):
+    """A robot model is malformed or does not fit the problem.
+
+    A model file that cannot be read, an unknown joint, frame or body name, a closure
+    count that breaks ``closure rows + actuated = nv = closure rows + task``, a seed that
+    does not assemble or sits on a singularity. A :class:`ProblemError`, since it is the
+    ``[robot]`` table that has to change.
+    """
+
+
 class UnreachablePoseError(CrossingError):
     """A task-space pose has no assembly of the closed-loop mechanism (outside the workspace)."""
 

@@ -11,7 +11,7 @@ import pytest
 from crossing import loaders
 from crossing.analysis import analyse_crossing
 from crossing.dynamics import efforts
-from crossing.errors import ProblemError, UnreachablePoseError
+from crossing.errors import ModelError, ProblemError, UnreachablePoseError
 from crossing.kinematics import motion_state, solve_pose
 from crossing.path import LinePath
 from robots.five_bar import SPEC as FIVE_BAR
@@ -304,9 +304,10 @@ def test_pose_beyond_joint_range_is_refused():
     ],
 )
 def test_bad_tables_are_refused(table, match):
-    with pytest.raises(ProblemError, match=match) as e:
+    with pytest.raises(ModelError, match=match) as e:  # a ProblemError: the table changes
         loaders.load_robot(table, MODELS)
-    assert "\n" not in str(e.value)
+    assert isinstance(e.value, ProblemError)
+    assert "\n" not in str(e.value) and e.value.data
 
 
 def test_unparsable_model_is_refused(tmp_path):

@@ -60,7 +60,7 @@ def law_acceleration_window(problem, method: str | None = None, n: int = 4001):
     laws = {"polynomial": eighth_order_crossing_law, "piecewise": piecewise_crossing_law}
     if method not in laws or problem.crossing_speed is None:
         raise ProblemError(
-            "the acceleration window needs --method polynomial or piecewise and "
+            "the acceleration window needs plan.method = polynomial or piecewise and "
             "timing.crossing_speed",
             key="plan.method",
         )

@@ -15,7 +15,7 @@ import importlib
 from importlib.metadata import entry_points
 from typing import Any
 
-from crossing.errors import ProblemError
+from crossing.errors import ModelError
 from crossing.loaders.files import ModelFile, read_model_file
 from crossing.loaders.model_robot import RESERVED_COLUMNS, TABLE_KEYS, load_robot
 from robots.base import RobotSpec
@@ -47,7 +47,7 @@ def as_spec(obj: Any, key: str = "robot.module") -> RobotSpec:
     if callable(obj) and not isinstance(obj, RobotSpec):
         obj = obj()
     if not isinstance(obj, RobotSpec):
-        raise ProblemError(
+        raise ModelError(
             f"{key}: {type(obj).__name__} is not a RobotSpec (robots.base.RobotSpec)", key=key
         )
     return obj
@@ -61,19 +61,19 @@ def spec_from_module(ref: str) -> RobotSpec:
             not a RobotSpec.
     """
     if not isinstance(ref, str) or ref.count(":") != 1:
-        raise ProblemError(
+        raise ModelError(
             f'robot.module must read "package.module:SPEC", got {ref!r}', key="robot.module"
         )
     mod, attr = ref.split(":")
     try:
         m = importlib.import_module(mod)
     except ImportError as e:
-        raise ProblemError(
+        raise ModelError(
             f"robot.module: cannot import {mod!r} ({e}); put it on PYTHONPATH or install it",
             key="robot.module",
         ) from None
     if not hasattr(m, attr):
-        raise ProblemError(
+        raise ModelError(
             f"robot.module: module {mod!r} has no attribute {attr!r}", key="robot.module"
         )
     return as_spec(getattr(m, attr))
@@ -110,7 +110,7 @@ def check_start(spec: RobotSpec, params: Any, start: Any) -> None:
     try:
         continue_to(mech, np.asarray(start, float), mech.seed)
     except UnreachablePoseError as e:
-        raise ProblemError(f"path.start: {e}", key="path.start", value=list(start)) from None
+        raise ModelError(f"path.start: {e}", key="path.start", value=list(start)) from None
 
 
 _RUNTIME: dict[str, RobotSpec] = {}
@@ -148,7 +148,7 @@ def register_object(obj: Any) -> str:
     elif isinstance(obj, RobotSpec):
         spec = obj
     else:
-        raise ProblemError(
+        raise ModelError(
             f"robot must be a table [robot], a RobotSpec or a ClosedLoopMechanism, got "
             f"{type(obj).__name__}",
             key="robot",
@@ -163,7 +163,7 @@ def register_object(obj: Any) -> str:
             and spec.name not in _robots.REGISTRY
         )
     ):
-        raise ProblemError(
+        raise ModelError(
             f"robot: a robot named {spec.name!r} is already registered; give yours another name",
             key="robot.name",
             value=spec.name,

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from crossing import _pin
-from crossing.errors import ProblemError
+from crossing.errors import ModelError
 
 __all__ = ["ModelFile", "read_model_file", "WRAPPER"]
 
@@ -67,9 +67,9 @@ def _floats(text: str | None, n: int | None = None, what: str = "") -> np.ndarra
     try:
         v = np.array([float(t) for t in (text or "").split()])
     except ValueError:
-        raise ProblemError(f"robot.model: {what} is not a list of numbers: {text!r}") from None
+        raise ModelError(f"robot.model: {what} is not a list of numbers: {text!r}") from None
     if n is not None and v.size != n:
-        raise ProblemError(f"robot.model: {what} needs {n} numbers, got {text!r}")
+        raise ModelError(f"robot.model: {what} needs {n} numbers, got {text!r}")
     return v
 
 
@@ -117,7 +117,7 @@ def _rpy_R(r: np.ndarray) -> np.ndarray:
 
 def _parse(path: Path) -> ET.Element:
     if not path.is_file():
-        raise ProblemError(
+        raise ModelError(
             f"robot.model: no file {str(path)!r}; give a path relative to the problem file "
             "or an absolute one",
             key="robot.model",
@@ -126,7 +126,7 @@ def _parse(path: Path) -> ET.Element:
     try:
         return ET.parse(path).getroot()
     except ET.ParseError as e:
-        raise ProblemError(
+        raise ModelError(
             f"robot.model: {path.name} is not valid XML ({e}); fix the file",
             key="robot.model",
             value=str(path),
@@ -136,27 +136,27 @@ def _parse(path: Path) -> ET.Element:
 def _check_overrides(overrides: Mapping[str, Any], bodies: Mapping[str, Any]) -> None:
     for b, vals in overrides.items():
         if b not in bodies:
-            raise ProblemError(
+            raise ModelError(
                 f"robot.body.{b}: no body {b!r} in the model; bodies: {', '.join(bodies)}",
                 key=f"robot.body.{b}",
             )
         for k, v in vals.items():
             n = {"mass": 1, "com": 3, "inertia": 6}.get(k)
             if n is None:
-                raise ProblemError(
+                raise ModelError(
                     f"robot.body.{b}.{k}: unknown; valid: robot.body.{b}.mass, "
                     f"robot.body.{b}.com, robot.body.{b}.inertia",
                     key=f"robot.body.{b}.{k}",
                 )
             arr = np.atleast_1d(np.asarray(v, dtype=float))
             if arr.size != n or not np.all(np.isfinite(arr)):
-                raise ProblemError(
+                raise ModelError(
                     f"robot.body.{b}.{k} needs {n} finite number(s), got {v!r}",
                     key=f"robot.body.{b}.{k}",
                     value=v,
                 )
             if k == "mass" and not arr[0] > 0:
-                raise ProblemError(
+                raise ModelError(
                     f"robot.body.{b}.mass must be > 0 [kg], got {v!r}",
                     key=f"robot.body.{b}.mass",
                     value=v,
@@ -188,7 +188,7 @@ def _mjcf_bodies(root: ET.Element) -> dict[str, dict[str, Any]]:
             continue
         for attr in ("euler", "axisangle", "xyaxes", "zaxis"):
             if inn.get(attr) is not None:
-                raise ProblemError(
+                raise ModelError(
                     f"robot.model: the <inertial> of body {name!r} is oriented by {attr!r}; "
                     "write it with quat=... or fullinertia=... instead",
                     key="robot.model",
@@ -227,18 +227,18 @@ def _apply_mjcf_overrides(root: ET.Element, overrides: Mapping[str, Mapping[str,
 def _read_mjcf(path: Path, overrides: Mapping[str, Mapping[str, Any]]) -> ModelFile:
     root = _parse(path)
     if root.tag != "mujoco":
-        raise ProblemError(f"robot.model: {path.name} is not an MJCF file (root <{root.tag}>)")
+        raise ModelError(f"robot.model: {path.name} is not an MJCF file (root <{root.tag}>)")
     if root.find(".//include") is not None:
-        raise ProblemError(
+        raise ModelError(
             f"robot.model: {path.name} uses <include>; inline the included file", key="robot.model"
         )
     wb = root.find("worldbody")
     if wb is None or wb.find("body") is None:
-        raise ProblemError(f"robot.model: {path.name} has no <body> under <worldbody>")
+        raise ModelError(f"robot.model: {path.name} has no <body> under <worldbody>")
     for body in wb.iter("body"):
         moving = body.find("joint") is not None or body.find("freejoint") is not None
         if moving and body.find("inertial") is None:
-            raise ProblemError(
+            raise ModelError(
                 f"robot.model: body {body.get('name')!r} of {path.name} has no <inertial>; add "
                 '<inertial pos="..." mass="..." diaginertia="..."/> (inertias are not derived '
                 "from geoms)",
@@ -272,19 +272,19 @@ def _read_mjcf(path: Path, overrides: Mapping[str, Mapping[str, Any]]) -> ModelF
     eqel = root.find("equality")
     for i, e in enumerate(list(eqel) if eqel is not None else []):
         if e.tag not in ("connect", "weld"):
-            raise ProblemError(
+            raise ModelError(
                 f"robot.model: equality <{e.tag}> of {path.name} is not supported; close "
                 "loops with <connect> (or <weld>)",
                 key="robot.model",
             )
         if e.get("site1") is not None or e.get("body1") is None:
-            raise ProblemError(
+            raise ModelError(
                 f"robot.model: <{e.tag}> number {i + 1} of {path.name} is not given by body1/"
                 "body2/anchor; write it that way",
                 key="robot.model",
             )
         if e.get("active", "true") == "false":
-            raise ProblemError(
+            raise ModelError(
                 f"robot.model: <{e.tag}> {e.get('name', i + 1)!r} is inactive; remove it",
                 key="robot.model",
             )
@@ -304,14 +304,14 @@ def _read_mjcf(path: Path, overrides: Mapping[str, Mapping[str, Any]]) -> ModelF
     try:
         model, cons = _with_tempfile(root, ".xml", _pin.build_mjcf)
     except RuntimeError as e:
-        raise ProblemError(
+        raise ModelError(
             f"robot.model: Pinocchio cannot read {path.name}: {str(e).splitlines()[0]}; fix the "
             "file",
             key="robot.model",
         ) from None
     order = [c for c in eq if c[1] == "connect"] + [c for c in eq if c[1] == "weld"]
     if len(order) != len(cons):
-        raise ProblemError(
+        raise ModelError(
             f"robot.model: {path.name} has {len(eq)} equality constraints but Pinocchio read "
             f"{len(cons)}; check their bodies",
             key="robot.model",
@@ -389,14 +389,14 @@ def _apply_urdf_overrides(root: ET.Element, overrides: Mapping[str, Mapping[str,
 def _read_urdf(path: Path, overrides: Mapping[str, Mapping[str, Any]]) -> ModelFile:
     root = _parse(path)
     if root.tag != "robot":
-        raise ProblemError(f"robot.model: {path.name} is not a URDF file (root <{root.tag}>)")
+        raise ModelError(f"robot.model: {path.name} is not a URDF file (root <{root.tag}>)")
     bodies = _urdf_bodies(root)
     _check_overrides(overrides, bodies)
     _apply_urdf_overrides(root, overrides)
     try:
         model = _with_tempfile(root, ".urdf", _pin.build_urdf)
     except (RuntimeError, ValueError) as e:
-        raise ProblemError(
+        raise ModelError(
             f"robot.model: Pinocchio cannot read {path.name}: {str(e).splitlines()[0]}; fix the "
             "file",
             key="robot.model",
@@ -415,7 +415,7 @@ def read_model_file(
             [Ixx, Iyy, Izz, Ixy, Ixz, Iyz], body axes}.
 
     Raises:
-        ProblemError: missing or unreadable file, unknown body, a quirk that is refused.
+        ModelError: missing or unreadable file, unknown body, a quirk that is refused.
     """
     path = Path(path)
     ov = {b: dict(v) for b, v in (overrides or {}).items()}
@@ -423,7 +423,7 @@ def read_model_file(
         return _read_urdf(path, ov)
     if path.suffix.lower() in (".xml", ".mjcf"):
         return _read_mjcf(path, ov)
-    raise ProblemError(
+    raise ModelError(
         f"robot.model: {path.name}: use an MJCF (.xml) or URDF (.urdf) file",
         key="robot.model",
         value=str(path),

@@ -30,7 +30,7 @@ import numpy as np
 
 from crossing import _pin
 from crossing.continuation import continue_to, leg_groups, leg_indicators, limit_violation
-from crossing.errors import ProblemError
+from crossing.errors import ModelError
 from crossing.loaders.files import WRAPPER, read_model_file
 from crossing.mechanism import _AXES, ClosedLoopMechanism, Closure, LinearLimit, TaskCoordinate
 from crossing.singularity import type1_indicator, type2_indicator
@@ -47,12 +47,12 @@ def _body_overrides(table: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
     out: dict[str, dict[str, Any]] = {}
     nested = table.get("body", {})
     if not isinstance(nested, Mapping):
-        raise ProblemError(
+        raise ModelError(
             "robot.body must be a table: [robot.body.<body>] mass = ...", key="robot.body"
         )
     for b, vals in nested.items():
         if not isinstance(vals, Mapping):
-            raise ProblemError(
+            raise ModelError(
                 f"robot.body.{b} must be a table (mass, com, inertia)", key=f"robot.body.{b}"
             )
         out.setdefault(b, {}).update(vals)
@@ -60,23 +60,29 @@ def _body_overrides(table: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
         if k.startswith("body."):
             parts = k.split(".")
             if len(parts) != 3:
-                raise ProblemError(
+                raise ModelError(
                     f"robot.{k}: write robot.body.<body>.mass|com|inertia", key=f"robot.{k}"
                 )
             out.setdefault(parts[1], {})[parts[2]] = v
     return out
 
 
-def _names_error(key: str, what: str, name: Any, valid) -> ProblemError:
-    return ProblemError(
-        f"{key}: no {what} {name!r} in the model; {what}s: {', '.join(valid)}", key=key, value=name
+_PLURAL = {"body": "bodies"}
+
+
+def _names_error(key: str, what: str, name: Any, valid) -> ModelError:
+    return ModelError(
+        f"{key}: no {what} {name!r} in the model; {_PLURAL.get(what, what + 's')}: "
+        f"{', '.join(valid)}",
+        key=key,
+        value=name,
     )
 
 
 def _tasks(table: Mapping[str, Any], frames: list[str]) -> list[TaskCoordinate]:
     task = table.get("task")
     if not isinstance(task, Mapping) or not task:
-        raise ProblemError(
+        raise ModelError(
             "robot.task: missing; add [robot.task] with name = { frame = ..., kind = "
             '"x"|"y"|"z"|"rz" } per task coordinate',
             key="robot.task",
@@ -85,9 +91,9 @@ def _tasks(table: Mapping[str, Any], frames: list[str]) -> list[TaskCoordinate]:
     for name, spec in task.items():
         key = f"robot.task.{name}"
         if not isinstance(spec, Mapping) or set(spec) != {"frame", "kind"}:
-            raise ProblemError(f'{key} must be {{ frame = "<frame>", kind = "x" }}', key=key)
+            raise ModelError(f'{key} must be {{ frame = "<frame>", kind = "x" }}', key=key)
         if spec["kind"] not in ("x", "y", "z", "rz"):
-            raise ProblemError(f"{key}.kind must be x, y, z or rz, got {spec['kind']!r}", key=key)
+            raise ModelError(f"{key}.kind must be x, y, z or rz, got {spec['kind']!r}", key=key)
         if spec["frame"] not in frames:
             raise _names_error(f"{key}.frame", "frame", spec["frame"], frames)
         out.append(TaskCoordinate(str(name), str(spec["frame"]), str(spec["kind"])))
@@ -98,9 +104,7 @@ def _axes(key: str, v: Any, default: tuple[str, ...]) -> tuple[str, ...]:
     if v is None:
         return default
     if not isinstance(v, list | tuple) or any(a not in _AXES for a in v) or len(set(v)) != len(v):
-        raise ProblemError(
-            f"{key} must be a list of distinct axes among x, y, z, got {v!r}", key=key
-        )
+        raise ModelError(f"{key} must be a list of distinct axes among x, y, z, got {v!r}", key=key)
     return tuple(v)
 
 
@@ -109,7 +113,7 @@ def _closures(table, mf, frames) -> list[Closure]:
     model = mf.model
     if mf.kind == "mjcf":
         if given:
-            raise ProblemError(
+            raise ModelError(
                 "robot.closures: an MJCF file brings its own loop closures (<equality>"
                 "<connect>); remove robot.closures or add <connect> to the file",
                 key="robot.closures",
@@ -124,7 +128,7 @@ def _closures(table, mf, frames) -> list[Closure]:
             out.append(Closure(name, fa, fb, ("x", "y", "z"), rot))
         return out
     if not given:
-        raise ProblemError(
+        raise ModelError(
             "robot.closures: a URDF describes the open tree only; add [[robot.closures]] "
             'frame_a = "...", frame_b = "..." for each pair of frames that coincide',
             key="robot.closures",
@@ -133,10 +137,10 @@ def _closures(table, mf, frames) -> list[Closure]:
     for i, c in enumerate(given):
         key = f"robot.closures[{i}]"
         if not isinstance(c, Mapping) or not {"frame_a", "frame_b"} <= set(c):
-            raise ProblemError(f"{key} needs frame_a and frame_b", key=key)
+            raise ModelError(f"{key} needs frame_a and frame_b", key=key)
         extra = set(c) - {"frame_a", "frame_b", "axes", "rot_axes", "name"}
         if extra:
-            raise ProblemError(
+            raise ModelError(
                 f"{key}: unknown key(s) {', '.join(sorted(extra))}; valid: frame_a, frame_b, "
                 "axes, rot_axes, name",
                 key=key,
@@ -250,7 +254,7 @@ def _build(path: Path, table: Mapping[str, Any], params: Mapping[str, Any]) -> C
     model = mf.model
     g = np.asarray(params.get("gravity", mf.gravity), dtype=float)
     if g.shape != (3,) or not np.all(np.isfinite(g)):
-        raise ProblemError(
+        raise ModelError(
             f"robot.gravity must be 3 finite numbers [m/s^2], got {g.tolist()}", key="robot.gravity"
         )
     _pin.set_gravity(model, g)
@@ -260,7 +264,7 @@ def _build(path: Path, table: Mapping[str, Any], params: Mapping[str, Any]) -> C
     tasks = _tasks(table, frames)
     actuated = table.get("actuated", mf.actuated or None)
     if not actuated:
-        raise ProblemError(
+        raise ModelError(
             "robot.actuated: missing; list the actuated joints, e.g. actuated = "
             f'["{joints[0]}", ...] (joints: {", ".join(joints)})',
             key="robot.actuated",
@@ -269,7 +273,7 @@ def _build(path: Path, table: Mapping[str, Any], params: Mapping[str, Any]) -> C
         if j not in joints:
             raise _names_error("robot.actuated", "joint", j, joints)
     if len(set(actuated)) != len(actuated):
-        raise ProblemError(f"robot.actuated lists a joint twice: {actuated}", key="robot.actuated")
+        raise ModelError(f"robot.actuated lists a joint twice: {actuated}", key="robot.actuated")
     _check_columns([t.name for t in tasks], list(actuated))
     ref = table.get("reference", {}) or {}
     q0 = mf.qpos0.copy()
@@ -282,7 +286,7 @@ def _build(path: Path, table: Mapping[str, Any], params: Mapping[str, Any]) -> C
     probe = _Probe(model, closures)
     q_seed, res = _assemble(probe, q0, passive)
     if res > 1e-9:
-        raise ProblemError(
+        raise ModelError(
             f"robot.reference: the closure does not assemble from the reference (residual "
             f"{res:.3g} m); give robot.reference joint values near an assembled configuration",
             key="robot.reference",
@@ -292,7 +296,7 @@ def _build(path: Path, table: Mapping[str, Any], params: Mapping[str, Any]) -> C
     keep = _independent_rows(probe(q_seed)[1])
     nc = len(keep)
     if nc + len(actuated) != model.nv or nc + len(tasks) != model.nv:
-        raise ProblemError(
+        raise ModelError(
             f"robot: {nc} independent closure rows (of {nrows}) + {len(actuated)} actuated "
             f"joints and {nc} + {len(tasks)} task coordinates must both equal nv = {model.nv}; "
             "fix robot.actuated, [robot.task] or the closures",
@@ -315,20 +319,20 @@ def _build(path: Path, table: Mapping[str, Any], params: Mapping[str, Any]) -> C
     t1, t2 = type1_indicator(mech, kin), type2_indicator(mech, kin)
     if abs(t1) < 1e-8 or abs(t2) < 1e-8:
         which = "Type 1" if abs(t1) < 1e-8 else "Type 2"
-        raise ProblemError(
+        raise ModelError(
             f"robot.reference: the seed sits on a {which} singularity (indicators {t1:.2g}, "
             f"{t2:.2g}); move robot.reference off it",
             key="robot.reference",
         )
     lim = limit_violation(mech, q_seed)
     if lim:
-        raise ProblemError(
+        raise ModelError(
             f"robot.reference: the seed has {lim}; move it inside", key="robot.reference"
         )
     groups = leg_groups(mech)
     signs = np.sign(leg_indicators(mech, kin, groups))
     if np.any(signs == 0):
-        raise ProblemError(
+        raise ModelError(
             "robot.reference: a leg of the seed is on a Type 1 singularity; "
             "move robot.reference off it",
             key="robot.reference",
@@ -371,7 +375,7 @@ def _check_columns(tasks: list[str], actuated: list[str]) -> None:
     for j in actuated:
         for c in (j, f"{j}_d", f"{j}_dd", f"tau_{j}"):
             if c in cols:
-                raise ProblemError(
+                raise ModelError(
                     f"robot: CSV column {c!r} (of actuated joint {j}) clashes with the "
                     f"{cols[c]} column of that name; rename the joint or the task coordinate",
                     key="robot.actuated",
@@ -379,13 +383,13 @@ def _check_columns(tasks: list[str], actuated: list[str]) -> None:
             cols[c] = f"joint {j}"
     for c, who in cols.items():
         if c in RESERVED_COLUMNS:
-            raise ProblemError(
+            raise ModelError(
                 f"robot: the {who} column {c!r} clashes with the reserved columns "
                 f"{', '.join(RESERVED_COLUMNS)}; rename it",
                 key="robot.task" if who == "task" else "robot.actuated",
             )
     if len(set(tasks)) != len(tasks):
-        raise ProblemError(f"robot.task: duplicated name in {tasks}", key="robot.task")
+        raise ModelError(f"robot.task: duplicated name in {tasks}", key="robot.task")
 
 
 def load_robot(table: Mapping[str, Any], base_dir: Path | str = ".") -> RobotSpec:
@@ -401,23 +405,23 @@ def load_robot(table: Mapping[str, Any], base_dir: Path | str = ".") -> RobotSpe
         base_dir: directory a relative ``model`` path is taken from (the TOML's).
 
     Raises:
-        ProblemError: a bad table or model file (message names the key and the fix).
+        ModelError: a bad table or model file (message names the key and the fix).
     """
     table = {k: v for k, v in table.items() if v is not None}  # unset optional keys
     if "name" in table:
-        raise ProblemError(
+        raise ModelError(
             "robot: give robot.name (a registered robot) or robot.model (a model file), not both",
             key="robot.name",
         )
     unknown = [k for k in table if k not in TABLE_KEYS and not k.startswith("body.")]
     if unknown:
-        raise ProblemError(
+        raise ModelError(
             f"robot.{unknown[0]}: unknown key for a model-file robot; valid: "
             + ", ".join(f"robot.{k}" for k in TABLE_KEYS),
             key=f"robot.{unknown[0]}",
         )
     if not isinstance(table.get("model"), str):
-        raise ProblemError(
+        raise ModelError(
             'robot.model must be a file name, e.g. model = "my_robot.xml"', key="robot.model"
         )
     path = Path(table["model"])
@@ -439,7 +443,7 @@ def load_robot(table: Mapping[str, Any], base_dir: Path | str = ".") -> RobotSpe
         for k, v in vals.items():
             key = f"body.{b}.{k}"
             if key not in defaults:
-                raise ProblemError(
+                raise ModelError(
                     f"robot.{key}: unknown; valid: robot.body.{b}.mass, .com, .inertia", key=key
                 )
             given[key] = v

@@ -131,7 +131,7 @@ def prepare(
     both = sorted(set(grid) & set(_override_keys(overrides)))
     if both:
         raise ProblemError(
-            f"{both[0]} is both swept and set; drop it from --set (overrides) or from the grid",
+            f"{both[0]} is both swept and set; drop it from the overrides or from the grid",
             key=both[0],
         )
     if methods is None:

@@ -48,7 +48,7 @@ TAIL_COLUMNS = (
 """Columns after the peak efforts."""
 
 _RESERVED = {
-    "plan.method": "give the methods with --method (methods=...), not a grid",
+    "plan.method": "give the methods as methods (--method on the command line), not a grid",
     "robot.name": "sweep one robot at a time (the effort columns are the robot's)",
 }
 
@@ -235,9 +235,9 @@ def expand(problem, grid: Mapping[str, Sequence[Any]], methods: Sequence[str]) -
             method, ``plan.method`` in the grid.
     """
     if not grid:
-        raise ProblemError("empty grid: give at least one --grid KEY=V1,V2,...")
+        raise ProblemError("empty grid: give at least one grid key with values (KEY=V1,V2,...)")
     if not methods:
-        raise ProblemError("no method: give --method M[,M...] (e.g. polynomial)")
+        raise ProblemError("no method: give at least one method (e.g. polynomial)")
     keys = _dot_keys(problem.robot)
     base = problem.data
     for key in grid:
