@@ -37,8 +37,10 @@ Everything is re-verified afterwards by the numeric core on the problem's sample
 
 from __future__ import annotations
 
+import hashlib
 import sys
 import time
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import casadi as ca
@@ -60,6 +62,7 @@ __all__ = [
     "solve_free_path",
     "node_functions",
     "warm_states_from",
+    "clear_cache",
 ]
 
 
@@ -139,6 +142,10 @@ class FreePathSetup:
     expand: bool | None = None
     """Expand the NLP graph to SX (fast per iteration, slow to build for big trees);
     None: expand when nv <= EXPAND_MAX_NV."""
+    scaled: bool = True
+    """Unknowns scaled to order one and balance rows to the warm start's RNEA."""
+    max_wall_time: float | None = None
+    """IPOPT wall-time guard [s] (None: none): past it the solve stops as solver_failed."""
 
 
 SMOOTHING = 0.01
@@ -177,22 +184,43 @@ def _fit_segment(wm, n: int, p: int, ta: float, tb: float) -> np.ndarray:
     return np.linalg.lstsq(K, rhs, rcond=None)[0][: n + p]
 
 
+def _block_scale(values: np.ndarray, floor: float = 1e-3) -> np.ndarray:
+    """(n,) typical magnitude per component of (N, n) warm values, floored per block.
+
+    A component the warm start leaves at zero gets ``floor`` times the block's largest
+    magnitude (or 1 when the whole block is zero): no scale below what the block holds.
+    """
+    a = np.max(np.abs(np.atleast_2d(values)), axis=0)
+    top = float(np.max(a)) if a.size else 0.0
+    lo = floor * top if top > 0 else 1.0
+    return np.maximum(a, lo)
+
+
 class FreePathSolver:
     """A built free-path NLP: :meth:`solve` from the warm start, :meth:`resolve` warm."""
 
-    def __init__(self, run, x0: np.ndarray, effort_limit):
+    def __init__(self, run, x0: np.ndarray, effort_limit, draft=None):
         self._run, self._x0, self._effort_limit = run, x0, effort_limit
+        self.draft = draft
 
-    def solve(self) -> NlpResult:
-        """Solve from the warm start with the setup's effort limit."""
-        return self._run(self._x0, self._effort_limit)
+    def solve(self, x_init=None, **bounds) -> NlpResult:
+        """Solve from the warm start (or ``x_init``) with the setup's effort limit.
 
-    def resolve(self, previous: NlpResult, effort_limit=None, velocity_limit=None) -> NlpResult:
+        ``bounds``: ``trust`` (float, the box half-width around the warm control points as
+        a fraction of the chord: the deviation homotopy, None: the loose box).
+        """
+        x = self._x0 if x_init is None else x_init
+        return self._run(x, self._effort_limit, None, **bounds)
+
+    def resolve(
+        self, previous: NlpResult, effort_limit=None, velocity_limit=None, **bounds
+    ) -> NlpResult:
         """Re-solve warm (primal and multipliers of ``previous``) with another effort bound.
 
         ``velocity_limit`` is unused: the free path's velocity bounds stay the setup's.
         """
-        return self._run(previous.x, effort_limit, previous.lam)
+        lim = self._effort_limit if effort_limit is None else effort_limit
+        return self._run(previous.x, lim, previous.lam, **bounds)
 
 
 def solve_free_path(S: FreePathSetup) -> NlpResult:
@@ -200,36 +228,99 @@ def solve_free_path(S: FreePathSetup) -> NlpResult:
     return build_free_path(S).solve()
 
 
+_NODE_FUNCTIONS: OrderedDict = OrderedDict()
+_SOLVERS: OrderedDict = OrderedDict()
+CACHE_SIZE = 8
+"""Built free-path solvers (and node functions) kept per process, by structure."""
+
+
+def _fingerprint(sm: SymbolicMechanism) -> str:
+    """A digest of everything the symbolic twin is built from (tree, closures, tasks, S)."""
+    h = hashlib.sha1()
+
+    def feed(v):
+        if isinstance(v, dict):
+            for k in sorted(v):
+                h.update(str(k).encode())
+                feed(v[k])
+        elif isinstance(v, list | tuple):
+            for u in v:
+                feed(u)
+        elif isinstance(v, np.ndarray):
+            h.update(np.ascontiguousarray(v, float).tobytes())
+        else:
+            h.update(repr(v).encode())
+
+    feed(sm.desc)
+    feed([(c.frame_a, c.frame_b, tuple(c.axes)) for c in sm.mech.closures])
+    feed([(t.frame, t.kind) for t in sm.mech.tasks])
+    feed(sm.S)
+    return h.hexdigest()
+
+
+def _cached_node_functions(sm: SymbolicMechanism, key: str):
+    if key not in _NODE_FUNCTIONS:
+        _NODE_FUNCTIONS[key] = node_functions(sm)
+        while len(_NODE_FUNCTIONS) > CACHE_SIZE:
+            _NODE_FUNCTIONS.popitem(last=False)
+    return _NODE_FUNCTIONS[key]
+
+
+def clear_cache() -> None:
+    """Forget every built free-path solver (the next plan builds again)."""
+    _SOLVERS.clear()
+    _NODE_FUNCTIONS.clear()
+
+
 class _Draft:
-    """The free-path NLP while it is assembled: variables, rows, bounds and guess.
+    """The free-path NLP while it is assembled: variables, rows, bounds, parameters, guess.
 
     :func:`build_free_path` runs the steps in order: :meth:`segments`,
     :meth:`variables`, :meth:`ends_and_junction`, :meth:`node_rows`,
-    :meth:`workspace_rows`, :meth:`objective`, then :meth:`solver`.
+    :meth:`workspace_rows`, :meth:`objective`, then :meth:`solver`. Every number that
+    differs between problems of one structure (poses, durations, limits, scales) is a
+    bound or a parameter, so that one built IPOPT solver serves them all.
     """
 
     def __init__(self, S: FreePathSetup):
         self.S = S
         self.sym: list = []
         self.blocks: dict[str, tuple[int, int]] = {}
+        self.scales: dict[str, np.ndarray] = {}
         self.lbx: list = []
         self.ubx: list = []
         self.x0: list = []
         self.g: list = []
         self.lbg: list = []
         self.ubg: list = []
+        self.psym: list = []
+        self.pval: list = []
 
     # ---------------------------------------------------------------- helpers
-    def var(self, name, n, lo, hi, guess):
-        """A block of ``n`` variables with bounds and initial guess."""
-        k0 = sum(v.numel() for v in self.sym)
-        v = ca.MX.sym(name, n)
-        self.sym.append(v)
-        self.blocks[name] = (k0, n)
-        self.lbx.extend(np.broadcast_to(lo, (n,)).tolist())
-        self.ubx.extend(np.broadcast_to(hi, (n,)).tolist())
-        self.x0.extend(np.broadcast_to(guess, (n,)).tolist())
+    def par(self, name, value):
+        """A parameter (numeric ``value`` now; another value on a cached re-use)."""
+        value = np.atleast_1d(np.asarray(value, float)).ravel()
+        v = ca.MX.sym("p_" + name, value.size)
+        self.psym.append(v)
+        self.pval.append(value)
         return v
+
+    def var(self, name, n, lo, hi, guess, scale=None):
+        """A block of ``n`` variables with bounds and initial guess.
+
+        ``scale`` (n,): the variable is ``scale * u`` with ``u`` IPOPT's unknown (order
+        one at the warm start); bounds and guess are divided by it.
+        """
+        k0 = sum(v.numel() for v in self.sym)
+        u = ca.MX.sym(name, n)
+        self.sym.append(u)
+        self.blocks[name] = (k0, n)
+        sc = np.ones(n) if scale is None else np.broadcast_to(scale, (n,)).astype(float)
+        self.scales[name] = sc
+        self.lbx.extend((np.broadcast_to(lo, (n,)) / sc).tolist())
+        self.ubx.extend((np.broadcast_to(hi, (n,)) / sc).tolist())
+        self.x0.extend((np.broadcast_to(guess, (n,)) / sc).tolist())
+        return u if scale is None else u * self.par("sc_" + name, sc)
 
     def ineq(self, expr, lo, hi):
         """Rows ``lo <= expr <= hi``."""
@@ -262,14 +353,16 @@ class _Draft:
         mech = sm.mech
         nv, nc, nt, na = sm.nv, sm.nc, sm.nt, sm.na
         n1, n2, nb1, nb2, ts0 = self.n1, self.n2, self.nb1, self.nb2, self.ts0
-        span = np.abs(S.end - S.start).max()
+        self.span = span = max(float(np.abs(S.end - S.start).max()), 1e-9)
         # a loose box on the control points (10 chord lengths): keeps IPOPT off absurd poses
-        lo_c = np.minimum(S.start, S.end) - 10 * span
-        hi_c = np.maximum(S.start, S.end) + 10 * span
+        self.lo_c = np.minimum(S.start, S.end) - 10 * span
+        self.hi_c = np.maximum(S.start, S.end) + 10 * span
         wm = S.warm_motion
         C10 = _fit_segment(wm, n1, p, 0.0, ts0)
         C20 = _fit_segment(wm, n2, p, ts0, S.tf)
+        self.C0 = (C10, C20)
         # control points stored column-major per task coordinate: (nb, nt) -> vec
+        lo_c, hi_c = self.lo_c, self.hi_c
         c1 = self.var("c1", nb1 * nt, np.repeat(lo_c, nb1), np.repeat(hi_c, nb1), C10.T.ravel())
         c2 = self.var("c2", nb2 * nt, np.repeat(lo_c, nb2), np.repeat(hi_c, nb2), C20.T.ravel())
         self.C1, self.C2 = ca.reshape(c1, nb1, nt), ca.reshape(c2, nb2, nt)
@@ -278,9 +371,9 @@ class _Draft:
             self.T2 = self.var("T2", 1, 1e-3 * S.tf, 100 * S.tf, S.tf - ts0)
         elif self.free_ts:
             self.T1 = self.var("T1", 1, 0.02 * S.tf, 0.98 * S.tf, ts0)
-            self.T2 = S.tf - self.T1
+            self.T2 = self.par("tf", S.tf) - self.T1
         else:
-            self.T1, self.T2 = S.ts, S.tf - S.ts
+            self.T1, self.T2 = self.par("T1", S.ts), self.par("T2", S.tf - S.ts)
         # node times and warm states
         self.g1, self.w1, _ = gauss_nodes(n1, S.n_gauss)
         self.g2, self.w2, _ = gauss_nodes(n2, S.n_gauss)
@@ -294,20 +387,6 @@ class _Draft:
         elim = np.full(na, np.inf) if S.effort_limit is None else S.effort_limit
         W = self.W = [S.warm_states(t) for t in t_nodes]
         E = [efforts(mech, st) for st in W]
-        var = self.var
-        self.Q = var(
-            "q", nv * N, np.tile(qlo, N), np.tile(qhi, N), np.concatenate([w.q for w in W])
-        )
-        self.QD = var(
-            "qd", nv * N, np.tile(vlo, N), np.tile(vhi, N), np.concatenate([w.qd for w in W])
-        )
-        self.QDD = var("qdd", nv * N, -np.inf, np.inf, np.concatenate([w.qdd for w in W]))
-        self.TAU = var(
-            "tau", na * N, np.tile(-elim, N), np.tile(elim, N), np.concatenate([e.tau for e in E])
-        )
-        self.LAM = var(
-            "lam", nc * N, -np.inf, np.inf, np.concatenate([e.closure_forces for e in E])
-        )
         # crossing node
         wx = S.warm_states(ts0)
         h = 1e-5 * max(1.0, S.tf)
@@ -315,17 +394,45 @@ class _Draft:
         ex, _ = efforts_limit(mech, S.warm_states, ts0)
         n0 = uncontrollable_motion(mech, wx.kin).n
         n0 = n0 / np.linalg.norm(n0)
-        self.qx = var("qx", nv, qlo, qhi, wx.q)
-        self.qdx = var("qdx", nv, vlo, vhi, wx.qd)
-        self.qddx = var("qddx", nv, -np.inf, np.inf, wx.qdd)
-        self.qdddx = var("qdddx", nv, -np.inf, np.inf, qddd0)
+        # scales: every block of unknowns order one at the warm start
+        Qw = np.array([w.q for w in W] + [wx.q])
+        QDw = np.array([w.qd for w in W] + [wx.qd])
+        QDDw = np.array([w.qdd for w in W] + [wx.qdd])
+        TAUw = np.array([e.tau for e in E] + [ex.tau])
+        LAMw = np.array([e.closure_forces for e in E] + [ex.closure_forces])
+        sq = np.maximum(_block_scale(Qw), 1e-2) if S.scaled else None
+        sqd = _block_scale(QDw) if S.scaled else None
+        sqdd = _block_scale(QDDw) if S.scaled else None
+        stau = _block_scale(TAUw) if S.scaled else None
+        slam = _block_scale(LAMw) if S.scaled else None
+        self.sdyn = (
+            _block_scale(np.array([mech.rnea(w.q, w.qd, w.qdd) for w in W]))
+            if (S.scaled)
+            else np.ones(nv)
+        )
+
+        def tile(s):
+            return None if s is None else np.tile(s, N)
+
+        var = self.var
+        self.Q = var("q", nv * N, np.tile(qlo, N), np.tile(qhi, N), Qw[:N].ravel(), tile(sq))
+        self.QD = var("qd", nv * N, np.tile(vlo, N), np.tile(vhi, N), QDw[:N].ravel(), tile(sqd))
+        self.QDD = var("qdd", nv * N, -np.inf, np.inf, QDDw[:N].ravel(), tile(sqdd))
+        self.TAU = var(
+            "tau", na * N, np.tile(-elim, N), np.tile(elim, N), TAUw[:N].ravel(), tile(stau)
+        )
+        self.LAM = var("lam", nc * N, -np.inf, np.inf, LAMw[:N].ravel(), tile(slam))
+        self.qx = var("qx", nv, qlo, qhi, wx.q, sq)
+        self.qdx = var("qdx", nv, vlo, vhi, wx.qd, sqd)
+        self.qddx = var("qddx", nv, -np.inf, np.inf, wx.qdd, sqdd)
+        self.qdddx = var("qdddx", nv, -np.inf, np.inf, qddd0, None if sqdd is None else
+                         _block_scale(qddd0[None, :]))  # fmt: skip
         self.nx = var("n", nv, -2.0, 2.0, n0)
-        self.taux = var("taux", na, -elim, elim, ex.tau)
-        self.lamx = var("lamx", nc, -np.inf, np.inf, ex.closure_forces)
+        self.taux = var("taux", na, -elim, elim, ex.tau, stau)
+        self.lamx = var("lamx", nc, -np.inf, np.inf, ex.closure_forces, slam)
         self.z = None
         if S.objective == "peak":
-            taus = np.array([e.tau for e in E] + [ex.tau])
-            self.peak0 = np.maximum(np.max(np.abs(taus), axis=0), 1e-9)
+            self.peak0 = np.maximum(np.max(np.abs(TAUw), axis=0), 1e-9)
             self.z = var("z", 1, 0.0, np.inf, 1.0)
         self.xv = ca.vertcat(*self.sym)
 
@@ -342,7 +449,7 @@ class _Draft:
             self.eq(at(n1, C1, 1.0, k) / T1**k - at(n2, C2, 0.0, k) / T2**k)
         self.xs = [at(n1, C1, 1.0, k) / T1**k for k in range(4)]
         d = S.end - S.start
-        chord_rate = ca.dot(ca.DM(d / (d @ d)), self.xs[1])
+        chord_rate = ca.dot(self.par("chord", d / max(d @ d, 1e-300)), self.xs[1])
         if S.crossing_point is not None:
             self.ineq(self.xs[0] - ca.DM(S.crossing_point), -CROSSING_POINT_TOL, CROSSING_POINT_TOL)
         if S.crossing_speed is not None:
@@ -350,8 +457,8 @@ class _Draft:
         else:
             self.ineq(chord_rate, 1e-3 / S.tf, np.inf)
 
-    def node_rows(self):
-        """The closed-loop model at every node and at the crossing node."""
+    def node_rows(self, key):
+        """The closed-loop model at every node and at the crossing node (rows scaled)."""
         sm, p, N = self.S.sm, self.S.degree, self.N
         nv, nc, na = sm.nv, sm.nc, sm.na
         n1, n2, C1, C2, T1, T2 = self.n1, self.n2, self.C1, self.C2, self.T1, self.T2
@@ -361,7 +468,7 @@ class _Draft:
             B1 = ca.DM(basis(n1, p, self.g1, k))
             B2 = ca.DM(basis(n2, p, self.g2, k))
             Xk.append(ca.horzcat((ca.mtimes(B1, C1) / T1**k).T, (ca.mtimes(B2, C2) / T2**k).T))
-        F, Fx = node_functions(sm)
+        F, Fx = _cached_node_functions(sm, key)
         R = F.map(N)(
             ca.reshape(self.Q, nv, N),
             ca.reshape(self.QD, nv, N),
@@ -372,11 +479,14 @@ class _Draft:
             Xk[1],
             Xk[2],
         )
+        # the balance rows in units of the warm start's RNEA (the rest is O(1) already)
+        rs = self.par("row_dyn", 1.0 / self.sdyn)
+        n_kin = R.size1() - nv
+        R = ca.vertcat(R[:n_kin, :], R[n_kin:, :] * ca.repmat(rs, 1, N))
         self.eq(ca.vec(R))
         xs = self.xs
-        self.eq(
-            Fx(self.qx, self.qdx, self.qddx, self.qdddx, self.nx, self.taux, self.lamx, *xs[:4])
-        )
+        rx = Fx(self.qx, self.qdx, self.qddx, self.qdddx, self.nx, self.taux, self.lamx, *xs[:4])
+        self.eq(ca.vertcat(rx[:n_kin], rx[n_kin : n_kin + nv] * rs, rx[n_kin + nv :]))
 
     def workspace_rows(self):
         """The robot's workspace limits linear in q (strokes, fold angles) at every node.
@@ -386,17 +496,19 @@ class _Draft:
         """
         mech, nv, N = self.S.sm.mech, self.S.sm.nv, self.N
         lin = list(mech.linear_limits(self.W[0].q)) if mech.linear_limits is not None else []
+        self.n_linear = len(lin)
         if not lin:
             return
-        A = ca.DM(np.array([lim.row for lim in lin]))
+        A = np.array([lim.row for lim in lin])
+        Ap = ca.reshape(self.par("linear_rows", A.T.ravel()), nv, len(lin)).T
         lo_l = np.array([lim.lower for lim in lin])
         hi_l = np.array([lim.upper for lim in lin])
         margin = LIMIT_MARGIN * (hi_l - lo_l)
         lo_l, hi_l = lo_l + margin, hi_l - margin
         self.ineq(
-            ca.vec(ca.mtimes(A, ca.reshape(self.Q, nv, N))), np.tile(lo_l, N), np.tile(hi_l, N)
+            ca.vec(ca.mtimes(Ap, ca.reshape(self.Q, nv, N))), np.tile(lo_l, N), np.tile(hi_l, N)
         )
-        self.ineq(ca.mtimes(A, self.qx), lo_l, hi_l)
+        self.ineq(ca.mtimes(Ap, self.qx), lo_l, hi_l)
 
     def objective(self):
         """Effort, peak (epigraph) or time, scaled at the warm start, plus the jerk term."""
@@ -410,98 +522,130 @@ class _Draft:
             f2 = ca.mtimes(ca.sum1(TAUm[:, k1:] ** 2), ca.DM(w2)) * T2
             f = f1 + f2
         elif S.objective == "peak":
-            sc = ca.DM(np.tile(1.0 / self.peak0, N))
-            allt = ca.vertcat(self.TAU * sc, self.taux * ca.DM(1.0 / self.peak0))
+            ip = self.par("inv_peak", 1.0 / self.peak0)
+            allt = ca.vertcat(self.TAU * ca.repmat(ip, N, 1), self.taux * ip)
             self.ineq(allt - self.z, -np.inf, 0.0)
             self.ineq(allt + self.z, 0.0, np.inf)
             f = self.z
         else:
             f = T1 + T2
+        # integral of the squared task jerk (Gauss quadrature)
+        J1 = ca.mtimes(ca.DM(basis(n1, p, g1, 3)), C1) / T1**3
+        J2 = ca.mtimes(ca.DM(basis(n2, p, g2, 3)), C2) / T2**3
+        jerk = ca.mtimes(ca.DM(w1).T, ca.sum2(J1**2)) * T1
+        jerk = jerk + ca.mtimes(ca.DM(w2).T, ca.sum2(J2**2)) * T2
         # objective scaled to O(1) at the warm start (the PAMINSA's integral of tau^2 is ~2e5)
         x0 = np.array(self.x0)
-        self.f0 = float(ca.Function("f0", [self.xv], [f])(x0))
-        f = f / max(abs(self.f0), 1e-12) if S.objective != "peak" else f
+        pv = np.concatenate(self.pval) if self.pval else np.zeros(0)
+        pp = ca.vertcat(*self.psym)
+        f0, j0 = ca.Function("fj0", [self.xv, pp], [f, jerk])(x0, pv)
+        self.f0 = float(f0) if S.objective != "peak" else 1.0
+        j0 = float(j0)
+        f = f * self.par("inv_f0", 1.0 / max(abs(self.f0), 1e-12))
         w_jerk = SMOOTHING if S.smoothing is None else S.smoothing
-        if w_jerk > 0:
-            # integral of the squared task jerk (Gauss quadrature), relative to the warm start
-            J1 = ca.mtimes(ca.DM(basis(n1, p, g1, 3)), C1) / T1**3
-            J2 = ca.mtimes(ca.DM(basis(n2, p, g2, 3)), C2) / T2**3
-            jerk = ca.mtimes(ca.DM(w1).T, ca.sum2(J1**2)) * T1
-            jerk = jerk + ca.mtimes(ca.DM(w2).T, ca.sum2(J2**2)) * T2
-            j0 = float(ca.Function("j0", [self.xv], [jerk])(x0))
-            f = f + w_jerk * jerk / max(j0, 1e-12)
-        self.f = f
+        self.f = f + jerk * self.par("w_jerk", w_jerk / max(j0, 1e-12))
 
-    def solver(self, t_build: float) -> FreePathSolver:
-        """IPOPT on the assembled NLP (progress on stderr for big trees), and its runner."""
+    def key(self, fp: str) -> tuple:
+        """What a built solver depends on: the model and the structure, not the numbers."""
+        S = self.S
+        return (
+            fp, S.objective, self.n1, self.n2, S.degree, S.n_gauss, self.free_tf, self.free_ts,
+            S.crossing_point is not None, getattr(self, "n_linear", 0), S.tol, S.max_iter,
+            S.scaled, S.expand, S.max_wall_time, S.verbose,
+        )  # fmt: skip
+
+    def solver(self, t_build: float, key: tuple) -> FreePathSolver:
+        """IPOPT on the assembled NLP (cached per structure), and its runner."""
         S, sm = self.S, self.S.sm
         mech, nv, nt = sm.mech, sm.nv, sm.nt
         xv, g, N = self.xv, self.g, self.N
-        opts = {
-            "ipopt.print_level": 0,
-            "print_time": False,
-            "ipopt.tol": S.tol,
-            "ipopt.max_iter": S.max_iter,
-            "ipopt.sb": "yes",
-            # start near the warm start and its multipliers (a default mu = 0.1 pushes a
-            # good start far into the interior, and a re-solve then wanders off)
-            "ipopt.mu_init": 1e-4,
-            "ipopt.warm_start_init_point": "yes",
-            "expand": S.expand if S.expand is not None else nv <= EXPAND_MAX_NV,
-        }
+        pp = ca.vertcat(*self.psym)
+        pv = np.concatenate(self.pval)
+        label = f"free-path NLP ({mech.name})"
+        big = nv > EXPAND_MAX_NV
+        cached = key in _SOLVERS
+        if cached:
+            solver, printer, build_s = _SOLVERS[key]
+            _SOLVERS.move_to_end(key)
+        else:
+            from crossing.nlp.progress import IterationPrinter
+
+            opts = {
+                "ipopt.print_level": 5 if S.verbose else 0,
+                "print_time": False,
+                "ipopt.tol": S.tol,
+                "ipopt.max_iter": S.max_iter,
+                "ipopt.sb": "yes",
+                # start near the warm start and its multipliers (a default mu = 0.1 pushes a
+                # good start far into the interior, and a re-solve then wanders off)
+                "ipopt.mu_init": 1e-4,
+                "ipopt.warm_start_init_point": "yes",
+                "expand": S.expand if S.expand is not None else not big,
+            }
+            if S.max_wall_time is not None:
+                opts["ipopt.max_wall_time"] = float(S.max_wall_time)
+            if big:
+                print(
+                    f"{label}: {xv.numel()} variables, {len(self.lbg)} constraints; building "
+                    "(large tree: this takes a while)",
+                    file=sys.stderr,
+                    flush=True,
+                )
+            printer = IterationPrinter(xv.numel(), len(self.lbg), label, every=10 if big else 0)
+            opts["iteration_callback"] = printer
+            solver = ca.nlpsol(
+                "crossing_free", "ipopt", {"x": xv, "p": pp, "f": self.f, "g": ca.vertcat(*g)}, opts
+            )
+            build_s = time.perf_counter() - t_build
+            if big:
+                print(f"{label}: built in {build_s:.1f} s", file=sys.stderr)
+            _SOLVERS[key] = (solver, printer, build_s)
+            while len(_SOLVERS) > CACHE_SIZE:
+                _SOLVERS.popitem(last=False)
         if S.verbose:
             # which constraint blocks the warm start violates (diagnostics of a bad start)
-            gv = np.array(ca.Function("g0", [xv], [ca.vertcat(*g)])(np.array(self.x0))).ravel()
+            gv = np.array(
+                ca.Function("g0", [xv, pp], [ca.vertcat(*g)])(np.array(self.x0), pv)
+            ).ravel()
             viol = np.maximum(gv - np.array(self.ubg), np.array(self.lbg) - gv)
             off = np.cumsum([0] + [e.numel() for e in g])
             for bi in range(len(g)):
                 seg = viol[off[bi] : off[bi + 1]]
                 if seg.size and seg.max() > 1e-6:
                     print(f"warm start violates block {bi} by {seg.max():.3g}", file=sys.stderr)
-            opts["ipopt.print_level"] = 5
-        printer = None
-        label = f"free-path NLP ({mech.name})"
-        if nv > EXPAND_MAX_NV or S.verbose:
-            from crossing.nlp.progress import IterationPrinter
-
-            print(
-                f"{label}: {xv.numel()} variables, {len(self.lbg)} constraints; building "
-                "(large tree: this takes a while)",
-                file=sys.stderr,
-                flush=True,
-            )
-            printer = IterationPrinter(xv.numel(), len(self.lbg), label)
-            opts["iteration_callback"] = printer
-        solver = ca.nlpsol(
-            "crossing_free", "ipopt", {"x": xv, "f": self.f, "g": ca.vertcat(*g)}, opts
-        )
-        if printer is not None:
-            print(f"{label}: built in {time.perf_counter() - t_build:.1f} s", file=sys.stderr)
-        build_s = time.perf_counter() - t_build
+        draft_s = time.perf_counter() - t_build
         lbx, ubx, x0 = np.array(self.lbx), np.array(self.ubx), np.array(self.x0)
         lbg, ubg = np.array(self.lbg), np.array(self.ubg)
-        blocks, f0 = self.blocks, self.f0
+        blocks, scales, f0 = self.blocks, self.scales, self.f0
         n1, n2, nb1, nb2, p = self.n1, self.n2, self.nb1, self.nb2, S.degree
         free_tf, free_ts = self.free_tf, self.free_ts
+        C0, span = self.C0, self.span
 
-        def run(x_init, effort_limit, lam=None) -> NlpResult:
+        def run(x_init, effort_limit, lam=None, trust=None) -> NlpResult:
             lo, hi = lbx.copy(), ubx.copy()
             if effort_limit is not None:
-                k0, n = blocks["tau"]
-                lo[k0 : k0 + n] = -np.tile(effort_limit, N)
-                hi[k0 : k0 + n] = np.tile(effort_limit, N)
-                k0, n = blocks["taux"]
-                lo[k0 : k0 + n], hi[k0 : k0 + n] = -effort_limit, effort_limit
+                for name, n_rep in (("tau", N), ("taux", 1)):
+                    k0, n = blocks[name]
+                    e = np.tile(effort_limit, n_rep) / scales[name]
+                    lo[k0 : k0 + n], hi[k0 : k0 + n] = -e, e
+            if trust is not None:
+                # the deviation homotopy: control points within trust * chord of the warm ones
+                for name, C in (("c1", C0[0]), ("c2", C0[1])):
+                    k0, n = blocks[name]
+                    c = C.T.ravel()
+                    lo[k0 : k0 + n] = np.maximum(lo[k0 : k0 + n], c - trust * span)
+                    hi[k0 : k0 + n] = np.minimum(hi[k0 : k0 + n], c + trust * span)
             t0 = time.perf_counter()
             kw = {} if lam is None else {"lam_x0": lam[0], "lam_g0": lam[1]}
-            r = solver(x0=x_init, lbx=lo, ubx=hi, lbg=lbg, ubg=ubg, **kw)
+            printer.start(lbg, ubg)
+            r = solver(x0=np.clip(x_init, lo, hi), p=pv, lbx=lo, ubx=hi, lbg=lbg, ubg=ubg, **kw)
             solve_s = time.perf_counter() - t0
             st = solver.stats()
-            xs_ = np.array(r["x"]).ravel()
+            u = np.array(r["x"]).ravel()
 
             def get(name):
                 k0, n = blocks[name]
-                return xs_[k0 : k0 + n]
+                return u[k0 : k0 + n] * scales[name]
 
             if free_tf:
                 T1v, T2v = float(get("T1")[0]), float(get("T2")[0])
@@ -520,9 +664,14 @@ class _Draft:
                 T1v + T2v,
             )
             scale = max(abs(f0), 1e-12) if S.objective != "peak" else 1.0
+            at_trust = False
+            if trust is not None:
+                cc = np.concatenate([get("c1"), get("c2")])
+                ref = np.concatenate([C0[0].T.ravel(), C0[1].T.ravel()])
+                at_trust = bool(np.max(np.abs(cc - ref)) > 0.98 * trust * span)
             return NlpResult(
                 law=motion,
-                x=xs_,
+                x=u,
                 lam=(np.array(r["lam_x"]).ravel(), np.array(r["lam_g"]).ravel()),
                 ts=T1v,
                 tf=T1v + T2v,
@@ -530,8 +679,8 @@ class _Draft:
                 ipopt_status=st.get("return_status", "?"),
                 iterations=int(st.get("iter_count", -1)),
                 solve_time=solve_s,
-                build_time=build_s,
-                cached=False,
+                build_time=0.0 if cached else build_s,
+                cached=cached,
                 n_variables=int(xv.numel()),
                 n_constraints=int(len(lbg)),
                 intervals=(n1, n2),
@@ -541,24 +690,28 @@ class _Draft:
                     "q_crossing": get("qx"),
                     "tau_crossing": get("taux"),
                     "nodes": N + 1,
-                    "progress": printer,  # CasADi keeps no reference to its callback
+                    "trust": trust,
+                    "at_trust": at_trust,
+                    "draft_time": draft_s,
+                    "max_violation_nlp": printer.last_violation,
                 },
             )
 
-        return FreePathSolver(run, x0, S.effort_limit)
+        return FreePathSolver(run, x0, S.effort_limit, self)
 
 
 def build_free_path(S: FreePathSetup) -> FreePathSolver:
-    """Build the free-path NLP of ``S`` (variables, constraints, objective, IPOPT)."""
+    """Build the free-path NLP of ``S``, or reuse the one built for its structure."""
     t_build = time.perf_counter()
+    fp = _fingerprint(S.sm)
     d = _Draft(S)
     d.segments()
     d.variables()
     d.ends_and_junction()
-    d.node_rows()
+    d.node_rows(fp)
     d.workspace_rows()
     d.objective()
-    return d.solver(t_build)
+    return d.solver(t_build, d.key(fp))
 
 
 def warm_states_from(mech, path, law):

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import sys
+import time
 
 import casadi as ca
+import numpy as np
 
 __all__ = ["IterationPrinter"]
 
@@ -12,11 +14,14 @@ __all__ = ["IterationPrinter"]
 class IterationPrinter(ca.Callback):
     """``iteration_callback`` of ``nlpsol``: one line every ``every`` IPOPT iterations.
 
+    Each line gives the iteration, the objective (IPOPT's scaled value), the largest
+    constraint violation (when :meth:`start` gave the row bounds) and the elapsed time.
     Keep a reference to the object for as long as the solver lives (CasADi does not).
 
     Args:
         nx: number of decision variables; ng: number of constraints.
-        label: prefix of the lines; every: iterations between lines.
+        label: prefix of the lines; every: iterations between lines (0: silent, the
+            iterations and the last violation are still recorded).
     """
 
     def __init__(self, nx: int, ng: int, label: str, every: int = 25, stream=None):
@@ -24,7 +29,17 @@ class IterationPrinter(ca.Callback):
         self.nx, self.ng, self.label, self.every = nx, ng, label, every
         self.stream = sys.stderr if stream is None else stream
         self.iteration = 0
+        self.last_violation = float("nan")
+        self._bounds = None
+        self._t0 = time.perf_counter()
         self.construct(f"progress_{id(self)}", {})
+
+    def start(self, lbg=None, ubg=None) -> None:
+        """Reset the count before a solve; ``lbg``, ``ubg``: (ng,) row bounds (optional)."""
+        self.iteration = 0
+        self.last_violation = float("nan")
+        self._bounds = None if lbg is None else (np.asarray(lbg), np.asarray(ubg))
+        self._t0 = time.perf_counter()
 
     def get_n_in(self):
         """Inputs: the outputs of nlpsol."""
@@ -56,10 +71,18 @@ class IterationPrinter(ca.Callback):
     def eval(self, arg):
         """Count the iteration; print every ``every`` (0: continue)."""
         self.iteration += 1
-        if self.iteration % self.every == 0:
-            f = float(arg[ca.nlpsol_out().index("f")])
+        names = ca.nlpsol_out()
+        if self._bounds is not None:
+            g = np.asarray(arg[names.index("g")]).ravel()
+            lo, hi = self._bounds
+            v = np.maximum(np.maximum(lo - g, g - hi), 0.0) if g.size else np.zeros(1)
+            self.last_violation = float(np.max(v)) if v.size else 0.0
+        if self.every and self.iteration % self.every == 0:
+            f = float(arg[names.index("f")])
             print(
-                f"{self.label}: IPOPT iteration {self.iteration}, objective {f:.6g}",
+                f"{self.label}: IPOPT iteration {self.iteration}, objective {f:.6g}, "
+                f"constraint violation {self.last_violation:.3g}, "
+                f"{time.perf_counter() - self._t0:.1f} s",
                 file=self.stream,
                 flush=True,
             )
