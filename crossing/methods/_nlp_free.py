@@ -8,18 +8,22 @@ directly: no planning round trip).
 from __future__ import annotations
 
 import time
+from collections import OrderedDict
+from dataclasses import replace
 
 import numpy as np
 
 from crossing.analysis import analyse_crossing
-from crossing.errors import NotSingularError, ProblemError, UnreachablePoseError
+from crossing.errors import CrossingError, NotSingularError, ProblemError, UnreachablePoseError
 from crossing.kinematics import solve_pose
 from crossing.nlp.free import (
     CROSSING_POINT_SINGULAR,
+    EXPAND_MAX_NV,
     FreePathSetup,
     build_free_path,
     warm_states_from,
 )
+from crossing.nlp.free_checks import grid_limit_violation
 from crossing.nlp.result import failure_hint, refine_limits
 from crossing.nlp.symbolic import SymbolicMechanism
 from crossing.nlp.verification import verify_sampled
@@ -28,7 +32,119 @@ from crossing.sampling import sample_law, sample_times
 from crossing.singularity import type2_indicator
 from crossing.solution import INVALID_MOTION, refused, sampled_solution
 
-__all__ = ["plan_free"]
+__all__ = ["plan_free", "TRUST_STEPS", "GRID_REFINEMENTS", "BIG_TREE_INTERVALS", "WALL_TIME"]
+
+TRUST_STEPS: tuple[float | None, ...] = (0.25, 1.0)
+"""The deviation homotopy: the control points stay within these fractions of the chord
+of the warm start's (None: the loose box of :mod:`crossing.nlp.free`); the next step is
+taken, warm, only while the solution touches the current box."""
+GRID_REFINEMENTS = 3
+"""Re-solves with twice the intervals of a segment where a joint or linear limit broke
+between the nodes, before the motion is refused."""
+BIG_TREE_INTERVALS = 8
+"""Intervals of the first solve on trees too big to expand (nv > EXPAND_MAX_NV): the
+solution is then carried to nlp.nodes intervals (continuation on the intervals)."""
+WALL_TIME = 600.0
+"""IPOPT wall-time guard per solve [s]: past it the plan ends solver_failed and says so."""
+_SYMBOLIC: OrderedDict = OrderedDict()
+
+
+def _symbolic(mech) -> SymbolicMechanism:
+    """The symbolic twin of ``mech``, reused while the same mechanism object is planned."""
+    key = id(mech)
+    hit = _SYMBOLIC.get(key)
+    if hit is not None and hit.mech is mech:
+        return hit
+    sm = SymbolicMechanism(mech)
+    _SYMBOLIC[key] = sm
+    while len(_SYMBOLIC) > 4:
+        _SYMBOLIC.popitem(last=False)
+    return sm
+
+
+def _guide(traj):
+    """(t, q) of a sampled motion, the mode guide of the warm states (None: none)."""
+    return None if traj is None else (traj.t, traj.q_full)
+
+
+def _timed_states(mech, res, walked):
+    """``state_at(t)`` along the motion of a free-path result, guided by (t, q) samples."""
+    tp = TimedPath(res.law, res.tf)
+    return warm_states_from(mech, tp, tp.law, walked)
+
+
+def _solve_homotopy(solver, setup):
+    """Solve inside a box around the warm path, widened while the solution touches it."""
+    res = solver.solve(trust=TRUST_STEPS[0])
+    total_it, total_s = res.iterations, res.solve_time
+    for nxt in TRUST_STEPS[1:]:
+        if not (res.ok and res.details["at_trust"]):
+            break
+        r2 = solver.resolve(res, trust=nxt)
+        total_it += r2.iterations
+        total_s += r2.solve_time
+        if not r2.ok:
+            break  # the last box's optimum stands (valid, and no worse than the line)
+        res = r2
+    if not res.ok and TRUST_STEPS[0] is not None:
+        r2 = solver.solve(trust=None)  # a box too small for the limits: try without
+        total_it += r2.iterations
+        total_s += r2.solve_time
+        res = r2
+    return replace(res, iterations=total_it, solve_time=total_s)
+
+
+def _scan_points(s_cross: float, n: int = 201) -> int:
+    """A scan size whose uniform grid keeps clear of the crossing's ``s``.
+
+    The indicator is ~0 there and its sign, re-evaluated from another start, may flip:
+    Brent's bracket then fails.
+    """
+    for m in range(n, n - 20, -1):
+        g = s_cross * (m - 1)
+        if abs(g - round(g)) > 1e-3:
+            return m
+    return n
+
+
+def _grid_break(mech, res, traj, q_ref):
+    """The worst joint or linear limit the sampled motion breaks, and where.
+
+    Returns:
+        ``(worst or None, (before ts, after ts), (t, q))``: the worst
+        :class:`GridViolation` (None: all hold), whether one breaks before / after the
+        crossing (the segments to refine), and the sampled joint motion checked.
+
+    ``traj`` None means the core refused a sample (a workspace limit): the poses are then
+    solved again without the workspace check, each from the NLP's nearest node
+    configuration (the NLP's mode), to find which limit broke, and when.
+    """
+    if traj is not None:
+        times, q = traj.t, traj.q_full
+    else:
+        times, _ = sample_times(res.tf, 401, res.ts)
+        qn = res.details["q_nodes"]
+        tn = np.asarray(res.details["t_nodes"])
+        keep, qs = [], []
+        for k, t in enumerate(times):
+            guess = qn[int(np.argmin(np.abs(tn - t)))]
+            try:
+                qs.append(solve_pose(mech, res.law(t, 0), guess, check_workspace=False).q)
+                keep.append(k)
+            except UnreachablePoseError:
+                continue
+        if not qs:
+            return None, (False, False), None
+        times, q = times[keep], np.array(qs)
+    worst = grid_limit_violation(mech, times, q, q_ref)
+    if worst is None:
+        return None, (False, False), (times, q)
+    first = times <= res.ts
+    sides = tuple(
+        bool(np.any(m)) and grid_limit_violation(mech, times[m], q[m], q_ref) is not None
+        for m in (first, ~first)
+    )
+    return worst, sides, (times, q)
 
 
 def _fail(status, message, ana, ts, timings, extra, law=None):
@@ -114,9 +230,12 @@ def plan_free(problem, mech, path):
         return line.motion(s, sd, sdd)[k]
 
     t0 = time.perf_counter()
-    sm = SymbolicMechanism(mech)
+    sm = _symbolic(mech)
     timings["symbolic"] = time.perf_counter() - t0
     fixed_ts = obj != "time" and problem.crossing_time is not None
+    n_total = int(problem.nlp_nodes)
+    big = sm.nv > EXPAND_MAX_NV
+    n_first = min(n_total, BIG_TREE_INTERVALS) if big else n_total
     setup = FreePathSetup(
         sm=sm,
         start=np.asarray(problem.path_start, float),
@@ -128,25 +247,87 @@ def plan_free(problem, mech, path):
         crossing_speed=problem.crossing_speed if obj != "time" else None,
         effort_limit=problem.effort_limit,
         velocity_limit=problem.velocity_limit,
-        n_intervals=int(problem.nlp_nodes),
+        n_intervals=n_first,
         warm_motion=warm_motion,
-        warm_states=warm_states_from(mech, line, law),
+        warm_states=warm_states_from(mech, line, law, _guide(warm.trajectory)),
         crossing_point=point,
+        max_wall_time=WALL_TIME,
+        q_start=None if warm.trajectory is None else warm.trajectory.q_full[0],
+        q_end=None if warm.trajectory is None else warm.trajectory.q_full[-1],
     )
-    solver = build_free_path(setup)
     lim = problem.effort_limit
+    vlim = problem.velocity_limit
 
     def sample(res):
         tpath = TimedPath(res.law, res.tf)
         times, _ = sample_times(res.tf, problem.samples, res.ts)
         try:
-            return sample_law(mech, tpath, tpath.law, times, crossing_time=res.ts), None
+            traj = sample_law(mech, tpath, tpath.law, times, crossing_time=res.ts)
         except UnreachablePoseError as e:
             return None, str(e)
+        return traj, None
 
-    res, traj, bad, refinements, t_ver = refine_limits(
-        solver.solve(), solver.resolve, sample, lim, None
-    )
+    q_ref = warm.trajectory.q_full[0] if warm.trajectory is not None else None
+    t_build = t_solve = t_ver = 0.0
+    iters, refinements, grid_refinements, first_build = 0, 0, 0, None
+    trail: list[str] = []
+    res = traj = bad = None
+    while True:
+        t0 = time.perf_counter()
+        try:
+            solver = build_free_path(setup)
+        except UnreachablePoseError as e:
+            if res is None:
+                raise
+            bad = f"{bad or ''} (refining it failed: {e})"
+            break
+        t_build += time.perf_counter() - t0
+        res = _solve_homotopy(solver, setup)
+        if first_build is None:
+            first_build = res.build_time
+        iters += res.iterations
+        t_solve += res.solve_time
+        trail.append(f"{res.intervals[0]}+{res.intervals[1]} intervals: {res.iterations} it")
+        if not res.ok:
+            break
+        trust = res.details["trust"]
+        res, traj, bad, n_ref, t_v = refine_limits(
+            res,
+            lambda prev, e, v, tr=trust, sv=solver: sv.resolve(prev, e, v, trust=tr),
+            sample,
+            lim,
+            vlim,
+        )
+        refinements += n_ref
+        t_ver += t_v
+        if not res.ok:
+            break
+        where, sides, walked = _grid_break(mech, res, traj, q_ref)
+        want_more = sum(res.intervals) < n_total
+        if where is None and not want_more:
+            break
+        if where is not None and grid_refinements >= GRID_REFINEMENTS:
+            bad = f"{where.message} between the NLP nodes after {grid_refinements} refinements"
+            traj = None
+            break
+        # continuation on the intervals: more where a limit broke, else up to nlp.nodes
+        n1, n2 = res.intervals
+        if where is not None:
+            grid_refinements += 1
+            n1, n2 = (2 * n1 if sides[0] else n1), (2 * n2 if sides[1] else n2)
+        else:
+            scale = n_total / (n1 + n2)
+            n1, n2 = max(2, round(n1 * scale)), max(2, n_total - max(2, round(n1 * scale)))
+        setup = replace(
+            setup,
+            split=(n1, n2),
+            n_intervals=n1 + n2,
+            tf=res.tf if obj == "time" else setup.tf,
+            ts_guess=res.ts,
+            warm_motion=res.law,
+            warm_states=_timed_states(mech, res, walked),
+        )
+    res = replace(res, iterations=iters, solve_time=t_solve)
     head = (
         f"nlp ({obj}, free path): IPOPT {res.ipopt_status} after {res.iterations} "
         f"iterations in {res.solve_time * 1e3:.1f} ms"
@@ -164,13 +345,22 @@ def plan_free(problem, mech, path):
         ts=res.ts,
         tf=res.tf,
     )
-    timings["nlp_build"] = res.build_time
+    timings["nlp_build"] = t_build
+    timings["nlp_first_build"] = first_build or 0.0
     timings["nlp_solve"] = res.solve_time
     timings["verify"] = t_ver
+    extra.update(
+        grid_refinements=grid_refinements,
+        continuation=trail,
+        trust=res.details.get("trust"),
+        cached=res.cached,
+    )
     if not res.ok:
+        if res.ipopt_status == "Maximum_WallTime_Exceeded":
+            head += f" (the wall-time guard of {WALL_TIME:g} s stopped it: lower nlp.nodes)"
         return _fail(
             res.status,
-            head + failure_hint(lim, None),
+            head + failure_hint(lim, vlim),
             warm.analysis,
             res.ts,
             timings,
@@ -190,7 +380,11 @@ def plan_free(problem, mech, path):
             tpath.law,
         )
     # the numeric core, independently of the NLP
-    ana = analyse_crossing(mech, tpath, 1.0 / tf)
+    try:
+        ana = analyse_crossing(mech, tpath, 1.0 / tf, _scan_points(ts / tf))
+    except (CrossingError, ValueError) as e:  # ValueError: a root bracket lost in scipy
+        return _fail(INVALID_MOTION, f"{head}; motion refused: {e}", warm.analysis, ts,
+                     timings, extra, tpath.law)  # fmt: skip
     k = traj.crossing_index
     v = verify_sampled(mech, tpath, tpath.law, traj, ts, problem, "nodes")
     residual, viol, rel = v.residual, v.violation, v.violation_rel

@@ -142,6 +142,13 @@ class FreePathSetup:
     expand: bool | None = None
     """Expand the NLP graph to SX (fast per iteration, slow to build for big trees);
     None: expand when nv <= EXPAND_MAX_NV."""
+    q_start: np.ndarray | None = None
+    """(nq,) configuration at rest at t = 0 (the wanted assembly and working mode): the
+    first node is chained to it (:meth:`_Draft.continuity_rows`); None: not chained."""
+    q_end: np.ndarray | None = None
+    """(nq,) configuration at rest at t = tf, chained to the last node likewise."""
+    split: tuple[int, int] | None = None
+    """(n1, n2) intervals before and after ts (None: n_intervals split in ts : tf - ts)."""
     scaled: bool = True
     """Unknowns scaled to order one and balance rows to the warm start's RNEA."""
     max_wall_time: float | None = None
@@ -159,6 +166,10 @@ above, the point is refused as not singular."""
 LIMIT_MARGIN = 0.02
 """Fraction of each linear workspace limit's range kept free at the nodes, for the motion
 between them (the core re-verifies every sample afterwards)."""
+CONTINUITY_TOL = 0.05
+"""Largest Hermite defect between consecutive nodes [rad or m] (see
+:meth:`_Draft.continuity_rows`): far above the rule's error on a smooth motion, far below
+a jump to another assembly or working mode."""
 EXPAND_MAX_NV = 10
 """Largest tree (nv) whose free-path NLP is expanded to SX by default (measured: the
 five-bar, nv = 4, builds in 0.8 s expanded; the PAMINSA, nv = 31, does not finish in 8
@@ -341,8 +352,11 @@ class _Draft:
         """Split of the intervals between the segments, which durations are free."""
         S = self.S
         self.ts0 = S.ts if S.ts is not None else S.ts_guess
-        self.n1 = int(np.clip(round(S.n_intervals * self.ts0 / S.tf), 2, S.n_intervals - 2))
-        self.n2 = S.n_intervals - self.n1
+        if S.split is not None:
+            self.n1, self.n2 = (int(v) for v in S.split)
+        else:
+            self.n1 = int(np.clip(round(S.n_intervals * self.ts0 / S.tf), 2, S.n_intervals - 2))
+            self.n2 = S.n_intervals - self.n1
         self.nb1, self.nb2 = self.n1 + S.degree, self.n2 + S.degree
         self.free_tf = S.objective == "time"
         self.free_ts = self.free_tf or S.ts is None
@@ -353,7 +367,10 @@ class _Draft:
         mech = sm.mech
         nv, nc, nt, na = sm.nv, sm.nc, sm.nt, sm.na
         n1, n2, nb1, nb2, ts0 = self.n1, self.n2, self.nb1, self.nb2, self.ts0
-        self.span = span = max(float(np.abs(S.end - S.start).max()), 1e-9)
+        d = np.abs(S.end - S.start)
+        span = max(float(d.max()), 1e-9)
+        # per coordinate, for the trust boxes (a floor for coordinates the line keeps fixed)
+        self.span = np.maximum(d, 0.1 * span)
         # a loose box on the control points (10 chord lengths): keeps IPOPT off absurd poses
         self.lo_c = np.minimum(S.start, S.end) - 10 * span
         self.hi_c = np.maximum(S.start, S.end) + 10 * span
@@ -488,6 +505,41 @@ class _Draft:
         rx = Fx(self.qx, self.qdx, self.qddx, self.qdddx, self.nx, self.taux, self.lamx, *xs[:4])
         self.eq(ca.vertcat(rx[:n_kin], rx[n_kin : n_kin + nv] * rs, rx[n_kin + nv :]))
 
+    def continuity_rows(self):
+        """Consecutive node states joined by Hermite's rule, to within :data:`CONTINUITY_TOL`.
+
+        The closure rows hold at each node separately, so nothing else ties the nodes to
+        one assembly and working mode: without these rows a node may sit in another mode
+        (measured on the 3-RRR: a joint limit then breaks between nodes, or the motion
+        meets the locus three times). ``q_b - q_a - h (qd_a + qd_b) / 2 - h^2 (qdd_a -
+        qdd_b) / 12`` is O(h^5) along a smooth motion and O(1) across a mode jump.
+        """
+        nv, N = self.S.sm.nv, self.N
+        k1 = len(self.g1)
+        T1, T2 = self.T1, self.T2
+
+        def chain(V, vx):
+            M = ca.reshape(V, nv, N)
+            return ca.horzcat(M[:, :k1], vx, M[:, k1:])
+
+        Qc, Vc, Ac = chain(self.Q, self.qx), chain(self.QD, self.qdx), chain(self.QDD, self.qddx)
+        t = ca.vertcat(ca.DM(self.g1) * T1, T1, T1 + ca.DM(self.g2) * T2)
+        zero = ca.DM.zeros(nv)
+        if self.S.q_start is not None:  # at rest: qd = qdd = 0 at t = 0
+            Qc = ca.horzcat(self.par("q_start", self.S.q_start), Qc)
+            Vc, Ac, t = ca.horzcat(zero, Vc), ca.horzcat(zero, Ac), ca.vertcat(0.0, t)
+        if self.S.q_end is not None:
+            Qc = ca.horzcat(Qc, self.par("q_end", self.S.q_end))
+            Vc, Ac, t = ca.horzcat(Vc, zero), ca.horzcat(Ac, zero), ca.vertcat(t, T1 + T2)
+        h = ca.repmat((t[1:] - t[:-1]).T, nv, 1)
+        r = (
+            Qc[:, 1:]
+            - Qc[:, :-1]
+            - h * (Vc[:, 1:] + Vc[:, :-1]) / 2
+            - h**2 * (Ac[:, :-1] - Ac[:, 1:]) / 12
+        )
+        self.ineq(ca.vec(r), -CONTINUITY_TOL, CONTINUITY_TOL)
+
     def workspace_rows(self):
         """The robot's workspace limits linear in q (strokes, fold angles) at every node.
 
@@ -500,7 +552,7 @@ class _Draft:
         if not lin:
             return
         A = np.array([lim.row for lim in lin])
-        Ap = ca.reshape(self.par("linear_rows", A.T.ravel()), nv, len(lin)).T
+        Ap = ca.reshape(self.par("linear_rows", A.ravel()), nv, len(lin)).T
         lo_l = np.array([lim.lower for lim in lin])
         hi_l = np.array([lim.upper for lim in lin])
         margin = LIMIT_MARGIN * (hi_l - lo_l)
@@ -551,7 +603,8 @@ class _Draft:
         return (
             fp, S.objective, self.n1, self.n2, S.degree, S.n_gauss, self.free_tf, self.free_ts,
             S.crossing_point is not None, getattr(self, "n_linear", 0), S.tol, S.max_iter,
-            S.scaled, S.expand, S.max_wall_time, S.verbose,
+            S.scaled, S.expand, S.max_wall_time, S.verbose, S.q_start is not None,
+            S.q_end is not None,
         )  # fmt: skip
 
     def solver(self, t_build: float, key: tuple) -> FreePathSolver:
@@ -591,7 +644,9 @@ class _Draft:
                     file=sys.stderr,
                     flush=True,
                 )
-            printer = IterationPrinter(xv.numel(), len(self.lbg), label, every=10 if big else 0)
+            printer = IterationPrinter(
+                xv.numel(), len(self.lbg), label, every=10, after=0.0 if big else 2.0
+            )
             opts["iteration_callback"] = printer
             solver = ca.nlpsol(
                 "crossing_free", "ipopt", {"x": xv, "p": pp, "f": self.f, "g": ca.vertcat(*g)}, opts
@@ -620,6 +675,7 @@ class _Draft:
         n1, n2, nb1, nb2, p = self.n1, self.n2, self.nb1, self.nb2, S.degree
         free_tf, free_ts = self.free_tf, self.free_ts
         C0, span = self.C0, self.span
+        g1, g2 = self.g1, self.g2
 
         def run(x_init, effort_limit, lam=None, trust=None) -> NlpResult:
             lo, hi = lbx.copy(), ubx.copy()
@@ -633,8 +689,9 @@ class _Draft:
                 for name, C in (("c1", C0[0]), ("c2", C0[1])):
                     k0, n = blocks[name]
                     c = C.T.ravel()
-                    lo[k0 : k0 + n] = np.maximum(lo[k0 : k0 + n], c - trust * span)
-                    hi[k0 : k0 + n] = np.minimum(hi[k0 : k0 + n], c + trust * span)
+                    w = trust * np.repeat(span, C.shape[0])
+                    lo[k0 : k0 + n] = np.maximum(lo[k0 : k0 + n], c - w)
+                    hi[k0 : k0 + n] = np.minimum(hi[k0 : k0 + n], c + w)
             t0 = time.perf_counter()
             kw = {} if lam is None else {"lam_x0": lam[0], "lam_g0": lam[1]}
             printer.start(lbg, ubg)
@@ -668,7 +725,10 @@ class _Draft:
             if trust is not None:
                 cc = np.concatenate([get("c1"), get("c2")])
                 ref = np.concatenate([C0[0].T.ravel(), C0[1].T.ravel()])
-                at_trust = bool(np.max(np.abs(cc - ref)) > 0.98 * trust * span)
+                w = trust * np.concatenate(
+                    [np.repeat(span, C0[0].shape[0]), np.repeat(span, C0[1].shape[0])]
+                )
+                at_trust = bool(np.any(np.abs(cc - ref) > 0.98 * w))
             return NlpResult(
                 law=motion,
                 x=u,
@@ -687,6 +747,7 @@ class _Draft:
                 effort_limit=effort_limit,
                 details={
                     "q_nodes": get("q").reshape(N, nv),
+                    "t_nodes": np.concatenate([g1 * T1v, T1v + g2 * T2v]),
                     "q_crossing": get("qx"),
                     "tau_crossing": get("taux"),
                     "nodes": N + 1,
@@ -709,18 +770,31 @@ def build_free_path(S: FreePathSetup) -> FreePathSolver:
     d.variables()
     d.ends_and_junction()
     d.node_rows(fp)
+    d.continuity_rows()
     d.workspace_rows()
     d.objective()
     return d.solver(t_build, d.key(fp))
 
 
-def warm_states_from(mech, path, law):
-    """``state_at(t)`` of a law along a path (core motion states, continuation)."""
+def warm_states_from(mech, path, law, guide=None):
+    """``state_at(t)`` of a law along a path (core motion states).
+
+    Args:
+        mech: the mechanism.
+        path: ``x(s)`` (a line or a :class:`~crossing.path.TimedPath`).
+        law: ``law(t, order)``: ``s(t)`` and its derivatives.
+        guide: ``(t (N,), q (N, nq))`` a sampled motion in the wanted assembly and working
+            mode (e.g. the verified warm start): each solve starts from its nearest
+            sample. Without it, from the previous call's solution (continuation: fine for
+            small steps only, a large one may land in another mode).
+    """
     cache = {"q": None}
+    gt, gq = (None, None) if guide is None else (np.asarray(guide[0]), np.asarray(guide[1]))
 
     def state_at(t: float):
         x, xd, xdd = path.motion(float(law(t, 0)), float(law(t, 1)), float(law(t, 2)))
-        st = motion_state(mech, x, xd, xdd, cache["q"], check_workspace=False)
+        q0 = cache["q"] if gt is None else gq[int(np.argmin(np.abs(gt - t)))]
+        st = motion_state(mech, x, xd, xdd, q0, check_workspace=False)
         cache["q"] = st.q
         return st
 

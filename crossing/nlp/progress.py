@@ -21,12 +21,15 @@ class IterationPrinter(ca.Callback):
     Args:
         nx: number of decision variables; ng: number of constraints.
         label: prefix of the lines; every: iterations between lines (0: silent, the
-            iterations and the last violation are still recorded).
+            iterations and the last violation are still recorded); after: seconds of a
+            solve before the first line (short solves stay quiet).
     """
 
-    def __init__(self, nx: int, ng: int, label: str, every: int = 25, stream=None):
+    def __init__(
+        self, nx: int, ng: int, label: str, every: int = 25, stream=None, after: float = 0.0
+    ):
         ca.Callback.__init__(self)
-        self.nx, self.ng, self.label, self.every = nx, ng, label, every
+        self.nx, self.ng, self.label, self.every, self.after = nx, ng, label, every, after
         self.stream = sys.stderr if stream is None else stream
         self.iteration = 0
         self.last_violation = float("nan")
@@ -77,7 +80,11 @@ class IterationPrinter(ca.Callback):
             lo, hi = self._bounds
             v = np.maximum(np.maximum(lo - g, g - hi), 0.0) if g.size else np.zeros(1)
             self.last_violation = float(np.max(v)) if v.size else 0.0
-        if self.every and self.iteration % self.every == 0:
+        if (
+            self.every
+            and self.iteration % self.every == 0
+            and time.perf_counter() - self._t0 >= self.after
+        ):
             f = float(arg[names.index("f")])
             print(
                 f"{self.label}: IPOPT iteration {self.iteration}, objective {f:.6g}, "
