@@ -23,7 +23,7 @@ from crossing.nlp.free import (
     build_free_path,
     warm_states_from,
 )
-from crossing.nlp.free_checks import grid_limit_violation
+from crossing.nlp.free_checks import GridViolation, grid_limit_violation
 from crossing.nlp.result import failure_hint, refine_limits
 from crossing.nlp.symbolic import SymbolicMechanism
 from crossing.nlp.verification import verify_sampled
@@ -105,6 +105,17 @@ def _scan_points(s_cross: float, n: int = 201) -> int:
         if abs(g - round(g)) > 1e-3:
             return m
     return n
+
+
+def _other_crossings(traj) -> list[float]:
+    """Instants (between samples) where ``traj`` meets the locus besides the crossing."""
+    if traj is None:
+        return []
+    v = np.asarray(traj.type2, float).copy()
+    if traj.crossing_index is not None:
+        v[traj.crossing_index] = 0.0
+    k = np.flatnonzero(v[:-1] * v[1:] < 0)
+    return [float(0.5 * (traj.t[i] + traj.t[i + 1])) for i in k]
 
 
 def _grid_break(mech, res, traj, q_ref):
@@ -303,6 +314,21 @@ def plan_free(problem, mech, path):
         if not res.ok:
             break
         where, sides, walked = _grid_break(mech, res, traj, q_ref)
+        others = _other_crossings(traj)
+        if others and where is None:
+            where = GridViolation(
+                "the motion meets the Type 2 locus at t = "
+                + ", ".join(f"{t:.6g}" for t in others)
+                + f" s besides the planned ts = {res.ts:.6g} s",
+                others[0],
+                1.0,
+                "Type 2 locus",
+            )
+        if others:
+            sides = (
+                sides[0] or any(t <= res.ts for t in others),
+                sides[1] or any(t > res.ts for t in others),
+            )
         want_more = sum(res.intervals) < n_total
         if where is None and not want_more:
             break

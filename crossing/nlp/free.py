@@ -269,9 +269,21 @@ def _fingerprint(sm: SymbolicMechanism) -> str:
     return h.hexdigest()
 
 
+def locus_function(sm: SymbolicMechanism) -> ca.Function:
+    """``D(q) -> det [Jc; S]``: its sign tells the side of the Type 2 locus (SX).
+
+    The stack is singular where a motion ``n`` with ``Jc n = 0`` and ``S n = 0`` exists
+    (the crossing node's condition): locked actuators no longer hold the mechanism.
+    """
+    q = ca.SX.sym("q", sm.nv)
+    H = ca.vertcat(ca.jacobian(sm.closure(q), q), ca.DM(sm.S))
+    return ca.Function("locus_det", [q], [ca.det(H)])
+
+
 def _cached_node_functions(sm: SymbolicMechanism, key: str):
     if key not in _NODE_FUNCTIONS:
-        _NODE_FUNCTIONS[key] = node_functions(sm)
+        D = locus_function(sm) if sm.nv <= EXPAND_MAX_NV else None
+        _NODE_FUNCTIONS[key] = (*node_functions(sm), D)
         while len(_NODE_FUNCTIONS) > CACHE_SIZE:
             _NODE_FUNCTIONS.popitem(last=False)
     return _NODE_FUNCTIONS[key]
@@ -485,7 +497,7 @@ class _Draft:
             B1 = ca.DM(basis(n1, p, self.g1, k))
             B2 = ca.DM(basis(n2, p, self.g2, k))
             Xk.append(ca.horzcat((ca.mtimes(B1, C1) / T1**k).T, (ca.mtimes(B2, C2) / T2**k).T))
-        F, Fx = _cached_node_functions(sm, key)
+        F, Fx, D = _cached_node_functions(sm, key)
         R = F.map(N)(
             ca.reshape(self.Q, nv, N),
             ca.reshape(self.QD, nv, N),
@@ -504,6 +516,28 @@ class _Draft:
         xs = self.xs
         rx = Fx(self.qx, self.qdx, self.qddx, self.qdddx, self.nx, self.taux, self.lamx, *xs[:4])
         self.eq(ca.vertcat(rx[:n_kin], rx[n_kin : n_kin + nv] * rs, rx[n_kin + nv :]))
+        self.side_rows(D)
+
+    def side_rows(self, D):
+        """Each node on its side of the Type 2 locus: one crossing, at ts, and no other.
+
+        ``sign_k det [Jc; S](q_k) >= 0`` with the sign of the warm start before ts and the
+        opposite after (small trees only: the determinant of the PAMINSA's 31 x 31 stack
+        is not expanded; the core counts the crossings afterwards in every case).
+        """
+        self.n_side = 0
+        if D is None:
+            return
+        nv, N, k1 = self.S.sm.nv, self.N, len(self.g1)
+        dets = np.array([float(D(w.q)) for w in self.W])
+        s1 = np.sign(np.median(dets[:k1])) or 1.0
+        signs = np.concatenate([np.full(k1, s1), np.full(N - k1, -s1)])
+        scale = max(float(np.max(np.abs(dets))), 1e-300)
+        sp = self.par("locus_sign", signs / scale)
+        vals = D.map(N)(ca.reshape(self.Q, nv, N))
+        # a margin the warm start keeps: a quarter of its own distance, at most 1 %
+        self.ineq(vals.T * sp, 0.25 * np.minimum(np.abs(dets) / scale, 0.04), np.inf)
+        self.n_side = N
 
     def continuity_rows(self):
         """Consecutive node states joined by Hermite's rule, to within :data:`CONTINUITY_TOL`.
@@ -604,7 +638,7 @@ class _Draft:
             fp, S.objective, self.n1, self.n2, S.degree, S.n_gauss, self.free_tf, self.free_ts,
             S.crossing_point is not None, getattr(self, "n_linear", 0), S.tol, S.max_iter,
             S.scaled, S.expand, S.max_wall_time, S.verbose, S.q_start is not None,
-            S.q_end is not None,
+            S.q_end is not None, getattr(self, "n_side", 0),
         )  # fmt: skip
 
     def solver(self, t_build: float, key: tuple) -> FreePathSolver:
