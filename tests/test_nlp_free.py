@@ -181,3 +181,100 @@ def test_cli_free_path_writes_csv(tmp_path):
     cols = read_csv(out)
     assert np.all(np.isfinite(np.column_stack(list(cols.values()))))
     assert cols["t"][-1] == pytest.approx(2.0)
+
+
+# ---------------------------------------------------------------- other robots, limits
+RRR = "three_rrr_line"
+SMALL = ["nlp.nodes=8"]
+
+
+@pytest.fixture(scope="module")
+def rrr_small():
+    fixed = plan(load_problem(RRR, SMALL), "nlp")
+    free = plan(load_problem(RRR, SMALL + FREE), "nlp")
+    return fixed, free
+
+
+def test_three_rrr_free_path_converges_and_keeps_its_limits(rrr_small):
+    fixed, sol = rrr_small
+    assert fixed.found and fixed.status == "ok", fixed.message
+    assert sol.found and sol.status == "ok", sol.message
+    # converged on its own: the free motion, not the give-way to the line
+    assert sol.extra["path"] == "free" and sol.extra["ipopt_status"] == "Solve_Succeeded"
+    assert sol.trajectory.effort_integral < fixed.trajectory.effort_integral
+    p = load_problem(RRR, SMALL + FREE)
+    mech = build_mechanism(p)
+    tr = sol.trajectory
+    # the loader's own check at every sample: joint ranges of the model file, working mode
+    for q, x in zip(tr.q_full, tr.x, strict=True):
+        assert mech.check_workspace(q, x) is None
+    assert len(sol.locus_times) == 1 and sol.locus_times[0] == pytest.approx(1.0, abs=1e-6)
+    assert np.allclose(tr.x[[0, -1]], [p.path_start, p.path_end], atol=1e-9)
+    _check_reverified(sol, p)
+
+
+def test_grid_limit_violation_names_the_joint_and_the_instant(rrr_small):
+    from crossing.nlp.free_checks import grid_limit_violation
+
+    fixed, _ = rrr_small
+    mech = build_mechanism(load_problem(RRR))
+    tr = fixed.trajectory
+    assert grid_limit_violation(mech, tr.t, tr.q_full) is None
+    q = tr.q_full.copy()
+    lo, hi = mech.model.lowerPositionLimit.copy(), mech.model.upperPositionLimit.copy()
+    i = int(np.flatnonzero(np.isfinite(hi) & (hi < 1e10))[0])
+    q[37, i] = hi[i] + 0.05  # 0.05 rad past the model file's range, at one sample
+    v = grid_limit_violation(mech, tr.t, q)
+    assert v is not None and v.t == pytest.approx(tr.t[37])
+    assert v.excess == pytest.approx(0.05) and str(mech.model.names[i + 1]) in v.message
+    del lo
+
+
+def test_a_limit_broken_between_nodes_refines_that_segment(monkeypatch):
+    """The first motion is reported broken before ts: the planner doubles the first
+    segment's intervals, re-solves from it, and verifies again."""
+    import crossing.methods._nlp_free as nf
+    from crossing.nlp.free_checks import GridViolation
+
+    calls = []
+    real = nf.grid_limit_violation
+
+    def broken_once(mech, t, q, q_ref=None, **kw):
+        calls.append(len(t))
+        if len(calls) <= 2:  # the worst, then the segment before ts
+            return GridViolation("joint b1 (test) breaks", float(t[0]), 0.1, "b1")
+        return real(mech, t, q, q_ref, **kw)
+
+    monkeypatch.setattr(nf, "grid_limit_violation", broken_once)
+    sol = plan(load_problem(RRR, SMALL + FREE), "nlp")
+    assert sol.found and sol.status == "ok", sol.message
+    assert sol.extra["grid_refinements"] == 1
+    trail = sol.extra["continuation"]
+    assert trail[0].startswith("4+4") and trail[1].startswith("8+4"), trail
+
+
+def test_infeasible_limits_name_the_constraint_and_write_no_csv(tmp_path):
+    out = tmp_path / "x.csv"
+    rc = main(
+        ["plan", PB, "--method", "nlp", "--set", "nlp.path=free", "--set", "limits.effort=0.05"]
+        + ["--out", str(out)]
+    )
+    assert rc == 1 and not out.exists()
+
+
+@pytest.mark.parametrize("key", ["path.start", "path.end"])
+def test_rest_pose_on_the_locus_is_refused_with_the_key(key):
+    from crossing.errors import ProblemError
+
+    # (0, sqrt(0.06)) is on the five-bar's Type 2 locus (thesis 5.3.1: B, C, D aligned)
+    with pytest.raises(ProblemError, match=f"{key} = .* is on the Type 2 locus") as e:
+        plan(load_problem(PB, FREE + [f"{key}=[0.0,{np.sqrt(0.06):.17g}]"]), "nlp")
+    assert e.value.data["key"] == key and "\n" not in str(e.value)
+
+
+def test_unreachable_rest_pose_is_refused_in_one_line(capsys):
+    rc = main(
+        ["plan", PB, "--method", "nlp", "--set", "nlp.path=free"] + ["--set", "path.end=[1.0,1.0]"]
+    )
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and "path.end" in err and len(err.splitlines()) == 1

@@ -186,6 +186,29 @@ def _checked_crossing_point(mech, point: np.ndarray) -> np.ndarray:
     return point
 
 
+END_SINGULAR = 1e-3
+"""Smallest |Type 2 indicator| (inverse condition number) accepted at ``path.start`` and
+``path.end``: at rest on the locus the efforts are unbounded."""
+
+
+def _checked_end(mech, pose, key: str) -> None:
+    """Refuse a rest pose that is unreachable, out of limits or on the Type 2 locus."""
+    pose = np.asarray(pose, float)
+    try:
+        kin = solve_pose(mech, pose)
+    except UnreachablePoseError as e:
+        raise ProblemError(f"{key}: {e}", key=key, value=pose.tolist()) from None
+    ind = type2_indicator(mech, kin)
+    if abs(ind) < END_SINGULAR:
+        raise ProblemError(
+            f"{key} = {pose.tolist()} is on the Type 2 locus (indicator {ind:.3g}, below "
+            f"{END_SINGULAR:g}): at rest there the efforts are unbounded; move {key} off "
+            "the locus (`crossing check` prints where the line meets it)",
+            key=key,
+            value=pose.tolist(),
+        )
+
+
 def _warm_fixed(problem, mech, path):
     """Fixed-path NLP solution for the warm start (same objective, then plain effort)."""
     from crossing.methods.nlp import plan_fixed
@@ -216,6 +239,8 @@ def plan_free(problem, mech, path):
     point = None
     if problem.nlp_crossing_point is not None:
         point = _checked_crossing_point(mech, np.asarray(problem.nlp_crossing_point, float))
+    _checked_end(mech, problem.path_start, "path.start")
+    _checked_end(mech, problem.path_end, "path.end")
     timings: dict[str, float] = {}
     obj = problem.nlp_objective
     t0 = time.perf_counter()
