@@ -46,6 +46,9 @@ BIG_TREE_INTERVALS = 8
 solution is then carried to nlp.nodes intervals (continuation on the intervals)."""
 WALL_TIME = 600.0
 """IPOPT wall-time guard per solve [s]: past it the plan ends solver_failed and says so."""
+ANALYSIS_SCAN = 41
+"""Poses of the core's crossing analysis scan along the free motion (the crossing is
+refined by root finding; every sample is checked for other crossings afterwards)."""
 _SYMBOLIC: OrderedDict = OrderedDict()
 
 
@@ -259,11 +262,12 @@ def plan_free(problem, mech, path):
     law, tf0, ts0 = warm.law, float(warm.extra["tf"]), float(warm.extra["ts"])
     line = path
 
+    x_a, d_line = np.asarray(line(0.0), float), np.asarray(line.tangent(0.0), float)
+
     def warm_motion(t, k):
-        if k == 3:  # a line has no curvature: the jerk is the tangent times s_ddd
-            return line.tangent(0.0) * float(law(t, 3))
-        s, sd, sdd = float(law(t, 0)), float(law(t, 1)), float(law(t, 2))
-        return line.motion(s, sd, sdd)[k]
+        """Task motion of the warm law along the line (a line: every order is s^(k) d)."""
+        v = np.asarray(law(t, k), float)
+        return (x_a + np.multiply.outer(v, d_line)) if k == 0 else np.multiply.outer(v, d_line)
 
     t0 = time.perf_counter()
     sm = _symbolic(mech)
@@ -432,7 +436,7 @@ def plan_free(problem, mech, path):
         )
     # the numeric core, independently of the NLP
     try:
-        ana = analyse_crossing(mech, tpath, 1.0 / tf, _scan_points(ts / tf))
+        ana = analyse_crossing(mech, tpath, 1.0 / tf, _scan_points(ts / tf, ANALYSIS_SCAN))
     except (CrossingError, ValueError) as e:  # ValueError: a root bracket lost in scipy
         return _fail(INVALID_MOTION, f"{head}; motion refused: {e}", warm.analysis, ts,
                      timings, extra, tpath.law)  # fmt: skip

@@ -111,7 +111,8 @@ class FreePathSetup:
         ts: crossing instant (None: free); crossing_speed: chord rate at ts [1/s] (None: free).
         effort_limit, velocity_limit: (na,) or None.
         n_intervals: spline intervals in total; n_gauss: nodes per interval.
-        warm_motion: ``x(t, order)`` on [0, tf] with crossing at ``ts_guess``.
+        warm_motion: ``x(t, order)`` on [0, tf] with crossing at ``ts_guess``; ``t``
+            scalar -> (nt,), or (M,) -> (M, nt).
         warm_states: ``state_at(t)`` of the warm start (core MotionState).
     """
 
@@ -186,7 +187,7 @@ def _fit_segment(wm, n: int, p: int, ta: float, tb: float) -> np.ndarray:
     T = tb - ta
     tt = np.linspace(0.0, 1.0, 8 * (n + p))
     B = basis(n, p, tt, 0)
-    X = np.array([wm(ta + u * T, 0) for u in tt])
+    X = np.asarray(wm(ta + tt * T, 0), float)  # the warm motion takes (M,) times
     E = np.vstack([basis(n, p, [u], k) for u in (0.0, 1.0) for k in range(4)])
     e = np.array([np.asarray(wm(ta + u * T, k)) * T**k for u in (0.0, 1.0) for k in range(4)])
     m = E.shape[0]
