@@ -278,3 +278,12 @@ def test_unreachable_rest_pose_is_refused_in_one_line(capsys):
     )
     err = capsys.readouterr().err.strip()
     assert rc == 2 and "path.end" in err and len(err.splitlines()) == 1
+
+
+def test_wall_time_guard_ends_with_a_clear_status(monkeypatch):
+    import crossing.methods._nlp_free as nf
+
+    monkeypatch.setattr(nf, "WALL_TIME", 1e-4)
+    sol = plan(load_problem(PB, FREE + ["nlp.nodes=8"]), "nlp")
+    assert not sol.found and sol.trajectory is None
+    assert sol.status == "solver_failed" and "wall-time guard" in sol.message, sol.message
