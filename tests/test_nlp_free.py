@@ -231,26 +231,26 @@ def test_grid_limit_violation_names_the_joint_and_the_instant(rrr_small):
 
 
 def test_a_limit_broken_between_nodes_refines_that_segment(monkeypatch):
-    """The first motion is reported broken before ts: the planner doubles the first
-    segment's intervals, re-solves from it, and verifies again."""
+    """Every 4+4-interval motion is reported broken before ts: the planner doubles the
+    first segment's intervals, re-solves from it, and verifies again (for real)."""
     import crossing.methods._nlp_free as nf
     from crossing.nlp.free_checks import GridViolation
 
-    calls = []
-    real = nf.grid_limit_violation
+    real = nf._grid_break
 
-    def broken_once(mech, t, q, q_ref=None, **kw):
-        calls.append(len(t))
-        if len(calls) <= 2:  # the worst, then the segment before ts
-            return GridViolation("joint b1 (test) breaks", float(t[0]), 0.1, "b1")
-        return real(mech, t, q, q_ref, **kw)
+    def broken_at_first(mech, res, traj, q_ref):
+        worst, sides, walked = real(mech, res, traj, q_ref)
+        if res.intervals == (4, 4):
+            return GridViolation("joint b1 (test) breaks", 0.1, 0.1, "b1"), (True, False), walked
+        return worst, sides, walked
 
-    monkeypatch.setattr(nf, "grid_limit_violation", broken_once)
+    monkeypatch.setattr(nf, "_grid_break", broken_at_first)
     sol = plan(load_problem(RRR, SMALL + FREE), "nlp")
     assert sol.found and sol.status == "ok", sol.message
     assert sol.extra["grid_refinements"] == 1
     trail = sol.extra["continuation"]
     assert trail[0].startswith("4+4") and trail[1].startswith("8+4"), trail
+    assert sol.extra["intervals"] == (8, 4)
 
 
 def test_infeasible_limits_name_the_constraint_and_write_no_csv(tmp_path):

@@ -76,25 +76,31 @@ def _timed_states(mech, res, walked):
     return warm_states_from(mech, tp, tp.law, walked)
 
 
-def _solve_homotopy(solver, setup):
-    """Solve inside a box around the warm path, widened while the solution touches it."""
+def _solve_homotopy(solver, setup) -> list:
+    """Solve inside a box around the warm path, widened while the solution touches it.
+
+    Returns:
+        The solved results, widest box first: when the widest one fails verification
+        (a limit or an extra crossing between samples), the narrower one may stand. A
+        single failed result when no box gave a solution.
+    """
     res = solver.solve(trust=TRUST_STEPS[0])
-    total_it, total_s = res.iterations, res.solve_time
+    done = [res]
     for nxt in TRUST_STEPS[1:]:
         if not (res.ok and res.details["at_trust"]):
             break
         r2 = solver.resolve(res, trust=nxt)
-        total_it += r2.iterations
-        total_s += r2.solve_time
         if not r2.ok:
             break  # the last box's optimum stands (valid, and no worse than the line)
         res = r2
+        done.append(res)
     if not res.ok and TRUST_STEPS[0] is not None:
-        r2 = solver.solve(trust=None)  # a box too small for the limits: try without
-        total_it += r2.iterations
-        total_s += r2.solve_time
-        res = r2
-    return replace(res, iterations=total_it, solve_time=total_s)
+        res = solver.solve(trust=None)  # a box too small for the limits: try without
+        done.append(res)
+    total_it = sum(r.iterations for r in done)
+    total_s = sum(r.solve_time for r in done)
+    good = [r for r in done if r.ok][::-1] or [res]
+    return [replace(r, iterations=total_it, solve_time=total_s) for r in good]
 
 
 def _scan_points(s_cross: float, n: int = 201) -> int:
@@ -322,7 +328,8 @@ def plan_free(problem, mech, path):
             bad = f"{bad or ''} (refining it failed: {e})"
             break
         t_build += time.perf_counter() - t0
-        res = _solve_homotopy(solver, setup)
+        cands = _solve_homotopy(solver, setup)
+        res = cands[0]
         if first_build is None:
             first_build = res.build_time
         iters += res.iterations
@@ -330,34 +337,40 @@ def plan_free(problem, mech, path):
         trail.append(f"{res.intervals[0]}+{res.intervals[1]} intervals: {res.iterations} it")
         if not res.ok:
             break
-        trust = res.details["trust"]
-        res, traj, bad, n_ref, t_v = refine_limits(
-            res,
-            lambda prev, e, v, tr=trust, sv=solver: sv.resolve(prev, e, v, trust=tr),
-            sample,
-            lim,
-            vlim,
-        )
-        refinements += n_ref
-        t_ver += t_v
+        for cand in cands:  # widest box first; a narrower one stands if it alone holds
+            res = cand
+            trust = res.details["trust"]
+            res, traj, bad, n_ref, t_v = refine_limits(
+                res,
+                lambda prev, e, v, tr=trust, sv=solver: sv.resolve(prev, e, v, trust=tr),
+                sample,
+                lim,
+                vlim,
+            )
+            refinements += n_ref
+            t_ver += t_v
+            if not res.ok:
+                break
+            where, sides, walked = _grid_break(mech, res, traj, q_ref)
+            others = _other_crossings(traj)
+            if others and where is None:
+                where = GridViolation(
+                    "the motion meets the Type 2 locus at t = "
+                    + ", ".join(f"{t:.6g}" for t in others)
+                    + f" s besides the planned ts = {res.ts:.6g} s",
+                    others[0],
+                    1.0,
+                    "Type 2 locus",
+                )
+            if others:
+                sides = (
+                    sides[0] or any(t <= res.ts for t in others),
+                    sides[1] or any(t > res.ts for t in others),
+                )
+            if where is None:
+                break
         if not res.ok:
             break
-        where, sides, walked = _grid_break(mech, res, traj, q_ref)
-        others = _other_crossings(traj)
-        if others and where is None:
-            where = GridViolation(
-                "the motion meets the Type 2 locus at t = "
-                + ", ".join(f"{t:.6g}" for t in others)
-                + f" s besides the planned ts = {res.ts:.6g} s",
-                others[0],
-                1.0,
-                "Type 2 locus",
-            )
-        if others:
-            sides = (
-                sides[0] or any(t <= res.ts for t in others),
-                sides[1] or any(t > res.ts for t in others),
-            )
         want_more = sum(res.intervals) < n_total
         if where is None and not want_more:
             break
