@@ -287,3 +287,25 @@ def test_wall_time_guard_ends_with_a_clear_status(monkeypatch):
     sol = plan(load_problem(PB, FREE + ["nlp.nodes=8"]), "nlp")
     assert not sol.found and sol.trajectory is None
     assert sol.status == "solver_failed" and "wall-time guard" in sol.message, sol.message
+
+
+def test_progress_lines_give_iteration_objective_and_violation():
+    import io
+
+    import casadi as ca
+
+    from crossing.nlp.progress import IterationPrinter
+
+    x = ca.MX.sym("x", 2)
+    out = io.StringIO()
+    pr = IterationPrinter(2, 1, "toy", every=1, stream=out)
+    opts = {"ipopt.print_level": 0, "print_time": False, "iteration_callback": pr}
+    nlp = {"x": x, "f": (1 - x[0]) ** 2 + 100 * (x[1] - x[0] ** 2) ** 2, "g": x[0] + x[1]}
+    S = ca.nlpsol("toy", "ipopt", nlp, opts)
+    pr.start([1.5], [1.5])
+    S(x0=[0.0, 0.0], lbg=1.5, ubg=1.5)
+    lines = out.getvalue().splitlines()
+    assert len(lines) == S.stats()["iter_count"] + 1  # IPOPT calls back at iteration 0 too
+    assert lines[0].startswith("toy: IPOPT iteration 1, objective ")
+    assert "constraint violation 1.5," in lines[0]  # x0 = 0 violates x0 + x1 = 1.5 by 1.5
+    assert pr.last_violation < 1e-8
