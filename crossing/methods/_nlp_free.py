@@ -86,7 +86,10 @@ def _solve_homotopy(solver, setup) -> list:
     """
     res = solver.solve(trust=TRUST_STEPS[0])
     done = [res]
-    for nxt in TRUST_STEPS[1:]:
+    # without the locus-side rows (big trees) a wider box mostly buys extra crossings
+    # (PAMINSA: 4 more at 1 chord, 24 iterations thrown away): keep the first box
+    steps = TRUST_STEPS[1:] if getattr(solver.draft, "n_side", 0) else ()
+    for nxt in steps:
         if not (res.ok and res.details["at_trust"]):
             break
         r2 = solver.resolve(res, trust=nxt)
