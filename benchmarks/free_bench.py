@@ -33,6 +33,8 @@ CASES = [
     ("three_rrr_line", "time", ["@limit"]),
     ("three_rrr_line", "peak", []),
     ("paminsa_thesis", "effort", ["nlp.nodes=8"]),
+    ("paminsa_thesis", "time", ["nlp.nodes=8", "@limit"]),
+    ("paminsa_thesis", "peak", ["nlp.nodes=8"]),
 ]
 """(problem, nlp.objective, extra --set); ``@limit``: limits.effort = the per-actuator
 peaks of the problem's own default law (so that min time has a bound to meet)."""
