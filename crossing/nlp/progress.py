@@ -14,8 +14,9 @@ __all__ = ["IterationPrinter"]
 class IterationPrinter(ca.Callback):
     """``iteration_callback`` of ``nlpsol``: one line every ``every`` IPOPT iterations.
 
-    Each line gives the iteration, the objective (IPOPT's scaled value), the largest
-    constraint violation (when :meth:`start` gave the row bounds) and the elapsed time.
+    Each line gives the iteration and the objective (IPOPT's scaled value); after
+    :meth:`start` with the row bounds, also the largest constraint violation and the
+    seconds since the solve began.
     Keep a reference to the object for as long as the solver lives (CasADi does not).
 
     Args:
@@ -86,11 +87,11 @@ class IterationPrinter(ca.Callback):
             and time.perf_counter() - self._t0 >= self.after
         ):
             f = float(arg[names.index("f")])
-            print(
-                f"{self.label}: IPOPT iteration {self.iteration}, objective {f:.6g}, "
-                f"constraint violation {self.last_violation:.3g}, "
-                f"{time.perf_counter() - self._t0:.1f} s",
-                file=self.stream,
-                flush=True,
-            )
+            line = f"{self.label}: IPOPT iteration {self.iteration}, objective {f:.6g}"
+            if self._bounds is not None:
+                line += (
+                    f", constraint violation {self.last_violation:.3g}, "
+                    f"{time.perf_counter() - self._t0:.1f} s"
+                )
+            print(line, file=self.stream, flush=True)
         return [0]
