@@ -44,6 +44,7 @@ import numpy as np
 
 from crossing.kinematics import motion_state
 from crossing.nlp.free_graph import (
+    CONTINUITY_TOL,
     CROSSING_POINT_SINGULAR,
     CROSSING_POINT_TOL,
     EXPAND_MAX_NV,
@@ -51,6 +52,9 @@ from crossing.nlp.free_graph import (
     SMOOTHING,
     FreePathSolver,
     _Draft,
+    _fingerprint,
+    clear_cache,
+    locus_function,
     node_functions,
 )
 from crossing.nlp.result import NlpResult
@@ -58,6 +62,7 @@ from crossing.nlp.spline import TwoSegmentMotion
 from crossing.nlp.symbolic import SymbolicMechanism
 
 __all__ = [
+    "CONTINUITY_TOL",
     "CROSSING_POINT_SINGULAR",
     "CROSSING_POINT_TOL",
     "EXPAND_MAX_NV",
@@ -69,7 +74,9 @@ __all__ = [
     "build_free_path",
     "solve_free_path",
     "node_functions",
+    "locus_function",
     "warm_states_from",
+    "clear_cache",
 ]
 
 
@@ -84,7 +91,8 @@ class FreePathSetup:
         ts: crossing instant (None: free); crossing_speed: chord rate at ts [1/s] (None: free).
         effort_limit, velocity_limit: (na,) or None.
         n_intervals: spline intervals in total; n_gauss: nodes per interval.
-        warm_motion: ``x(t, order)`` on [0, tf] with crossing at ``ts_guess``.
+        warm_motion: ``x(t, order)`` on [0, tf] with crossing at ``ts_guess``; ``t``
+            scalar -> (nt,), or (M,) -> (M, nt).
         warm_states: ``state_at(t)`` of the warm start (core MotionState).
     """
 
@@ -115,6 +123,17 @@ class FreePathSetup:
     expand: bool | None = None
     """Expand the NLP graph to SX (fast per iteration, slow to build for big trees);
     None: expand when nv <= EXPAND_MAX_NV."""
+    q_start: np.ndarray | None = None
+    """(nq,) configuration at rest at t = 0 (the wanted assembly and working mode): the
+    first node is chained to it (:meth:`_Draft.continuity_rows`); None: not chained."""
+    q_end: np.ndarray | None = None
+    """(nq,) configuration at rest at t = tf, chained to the last node likewise."""
+    split: tuple[int, int] | None = None
+    """(n1, n2) intervals before and after ts (None: n_intervals split in ts : tf - ts)."""
+    scaled: bool = True
+    """Unknowns scaled to order one and balance rows to the warm start's RNEA."""
+    max_wall_time: float | None = None
+    """IPOPT wall-time guard [s] (None: none): past it the solve stops as solver_failed."""
 
 
 def solve_free_path(setup: FreePathSetup) -> NlpResult:
@@ -123,25 +142,39 @@ def solve_free_path(setup: FreePathSetup) -> NlpResult:
 
 
 def build_free_path(setup: FreePathSetup) -> FreePathSolver:
-    """Build the free-path NLP of ``setup`` (variables, constraints, objective, IPOPT)."""
+    """Build the free-path NLP of ``setup``, or reuse the one built for its structure."""
     t_build = time.perf_counter()
+    fp = _fingerprint(setup.sm)
     d = _Draft(setup)
     d.segments()
     d.variables()
     d.ends_and_junction()
-    d.node_rows()
+    d.node_rows(fp)
+    d.continuity_rows()
     d.workspace_rows()
     d.objective()
-    return d.solver(t_build)
+    return d.solver(t_build, d.key(fp))
 
 
-def warm_states_from(mech, path, law):
-    """``state_at(t)`` of a law along a path (core motion states, continuation)."""
+def warm_states_from(mech, path, law, guide=None):
+    """``state_at(t)`` of a law along a path (core motion states).
+
+    Args:
+        mech: the mechanism.
+        path: ``x(s)`` (a line or a :class:`~crossing.path.TimedPath`).
+        law: ``law(t, order)``: ``s(t)`` and its derivatives.
+        guide: ``(t (N,), q (N, nq))`` a sampled motion in the wanted assembly and working
+            mode (e.g. the verified warm start): each solve starts from its nearest
+            sample. Without it, from the previous call's solution (continuation: fine for
+            small steps only, a large one may land in another mode).
+    """
     cache = {"q": None}
+    gt, gq = (None, None) if guide is None else (np.asarray(guide[0]), np.asarray(guide[1]))
 
     def state_at(t: float):
         x, xd, xdd = path.motion(float(law(t, 0)), float(law(t, 1)), float(law(t, 2)))
-        st = motion_state(mech, x, xd, xdd, cache["q"], check_workspace=False)
+        q0 = cache["q"] if gt is None else gq[int(np.argmin(np.abs(gt - t)))]
+        st = motion_state(mech, x, xd, xdd, q0, check_workspace=False)
         cache["q"] = st.q
         return st
 
