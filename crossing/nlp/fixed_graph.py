@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 import casadi as ca
 import numpy as np
 
+from crossing.interrupt import native_section
 from crossing.nlp.spline import basis, gauss_nodes
 
 if TYPE_CHECKING:
@@ -296,7 +297,8 @@ def _build(setup: FixedPathSetup, key: StructureKey) -> _Built:
     if setup.hessian != "exact":
         opts["ipopt.hessian_approximation"] = "limited-memory"
     nlp = {"x": x, "f": f_raw * P.f_scale, "g": gg, "p": pv}
-    solver = ca.nlpsol("crossing_fixed", "ipopt", nlp, opts)
+    with native_section():  # seconds of C++: Ctrl-C must not wait for it
+        solver = ca.nlpsol("crossing_fixed", "ipopt", nlp, opts)
     probe = ca.Function("probe", [x, pv], [tau_all, f_raw])
     return _Built(
         solver=solver,

@@ -21,6 +21,7 @@ import casadi as ca
 import numpy as np
 
 from crossing.dynamics import efforts, efforts_limit
+from crossing.interrupt import native_section
 from crossing.nlp.limits import joint_position_bounds
 from crossing.nlp.result import NlpResult
 from crossing.nlp.spline import TwoSegmentMotion, basis, gauss_nodes
@@ -592,9 +593,13 @@ class _Draft:
                 xv.numel(), len(self.lbg), label, every=10, after=0.0 if big else 2.0
             )
             opts["iteration_callback"] = printer
-            solver = ca.nlpsol(
-                "crossing_free", "ipopt", {"x": xv, "p": pp, "f": self.f, "g": ca.vertcat(*g)}, opts
-            )
+            with native_section():  # seconds of C++: Ctrl-C must not wait for it
+                solver = ca.nlpsol(
+                    "crossing_free",
+                    "ipopt",
+                    {"x": xv, "p": pp, "f": self.f, "g": ca.vertcat(*g)},
+                    opts,
+                )
             build_s = time.perf_counter() - t_build
             if big:
                 print(f"{label}: built in {build_s:.1f} s", file=sys.stderr)
