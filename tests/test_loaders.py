@@ -561,3 +561,19 @@ def test_joint_ranges_are_the_linear_limits(rrr):
         assert lim.row @ q > lim.upper
         assert lim.name.split()[-1] in rrr.check_workspace(q, None)
     assert build(FB_MJCF).linear_limits is None  # no range in the file
+
+
+def test_shipped_urdf_problem_plans_as_the_built_in_robot(tmp_path):
+    """problems/five_bar_urdf.toml (URDF + closure) through the CLI: the same CSV as the
+    built-in five-bar's problem to 1e-9 (columns, times, efforts, type2)."""
+    from crossing.cli import main
+    from crossing.trajectory import read_csv
+
+    out = {}
+    for name in ("five_bar_urdf", "five_bar_thesis"):
+        assert main(["plan", name, "--out", str(tmp_path / f"{name}.csv")]) == 0
+        out[name] = read_csv(tmp_path / f"{name}.csv")
+    a, b = out["five_bar_urdf"], out["five_bar_thesis"]
+    assert list(a) == list(b)
+    for col in a:
+        np.testing.assert_allclose(a[col], b[col], rtol=0, atol=1e-9, err_msg=col)

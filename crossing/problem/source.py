@@ -268,7 +268,7 @@ def read_source(source: Any) -> tuple[dict[str, Any], str]:
                 "missing": "neither a registered problem nor an existing file",
             }[kind]
             raise fail(
-                f"problem {short(text, 200)} is {what}; give a path to a .toml file or one of "
+                f"problem {short(text, 120)} is {what}; give a path to a .toml file or one of "
                 "the registered problems: " + (", ".join(_problems.list_problems()) or "(none)"),
                 source=text,
             )
