@@ -42,6 +42,7 @@ redundant and no world axis is privileged (any leg orientation is fine).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -402,33 +403,35 @@ def build(params: Mapping[str, Any]):
             q[idx[f"d{n}"]] = _ang(leg["P9"] - leg["P5"])
         return q
 
+    stroke, fold_lo, fold_hi = f["slider_stroke"], f["fold_min"], f["fold_max"]
+    legs_iq = [(n, idx[f"s{n}"], idx[f"a{n}"], idx[f"d{n}"]) for n in (1, 2, 3)]
+
     def workspace_check(q, x):
-        for n in (1, 2, 3):
-            slide = -q[idx[f"s{n}"]]
-            if slide <= 0 or slide > f["slider_stroke"] + 1e-12:
+        # plain floats and `math` (the same IEEE operations as the numpy version it
+        # replaced, ~10x cheaper per call; tests/test_paminsa.py compares the decisions)
+        for n, i_s, i_a, i_d in legs_iq:
+            s = float(q[i_s])
+            slide = -s
+            if slide <= 0 or slide > stroke + 1e-12:
                 return (
                     f"the slider stroke of leg {n}: input point 8 is {slide:.4g} m from the "
-                    f"axis of O_{n}, outside (0, robot.slider_stroke = "
-                    f"{f['slider_stroke']:g}] m"
+                    f"axis of O_{n}, outside (0, robot.slider_stroke = {stroke:g}] m"
                 )
             # directions 8->9 (B8) and 5->9 (B4) in the leg plane; fold angle at 9
-            a = q[idx[f"a{n}"]]
-            d = q[idx[f"d{n}"]]
-            fold = np.degrees(abs(_wrap(a - d)))
-            if not f["fold_min"] - 1e-9 <= fold <= f["fold_max"] + 1e-9:
+            a, d = float(q[i_a]), float(q[i_d])
+            fold = math.degrees(abs((a - d + math.pi) % (2 * math.pi) - math.pi))
+            if not fold_lo - 1e-9 <= fold <= fold_hi + 1e-9:
                 return (
                     f"the pantograph fold of leg {n}: angle {fold:.4g} deg between B8 and "
                     f"B4 at the knee, outside [robot.fold_min, robot.fold_max] = "
-                    f"[{f['fold_min']:g}, {f['fold_max']:g}] deg"
+                    f"[{fold_lo:g}, {fold_hi:g}] deg"
                 )
-            # lower root: the knee lies below the line 8 -> 5 (working mode of eq. A.6)
-            u8 = np.array([np.cos(a), -np.sin(a)])  # 8 -> 9, leg plane (X, z)
-            u5 = np.array([np.cos(d), -np.sin(d)])  # 5 -> 9
-            P8 = np.array([q[idx[f"s{n}"]], 0.0])
-            P9 = P8 + L8 * u8
-            P5 = P9 - L4 * u5
-            e = P5 - P8
-            if e[0] * (P9 - P8)[1] - e[1] * (P9 - P8)[0] > 0:
+            # lower root: the knee lies below the line 8 -> 5 (working mode of eq. A.6);
+            # P8 = (s, 0), P9 = P8 + L8 (cos a, -sin a), P5 = P9 - L4 (cos d, -sin d)
+            p9x, p9z = s + L8 * math.cos(a), 0.0 + L8 * -math.sin(a)
+            p5x, p5z = p9x - L4 * math.cos(d), p9z - L4 * -math.sin(d)
+            ex, ez = p5x - s, p5z - 0.0
+            if ex * (p9z - 0.0) - ez * (p9x - s) > 0:
                 return (
                     f"the knee working mode of leg {n}: the knee 9 is on the upper root of "
                     "eq. A.6 (above the line 8-5)"

@@ -577,3 +577,81 @@ def test_linear_limits_agree_with_the_workspace_check(mech, pose, expected):
         assert msg is None and broken == []
     else:
         assert expected in msg and expected in broken
+
+
+def _old_workspace_check(mech, q):
+    """The numpy-scalar workspace check robots/paminsa.py had before (reference copy)."""
+    f = {n: float(v) for n, v in mech.params.items()}
+    L8, L4 = f["L_B8"], f["L_B4"]
+    idx = {mech.model.names[j]: mech.model.joints[j].idx_q for j in range(1, mech.model.njoints)}
+
+    def wrap(a):
+        return float((a + np.pi) % (2 * np.pi) - np.pi)
+
+    for n in (1, 2, 3):
+        slide = -q[idx[f"s{n}"]]
+        if slide <= 0 or slide > f["slider_stroke"] + 1e-12:
+            return ("stroke", n)
+        a = q[idx[f"a{n}"]]
+        d = q[idx[f"d{n}"]]
+        fold = np.degrees(abs(wrap(a - d)))
+        if not f["fold_min"] - 1e-9 <= fold <= f["fold_max"] + 1e-9:
+            return ("fold", n)
+        u8 = np.array([np.cos(a), -np.sin(a)])
+        u5 = np.array([np.cos(d), -np.sin(d)])
+        P8 = np.array([q[idx[f"s{n}"]], 0.0])
+        P9 = P8 + L8 * u8
+        P5 = P9 - L4 * u5
+        e = P5 - P8
+        if e[0] * (P9 - P8)[1] - e[1] * (P9 - P8)[0] > 0:
+            return ("knee", n)
+    return None
+
+
+def _decision(msg):
+    if msg is None:
+        return None
+    kind = "stroke" if "slider stroke" in msg else "fold" if "fold" in msg else "knee"
+    return (kind, int(msg.split("leg ")[1][0]))
+
+
+def test_workspace_check_same_decisions_as_the_numpy_version(mech, piecewise):
+    """The float/math workspace check decides as the numpy one on random and edge poses."""
+    rng = np.random.default_rng(13)
+    idx = {mech.model.names[j]: mech.model.joints[j].idx_q for j in range(1, mech.model.njoints)}
+    f = {n: float(v) for n, v in mech.params.items()}
+    base = piecewise.trajectory.q_full
+    qs = []
+    for _ in range(3000):  # around the planned poses, the three tests crossed at random
+        q = base[rng.integers(len(base))].copy()
+        for n in (1, 2, 3):
+            q[idx[f"s{n}"]] += rng.normal(0.0, 0.3 * f["slider_stroke"])
+            q[idx[f"a{n}"]] += rng.normal(0.0, 0.6)
+            q[idx[f"d{n}"]] += rng.normal(0.0, 0.6)
+        qs.append(q)
+    for _ in range(3000):  # leg angles anywhere (knee on either root)
+        q = base[rng.integers(len(base))].copy()
+        for n in (1, 2, 3):
+            q[idx[f"a{n}"]] = rng.uniform(-4.0, 4.0)
+            q[idx[f"d{n}"]] = rng.uniform(-4.0, 4.0)
+        qs.append(q)
+    for k in range(0, len(base), 7):  # one ulp around each limit of leg n
+        for n in (1, 2, 3):
+            for edge in (0.0, f["slider_stroke"] + 1e-12):
+                for v in (np.nextafter(-edge, -1.0), -edge, np.nextafter(-edge, 1.0)):
+                    q = base[k].copy()
+                    q[idx[f"s{n}"]] = v
+                    qs.append(q)
+            for lim in (f["fold_min"] - 1e-9, f["fold_max"] + 1e-9):
+                for sgn in (1.0, -1.0):
+                    w = sgn * np.radians(lim)
+                    for step in (-2, -1, 0, 1, 2):
+                        q = base[k].copy()
+                        q[idx[f"a{n}"]] = q[idx[f"d{n}"]] + w + step * np.spacing(w)
+                        qs.append(q)
+    kinds = set()
+    for q in qs:
+        old = _old_workspace_check(mech, q)
+        assert _decision(mech.check_workspace(q, np.zeros(4))) == old, q
+        kinds.add(None if old is None else old[0])
+    assert kinds == {None, "stroke", "fold", "knee"}  # every branch decided somewhere
