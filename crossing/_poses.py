@@ -147,14 +147,28 @@ def _follow(mech, X, q0, check_workspace, labels, tol: float = 1e-12) -> list[Ki
         raise UnreachablePoseError(f"{labels(k)}: {e}", x=X[k], index=k) from None
     out = pp.kin
     if check_workspace:
-        for k, kin in enumerate(out):
-            msg = mech.check_workspace(kin.q, X[k])
+        msgs = _workspace_messages(mech, out, X)
+        for k in range(len(out)):
+            msg = msgs[k]
             if msg:
                 m = f"{mech.name}: pose {X[k].tolist()} violates {msg}"
                 raise UnreachablePoseError(
                     m if labels is None else f"{labels(k)}: {m}", x=X[k], index=k, limit=msg
                 )
     return out
+
+
+def _workspace_messages(mech, kins: list[KinematicState], X: np.ndarray) -> list[str | None]:
+    """The robot's workspace message (or None) of each state, evaluated at its own q.
+
+    A robot may provide ``workspace_check_states(kins, X)``, the same decisions batched
+    over the states (from their own Jacobians, no second model evaluation; a model-file
+    robot does); else ``check_workspace`` per state.
+    """
+    batch = getattr(mech, "workspace_check_states", None)
+    if batch is not None and mech.workspace_check is not None:
+        return list(batch(kins, X))
+    return [mech.check_workspace(kin.q, X[k]) for k, kin in enumerate(kins)]
 
 
 def _already_solved(mech, X: np.ndarray, starts: list) -> dict[int, KinematicState]:
@@ -186,10 +200,15 @@ def _continue(
     out: list[KinematicState] = []
     q_prev = q0
     solved = _already_solved(mech, X, starts) if starts is not None else {}
+    refused: set[int] = set()
+    if check_workspace and solved:
+        keys = sorted(solved)
+        msgs = _workspace_messages(mech, [solved[k] for k in keys], X[keys])
+        refused = {k for k, m in zip(keys, msgs, strict=True) if m}
     for k in range(len(X)):
         guesses = []
         kin = solved.get(k)
-        if kin is not None and not (check_workspace and mech.check_workspace(kin.q, X[k])):
+        if kin is not None and k not in refused:
             out.append(kin)
             q_prev = kin.q
             continue

@@ -561,3 +561,51 @@ def test_joint_ranges_are_the_linear_limits(rrr):
         assert lim.row @ q > lim.upper
         assert lim.name.split()[-1] in rrr.check_workspace(q, None)
     assert build(FB_MJCF).linear_limits is None  # no range in the file
+
+
+def _old_model_workspace_check(mech, signs, groups, q):
+    """The model-file workspace check as it was (a second evaluation per pose; reference)."""
+    from crossing.continuation import leg_indicators, limit_violation
+
+    msg = limit_violation(mech, q)
+    if msg:
+        return msg
+    ind = leg_indicators(mech, mech.evaluate(q), groups)
+    bad = np.flatnonzero(np.sign(ind) != signs)
+    if bad.size:
+        i = bad[0]
+        what = groups[i].label if i < len(groups) else "[Jc; Jt]"
+        return f"the working mode of the seed (Type 1 indicator of {what} changed sign)"
+    return None
+
+
+@pytest.mark.filterwarnings("ignore:invalid value:RuntimeWarning")  # the NaN pose
+def test_batched_model_workspace_check_decides_as_the_per_pose_one(rrr):
+    """workspace_check_states (the states' own Jacobians, batched) = the old per-pose check."""
+    from crossing.continuation import leg_groups, leg_indicators
+
+    groups = leg_groups(rrr)
+    signs = np.sign(leg_indicators(rrr, rrr.evaluate(rrr.seed), groups))
+    rng = np.random.default_rng(13)
+    qs = [
+        rrr.seed + rng.normal(0.0, sc, rrr.nq) for sc in (0.05, 0.4, 1.5, 4.0) for _ in range(500)
+    ]
+    lo, up = rrr.model.lowerPositionLimit, rrr.model.upperPositionLimit
+    for j in np.flatnonzero(np.isfinite(lo) | np.isfinite(up)):  # one ulp around each range
+        for edge in (lo[j] - 1e-12, up[j] + 1e-12):
+            if np.isfinite(edge):
+                for v in (np.nextafter(edge, -np.inf), edge, np.nextafter(edge, np.inf)):
+                    q = rrr.seed.copy()
+                    q[j] = v
+                    qs.append(q)
+    qs.append(np.full(rrr.nq, np.nan))
+    kins = [rrr.evaluate(q) for q in qs]
+    X = np.array([k.task for k in kins])
+    batch = rrr.workspace_check_states(kins, X)
+    kinds = set()
+    for q, x, got in zip(qs, X, batch, strict=True):
+        want = _old_model_workspace_check(rrr, signs, groups, q)
+        assert got == want, q
+        assert rrr.check_workspace(q, x) == want, q
+        kinds.add(None if want is None else want.split(" ")[0])
+    assert kinds == {None, "joint", "the"}  # inside, a range, a working-mode change

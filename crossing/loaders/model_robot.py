@@ -338,17 +338,49 @@ def _build(path: Path, table: Mapping[str, Any], params: Mapping[str, Any]) -> C
             key="robot.reference",
         )
 
+    leg_rows = [(np.array(g.rows)[:, None], np.array(g.cols)[None, :]) for g in groups]
+
+    def workspace_check_states(kins, X):
+        """workspace_check's messages for states evaluated at their own q (N, batched).
+
+        The limit test vectorised over the samples (the message of a failing one is
+        limit_violation's); the leg indicators from the states' own ``[Jc; Jt]`` (no
+        second model evaluation), each ``det / prod(row norms)`` in one batched call.
+        """
+        n = len(kins)
+        if n == 0:
+            return []
+        Q = np.array([k.q for k in kins])
+        table = _pin.joint_table(model)
+        iq = [t[1] for t in table]
+        lo, up = np.array([t[2] for t in table]), np.array([t[3] for t in table])
+        V = Q[:, iq]
+        over = ((lo - 1e-12 > V) | (up + 1e-12 < V)).any(axis=1)
+        A = np.array(
+            [
+                k.jacobian
+                if k.jacobian is not None
+                else np.vstack([k.closure_jacobian, k.task_jacobian])
+                for k in kins
+            ]
+        )
+        ind = np.stack([_normdet_batch(A[:, r, c]) for r, c in leg_rows] + [_normdet_batch(A)], 1)
+        bad = np.sign(ind) != signs
+        out: list[str | None] = [None] * n
+        for k in np.flatnonzero(over | bad.any(axis=1)).tolist():
+            msg = limit_violation(mech, Q[k]) if over[k] else None
+            if msg is None:
+                i = int(np.flatnonzero(bad[k])[0])
+                what = groups[i].label if i < len(groups) else "[Jc; Jt]"
+                msg = f"the working mode of the seed (Type 1 indicator of {what} changed sign)"
+            out[k] = msg
+        return out
+
     def workspace_check(q, x):
         msg = limit_violation(mech, q)
         if msg:
             return msg
-        ind = leg_indicators(mech, mech.evaluate(q), groups)
-        bad = np.flatnonzero(np.sign(ind) != signs)
-        if bad.size:
-            i = bad[0]
-            what = groups[i].label if i < len(groups) else "[Jc; Jt]"
-            return f"the working mode of the seed (Type 1 indicator of {what} changed sign)"
-        return None
+        return workspace_check_states([mech.evaluate(q)], [x])[0]
 
     def ik_guess(x):
         return continue_to(mech, x, q_seed).q
@@ -363,9 +395,17 @@ def _build(path: Path, table: Mapping[str, Any], params: Mapping[str, Any]) -> C
         return ranges  # joint coordinates of the model: no angle branch to pick
 
     mech.workspace_check = workspace_check
+    mech.workspace_check_states = workspace_check_states  # batched; read by _poses
     mech.ik_guess = ik_guess
     mech.linear_limits = linear_limits if ranges else None
     return mech
+
+
+def _normdet_batch(B: np.ndarray) -> np.ndarray:
+    """(N,) ``det / prod(row norms)`` of the (N, r, r) blocks (continuation's _normdet)."""
+    n = np.linalg.norm(B, axis=2)
+    n[n == 0] = 1.0
+    return np.linalg.det(B / n[:, :, None])
 
 
 def _check_columns(tasks: list[str], actuated: list[str]) -> None:
