@@ -136,15 +136,25 @@ def sample_law(
     if cidx is not None:  # the singular sample: its pose to round-off (residual, limit)
         kins[cidx] = solve_pose(mech, X[cidx], kins[cidx].q, tol=1e-16, max_iter=4)
     na = mech.n_act
-    Jc = np.array([k.closure_jacobian for k in kins])  # (N, nc, nv)
-    Jt = np.array([k.task_jacobian for k in kins])  # (N, nt, nv)
+    nc = kins[0].closure.size
+    A1 = np.array(  # (N, nv, nv) [Jc; Jt], regular through Type 2 (the states' own stacks)
+        [
+            k.jacobian
+            if k.jacobian is not None
+            else np.concatenate([k.closure_jacobian, k.task_jacobian])
+            for k in kins
+        ]
+    )
+    Jc = A1[:, :nc]  # (N, nc, nv)
     Sel = np.broadcast_to(mech.S, (n, *mech.S.shape))
-    A1 = np.concatenate([Jc, Jt], axis=1)  # [Jc; Jt], regular through Type 2
-    z = np.zeros((n, Jc.shape[1]))
+    z = np.zeros((n, nc))
     QD = np.linalg.solve(A1, np.concatenate([z, XD], axis=1)[:, :, None])[:, :, 0]
     Q = np.array([k.q for k in kins])
     drift = [mech.drifts(Q[i], QD[i]) for i in range(n)]
-    rhs = np.array([np.concatenate([-c, XDD[i] - t]) for i, (c, t) in enumerate(drift)])
+    rhs = np.concatenate(  # (N, nv) [-closure drift; xdd - task drift]
+        [-np.array([c for c, _ in drift]).reshape(n, nc), XDD - np.array([t for _, t in drift])],
+        axis=1,
+    )
     QDD = np.linalg.solve(A1, rhs[:, :, None])[:, :, 0]
     B = np.array([mech.rnea(Q[i], QD[i], QDD[i]) for i in range(n)])
     M = np.concatenate([Sel, Jc], axis=1).transpose(0, 2, 1)  # [S; Jc]^T, the balance
