@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["LinePath", "TimedPath"]
+__all__ = ["LinePath", "TimedPath", "ViaPath"]
 
 
 @dataclass(frozen=True)
@@ -94,3 +94,51 @@ class TimedPath:
         else:
             out = np.zeros_like(t)
         return float(out) if out.ndim == 0 else out
+
+
+@dataclass(frozen=True)
+class ViaPath:
+    """The parabola ``x(s)`` from ``start`` (s = 0) through ``via`` (s = 1/2) to ``end``.
+
+    ``x(s) = start + s (end - start) + 4 s (1 - s) (via - (start + end) / 2)``: a smooth
+    path through a chosen point (the free path's warm start through a locus point when
+    the straight line does not cross the locus once). Vectorised in ``s``.
+
+    Attributes:
+        start: (nt,) task pose at s = 0 [m, rad].
+        via: (nt,) task pose at s = 1/2 [m, rad].
+        end: (nt,) task pose at s = 1 [m, rad].
+    """
+
+    start: np.ndarray
+    via: np.ndarray
+    end: np.ndarray
+
+    @property
+    def _bow(self) -> np.ndarray:
+        return np.asarray(self.via, float) - 0.5 * (np.asarray(self.start) + self.end)
+
+    def __call__(self, s) -> np.ndarray:
+        """(nt,) pose at s ((N, nt) for an array of s)."""
+        s = np.asarray(s, float)
+        return (
+            self.start
+            + np.multiply.outer(s, self.end - self.start)
+            + np.multiply.outer(4.0 * s * (1.0 - s), self._bow)
+        )
+
+    def tangent(self, s) -> np.ndarray:
+        """(nt,) dx/ds [m or rad per unit s]."""
+        s = np.asarray(s, float)
+        return np.multiply.outer(np.ones_like(s), self.end - self.start) + np.multiply.outer(
+            4.0 - 8.0 * s, self._bow
+        )
+
+    def curvature(self, s) -> np.ndarray:
+        """(nt,) d2x/ds2 (constant: ``-8 (via - midpoint)``)."""
+        return np.multiply.outer(np.ones_like(np.asarray(s, float)), -8.0 * self._bow)
+
+    def motion(self, s: float, s_d: float, s_dd: float):
+        """(x, xd, xdd) for the path parameter, its rate [1/s] and acceleration [1/s^2]."""
+        t1, t2 = self.tangent(s), self.curvature(s)
+        return self(s), t1 * s_d, t1 * s_dd + t2 * s_d**2

@@ -94,6 +94,14 @@ def plan(problem, method: str | None = None) -> Solution:
             "the payload range; call it, or set plan.payload = none for one plan",
             key="plan.payload",
         )
+    if problem.path_kind == "free" and not (method == "nlp" and problem.nlp_path == "free"):
+        raise ProblemError(
+            f'path.kind = "free" needs plan.method = nlp with nlp.path = "free" (got '
+            f"plan.method = {method}, nlp.path = {problem.nlp_path}); set both, or path.kind "
+            '= "line" to plan along the straight line',
+            key="path.kind",
+            value="free",
+        )
     t0 = time.perf_counter()
     mech = build_mechanism(problem)
     path = LinePath(np.asarray(problem.path_start, float), np.asarray(problem.path_end, float))

@@ -309,3 +309,58 @@ def test_progress_lines_give_iteration_objective_and_violation():
     assert lines[0].startswith("toy: IPOPT iteration 1, objective ")
     assert "constraint violation 1.5," in lines[0]  # x0 = 0 violates x0 + x1 = 1.5 by 1.5
     assert pr.last_violation < 1e-8
+
+
+# path.kind = "free": start and end on opposite sides of the locus, the straight line
+# between them leaves the workspace (it passes the left base joint, where the folded
+# leg would have to flip: the working mode is lost), so the warm start goes through a
+# point of the locus found near the chord's midpoint
+VIA_START, VIA_END = [-0.28, -0.04], [-0.16, 0.02]
+VIA = [
+    "nlp.path=free",
+    "path.kind=free",
+    f"path.start=[{VIA_START[0]},{VIA_START[1]}]",
+    f"path.end=[{VIA_END[0]},{VIA_END[1]}]",
+    "nlp.nodes=12",
+]
+
+
+def test_free_kind_crosses_where_the_line_cannot():
+    from crossing.errors import UnreachablePoseError
+    from crossing.kinematics import solve_pose
+    from crossing.singularity import type2_indicator
+
+    p = load_problem(PB, VIA)
+    mech = build_mechanism(p)
+    sign_start = np.sign(type2_indicator(mech, solve_pose(mech, np.array(VIA_START))))
+    sign_end = np.sign(type2_indicator(mech, solve_pose(mech, np.array(VIA_END))))
+    assert sign_start == -sign_end != 0  # different assembly modes
+    # the straight line is no warm start: followed from the start, it leaves the workspace
+    with pytest.raises(UnreachablePoseError, match="working mode"):
+        plan(load_problem(PB, [o for o in VIA if o != "path.kind=free"]), "nlp")
+    sol = plan(p, "nlp")
+    assert sol.found and sol.status == "ok", sol.message
+    assert "warm_path_via" in sol.extra
+    tr = sol.trajectory
+    assert np.allclose(tr.x[0], VIA_START, atol=1e-9)
+    assert np.allclose(tr.x[-1], VIA_END, atol=1e-9)
+    assert np.allclose(tr.xd[[0, -1]], 0.0, atol=1e-8)
+    # one crossing, from the start's assembly mode to the end's
+    assert len(sol.locus_times) == 1
+    assert np.sign(tr.type2[0]) == sign_start and np.sign(tr.type2[-1]) == sign_end
+    k = tr.crossing_index
+    others = np.delete(tr.type2, k)
+    assert np.count_nonzero(others[:-1] * others[1:] < 0) == 1
+    # on the locus by the geometric reference (links BC, DC aligned), and off the line
+    assert _geometric_type2_gap(p, tr.q[k], tr.x[k]) < 1e-8
+    assert sol.extra["max_path_deviation"] > 1e-2
+    _check_reverified(sol, p)
+
+
+def test_free_kind_needs_the_free_nlp():
+    from crossing.errors import ProblemError
+
+    for method, extra in (("polynomial", []), ("nlp", []), ("quintic", ["nlp.path=free"])):
+        with pytest.raises(ProblemError, match='path.kind = "free" needs') as e:
+            plan(load_problem(PB, ["path.kind=free", *extra]), method)
+        assert e.value.data["key"] == "path.kind" and "\n" not in str(e.value)

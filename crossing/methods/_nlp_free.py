@@ -27,7 +27,7 @@ from crossing.nlp.free_checks import GridViolation, grid_limit_violation
 from crossing.nlp.result import failure_hint, refine_limits
 from crossing.nlp.symbolic import SymbolicMechanism
 from crossing.nlp.verification import verify_sampled
-from crossing.path import TimedPath
+from crossing.path import LinePath, TimedPath, ViaPath
 from crossing.sampling import sample_law, sample_times
 from crossing.singularity import type2_indicator
 from crossing.solution import INVALID_MOTION, refused, sampled_solution
@@ -221,6 +221,83 @@ def _checked_end(mech, pose, key: str) -> None:
         )
 
 
+VIA_RAYS = 16
+"""Directions (in each plane of the chord and another task axis) searched from the
+chord's midpoint for a locus point when the line does not serve as the warm start."""
+VIA_STEPS = 40
+"""Samples along each ray, up to one chord length from the midpoint."""
+
+
+def _crosses_once(mech, path) -> bool:
+    """Whether ``path`` stays reachable and meets the Type 2 locus exactly once."""
+    from crossing.analysis import scan_path
+
+    try:
+        return len(scan_path(mech, path, 101).crossings) == 1
+    except (CrossingError, ValueError):
+        return False
+
+
+def _locus_points(mech, start: np.ndarray, end: np.ndarray) -> list[np.ndarray]:
+    """Reachable points of the Type 2 locus near the chord's midpoint, nearest first.
+
+    Along rays from the midpoint (:data:`VIA_RAYS` directions in each plane spanned by
+    the chord and one other task axis, up to one chord length), the first sign change of
+    the Type 2 indicator over reachable poses, refined by Brent's method.
+    """
+    from scipy.optimize import brentq
+
+    mid, d = 0.5 * (start + end), end - start
+    length = float(np.linalg.norm(d))
+    u = d / length
+    dirs = []
+    for axis in np.eye(len(d)):
+        w = axis - (axis @ u) * u
+        if np.linalg.norm(w) < 1e-9:
+            continue
+        w /= np.linalg.norm(w)
+        for a in np.linspace(0.0, 2 * np.pi, VIA_RAYS, endpoint=False):
+            dirs.append(np.cos(a) * w + np.sin(a) * u)
+    found: list[tuple[float, np.ndarray]] = []
+    radii = np.linspace(0.0, length, VIA_STEPS + 1)[1:]
+    for v in dirs:
+        prev = None
+        for r in radii:
+            try:
+                kin = solve_pose(mech, mid + r * v)
+            except UnreachablePoseError:
+                break
+            ind = type2_indicator(mech, kin)
+            if prev is not None and prev[1] * ind < 0:
+
+                def f(rr, q0=kin.q, v=v):
+                    return type2_indicator(mech, solve_pose(mech, mid + rr * v, q0))
+
+                try:
+                    root = brentq(f, prev[0], r, xtol=1e-12)
+                except (CrossingError, ValueError):
+                    break
+                found.append((root, mid + root * v))
+                break
+            prev = (r, ind)
+    found.sort(key=lambda rp: rp[0])
+    return [p for _, p in found]
+
+
+def _via_path(mech, start, end, point):
+    """A path start -> locus point -> end meeting the locus once (None: none found).
+
+    ``point`` (``nlp.crossing_point``) first when given, then the locus points nearest
+    the chord's midpoint (:func:`_locus_points`).
+    """
+    cands = ([] if point is None else [point]) + _locus_points(mech, start, end)
+    for p in cands:
+        via = ViaPath(start, np.asarray(p, float), end)
+        if _crosses_once(mech, via):
+            return via
+    return None
+
+
 def _warm_fixed(problem, mech, path):
     """Fixed-path NLP solution for the warm start (same objective, then plain effort)."""
     from crossing.methods._nlp_fixed import plan_fixed
@@ -256,9 +333,23 @@ def plan_free(problem, mech, path):
     timings: dict[str, float] = {}
     obj = problem.nlp_objective
     t0 = time.perf_counter()
-    warm, warm_name = _warm_fixed(problem.with_overrides({"nlp.crossing_point": None}), mech, path)
+    start, end = np.asarray(problem.path_start, float), np.asarray(problem.path_end, float)
+    chord = LinePath(start, end)
+    line = path
+    if problem.path_kind == "free" and not _crosses_once(mech, chord):
+        line = _via_path(mech, start, end, point)
+        if line is None:
+            raise ProblemError(
+                f"path.kind = free: no path from path.start = {start.tolist()} through a "
+                f"reachable point of the Type 2 locus to path.end = {end.tolist()} was found "
+                "for the warm start; give nlp.crossing_point (a locus point between them)",
+                key="nlp.crossing_point",
+            )
+    warm, warm_name = _warm_fixed(problem.with_overrides({"nlp.crossing_point": None}), mech, line)
     timings["warm_start"] = time.perf_counter() - t0
     extra: dict = {"objective": obj, "path": "free", "warm_start": warm_name}
+    if isinstance(line, ViaPath):
+        extra["warm_path_via"] = np.asarray(line.via).tolist()
     if warm_name is None:
         return _fail(
             warm.status,
@@ -269,14 +360,26 @@ def plan_free(problem, mech, path):
             extra,
         )
     law, tf0, ts0 = warm.law, float(warm.extra["tf"]), float(warm.extra["ts"])
-    line = path
-
-    x_a, d_line = np.asarray(line(0.0), float), np.asarray(line.tangent(0.0), float)
+    nt = start.size
 
     def warm_motion(t, k):
-        """Task motion of the warm law along the line (a line: every order is s^(k) d)."""
-        v = np.asarray(law(t, k), float)
-        return (x_a + np.multiply.outer(v, d_line)) if k == 0 else np.multiply.outer(v, d_line)
+        """Task motion of the warm law along its path (a line or a parabola: x_sss = 0)."""
+        scalar = np.ndim(t) == 0
+        tt = np.atleast_1d(np.asarray(t, float))
+        s = np.atleast_1d(np.asarray(law(tt, 0), float))
+        if k == 0:
+            out = np.array([np.asarray(line(si), float) for si in s]).reshape(len(tt), nt)
+        else:
+            tan = np.array([np.asarray(line.tangent(si), float) for si in s]).reshape(len(tt), nt)
+            cur = np.array([np.asarray(line.curvature(si), float) for si in s]).reshape(-1, nt)
+            sd = [np.atleast_1d(np.asarray(law(tt, j), float))[:, None] for j in (1, 2, 3)[:k]]
+            if k == 1:
+                out = tan * sd[0]
+            elif k == 2:
+                out = tan * sd[1] + cur * sd[0] ** 2
+            else:
+                out = tan * sd[2] + 3.0 * cur * sd[0] * sd[1]
+        return out[0] if scalar else out
 
     t0 = time.perf_counter()
     sm = _symbolic(mech)
@@ -471,7 +574,7 @@ def plan_free(problem, mech, path):
     d = setup.end - setup.start
     xd_x = motion(ts, 1)
     dev = np.array(
-        [np.linalg.norm(x - line(np.clip((x - setup.start) @ d / (d @ d), 0, 1))) for x in traj.x]
+        [np.linalg.norm(x - chord(np.clip((x - setup.start) @ d / (d @ d), 0, 1))) for x in traj.x]
     )
     extra.update(
         max_violation=viol,
@@ -516,7 +619,7 @@ def plan_free(problem, mech, path):
     if obj == "time":  # the line's true minimum time (TOPP-RA), not the warm start's
         from crossing.methods._nlp_fixed import plan_fixed
 
-        best = plan_fixed(problem.with_overrides({"nlp.path": "fixed"}), mech, path)
+        best = plan_fixed(problem.with_overrides({"nlp.path": "fixed"}), mech, line)
         warm = best if best.found and best.status == "ok" else warm
     return _no_worse_than(sol, warm, problem)
 

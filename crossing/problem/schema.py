@@ -58,8 +58,9 @@ __all__ = [
     "toml_text",
 ]
 
-PATH_KINDS: tuple[str, ...] = ("line",)
-"""Accepted values of ``path.kind``."""
+PATH_KINDS: tuple[str, ...] = ("line", "free")
+"""Accepted values of ``path.kind`` (``"free"``: the line is not a requirement; with
+``nlp.path = "free"`` only, see docs/free_path.md)."""
 METHODS: tuple[str, ...] = NAMES
 """Accepted values of ``plan.method``: the registry's :data:`crossing.methods.NAMES`."""
 NLP_OBJECTIVES: tuple[str, ...] = ("effort", "peak", "time")
