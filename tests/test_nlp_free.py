@@ -364,3 +364,39 @@ def test_free_kind_needs_the_free_nlp():
         with pytest.raises(ProblemError, match='path.kind = "free" needs') as e:
             plan(load_problem(PB, ["path.kind=free", *extra]), method)
         assert e.value.data["key"] == "path.kind" and "\n" not in str(e.value)
+
+
+def test_free_kind_through_a_given_crossing_point():
+    # a point of the locus below the one the free optimum chose by itself (the via point
+    # of the first solve's warm start, checked here on the geometric reference)
+    p0 = load_problem(PB, VIA)
+    first = plan(p0, "nlp")
+    point = np.asarray(first.extra["warm_path_via"])
+    mech = build_mechanism(p0)
+    from crossing.kinematics import solve_pose
+
+    q_act = solve_pose(mech, point).q[mech.actuated_indices]
+    assert _geometric_type2_gap(p0, q_act, point) < 1e-8
+    assert np.linalg.norm(np.asarray(first.extra["crossing_point"]) - point) > 1e-2
+    pt = f"nlp.crossing_point=[{float(point[0])!r},{float(point[1])!r}]"
+    p = load_problem(PB, [*VIA, pt])
+    sol = plan(p, "nlp")
+    assert sol.found and sol.status == "ok", sol.message
+    tr = sol.trajectory
+    k = tr.crossing_index
+    # the core's own root along the motion, within the NLP's locus tolerance (~1e-6 m)
+    assert np.allclose(tr.x[k], point, atol=2e-6)
+    assert _geometric_type2_gap(p, tr.q[k], tr.x[k]) < 1e-8
+    assert len(sol.locus_times) == 1
+    assert np.allclose(tr.x[[0, -1]], [VIA_START, VIA_END], atol=1e-9)
+    _check_reverified(sol, p)
+
+
+def test_free_kind_refuses_ends_in_one_assembly_mode():
+    from crossing.errors import ProblemError
+
+    # both inside the locus oval (indicator < 0 there, see the test above)
+    same = [*VIA[:2], "path.start=[-0.16,0.02]", "path.end=[-0.1,0.1]", "nlp.nodes=12"]
+    with pytest.raises(ProblemError, match="same assembly mode") as e:
+        plan(load_problem(PB, same), "nlp")
+    assert e.value.data["key"] == "path.end" and "\n" not in str(e.value)

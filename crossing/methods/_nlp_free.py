@@ -203,8 +203,12 @@ END_SINGULAR = 1e-3
 ``path.end``: at rest on the locus the efforts are unbounded."""
 
 
-def _checked_end(mech, pose, key: str) -> None:
-    """Refuse a rest pose that is unreachable, out of limits or on the Type 2 locus."""
+def _checked_end(mech, pose, key: str) -> float:
+    """Refuse a rest pose that is unreachable, out of limits or on the Type 2 locus.
+
+    Returns:
+        The pose's Type 2 indicator (its sign: the assembly mode).
+    """
     pose = np.asarray(pose, float)
     try:
         kin = solve_pose(mech, pose)
@@ -219,6 +223,7 @@ def _checked_end(mech, pose, key: str) -> None:
             key=key,
             value=pose.tolist(),
         )
+    return ind
 
 
 VIA_RAYS = 16
@@ -328,8 +333,17 @@ def plan_free(problem, mech, path):
     point = None
     if problem.nlp_crossing_point is not None:
         point = _checked_crossing_point(mech, np.asarray(problem.nlp_crossing_point, float))
-    _checked_end(mech, problem.path_start, "path.start")
-    _checked_end(mech, problem.path_end, "path.end")
+    ind_a = _checked_end(mech, problem.path_start, "path.start")
+    ind_b = _checked_end(mech, problem.path_end, "path.end")
+    if problem.path_kind == "free" and ind_a * ind_b > 0:
+        raise ProblemError(
+            f"path.kind = free: path.start = {np.asarray(problem.path_start).tolist()} and "
+            f"path.end = {np.asarray(problem.path_end).tolist()} are in the same assembly "
+            f"mode (Type 2 indicator {ind_a:.3g} and {ind_b:.3g}): a motion crossing the "
+            "locus once ends in the other; move path.end across the locus",
+            key="path.end",
+            value=np.asarray(problem.path_end).tolist(),
+        )
     timings: dict[str, float] = {}
     obj = problem.nlp_objective
     t0 = time.perf_counter()
