@@ -289,18 +289,60 @@ def _locus_points(mech, start: np.ndarray, end: np.ndarray) -> list[np.ndarray]:
     return [p for _, p in found]
 
 
-def _via_path(mech, start, end, point):
-    """A path start -> locus point -> end meeting the locus once (None: none found).
+def _via_paths(mech, start, end, point):
+    """Paths start -> locus point -> end meeting the locus once (a generator).
 
-    ``point`` (``nlp.crossing_point``) first when given, then the locus points nearest
-    the chord's midpoint (:func:`_locus_points`).
+    Through ``point`` (``nlp.crossing_point``) first when given, then the locus points
+    nearest the chord's midpoint (:func:`_locus_points`).
     """
-    cands = ([] if point is None else [point]) + _locus_points(mech, start, end)
-    for p in cands:
+    if point is not None:
+        via = ViaPath(start, np.asarray(point, float), end)
+        if _crosses_once(mech, via):
+            yield via
+    for p in _locus_points(mech, start, end):
         via = ViaPath(start, np.asarray(p, float), end)
         if _crosses_once(mech, via):
-            return via
-    return None
+            yield via
+
+
+VIA_TRIES = 3
+"""Paths through locus points tried for the warm start (``path.kind = "free"``)."""
+
+
+def _free_kind_warm(problem, mech, chord, point):
+    """``(path, warm, name)``: the warm start of ``path.kind = "free"``.
+
+    The straight line when it stays reachable, meets the locus once and its fixed-path
+    NLP succeeds; else the first of :data:`VIA_TRIES` paths through a locus point
+    (:func:`_via_paths`) whose fixed-path NLP succeeds.
+
+    Raises:
+        ProblemError: no path through a reachable locus point exists (names
+            ``nlp.crossing_point``, which picks one).
+    """
+    last = None
+    if _crosses_once(mech, chord):
+        last = (chord, *_warm_fixed(problem, mech, chord))
+        if last[2] is not None:
+            return last
+    start, end = chord.start, chord.end
+    for k, via in enumerate(_via_paths(mech, start, end, point)):
+        if k >= VIA_TRIES:
+            break
+        try:
+            last = (via, *_warm_fixed(problem, mech, via))
+        except CrossingError:
+            continue
+        if last[2] is not None:
+            return last
+    if last is None:
+        raise ProblemError(
+            f"path.kind = free: no path from path.start = {start.tolist()} through a "
+            f"reachable point of the Type 2 locus to path.end = {end.tolist()} was found "
+            "for the warm start; give nlp.crossing_point (a locus point between them)",
+            key="nlp.crossing_point",
+        )
+    return last
 
 
 def _warm_fixed(problem, mech, path):
@@ -349,17 +391,12 @@ def plan_free(problem, mech, path):
     t0 = time.perf_counter()
     start, end = np.asarray(problem.path_start, float), np.asarray(problem.path_end, float)
     chord = LinePath(start, end)
-    line = path
-    if problem.path_kind == "free" and not _crosses_once(mech, chord):
-        line = _via_path(mech, start, end, point)
-        if line is None:
-            raise ProblemError(
-                f"path.kind = free: no path from path.start = {start.tolist()} through a "
-                f"reachable point of the Type 2 locus to path.end = {end.tolist()} was found "
-                "for the warm start; give nlp.crossing_point (a locus point between them)",
-                key="nlp.crossing_point",
-            )
-    warm, warm_name = _warm_fixed(problem.with_overrides({"nlp.crossing_point": None}), mech, line)
+    warm_pb = problem.with_overrides({"nlp.crossing_point": None})
+    if problem.path_kind == "free":
+        line, warm, warm_name = _free_kind_warm(warm_pb, mech, chord, point)
+    else:
+        line = path
+        warm, warm_name = _warm_fixed(warm_pb, mech, line)
     timings["warm_start"] = time.perf_counter() - t0
     extra: dict = {"objective": obj, "path": "free", "warm_start": warm_name}
     if isinstance(line, ViaPath):
