@@ -225,7 +225,7 @@ class Problem:
         source: path of the TOML file, or ``"<dict>"``.
         robot: robot name, a key of ``robots.REGISTRY``.
         robot_params: every parameter of the robot (defaults merged), SI units; read-only.
-        path_kind: ``"line"``.
+        path_kind: ``"line"`` or ``"free"`` (the line is not required: free-path NLP only).
         path_start: start pose, shape ``(n_task,)`` [m or rad]; read-only.
         path_end: end pose, shape ``(n_task,)`` [m or rad]; read-only.
         duration: tf [s], in [1e-3, 1e4].
