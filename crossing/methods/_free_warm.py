@@ -1,0 +1,201 @@
+"""The free path's warm start: a fixed-path optimum, along the line or a via path.
+
+The via path goes through a point of the Type 2 locus (``path.kind = "free"``).
+
+The line is used when it stays reachable, meets the locus exactly once and its
+fixed-path NLP succeeds; otherwise the warm path is a parabola from ``path.start``
+through a locus point (``nlp.crossing_point``, or the ones nearest the chord's
+midpoint) to ``path.end`` (:class:`crossing.path.ViaPath`). Used by
+:mod:`crossing.methods._nlp_free`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from crossing.errors import CrossingError, NotSingularError, ProblemError, UnreachablePoseError
+from crossing.kinematics import solve_pose
+from crossing.nlp.free import (
+    CROSSING_POINT_SINGULAR,
+)
+from crossing.path import ViaPath
+from crossing.singularity import type2_indicator
+
+
+def _checked_crossing_point(mech, point: np.ndarray) -> np.ndarray:
+    """``nlp.crossing_point`` if it is a reachable pose on the Type 2 locus, else raise."""
+    kin = solve_pose(mech, point)  # UnreachablePoseError names the pose and the fix
+    ind = type2_indicator(mech, kin)
+    if abs(ind) > CROSSING_POINT_SINGULAR:
+        raise NotSingularError(
+            f"nlp.crossing_point = {point.tolist()} is not on the Type 2 locus (indicator "
+            f"{ind:.3g}, singular below {CROSSING_POINT_SINGULAR:g}); give a point of the "
+            "locus (`crossing check` prints where a line meets it) or set it to none",
+            point=point.tolist(),
+            indicator=ind,
+        )
+    return point
+
+
+END_SINGULAR = 1e-3
+"""Smallest |Type 2 indicator| (inverse condition number) accepted at ``path.start`` and
+``path.end``: at rest on the locus the efforts are unbounded."""
+
+
+def _checked_end(mech, pose, key: str) -> float:
+    """Refuse a rest pose that is unreachable, out of limits or on the Type 2 locus.
+
+    Returns:
+        The pose's Type 2 indicator (its sign: the assembly mode).
+    """
+    pose = np.asarray(pose, float)
+    try:
+        kin = solve_pose(mech, pose)
+    except UnreachablePoseError as e:
+        raise ProblemError(f"{key}: {e}", key=key, value=pose.tolist()) from None
+    ind = type2_indicator(mech, kin)
+    if abs(ind) < END_SINGULAR:
+        raise ProblemError(
+            f"{key} = {pose.tolist()} is on the Type 2 locus (indicator {ind:.3g}, below "
+            f"{END_SINGULAR:g}): at rest there the efforts are unbounded; move {key} off "
+            "the locus (`crossing check` prints where the line meets it)",
+            key=key,
+            value=pose.tolist(),
+        )
+    return ind
+
+
+VIA_RAYS = 16
+"""Directions (in each plane of the chord and another task axis) searched from the
+chord's midpoint for a locus point when the line does not serve as the warm start."""
+VIA_STEPS = 40
+"""Samples along each ray, up to one chord length from the midpoint."""
+
+
+def _crosses_once(mech, path) -> bool:
+    """Whether ``path`` stays reachable and meets the Type 2 locus exactly once."""
+    from crossing.analysis import scan_path
+
+    try:
+        return len(scan_path(mech, path, 101).crossings) == 1
+    except (CrossingError, ValueError):
+        return False
+
+
+def _locus_points(mech, start: np.ndarray, end: np.ndarray) -> list[np.ndarray]:
+    """Reachable points of the Type 2 locus near the chord's midpoint, nearest first.
+
+    Along rays from the midpoint (:data:`VIA_RAYS` directions in each plane spanned by
+    the chord and one other task axis, up to one chord length), the first sign change of
+    the Type 2 indicator over reachable poses, refined by Brent's method.
+    """
+    from scipy.optimize import brentq
+
+    mid, d = 0.5 * (start + end), end - start
+    length = float(np.linalg.norm(d))
+    u = d / length
+    dirs = []
+    for axis in np.eye(len(d)):
+        w = axis - (axis @ u) * u
+        if np.linalg.norm(w) < 1e-9:
+            continue
+        w /= np.linalg.norm(w)
+        for a in np.linspace(0.0, 2 * np.pi, VIA_RAYS, endpoint=False):
+            dirs.append(np.cos(a) * w + np.sin(a) * u)
+    found: list[tuple[float, np.ndarray]] = []
+    radii = np.linspace(0.0, length, VIA_STEPS + 1)[1:]
+    for v in dirs:
+        prev = None
+        for r in radii:
+            try:
+                kin = solve_pose(mech, mid + r * v)
+            except UnreachablePoseError:
+                break
+            ind = type2_indicator(mech, kin)
+            if prev is not None and prev[1] * ind < 0:
+
+                def f(rr, q0=kin.q, v=v):
+                    return type2_indicator(mech, solve_pose(mech, mid + rr * v, q0))
+
+                try:
+                    root = brentq(f, prev[0], r, xtol=1e-12)
+                except (CrossingError, ValueError):
+                    break
+                found.append((root, mid + root * v))
+                break
+            prev = (r, ind)
+    found.sort(key=lambda rp: rp[0])
+    return [p for _, p in found]
+
+
+def _via_paths(mech, start, end, point):
+    """Paths start -> locus point -> end meeting the locus once (a generator).
+
+    Through ``point`` (``nlp.crossing_point``) first when given, then the locus points
+    nearest the chord's midpoint (:func:`_locus_points`).
+    """
+    if point is not None:
+        via = ViaPath(start, np.asarray(point, float), end)
+        if _crosses_once(mech, via):
+            yield via
+    for p in _locus_points(mech, start, end):
+        via = ViaPath(start, np.asarray(p, float), end)
+        if _crosses_once(mech, via):
+            yield via
+
+
+VIA_TRIES = 3
+"""Paths through locus points tried for the warm start (``path.kind = "free"``)."""
+
+
+def _free_kind_warm(problem, mech, chord, point):
+    """``(path, warm, name)``: the warm start of ``path.kind = "free"``.
+
+    The straight line when it stays reachable, meets the locus once and its fixed-path
+    NLP succeeds; else the first of :data:`VIA_TRIES` paths through a locus point
+    (:func:`_via_paths`) whose fixed-path NLP succeeds.
+
+    Raises:
+        ProblemError: no path through a reachable locus point exists (names
+            ``nlp.crossing_point``, which picks one).
+    """
+    last = None
+    if _crosses_once(mech, chord):
+        last = (chord, *_warm_fixed(problem, mech, chord))
+        if last[2] is not None:
+            return last
+    start, end = chord.start, chord.end
+    for k, via in enumerate(_via_paths(mech, start, end, point)):
+        if k >= VIA_TRIES:
+            break
+        try:
+            last = (via, *_warm_fixed(problem, mech, via))
+        except CrossingError:
+            continue
+        if last[2] is not None:
+            return last
+    if last is None:
+        raise ProblemError(
+            f"path.kind = free: no path from path.start = {start.tolist()} through a "
+            f"reachable point of the Type 2 locus to path.end = {end.tolist()} was found "
+            "for the warm start; give nlp.crossing_point (a locus point between them)",
+            key="nlp.crossing_point",
+        )
+    return last
+
+
+def _warm_fixed(problem, mech, path):
+    """Fixed-path NLP solution for the warm start (same objective, then plain effort)."""
+    from crossing.methods._nlp_fixed import plan_fixed
+
+    fixed_pb = problem.with_overrides({"nlp.path": "fixed"})
+    sol = plan_fixed(fixed_pb, mech, path, time_optimal=False)  # the NLP's own spline law
+    if sol.found and sol.status == "ok":
+        return sol, f"fixed-path nlp ({problem.nlp_objective})"
+    relaxed = fixed_pb.with_overrides(
+        {"nlp.objective": "effort", "limits.effort": None, "limits.velocity": None}
+    )
+    sol2 = plan_fixed(relaxed, mech, path)
+    if sol2.found and sol2.status == "ok":
+        return sol2, "fixed-path nlp (effort, no limits)"
+    return sol, None
