@@ -16,7 +16,7 @@ from crossing.errors import UnreachablePoseError
 from crossing.kinematics import solve_pose
 from crossing.mechanism import ClosedLoopMechanism, KinematicState
 
-__all__ = ["path_poses", "geometry_key", "TABLE_DEGREE", "CACHE_SIZE"]
+__all__ = ["path_poses", "geometry_key", "kinematic_key", "TABLE_DEGREE", "CACHE_SIZE"]
 
 TABLE_DEGREE = 64
 """Degree of the Chebyshev interpolant of q(s) on [0, 1] used as the solve's start."""
@@ -25,7 +25,10 @@ TABLE_TOL = 1e-15
 interpolant must be accurate to round-off for its predictions to pass solve_pose's test
 without a Newton step and stay at round-off (not merely within 1e-12)."""
 CACHE_SIZE = 32
-"""Most (robot geometry, path) pose interpolants kept for the process."""
+"""Most (robot kinematics, path) pose interpolants kept for the process."""
+INERTIAL_UNITS = ("kg", "kg m^2")
+"""Units of the robot parameters that only enter the inertias (left out of
+:func:`kinematic_key`)."""
 _TABLES: OrderedDict[tuple, np.ndarray | None] = OrderedDict()
 
 
@@ -86,7 +89,7 @@ def path_poses(
     X = np.atleast_2d(np.asarray(X, float))
     starts = None
     if path is not None and s is not None:
-        key = geometry_key(mech, path)
+        key = kinematic_key(mech, path)
         coef = None if key is None else _pose_table(mech, path, key)
         if coef is not None:
             s = np.asarray(s, float)
@@ -251,29 +254,91 @@ def geometry_key(mech: ClosedLoopMechanism, path) -> tuple | None:
     The robot (name, parameters and a fingerprint of the Pinocchio model's placements,
     inertias, gravity and joint limits, so that a model edited in place is a new key)
     and the path (a :class:`~crossing.path.LinePath`'s ends). None for other paths (a
-    free-path motion is not cached).
+    free-path motion is not cached). For caches of kinematics only (poses, the Type 2
+    scan), :func:`kinematic_key`.
+    """
+    k = kinematic_key(mech, path)
+    if k is None:
+        return None
+    m = mech.model
+    parts = [np.asarray(m.gravity.linear, float).ravel()]
+    for j in range(m.njoints):
+        inert = m.inertias[j]
+        parts.append(np.array([inert.mass], float))
+        parts.append(np.asarray(inert.lever, float).ravel())
+        parts.append(np.asarray(inert.inertia, float).ravel())
+    fp = np.concatenate(parts).tobytes()
+    return (*k, _params_repr(mech.params), hash(fp), fp)
+
+
+def kinematic_key(mech: ClosedLoopMechanism, path) -> tuple | None:
+    """A hashable key of what poses along ``path`` depend on: kinematics only.
+
+    The robot's name, actuated joints, task coordinates and seed (assembly mode), its
+    parameters except the inertial ones (:func:`inertial_params`), a fingerprint of the
+    Pinocchio model's joint and frame placements and joint limits (a model edited in
+    place is a new key), and the path (a :class:`~crossing.path.LinePath`'s ends).
+    Masses, inertias and gravity are left out: the closure, the task map, the Type 2
+    indicator and the workspace checks read none of them (the built-in robots'
+    ``workspace_check`` and ``ik_guess`` read lengths, strokes and fold angles; a
+    model-file robot's limits are its joint limits, in the fingerprint). None for other
+    paths (a free-path motion is not cached).
     """
     from crossing.path import LinePath
 
     if not isinstance(path, LinePath):
         return None
     m = mech.model
-    parts = [np.asarray(m.gravity.linear, float).ravel()]
+    parts = []
     for j in range(m.njoints):
         parts.append(np.asarray(m.jointPlacements[j].translation, float).ravel())
         parts.append(np.asarray(m.jointPlacements[j].rotation, float).ravel())
-        inert = m.inertias[j]
-        parts.append(np.array([inert.mass], float))
-        parts.append(np.asarray(inert.lever, float).ravel())
-        parts.append(np.asarray(inert.inertia, float).ravel())
+    for f in m.frames:
+        parts.append(np.array([float(f.parentJoint)]))
+        parts.append(np.asarray(f.placement.translation, float).ravel())
+        parts.append(np.asarray(f.placement.rotation, float).ravel())
     parts.append(np.asarray(m.lowerPositionLimit, float).ravel())
     parts.append(np.asarray(m.upperPositionLimit, float).ravel())
     fp = np.concatenate(parts).tobytes()
+    skip = inertial_params(mech)
+    kin_params = {k: v for k, v in dict(mech.params).items() if str(k) not in skip}
+    seed = None if mech.seed is None else np.asarray(mech.seed, float).tobytes()
     return (
         mech.name,
-        repr(sorted((str(k), repr(v)) for k, v in dict(mech.params).items())),
+        tuple(mech.actuated),
+        tuple((t.name, t.frame, t.kind) for t in mech.tasks),
+        seed,
+        _params_repr(kin_params),
         hash(fp),
         fp,
         np.asarray(path.start, float).tobytes(),
         np.asarray(path.end, float).tobytes(),
     )
+
+
+def _params_repr(params) -> str:
+    return repr(sorted((str(k), repr(v)) for k, v in dict(params).items()))
+
+
+def inertial_params(mech: ClosedLoopMechanism) -> frozenset[str]:
+    """The names in ``mech.params`` that only set masses or inertias (kg, kg m^2).
+
+    From the robot spec's units: a built-in robot (``robots.REGISTRY[mech.name]``, used
+    only when every parameter of the mechanism is one of that spec's, so that a
+    model-file robot that happens to share the name is not taken for it) and a model-file
+    robot's ``body.<b>.mass`` / ``body.<b>.inertia`` (the loader's units kg, kg m^2).
+    Centres of mass (m) and gravity (m/s^2) stay in the kinematic key (conservative: a
+    change re-solves). Unknown robots: no parameter is inertial (every change re-solves).
+    """
+    names = [str(k) for k in dict(mech.params)]
+    tail = (".mass", ".inertia")
+    out = {k for k in names if k.startswith("body.") and k.endswith(tail)}
+    try:
+        import robots as _robots  # the built-in specs (a leaf registry of data)
+
+        spec = _robots.REGISTRY.get(mech.name)
+    except ImportError:  # pragma: no cover - the package always ships robots
+        spec = None
+    if spec is not None and set(names) <= set(spec.units):
+        out |= {k for k in names if spec.units[k] in INERTIAL_UNITS}
+    return frozenset(out)

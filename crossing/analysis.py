@@ -11,7 +11,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from crossing._poses import geometry_key, path_poses
+from crossing._poses import geometry_key, kinematic_key, path_poses
 from crossing.dynamics import CrossingForm, PathCondition, crossing_form, path_condition
 from crossing.errors import NotSingularError
 from crossing.kinematics import solve_pose
@@ -27,8 +27,12 @@ from crossing.singularity import (
 __all__ = ["PathScan", "scan_path", "CrossingAnalysis", "analyse_crossing", "CACHE_SIZE"]
 
 CACHE_SIZE = 32
-"""Most (mechanism, path) analyses kept for the process (the oldest is dropped)."""
+"""Most (mechanism, path) analyses kept for the process (the oldest is dropped), in each
+of the two caches: the kinematic part (scan, s*, crossing pose, n, t_s, type 1) keyed by
+:func:`crossing._poses.kinematic_key` (masses, inertias and gravity left out), and the
+whole analysis keyed by :func:`crossing._poses.geometry_key` (everything)."""
 _CACHE: OrderedDict[tuple, tuple] = OrderedDict()
+_KIN_CACHE: OrderedDict[tuple, _Kinematic] = OrderedDict()
 
 
 @dataclass(frozen=True)
@@ -119,7 +123,9 @@ def analyse_crossing(
     Nothing but ``s_dd`` depends on the crossing speed s_d(ts) [1/s]: the analysis of a
     robot geometry and a :class:`~crossing.path.LinePath` is kept for the process
     (:data:`CACHE_SIZE` entries) and only ``crossing_speed`` and ``s_dd`` are set per
-    call.
+    call. Only ``form`` and ``condition`` depend on masses, inertias and gravity: a
+    robot that differs from a cached one in those alone reuses its scan, s*, crossing
+    pose, n, t_s and type 1 and recomputes the form and condition on its own model.
 
     Raises:
         NotSingularError: the path never meets the locus, or meets it more than once
@@ -134,9 +140,7 @@ def analyse_crossing(
     else:
         base = _analyse(mech, path, n_scan)
         if key is not None:
-            _CACHE[key] = (None, base)
-            while len(_CACHE) > CACHE_SIZE:
-                _CACHE.popitem(last=False)
+            _put(_CACHE, key, (None, base))
     s_dd = None
     if crossing_speed is not None:
         cond = base.condition
@@ -157,8 +161,56 @@ def _key(mech: ClosedLoopMechanism, path, n_scan: int) -> tuple | None:
     return None if g is None else (*g, int(n_scan))
 
 
+def _put(cache: OrderedDict, key: tuple, value) -> None:
+    cache[key] = value
+    while len(cache) > CACHE_SIZE:
+        cache.popitem(last=False)
+
+
 def _analyse(mech: ClosedLoopMechanism, path, n_scan: int) -> CrossingAnalysis:
     """The speed-independent analysis (``crossing_speed = s_dd = None``)."""
+    g = kinematic_key(mech, path)
+    key = None if g is None else (*g, int(n_scan))
+    k = _KIN_CACHE.get(key) if key is not None else None
+    if k is None:
+        k = _kinematic(mech, path, n_scan)
+        if key is not None:
+            _put(_KIN_CACHE, key, k)
+    else:
+        _KIN_CACHE.move_to_end(key)
+    # the kinematic state is the same on this model (kinematics only); the form reads
+    # this model's inertias and gravity
+    form = crossing_form(mech, k.kin)
+    cond = path_condition(form, path.tangent(k.s_star), path.curvature(k.s_star))
+    return CrossingAnalysis(
+        s_star=k.s_star,
+        point=path(k.s_star),
+        kin=k.kin,
+        n=k.n,
+        t_s=k.t_s,
+        form=form,
+        condition=cond,
+        crossing_speed=None,
+        s_dd=None,
+        type1=k.type1,
+        scan=k.scan,
+    )
+
+
+@dataclass(frozen=True)
+class _Kinematic:
+    """The mass-independent part of an analysis (see :class:`CrossingAnalysis`)."""
+
+    s_star: float
+    kin: KinematicState
+    n: np.ndarray
+    t_s: np.ndarray
+    type1: float
+    scan: PathScan
+
+
+def _kinematic(mech: ClosedLoopMechanism, path, n_scan: int) -> _Kinematic:
+    """Scan, s*, the crossing pose, n, t_s and the Type 1 indicator there."""
     scan = scan_path(mech, path, n_scan)
     if not scan.crossings:
         raise NotSingularError(
@@ -179,18 +231,6 @@ def _analyse(mech: ClosedLoopMechanism, path, n_scan: int) -> CrossingAnalysis:
     i = int(np.clip(np.searchsorted(scan.s, s_star), 1, len(scan.s) - 1))
     kin = solve_pose(mech, path(s_star), scan.q[i - 1])
     um = uncontrollable_motion(mech, kin)
-    form = crossing_form(mech, kin)
-    cond = path_condition(form, path.tangent(s_star), path.curvature(s_star))
-    return CrossingAnalysis(
-        s_star=s_star,
-        point=path(s_star),
-        kin=kin,
-        n=um.n,
-        t_s=um.t_s,
-        form=form,
-        condition=cond,
-        crossing_speed=None,
-        s_dd=None,
-        type1=type1_indicator(mech, kin),
-        scan=scan,
+    return _Kinematic(
+        s_star=s_star, kin=kin, n=um.n, t_s=um.t_s, type1=type1_indicator(mech, kin), scan=scan
     )
