@@ -278,8 +278,9 @@ def kinematic_key(mech: ClosedLoopMechanism, path) -> tuple | None:
     parameters except the inertial ones (:func:`inertial_params`), a fingerprint of the
     Pinocchio model's joint and frame placements and joint limits (a model edited in
     place is a new key), and the path (a :class:`~crossing.path.LinePath`'s ends).
-    Masses, inertias and gravity are left out: the closure, the task map, the Type 2
-    indicator and the workspace checks read none of them (the built-in robots'
+    Masses, inertias and the model's gravity vector are left out (a ``gravity``
+    parameter stays, conservatively): the closure, the task map, the Type 2 indicator
+    and the workspace checks read none of them (the built-in robots'
     ``workspace_check`` and ``ik_guess`` read lengths, strokes and fold angles; a
     model-file robot's limits are its joint limits, in the fingerprint). None for other
     paths (a free-path motion is not cached).
