@@ -324,22 +324,12 @@ def _params_repr(params) -> str:
 def inertial_params(mech: ClosedLoopMechanism) -> frozenset[str]:
     """The names in ``mech.params`` that only set masses or inertias (kg, kg m^2).
 
-    From the robot spec's units: a built-in robot (``robots.REGISTRY[mech.name]``, used
-    only when every parameter of the mechanism is one of that spec's, so that a
-    model-file robot that happens to share the name is not taken for it) and a model-file
-    robot's ``body.<b>.mass`` / ``body.<b>.inertia`` (the loader's units kg, kg m^2).
-    Centres of mass (m) and gravity (m/s^2) stay in the kinematic key (conservative: a
-    change re-solves). Unknown robots: no parameter is inertial (every change re-solves).
+    From ``mech.param_units``, which the builders fill from the robot spec's units (the
+    built-in robots' ``UNITS``; a model-file robot's ``body.<b>.mass`` kg and
+    ``body.<b>.inertia`` kg m^2). Centres of mass (m) and gravity (m/s^2) stay in the
+    kinematic key (conservative: a change re-solves). A mechanism without units: no
+    parameter is inertial (every change re-solves).
     """
-    names = [str(k) for k in dict(mech.params)]
-    tail = (".mass", ".inertia")
-    out = {k for k in names if k.startswith("body.") and k.endswith(tail)}
-    try:
-        import robots as _robots  # the built-in specs (a leaf registry of data)
-
-        spec = _robots.REGISTRY.get(mech.name)
-    except ImportError:  # pragma: no cover - the package always ships robots
-        spec = None
-    if spec is not None and set(names) <= set(spec.units):
-        out |= {k for k in names if spec.units[k] in INERTIAL_UNITS}
+    units = dict(mech.param_units or {})
+    out = {str(k) for k in dict(mech.params) if units.get(k) in INERTIAL_UNITS}
     return frozenset(out)

@@ -103,6 +103,9 @@ class ClosedLoopMechanism:
         actuated: names of the actuated joints (1-dof each), in actuator order.
         tasks: task coordinates, in order.
         params: the robot parameters the model was built with.
+        param_units: unit of each of ``params`` (``"kg"``, ``"kg m^2"``, ``"m"`` ...),
+            from the robot spec; what a cache may skip when only masses change
+            (:func:`crossing._poses.inertial_params`). Empty: every change counts.
         ik_guess: optional ``ik_guess(x) -> q`` (nq,), an analytic inverse kinematics
             used as the starting guess of the closure solve; it raises
             ``UnreachablePoseError`` for a pose outside the workspace.
@@ -123,6 +126,7 @@ class ClosedLoopMechanism:
     actuated: Sequence[str]
     tasks: Sequence[TaskCoordinate]
     params: Mapping[str, Any] = field(default_factory=dict)
+    param_units: Mapping[str, str] = field(default_factory=dict)
     ik_guess: Callable[[np.ndarray], np.ndarray] | None = None
     workspace_check: Callable[[np.ndarray, np.ndarray], str | None] | None = None
     effort_units: Sequence[str] | None = None

@@ -174,6 +174,7 @@ def build(params: Mapping[str, Any]):
         actuated=["q1", "q2"],
         tasks=[TaskCoordinate("x", "C_left", "x"), TaskCoordinate("y", "C_left", "y")],
         params=p,
+        param_units=UNITS,
         ik_guess=ik_guess,
         workspace_check=workspace_check,
     )

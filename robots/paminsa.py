@@ -465,6 +465,7 @@ def build(params: Mapping[str, Any]):
             TaskCoordinate("phi", "P", "rz"),
         ],
         params=p,
+        param_units=UNITS,
         ik_guess=ik_guess,
         workspace_check=workspace_check,
         linear_limits=linear_limits,

@@ -71,3 +71,15 @@ def test_inertial_params_from_units(five_bar):
     """The five-bar's kg and kg m^2 parameters, nothing else (its spec's units)."""
     got = _poses.inertial_params(five_bar)
     assert got == {f"m{i}" for i in range(1, 5)} | {f"I{i}" for i in range(1, 5)}
+
+
+def test_inertial_params_of_a_model_file_robot():
+    """A model-file robot's masses and inertias (the loader's units), not its centres of
+    mass or gravity."""
+    import crossing
+
+    mech = crossing.build_mechanism(crossing.load_problem("three_rrr_line"))
+    got = _poses.inertial_params(mech)
+    assert got and all(k.endswith((".mass", ".inertia")) for k in got)
+    bodies = {k.split(".")[1] for k in mech.params if k.startswith("body.")}
+    assert got == {f"body.{b}.{f}" for b in bodies for f in ("mass", "inertia")}

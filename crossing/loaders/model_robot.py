@@ -244,7 +244,12 @@ def _reduce(closures: list[Closure], keep: list[int]) -> list[Closure]:
     return out
 
 
-def _build(path: Path, table: Mapping[str, Any], params: Mapping[str, Any]) -> ClosedLoopMechanism:
+def _build(
+    path: Path,
+    table: Mapping[str, Any],
+    params: Mapping[str, Any],
+    units: Mapping[str, str] | None = None,
+) -> ClosedLoopMechanism:
     overrides = {}
     for k, v in params.items():
         if k.startswith("body."):
@@ -313,6 +318,7 @@ def _build(path: Path, table: Mapping[str, Any], params: Mapping[str, Any]) -> C
         actuated=list(actuated),
         tasks=tasks,
         params=dict(params),
+        param_units=dict(units or {}),
         seed=q_seed,
     )
     kin = mech.evaluate(q_seed)
@@ -490,10 +496,10 @@ def load_robot(table: Mapping[str, Any], base_dir: Path | str = ".") -> RobotSpe
     structural = {
         k: table[k] for k in ("model", "actuated", "reference", "task", "closures") if k in table
     }
-    mech = _build(path, structural, given)
+    mech = _build(path, structural, given, units)
 
     def build(params: Mapping[str, Any]) -> ClosedLoopMechanism:
-        return _build(path, structural, params)
+        return _build(path, structural, params, units)
 
     return RobotSpec(
         name=path.stem,
