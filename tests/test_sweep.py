@@ -466,3 +466,51 @@ def test_killed_worker_mid_sweep_loses_nothing(client, reference, tmp_path, monk
             rtol=1e-12,
         )
     assert len(_rows(tmp_path / "w.csv")) == 1 + len(speeds)
+
+
+def _grid_cases(grid: dict) -> list:
+    import itertools
+
+    from crossing.sweep.grid import Case
+
+    combos = itertools.product(*grid.values())
+    return [Case(i, dict(zip(grid, c, strict=True)), "polynomial") for i, c in enumerate(combos)]
+
+
+@pytest.mark.parametrize("n_workers", [1, 2, 3])
+def test_tasks_keep_one_robot_on_one_worker(n_workers):
+    """200 cases over 10 robots: every case once, a few tasks per worker, a robot's
+    cases all on one worker slot, the slots within one robot of each other."""
+    from crossing.sweep.runner import MAX_BATCH, TASKS_PER_WORKER, tasks
+
+    speeds = [0.5 + 0.05 * k for k in range(20)]
+    masses = [1.0 + 0.1 * k for k in range(10)]
+    cases = _grid_cases({"timing.crossing_speed": speeds, "robot.m2": masses})
+    plan = tasks(cases, n_workers)
+    assert sorted(c.index for _, b in plan for c in b) == list(range(200))
+    assert all(0 < len(b) <= MAX_BATCH for _, b in plan)
+    assert len(plan) <= TASKS_PER_WORKER * n_workers + n_workers
+    slot_of: dict[float, set] = {}
+    per_slot = [0] * n_workers
+    for slot, batch in plan:
+        per_slot[slot] += len(batch)
+        for c in batch:
+            slot_of.setdefault(c.values["robot.m2"], set()).add(slot)
+    assert all(len(s) == 1 for s in slot_of.values()) and len(slot_of) == 10
+    assert max(per_slot) - min(per_slot) <= 20  # one robot's cases at most
+
+
+def test_tasks_without_robot_keys_deal_the_grid():
+    """One robot, two workers: each slot gets every other case (a sample of the whole
+    grid, so their costs match); an explicit size gives consecutive tasks, any worker."""
+    from crossing.sweep.runner import tasks
+
+    cases = _grid_cases({"timing.crossing_speed": [0.5 + 0.01 * k for k in range(40)]})
+    plan = tasks(cases, 2)
+    for slot in (0, 1):
+        got = sorted(c.index for s, b in plan if s == slot for c in b)
+        assert got == list(range(slot, 40, 2))
+    sized = tasks(cases, 2, size=7)
+    assert [s for s, _ in sized] == [None] * 6
+    assert [[c.index for c in b] for _, b in sized][0] == list(range(7))
+    assert sum(len(b) for _, b in sized) == 40

@@ -178,7 +178,10 @@ def sweep(
         progress: draw the progress bar on stderr.
         plan_fn: ``plan_fn(problem, method) -> Solution`` run on the workers (default
             :func:`crossing.plan`); must be importable there (a module-level function).
-        batch_size: cases per Dask task (default: about 8 tasks per worker, <= 16).
+        batch_size: cases per Dask task (consecutive cases, on any worker). Default:
+            about 4 tasks per worker of at most 64 cases, the cases of one robot
+            (``robot.*`` grid values) on one worker (see
+            :func:`crossing.sweep.runner.tasks`).
 
     Returns:
         A DataFrame with the result columns (grid values TOML-typed, numbers float, NaN

@@ -1,8 +1,9 @@
 """Running sweep cases on Dask: a local cluster by default, or an existing scheduler.
 
-Cases go to the workers in batches (a few cases per task keeps the scheduling overhead
-small against a plan); each worker is a long-lived process, so the planning caches
-(robot models, path analyses, built NLP solvers) serve every case it runs. A batch
+Cases go to the workers in a few large batches per worker; each worker is a long-lived
+process, so the planning caches (robot models, path analyses, built NLP solvers) serve
+every case it runs, and the cases of one robot (``robot.*`` grid values) are kept on one
+worker, so no two workers build the same model. A batch
 whose worker dies is re-run by Dask on another worker; a batch that kills its worker
 every time (``distributed.KilledWorker``) is split into single cases run one at a time,
 and a case that kills its worker again (:data:`LOST_RETRIES`) is recorded as
@@ -23,12 +24,24 @@ from crossing.errors import CrossingError
 from crossing.sweep.grid import Case
 from crossing.sweep.worker import failure_row, run_batch
 
-__all__ = ["CONNECT_TIMEOUT", "MAX_BATCH", "Progress", "dask_client", "run_cases", "batches"]
+__all__ = [
+    "CONNECT_TIMEOUT",
+    "MAX_BATCH",
+    "Progress",
+    "dask_client",
+    "run_cases",
+    "batches",
+    "shares",
+    "tasks",
+]
 
 CONNECT_TIMEOUT = 8.0
 """Seconds to wait for a scheduler (``--scheduler``) or for its first worker."""
-MAX_BATCH = 16
+MAX_BATCH = 64
 """Most cases per Dask task."""
+TASKS_PER_WORKER = 4
+"""Tasks per worker when the cases allow (fewer, larger tasks cost less to schedule;
+a few per worker keep the progress moving and the end of the sweep balanced)."""
 LOST_RETRIES = 1
 """Extra runs, alone on a worker, of a case whose worker died (then: ``worker_lost``)."""
 
@@ -162,11 +175,59 @@ def _check_workers(client: Any, what: str) -> None:
         ) from None
 
 
+AFFINITY_PREFIX = "robot."
+"""Grid keys that change the robot model: cases that share their values run on the same
+worker, so each worker builds only its share of the models (and their path analyses)."""
+
+
+def _affinity(case: Case) -> tuple[str, ...]:
+    return tuple(repr(v) for k, v in case.values.items() if k.startswith(AFFINITY_PREFIX))
+
+
+def shares(cases: Sequence[Case], n_workers: int) -> list[list[Case]]:
+    """Cases split among ``n_workers`` workers, those of one robot on one worker.
+
+    The cases sharing their ``robot.*`` grid values (one robot model) go together, whole
+    groups to the worker with the fewest cases so far; with fewer robots than workers,
+    the cases are dealt round-robin instead (so every worker gets a sample of the grid).
+    Each share keeps grid order.
+    """
+    n = max(1, n_workers)
+    groups: dict[tuple[str, ...], list[Case]] = {}
+    for c in cases:
+        groups.setdefault(_affinity(c), []).append(c)
+    if len(groups) < n:
+        return [list(cases[w::n]) for w in range(n)]
+    out: list[list[Case]] = [[] for _ in range(n)]
+    for group in sorted(groups.values(), key=len, reverse=True):
+        min(out, key=len).extend(group)
+    return [sorted(share, key=lambda c: c.index) for share in out]
+
+
+def tasks(
+    cases: Sequence[Case], n_workers: int, size: int | None = None
+) -> list[tuple[int | None, list[Case]]]:
+    """Cases cut into Dask tasks: ``[(worker slot or None, cases), ...]``.
+
+    Default: each worker's :func:`shares` cut into :data:`TASKS_PER_WORKER` tasks of at
+    most :data:`MAX_BATCH` cases, marked with its slot (``0 .. n_workers - 1``: the
+    worker it should run on, for its caches). With ``size``: tasks of ``size``
+    consecutive cases, on any worker.
+    """
+    if size is not None:
+        return [(None, list(cases[i : i + size])) for i in range(0, len(cases), size)]
+    n = max(1, n_workers)
+    size = max(1, min(MAX_BATCH, math.ceil(len(cases) / (TASKS_PER_WORKER * n))))
+    out: list[tuple[int | None, list[Case]]] = []
+    for slot, share in enumerate(shares(cases, n)):
+        k = math.ceil(len(share) / size)
+        out.extend((slot, share[j * len(share) // k : (j + 1) * len(share) // k]) for j in range(k))
+    return out
+
+
 def batches(cases: Sequence[Case], n_workers: int, size: int | None = None) -> list[list[Case]]:
-    """Cases cut into tasks: about 8 tasks per worker, at most :data:`MAX_BATCH` cases."""
-    if size is None:
-        size = max(1, min(MAX_BATCH, math.ceil(len(cases) / (8 * max(n_workers, 1)))))
-    return [list(cases[i : i + size]) for i in range(0, len(cases), size)]
+    """The cases of each of :func:`tasks`."""
+    return [batch for _, batch in tasks(cases, n_workers, size)]
 
 
 def run_cases(
@@ -189,20 +250,24 @@ def run_cases(
 
     import distributed
 
-    n_workers = max(1, len(client.scheduler_info(n_workers=-1).get("workers", {})))
+    addresses = sorted(client.scheduler_info(n_workers=-1).get("workers", {}))
+    n_workers = max(1, len(addresses))
     by_future: dict[Any, list[Case]] = {}
     isolate: collections.deque[Case] = collections.deque()
     attempts: dict[int, int] = {}
     alone: list[Any] = []  # the isolated case in flight (at most one)
 
-    def submit(batch: list[Case]) -> Any:
+    def submit(batch: list[Case], slot: int | None = None) -> Any:
         payload = [(c.index, dict(c.values), c.method) for c in batch]
-        fut = client.submit(run_batch, base, payload, plan_fn, pure=False)
+        where = {}
+        if slot is not None and slot < len(addresses):  # preferred, not required
+            where = {"workers": [addresses[slot]], "allow_other_workers": True}
+        fut = client.submit(run_batch, base, payload, plan_fn, pure=False, **where)
         by_future[fut] = batch
         return fut
 
-    for batch in batches(cases, n_workers, batch_size):
-        submit(batch)
+    for slot, batch in tasks(cases, n_workers, batch_size):
+        submit(batch, slot)
     if on_start is not None:
         on_start()
     pending = distributed.as_completed(list(by_future), loop=client.loop)
