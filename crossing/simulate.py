@@ -1,44 +1,10 @@
 """Former home of the simulator, now the package :mod:`crossing.sim` (kept for importers).
 
-``from crossing.simulate import simulate, SimulationResult, ...`` keeps working.
+``from crossing.simulate import simulate, SimulationResult, ...`` keeps working: every
+public name of :mod:`crossing.sim` is re-exported here.
 """
 
-from crossing.sim import (
-    CONTROLLERS,
-    DEFAULT_TOLERANCE,
-    MAX_STEPS,
-    STATUSES,
-    ClosedLoopDynamics,
-    Gains,
-    Integration,
-    PlannedMotion,
-    SimulationResult,
-    Tolerance,
-    actuated_inertia,
-    bandwidth_gains,
-    integrate,
-    parse_gains,
-    parse_mismatch,
-    read_plan,
-    simulate,
-)
+import crossing.sim as _sim
+from crossing.sim import *  # noqa: F403 - the re-export is this module's whole purpose
 
-__all__ = [
-    "CONTROLLERS",
-    "DEFAULT_TOLERANCE",
-    "MAX_STEPS",
-    "STATUSES",
-    "ClosedLoopDynamics",
-    "Gains",
-    "Integration",
-    "PlannedMotion",
-    "SimulationResult",
-    "Tolerance",
-    "actuated_inertia",
-    "bandwidth_gains",
-    "integrate",
-    "parse_gains",
-    "parse_mismatch",
-    "read_plan",
-    "simulate",
-]
+__all__ = list(_sim.__all__)

@@ -26,6 +26,7 @@ import numpy as np
 from crossing.errors import ProblemError
 from crossing.kinematics import joint_velocity, solve_pose
 from crossing.record import record_path
+from crossing.sim.arguments import number
 from crossing.sim.control import (
     CONTROLLERS,
     MAX_BANDWIDTH_STEP,
@@ -80,29 +81,6 @@ __all__ = [
     "simulate",
     "stderr_progress",
 ]
-
-
-def _number(name: str, value: object, *, positive: bool = False, optional: bool = False):
-    """``value`` as a float, or ProblemError naming ``name``.
-
-    It must be a finite real number, > 0 if ``positive`` else >= 0; None passes if
-    ``optional``.
-    """
-    if value is None and optional:
-        return None
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise ProblemError(f"{name} {value!r}: must be a number", argument=name, value=repr(value))
-    try:
-        v = float(value)
-    except OverflowError:
-        v = math.inf
-    if not math.isfinite(v) or (v <= 0 if positive else v < 0):
-        raise ProblemError(
-            f"{name} {v:g}: must be finite and {'> 0' if positive else '>= 0'}",
-            argument=name,
-            value=v,
-        )
-    return v
 
 
 def _path_parameter(problem, X, XD, XDD):
@@ -200,10 +178,10 @@ def simulate(
             argument="controller",
             controller=repr(controller),
         )
-    saturate = _number("saturate", saturate, positive=True, optional=True)
-    friction = _number("friction", friction)
+    saturate = number("saturate", saturate, optional=True)
+    friction = number("friction", friction, positive=False)
     step = check_step(step)
-    pd_bandwidth = _number("pd_bandwidth", pd_bandwidth, positive=True, optional=True)
+    pd_bandwidth = number("pd_bandwidth", pd_bandwidth, optional=True, unit="rad/s")
     if pd_bandwidth is not None and pd_bandwidth * step > MAX_BANDWIDTH_STEP:
         raise ProblemError(
             f"pd_bandwidth {pd_bandwidth:g} rad/s: RK4 at step {step:g} s follows at most "
@@ -217,7 +195,7 @@ def simulate(
     elif not isinstance(gains, Gains):
         raise ProblemError(f"gains: expected a Gains, got {type(gains).__name__}", argument="gains")
     for name in ("task_kp", "task_kd", "damping"):
-        _number(name, getattr(gains, name))
+        number(name, getattr(gains, name), positive=False)
     tol = tolerance_of(tolerance)
     factors = parse_mismatch(mismatch, problem)
     nominal_pb, record, warnings = nominal_problem(problem, trajectory, factors)

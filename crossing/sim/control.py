@@ -17,7 +17,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
@@ -25,6 +24,7 @@ import numpy as np
 
 from crossing.errors import ProblemError
 from crossing.mechanism import ClosedLoopMechanism
+from crossing.sim.arguments import number
 from crossing.sim.dynamics import ClosedLoopDynamics, actuated_inertia
 from crossing.sim.plan import PlannedMotion
 
@@ -103,20 +103,8 @@ def bandwidth_gains(
         ProblemError: ``omega`` or ``zeta`` not a finite number > 0 (or gains that
             overflow), or a singular pose.
     """
-    ok = all(
-        isinstance(x, int | float | np.floating) and not isinstance(x, bool) for x in (omega, zeta)
-    )
-    if ok:
-        try:
-            omega, zeta = float(omega), float(zeta)
-        except OverflowError:
-            ok = False
-    if not ok or not (math.isfinite(omega) and omega > 0 and math.isfinite(zeta) and zeta > 0):
-        raise ProblemError(
-            f"pd_bandwidth {omega!r} rad/s, damping {zeta!r}: both must be numbers > 0",
-            argument="pd_bandwidth",
-            value=repr(omega),
-        )
+    omega = number("pd_bandwidth", omega, unit="rad/s", example="30")
+    zeta = number("damping", zeta, example="1")
     ma = np.diag(actuated_inertia(mech, kin))
     with np.errstate(all="ignore"):
         kp = float(omega) ** 2 * ma if omega < 1e150 else np.full_like(ma, np.inf)

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from crossing.errors import ProblemError
+from crossing.sim.arguments import number
 from crossing.sim.dynamics import ClosedLoopDynamics
 
 __all__ = [
@@ -56,23 +57,7 @@ def stderr_progress(label: str = "simulate", stream=None) -> Progress:
 
 def check_step(step: object) -> float:
     """``step`` as a float [s]; ProblemError unless a real number, finite and > 0."""
-    if isinstance(step, bool) or not isinstance(step, int | float | np.integer | np.floating):
-        raise ProblemError(
-            f"step {step!r}: the integrator step must be a number of seconds, e.g. 1e-3",
-            argument="step",
-            value=repr(step),
-        )
-    try:
-        h = float(step)
-    except OverflowError:  # an integer beyond the float range
-        h = math.inf
-    if not (math.isfinite(h) and h > 0):
-        raise ProblemError(
-            f"step {h:g}: the integrator step must be > 0 [s], e.g. 1e-3",
-            argument="step",
-            value=h,
-        )
-    return h
+    return number("step", step, unit="s", example="1e-3")
 
 
 def count_steps(times: np.ndarray, step: float) -> int:

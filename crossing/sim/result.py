@@ -14,7 +14,6 @@ motion, plus ``err_task``.
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -24,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from crossing.errors import ProblemError
+from crossing.sim.arguments import number
 from crossing.trajectory import Trajectory, write_csv
 
 __all__ = [
@@ -100,23 +100,7 @@ def tolerance_of(value: object) -> Tolerance:
             argument="tolerance",
             value=repr(value),
         )
-    out = []
-    for v in pair:
-        if isinstance(v, bool) or not isinstance(v, int | float | np.floating):
-            raise ProblemError(
-                f"tolerance {value!r}: not a number", argument="tolerance", value=repr(value)
-            )
-        try:
-            f = float(v)
-        except OverflowError:  # an integer beyond the float range
-            f = math.inf
-        if not (math.isfinite(f) and f > 0):
-            raise ProblemError(
-                f"tolerance {f:g}: must be finite and > 0 [m or rad]",
-                argument="tolerance",
-                value=f,
-            )
-        out.append(f)
+    out = [number("tolerance", v, unit="m or rad", example="1e-3") for v in pair]
     return Tolerance(*out)
 
 
