@@ -58,15 +58,6 @@ def _sets(name: str, objective: str, extra: list[str]) -> list[str]:
     return out
 
 
-def _score(sol, objective: str) -> float:
-    tr = sol.trajectory
-    if objective == "time":
-        return float(tr.t[-1])
-    if objective == "peak":
-        return float(np.max(tr.peak_effort))
-    return float(tr.effort_integral)
-
-
 def _limits_hold(sol, problem) -> bool:
     import crossing
     from crossing.nlp.free_checks import grid_limit_violation
@@ -85,6 +76,7 @@ def _limits_hold(sol, problem) -> bool:
 
 def _case(name: str, objective: str, extra: list[str]) -> dict:
     import crossing
+    from crossing.methods._nlp_free import objective_value
 
     sets = _sets(name, objective, extra)
     fixed = crossing.plan(crossing.load_problem(name, sets), "nlp")
@@ -96,8 +88,8 @@ def _case(name: str, objective: str, extra: list[str]) -> dict:
     sol = crossing.plan(p, "nlp")
     warm_s = time.perf_counter() - t0
     ex, tm = sol.extra, sol.timings or {}
-    free_v = _score(sol, objective) if sol.trajectory is not None else float("nan")
-    fixed_v = _score(fixed, objective) if fixed.trajectory is not None else float("nan")
+    free_v = objective_value(sol, objective) if sol.trajectory is not None else float("nan")
+    fixed_v = objective_value(fixed, objective) if fixed.trajectory is not None else float("nan")
     return {
         "robot": name,
         "objective": objective,

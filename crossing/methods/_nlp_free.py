@@ -37,7 +37,14 @@ from crossing.path import LinePath, TimedPath, ViaPath
 from crossing.sampling import sample_law, sample_times
 from crossing.solution import INVALID_MOTION, refused, sampled_solution
 
-__all__ = ["plan_free", "TRUST_STEPS", "GRID_REFINEMENTS", "BIG_TREE_INTERVALS", "WALL_TIME"]
+__all__ = [
+    "BIG_TREE_INTERVALS",
+    "GRID_REFINEMENTS",
+    "TRUST_STEPS",
+    "WALL_TIME",
+    "objective_value",
+    "plan_free",
+]
 
 TRUST_STEPS: tuple[float | None, ...] = (0.25, 1.0)
 """The deviation homotopy: the control points stay within these fractions of the chord
@@ -501,7 +508,7 @@ def plan_free(problem, mech, path):
     return _no_worse_than(sol, warm, problem)
 
 
-def _score(sol, objective: str) -> float:
+def objective_value(sol, objective: str) -> float:
     """The objective of a verified solution, recomputed on its samples."""
     tr = sol.trajectory
     if objective == "time":
@@ -526,7 +533,7 @@ def _no_worse_than(sol, warm, problem):
     ):
         return sol
     obj = problem.nlp_objective
-    free_v, fixed_v = _score(sol, obj), _score(warm, obj)
+    free_v, fixed_v = objective_value(sol, obj), objective_value(warm, obj)
     if free_v <= fixed_v * (1 + 1e-6):
         return sol
     note = (
