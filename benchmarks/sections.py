@@ -428,6 +428,53 @@ def readme_free(data: dict) -> list[str]:
     return out
 
 
+def plot_free(data: dict, path) -> bool:
+    """IPOPT time and iterations against the intervals (the free-path rows that carry
+    ``intervals_total``), log-log; returns False when there is nothing to draw."""
+    rows = [r for r in data.get("rows") or [] if r.get("intervals_total") is not None]
+    if not rows:
+        return False
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from benchmarks.scaling import _save
+
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    ax2 = ax.twinx()
+    for robot in dict.fromkeys(r["robot"] for r in rows):
+        rr = sorted((r for r in rows if r["robot"] == robot), key=lambda r: r["intervals_total"])
+        n = [r["intervals_total"] for r in rr]
+        ax.loglog(n, [r.get("ipopt_s") or float("nan") for r in rr], "o-", label=f"{robot}: IPOPT")
+        ax2.plot(
+            n, [r.get("iterations") or float("nan") for r in rr], "^:", label=f"{robot}: iterations"
+        )
+        bad = [r for r in rr if not r.get("converged")]
+        if bad:
+            ax.loglog(
+                [r["intervals_total"] for r in bad],
+                [r.get("ipopt_s") or float("nan") for r in bad],
+                "x",
+                color="#c0392b",
+                ms=10,
+                mew=2,
+                label="not converged",
+            )
+    ax.set_xlabel("intervals (both segments)")
+    ax.set_ylabel("IPOPT time [s]")
+    ax2.set_ylabel("IPOPT iterations")
+    ax2.set_ylim(bottom=0)
+    h1, l1 = ax.get_legend_handles_labels()
+    h2, l2 = ax2.get_legend_handles_labels()
+    ax.legend(h1 + h2, l1 + l2, loc="upper left", fontsize=8)
+    ax.set_title("free-path NLP (warm, min effort) against the intervals")
+    fig.tight_layout()
+    _save(fig, path)
+    plt.close(fig)
+    return True
+
+
 def free_section() -> _Section:
     return _section("free_path", "Free path", run_free, report_free, readme_free)
 

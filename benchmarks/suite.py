@@ -491,6 +491,13 @@ def _plot(results: dict, out: Path) -> list[str]:
         f = out / "nlp_scaling.png"
         scaling.plot(results["nlp_scaling"], f)
         files.append(f.name)
+    free = (results.get("sections") or {}).get("free_path") or {}
+    if "error" not in free:
+        from benchmarks.sections import plot_free
+
+        f = out / "free_intervals.png"
+        if plot_free(free, f):
+            files.append(f.name)
     return files
 
 

@@ -547,3 +547,25 @@ def test_readme_block_is_compact():
     assert "- robot timings in RNEA calls: one RNEA 3 us, closure Jacobian 19.4" in block
     assert "nlp free time" not in block  # skipped rows stay in report.md
     assert "- robot, piecewise: peak |tau| 3, 0.5, 310, status ok" in block
+
+
+def test_free_path_plot_of_ipopt_time_against_intervals(tmp_path):
+    from benchmarks import sections
+
+    assert (
+        sections.plot_free({"rows": [{"robot": "r", "objective": "time"}]}, tmp_path / "a.png")
+        is False
+    )
+    assert not (tmp_path / "a.png").exists()
+    rows = [
+        {
+            "robot": "r",
+            "intervals_total": n,
+            "ipopt_s": 0.01 * n,
+            "iterations": 5,
+            "converged": n < 32,
+        }
+        for n in (8, 16, 32)
+    ]
+    assert sections.plot_free({"rows": rows}, tmp_path / "b.png") is True
+    assert (tmp_path / "b.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
