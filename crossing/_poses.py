@@ -185,11 +185,9 @@ def _already_solved(mech, X: np.ndarray, starts: list) -> dict[int, KinematicSta
     idx = [k for k, q in enumerate(starts) if q is not None]
     if not idx:
         return {}
-    kins = [mech.evaluate(starts[k]) for k in idx]
+    kins = mech.evaluate_many(np.array([starts[k] for k in idx]))
     nc = kins[0].closure.size
-    F = np.array(  # (n, nv) [closure; task]
-        [np.concatenate([k.closure, k.task]) if k.values is None else k.values for k in kins]
-    )
+    F = np.array([k.values for k in kins])  # (n, nv) [closure; task]
     Xi = X[idx]
     F[:, nc:] -= Xi
     err = np.abs(F).max(axis=1)  # NaN stays NaN and fails the test below

@@ -25,6 +25,8 @@ from crossing import _pin
 from crossing.errors import CrossingError
 
 _AXES = {"x": 0, "y": 1, "z": 2}
+_CHUNK = 32
+"""Configurations per batch of :meth:`ClosedLoopMechanism.evaluate_many` (cache-sized)."""
 
 
 def _is_prismatic(shortname: str) -> bool:
@@ -292,6 +294,90 @@ class ClosedLoopMechanism:
             val[r] = np.arctan2(R[1, 0], R[0, 0])
         nc = self._nc
         return KinematicState._of(q, val[:nc], jac[:nc], val[nc:], jac[nc:], val, jac)
+
+    def evaluate_many(self, Q: np.ndarray) -> list[KinematicState]:
+        """:meth:`evaluate` at each row of ``Q`` (N, nq), the gathering into rows batched.
+
+        The same Pinocchio calls per configuration as :meth:`evaluate` (one forward
+        kinematics pass, one placement and one Jacobian read per distinct frame), the same
+        arithmetic on the values (so the same results bit for bit); the Python glue
+        (stacking, row gathering, differences) runs once over the N configurations. The
+        states' arrays are views of (N, nv) and (N, nv, nv) stacks.
+        """
+        m, d = self.model, self.data
+        Q = np.array(Q, dtype=float).reshape(-1, m.nq)
+        n, nv, nc = len(Q), m.nv, self._nc
+        if n == 0:
+            return []
+        fr, nf = self._frames, len(self._frames)
+        kin, fj, lwa = _pin.kinematics, _pin.pin.getFrameJacobian, _pin.LWA
+        rz_frames = [fid for _, fid in self._rz_rows]
+        r = len(self._ka)
+        ia, ib = self._fab[:nc], self._fab[r : r + nc]  # closure rows: a minus b ends
+        it = self._fab[nc:r]  # task rows: the a end alone (b is the zero frame)
+        pa, pb, pt = self._pab[:nc], self._pab[r : r + nc], self._pab[nc:r]
+        jac = np.empty((n, nv, nv))
+        val = np.empty((n, nv))
+        P = np.empty((n, 3 * nf))
+        R = np.zeros((n, len(rz_frames), 2))  # (R[1, 0], R[0, 0]) of each rz task frame
+        rot_vals = np.zeros((n, len(self._rot_rows)))
+        for c0 in range(0, n, _CHUNK):  # chunks: the (chunk, 6 nf, nv) stack stays in cache
+            c1 = min(c0 + _CHUNK, n)
+            Js: list[np.ndarray] = []
+            for i in range(c0, c1):
+                kin(m, d, Q[i])
+                oMf = d.oMf.tolist()  # references: copied below before the next pass
+                Js += [fj(m, d, f, lwa) for f in fr]
+                P[i] = np.concatenate([oMf[f].translation for f in fr])
+                for j, fid in enumerate(rz_frames):
+                    Rf = oMf[fid].rotation
+                    R[i, j] = Rf[1, 0], Rf[0, 0]
+                for j, (_, fa, fb, k) in enumerate(self._rot_rows):
+                    Ra, Rb = oMf[fa].rotation, oMf[fb].rotation
+                    rot_vals[i, j] = -(Ra @ _pin.pin.log3(Ra.T @ Rb))[k]
+            J = np.array(Js).reshape(c1 - c0, 6 * nf, nv)
+            jac[c0:c1, :nc] = J[:, ia] - J[:, ib]
+            jac[c0:c1, nc:] = J[:, it]
+        val[:, :nc] = P[:, pa] - P[:, pb]
+        val[:, nc:] = P[:, pt]
+        for j, (row, *_) in enumerate(self._rot_rows):
+            val[:, row] = rot_vals[:, j]
+        for j, (row, _) in enumerate(self._rz_rows):
+            val[:, row] = np.arctan2(R[:, j, 0], R[:, j, 1])
+        of = KinematicState._of
+        return [
+            of(Q[i], val[i, :nc], jac[i, :nc], val[i, nc:], jac[i, nc:], val[i], jac[i])
+            for i in range(n)
+        ]
+
+    def drifts_many(self, Q: np.ndarray, V: np.ndarray) -> np.ndarray:
+        """(N, nv) ``[closure drift; task drift]`` of :meth:`drifts` at each row of (Q, V).
+
+        The same Pinocchio calls per configuration as :meth:`drifts`, the row gathering
+        batched over the N rows of ``Q`` (N, nq) and ``V`` (N, nv).
+        """
+        m, d = self.model, self.data
+        Q, V = np.asarray(Q, float), np.asarray(V, float)
+        n, fr = len(Q), self._frames
+        fk = _pin.frame_classical_acceleration
+        get, lwa = _pin.pin.getFrameClassicalAcceleration, _pin.LWA  # as _pin.frame_acc
+        A = np.zeros((n, 6 * len(fr) + 6))
+        z = self._zero_v
+        for i in range(n):
+            fk(m, d, Q[i], V[i], z)
+            A[i, :-6] = np.concatenate([get(m, d, f, lwa).vector for f in fr])
+        r = len(self._ka)
+        Aab = A[:, self._fab]
+        return Aab[:, :r] - Aab[:, r:]
+
+    def rnea_many(self, Q: np.ndarray, V: np.ndarray, A: np.ndarray) -> np.ndarray:
+        """(N, nv) :meth:`rnea` at each row of ``Q`` (N, nq), ``V`` and ``A`` (N, nv)."""
+        m, d = self.model, self.data
+        out = np.empty((len(Q), m.nv))
+        rnea = _pin.pin.rnea  # as _pin.rnea, the copy made by the assignment
+        for i in range(len(Q)):
+            out[i] = rnea(m, d, Q[i], V[i], A[i])
+        return out
 
     def drifts(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(closure drift (nc,), task drift (nt,)): ``Jdot v`` of closure rows and tasks.

@@ -101,6 +101,21 @@ def _motions(path, s: np.ndarray, sd: np.ndarray, sdd: np.ndarray):
     return tuple(np.array([m[i] for m in mot], float) for i in range(3))
 
 
+def _projected_efforts(mech: ClosedLoopMechanism, G: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """(N, na) actuator efforts balancing the tree efforts ``B`` (N, nv) through the closure.
+
+    ``RNEA = S^T tau + Jc^T lam`` projected on the closure's motions ``G`` (N, nv, nt)
+    (``Jc G = 0``, ``Jt G = I``): ``(S G)^T tau = G^T RNEA`` (virtual power; the closure
+    forces do no work), an (na, na) solve per sample in place of the (nv, nv) balance
+    ``[S; Jc]^T [tau; lam] = RNEA`` of :func:`crossing.dynamics.efforts` (the same
+    efforts, to the conditioning of either system; singular at the same Type 2 poses).
+    """
+    ai = mech.actuated_indices
+    SG = G[:, ai, :]  # (N, na, nt): actuated rows of G
+    GtB = (B[:, None, :] @ G)[:, 0, :]  # (N, nt)
+    return np.linalg.solve(SG.transpose(0, 2, 1), GtB[:, :, None])[:, :, 0]
+
+
 def sample_law(
     mech: ClosedLoopMechanism,
     path,
@@ -135,7 +150,7 @@ def sample_law(
         cidx = int(hit[0]) if hit.size else None
     if cidx is not None:  # the singular sample: its pose to round-off (residual, limit)
         kins[cidx] = solve_pose(mech, X[cidx], kins[cidx].q, tol=1e-16, max_iter=4)
-    na = mech.n_act
+    na, nt = mech.n_act, mech.n_task
     nc = kins[0].closure.size
     A1 = np.array(  # (N, nv, nv) [Jc; Jt], regular through Type 2 (the states' own stacks)
         [
@@ -147,22 +162,22 @@ def sample_law(
     )
     Jc = A1[:, :nc]  # (N, nc, nv)
     Sel = np.broadcast_to(mech.S, (n, *mech.S.shape))
-    z = np.zeros((n, nc))
-    QD = np.linalg.solve(A1, np.concatenate([z, XD], axis=1)[:, :, None])[:, :, 0]
     Q = np.array([k.q for k in kins])
-    drift = [mech.drifts(Q[i], QD[i]) for i in range(n)]
-    rhs = np.concatenate(  # (N, nv) [-closure drift; xdd - task drift]
-        [-np.array([c for c, _ in drift]).reshape(n, nc), XDD - np.array([t for _, t in drift])],
-        axis=1,
-    )
+    # G = [Jc; Jt]^-1 [0; I] (N, nv, nt): the joint motion of a unit task velocity on the
+    # closure; qd = G xd, and the efforts are the balance projected on those motions
+    E = np.zeros((nc + nt, nt))
+    E[nc:] = np.eye(nt)
+    G = np.linalg.solve(A1, np.broadcast_to(E, (n, nc + nt, nt)))
+    QD = (G @ XD[:, :, None])[:, :, 0]
+    drift = mech.drifts_many(Q, QD)  # (N, nv) [closure drift; task drift]
+    rhs = np.concatenate([-drift[:, :nc], XDD - drift[:, nc:]], axis=1)
     QDD = np.linalg.solve(A1, rhs[:, :, None])[:, :, 0]
-    B = np.array([mech.rnea(Q[i], QD[i], QDD[i]) for i in range(n)])
-    M = np.concatenate([Sel, Jc], axis=1).transpose(0, 2, 1)  # [S; Jc]^T, the balance
+    B = mech.rnea_many(Q, QD, QDD)
+    tau = np.zeros((n, na))
     regular = np.ones(n, bool)
     if cidx is not None:
         regular[cidx] = False
-    tau = np.zeros((n, na))
-    tau[regular] = np.linalg.solve(M[regular], B[regular][:, :, None])[:, :na, 0]
+    tau[regular] = _projected_efforts(mech, G[regular], B[regular])
     if cidx is not None:
 
         def state_at(t: float) -> MotionState:

@@ -1,0 +1,102 @@
+"""The batched sampling path held to the per-sample computation it replaces.
+
+``ClosedLoopMechanism.evaluate_many / drifts_many / rnea_many`` against ``evaluate``,
+``drifts`` and ``rnea`` at random states (bit for bit: the same Pinocchio calls and the same
+arithmetic), and ``sample_law`` against an independent per-sample chain
+(``motion_state`` -> ``dynamics.efforts`` (the (nv, nv) balance) and
+``singularity.type2_indicator``) on a law through each robot's path.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import crossing
+from crossing.dynamics import efforts
+from crossing.kinematics import motion_state
+from crossing.path import LinePath
+from crossing.sampling import sample_law
+from crossing.singularity import type2_indicator
+
+ROBOTS = ["five_bar_thesis", "paminsa_thesis", "three_rrr_line"]
+
+
+@pytest.fixture(scope="module", params=ROBOTS)
+def robot(request):
+    p = crossing.load_problem(request.param)
+    mech = crossing.build_mechanism(p)
+    path = LinePath(np.asarray(p.path_start, float), np.asarray(p.path_end, float))
+    return p, mech, path
+
+
+def _states_near_path(mech, path, n, rng):
+    """(n, nq) configurations near the path's poses (off the closure) and (n, nv) rates."""
+    from crossing.kinematics import solve_pose
+
+    q = solve_pose(mech, path(0.3)).q
+    Q = q + 0.05 * rng.standard_normal((n, mech.nq))
+    V = rng.standard_normal((n, mech.nv))
+    A = rng.standard_normal((n, mech.nv))
+    return Q, V, A
+
+
+def test_batched_model_reads_match_the_single_ones_bit_for_bit(robot):
+    _, mech, path = robot
+    rng = np.random.default_rng(13)
+    n = 40  # more than one chunk of evaluate_many
+    Q, V, A = _states_near_path(mech, path, n, rng)
+    many = mech.evaluate_many(Q)
+    assert len(many) == n
+    for q, k in zip(Q, many, strict=True):
+        ref = mech.evaluate(q)
+        np.testing.assert_array_equal(k.q, ref.q)
+        for f in ("closure", "task", "closure_jacobian", "task_jacobian", "values", "jacobian"):
+            np.testing.assert_array_equal(getattr(k, f), getattr(ref, f), err_msg=f)
+    D = mech.drifts_many(Q, V)
+    R = mech.rnea_many(Q, V, A)
+    for i in range(n):
+        c, t = mech.drifts(Q[i], V[i])
+        np.testing.assert_array_equal(D[i], np.concatenate([c, t]))
+        np.testing.assert_array_equal(R[i], mech.rnea(Q[i], V[i], A[i]))
+    assert mech.evaluate_many(np.zeros((0, mech.nq))) == []
+
+
+def _random_law(rng, tf):
+    """A forward law s(t) on [0, tf] from 0 to 1 (random quintic-like smooth blend)."""
+    a = rng.uniform(-0.3, 0.3)
+
+    def law(t, k):
+        u = np.asarray(t, float) / tf
+        b = 10 * u**3 - 15 * u**4 + 6 * u**5  # 0 -> 1, rest to rest
+        w = u**2 * (1 - u) ** 2  # a bump that keeps the ends
+        if k == 0:
+            return b + a * w
+        if k == 1:
+            return (30 * u**2 - 60 * u**3 + 30 * u**4 + a * (2 * u - 6 * u**2 + 4 * u**3)) / tf
+        return (60 * u - 180 * u**2 + 120 * u**3 + a * (2 - 12 * u + 12 * u**2)) / tf**2
+
+    return law
+
+
+def test_sample_law_matches_the_per_sample_chain(robot):
+    p, mech, path = robot
+    rng = np.random.default_rng(7)
+    tf = float(p.duration)
+    law = _random_law(rng, tf)
+    times = np.sort(rng.uniform(0.0, tf, 25))
+    traj = sample_law(mech, path, law, times)
+    for k, t in enumerate(times):
+        x, xd, xdd = path.motion(float(law(t, 0)), float(law(t, 1)), float(law(t, 2)))
+        st = motion_state(mech, x, xd, xdd, traj.q_full[k], check_workspace=False)
+        eff = efforts(mech, st)
+        np.testing.assert_allclose(traj.q_full[k], st.q, rtol=0, atol=1e-12)
+        scale_v = 1.0 + np.abs(st.qd).max()
+        np.testing.assert_allclose(traj.qd[k], st.qd[mech.actuated_indices], atol=1e-12 * scale_v)
+        scale_a = 1.0 + np.abs(st.qdd).max()
+        np.testing.assert_allclose(traj.qdd[k], st.qdd[mech.actuated_indices], atol=1e-11 * scale_a)
+        # the efforts: the (na, na) projected balance against the (nv, nv) one, to the
+        # conditioning of the balance (its rcond times round-off)
+        tol = 1e-13 / max(eff.rcond, 1e-6) * (1.0 + np.abs(eff.tau).max())
+        np.testing.assert_allclose(traj.tau[k], eff.tau, rtol=0, atol=tol)
+        assert traj.type2[k] == pytest.approx(type2_indicator(mech, st.kin), abs=1e-13)
