@@ -33,12 +33,15 @@ from crossing.mechanism import ClosedLoopMechanism
 from crossing.path import LinePath
 from crossing.singularity import (
     find_sign_changes,
-    signed_rcond_batch,
+    normalised_signs,
+    signed_rcond_of,
     type2_indicator,
 )
 from crossing.trajectory import Trajectory
 
 __all__ = [
+    "SampledTrajectory",
+    "type2_signs",
     "sample_times",
     "sample_law",
     "law_remarks",
@@ -46,6 +49,74 @@ __all__ = [
     "residual_of_law",
     "residual_at",
 ]
+
+
+class _DeferredIndicator:
+    """The row-normalised ``[Jc; S]`` of every sample, kept for the SVDs of the indicator.
+
+    Only the stack's structural nonzeros are kept ((N, nnz) and the (n, n) pattern: the
+    frame Jacobians' zero columns and the planar zero rows), rebuilt exactly on use.
+    """
+
+    def __init__(self, An: np.ndarray, sign: np.ndarray) -> None:
+        self.shape = An.shape
+        self.pattern = (An != 0.0).any(axis=0)
+        self.values = An[:, self.pattern]
+        self.sign = sign
+
+    def __call__(self, k: int | None = None) -> np.ndarray:
+        """(N,) the indicator of every sample; with ``k``: (1,) of sample ``k`` alone."""
+        rows = slice(None) if k is None else slice(k, k + 1)
+        vals = self.values[rows]
+        An = np.zeros((len(vals), *self.shape[1:]))
+        An[:, self.pattern] = vals
+        return signed_rcond_of(An, self.sign[rows])
+
+
+class SampledTrajectory(Trajectory):
+    """A :class:`~crossing.trajectory.Trajectory` of :func:`sample_law`.
+
+    ``type2`` is the exact indicator of every sample
+    (:func:`crossing.singularity.signed_rcond_batch` of its ``[Jc; S]``), computed when
+    first read (a CSV, a plot, a caller), not while sampling: the SVDs are the largest
+    cost of a sample on a large tree (the PAMINSA's 31x31) and loops that read only the
+    motion and the efforts (sweeps, design studies, verification) never need them.
+    :attr:`type2_sign` (N,) is its sign, computed while sampling (the same LU, bit for
+    bit). Copies and pickles carry the computed values.
+    """
+
+    @property  # type: ignore[override]
+    def type2(self) -> np.ndarray:
+        """(N,) signed Type 2 indicator (see :mod:`crossing.singularity`)."""
+        v = self.__dict__["_type2"]
+        if isinstance(v, _DeferredIndicator):
+            v = self.__dict__["_type2"] = v()
+        return v
+
+    @type2.setter
+    def type2(self, value) -> None:
+        self.__dict__["_type2"] = value
+
+    @property
+    def type2_sign(self) -> np.ndarray:
+        """(N,) the sign (-1, 0, 1) of :attr:`type2`, without its SVDs."""
+        v = self.__dict__["_type2"]
+        return v.sign if isinstance(v, _DeferredIndicator) else np.sign(v)
+
+    def type2_at(self, k: int) -> float:
+        """:attr:`type2` of sample ``k`` alone (one SVD when the column is not computed)."""
+        v = self.__dict__["_type2"]
+        return float(v(k)[0] if isinstance(v, _DeferredIndicator) else v[k])
+
+    def __getstate__(self) -> dict:
+        self.type2  # noqa: B018  (computed before a copy or a pickle)
+        return dict(self.__dict__)
+
+
+def type2_signs(traj: Trajectory) -> np.ndarray:
+    """(N,) sign of ``traj.type2`` (without its SVDs for a :class:`SampledTrajectory`)."""
+    sign = getattr(traj, "type2_sign", None)
+    return np.sign(np.asarray(traj.type2, float)) if sign is None else sign
 
 
 def _merge_tol(tf: float, dt: float) -> float:
@@ -122,7 +193,7 @@ def sample_law(
     law: Callable[..., Any],
     times: np.ndarray,
     crossing_time: float | None = None,
-) -> Trajectory:
+) -> SampledTrajectory:
     """Sample ``x(s(t))`` on ``times``: joint motion, efforts and the Type 2 indicator.
 
     Args:
@@ -187,7 +258,7 @@ def sample_law(
         eff, _ = efforts_limit(mech, state_at, float(crossing_time))
         tau[cidx] = eff.tau
     ai = mech.actuated_indices
-    return Trajectory(
+    return SampledTrajectory(  # type2: [Jc; S] of each sample, its SVDs when first read
         robot=mech.name,
         task_names=tuple(mech.task_names),
         actuator_names=tuple(mech.actuator_names),
@@ -203,7 +274,7 @@ def sample_law(
         qd=QD[:, ai],
         qdd=QDD[:, ai],
         tau=tau,
-        type2=signed_rcond_batch(np.concatenate([Jc, Sel], axis=1)),  # [Jc; S]
+        type2=_DeferredIndicator(*normalised_signs(np.concatenate([Jc, Sel], axis=1))),
         q_full=Q,
         crossing_index=cidx,
     )
@@ -265,14 +336,17 @@ def locus_times(
     (``traj.crossing_index``) counts as a zero.
     """
     t = traj.t
-    vals = traj.type2.copy()
-    if traj.crossing_index is not None:
-        vals[traj.crossing_index] = 0.0
-    known = dict(zip(t.tolist(), vals.tolist(), strict=True))  # brackets keep the samples' signs
+    cidx = traj.crossing_index
+    vals = np.array(type2_signs(traj), float)  # the brackets: sign changes between samples
+    if cidx is not None:
+        vals[cidx] = 0.0
+    index = dict(zip(t.tolist(), range(len(t)), strict=True))
+    at = getattr(traj, "type2_at", lambda k: float(traj.type2[k]))
 
     def f(tk: float) -> float:
-        if tk in known:
-            return known[tk]
+        k = index.get(tk)
+        if k is not None:  # a sample: its own value (brackets keep the samples' signs)
+            return 0.0 if k == cidx else at(k)
         k = int(np.clip(np.searchsorted(t, tk), 1, len(t) - 1))
         kin = solve_pose(mech, path(float(law(tk, 0))), traj.q_full[k - 1], check_workspace=False)
         return type2_indicator(mech, kin)

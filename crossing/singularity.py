@@ -41,6 +41,8 @@ __all__ = [
     "type2_indicator",
     "type2_sign",
     "signed_rcond_batch",
+    "normalised_signs",
+    "signed_rcond_of",
     "type2_indicators",
     "UncontrollableMotion",
     "uncontrollable_motion",
@@ -74,8 +76,26 @@ def signed_rcond_batch(A: np.ndarray) -> np.ndarray:
 
     The scale of :func:`type2_indicator` (and :func:`type1_indicator`) for many matrices.
     """
+    An, sign = normalised_signs(A)
+    return signed_rcond_of(An, sign)
+
+
+def normalised_signs(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(``An`` (N, n, n) the stack ``A`` with unit rows, ``sign(det An)`` (N,)): LUs only.
+
+    The first half of :func:`signed_rcond_batch` (its signs, bit for bit); the second
+    half, :func:`signed_rcond_of`, adds the SVDs.
+    """
     An = _normalised(A)
     sign, _ = np.linalg.slogdet(An)
+    return An, sign
+
+
+def signed_rcond_of(An: np.ndarray, sign: np.ndarray) -> np.ndarray:
+    """(N,) ``sign * sigma_min / sigma_max`` of the unit-row stack ``An`` (N, n, n).
+
+    ``An`` and ``sign`` from :func:`normalised_signs`; 0 where the sign is 0.
+    """
     sv = np.linalg.svd(An, compute_uv=False)
     big = sv[:, 0] > 0.0
     out = np.where(big, sign * sv[:, -1] / np.where(big, sv[:, 0], 1.0), 0.0)

@@ -20,6 +20,7 @@ from crossing.sampling import sample_law
 from crossing.singularity import type2_indicator
 
 ROBOTS = ["five_bar_thesis", "paminsa_thesis", "three_rrr_line"]
+METHOD = {"paminsa_thesis": "piecewise"}  # the problem file's law (else polynomial)
 
 
 @pytest.fixture(scope="module", params=ROBOTS)
@@ -27,7 +28,7 @@ def robot(request):
     p = crossing.load_problem(request.param)
     mech = crossing.build_mechanism(p)
     path = LinePath(np.asarray(p.path_start, float), np.asarray(p.path_end, float))
-    return p, mech, path
+    return p, mech, path, METHOD.get(request.param, "polynomial")
 
 
 def _states_near_path(mech, path, n, rng):
@@ -42,7 +43,7 @@ def _states_near_path(mech, path, n, rng):
 
 
 def test_batched_model_reads_match_the_single_ones_bit_for_bit(robot):
-    _, mech, path = robot
+    _, mech, path, _ = robot
     rng = np.random.default_rng(13)
     n = 40  # more than one chunk of evaluate_many
     Q, V, A = _states_near_path(mech, path, n, rng)
@@ -80,7 +81,7 @@ def _random_law(rng, tf):
 
 
 def test_sample_law_matches_the_per_sample_chain(robot):
-    p, mech, path = robot
+    p, mech, path, _ = robot
     rng = np.random.default_rng(7)
     tf = float(p.duration)
     law = _random_law(rng, tf)
@@ -100,3 +101,47 @@ def test_sample_law_matches_the_per_sample_chain(robot):
         tol = 1e-13 / max(eff.rcond, 1e-6) * (1.0 + np.abs(eff.tau).max())
         np.testing.assert_allclose(traj.tau[k], eff.tau, rtol=0, atol=tol)
         assert traj.type2[k] == pytest.approx(type2_indicator(mech, st.kin), abs=1e-13)
+
+
+def test_deferred_indicator_is_the_exact_one_and_travels_with_copies(robot):
+    import copy
+    import pickle
+
+    from crossing.sampling import SampledTrajectory, locus_times, type2_signs
+    from crossing.singularity import find_sign_changes, signed_rcond_batch, type2_matrix
+
+    p, mech, path, method = robot
+    sol = crossing.plan(p, method)
+    assert sol.found, sol.message
+    traj = sample_law(mech, path, sol.law, sol.trajectory.t, crossing_time=sol.crossing_time)
+    assert isinstance(traj, SampledTrajectory)
+    sign = traj.type2_sign.copy()
+    k = len(traj.t) // 3
+    one = traj.type2_at(k)
+    # what the user reads: the batched exact indicator of every sample's own [Jc; S]
+    ref = signed_rcond_batch(np.array([type2_matrix(mech, mech.evaluate(q)) for q in traj.q_full]))
+    locus = locus_times(mech, path, sol.law, traj)  # before the column is computed
+    pickled = pickle.loads(pickle.dumps(traj))
+    np.testing.assert_array_equal(traj.type2, ref)
+    np.testing.assert_array_equal(pickled.type2, ref)
+    np.testing.assert_array_equal(copy.copy(traj).type2, ref)
+    np.testing.assert_array_equal(sign, np.sign(ref))
+    np.testing.assert_array_equal(type2_signs(traj), np.sign(ref))
+    assert one == ref[k]
+    # the locus from the signs + per-bracket values: the roots of the full column's brackets
+    vals = ref.copy()
+    if traj.crossing_index is not None:
+        vals[traj.crossing_index] = 0.0
+    known = dict(zip(traj.t.tolist(), vals.tolist(), strict=True))
+    from crossing.kinematics import solve_pose
+
+    def f(tk):
+        if tk in known:
+            return known[tk]
+        j = int(np.clip(np.searchsorted(traj.t, tk), 1, len(traj.t) - 1))
+        x = path(float(sol.law(tk, 0)))
+        kin = solve_pose(mech, x, traj.q_full[j - 1], check_workspace=False)
+        return type2_indicator(mech, kin)
+
+    assert locus == find_sign_changes(f, traj.t, vals, xtol=1e-12)
+    assert len(locus) >= 1
