@@ -45,29 +45,107 @@ def crossing_law_options(problem, method: str) -> CrossingLawOptions:
     return CrossingLawOptions(float(problem.duration), float(ts), float(sd), int(problem.samples))
 
 
+COARSE_STRIDE = 4
+"""Stride (in candidates of the 1 % grid) of the look for a forward crossing time beyond
+the ones nearest to ``s* tf``: a forward interval narrower than it, between two
+candidates that run backwards, may be missed."""
+
+
+def _margin(make: Callable, ana, tf: float, tt: np.ndarray, ts: float, sd: float, sdd: float):
+    """How far the law through ``(ts, sd, sdd)`` is from never running backwards.
+
+    ``min s_d + 1e-9 max(1, max |s_d|)`` on the times ``tt`` [1/s]: >= 0 exactly when the
+    law is forward (the test of :func:`crossing.sampling.law_remarks`); -inf when the law
+    cannot be fitted.
+    """
+    try:
+        law = make(0.0, ts, tf, 0.0, ana.s_star, 1.0, sd, sdd)
+    except CrossingError:
+        return -np.inf
+    v = law(tt, 1)
+    return float(np.min(v) + 1e-9 * max(1.0, float(np.max(np.abs(v)))))
+
+
+def _nearest_forward(margin: Callable[[int], float], order: np.ndarray) -> int | None:
+    """The first index of ``order`` (indices by distance to a target) with margin >= 0.
+
+    None when none is found. For a margin whose forward indices form intervals of at
+    least :data:`COARSE_STRIDE` indices (the laws of this module: one interval per
+    speed, or none), this is what a scan of ``order`` returns, in about 20-40 evaluations instead
+    of ``len(order)``: the five nearest indices in the scan's order; then every
+    :data:`COARSE_STRIDE`-th index; failing that, the largest margins refined by ternary
+    search around the two best of them (a forward interval narrower than the stride);
+    then, on each side of the target with a forward index, bisection between the nearest
+    index known to run backwards and the nearest forward one.
+    """
+    n = len(order)
+    for k in order[:5].tolist():  # the scan's first five, in its order
+        if margin(k) >= 0.0:
+            return k
+    near = order[:5]
+    lo_in, hi_in = int(near.min()), int(near.max())  # known backwards: lo_in..hi_in
+    coarse = sorted({*range(0, n, COARSE_STRIDE), n - 1} - set(range(lo_in, hi_in + 1)))
+    vals = [margin(k) for k in coarse]
+    good = [k for k, v in zip(coarse, vals, strict=True) if v >= 0.0]
+    if not good:
+        for j in np.argsort(vals)[::-1][:2].tolist():  # the two largest margins
+            lo = max(coarse[j] - COARSE_STRIDE, 0)
+            hi = min(coarse[j] + COARSE_STRIDE, n - 1)
+            while hi - lo > 2:  # ternary search of the largest margin
+                m1, m2 = lo + (hi - lo) // 3, hi - (hi - lo) // 3
+                if margin(m1) < margin(m2):
+                    lo = m1 + 1
+                else:
+                    hi = m2 - 1
+            good += [k for k in range(lo, hi + 1) if margin(k) >= 0.0]
+        if not good:
+            return None
+    rank = np.empty(n, int)
+    rank[order] = np.arange(n)
+    found = []
+    for side, a in (
+        ([k for k in good if k < lo_in], lo_in),
+        ([k for k in good if k > hi_in], hi_in),
+    ):
+        if not side:
+            continue
+        b = min(side, key=lambda k: abs(k - a))  # margin(a) < 0 <= margin(b)
+        while abs(b - a) > 1:
+            mid = (a + b) // 2
+            if margin(mid) >= 0.0:
+                b = mid
+            else:
+                a = mid
+        found.append(b)
+    return min(found, key=lambda k: rank[k])
+
+
 def forward_timing(make: Callable, ana, o: CrossingLawOptions) -> tuple[float, float] | None:
     """A ``(timing.crossing_time, timing.crossing_speed)`` whose law never runs backwards.
 
     The crossing speed as given first, then the uniform pace's ``1/tf`` (and 0.75, 1.25,
-    0.5, 1.5 times it); for each, the crossing instants of a 1 % grid of (0, tf) nearest
-    to ``s* tf`` (the crossing at a uniform pace) first. Each law is checked on 2001
-    uniform times (no poses: s(t) only). None when no candidate works.
+    0.5, 1.5 times it); for each, the crossing instant of a 1 % grid of (0, tf) nearest
+    to ``s* tf`` (the crossing at a uniform pace) at which the law is forward, found by
+    :func:`_nearest_forward` (bisection, not a scan of the grid). Each law is checked on
+    2001 uniform times (no poses: s(t) only). None when no candidate works.
     """
     tf = o.duration
     cand = np.linspace(0.02 * tf, 0.98 * tf, 97)
-    cand = cand[np.argsort(np.abs(cand - ana.s_star * tf))]
+    order = np.argsort(np.abs(cand - ana.s_star * tf))  # the scan's order: nearest first
     tt = np.linspace(0.0, tf, 2001)
     speeds = [o.crossing_speed] + [k / tf for k in (1.0, 0.75, 1.25, 0.5, 1.5)]
     for sd in speeds:
         sdd = ana.condition.required_acceleration(sd)
-        for ts in cand:
-            try:
-                law = make(0.0, ts, tf, 0.0, ana.s_star, 1.0, sd, sdd)
-            except CrossingError:
-                continue
-            v = law(tt, 1)
-            if np.min(v) >= -1e-9 * max(1.0, float(np.max(np.abs(v)))):
-                return float(ts), float(sd)
+        memo: dict[int, float] = {}
+
+        def margin(k: int, sd=sd, sdd=sdd, memo=memo) -> float:
+            if k not in memo:
+                memo[k] = _margin(make, ana, tf, tt, float(cand[k]), sd, sdd)
+            return memo[k]
+
+        k = _nearest_forward(margin, order)
+        if k is not None:
+            return float(cand[k]), float(sd)
     return None
 
 
