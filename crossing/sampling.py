@@ -52,25 +52,40 @@ __all__ = [
 
 
 class _DeferredIndicator:
-    """The row-normalised ``[Jc; S]`` of every sample, kept for the SVDs of the indicator.
+    """The ``[Jc; S]`` of every sample, kept for the indicator's LUs (signs) and SVDs.
 
     Only the stack's structural nonzeros are kept ((N, nnz) and the (n, n) pattern: the
-    frame Jacobians' zero columns and the planar zero rows), rebuilt exactly on use.
+    frame Jacobians' zero columns and the planar zero rows), rebuilt exactly on use; the
+    values are those of :func:`crossing.singularity.signed_rcond_batch` of the stack,
+    bit for bit (the same row normalisation, slogdets and SVDs, batched).
     """
 
-    def __init__(self, An: np.ndarray, sign: np.ndarray) -> None:
-        self.shape = An.shape
-        self.pattern = (An != 0.0).any(axis=0)
-        self.values = An[:, self.pattern]
-        self.sign = sign
+    def __init__(self, A: np.ndarray) -> None:
+        self.shape = A.shape
+        self.pattern = (A != 0.0).any(axis=0)
+        self.values = A[:, self.pattern]
+        self._sign: np.ndarray | None = None
+
+    def _stack(self, rows: slice) -> np.ndarray:
+        vals = self.values[rows]
+        A = np.zeros((len(vals), *self.shape[1:]))
+        A[:, self.pattern] = vals
+        return A
+
+    @property
+    def sign(self) -> np.ndarray:
+        """(N,) ``sign(det)`` of each row-normalised stack (its LU; no SVD)."""
+        if self._sign is None:
+            self._sign = normalised_signs(self._stack(slice(None)))[1]
+        return self._sign
 
     def __call__(self, k: int | None = None) -> np.ndarray:
         """(N,) the indicator of every sample; with ``k``: (1,) of sample ``k`` alone."""
         rows = slice(None) if k is None else slice(k, k + 1)
-        vals = self.values[rows]
-        An = np.zeros((len(vals), *self.shape[1:]))
-        An[:, self.pattern] = vals
-        return signed_rcond_of(An, self.sign[rows])
+        An, sign = normalised_signs(self._stack(rows))
+        if k is None:
+            self._sign = sign
+        return signed_rcond_of(An, sign)
 
 
 class SampledTrajectory(Trajectory):
@@ -78,11 +93,12 @@ class SampledTrajectory(Trajectory):
 
     ``type2`` is the exact indicator of every sample
     (:func:`crossing.singularity.signed_rcond_batch` of its ``[Jc; S]``), computed when
-    first read (a CSV, a plot, a caller), not while sampling: the SVDs are the largest
-    cost of a sample on a large tree (the PAMINSA's 31x31) and loops that read only the
-    motion and the efforts (sweeps, design studies, verification) never need them.
-    :attr:`type2_sign` (N,) is its sign, computed while sampling (the same LU, bit for
-    bit). Copies and pickles carry the computed values.
+    first read (a CSV, a plot, a caller), not while sampling: the LUs and SVDs of the
+    row-normalised ``[Jc; S]`` were the largest cost of a sample on a large tree (the
+    PAMINSA's 31x31) and loops that read only the motion and the efforts (sweeps,
+    design studies, verification) never need them. :attr:`type2_sign` (N,) is its sign
+    from the LUs alone (bit for bit the sign of ``type2``), :meth:`type2_at` one
+    sample's value. Copies and pickles carry the computed values.
     """
 
     @property  # type: ignore[override]
@@ -274,7 +290,7 @@ def sample_law(
         qd=QD[:, ai],
         qdd=QDD[:, ai],
         tau=tau,
-        type2=_DeferredIndicator(*normalised_signs(np.concatenate([Jc, Sel], axis=1))),
+        type2=_DeferredIndicator(np.concatenate([Jc, Sel], axis=1)),
         q_full=Q,
         crossing_index=cidx,
     )
