@@ -206,6 +206,8 @@ def _continue(
         keys = sorted(solved)
         msgs = _workspace_messages(mech, [solved[k] for k in keys], X[keys])
         refused = {k for k, m in zip(keys, msgs, strict=True) if m}
+    if len(solved) == len(X) and not refused:  # every start solves its pose (the usual)
+        return [solved[k] for k in range(len(X))]
     for k in range(len(X)):
         guesses = []
         kin = solved.get(k)

@@ -361,14 +361,16 @@ class ClosedLoopMechanism:
         n, fr = len(Q), self._frames
         fk = _pin.frame_classical_acceleration
         get, lwa = _pin.pin.getFrameClassicalAcceleration, _pin.LWA  # as _pin.frame_acc
-        A = np.zeros((n, 6 * len(fr) + 6))
+        A = np.empty((n, 6 * len(fr)))
         z = self._zero_v
         for i in range(n):
             fk(m, d, Q[i], V[i], z)
-            A[i, :-6] = np.concatenate([get(m, d, f, lwa).vector for f in fr])
-        r = len(self._ka)
-        Aab = A[:, self._fab]
-        return Aab[:, :r] - Aab[:, r:]
+            A[i] = np.concatenate([get(m, d, f, lwa).vector for f in fr])
+        r, nc = len(self._ka), self._nc
+        out = np.empty((n, r))
+        out[:, :nc] = A[:, self._fab[:nc]] - A[:, self._fab[r : r + nc]]
+        out[:, nc:] = A[:, self._fab[nc:r]]  # task rows: the b end is the zero frame
+        return out
 
     def rnea_many(self, Q: np.ndarray, V: np.ndarray, A: np.ndarray) -> np.ndarray:
         """(N, nv) :meth:`rnea` at each row of ``Q`` (N, nq), ``V`` and ``A`` (N, nv)."""

@@ -266,8 +266,12 @@ def sample_law(
         regular[cidx] = False
     tau[regular] = _projected_efforts(mech, G[regular], B[regular])
     if cidx is not None:
+        c = cidx
+        here = MotionState(X[c], XD[c], XDD[c], Q[c], QD[c], QDD[c], kins[c])  # solved above
 
         def state_at(t: float) -> MotionState:
+            if t == crossing_time:
+                return here
             x, xd, xdd = path.motion(float(law(t, 0)), float(law(t, 1)), float(law(t, 2)))
             return motion_state(mech, x, xd, xdd, Q[cidx], check_workspace=False)
 
