@@ -108,14 +108,20 @@ def solve_pose(
             dq = np.linalg.solve(J, -F)
         except np.linalg.LinAlgError:
             dq = np.linalg.lstsq(J, -F, rcond=None)[0]
-        # backtracking line search on |F|
+        # backtracking line search on |F|; at round-off (a residual solve_pose's default
+        # already accepts, asked for more) the full and the half step only, and none
+        # that lowers |F| ends the solve where it is
+        at_roundoff = err <= 1e-12 * scale
         step = 1.0
-        for _ls in range(20):
+        for _ls in range(2 if at_roundoff else 20):
             kin_new = mech.evaluate(q + step * dq)
             err_n = residual_norm(kin_new, x)
             if err_n < err:  # False for NaN
                 break
             step *= 0.5
+        else:
+            if at_roundoff:
+                break
         q = q + step * dq
         kin, err = kin_new, err_n
     if not err <= 1e-9 * scale:  # NaN fails too

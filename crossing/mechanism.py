@@ -311,14 +311,13 @@ class ClosedLoopMechanism:
             return []
         fr, nf = self._frames, len(self._frames)
         kin, fj, lwa = _pin.kinematics, _pin.pin.getFrameJacobian, _pin.LWA
-        rz_frames = [fid for _, fid in self._rz_rows]
         r = len(self._ka)
         ia, ib = self._fab[:nc], self._fab[r : r + nc]  # closure rows: a minus b ends
         it = self._fab[nc:r]  # task rows: the a end alone (b is the zero frame)
         pa, pb, pt = self._pab[:nc], self._pab[r : r + nc], self._pab[nc:r]
         jac = np.empty((n, nv, nv))
-        val = np.empty((n, nv))
-        P = np.empty((n, 3 * nf))
+        P = np.empty((n, nf, 3))  # the frames' origins
+        rz_frames = [fid for _, fid in self._rz_rows]
         R = np.zeros((n, len(rz_frames), 2))  # (R[1, 0], R[0, 0]) of each rz task frame
         rot_vals = np.zeros((n, len(self._rot_rows)))
         for c0 in range(0, n, _CHUNK):  # chunks: the (chunk, 6 nf, nv) stack stays in cache
@@ -328,16 +327,18 @@ class ClosedLoopMechanism:
                 kin(m, d, Q[i])
                 oMf = d.oMf.tolist()  # references: copied below before the next pass
                 Js += [fj(m, d, f, lwa) for f in fr]
-                P[i] = np.concatenate([oMf[f].translation for f in fr])
+                P[i] = [oMf[f].translation for f in fr]
                 for j, fid in enumerate(rz_frames):
                     Rf = oMf[fid].rotation
                     R[i, j] = Rf[1, 0], Rf[0, 0]
                 for j, (_, fa, fb, k) in enumerate(self._rot_rows):
                     Ra, Rb = oMf[fa].rotation, oMf[fb].rotation
-                    rot_vals[i, j] = -(Ra @ _pin.pin.log3(Ra.T @ Rb))[k]
+                    rot_vals[i, j] = -(Ra @ _pin.pin.log3(Ra.T @ Rb))[k]  # as evaluate
             J = np.array(Js).reshape(c1 - c0, 6 * nf, nv)
             jac[c0:c1, :nc] = J[:, ia] - J[:, ib]
             jac[c0:c1, nc:] = J[:, it]
+        P = P.reshape(n, 3 * nf)
+        val = np.empty((n, nv))
         val[:, :nc] = P[:, pa] - P[:, pb]
         val[:, nc:] = P[:, pt]
         for j, (row, *_) in enumerate(self._rot_rows):

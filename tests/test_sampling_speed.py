@@ -145,3 +145,29 @@ def test_deferred_indicator_is_the_exact_one_and_travels_with_copies(robot):
 
     assert locus == find_sign_changes(f, traj.t, vals, xtol=1e-12)
     assert len(locus) >= 1
+
+
+WELD = """<mujoco><worldbody>
+<body name="a"><joint name="j1" type="hinge" axis="0 0 1" ref="30" range="-90 90"/>
+ <inertial pos="0.5 0 0" mass="1" diaginertia="1e-4 0.1 0.1"/><site name="tip" pos="1 0 0"/></body>
+<body name="b"><joint name="j2" type="hinge" axis="0 0 1" ref="30"/>
+ <inertial pos="0.5 0 0" mass="2" diaginertia="1e-4 0.2 0.2"/></body>
+</worldbody><equality><weld name="W" body1="a" body2="b"/></equality></mujoco>"""
+
+
+def test_batched_reads_of_rotation_closures_and_yaw_tasks_bit_for_bit(tmp_path):
+    """A weld's rotation rows (log3) and an rz task: evaluate_many equals evaluate."""
+    from crossing import loaders
+
+    (tmp_path / "w.xml").write_text(WELD)
+    spec = loaders.load_robot(
+        {"model": "w.xml", "actuated": ["j1"], "task": {"th": {"frame": "tip", "kind": "rz"}}},
+        tmp_path,
+    )
+    mech = spec.build(spec.defaults)
+    assert mech._rot_rows and mech._rz_rows  # the rows under test exist
+    Q = np.random.default_rng(3).uniform(-1.2, 1.2, (37, mech.nq))
+    for q, k in zip(Q, mech.evaluate_many(Q), strict=True):
+        ref = mech.evaluate(q)
+        np.testing.assert_array_equal(k.values, ref.values)
+        np.testing.assert_array_equal(k.jacobian, ref.jacobian)
