@@ -24,6 +24,11 @@ TABLE_TOL = 1e-15
 """Closure tolerance of the interpolated poses (relative, as solve_pose's ``tol``): the
 interpolant must be accurate to round-off for its predictions to pass solve_pose's test
 without a Newton step and stay at round-off (not merely within 1e-12)."""
+TABLE_SLACK = 1e-3
+"""How far beyond [0, 1] (in s) the interpolant still gives starts: a law's overshoot at
+rest (the five-bar's eighth-order law dips to s = -1.1e-5); the Chebyshev series
+extrapolated that far amplifies its round-off by at most cosh(64 sqrt(4e-3)) ~ 30, and
+each start is verified like the others."""
 CACHE_SIZE = 32
 """Most (robot kinematics, path) pose interpolants kept for the process."""
 INERTIAL_UNITS = ("kg", "kg m^2")
@@ -74,8 +79,9 @@ def path_poses(
     """Closure solutions along the (N, nt) task poses ``X``, in order, by continuation.
 
     With ``path`` (a :class:`~crossing.path.LinePath`) and the (N,) path parameters
-    ``s`` of ``X``, each solve on [0, 1] starts from the cached interpolant of q(s)
-    along that path (accurate to about 1e-13: one Newton check, rarely a step); else
+    ``s`` of ``X``, each solve on [0, 1] (give or take :data:`TABLE_SLACK`) starts from
+    the cached interpolant of q(s) along that path (accurate to about 1e-13: one Newton
+    check, rarely a step); else
     from a secant prediction through the two previous solutions (scaled by the
     projection of the pose step on the previous step), which usually needs a single
     Newton step; it falls back to the previous solution. ``q0``: (nq,) start for the
@@ -93,12 +99,16 @@ def path_poses(
         coef = None if key is None else _pose_table(mech, path, key)
         if coef is not None:
             s = np.asarray(s, float)
-            inside = (s >= 0.0) & (s <= 1.0)
+            inside = (s >= -TABLE_SLACK) & (s <= 1.0 + TABLE_SLACK)
             # (N, nq): the Chebyshev basis at the samples times the coefficients (one BLAS
             # product; Clenshaw's chebval costs ~10x more ufunc calls)
-            qs = cheb.chebvander(2.0 * np.clip(s, 0.0, 1.0) - 1.0, TABLE_DEGREE) @ coef
+            u = 2.0 * np.clip(s, -TABLE_SLACK, 1.0 + TABLE_SLACK) - 1.0
+            qs = cheb.chebvander(u, TABLE_DEGREE) @ coef
+            if inside.all():  # the usual: every start in one batch, no per-pose lists
+                solved = _already_solved(mech, X, qs)
+                return _continue(mech, X, q0, check_workspace, labels, qs, solved=solved)
             starts = [qs[k] if inside[k] else None for k in range(len(X))]
-            if mech.seed is not None and not all(inside):
+            if mech.seed is not None:
                 starts = None  # poses off the interpolant: follow them all
     if mech.seed is not None and starts is None:
         return _follow(mech, X, q0, check_workspace, labels)
@@ -174,7 +184,7 @@ def _workspace_messages(mech, kins: list[KinematicState], X: np.ndarray) -> list
     return [mech.check_workspace(kin.q, X[k]) for k, kin in enumerate(kins)]
 
 
-def _already_solved(mech, X: np.ndarray, starts: list) -> dict[int, KinematicState]:
+def _already_solved(mech, X: np.ndarray, starts) -> dict[int, KinematicState]:
     """The states at the starts that already solve their poses to solve_pose's tolerance.
 
     The residual part of the acceptance test of :func:`crossing.kinematics.solve_pose`
@@ -182,25 +192,29 @@ def _already_solved(mech, X: np.ndarray, starts: list) -> dict[int, KinematicSta
     pose, the tests batched; the caller still applies the workspace check. Poses not in
     the result get the full solve (which also words the errors).
     """
-    idx = [k for k, q in enumerate(starts) if q is not None]
-    if not idx:
+    if isinstance(starts, np.ndarray):  # (N, nq): a start for every pose
+        idx, Q = range(len(starts)), starts
+    else:
+        idx = [k for k, q in enumerate(starts) if q is not None]
+        Q = np.array([starts[k] for k in idx])
+    if not len(idx):
         return {}
-    kins = mech.evaluate_many(np.array([starts[k] for k in idx]))
+    kins, F, _ = mech.evaluate_many(Q, stacks=True)  # F (n, nv) [closure; task]
     nc = kins[0].closure.size
-    F = np.array([k.values for k in kins])  # (n, nv) [closure; task]
-    Xi = X[idx]
-    F[:, nc:] -= Xi
+    Xi = X if isinstance(idx, range) else X[idx]
+    F = np.concatenate([F[:, :nc], F[:, nc:] - Xi], axis=1)
     err = np.abs(F).max(axis=1)  # NaN stays NaN and fails the test below
     ok = err <= 1e-12 * (1.0 + np.abs(Xi).max(axis=1))
     return {k: kin for k, kin, good in zip(idx, kins, ok.tolist(), strict=True) if good}
 
 
 def _continue(
-    mech, X, q0, check_workspace, labels, starts=None, tol: float = 1e-12
+    mech, X, q0, check_workspace, labels, starts=None, tol: float = 1e-12, solved=None
 ) -> list[KinematicState]:
     out: list[KinematicState] = []
     q_prev = q0
-    solved = _already_solved(mech, X, starts) if starts is not None else {}
+    if solved is None:
+        solved = _already_solved(mech, X, starts) if starts is not None else {}
     refused: set[int] = set()
     if check_workspace and solved:
         keys = sorted(solved)

@@ -295,7 +295,7 @@ class ClosedLoopMechanism:
         nc = self._nc
         return KinematicState._of(q, val[:nc], jac[:nc], val[nc:], jac[nc:], val, jac)
 
-    def evaluate_many(self, Q: np.ndarray) -> list[KinematicState]:
+    def evaluate_many(self, Q: np.ndarray, *, stacks: bool = False):
         """:meth:`evaluate` at each row of ``Q`` (N, nq), the gathering into rows batched.
 
         The same Pinocchio calls per configuration as :meth:`evaluate` (one forward
@@ -303,12 +303,14 @@ class ClosedLoopMechanism:
         arithmetic on the values (so the same results bit for bit); the Python glue
         (stacking, row gathering, differences) runs once over the N configurations. The
         states' arrays are views of (N, nv) and (N, nv, nv) stacks.
+        With ``stacks``: ``(states, values (N, nv), jacobians (N, nv, nv))``, the stacks the
+        states view.
         """
         m, d = self.model, self.data
         Q = np.array(Q, dtype=float).reshape(-1, m.nq)
         n, nv, nc = len(Q), m.nv, self._nc
         if n == 0:
-            return []
+            return ([], np.zeros((0, nv)), np.zeros((0, nv, nv))) if stacks else []
         fr, nf = self._frames, len(self._frames)
         kin, fj, lwa = _pin.kinematics, _pin.pin.getFrameJacobian, _pin.LWA
         r = len(self._ka)
@@ -346,10 +348,11 @@ class ClosedLoopMechanism:
         for j, (row, _) in enumerate(self._rz_rows):
             val[:, row] = np.arctan2(R[:, j, 0], R[:, j, 1])
         of = KinematicState._of
-        return [
+        states = [
             of(Q[i], val[i, :nc], jac[i, :nc], val[i, nc:], jac[i, nc:], val[i], jac[i])
             for i in range(n)
         ]
+        return (states, val, jac) if stacks else states
 
     def drifts_many(self, Q: np.ndarray, V: np.ndarray) -> np.ndarray:
         """(N, nv) ``[closure drift; task drift]`` of :meth:`drifts` at each row of (Q, V).
