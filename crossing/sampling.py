@@ -33,12 +33,15 @@ from crossing.mechanism import ClosedLoopMechanism
 from crossing.path import LinePath
 from crossing.singularity import (
     find_sign_changes,
-    signed_rcond_batch,
+    normalised_signs,
+    signed_rcond_of,
     type2_indicator,
 )
 from crossing.trajectory import Trajectory
 
 __all__ = [
+    "SampledTrajectory",
+    "type2_signs",
     "sample_times",
     "sample_law",
     "law_remarks",
@@ -46,6 +49,90 @@ __all__ = [
     "residual_of_law",
     "residual_at",
 ]
+
+
+class _DeferredIndicator:
+    """The ``[Jc; S]`` of every sample, kept for the indicator's LUs (signs) and SVDs.
+
+    Only the stack's structural nonzeros are kept ((N, nnz) and the (n, n) pattern: the
+    frame Jacobians' zero columns and the planar zero rows), rebuilt exactly on use; the
+    values are those of :func:`crossing.singularity.signed_rcond_batch` of the stack,
+    bit for bit (the same row normalisation, slogdets and SVDs, batched).
+    """
+
+    def __init__(self, A: np.ndarray) -> None:
+        self.shape = A.shape
+        self.pattern = (A != 0.0).any(axis=0)
+        self.values = A[:, self.pattern]
+        self._sign: np.ndarray | None = None
+
+    def _stack(self, rows: slice) -> np.ndarray:
+        vals = self.values[rows]
+        A = np.zeros((len(vals), *self.shape[1:]))
+        A[:, self.pattern] = vals
+        return A
+
+    @property
+    def sign(self) -> np.ndarray:
+        """(N,) ``sign(det)`` of each row-normalised stack (its LU; no SVD)."""
+        if self._sign is None:
+            self._sign = normalised_signs(self._stack(slice(None)))[1]
+        return self._sign
+
+    def __call__(self, k: int | None = None) -> np.ndarray:
+        """(N,) the indicator of every sample; with ``k``: (1,) of sample ``k`` alone."""
+        rows = slice(None) if k is None else slice(k, k + 1)
+        An, sign = normalised_signs(self._stack(rows))
+        if k is None:
+            self._sign = sign
+        return signed_rcond_of(An, sign)
+
+
+class SampledTrajectory(Trajectory):
+    """A :class:`~crossing.trajectory.Trajectory` of :func:`sample_law`.
+
+    ``type2`` is the exact indicator of every sample
+    (:func:`crossing.singularity.signed_rcond_batch` of its ``[Jc; S]``), computed when
+    first read (a CSV, a plot, a caller), not while sampling: the LUs and SVDs of the
+    row-normalised ``[Jc; S]`` were the largest cost of a sample on a large tree (the
+    PAMINSA's 31x31) and loops that read only the motion and the efforts (sweeps,
+    design studies, verification) never need them. :attr:`type2_sign` (N,) is its sign
+    from the LUs alone (bit for bit the sign of ``type2``), :meth:`type2_at` one
+    sample's value. Copies and pickles carry the computed values.
+    """
+
+    @property  # type: ignore[override]
+    def type2(self) -> np.ndarray:
+        """(N,) signed Type 2 indicator (see :mod:`crossing.singularity`)."""
+        v = self.__dict__["_type2"]
+        if isinstance(v, _DeferredIndicator):
+            v = self.__dict__["_type2"] = v()
+        return v
+
+    @type2.setter
+    def type2(self, value) -> None:
+        self.__dict__["_type2"] = value
+
+    @property
+    def type2_sign(self) -> np.ndarray:
+        """(N,) the sign (-1, 0, 1) of :attr:`type2`, without its SVDs."""
+        v = self.__dict__["_type2"]
+        return v.sign if isinstance(v, _DeferredIndicator) else np.sign(v)
+
+    def type2_at(self, k: int) -> float:
+        """:attr:`type2` of sample ``k`` alone (one SVD when the column is not computed)."""
+        v = self.__dict__["_type2"]
+        return float(v(k)[0] if isinstance(v, _DeferredIndicator) else v[k])
+
+    def __getstate__(self) -> dict:
+        self.type2  # noqa: B018  (computed before a copy or a pickle)
+        return dict(self.__dict__)
+
+
+def type2_signs(traj: Trajectory) -> np.ndarray:
+    """(N,) sign of ``traj.type2`` (without its SVDs for a :class:`SampledTrajectory`)."""
+    sign = getattr(traj, "type2_sign", None)
+    return np.sign(np.asarray(traj.type2, float)) if sign is None else sign
 
 
 def _merge_tol(tf: float, dt: float) -> float:
@@ -101,13 +188,28 @@ def _motions(path, s: np.ndarray, sd: np.ndarray, sdd: np.ndarray):
     return tuple(np.array([m[i] for m in mot], float) for i in range(3))
 
 
+def _projected_efforts(mech: ClosedLoopMechanism, G: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """(N, na) actuator efforts balancing the tree efforts ``B`` (N, nv) through the closure.
+
+    ``RNEA = S^T tau + Jc^T lam`` projected on the closure's motions ``G`` (N, nv, nt)
+    (``Jc G = 0``, ``Jt G = I``): ``(S G)^T tau = G^T RNEA`` (virtual power; the closure
+    forces do no work), an (na, na) solve per sample in place of the (nv, nv) balance
+    ``[S; Jc]^T [tau; lam] = RNEA`` of :func:`crossing.dynamics.efforts` (the same
+    efforts, to the conditioning of either system; singular at the same Type 2 poses).
+    """
+    ai = mech.actuated_indices
+    SG = G[:, ai, :]  # (N, na, nt): actuated rows of G
+    GtB = (B[:, None, :] @ G)[:, 0, :]  # (N, nt)
+    return np.linalg.solve(SG.transpose(0, 2, 1), GtB[:, :, None])[:, :, 0]
+
+
 def sample_law(
     mech: ClosedLoopMechanism,
     path,
     law: Callable[..., Any],
     times: np.ndarray,
     crossing_time: float | None = None,
-) -> Trajectory:
+) -> SampledTrajectory:
     """Sample ``x(s(t))`` on ``times``: joint motion, efforts and the Type 2 indicator.
 
     Args:
@@ -135,7 +237,7 @@ def sample_law(
         cidx = int(hit[0]) if hit.size else None
     if cidx is not None:  # the singular sample: its pose to round-off (residual, limit)
         kins[cidx] = solve_pose(mech, X[cidx], kins[cidx].q, tol=1e-16, max_iter=4)
-    na = mech.n_act
+    na, nt = mech.n_act, mech.n_task
     nc = kins[0].closure.size
     A1 = np.array(  # (N, nv, nv) [Jc; Jt], regular through Type 2 (the states' own stacks)
         [
@@ -147,32 +249,36 @@ def sample_law(
     )
     Jc = A1[:, :nc]  # (N, nc, nv)
     Sel = np.broadcast_to(mech.S, (n, *mech.S.shape))
-    z = np.zeros((n, nc))
-    QD = np.linalg.solve(A1, np.concatenate([z, XD], axis=1)[:, :, None])[:, :, 0]
     Q = np.array([k.q for k in kins])
-    drift = [mech.drifts(Q[i], QD[i]) for i in range(n)]
-    rhs = np.concatenate(  # (N, nv) [-closure drift; xdd - task drift]
-        [-np.array([c for c, _ in drift]).reshape(n, nc), XDD - np.array([t for _, t in drift])],
-        axis=1,
-    )
+    # G = [Jc; Jt]^-1 [0; I] (N, nv, nt): the joint motion of a unit task velocity on the
+    # closure; qd = G xd, and the efforts are the balance projected on those motions
+    E = np.zeros((nc + nt, nt))
+    E[nc:] = np.eye(nt)
+    G = np.linalg.solve(A1, np.broadcast_to(E, (n, nc + nt, nt)))
+    QD = (G @ XD[:, :, None])[:, :, 0]
+    drift = mech.drifts_many(Q, QD)  # (N, nv) [closure drift; task drift]
+    rhs = np.concatenate([-drift[:, :nc], XDD - drift[:, nc:]], axis=1)
     QDD = np.linalg.solve(A1, rhs[:, :, None])[:, :, 0]
-    B = np.array([mech.rnea(Q[i], QD[i], QDD[i]) for i in range(n)])
-    M = np.concatenate([Sel, Jc], axis=1).transpose(0, 2, 1)  # [S; Jc]^T, the balance
+    B = mech.rnea_many(Q, QD, QDD)
+    tau = np.zeros((n, na))
     regular = np.ones(n, bool)
     if cidx is not None:
         regular[cidx] = False
-    tau = np.zeros((n, na))
-    tau[regular] = np.linalg.solve(M[regular], B[regular][:, :, None])[:, :na, 0]
+    tau[regular] = _projected_efforts(mech, G[regular], B[regular])
     if cidx is not None:
+        c = cidx
+        here = MotionState(X[c], XD[c], XDD[c], Q[c], QD[c], QDD[c], kins[c])  # solved above
 
         def state_at(t: float) -> MotionState:
+            if t == crossing_time:
+                return here
             x, xd, xdd = path.motion(float(law(t, 0)), float(law(t, 1)), float(law(t, 2)))
             return motion_state(mech, x, xd, xdd, Q[cidx], check_workspace=False)
 
         eff, _ = efforts_limit(mech, state_at, float(crossing_time))
         tau[cidx] = eff.tau
     ai = mech.actuated_indices
-    return Trajectory(
+    return SampledTrajectory(  # type2: [Jc; S] of each sample, its SVDs when first read
         robot=mech.name,
         task_names=tuple(mech.task_names),
         actuator_names=tuple(mech.actuator_names),
@@ -188,7 +294,7 @@ def sample_law(
         qd=QD[:, ai],
         qdd=QDD[:, ai],
         tau=tau,
-        type2=signed_rcond_batch(np.concatenate([Jc, Sel], axis=1)),  # [Jc; S]
+        type2=_DeferredIndicator(np.concatenate([Jc, Sel], axis=1)),
         q_full=Q,
         crossing_index=cidx,
     )
@@ -250,14 +356,17 @@ def locus_times(
     (``traj.crossing_index``) counts as a zero.
     """
     t = traj.t
-    vals = traj.type2.copy()
-    if traj.crossing_index is not None:
-        vals[traj.crossing_index] = 0.0
-    known = dict(zip(t.tolist(), vals.tolist(), strict=True))  # brackets keep the samples' signs
+    cidx = traj.crossing_index
+    vals = np.array(type2_signs(traj), float)  # the brackets: sign changes between samples
+    if cidx is not None:
+        vals[cidx] = 0.0
+    index = dict(zip(t.tolist(), range(len(t)), strict=True))
+    at = getattr(traj, "type2_at", lambda k: float(traj.type2[k]))
 
     def f(tk: float) -> float:
-        if tk in known:
-            return known[tk]
+        k = index.get(tk)
+        if k is not None:  # a sample: its own value (brackets keep the samples' signs)
+            return 0.0 if k == cidx else at(k)
         k = int(np.clip(np.searchsorted(t, tk), 1, len(t) - 1))
         kin = solve_pose(mech, path(float(law(tk, 0))), traj.q_full[k - 1], check_workspace=False)
         return type2_indicator(mech, kin)
