@@ -1,15 +1,21 @@
 """The free path's warm start: a fixed-path optimum, along the line or a via path.
 
-The via path goes through a point of the Type 2 locus (``path.kind = "free"``).
+Step 1 of :func:`crossing.methods._nlp_free.plan_free` (:func:`warm_start`): the
+fixed-path NLP's optimum of the same objective (its own B-spline law, which the free
+transcription represents: the free NLP starts from a motion it can hold), as the task
+motion ``x(t)`` and the joint states at any instant.
 
-The line is used when it stays reachable, meets the locus exactly once and its
-fixed-path NLP succeeds; otherwise the warm path is a parabola from ``path.start``
-through a locus point (``nlp.crossing_point``, or the ones nearest the chord's
-midpoint) to ``path.end`` (:class:`crossing.path.ViaPath`). Used by
-:mod:`crossing.methods._nlp_free`.
+The line is used unless ``path.kind = "free"`` and the line does not serve (it leaves
+the workspace, meets the locus more than once, or its fixed-path NLP fails); then the
+warm path is a parabola from ``path.start`` through a locus point
+(``nlp.crossing_point``, or the ones nearest the chord's midpoint) to ``path.end``
+(:class:`crossing.path.ViaPath`).
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -17,8 +23,9 @@ from crossing.errors import CrossingError, NotSingularError, ProblemError, Unrea
 from crossing.kinematics import solve_pose
 from crossing.nlp.free import (
     CROSSING_POINT_SINGULAR,
+    warm_states_from,
 )
-from crossing.path import ViaPath
+from crossing.path import LinePath, ViaPath
 from crossing.singularity import type2_indicator
 
 
@@ -185,7 +192,13 @@ def _free_kind_warm(problem, mech, chord, point):
 
 
 def _warm_fixed(problem, mech, path):
-    """Fixed-path NLP solution for the warm start (same objective, then plain effort)."""
+    """Fixed-path NLP solution for the warm start (same objective, then plain effort).
+
+    Its own B-spline law even for ``time`` (``time_optimal=False``): measured on the
+    five-bar under 0.3435 N m, the free NLP started from the TOPP-RA law of the line
+    (bang-bang, which the free path's C3 spline cannot hold) stops at 1.5865 s, from the
+    B-spline law at 1.5341 s.
+    """
     from crossing.methods._nlp_fixed import plan_fixed
 
     fixed_pb = problem.with_overrides({"nlp.path": "fixed"})
@@ -199,3 +212,105 @@ def _warm_fixed(problem, mech, path):
     if sol2.found and sol2.status == "ok":
         return sol2, "fixed-path nlp (effort, no limits)"
     return sol, None
+
+
+def line_motion(path, law, nt: int):
+    """``x(t, k)`` (k = 0..3) of a timing law along a path (a line or a parabola).
+
+    Both have a zero third derivative in ``s``, so the task jerk is
+    ``x_s s_ddd + 3 x_ss s_d s_dd``. ``t`` scalar -> (nt,), (M,) -> (M, nt).
+    """
+
+    def motion(t, k):
+        scalar = np.ndim(t) == 0
+        tt = np.atleast_1d(np.asarray(t, float))
+        s = np.atleast_1d(np.asarray(law(tt, 0), float))
+        if k == 0:
+            out = _along(path, s, nt)
+        else:
+            tan, cur = _along(path.tangent, s, nt), _along(path.curvature, s, nt)
+            sd = [np.atleast_1d(np.asarray(law(tt, j), float))[:, None] for j in (1, 2, 3)[:k]]
+            if k == 1:
+                out = tan * sd[0]
+            elif k == 2:
+                out = tan * sd[1] + cur * sd[0] ** 2
+            else:
+                out = tan * sd[2] + 3.0 * cur * sd[0] * sd[1]
+        return out[0] if scalar else out
+
+    return motion
+
+
+def _along(fn, s: np.ndarray, nt: int) -> np.ndarray:
+    """(M, nt) values of ``fn(s)`` at (M,) ``s``: a path, its tangent or its curvature.
+
+    The paths here (:class:`LinePath`, :class:`ViaPath`) take arrays of ``s``; a line's
+    tangent and curvature do not depend on ``s`` ((nt,), broadcast).
+    """
+    if isinstance(fn, LinePath):
+        return fn.start[None, :] + s[:, None] * (fn.end - fn.start)[None, :]
+    v = np.asarray(fn(s), float)
+    return np.broadcast_to(v, (s.size, nt)) if v.ndim == 1 else v.reshape(s.size, nt)
+
+
+@dataclass
+class WarmStart:
+    """What the free NLP starts from (step 1 of the free-path plan).
+
+    Attributes:
+        path: the warm path (the problem's line or a :class:`ViaPath`).
+        solution: the fixed-path Solution it came from (its analysis is reported when
+            the free NLP fails; it is the line's optimum the result is compared with).
+        name: how it was obtained (None: no warm start: ``solution`` says why).
+        law: its timing law ``s(t)``; tf, ts: its duration and crossing instant [s].
+        motion: ``x(t, k)`` of the warm law along the path (:func:`line_motion`).
+        states: ``state_at(t)`` core motion states, each solved from the nearest sample
+            of the verified warm trajectory (its assembly and working mode).
+        q_start, q_end: (nq,) rest configurations at t = 0 and tf (None: unknown).
+    """
+
+    path: Any
+    solution: Any
+    name: str | None
+    law: Any = None
+    tf: float = float("nan")
+    ts: float = float("nan")
+    motion: Any = None
+    states: Any = None
+    q_start: np.ndarray | None = None
+    q_end: np.ndarray | None = None
+
+
+def warm_start(problem, mech, line, point) -> WarmStart:
+    """The free NLP's warm start (see the module docstring).
+
+    Args:
+        problem: the problem (its ``nlp.crossing_point`` is ignored here: the warm path
+            need not cross there).
+        mech: its mechanism.
+        line: the problem's path (used unless ``path.kind = "free"`` finds another).
+        point: (nt,) the checked ``nlp.crossing_point`` or None (picks the via path).
+    """
+    warm_pb = problem.with_overrides({"nlp.crossing_point": None})
+    if problem.path_kind == "free":
+        start, end = np.asarray(problem.path_start, float), np.asarray(problem.path_end, float)
+        line, sol, name = _free_kind_warm(warm_pb, mech, LinePath(start, end), point)
+    else:
+        sol, name = _warm_fixed(warm_pb, mech, line)
+    if name is None:
+        return WarmStart(line, sol, None)
+    tr = sol.trajectory
+    nt = len(problem.path_start)
+    guide = None if tr is None else (tr.t, tr.q_full)
+    return WarmStart(
+        path=line,
+        solution=sol,
+        name=name,
+        law=sol.law,
+        tf=float(sol.extra["tf"]),
+        ts=float(sol.extra["ts"]),
+        motion=line_motion(line, sol.law, nt),
+        states=warm_states_from(mech, line, sol.law, guide),
+        q_start=None if tr is None else tr.q_full[0],
+        q_end=None if tr is None else tr.q_full[-1],
+    )

@@ -116,6 +116,8 @@ def refine_limits(
     *,
     max_refinements: int = REFINE_MAX,
     rtol: float = REFINE_RTOL,
+    start_effort: np.ndarray | None = None,
+    stop_above: float | None = None,
 ) -> tuple[NlpResult, Any, str | None, int, float]:
     """Solve, sample, and re-solve with tightened bounds while the samples exceed limits.
 
@@ -131,6 +133,11 @@ def refine_limits(
         velocity_limit: (na,) the problem's velocity limits [rad/s or m/s] (None: unlimited).
         max_refinements: most re-solves.
         rtol: accepted relative excess of the re-verified peaks.
+        start_effort: (na,) the effort bounds ``first`` was solved with, when tighter
+            than ``effort_limit`` (None: ``effort_limit``); the tightening multiplies them.
+        stop_above: a relative excess above which no bound is tightened (the caller
+            refines the grid instead: a bound tightened that much costs the optimum);
+            the sampled trajectory is returned as is (None: always tighten).
 
     Returns:
         ``(result, trajectory, refusal, refinements, sampling seconds)``; the result's
@@ -140,6 +147,8 @@ def refine_limits(
 
     res, traj, bad, n, t_samp = first, None, None, 0, 0.0
     eff = None if effort_limit is None else np.asarray(effort_limit, float)
+    if eff is not None and start_effort is not None:
+        eff = np.asarray(start_effort, float)
     vel = None if velocity_limit is None else np.asarray(velocity_limit, float)
     while res.ok:
         t1 = time.perf_counter()
@@ -153,6 +162,8 @@ def refine_limits(
                 shrink.append(None)
                 continue
             peak = np.max(np.abs(values), axis=0)
+            if stop_above is not None and np.any(peak > lim * (1 + stop_above)):
+                return res, traj, bad, n, t_samp
             over = np.any(peak > lim * (1 + rtol))
             ratio = np.minimum(1.0, lim / np.maximum(peak, 1e-300)) if over else None
             shrink.append(None if ratio is None else ratio * (1 - 0.2 * rtol))

@@ -51,12 +51,44 @@ def gauss_nodes(n_intervals: int, m: int) -> tuple[np.ndarray, np.ndarray, np.nd
     return tau, np.tile(w / n_intervals, n_intervals), np.repeat(np.arange(n_intervals), m)
 
 
+def _piece_table(c: np.ndarray, n: int, degree: int) -> list[np.ndarray]:
+    """Taylor coefficients of a clamped uniform B-spline about each interval's midpoint.
+
+    Args:
+        c: (n + degree,) or (n + degree, nt) control points.
+        n: uniform intervals of [0, 1].
+        degree: spline degree.
+
+    Returns:
+        ``tables[k]``: (n, degree + 1 - k, ...) coefficients of the k-th derivative (k =
+        0..3) in powers of ``u - mid_j``, lowest first. Exact: each piece is a polynomial
+        of ``degree``, expanded about a point inside it.
+    """
+    spl = BSpline(clamped_knots(n, degree), c, degree)
+    mid = (np.arange(n) + 0.5) / n
+    taylor = np.stack(
+        [spl.derivative(m)(mid) if m else spl(mid) for m in range(degree + 1)], axis=1
+    )  # (n, degree + 1, ...) derivatives at the midpoints
+    fact = np.array([float(np.prod(np.arange(1, m + 1))) for m in range(degree + 1)])
+    shape = (1, degree + 1) + (1,) * (taylor.ndim - 2)
+    coef = taylor / fact.reshape(shape)  # (n, degree + 1, ...) Taylor coefficients
+    tables = []
+    for k in range(4):
+        m = np.arange(k, degree + 1)
+        falling = np.array([np.prod(np.arange(j - k + 1, j + 1)) for j in m], float)
+        sh = (1, m.size) + (1,) * (taylor.ndim - 2)
+        tables.append(coef[:, k:] * falling.reshape(sh))
+    return tables
+
+
 class TwoSegmentSpline:
     """Two clamped B-splines in time joined at ``ts``: a law ``s(t)`` or a motion ``x(t)``.
 
     ``spline(t, order)`` (order 0..3) is ``d^order / dt^order`` at ``t`` (scalar or (N,)
     array): for scalar control points (a timing law) a float or (N,), for (nb, nt)
-    control points (a task motion) (nt,) or (N, nt).
+    control points (a task motion) (nt,) or (N, nt). Evaluated from per-interval Taylor
+    tables (:func:`_piece_table`, built once): an array of times costs a few vector
+    operations, a scalar a few microseconds (the core's sampler calls it per sample).
 
     Attributes:
         ts, tf: crossing (junction) and final instants [s].
@@ -68,25 +100,44 @@ class TwoSegmentSpline:
         self.c1, self.c2 = np.asarray(c1, float), np.asarray(c2, float)
         self.n1, self.n2, self.degree = n1, n2, degree
         self.ts, self.tf = float(ts), float(tf)
-        self._s1 = BSpline(clamped_knots(n1, degree), self.c1, degree)
-        self._s2 = BSpline(clamped_knots(n2, degree), self.c2, degree)
-        self._d1 = [self._s1] + [self._s1.derivative(k) for k in (1, 2, 3)]
-        self._d2 = [self._s2] + [self._s2.derivative(k) for k in (1, 2, 3)]
+        self._tab = (_piece_table(self.c1, n1, degree), _piece_table(self.c2, n2, degree))
+
+    def _segment(self, seg: int, u, order: int):
+        """``order``-th derivative in normalised time of segment ``seg`` at ``u`` in [0, 1]."""
+        n = self.n1 if seg == 0 else self.n2
+        tab = self._tab[seg][order]
+        if np.ndim(u) == 0:
+            j = min(int(u * n), n - 1)
+            h = u - (j + 0.5) / n
+            return np.power(h, np.arange(tab.shape[1])) @ tab[j]
+        j = np.minimum((u * n).astype(int), n - 1)
+        h = u - (j + 0.5) / n
+        c = tab[j]  # (N, terms, ...)
+        hh = h.reshape((-1,) + (1,) * (c.ndim - 2))
+        out = c[:, -1]
+        for m in range(c.shape[1] - 2, -1, -1):  # Horner
+            out = out * hh + c[:, m]
+        return out
 
     def __call__(self, t, order: int = 0):
         """``d^order / dt^order`` at ``t`` [per s^order]."""
-        t_arr = np.asarray(t, float)
-        scalar = t_arr.ndim == 0
-        t_arr = np.atleast_1d(t_arr)
         T1, T2 = self.ts, self.tf - self.ts
+        if np.ndim(t) == 0:
+            t = float(t)
+            if t <= self.ts:
+                v = self._segment(0, min(max(t / T1, 0.0), 1.0), order) / T1**order
+            else:
+                v = self._segment(1, min(max((t - self.ts) / T2, 0.0), 1.0), order) / T2**order
+            return float(v) if np.ndim(v) == 0 else v
+        t_arr = np.atleast_1d(np.asarray(t, float))
         out = np.empty(t_arr.shape + self.c1.shape[1:])
         first = t_arr <= self.ts
         u1 = np.clip(t_arr[first] / T1, 0.0, 1.0)
         u2 = np.clip((t_arr[~first] - self.ts) / T2, 0.0, 1.0)
-        out[first] = self._d1[order](u1) / T1**order
-        out[~first] = self._d2[order](u2) / T2**order
-        if scalar:
-            return float(out[0]) if out.ndim == 1 else out[0]
+        if u1.size:
+            out[first] = self._segment(0, u1, order) / T1**order
+        if u2.size:
+            out[~first] = self._segment(1, u2, order) / T2**order
         return out
 
     def __repr__(self) -> str:

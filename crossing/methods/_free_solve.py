@@ -1,0 +1,379 @@
+"""Steps 2-3 of the free-path plan: solve with the deviation homotopy, then refine.
+
+:func:`solve_and_refine` runs the loop of :func:`crossing.methods._nlp_free.plan_free`:
+
+1. build (or reuse) the NLP of the current intervals and solve it inside a box around
+   the warm path (:func:`solve_homotopy`);
+2. sample the result with the numeric core; where ``limits.effort`` / ``limits.velocity``
+   are exceeded between the nodes by a little (:data:`OVERSHOOT_GRID`), re-solve with the
+   bounds tightened by the measured ratio (:func:`crossing.nlp.result.refine_limits`);
+3. where they are exceeded by more, or a joint limit, a ``LinearLimit`` or the Type 2
+   locus is met between the nodes (:func:`grid_break`), double the intervals of the
+   segment where it happened and solve again from the last motion (up to
+   :data:`GRID_REFINEMENTS` times); on trees too big to expand, carry the first
+   :data:`BIG_TREE_INTERVALS`-interval solution to ``nlp.nodes`` intervals likewise.
+
+A re-plan of the same problem starts each solve from the effort bounds its last
+refinement ended with (:data:`_BOUNDS`): the same optimum, without the re-solves that
+found those bounds (verified and refined again as always).
+"""
+
+from __future__ import annotations
+
+import time
+from collections import OrderedDict
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from crossing.errors import UnreachablePoseError
+from crossing.kinematics import solve_pose
+from crossing.nlp.free import build_free_path, warm_states_from
+from crossing.nlp.free_checks import GridViolation, grid_limit_violation
+from crossing.nlp.result import refine_limits
+from crossing.path import TimedPath
+from crossing.sampling import sample_law, sample_times
+
+__all__ = [
+    "BIG_TREE_INTERVALS",
+    "GRID_REFINEMENTS",
+    "OVERSHOOT_GRID",
+    "TRUST_BIG_TREE",
+    "TRUST_SMALL_TREE",
+    "Outcome",
+    "grid_break",
+    "solve_and_refine",
+    "solve_homotopy",
+]
+
+TRUST_SMALL_TREE: tuple[float | None, ...] = (1.0,)
+"""The deviation homotopy on trees with the locus-side rows (nv <= EXPAND_MAX_NV): the
+control points stay within these fractions of the chord of the warm start's (None: the
+loose box of :mod:`crossing.nlp.free`); the next box is tried, warm, only while the
+solution touches the current one. Measured (8 intervals on the 3-RRR, 40 on the
+five-bar): starting at 1 chord gives the optimum a 0.25-chord box then 1 chord gave, to
+1e-9, in 16-24 iterations instead of 26-47."""
+TRUST_BIG_TREE: tuple[float | None, ...] = (0.25,)
+"""The same on trees without the locus-side rows (the PAMINSA): a wider box mostly buys
+extra crossings (PAMINSA: 4 more at 1 chord, 24 iterations thrown away)."""
+GRID_REFINEMENTS = 3
+"""Re-solves with twice the intervals of a segment where a limit broke between the
+nodes, before the motion is refused."""
+BIG_TREE_INTERVALS = 8
+"""Intervals of the first solve on trees too big to expand (nv > EXPAND_MAX_NV): the
+solution is then carried to nlp.nodes intervals (continuation on the intervals)."""
+OVERSHOOT_GRID = 0.03
+"""Relative excess of a re-verified effort or velocity peak over its limit above which
+the intervals are doubled where it happened, rather than the bounds tightened: a bound
+tightened by more costs the optimum what a finer grid keeps (PAMINSA, min time, 8
+intervals: 23 % on the second actuator, tf 0.875 -> 0.990 s)."""
+_BOUNDS: OrderedDict = OrderedDict()
+"""(problem numbers, intervals) -> the effort bounds the last refinement ended with."""
+
+
+@dataclass
+class Outcome:
+    """What the solve-and-refine loop ended with.
+
+    Attributes:
+        res: the last NlpResult (iterations and solve_time summed over every solve).
+        traj: its core-sampled trajectory (None: refused, see ``bad``).
+        bad: why the motion was refused (None: it holds every limit on the grid).
+        setup: the FreePathSetup of the last solve; q_ref: (nq,) reference configuration
+            of the grid checks (the angle branch of the LinearLimits).
+        build_s, first_build_s, verify_s: seconds of building, of the first build (0
+            when cached), of sampling.
+        refinements: bound tightenings; grid_refinements: interval doublings.
+        trail: one line per solve ("n1+n2 intervals: k it").
+    """
+
+    res: Any
+    traj: Any
+    bad: str | None
+    setup: Any
+    build_s: float = 0.0
+    first_build_s: float = 0.0
+    verify_s: float = 0.0
+    refinements: int = 0
+    grid_refinements: int = 0
+    trail: list[str] = field(default_factory=list)
+
+
+def solve_homotopy(solver, steps) -> list:
+    """Solve inside a box around the warm path, widened while the solution touches it.
+
+    Args:
+        solver: a built :class:`crossing.nlp.free.FreePathSolver`.
+        steps: the boxes (fractions of the chord, None: loose), narrowest first.
+
+    Returns:
+        The solved results, widest box first: when the widest one fails verification
+        (a limit or an extra crossing between samples), the narrower one may stand. A
+        single failed result when no box gave a solution.
+    """
+    res = solver.solve(trust=steps[0])
+    done = [res]
+    for nxt in steps[1:]:
+        if not (res.ok and res.details["at_trust"]):
+            break
+        r2 = solver.resolve(res, trust=nxt)
+        if not r2.ok:
+            break  # the last box's optimum stands (valid, and no worse than the line)
+        res = r2
+        done.append(res)
+    if not res.ok and steps[0] is not None:
+        res = solver.solve(trust=None)  # a box too small for the limits: try without
+        done.append(res)
+    total_it = sum(r.iterations for r in done)
+    total_s = sum(r.solve_time for r in done)
+    good = [r for r in done if r.ok][::-1] or [res]
+    return [replace(r, iterations=total_it, solve_time=total_s) for r in good]
+
+
+def other_crossings(traj) -> list[float]:
+    """Instants (between samples) where ``traj`` meets the locus besides the crossing."""
+    if traj is None:
+        return []
+    v = np.asarray(traj.type2, float).copy()
+    if traj.crossing_index is not None:
+        v[traj.crossing_index] = 0.0
+    k = np.flatnonzero(v[:-1] * v[1:] < 0)
+    return [float(0.5 * (traj.t[i] + traj.t[i + 1])) for i in k]
+
+
+def grid_break(mech, res, traj, q_ref):
+    """The worst joint or linear limit the sampled motion breaks, and where.
+
+    Returns:
+        ``(worst or None, (before ts, after ts), (t, q))``: the worst
+        :class:`GridViolation` (None: all hold), whether one breaks before / after the
+        crossing (the segments to refine), and the sampled joint motion checked.
+
+    ``traj`` None means the core refused a sample (a workspace limit): the poses are then
+    solved again without the workspace check, each from the NLP's nearest node
+    configuration (the NLP's mode), to find which limit broke, and when.
+    """
+    if traj is not None:
+        times, q = traj.t, traj.q_full
+    else:
+        times, _ = sample_times(res.tf, 401, res.ts)
+        qn = res.details["q_nodes"]
+        tn = np.asarray(res.details["t_nodes"])
+        keep, qs = [], []
+        for k, t in enumerate(times):
+            guess = qn[int(np.argmin(np.abs(tn - t)))]
+            try:
+                qs.append(solve_pose(mech, res.law(t, 0), guess, check_workspace=False).q)
+                keep.append(k)
+            except UnreachablePoseError:
+                continue
+        if not qs:
+            return None, (False, False), None
+        times, q = times[keep], np.array(qs)
+    worst = grid_limit_violation(mech, times, q, q_ref)
+    if worst is None:
+        return None, (False, False), (times, q)
+    first = times <= res.ts
+    sides = tuple(
+        bool(np.any(m)) and grid_limit_violation(mech, times[m], q[m], q_ref) is not None
+        for m in (first, ~first)
+    )
+    return worst, sides, (times, q)
+
+
+def _overshoot(traj, res, effort_limit, velocity_limit):
+    """A :class:`GridViolation` when a sampled peak exceeds its limit by OVERSHOOT_GRID.
+
+    Returns ``(violation or None, (before ts, after ts))``.
+    """
+    if traj is None:
+        return None, (False, False)
+    worst, where = None, np.zeros(len(traj.t), bool)
+    for values, lim, what in ((traj.tau, effort_limit, "limits.effort"),
+                              (traj.qd, velocity_limit, "limits.velocity")):  # fmt: skip
+        if lim is None:
+            continue
+        ratio = np.abs(values) / np.asarray(lim, float)[None, :]
+        over = np.any(ratio > 1 + OVERSHOOT_GRID, axis=1)
+        if not np.any(over):
+            continue
+        where |= over
+        k = int(np.argmax(np.max(ratio, axis=1)))
+        excess = float(np.max(ratio[k]) - 1)
+        if worst is None or excess > worst.excess:
+            msg = f"{what} exceeded by {100 * excess:.3g} % at t = {traj.t[k]:.6g} s"
+            worst = GridViolation(msg, float(traj.t[k]), excess, what)
+    if worst is None:
+        return None, (False, False)
+    first = traj.t <= res.ts
+    return worst, (bool(np.any(where & first)), bool(np.any(where & ~first)))
+
+
+def _sampler(problem, mech):
+    """``sample(result) -> (trajectory or None, refusal or None)`` on the problem's grid."""
+
+    def sample(res):
+        tpath = TimedPath(res.law, res.tf)
+        times, _ = sample_times(res.tf, problem.samples, res.ts)
+        try:
+            return sample_law(mech, tpath, tpath.law, times, crossing_time=res.ts), None
+        except UnreachablePoseError as e:
+            return None, str(e)
+
+    return sample
+
+
+def _memo_key(setup, fingerprint) -> tuple:
+    """The numbers that decide a free-path optimum at given intervals (see _BOUNDS)."""
+
+    def t(v):
+        return None if v is None else tuple(np.round(np.atleast_1d(v), 12).tolist())
+
+    return (
+        fingerprint, setup.objective, t(setup.start), t(setup.end), t(setup.tf), t(setup.ts),
+        t(setup.ts_guess), t(setup.crossing_speed), t(setup.effort_limit),
+        t(setup.velocity_limit), t(setup.crossing_point), setup.n_intervals, setup.split,
+    )  # fmt: skip
+
+
+def _remember(key, bounds) -> None:
+    _BOUNDS[key] = None if bounds is None else np.array(bounds, float)
+    while len(_BOUNDS) > 32:
+        _BOUNDS.popitem(last=False)
+
+
+def _check(mech, res, traj, q_ref, lim, vlim):
+    """Step 3's checks of a refined result: ``(violation or None, (before, after), walked)``."""
+    where, sides, walked = grid_break(mech, res, traj, q_ref)
+    others = other_crossings(traj)
+    if others and where is None:
+        where = GridViolation(
+            "the motion meets the Type 2 locus at t = "
+            + ", ".join(f"{t:.6g}" for t in others)
+            + f" s besides the planned ts = {res.ts:.6g} s",
+            others[0],
+            1.0,
+            "Type 2 locus",
+        )
+    if others:
+        sides = (
+            sides[0] or any(t <= res.ts for t in others),
+            sides[1] or any(t > res.ts for t in others),
+        )
+    if where is None:
+        where, sides = _overshoot(traj, res, lim, vlim)
+    return where, sides, walked
+
+
+def solve_and_refine(problem, mech, setup, q_ref, fingerprint: str) -> Outcome:
+    """Steps 2-3 of the free-path plan (see the module docstring).
+
+    Args:
+        problem: the problem (``nlp.nodes``, ``limits.*``, ``plan.samples``).
+        mech: its mechanism.
+        setup: the first solve's :class:`crossing.nlp.free.FreePathSetup`.
+        q_ref: (nq,) reference configuration of the grid checks (None: the first sample).
+        fingerprint: digest of the robot model (keys the remembered bounds).
+
+    Raises:
+        UnreachablePoseError: the first NLP cannot even be set up from the warm start.
+    """
+    lim, vlim = problem.effort_limit, problem.velocity_limit
+    n_total = int(problem.nlp_nodes)
+    sample = _sampler(problem, mech)
+    out = Outcome(None, None, None, setup)
+    iters, t_solve = 0, 0.0
+    while True:
+        key = _memo_key(setup, fingerprint)
+        start_bounds = _BOUNDS.get(key) if lim is not None else None
+        run_setup = setup if start_bounds is None else replace(setup, effort_limit=start_bounds)
+        t0 = time.perf_counter()
+        try:
+            solver = build_free_path(run_setup)
+        except UnreachablePoseError as e:
+            if out.res is None:
+                raise
+            out.bad = f"{out.bad or ''} (refining it failed: {e})"
+            out.traj = None
+            break
+        out.build_s += time.perf_counter() - t0
+        steps = TRUST_SMALL_TREE if getattr(solver.draft, "n_side", 0) else TRUST_BIG_TREE
+        cands = solve_homotopy(solver, steps)
+        res = cands[0]
+        if out.res is None:
+            out.first_build_s = res.build_time
+        out.res, out.setup = res, setup
+        iters += res.iterations
+        t_solve += res.solve_time
+        out.trail.append(f"{res.intervals[0]}+{res.intervals[1]} intervals: {res.iterations} it")
+        if not res.ok:
+            break
+        where = sides = walked = None
+        if sum(res.intervals) < n_total:  # a coarse level: its limits are the last one's
+            t1 = time.perf_counter()
+            out.traj, out.bad = sample(res)
+            out.verify_s += time.perf_counter() - t1
+            where, sides, walked = _check(mech, res, out.traj, q_ref, None, None)
+        for cand in cands if sum(res.intervals) >= n_total else ():
+            # widest box first; a narrower one stands if it alone holds
+            trust = cand.details["trust"]
+            grid_left = out.grid_refinements < GRID_REFINEMENTS
+            res, traj, bad, n_ref, t_v = refine_limits(
+                cand,
+                lambda prev, e, v, tr=trust, sv=solver: sv.resolve(prev, e, v, trust=tr),
+                sample,
+                lim,
+                vlim,
+                start_effort=start_bounds,
+                stop_above=OVERSHOOT_GRID if grid_left else None,
+            )
+            iters += res.iterations - cand.iterations
+            t_solve += res.solve_time - cand.solve_time
+            out.res, out.traj, out.bad = res, traj, bad
+            out.refinements += n_ref
+            out.verify_s += t_v
+            if not res.ok:
+                break
+            where, sides, walked = _check(
+                mech, res, traj, q_ref, *((lim, vlim) if grid_left else (None, None))
+            )
+            if where is None:
+                break
+        if not res.ok:
+            break
+        if where is None and lim is not None:
+            _remember(key, res.effort_limit)
+        if where is None and sum(res.intervals) >= n_total:
+            break
+        if where is not None and out.grid_refinements >= GRID_REFINEMENTS:
+            out.bad = (
+                f"{where.message} between the NLP nodes after {out.grid_refinements} refinements"
+            )
+            out.traj = None
+            break
+        # continuation on the intervals: more where a limit broke, else up to nlp.nodes
+        n1, n2 = res.intervals
+        if where is not None:
+            out.grid_refinements += 1
+            n1, n2 = (2 * n1 if sides[0] else n1), (2 * n2 if sides[1] else n2)
+        else:
+            scale = n_total / (n1 + n2)
+            n1, n2 = max(2, round(n1 * scale)), max(2, n_total - max(2, round(n1 * scale)))
+        setup = replace(
+            setup,
+            split=(n1, n2),
+            n_intervals=n1 + n2,
+            tf=res.tf if setup.objective == "time" else setup.tf,
+            ts_guess=res.ts,
+            warm_motion=res.law,
+            warm_states=_timed_states(mech, res, walked),
+        )
+    out.res = replace(out.res, iterations=iters, solve_time=t_solve)
+    return out
+
+
+def _timed_states(mech, res, walked):
+    """``state_at(t)`` along the motion of a free-path result, guided by (t, q) samples."""
+    tp = TimedPath(res.law, res.tf)
+    return warm_states_from(mech, tp, tp.law, walked)
