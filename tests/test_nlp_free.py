@@ -245,6 +245,8 @@ def test_a_limit_broken_between_nodes_refines_that_segment(monkeypatch):
         return worst, sides, walked
 
     monkeypatch.setattr(nf, "grid_break", broken_at_first)
+    # the bounds this fake refinement chain ends with are not the real problem's
+    monkeypatch.setattr(nf, "_BOUNDS", type(nf._BOUNDS)())
     sol = plan(load_problem(RRR, SMALL + FREE), "nlp")
     assert sol.found and sol.status == "ok", sol.message
     assert sol.extra["grid_refinements"] == 1
@@ -400,3 +402,117 @@ def test_free_kind_refuses_ends_in_one_assembly_mode():
     with pytest.raises(ProblemError, match="same assembly mode") as e:
         plan(load_problem(PB, same), "nlp")
     assert e.value.data["key"] == "path.end" and "\n" not in str(e.value)
+
+
+# ---------------------------------------------------------------- the spline, re-plans
+def test_two_segment_spline_matches_scipy_bsplines():
+    """The Taylor-table evaluation against scipy's BSpline (de Boor), scalar and array."""
+    from scipy.interpolate import BSpline
+
+    from crossing.nlp.spline import TwoSegmentSpline, clamped_knots
+
+    rng = np.random.default_rng(3)
+    n1, n2, p, ts, tf = 7, 5, 5, 0.8, 2.1
+    for shape in ((), (3,)):
+        c1, c2 = rng.normal(size=(n1 + p, *shape)), rng.normal(size=(n2 + p, *shape))
+        spl = TwoSegmentSpline(c1, c2, n1, n2, p, ts, tf)
+        b1, b2 = BSpline(clamped_knots(n1, p), c1, p), BSpline(clamped_knots(n2, p), c2, p)
+        t = np.concatenate([np.linspace(-0.1, 2.2, 301), [0.0, ts, tf, ts * 3 / 7]])
+        for k in range(4):
+            ref = np.array(
+                [
+                    b1.derivative(k)(np.clip(x / ts, 0, 1)) / ts**k
+                    if x <= ts
+                    else b2.derivative(k)(np.clip((x - ts) / (tf - ts), 0, 1)) / (tf - ts) ** k
+                    for x in t
+                ]
+            )
+            tol = 1e-12 * np.max(np.abs(ref))
+            assert np.allclose(spl(t, k), ref, rtol=0, atol=tol)
+            assert np.allclose([spl(x, k) for x in t], ref, rtol=0, atol=tol)
+        assert isinstance(spl(0.3), float) if shape == () else spl(0.3).shape == shape
+
+
+def test_a_replan_starts_from_the_refined_bounds():
+    """Min time under a limit: the first plan tightens the bounds where the samples
+    exceed the limit between nodes; the same problem planned again starts there (no
+    re-solve) and reaches the same optimum, every limit held."""
+    sets = FREE + ["nlp.objective=time", "limits.effort=0.3435", "nlp.nodes=16"]
+    p = load_problem(PB, sets)
+    first = plan(p, "nlp")
+    again = plan(p, "nlp")
+    for sol in (first, again):
+        assert sol.found and sol.status == "ok" and sol.extra["path"] == "free", sol.message
+        assert np.max(sol.trajectory.peak_effort) <= 0.3435 * (1 + 1e-4)
+    assert first.extra["refinements"] >= 1 and again.extra["refinements"] == 0
+    assert again.extra["tf"] == pytest.approx(first.extra["tf"], rel=1e-6)
+
+
+# ---------------------------------------------------------------- free <= fixed, 3-RRR
+@pytest.mark.parametrize("objective", ["peak", "time"])
+def test_three_rrr_free_path_beats_the_line_on_its_own_objective(objective):
+    """Against the fixed path's own optimum (for time: the TOPP-RA time optimum of the
+    line under the efforts of the problem's default law), without the give-way rule."""
+    default = plan(load_problem(RRR), "polynomial")
+    sets = SMALL + [f"nlp.objective={objective}"]
+    if objective == "time":
+        peaks = ",".join(f"{v:.6g}" for v in default.trajectory.peak_effort)
+        sets.append(f"limits.effort=[{peaks}]")
+    fixed = plan(load_problem(RRR, sets), "nlp")
+    sol = plan(load_problem(RRR, sets + FREE), "nlp")
+    assert fixed.found and sol.found and sol.status == "ok", sol.message
+    assert sol.extra["path"] == "free"  # the free motion itself, not the line kept
+    tr, ftr = sol.trajectory, fixed.trajectory
+    if objective == "time":
+        assert "TOPP" in fixed.message
+        assert tr.t[-1] < ftr.t[-1]
+        assert np.all(tr.peak_effort <= np.asarray(load_problem(RRR, sets).effort_limit) * 1.0001)
+    else:
+        assert np.max(tr.peak_effort) < np.max(ftr.peak_effort)
+    assert len(sol.locus_times) == 1
+
+
+# ---------------------------------------------------------------- path.kind = free, 3-RRR
+# start and end in opposite assembly modes of the 3-RRR (the locus is near phi = -0.736
+# rad here), not on the shipped line; when and how fast to cross left free
+RRR_START, RRR_END = [0.06, 0.04, -0.45], [-0.05, 0.06, -1.0]
+RRR_FREE_KIND = [
+    "nlp.path=free",
+    "path.kind=free",
+    f"path.start=[{RRR_START[0]},{RRR_START[1]},{RRR_START[2]}]",
+    f"path.end=[{RRR_END[0]},{RRR_END[1]},{RRR_END[2]}]",
+    "timing.crossing_time=none",
+    "timing.crossing_speed=none",
+    "nlp.nodes=8",
+]
+
+
+def test_three_rrr_free_kind_changes_assembly_mode_once():
+    from crossing.kinematics import solve_pose
+    from crossing.nlp.free_checks import grid_limit_violation
+    from crossing.singularity import type2_indicator
+
+    p = load_problem(RRR, RRR_FREE_KIND)
+    mech = build_mechanism(p)
+    ends = [solve_pose(mech, np.array(x, float)) for x in (RRR_START, RRR_END)]
+    signs = [np.sign(type2_indicator(mech, k)) for k in ends]
+    assert signs[0] == -signs[1] != 0  # the given poses are in different assembly modes
+    sol = plan(p, "nlp")
+    assert sol.found and sol.status == "ok", sol.message
+    assert sol.extra["path"] == "free"
+    tr = sol.trajectory
+    # starts and ends at rest in the given poses, in the given assembly modes
+    assert np.allclose(tr.x[[0, -1]], [RRR_START, RRR_END], atol=1e-9)
+    assert np.allclose(tr.xd[[0, -1]], 0.0, atol=1e-8)
+    assert np.sign(tr.type2[0]) == signs[0] and np.sign(tr.type2[-1]) == signs[1]
+    assert np.allclose(tr.q_full[0], ends[0].q, atol=1e-6)  # the model's working mode
+    # crosses the locus exactly once, where and when the optimiser chose
+    assert len(sol.locus_times) == 1
+    others = np.delete(tr.type2, tr.crossing_index)
+    assert np.count_nonzero(others[:-1] * others[1:] < 0) == 1
+    assert 0.0 < sol.crossing_time < p.duration
+    # every limit verified on the grid: the model file's joint ranges, the loader's check
+    assert grid_limit_violation(mech, tr.t, tr.q_full, tr.q_full[0]) is None
+    for q, x in zip(tr.q_full, tr.x, strict=True):
+        assert mech.check_workspace(q, x) is None
+    _check_reverified(sol, p)

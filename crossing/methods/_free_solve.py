@@ -7,15 +7,18 @@
 2. sample the result with the numeric core; where ``limits.effort`` / ``limits.velocity``
    are exceeded between the nodes by a little (:data:`OVERSHOOT_GRID`), re-solve with the
    bounds tightened by the measured ratio (:func:`crossing.nlp.result.refine_limits`);
-3. where they are exceeded by more, or a joint limit, a ``LinearLimit`` or the Type 2
-   locus is met between the nodes (:func:`grid_break`), double the intervals of the
-   segment where it happened and solve again from the last motion (up to
+3. where they are exceeded by more (or still, after those re-solves), or a joint limit,
+   a ``LinearLimit`` or the Type 2 locus is met between the nodes (:func:`grid_break`),
+   double the intervals of the segment where it happened and solve from there (up to
    :data:`GRID_REFINEMENTS` times); on trees too big to expand, carry the first
    :data:`BIG_TREE_INTERVALS`-interval solution to ``nlp.nodes`` intervals likewise.
 
 A re-plan of the same problem starts each solve from the effort bounds its last
-refinement ended with (:data:`_BOUNDS`): the same optimum, without the re-solves that
-found those bounds (verified and refined again as always).
+refinement ended with at those intervals (:data:`_BOUNDS`): the same optimum, without
+the re-solves that found the bounds (verified, and refined again if needed, as always).
+Jumping straight to the intervals a grid refinement ended with was tried and dropped:
+from the fixed-path warm start instead of the coarse solution it reaches another local
+optimum (five-bar, min time, 16 intervals: 1.5571 s against 1.5495 s).
 """
 
 from __future__ import annotations
@@ -31,7 +34,7 @@ from crossing.errors import UnreachablePoseError
 from crossing.kinematics import solve_pose
 from crossing.nlp.free import build_free_path, warm_states_from
 from crossing.nlp.free_checks import GridViolation, grid_limit_violation
-from crossing.nlp.result import refine_limits
+from crossing.nlp.result import REFINE_MAX, REFINE_RTOL, refine_limits
 from crossing.path import TimedPath
 from crossing.sampling import sample_law, sample_times
 
@@ -68,8 +71,11 @@ OVERSHOOT_GRID = 0.03
 the intervals are doubled where it happened, rather than the bounds tightened: a bound
 tightened by more costs the optimum what a finer grid keeps (PAMINSA, min time, 8
 intervals: 23 % on the second actuator, tf 0.875 -> 0.990 s)."""
+TIGHTENINGS = 1
+"""Bound tightenings per level of intervals while the grid may still be refined (then
+:data:`crossing.nlp.result.REFINE_MAX`)."""
 _BOUNDS: OrderedDict = OrderedDict()
-"""(problem numbers, intervals) -> the effort bounds the last refinement ended with."""
+"""(problem numbers, split, intervals) -> the effort bounds its last refinement ended with."""
 
 
 @dataclass
@@ -183,7 +189,9 @@ def grid_break(mech, res, traj, q_ref):
 
 
 def _overshoot(traj, res, effort_limit, velocity_limit):
-    """A :class:`GridViolation` when a sampled peak exceeds its limit by OVERSHOOT_GRID.
+    """A :class:`GridViolation` when a sampled peak still exceeds its limit.
+
+    By more than REFINE_RTOL, after :func:`refine_limits`: more than it tightens away.
 
     Returns ``(violation or None, (before ts, after ts))``.
     """
@@ -195,7 +203,7 @@ def _overshoot(traj, res, effort_limit, velocity_limit):
         if lim is None:
             continue
         ratio = np.abs(values) / np.asarray(lim, float)[None, :]
-        over = np.any(ratio > 1 + OVERSHOOT_GRID, axis=1)
+        over = np.any(ratio > 1 + REFINE_RTOL, axis=1)
         if not np.any(over):
             continue
         where |= over
@@ -237,10 +245,10 @@ def _memo_key(setup, fingerprint) -> tuple:
     )  # fmt: skip
 
 
-def _remember(key, bounds) -> None:
-    _BOUNDS[key] = None if bounds is None else np.array(bounds, float)
-    while len(_BOUNDS) > 32:
-        _BOUNDS.popitem(last=False)
+def _remember(memo: OrderedDict, key, value) -> None:
+    memo[key] = value
+    while len(memo) > 32:
+        memo.popitem(last=False)
 
 
 def _check(mech, res, traj, q_ref, lim, vlim):
@@ -284,8 +292,9 @@ def solve_and_refine(problem, mech, setup, q_ref, fingerprint: str) -> Outcome:
     sample = _sampler(problem, mech)
     out = Outcome(None, None, None, setup)
     iters, t_solve = 0, 0.0
+    first_key = _memo_key(setup, fingerprint)
     while True:
-        key = _memo_key(setup, fingerprint)
+        key = (first_key, setup.split, setup.n_intervals)  # this problem at these intervals
         start_bounds = _BOUNDS.get(key) if lim is not None else None
         run_setup = setup if start_bounds is None else replace(setup, effort_limit=start_bounds)
         t0 = time.perf_counter()
@@ -319,12 +328,17 @@ def solve_and_refine(problem, mech, setup, q_ref, fingerprint: str) -> Outcome:
             # widest box first; a narrower one stands if it alone holds
             trust = cand.details["trust"]
             grid_left = out.grid_refinements < GRID_REFINEMENTS
+            # bounds known from the last plan: no re-solve; else one tightening per level
+            # while the grid may be refined (a second one mostly chases the overshoot to
+            # another node: five-bar, 16 intervals, 3 re-solves and still 0.09 % over)
+            n_max = 0 if start_bounds is not None else (TIGHTENINGS if grid_left else REFINE_MAX)
             res, traj, bad, n_ref, t_v = refine_limits(
                 cand,
                 lambda prev, e, v, tr=trust, sv=solver: sv.resolve(prev, e, v, trust=tr),
                 sample,
                 lim,
                 vlim,
+                max_refinements=n_max,
                 start_effort=start_bounds,
                 stop_above=OVERSHOOT_GRID if grid_left else None,
             )
@@ -342,8 +356,8 @@ def solve_and_refine(problem, mech, setup, q_ref, fingerprint: str) -> Outcome:
                 break
         if not res.ok:
             break
-        if where is None and lim is not None:
-            _remember(key, res.effort_limit)
+        if lim is not None and res.effort_limit is not None:
+            _remember(_BOUNDS, key, np.array(res.effort_limit, float))
         if where is None and sum(res.intervals) >= n_total:
             break
         if where is not None and out.grid_refinements >= GRID_REFINEMENTS:
