@@ -11,7 +11,11 @@ IPOPT time and iterations against the number of intervals (five-bar, min effort)
 the five-bar's free minimum time under 0.3435 N m against the fixed path's true
 time-optimal bound (:data:`FIXED_TIME_OPTIMAL`).
 
-Times are wall-clock on whatever machine runs it; compare them as ratios in one run.
+Times are wall-clock (and the process's CPU, every thread) on whatever machine runs it,
+with the 1-minute load average beside them; compare them as ratios in one run. The warm
+plan is the second call of the same problem: the built solver is cached, and the first
+solve of each level of intervals starts from the effort bounds the first call's
+refinement ended with (same optimum, see crossing/methods/_free_solve.py).
 """
 
 from __future__ import annotations
@@ -29,17 +33,27 @@ CASES = [
     ("five_bar_thesis", "effort", []),
     ("five_bar_thesis", "time", ["limits.effort=0.3435"]),
     ("five_bar_thesis", "peak", []),
-    ("three_rrr_line", "effort", []),
-    ("three_rrr_line", "time", ["@limit"]),
-    ("three_rrr_line", "peak", []),
+    ("three_rrr_line", "effort", ["nlp.nodes=8"]),
+    ("three_rrr_line", "time", ["nlp.nodes=8", "@limit"]),
+    ("three_rrr_line", "peak", ["nlp.nodes=8"]),
     ("paminsa_thesis", "effort", ["nlp.nodes=8"]),
     ("paminsa_thesis", "time", ["nlp.nodes=8", "@limit"]),
     ("paminsa_thesis", "peak", ["nlp.nodes=8"]),
 ]
 """(problem, nlp.objective, extra --set); ``@limit``: limits.effort = the per-actuator
-peaks of the problem's own default law (so that min time has a bound to meet)."""
+peaks of the problem's own default law (so that min time has a bound to meet). The
+3-RRR and the PAMINSA at 8 intervals (quick); the full run adds :data:`FULL_CASES`."""
+FULL_CASES = [
+    ("three_rrr_line", "effort", []),
+    ("three_rrr_line", "time", ["@limit"]),
+    ("three_rrr_line", "peak", []),
+]
+"""Rows of the full run only: the 3-RRR at its default 40 intervals."""
+TARGET_S = {"five_bar": 0.5, "three_rrr": 10.0, "paminsa": 10.0}
+"""Warm plan targets of issue 12 [s], everything included, by robot."""
 
 INTERVALS = (8, 16, 32, 64)
+QUICK_INTERVALS = (8, 16, 32)
 
 
 def _limit_from_default(name: str) -> str:
@@ -74,6 +88,23 @@ def _limits_hold(sol, problem) -> bool:
     return limit_violations(tr, problem)[1] <= 1e-4
 
 
+def _load() -> float:
+    import os
+
+    return round(os.getloadavg()[0], 2)
+
+
+def _timed(fn):
+    """``(result, wall seconds, CPU seconds of the process, every thread)``."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    out = fn()
+    return out, time.perf_counter() - t0, time.process_time() - c0
+
+
+def _target(name: str) -> float | None:
+    return next((v for k, v in TARGET_S.items() if name.startswith(k)), None)
+
+
 def _case(name: str, objective: str, extra: list[str]) -> dict:
     import crossing
     from crossing.methods._nlp_free import objective_value
@@ -81,31 +112,36 @@ def _case(name: str, objective: str, extra: list[str]) -> dict:
     sets = _sets(name, objective, extra)
     fixed = crossing.plan(crossing.load_problem(name, sets), "nlp")
     p = crossing.load_problem(name, sets + ["nlp.path=free"])
-    t0 = time.perf_counter()
-    first = crossing.plan(p, "nlp")
-    first_s = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    sol = crossing.plan(p, "nlp")
-    warm_s = time.perf_counter() - t0
+    first, first_s, _ = _timed(lambda: crossing.plan(p, "nlp"))
+    sol, warm_s, warm_cpu = _timed(lambda: crossing.plan(p, "nlp"))
     ex, tm = sol.extra, sol.timings or {}
     free_v = objective_value(sol, objective) if sol.trajectory is not None else float("nan")
     fixed_v = objective_value(fixed, objective) if fixed.trajectory is not None else float("nan")
+    target = _target(name)
+    ratio = free_v / fixed_v if fixed_v == fixed_v and fixed_v else None
     return {
         "robot": name,
         "objective": objective,
+        "nodes": f"{p.nlp_nodes}" + (" (quick)" if p.nlp_nodes < 40 else ""),
         "converged": bool(sol.found and sol.status == "ok" and ex.get("path") == "free"),
         "status": sol.status,
-        "ipopt_status": ex.get("ipopt_status"),
         "iterations": ex.get("iterations"),
         "intervals": ex.get("intervals"),
+        "refinements": f"{ex.get('refinements')} bounds, {ex.get('grid_refinements')} grid",
         "ipopt_s": round(float(tm.get("nlp_solve", float("nan"))), 3),
         "warm_plan_s": round(warm_s, 3),
+        "warm_plan_cpu_s": round(warm_cpu, 3),
+        "target_s": target,
+        "target_met": None if target is None else bool(warm_s <= target or warm_cpu <= target),
         "first_plan_s": round(first_s, 3),
         "first_build_s": round(float((first.timings or {}).get("nlp_first_build", 0.0)), 3),
         "objective_free": free_v,
         "objective_fixed": fixed_v,
-        "ratio_to_fixed": free_v / fixed_v if fixed_v == fixed_v and fixed_v else None,
+        "fixed_by": "TOPP-RA" if objective == "time" else "fixed-path NLP",
+        "ratio_to_fixed": ratio,
+        "free_le_fixed": None if ratio is None else bool(ratio <= 1 + 1e-6),
         "limits_verified_on_grid": _limits_hold(sol, p),
+        "load_1min": _load(),
     }
 
 
@@ -150,11 +186,77 @@ def time_optimal_row() -> dict:
     }
 
 
-def rows(cases=None, intervals=INTERVALS) -> list[dict]:
-    """Every row: the cases (default :data:`CASES`), the interval sweep, the time bound."""
-    out = [_case(*c) for c in (CASES if cases is None else cases)]
+MODE_CHANGES = [
+    (
+        "five_bar_thesis",
+        ["path.start=[-0.28,-0.04]", "path.end=[-0.16,0.02]", "nlp.nodes=12"],
+    ),
+    (
+        "three_rrr_line",
+        ["path.start=[0.06,0.04,-0.45]", "path.end=[-0.05,0.06,-1.0]", "nlp.nodes=8"]
+        + ["timing.crossing_time=none", "timing.crossing_speed=none"],
+    ),
+]
+"""``path.kind = "free"``: start and end in opposite assembly modes (docs/free_path.md)."""
+
+
+def mode_change_rows(cases=MODE_CHANGES) -> list[dict]:
+    """``path.kind = "free"`` per robot: converged, one crossing, from one mode to the other."""
+    import crossing
+    from crossing.kinematics import solve_pose
+    from crossing.singularity import type2_indicator
+
+    out = []
+    for name, extra in cases:
+        p = crossing.load_problem(name, ["nlp.path=free", "path.kind=free", *extra])
+        mech = crossing.build_mechanism(p)
+        signs = [
+            float(np.sign(type2_indicator(mech, solve_pose(mech, np.asarray(x, float)))))
+            for x in (p.path_start, p.path_end)
+        ]
+        sol, wall, _ = _timed(lambda p=p: crossing.plan(p, "nlp"))
+        tr = sol.trajectory
+        ok = bool(sol.found and sol.status == "ok" and sol.extra.get("path") == "free")
+        out.append(
+            {
+                "robot": name,
+                "mode_change": f"{p.path_start.tolist()} -> {p.path_end.tolist()}",
+                "converged": ok,
+                "warm_start": "via " + str(np.round(sol.extra["warm_path_via"], 4).tolist())
+                if "warm_path_via" in sol.extra
+                else "the line",
+                "crossings": None if tr is None else len(sol.locus_times),
+                "modes_start_end": None
+                if tr is None
+                else [float(np.sign(tr.type2[0])), float(np.sign(tr.type2[-1]))],
+                "modes_given": signs,
+                "crossing_point": sol.extra.get("crossing_point"),
+                "limits_verified_on_grid": _limits_hold(sol, p),
+                "plan_s": round(wall, 3),
+                "load_1min": _load(),
+            }
+        )
+    return out
+
+
+def rows(cases=None, intervals=None, quick: bool = True) -> list[dict]:
+    """Every row: the cases, the interval sweep, the five-bar's time bound.
+
+    Args:
+        cases: (problem, objective, extra sets) rows (None: :data:`CASES`, plus
+            :data:`FULL_CASES` unless ``quick``).
+        intervals: totals of the interval sweep (None: :data:`QUICK_INTERVALS` when
+            ``quick``, else :data:`INTERVALS`).
+        quick: the small sizes (the 3-RRR and the PAMINSA at 8 intervals).
+    """
+    if cases is None:
+        cases = CASES if quick else CASES + FULL_CASES
+    if intervals is None:
+        intervals = QUICK_INTERVALS if quick else INTERVALS
+    out = [_case(*c) for c in cases]
     out += interval_rows(intervals)
     out.append(time_optimal_row())
+    out += mode_change_rows()
     return out
 
 
@@ -164,6 +266,6 @@ if __name__ == "__main__":  # pragma: no cover - manual run
 
     sel = None
     if len(sys.argv) > 1:
-        sel = [c for c in CASES if c[0] in sys.argv[1:]]
-    for r in rows(sel, () if sel else INTERVALS):
+        sel = [c for c in CASES + FULL_CASES if c[0] in sys.argv[1:]]
+    for r in rows(sel, () if sel else None):
         print(json.dumps(r, default=str), flush=True)
