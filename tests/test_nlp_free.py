@@ -449,10 +449,11 @@ def test_a_replan_starts_from_the_refined_bounds():
 
 
 # ---------------------------------------------------------------- free <= fixed, 3-RRR
-@pytest.mark.parametrize("objective", ["peak", "time"])
+@pytest.mark.parametrize("objective", ["peak"])
 def test_three_rrr_free_path_beats_the_line_on_its_own_objective(objective):
-    """Against the fixed path's own optimum (for time: the TOPP-RA time optimum of the
-    line under the efforts of the problem's default law), without the give-way rule."""
+    """Against the fixed path's own optimum, without the give-way rule (min effort: see
+    above; min time, against the line's TOPP-RA optimum: benchmarks/free_bench.py, its
+    three levels of intervals take ~25 s on a loaded machine)."""
     default = plan(load_problem(RRR), "polynomial")
     sets = SMALL + [f"nlp.objective={objective}"]
     if objective == "time":
