@@ -92,6 +92,7 @@ class Outcome:
             when cached), of sampling.
         refinements: bound tightenings; grid_refinements: interval doublings.
         trail: one line per solve ("n1+n2 intervals: k it").
+        iterations, solve_s: IPOPT iterations and seconds over every solve.
     """
 
     res: Any
@@ -104,6 +105,8 @@ class Outcome:
     refinements: int = 0
     grid_refinements: int = 0
     trail: list[str] = field(default_factory=list)
+    iterations: int = 0
+    solve_s: float = 0.0
 
 
 def solve_homotopy(solver, steps) -> list:
@@ -287,11 +290,9 @@ def solve_and_refine(problem, mech, setup, q_ref, fingerprint: str) -> Outcome:
     Raises:
         UnreachablePoseError: the first NLP cannot even be set up from the warm start.
     """
-    lim, vlim = problem.effort_limit, problem.velocity_limit
+    lim = problem.effort_limit
     n_total = int(problem.nlp_nodes)
-    sample = _sampler(problem, mech)
     out = Outcome(None, None, None, setup)
-    iters, t_solve = 0, 0.0
     first_key = _memo_key(setup, fingerprint)
     while True:
         key = (first_key, setup.split, setup.n_intervals)  # this problem at these intervals
@@ -308,83 +309,117 @@ def solve_and_refine(problem, mech, setup, q_ref, fingerprint: str) -> Outcome:
             break
         out.build_s += time.perf_counter() - t0
         steps = TRUST_SMALL_TREE if getattr(solver.draft, "n_side", 0) else TRUST_BIG_TREE
-        cands = solve_homotopy(solver, steps)
+        cands = solve_homotopy(solver, steps)  # step 2
         res = cands[0]
         if out.res is None:
             out.first_build_s = res.build_time
         out.res, out.setup = res, setup
-        iters += res.iterations
-        t_solve += res.solve_time
+        out.iterations += res.iterations
+        out.solve_s += res.solve_time
         out.trail.append(f"{res.intervals[0]}+{res.intervals[1]} intervals: {res.iterations} it")
         if not res.ok:
             break
-        where = sides = walked = None
-        if sum(res.intervals) < n_total:  # a coarse level: its limits are the last one's
-            t1 = time.perf_counter()
-            out.traj, out.bad = sample(res)
-            out.verify_s += time.perf_counter() - t1
-            where, sides, walked = _check(mech, res, out.traj, q_ref, None, None)
-        for cand in cands if sum(res.intervals) >= n_total else ():
-            # widest box first; a narrower one stands if it alone holds
-            trust = cand.details["trust"]
-            grid_left = out.grid_refinements < GRID_REFINEMENTS
-            # bounds known from the last plan: no re-solve; else one tightening per level
-            # while the grid may be refined (a second one mostly chases the overshoot to
-            # another node: five-bar, 16 intervals, 3 re-solves and still 0.09 % over)
-            n_max = 0 if start_bounds is not None else (TIGHTENINGS if grid_left else REFINE_MAX)
-            res, traj, bad, n_ref, t_v = refine_limits(
-                cand,
-                lambda prev, e, v, tr=trust, sv=solver: sv.resolve(prev, e, v, trust=tr),
-                sample,
-                lim,
-                vlim,
-                max_refinements=n_max,
-                start_effort=start_bounds,
-                stop_above=OVERSHOOT_GRID if grid_left else None,
-            )
-            iters += res.iterations - cand.iterations
-            t_solve += res.solve_time - cand.solve_time
-            out.res, out.traj, out.bad = res, traj, bad
-            out.refinements += n_ref
-            out.verify_s += t_v
-            if not res.ok:
-                break
-            where, sides, walked = _check(
-                mech, res, traj, q_ref, *((lim, vlim) if grid_left else (None, None))
-            )
-            if where is None:
-                break
+        coarse = sum(res.intervals) < n_total
+        res, where, sides, walked = _refine_level(  # step 3, at these intervals
+            problem, mech, solver, cands, out, q_ref, start_bounds, coarse
+        )
         if not res.ok:
             break
         if lim is not None and res.effort_limit is not None:
             _remember(_BOUNDS, key, np.array(res.effort_limit, float))
-        if where is None and sum(res.intervals) >= n_total:
+        if where is None and not coarse:
             break
         if where is not None and out.grid_refinements >= GRID_REFINEMENTS:
-            out.bad = (
-                f"{where.message} between the NLP nodes after {out.grid_refinements} refinements"
-            )
+            n_g = out.grid_refinements
+            out.bad = f"{where.message} between the NLP nodes after {n_g} refinements"
             out.traj = None
             break
-        # continuation on the intervals: more where a limit broke, else up to nlp.nodes
-        n1, n2 = res.intervals
         if where is not None:
             out.grid_refinements += 1
-            n1, n2 = (2 * n1 if sides[0] else n1), (2 * n2 if sides[1] else n2)
-        else:
-            scale = n_total / (n1 + n2)
-            n1, n2 = max(2, round(n1 * scale)), max(2, n_total - max(2, round(n1 * scale)))
-        setup = replace(
-            setup,
-            split=(n1, n2),
-            n_intervals=n1 + n2,
-            tf=res.tf if setup.objective == "time" else setup.tf,
-            ts_guess=res.ts,
-            warm_motion=res.law,
-            warm_states=_timed_states(mech, res, walked),
-        )
-    out.res = replace(out.res, iterations=iters, solve_time=t_solve)
+        doubled = sides if where is not None else None
+        setup = _next_level(mech, setup, res, doubled, walked, n_total)
+    out.res = replace(out.res, iterations=out.iterations, solve_time=out.solve_s)
     return out
+
+
+def _refine_level(problem, mech, solver, cands, out, q_ref, start_bounds, coarse: bool):
+    """Step 3 at one level of intervals: sample, tighten the bounds, check the grid.
+
+    Args:
+        problem: the problem.
+        mech: its mechanism.
+        solver: the level's built NLP.
+        cands: its solved results, widest box first (:func:`solve_homotopy`): a
+            narrower box's result stands when it alone holds.
+        out: the :class:`Outcome`, updated in place (result, samples, counters).
+        q_ref: (nq,) reference configuration of the grid checks.
+        start_bounds: (na,) effort bounds the level was solved with, remembered from
+            the last plan of this problem (None: the problem's limits).
+        coarse: a level below nlp.nodes on the way there (only its joint and locus
+            checks count: the limits are the last level's).
+
+    Returns:
+        ``(result, violation or None, (before ts, after ts), sampled (t, q))``.
+    """
+    lim, vlim = problem.effort_limit, problem.velocity_limit
+    sample = _sampler(problem, mech)
+    if coarse:
+        t1 = time.perf_counter()
+        out.traj, out.bad = sample(cands[0])
+        out.verify_s += time.perf_counter() - t1
+        return (cands[0], *_check(mech, cands[0], out.traj, q_ref, None, None))
+    grid_left = out.grid_refinements < GRID_REFINEMENTS
+    # bounds known from the last plan: no re-solve; else one tightening per level while
+    # the grid may be refined (a second one mostly chases the overshoot to another
+    # node: five-bar, 16 intervals, 3 re-solves and still 0.09 % over)
+    n_max = 0 if start_bounds is not None else (TIGHTENINGS if grid_left else REFINE_MAX)
+    for cand in cands:
+        trust = cand.details["trust"]
+        res, traj, bad, n_ref, t_v = refine_limits(
+            cand,
+            lambda prev, e, v, tr=trust: solver.resolve(prev, e, v, trust=tr),
+            sample,
+            lim,
+            vlim,
+            max_refinements=n_max,
+            start_effort=start_bounds,
+            stop_above=OVERSHOOT_GRID if grid_left else None,
+        )
+        out.iterations += res.iterations - cand.iterations
+        out.solve_s += res.solve_time - cand.solve_time
+        out.res, out.traj, out.bad = res, traj, bad
+        out.refinements += n_ref
+        out.verify_s += t_v
+        if not res.ok:
+            return res, None, (False, False), None
+        limits = (lim, vlim) if grid_left else (None, None)
+        where, sides, walked = _check(mech, res, traj, q_ref, *limits)
+        if where is None:
+            break
+    return res, where, sides, walked
+
+
+def _next_level(mech, setup, res, sides, walked, n_total: int):
+    """The next solve's setup, warm from ``res`` (continuation on the intervals).
+
+    The segments flagged in ``sides`` (before ts, after ts) get twice their intervals;
+    ``sides`` None: both are scaled up to ``n_total`` (nlp.nodes).
+    """
+    n1, n2 = res.intervals
+    if sides is not None:
+        n1, n2 = (2 * n1 if sides[0] else n1), (2 * n2 if sides[1] else n2)
+    else:
+        scale = n_total / (n1 + n2)
+        n1, n2 = max(2, round(n1 * scale)), max(2, n_total - max(2, round(n1 * scale)))
+    return replace(
+        setup,
+        split=(n1, n2),
+        n_intervals=n1 + n2,
+        tf=res.tf if setup.objective == "time" else setup.tf,
+        ts_guess=res.ts,
+        warm_motion=res.law,
+        warm_states=_timed_states(mech, res, walked),
+    )
 
 
 def _timed_states(mech, res, walked):
