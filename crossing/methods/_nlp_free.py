@@ -58,12 +58,32 @@ WALL_TIME = 600.0
 _SYMBOLIC: OrderedDict = OrderedDict()
 
 
-def _symbolic(mech) -> tuple[SymbolicMechanism, str]:
-    """The symbolic twin of ``mech`` and its digest, reused while ``mech`` is planned."""
-    key = id(mech)
+def _symbolic(mech, problem) -> tuple[SymbolicMechanism, str]:
+    """The symbolic twin of ``mech`` and its digest, reused across plans of one robot.
+
+    Keyed by the robot's description in the problem (name, parameters, the ``[robot]``
+    table with a model file's path, the problem file) and checked against ``mech``
+    (joints, actuation): every plan builds a new but equal mechanism, and the twin took
+    0.01-0.04 s a plan to rebuild.
+    """
+    key = (
+        problem.robot,
+        repr(sorted(problem.robot_params.items())),
+        repr(problem.data.get("robot")),
+        problem.source,
+    )
     hit = _SYMBOLIC.get(key)
-    if hit is not None and hit[0].mech is mech:
-        return hit
+    if hit is not None:
+        old = hit[0].mech
+        same = (
+            old.name == mech.name
+            and (old.nq, old.nv) == (mech.nq, mech.nv)
+            and np.array_equal(old.actuated_indices, mech.actuated_indices)
+            and np.array_equal(old.S, mech.S)
+        )
+        if same:
+            _SYMBOLIC.move_to_end(key)
+            return hit
     sm = SymbolicMechanism(mech)
     _SYMBOLIC[key] = (sm, _fingerprint(sm))
     while len(_SYMBOLIC) > 4:
@@ -159,7 +179,7 @@ def plan_free(problem, mech, path):
             extra,
         )
     t0 = time.perf_counter()
-    sm, fingerprint = _symbolic(mech)
+    sm, fingerprint = _symbolic(mech, problem)
     timings["symbolic"] = time.perf_counter() - t0
     setup = _setup(problem, sm, warm, point)
     q_ref = warm.q_start
