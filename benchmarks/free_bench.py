@@ -13,7 +13,8 @@ time-optimal bound (:data:`FIXED_TIME_OPTIMAL`).
 
 Times are wall-clock (and the process's CPU, every thread) on whatever machine runs it,
 with the 1-minute load average beside them; compare them as ratios in one run. The warm
-plan is the second call of the same problem: the built solver is cached, and the first
+plan is the second call of the same problem (the best of the second to fourth when they
+take under QUICK_REPEAT_S): the built solver is cached, and the first
 solve of each level of intervals starts from the effort bounds the first call's
 refinement ended with (same optimum, see crossing/methods/_free_solve.py).
 """
@@ -51,6 +52,9 @@ FULL_CASES = [
 """Rows of the full run only: the 3-RRR at its default 40 intervals."""
 TARGET_S = {"five_bar": 0.5, "three_rrr": 10.0, "paminsa": 10.0}
 """Warm plan targets of issue 12 [s], everything included, by robot."""
+
+QUICK_REPEAT_S = 2.0
+"""Warm plans faster than this are timed 3 times, the fastest reported (with its CPU)."""
 
 INTERVALS = (8, 16, 32, 64)
 QUICK_INTERVALS = (8, 16, 32)
@@ -114,6 +118,12 @@ def _case(name: str, objective: str, extra: list[str]) -> dict:
     p = crossing.load_problem(name, sets + ["nlp.path=free"])
     first, first_s, _ = _timed(lambda: crossing.plan(p, "nlp"))
     sol, warm_s, warm_cpu = _timed(lambda: crossing.plan(p, "nlp"))
+    calls = 1
+    while warm_s < QUICK_REPEAT_S and calls < 3:  # the best of 3 on a shared machine
+        again, w, c = _timed(lambda: crossing.plan(p, "nlp"))
+        calls += 1
+        if w < warm_s:
+            sol, warm_s, warm_cpu = again, w, c
     ex, tm = sol.extra, sol.timings or {}
     free_v = objective_value(sol, objective) if sol.trajectory is not None else float("nan")
     fixed_v = objective_value(fixed, objective) if fixed.trajectory is not None else float("nan")
@@ -131,6 +141,7 @@ def _case(name: str, objective: str, extra: list[str]) -> dict:
         "ipopt_s": round(float(tm.get("nlp_solve", float("nan"))), 3),
         "warm_plan_s": round(warm_s, 3),
         "warm_plan_cpu_s": round(warm_cpu, 3),
+        "warm_calls": calls,
         "target_s": target,
         "target_met": None if target is None else bool(warm_s <= target or warm_cpu <= target),
         "first_plan_s": round(first_s, 3),

@@ -434,9 +434,11 @@ def test_two_segment_spline_matches_scipy_bsplines():
 
 
 def test_a_replan_starts_from_the_refined_bounds():
-    """Min time under a limit: the first plan tightens the bounds where the samples
-    exceed the limit between nodes; the same problem planned again starts there (no
-    re-solve) and reaches the same optimum, every limit held."""
+    """Min time under a limit, 16 intervals: the samples exceed the limit between the
+    nodes; one tightening of the bounds leaves it exceeded, so the segment after ts gets
+    twice the intervals (8+8 -> 8+16), where one tightening holds it. The same problem
+    planned again starts each level from the bounds it ended with (no re-solve) and
+    reaches the same optimum, every limit held."""
     sets = FREE + ["nlp.objective=time", "limits.effort=0.3435", "nlp.nodes=16"]
     p = load_problem(PB, sets)
     first = plan(p, "nlp")
@@ -445,6 +447,9 @@ def test_a_replan_starts_from_the_refined_bounds():
         assert sol.found and sol.status == "ok" and sol.extra["path"] == "free", sol.message
         assert np.max(sol.trajectory.peak_effort) <= 0.3435 * (1 + 1e-4)
     assert first.extra["refinements"] >= 1 and again.extra["refinements"] == 0
+    assert first.extra["grid_refinements"] >= 1
+    assert first.extra["continuation"][0].startswith("8+8")
+    assert sum(first.extra["intervals"]) > 16
     assert again.extra["tf"] == pytest.approx(first.extra["tf"], rel=1e-6)
 
 
