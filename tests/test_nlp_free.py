@@ -522,3 +522,20 @@ def test_three_rrr_free_kind_changes_assembly_mode_once():
     for q, x in zip(tr.q_full, tr.x, strict=True):
         assert mech.check_workspace(q, x) is None
     _check_reverified(sol, p)
+
+
+def test_casadi_openblas_runs_one_thread_after_a_free_plan(free_effort):
+    """IPOPT's bundled OpenBLAS gains nothing from more threads here (they only spin)."""
+    import ctypes
+    import glob
+    import os
+
+    import casadi
+
+    if os.environ.get("OPENBLAS_NUM_THREADS") or os.environ.get("OMP_NUM_THREADS"):
+        pytest.skip("the user chose the threads: left alone")
+    found = glob.glob(os.path.join(os.path.dirname(casadi.__file__), "libcasadi-tp-openblas.so*"))
+    if not found:
+        pytest.skip("this CasADi build bundles no OpenBLAS")
+    assert free_effort.found
+    assert ctypes.CDLL(sorted(found)[0]).openblas_get_num_threads() == 1
