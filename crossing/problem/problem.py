@@ -76,32 +76,27 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
-from pathlib import Path
+from dataclasses import dataclass, field, fields
 from types import MappingProxyType
 from typing import Any
 
 import numpy as np
 
-from crossing.problem.overrides import apply_overrides
-from crossing.problem.robot import get_robot, robot_keys, robot_section
-from crossing.problem.schema import (
-    CROSSING_MARGIN,
-    SECTIONS,
-    TOP_KEYS,
-    check_section,
-    dot,
-    fail,
-    section_keys_text,
-    sections,
-    short,
+from crossing.errors import ProblemError
+from crossing.problem.overrides import apply_overrides, override_items
+from crossing.problem.robot import get_robot, robot_keys
+from crossing.problem.schema import SECTIONS, dot, sections
+from crossing.problem.source import (
+    DICT_SOURCE,
+    MAX_ITEMS,
+    check_shape,
+    plain,
+    read_source,
 )
-from crossing.problem.source import DICT_SOURCE, check_shape, plain, read_source
+from crossing.problem.validate import revalidate, validate
 from robots.base import RobotSpec
 
 __all__ = ["Problem", "load_problem", "valid_keys"]
-
-_DICT_DEFAULT_NAME = "unnamed"
 
 
 def valid_keys(robot_name: str) -> list[str]:
@@ -125,69 +120,6 @@ def valid_keys(robot_name: str) -> list[str]:
         for section, keys in schema.items()
         for key, k in keys.items()
     ]
-
-
-def _section_of(raw: Mapping[str, Any], section: str) -> Mapping[str, Any]:
-    value = raw.get(section, {})
-    if not isinstance(value, Mapping):
-        raise fail(
-            f"{section} must be a table [{section}] of keys, got {short(value)}; "
-            f"write keys as {section}.KEY",
-            key=section,
-            value=value,
-        )
-    return value
-
-
-def _validate(raw: Mapping[str, Any], source: str) -> tuple[RobotSpec, dict[str, Any]]:
-    """Validate a raw nested dict; return the robot and the complete normalised dict."""
-    if not isinstance(raw, Mapping):
-        raise fail(f"a problem must be a table of keys, got {short(raw)}", value=raw)
-    top_spec = sections(robot_keys(None))[""]
-    for k in raw:
-        if k not in SECTIONS and k not in top_spec:
-            raise fail(f"unknown key {short(k)}; {section_keys_text('', top_spec)}", key=k)
-
-    source_dir = None if source == DICT_SOURCE else Path(source).parent
-    spec, keys = robot_section(_section_of(raw, "robot"), source_dir)
-    schema = sections(keys, spec.task_names, spec.actuator_names)
-
-    top = check_section("", top_spec, {k: raw[k] for k in TOP_KEYS if k in raw})
-    if top["name"] is None:
-        top["name"] = Path(source).stem if source != DICT_SOURCE else _DICT_DEFAULT_NAME
-    if not top["name"].strip():
-        raise fail("name must be a non-empty string, got ''", key="name", value=top["name"])
-    data: dict[str, Any] = dict(top)
-    for section in SECTIONS:
-        data[section] = check_section(section, schema[section], _section_of(raw, section))
-
-    # Constraints between keys.
-    path, timing = data["path"], data["timing"]
-    if path["start"] == path["end"]:
-        raise fail(
-            f"path.end equals path.start {list(path['start'])}; a line path needs two "
-            "distinct points",
-            key="path.end",
-            value=path["end"],
-        )
-    tf, ts = timing["duration"], timing["crossing_time"]
-    margin = CROSSING_MARGIN * tf
-    if ts is not None and not margin <= ts <= tf - margin:
-        raise fail(
-            f"timing.crossing_time must be in (0, timing.duration) = (0, {tf!r}) [s], at least "
-            f"{CROSSING_MARGIN:g} timing.duration = {margin:.3g} s from both ends, got {ts!r}",
-            key="timing.crossing_time",
-            value=ts,
-        )
-    if ts is None and timing["crossing_speed"] is not None:
-        raise fail(
-            "timing.crossing_speed is set but timing.crossing_time is not; set "
-            "timing.crossing_time or unset timing.crossing_speed (timing.crossing_speed = "
-            "none)",
-            key="timing.crossing_speed",
-            value=timing["crossing_speed"],
-        )
-    return spec, data
 
 
 def _freeze(value: Any) -> Any:
@@ -304,10 +236,50 @@ class Problem:
         """
         return _build(apply_overrides(plain(self._given), overrides), self.source)
 
+    def with_values(self, overrides: Sequence[str] | Mapping[str, Any] | str | None) -> Problem:
+        """``load_problem(self.data, overrides)``, fast: what a sweep runs per case.
+
+        The same result (and the same :class:`~crossing.errors.ProblemError`, message and
+        data, for a bad value) as :func:`load_problem` on :attr:`data`, but only the
+        sections the overrides touch are validated again, against the schema of this
+        problem's robot kept from the first call, and the relations between keys are
+        checked; the other sections are shared with this problem. Overrides that change
+        the robot (``robot.name``, a model file's robot) or a top-level key take the
+        whole path.
+
+        Args:
+            overrides: as for :func:`load_problem`.
+
+        Returns:
+            A new :class:`Problem` whose :attr:`source` is ``"<dict>"``.
+
+        Raises:
+            ProblemError: as :func:`load_problem`.
+        """
+        return _with_values(self, overrides)
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        """Pickle support (a :class:`Problem` goes to Dask workers and other processes).
+
+        A problem of a registered robot is pickled as its fields, the robot by its name
+        (looked up again where it is unpickled); one of a model file or module as what
+        it was built from, validated again where it is unpickled (the file must be there
+        too). An unpickled problem equals, and plans as, the original.
+        """
+        try:
+            by_name = self._spec is not None and get_robot(self.robot) is self._spec
+        except ProblemError:  # a model file's robot: not registered by its name
+            by_name = False
+        if not by_name:
+            return (_rebuild, (plain(self._given), self.source))
+        state = {f.name: _thaw(getattr(self, f.name)) for f in fields(self)}
+        state["_spec"] = None
+        return (_restore, (state,))
+
 
 def _build(raw: dict[str, Any], source: str) -> Problem:
     check_shape(raw)  # override values too
-    spec, data = _validate(raw, source)
+    spec, data = validate(raw, source)
     if data["robot"].get("model") is not None:  # absolute: data stays a valid source
         data["robot"]["model"] = spec.notes["model"]
     robot_params = {k: v for k, v in data["robot"].items() if k in spec.defaults}
@@ -315,14 +287,24 @@ def _build(raw: dict[str, Any], source: str) -> Problem:
         from crossing.loaders import check_start
 
         check_start(spec, robot_params, data["path"]["start"])
+    return _make(spec, _freeze(data), MappingProxyType(robot_params), _freeze(raw), source)
+
+
+def _make(
+    spec: RobotSpec,
+    data: Mapping[str, Any],
+    robot_params: Mapping[str, Any],
+    given: Mapping[str, Any],
+    source: str,
+) -> Problem:
+    """The :class:`Problem` of validated, frozen ``data``."""
     n_act = len(spec.actuator_names)
-    frozen = _freeze(data)
     return Problem(
         name=data["name"],
         description=data["description"],
         source=source,
         robot=spec.name,
-        robot_params=MappingProxyType(robot_params),
+        robot_params=robot_params,
         path_kind=data["path"]["kind"],
         path_start=_readonly(data["path"]["start"]),
         path_end=_readonly(data["path"]["end"]),
@@ -342,10 +324,106 @@ def _build(raw: dict[str, Any], source: str) -> Problem:
         ),
         effort_limit=_limit(data["limits"]["effort"], n_act),
         velocity_limit=_limit(data["limits"]["velocity"], n_act),
-        data=frozen,
-        _given=_freeze(raw),
+        data=data,
+        _given=given,
         _spec=spec,
     )
+
+
+# ------------------------------------------------------------ fast overrides, pickling
+
+
+def _items(value: Any) -> int:
+    """The values of a nested problem, counted as ``check_shape`` counts them.
+
+    Every mapping and sequence adds its length.
+    """
+    if isinstance(value, Mapping):
+        return len(value) + sum(_items(v) for v in value.values())
+    if isinstance(value, list | tuple):
+        return len(value) + sum(_items(v) for v in value)
+    if isinstance(value, np.ndarray):
+        return int(value.size)
+    return 0
+
+
+_FAST_REFUSED = ("name", "model", "module")
+"""``robot.*`` keys that change which robot it is: :meth:`Problem.with_values` takes the
+full path for them."""
+
+
+def _with_values(problem: Problem, overrides: Any) -> Problem:
+    """:meth:`Problem.with_values` (see there)."""
+    items = override_items(overrides)
+    changed: dict[str, dict[str, Any]] = {}
+    for key, value in items:
+        section, _, name = key.partition(".")
+        if (
+            section not in SECTIONS
+            or not name
+            or "." in name
+            or (section == "robot" and name in _FAST_REFUSED)
+        ):
+            return load_problem(problem.data, overrides)  # the whole path, its messages
+        changed.setdefault(section, {})[name] = value
+    if "name" not in problem.data["robot"]:  # a model file or module: loaded again
+        return load_problem(problem.data, overrides)
+    try:
+        spec = problem.robot_spec()  # unpickled: looked up by name
+    except ProblemError:  # not registered in this process: the whole path says so
+        return load_problem(problem.data, overrides)
+    cache = problem.__dict__.get("_fast")
+    if cache is None:
+        schema = sections(robot_keys(spec), spec.task_names, spec.actuator_names)
+        cache = (schema, _items(problem.data))
+        object.__setattr__(problem, "_fast", cache)  # not a field: not compared, not pickled
+    schema, base_items = cache
+    # check_shape of the changed values, in the order the whole check would meet them
+    # (the base values passed it already); near the size limit, the whole check.
+    order = {s: list(problem.data[s]) for s in changed}
+    shape = {
+        s: dict(sorted(changed[s].items(), key=lambda kv, o=order[s]: _rank(o, kv[0])))
+        for s in SECTIONS
+        if s in changed
+    }
+    if base_items + _items(shape) > MAX_ITEMS:
+        return load_problem(problem.data, overrides)
+    check_shape(shape)
+    data = revalidate(problem.data, changed, schema)
+    frozen = {k: (_freeze(v) if k in changed else v) for k, v in data.items()}
+    given = {k: v for k, v in problem.data.items()}
+    for s, values in changed.items():
+        given[s] = _freeze({**plain(problem.data[s]), **values})
+    params = problem.robot_params
+    if "robot" in changed:
+        params = MappingProxyType({k: v for k, v in data["robot"].items() if k in spec.defaults})
+    return _make(spec, MappingProxyType(frozen), params, MappingProxyType(given), DICT_SOURCE)
+
+
+def _rank(order: list[str], name: str) -> tuple[int, int]:
+    return (0, order.index(name)) if name in order else (1, 0)
+
+
+def _thaw(value: Any) -> Any:
+    if isinstance(value, Mapping):
+        return {k: _thaw(v) for k, v in value.items()}
+    return value
+
+
+def _restore(state: dict[str, Any]) -> Problem:
+    """Unpickle a :class:`Problem` of a registered robot (see :meth:`Problem.__reduce__`)."""
+    state["robot_params"] = MappingProxyType(state["robot_params"])
+    for name in ("data", "_given"):
+        state[name] = _freeze(state[name])
+    for value in state.values():
+        if isinstance(value, np.ndarray):
+            value.setflags(write=False)
+    return Problem(**state)
+
+
+def _rebuild(given: dict[str, Any], source: str) -> Problem:
+    """Unpickle a :class:`Problem` of a model file or module: validated again."""
+    return _build(given, source)
 
 
 def load_problem(

@@ -241,7 +241,7 @@ def run(
         if todo:
             with dask_client(client, scheduler, workers) as cl:
                 run_cases(
-                    cl, sw.base, todo, on_rows, plan_fn, batch_size, bar.start if bar else None
+                    cl, sw.problem, todo, on_rows, plan_fn, batch_size, bar.start if bar else None
                 )
     finally:
         if bar is not None:

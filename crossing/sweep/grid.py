@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from crossing.errors import ProblemError
-from crossing.problem import load_problem, parse_override, valid_keys
+from crossing.problem import parse_override, valid_keys
 
 __all__ = [
     "Case",
@@ -226,6 +226,10 @@ def expand(problem, grid: Mapping[str, Sequence[Any]], methods: Sequence[str]) -
         grid: key -> values (see :func:`parse_grid`).
         methods: method names (validated as ``plan.method`` values).
 
+    Each case is validated as ``load_problem(problem.data, values)`` would, by
+    :meth:`~crossing.problem.Problem.with_values` (only the sections the grid keys touch
+    are checked again: about a tenth of a millisecond a case).
+
     Returns:
         Cases in grid order (the last key varies fastest), methods innermost.
 
@@ -239,7 +243,6 @@ def expand(problem, grid: Mapping[str, Sequence[Any]], methods: Sequence[str]) -
     if not methods:
         raise ProblemError("no method: give at least one method (e.g. polynomial)")
     keys = _dot_keys(problem.robot)
-    base = problem.data
     for key in grid:
         if key in _RESERVED:
             raise ProblemError(f"grid key {key}: {_RESERVED[key]}", grid_key=key)
@@ -249,12 +252,12 @@ def expand(problem, grid: Mapping[str, Sequence[Any]], methods: Sequence[str]) -
                 grid_key=key,
             )
     for m in methods:
-        load_problem(base, {"plan.method": m})
+        problem.with_values({"plan.method": m})
     cases = []
     for combo in itertools.product(*grid.values()):
         values = dict(zip(grid, combo, strict=True))
         try:
-            load_problem(base, values)
+            problem.with_values(values)  # load_problem(base, values), fast
         except ProblemError as e:
             where = ", ".join(f"{k}={value_text(v)}" for k, v in values.items())
             data = {("grid_key" if k == "key" else k): v for k, v in e.data.items()}

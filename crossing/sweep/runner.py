@@ -29,6 +29,8 @@ __all__ = [
     "MAX_BATCH",
     "Progress",
     "dask_client",
+    "local_cluster",
+    "QUIET",
     "run_cases",
     "batches",
     "shares",
@@ -114,8 +116,6 @@ def dask_client(
         CrossingError: the scheduler does not answer within :data:`CONNECT_TIMEOUT`, has
             no worker, or its workers cannot import ``crossing``.
     """
-    import logging
-
     import distributed
 
     if client is not None:
@@ -141,15 +141,49 @@ def dask_client(
     n = workers or os.cpu_count() or 1
     if n < 1:
         raise CrossingError(f"workers must be >= 1, got {n}", workers=n)
-    cluster = distributed.LocalCluster(
-        n_workers=n,
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=None,
-        silence_logs=logging.CRITICAL,
-    )
+    with local_cluster(n) as own:
+        yield own
+
+
+QUIET = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.admin.system-monitor.disk": False,
+    "distributed.admin.tick.interval": "200ms",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
+"""Dask settings of the local clusters a sweep starts: no statistical profiler in the
+workers (a thread sampling the planning thread every 10 ms), and the system and memory
+monitors and the event-loop health check at a slower pace. Measured on the benchmark's
+2-worker cluster at rest: 0.09 CPU s per s with Dask's defaults, 0.03 with these (the
+rest of the machine gets the difference)."""
+
+
+@contextmanager
+def local_cluster(n_workers: int) -> Iterator[Any]:
+    """A client on a new local cluster of ``n_workers`` worker processes, closed on exit.
+
+    One thread per worker, the settings :data:`QUIET`, no dashboard.
+    """
+    import logging
+
+    import dask
+    import distributed
+
+    with dask.config.set(QUIET):  # read by the scheduler, the nannies and the client
+        cluster = distributed.LocalCluster(
+            n_workers=n_workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.CRITICAL,
+        )
+        try:
+            own = distributed.Client(cluster, set_as_default=False)
+        except BaseException:
+            cluster.close()
+            raise
     try:
-        own = distributed.Client(cluster, set_as_default=False)
         try:
             yield own
         finally:
@@ -232,7 +266,7 @@ def batches(cases: Sequence[Case], n_workers: int, size: int | None = None) -> l
 
 def run_cases(
     client: Any,
-    base: dict,
+    base: Any,
     cases: Sequence[Case],
     on_rows: Callable[[list[tuple[Case, dict]]], None],
     plan_fn: Callable[..., Any] | None = None,
@@ -240,6 +274,10 @@ def run_cases(
     on_start: Callable[[], None] | None = None,
 ) -> None:
     """Run ``cases`` on ``client``'s workers; ``on_rows`` gets each finished batch.
+
+    ``base`` is the base :class:`~crossing.problem.Problem` (or its data); a task carries
+    it and its cases' grid values, and the worker applies them
+    (:func:`crossing.sweep.worker.run_batch`).
 
     ``on_start`` is called once the cases are submitted.
 

@@ -12,7 +12,9 @@ a file of another sweep is refused rather than mixed.
 
 from __future__ import annotations
 
+import copy
 import csv
+import functools
 import io
 import json
 import math
@@ -58,12 +60,23 @@ def row_cells(row: Mapping[str, Any], columns: Sequence[str], grid_keys: Sequenc
     return cells
 
 
+@functools.lru_cache(maxsize=4096)
+def _parsed(col: str, cell: str) -> Any:
+    return parse_override(f"{col}={cell}")[1]
+
+
+def _grid_value(col: str, cell: str) -> Any:
+    """A grid cell's TOML value (parsed once per distinct text: grid values repeat)."""
+    value = _parsed(col, cell)
+    return copy.deepcopy(value) if isinstance(value, list) else value
+
+
 def parse_cells(cells: Sequence[str], columns: Sequence[str], n_grid: int) -> dict[str, Any]:
     """CSV cells -> column -> value (grid values TOML-typed, numbers float, NaN if empty)."""
     out: dict[str, Any] = {}
     for i, (col, cell) in enumerate(zip(columns, cells, strict=True)):
         if i < n_grid:
-            out[col] = parse_override(f"{col}={cell}")[1]
+            out[col] = _grid_value(col, cell)
         elif col in ("method", "status", "message"):
             out[col] = cell
         elif col == "found":

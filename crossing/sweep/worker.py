@@ -18,11 +18,14 @@ import math
 import time
 import traceback
 from collections.abc import Callable, Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from crossing.errors import CrossingError, NotSingularError, UnreachablePoseError
+
+if TYPE_CHECKING:
+    from crossing.problem import Problem
 
 __all__ = ["run_batch", "run_case", "failure_row", "FAILED_STATUSES"]
 
@@ -71,7 +74,7 @@ def _limit_violation(problem, traj) -> float:
 
 
 def run_case(
-    base: Mapping[str, Any],
+    base: Problem | Mapping[str, Any],
     values: Mapping[str, Any],
     method: str,
     plan_fn: Callable[..., Any] | None = None,
@@ -79,7 +82,8 @@ def run_case(
     """Plan one case; never raises (a failure is a row with its status).
 
     Args:
-        base: the base problem data (``Problem.data`` as plain dicts).
+        base: the base :class:`~crossing.problem.Problem` (pickled to the worker once
+            per task), or its data (a source of :func:`crossing.load_problem`).
         values: grid key -> value of this case.
         method: planning method.
         plan_fn: ``plan_fn(problem, method) -> Solution``; default ``crossing.plan``.
@@ -91,12 +95,15 @@ def run_case(
         ``max_limit_violation`` [N m, N, rad/s or m/s], ``solve_time`` [s], ``message``.
     """
     from crossing.api import plan
-    from crossing.problem import load_problem
+    from crossing.problem import Problem, load_problem
 
     plan_fn = plan_fn or plan
     t0 = time.perf_counter()
     try:
-        problem = load_problem(base, values)
+        if isinstance(base, Problem):
+            problem = base.with_values(values)  # load_problem(base.data, values), fast
+        else:
+            problem = load_problem(base, values)
         sol = plan_fn(problem, method)
     except UnreachablePoseError as e:
         return failure_row(values, method, "unreachable_pose", str(e))
@@ -134,7 +141,7 @@ def run_case(
 
 
 def run_batch(
-    base: Mapping[str, Any],
+    base: Problem | Mapping[str, Any],
     cases: Sequence[tuple[int, Mapping[str, Any], str]],
     plan_fn: Callable[..., Any] | None = None,
 ) -> list[tuple[int, dict]]:

@@ -1,0 +1,147 @@
+"""Validating a raw problem, and validating again only the sections overrides touch.
+
+Every section is checked against its schema, then the relations between keys.
+
+:func:`validate` is the whole check (what :func:`crossing.load_problem` runs);
+:func:`revalidate` gives the same result for a validated problem's data with a few
+``SECTION.KEY`` values changed, checking only those sections and the relations (what a
+sweep runs per case, see :meth:`crossing.problem.Problem.with_values`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from crossing.problem.robot import robot_keys, robot_section
+from crossing.problem.schema import (
+    CROSSING_MARGIN,
+    SECTIONS,
+    TOP_KEYS,
+    Key,
+    check_section,
+    fail,
+    section_keys_text,
+    sections,
+    short,
+)
+from crossing.problem.source import DICT_SOURCE, plain
+from robots.base import RobotSpec
+
+__all__ = ["validate", "revalidate", "check_relations", "DICT_DEFAULT_NAME"]
+
+DICT_DEFAULT_NAME = "unnamed"
+"""The ``name`` of a problem given as a mapping without one."""
+
+
+def _section_of(raw: Mapping[str, Any], section: str) -> Mapping[str, Any]:
+    value = raw.get(section, {})
+    if not isinstance(value, Mapping):
+        raise fail(
+            f"{section} must be a table [{section}] of keys, got {short(value)}; "
+            f"write keys as {section}.KEY",
+            key=section,
+            value=value,
+        )
+    return value
+
+
+def validate(raw: Mapping[str, Any], source: str) -> tuple[RobotSpec, dict[str, Any]]:
+    """Validate a raw nested dict; return the robot and the complete normalised dict.
+
+    Raises:
+        ProblemError: the first key that is unknown, missing, of the wrong type or out of
+            its bounds, or a relation between keys that does not hold.
+    """
+    if not isinstance(raw, Mapping):
+        raise fail(f"a problem must be a table of keys, got {short(raw)}", value=raw)
+    top_spec = sections(robot_keys(None))[""]
+    for k in raw:
+        if k not in SECTIONS and k not in top_spec:
+            raise fail(f"unknown key {short(k)}; {section_keys_text('', top_spec)}", key=k)
+
+    source_dir = None if source == DICT_SOURCE else Path(source).parent
+    spec, keys = robot_section(_section_of(raw, "robot"), source_dir)
+    schema = sections(keys, spec.task_names, spec.actuator_names)
+
+    top = check_section("", top_spec, {k: raw[k] for k in TOP_KEYS if k in raw})
+    if top["name"] is None:
+        top["name"] = Path(source).stem if source != DICT_SOURCE else DICT_DEFAULT_NAME
+    if not top["name"].strip():
+        raise fail("name must be a non-empty string, got ''", key="name", value=top["name"])
+    data: dict[str, Any] = dict(top)
+    for section in SECTIONS:
+        data[section] = check_section(section, schema[section], _section_of(raw, section))
+    check_relations(data)
+    return spec, data
+
+
+def revalidate(
+    data: Mapping[str, Any],
+    changed: Mapping[str, Mapping[str, Any]],
+    schema: Mapping[str, Mapping[str, Key]],
+) -> dict[str, Any]:
+    """The validated data of ``data`` with the ``changed`` values, checking only those.
+
+    Equals ``validate(data with changed applied, DICT_SOURCE)[1]`` when the robot stays
+    the same (its ``robot.name`` is not changed) and it is a registered robot (not a
+    model file): the other sections of ``data`` are valid already, so only the changed
+    sections and the relations between keys are checked again.
+
+    Args:
+        data: a validated problem's data (``Problem.data``).
+        changed: section -> key -> new value (raw, as for ``--set``), sections in
+            :data:`SECTIONS`.
+        schema: the schema of ``data``'s robot (:func:`crossing.problem.schema.sections`).
+
+    Returns:
+        The new data: the untouched sections are ``data``'s own (shared, not copied).
+
+    Raises:
+        ProblemError: as :func:`validate`, with the same message.
+    """
+    out: dict[str, Any] = {k: data[k] for k in TOP_KEYS}
+    for section in SECTIONS:
+        if section in changed:
+            given = {**plain(data[section]), **changed[section]}  # as load_problem(data)
+            out[section] = check_section(section, schema[section], given)
+        else:
+            out[section] = data[section]
+    check_relations(out)
+    return out
+
+
+def check_relations(data: Mapping[str, Any]) -> None:
+    """The constraints between keys of a problem whose keys are each valid.
+
+    Raises:
+        ProblemError: ``path.end`` equal to ``path.start``; ``timing.crossing_time``
+            outside ``(0, timing.duration)`` by its margin; ``timing.crossing_speed``
+            without ``timing.crossing_time``.
+    """
+    path, timing = data["path"], data["timing"]
+    if path["start"] == path["end"]:
+        raise fail(
+            f"path.end equals path.start {list(path['start'])}; a line path needs two "
+            "distinct points",
+            key="path.end",
+            value=path["end"],
+        )
+    tf, ts = timing["duration"], timing["crossing_time"]
+    margin = CROSSING_MARGIN * tf
+    if ts is not None and not margin <= ts <= tf - margin:
+        raise fail(
+            f"timing.crossing_time must be in (0, timing.duration) = (0, {tf!r}) [s], at least "
+            f"{CROSSING_MARGIN:g} timing.duration = {margin:.3g} s from both ends, got {ts!r}",
+            key="timing.crossing_time",
+            value=ts,
+        )
+    if ts is None and timing["crossing_speed"] is not None:
+        raise fail(
+            "timing.crossing_speed is set but timing.crossing_time is not; set "
+            "timing.crossing_time or unset timing.crossing_speed (timing.crossing_speed = "
+            "none)",
+            key="timing.crossing_speed",
+            value=timing["crossing_speed"],
+        )
