@@ -1,18 +1,35 @@
 """Sweep throughput: a 200-case five-bar polynomial sweep on 1 and 2 Dask workers
 against the same cases planned serially in one process.
 
-``rows()`` returns one row per run (cases/s and the ratio to the serial rate) and one
-row for the machinery's per-case overhead (1 worker against serial, as a fraction of a
-plan). Targets (issue 15): 2 workers >= 1.7x the serial rate; overhead <= 10 % of a
-plan. The local clusters are started (and their workers warmed with a small sweep)
-before the clock starts: the rates are the steady state of a sweep, not its start-up.
-Ratios are measured in one run on one machine; on a machine shared with other work,
-the 2-worker ratio is bounded by the cores actually free.
+``rows()`` returns one row per run kind (cases/s and the ratio to the serial rate), a
+row for what the machine itself allows (the serial loop split over 2 plain processes,
+no Dask) and one row for the machinery's per-case overhead (1 worker against serial, as
+a fraction of a plan). Targets (issue 15): 2 workers >= 1.7x the serial rate; overhead
+<= 10 % of a plan.
+
+How it is measured, so that a ratio is not an artefact of a loaded machine:
+
+- the serial baseline is a user's loop, ``crossing.plan(crossing.load_problem(PROBLEM,
+  [*SETS, *case]))`` per case, in this process (warmed by one plan first);
+- the local clusters are the ones ``crossing sweep`` starts
+  (:func:`crossing.sweep.runner.local_cluster`), started and warmed with a small sweep
+  before the clock starts: the rates are the steady state of a sweep, not its start-up;
+- each ratio is a pair, serial then sweep, back to back; the pair is repeated
+  :data:`REPEATS` times and the median is reported (every pair is in ``pairs``);
+- beside each run: the 1-minute load average and the cores the rest of the machine
+  left free (from ``/proc/stat``, measured while our processes rest just before), and
+  the CPU the parent (client and scheduler) and the workers spent per case.
+
+On a 2-core machine shared with other work, no 2-process run can reach 1.7x: the row
+``2 plain processes`` is that bound, measured the same way.
 """
 
 from __future__ import annotations
 
-import logging
+import concurrent.futures
+import multiprocessing
+import os
+import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -21,46 +38,75 @@ PROBLEM = "five_bar_thesis"
 SETS = ["plan.samples=41"]
 GRID = ["timing.crossing_speed=0.5:1.5:20", "robot.m2=1.0:2.0:10"]  # 200 cases
 METHOD = "polynomial"
+REPEATS = 3
+"""Back-to-back (serial, parallel) pairs per run kind."""
+IDLE_S = 2.0
+"""Seconds the warmed cluster is left idle to measure its background CPU rate."""
+FREE_S = 1.0
+"""Seconds of ``/proc/stat`` sampling for the free cores."""
+
+
+def _plan_all(cases) -> float:
+    """Wall seconds of ``cases`` planned in a plain loop, as a user would write it."""
+    import crossing
+
+    t0 = time.perf_counter()
+    for c in cases:
+        crossing.plan(crossing.load_problem(PROBLEM, [*SETS, *c]), METHOD)
+    return time.perf_counter() - t0
 
 
 def _serial(cases) -> tuple[float, float]:
     """(wall, CPU) seconds of the cases planned in a plain loop in this process."""
+    c0 = time.process_time()
+    wall = _plan_all(cases)
+    return wall, time.process_time() - c0
+
+
+def _warm() -> None:
     import crossing
 
-    crossing.plan(crossing.load_problem(PROBLEM, SETS), METHOD)  # warm: imports, caches
-    t0, c0 = time.perf_counter(), time.process_time()
-    for c in cases:
-        crossing.plan(crossing.load_problem(PROBLEM, [*SETS, *c]), METHOD)
-    return time.perf_counter() - t0, time.process_time() - c0
+    crossing.plan(crossing.load_problem(PROBLEM, SETS), METHOD)
 
 
-def _cpu(client) -> float:
-    """CPU seconds used so far by this process (client + in-process scheduler) and the
+def _free_cores(seconds: float = FREE_S) -> float | None:
+    """Cores idle over ``seconds`` (``/proc/stat``), or None where there is none."""
+
+    def sample():
+        with open("/proc/stat") as f:
+            v = [int(x) for x in f.readline().split()[1:]]
+        return v[3] + v[4], sum(v[:8])  # idle + iowait, total
+
+    try:
+        i0, t0 = sample()
+        time.sleep(seconds)
+        i1, t1 = sample()
+    except (OSError, ValueError, IndexError):
+        return None
+    return (os.cpu_count() or 1) * (i1 - i0) / max(1, t1 - t0)
+
+
+def _load() -> float | None:
+    try:
+        return os.getloadavg()[0]
+    except OSError:  # pragma: no cover
+        return None
+
+
+def _cpu(client) -> tuple[float, float]:
+    """CPU seconds so far of this process (client and in-process scheduler) and of the
     worker processes."""
-    return time.process_time() + sum(client.run(time.process_time).values())
+    return time.process_time(), sum(client.run(time.process_time).values())
 
 
-IDLE_S = 3.0
-"""Seconds the warmed cluster is left idle to measure its background CPU rate."""
-
-
-def _on_cluster(n_workers: int, grid, folder: Path) -> tuple[float, float, float]:
-    """(wall, CPU) seconds of the sweep on a warmed local cluster of ``n_workers``, and
-    the cluster's idle CPU rate [CPU s per s] (event loops, heartbeats)."""
-    import distributed
-
+def _on_cluster(n_workers: int, grid, cases, folder: Path, repeats: int) -> dict:
+    """Pairs (serial, sweep on a warmed local cluster of ``n_workers``), with the cluster's
+    idle CPU rate [CPU s per s] (event loops, heartbeats)."""
     from crossing.sweep import sweep
+    from crossing.sweep.runner import local_cluster
 
-    with (
-        distributed.LocalCluster(
-            n_workers=n_workers,
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=None,
-            silence_logs=logging.CRITICAL,
-        ) as cluster,
-        distributed.Client(cluster, set_as_default=False) as client,
-    ):
+    pairs = []
+    with local_cluster(n_workers) as client:
         speeds = [0.5 + 0.1 * k for k in range(4 * n_workers)]  # warm every worker
         sweep(
             PROBLEM,
@@ -70,56 +116,115 @@ def _on_cluster(n_workers: int, grid, folder: Path) -> tuple[float, float, float
             overrides=SETS,
             progress=False,
         )
-        c0, t0 = _cpu(client), time.perf_counter()
+        (p0, w0), t0 = _cpu(client), time.perf_counter()
         time.sleep(IDLE_S)
-        idle = (_cpu(client) - c0) / (time.perf_counter() - t0)
-        c0, t0 = _cpu(client), time.perf_counter()
-        table = sweep(
-            PROBLEM,
-            grid,
-            METHOD,
-            client=client,
-            out=folder / f"sweep_{n_workers}.csv",
-            overrides=SETS,
-            progress=False,
-        )
-        wall = time.perf_counter() - t0
-        cpu = _cpu(client) - c0
-    if not table["found"].all():
-        raise RuntimeError(
-            f"benchmark sweep on {n_workers} workers: {len(table)} rows, "
-            f"{int((~table['found']).sum())} without a trajectory"
-        )
-    return wall, cpu, idle
+        (p1, w1) = _cpu(client)
+        idle = (p1 - p0 + w1 - w0) / (time.perf_counter() - t0)
+        for k in range(repeats):
+            free = _free_cores()
+            load = _load()
+            serial, serial_cpu = _serial(cases)
+            (p0, w0), t0 = _cpu(client), time.perf_counter()
+            table = sweep(
+                PROBLEM,
+                grid,
+                METHOD,
+                client=client,
+                out=folder / f"sweep_{n_workers}_{k}.csv",
+                overrides=SETS,
+                progress=False,
+            )
+            wall = time.perf_counter() - t0
+            p1, w1 = _cpu(client)
+            if not table["found"].all():
+                raise RuntimeError(
+                    f"benchmark sweep on {n_workers} workers: {len(table)} rows, "
+                    f"{int((~table['found']).sum())} without a trajectory"
+                )
+            pairs.append(
+                {
+                    "serial_s": serial,
+                    "serial_cpu_s": serial_cpu,
+                    "wall_s": wall,
+                    "ratio": serial / wall,
+                    "parent_cpu_s": p1 - p0,
+                    "worker_cpu_s": w1 - w0,
+                    "load_1min": load,
+                    "free_cores": free,
+                }
+            )
+    return {"pairs": pairs, "idle": idle}
 
 
-def rows(workers: tuple[int, ...] = (1, 2), grid=GRID) -> list[dict]:
-    """Throughput rows: serial, then each worker count, then the per-case overhead.
+def _on_processes(cases, repeats: int) -> list[dict]:
+    """Pairs (serial, the same cases split over 2 warmed plain processes)."""
+    ctx = multiprocessing.get_context("spawn")
+    halves = [cases[0::2], cases[1::2]]
+    pairs = []
+    with concurrent.futures.ProcessPoolExecutor(2, mp_context=ctx, initializer=_warm) as pool:
+        list(pool.map(_plan_all, [cases[:2], cases[2:4]]))  # both started and warm
+        for _ in range(repeats):
+            free, load = _free_cores(), _load()
+            serial, _ = _serial(cases)
+            t0 = time.perf_counter()
+            list(pool.map(_plan_all, halves))
+            wall = time.perf_counter() - t0
+            pairs.append(
+                {
+                    "serial_s": serial,
+                    "wall_s": wall,
+                    "ratio": serial / wall,
+                    "load_1min": load,
+                    "free_cores": free,
+                }
+            )
+    return pairs
+
+
+def _median(pairs, key):
+    values = [p[key] for p in pairs if p.get(key) is not None]
+    return statistics.median(values) if values else None
+
+
+def rows(workers: tuple[int, ...] = (1, 2), grid=GRID, repeats: int = REPEATS) -> list[dict]:
+    """Throughput rows: serial, 2 plain processes, each worker count, then the overhead.
 
     Args:
         workers: local cluster sizes to time.
         grid: the swept grid (default: :data:`GRID`, 200 cases; a smaller one for a
             quick run, e.g. ``["timing.crossing_speed=0.5:1.5:40"]``).
+        repeats: back-to-back (serial, parallel) pairs per run kind.
 
     Returns:
         Dicts with ``name``, ``cases``, ``wall_s`` [s], ``cases_per_s``, ``ratio`` (to the
-        serial rate), ``cpu_s`` (CPU seconds of every process involved),
-        ``idle_cpu_per_s`` (the warmed cluster's CPU rate at rest); the 2-worker row
-        and the overhead row carry ``target`` and ``met`` (on the wall-clock numbers);
-        the overhead row has ``overhead_s`` (per case [s]), ``plan_s`` (serial time per
-        case [s]), ``overhead_fraction`` [-], the same in CPU time of every process
+        serial rate of the same pair; medians over the pairs), ``load_1min`` and
+        ``free_cores`` (the cores the rest of the machine left idle just before; medians)
+        and ``pairs`` (every pair); the sweep rows also ``cpu_s`` (CPU seconds of every
+        process involved), ``parent_cpu_per_case_s`` and ``worker_cpu_per_case_s``,
+        ``idle_cpu_per_s`` (the warmed cluster's CPU rate at rest); the 2-worker row and
+        the overhead row carry ``target`` and ``met`` (on the wall-clock numbers); the
+        overhead row has ``overhead_s`` (per case [s]), ``plan_s`` (serial time per case
+        [s]), ``overhead_fraction`` [-], the same in CPU time of every process
         (``cpu_overhead_s``, ``cpu_overhead_fraction``), the share of it the idle
-        cluster burns anyway per case of wall time (``background_cpu_s``: event loops
-        and heartbeats, which grow with the wall time on a loaded machine) and the rest
+        cluster burns anyway per case of wall time (``background_cpu_s``) and the rest
         (``net_cpu_overhead_fraction``). ``met``: the larger of the wall and CPU
-        fractions is <= 10 %.
+        fractions is <= 10 %. The 2-worker row's ``why`` says, when the target is not
+        met, what the machine allowed.
     """
     from crossing.sweep import prepare
 
     sw = prepare(PROBLEM, grid, METHOD, SETS)
     cases = [[f"{k}={v!r}" for k, v in c.values.items()] for c in sw.cases]
     n = len(cases)
-    serial, serial_cpu = _serial(cases)
+    _warm()
+    procs = _on_processes(cases, repeats)
+    runs = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for w in workers:
+            runs[w] = _on_cluster(w, grid, cases, Path(tmp), repeats)
+    every = procs + [p for r in runs.values() for p in r["pairs"]]
+    serial = _median(every, "serial_s")
+    serial_cpu = _median([p for r in runs.values() for p in r["pairs"]], "serial_cpu_s")
     out = [
         {
             "name": "serial, one process (load_problem + plan per case)",
@@ -128,31 +233,62 @@ def rows(workers: tuple[int, ...] = (1, 2), grid=GRID) -> list[dict]:
             "cases_per_s": n / serial,
             "ratio": 1.0,
             "cpu_s": serial_cpu,
-        }
+            "load_1min": _median(every, "load_1min"),
+            "free_cores": _median(every, "free_cores"),
+        },
+        {
+            "name": "2 plain processes, half the cases each (no Dask: what the machine allows)",
+            "cases": n,
+            "wall_s": _median(procs, "wall_s"),
+            "cases_per_s": n / _median(procs, "wall_s"),
+            "ratio": _median(procs, "ratio"),
+            "load_1min": _median(procs, "load_1min"),
+            "free_cores": _median(procs, "free_cores"),
+            "pairs": procs,
+        },
     ]
-    walls, cpus, idles = {}, {}, {}
-    with tempfile.TemporaryDirectory() as tmp:
-        for w in workers:
-            walls[w], cpu, idle = _on_cluster(w, grid, Path(tmp))
-            row = {
-                "name": f"crossing sweep, local cluster of {w} worker{'s' * (w > 1)}",
-                "cases": n,
-                "wall_s": walls[w],
-                "cases_per_s": n / walls[w],
-                "ratio": serial / walls[w],
-                "cpu_s": cpu,
-                "idle_cpu_per_s": idle,
-            }
-            cpus[w], idles[w] = cpu, idle
-            if w == 2:
-                row["target"] = ">= 1.7x serial"
-                row["met"] = row["ratio"] >= 1.7
-            out.append(row)
-    if 1 in walls:
+    for w, r in runs.items():
+        pairs = r["pairs"]
+        wall = _median(pairs, "wall_s")
+        row = {
+            "name": f"crossing sweep, local cluster of {w} worker{'s' * (w > 1)}",
+            "cases": n,
+            "wall_s": wall,
+            "cases_per_s": n / wall,
+            "ratio": _median(pairs, "ratio"),
+            "cpu_s": _median([{"c": p["parent_cpu_s"] + p["worker_cpu_s"]} for p in pairs], "c"),
+            "parent_cpu_per_case_s": _median(pairs, "parent_cpu_s") / n,
+            "worker_cpu_per_case_s": _median(pairs, "worker_cpu_s") / n,
+            "idle_cpu_per_s": r["idle"],
+            "load_1min": _median(pairs, "load_1min"),
+            "free_cores": _median(pairs, "free_cores"),
+            "pairs": pairs,
+        }
+        if w == 2:
+            row["target"] = ">= 1.7x serial"
+            row["met"] = row["ratio"] >= 1.7
+            if not row["met"]:
+                row["why"] = (
+                    f"{row['free_cores']:.2f} cores free at rest (load average "
+                    f"{row['load_1min']:.2f} on {os.cpu_count()} cores); 2 plain processes "
+                    f"reached {out[1]['ratio']:.2f}x, the sweep {row['ratio']:.2f}x "
+                    f"({row['ratio'] / out[1]['ratio']:.0%} of it); parent CPU "
+                    f"{1e3 * row['parent_cpu_per_case_s']:.2f} ms per case of a "
+                    f"{1e3 * serial / n:.2f} ms plan"
+                )
+        out.append(row)
+    if 1 in runs:
+        pairs = runs[1]["pairs"]
         plan_s = serial / n
-        overhead = (walls[1] - serial) / n
-        cpu_overhead = (cpus[1] - serial_cpu) / n
-        background = idles[1] * walls[1] / n  # the part that grows with wall time
+        overhead = statistics.median(p["wall_s"] - p["serial_s"] for p in pairs) / n
+        cpu_overhead = (
+            statistics.median(
+                p["parent_cpu_s"] + p["worker_cpu_s"] - p["serial_cpu_s"] for p in pairs
+            )
+            / n
+        )
+        plan_cpu = serial_cpu / n
+        background = runs[1]["idle"] * _median(pairs, "wall_s") / n  # grows with wall time
         out.append(
             {
                 "name": "sweep machinery overhead per case (1 worker - serial)",
@@ -161,11 +297,11 @@ def rows(workers: tuple[int, ...] = (1, 2), grid=GRID) -> list[dict]:
                 "plan_s": plan_s,
                 "overhead_fraction": overhead / plan_s,
                 "cpu_overhead_s": cpu_overhead,
-                "cpu_overhead_fraction": cpu_overhead / (serial_cpu / n),
+                "cpu_overhead_fraction": cpu_overhead / plan_cpu,
                 "background_cpu_s": background,
-                "net_cpu_overhead_fraction": (cpu_overhead - background) / (serial_cpu / n),
+                "net_cpu_overhead_fraction": (cpu_overhead - background) / plan_cpu,
                 "target": "<= 10 % of a plan",
-                "met": max(overhead / plan_s, cpu_overhead / (serial_cpu / n)) <= 0.10,
+                "met": max(overhead / plan_s, cpu_overhead / plan_cpu) <= 0.10,
             }
         )
     return out
@@ -173,4 +309,6 @@ def rows(workers: tuple[int, ...] = (1, 2), grid=GRID) -> list[dict]:
 
 if __name__ == "__main__":
     for r in rows():
-        print({k: (round(v, 4) if isinstance(v, float) else v) for k, v in r.items()})
+        print(
+            {k: (round(v, 4) if isinstance(v, float) else v) for k, v in r.items() if k != "pairs"}
+        )

@@ -481,7 +481,7 @@ def _grid_cases(grid: dict) -> list:
 def test_tasks_keep_one_robot_on_one_worker(n_workers):
     """200 cases over 10 robots: every case once, a few tasks per worker, a robot's
     cases all on one worker slot, the slots within one robot of each other."""
-    from crossing.sweep.runner import MAX_BATCH, TASKS_PER_WORKER, tasks
+    from crossing.sweep.runner import MAX_BATCH, MIN_BATCH, tasks
 
     speeds = [0.5 + 0.05 * k for k in range(20)]
     masses = [1.0 + 0.1 * k for k in range(10)]
@@ -489,7 +489,11 @@ def test_tasks_keep_one_robot_on_one_worker(n_workers):
     plan = tasks(cases, n_workers)
     assert sorted(c.index for _, b in plan for c in b) == list(range(200))
     assert all(0 < len(b) <= MAX_BATCH for _, b in plan)
-    assert len(plan) <= TASKS_PER_WORKER * n_workers + n_workers
+    assert len(plan) <= 15 * n_workers  # a few large tasks, then small ones
+    for slot in range(n_workers):  # each worker's tasks shrink: a balanced end
+        sizes = [len(b) for s, b in plan if s == slot]
+        assert sizes == sorted(sizes, reverse=True)
+        assert sizes[-1] <= MIN_BATCH and sizes[0] >= 2 * MIN_BATCH
     slot_of: dict[float, set] = {}
     per_slot = [0] * n_workers
     for slot, batch in plan:

@@ -33,6 +33,7 @@ __all__ = [
     "QUIET",
     "run_cases",
     "batches",
+    "guided",
     "shares",
     "tasks",
 ]
@@ -41,9 +42,11 @@ CONNECT_TIMEOUT = 8.0
 """Seconds to wait for a scheduler (``--scheduler``) or for its first worker."""
 MAX_BATCH = 64
 """Most cases per Dask task."""
+MIN_BATCH = 4
+"""Fewest cases per Dask task (but the last of a worker's share)."""
 TASKS_PER_WORKER = 4
-"""Tasks per worker when the cases allow (fewer, larger tasks cost less to schedule;
-a few per worker keep the progress moving and the end of the sweep balanced)."""
+"""A task takes 1/TASKS_PER_WORKER of the cases its worker has left (:func:`guided`):
+large tasks first (less to schedule), small ones last (a balanced end)."""
 LOST_RETRIES = 1
 """Extra runs, alone on a worker, of a case whose worker died (then: ``worker_lost``)."""
 
@@ -243,19 +246,32 @@ def tasks(
 ) -> list[tuple[int | None, list[Case]]]:
     """Cases cut into Dask tasks: ``[(worker slot or None, cases), ...]``.
 
-    Default: each worker's :func:`shares` cut into :data:`TASKS_PER_WORKER` tasks of at
-    most :data:`MAX_BATCH` cases, marked with its slot (``0 .. n_workers - 1``: the
-    worker it should run on, for its caches). With ``size``: tasks of ``size``
-    consecutive cases, on any worker.
+    Default: each worker's :func:`shares` cut into tasks of decreasing size
+    (:func:`guided`), marked with its slot (``0 .. n_workers - 1``: the worker it should
+    run on, for its caches; another worker may take it when idle). With ``size``: tasks
+    of ``size`` consecutive cases, on any worker.
     """
     if size is not None:
         return [(None, list(cases[i : i + size])) for i in range(0, len(cases), size)]
     n = max(1, n_workers)
-    size = max(1, min(MAX_BATCH, math.ceil(len(cases) / (TASKS_PER_WORKER * n))))
-    out: list[tuple[int | None, list[Case]]] = []
-    for slot, share in enumerate(shares(cases, n)):
-        k = math.ceil(len(share) / size)
-        out.extend((slot, share[j * len(share) // k : (j + 1) * len(share) // k]) for j in range(k))
+    return [(slot, chunk) for slot, share in enumerate(shares(cases, n)) for chunk in guided(share)]
+
+
+def guided(share: Sequence[Case]) -> list[list[Case]]:
+    """One worker's cases in tasks of decreasing size (guided self-scheduling).
+
+    Each task takes 1/:data:`TASKS_PER_WORKER` of the cases left (at least
+    :data:`MIN_BATCH`, at most :data:`MAX_BATCH`), so the first tasks are large (little
+    Dask overhead per case) and the last ones small: a worker that finishes early finds
+    small tasks left to steal from a slower one, and the end of the sweep waits for a few
+    cases, not for a quarter of a worker's share. 100 cases: 25, 19, 14, 11, 8, 6, 5, 4,
+    4, 4.
+    """
+    out, i, n = [], 0, len(share)
+    while i < n:
+        size = min(MAX_BATCH, max(MIN_BATCH, math.ceil((n - i) / TASKS_PER_WORKER)))
+        out.append(list(share[i : i + size]))
+        i += size
     return out
 
 
