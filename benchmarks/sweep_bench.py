@@ -38,7 +38,7 @@ PROBLEM = "five_bar_thesis"
 SETS = ["plan.samples=41"]
 GRID = ["timing.crossing_speed=0.5:1.5:20", "robot.m2=1.0:2.0:10"]  # 200 cases
 METHOD = "polynomial"
-REPEATS = 3
+REPEATS = 5
 """Back-to-back (serial, parallel) pairs per run kind."""
 IDLE_S = 2.0
 """Seconds the warmed cluster is left idle to measure its background CPU rate."""

@@ -45,20 +45,12 @@ distributed = pytest.importorskip("distributed")
 
 @pytest.fixture(scope="module")
 def client():
-    """A local cluster of 2 worker processes, shared by the tests of this file."""
-    import logging
+    """A local cluster of 2 worker processes as ``crossing sweep`` starts it, shared by
+    the tests of this file."""
+    from crossing.sweep.runner import local_cluster
 
-    cluster = distributed.LocalCluster(
-        n_workers=2,
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=None,
-        silence_logs=logging.CRITICAL,
-    )
-    c = distributed.Client(cluster, set_as_default=False)
-    yield c
-    c.close()
-    cluster.close()
+    with local_cluster(2) as c:
+        yield c
 
 
 @pytest.fixture(scope="module")
@@ -240,6 +232,20 @@ def test_local_cluster_sweep_matches_serial_plans(client, reference, tmp_path):
     assert record["format"] == "crossing-sweep"
     assert record["problem"]["plan"]["samples"] == 41
     assert record["grid"] == {"timing.crossing_speed": [repr(v) for v in SPEEDS]}
+
+
+def test_local_clusters_run_quiet(client):
+    """The workers of a sweep's own cluster run without Dask's statistical profiler
+    (a thread sampling the planning thread every 10 ms) and with slow monitors."""
+    import dask
+
+    from crossing.sweep.runner import QUIET
+
+    got = client.run(lambda: {k: dask.config.get(k) for k in QUIET})
+    assert len(got) == 2
+    for settings in got.values():
+        assert settings == QUIET
+        assert settings["distributed.worker.profile.enabled"] is False
 
 
 def test_workers_are_long_lived_processes(client):
