@@ -86,14 +86,8 @@ from crossing.errors import ProblemError
 from crossing.problem.overrides import apply_overrides, override_items
 from crossing.problem.robot import get_robot, robot_keys
 from crossing.problem.schema import SECTIONS, dot, sections
-from crossing.problem.source import (
-    DICT_SOURCE,
-    MAX_ITEMS,
-    check_shape,
-    plain,
-    read_source,
-)
-from crossing.problem.validate import revalidate, validate
+from crossing.problem.source import DICT_SOURCE, check_shape, count_items, plain, read_source
+from crossing.problem.validate import check_changed_shape, revalidate, validate
 from robots.base import RobotSpec
 
 __all__ = ["Problem", "load_problem", "valid_keys"]
@@ -333,20 +327,6 @@ def _make(
 # ------------------------------------------------------------ fast overrides, pickling
 
 
-def _items(value: Any) -> int:
-    """The values of a nested problem, counted as ``check_shape`` counts them.
-
-    Every mapping and sequence adds its length.
-    """
-    if isinstance(value, Mapping):
-        return len(value) + sum(_items(v) for v in value.values())
-    if isinstance(value, list | tuple):
-        return len(value) + sum(_items(v) for v in value)
-    if isinstance(value, np.ndarray):
-        return int(value.size)
-    return 0
-
-
 _FAST_REFUSED = ("name", "model", "module")
 """``robot.*`` keys that change which robot it is: :meth:`Problem.with_values` takes the
 full path for them."""
@@ -375,20 +355,11 @@ def _with_values(problem: Problem, overrides: Any) -> Problem:
     cache = problem.__dict__.get("_fast")
     if cache is None:
         schema = sections(robot_keys(spec), spec.task_names, spec.actuator_names)
-        cache = (schema, _items(problem.data))
+        cache = (schema, count_items(problem.data))
         object.__setattr__(problem, "_fast", cache)  # not a field: not compared, not pickled
     schema, base_items = cache
-    # check_shape of the changed values, in the order the whole check would meet them
-    # (the base values passed it already); near the size limit, the whole check.
-    order = {s: list(problem.data[s]) for s in changed}
-    shape = {
-        s: dict(sorted(changed[s].items(), key=lambda kv, o=order[s]: _rank(o, kv[0])))
-        for s in SECTIONS
-        if s in changed
-    }
-    if base_items + _items(shape) > MAX_ITEMS:
+    if not check_changed_shape(problem.data, changed, base_items):  # near the size limit
         return load_problem(problem.data, overrides)
-    check_shape(shape)
     data = revalidate(problem.data, changed, schema)
     frozen = {k: (_freeze(v) if k in changed else v) for k, v in data.items()}
     given = {k: v for k, v in problem.data.items()}
@@ -398,10 +369,6 @@ def _with_values(problem: Problem, overrides: Any) -> Problem:
     if "robot" in changed:
         params = MappingProxyType({k: v for k, v in data["robot"].items() if k in spec.defaults})
     return _make(spec, MappingProxyType(frozen), params, MappingProxyType(given), DICT_SOURCE)
-
-
-def _rank(order: list[str], name: str) -> tuple[int, int]:
-    return (0, order.index(name)) if name in order else (1, 0)
 
 
 def _thaw(value: Any) -> Any:

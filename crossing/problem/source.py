@@ -36,6 +36,7 @@ __all__ = [
     "MAX_ITEMS",
     "MAX_TEXT",
     "check_shape",
+    "count_items",
     "loads_toml",
     "plain",
     "read_source",
@@ -139,6 +140,20 @@ def check_shape(raw: Any, what: str = "the problem") -> None:
                 stack.append((v, depth + 1, deeper))
         else:
             stack.extend((v, depth + 1, key) for v in children)
+
+
+def count_items(value: Any) -> int:
+    """The values of a nested problem as :func:`check_shape` counts them.
+
+    Every mapping and sequence adds its length (arrays: their size).
+    """
+    if isinstance(value, Mapping):
+        return len(value) + sum(count_items(v) for v in value.values())
+    if isinstance(value, list | tuple):
+        return len(value) + sum(count_items(v) for v in value)
+    if isinstance(value, np.ndarray):
+        return int(value.size)
+    return 0
 
 
 def plain(value: Any) -> Any:

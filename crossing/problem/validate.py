@@ -26,10 +26,16 @@ from crossing.problem.schema import (
     sections,
     short,
 )
-from crossing.problem.source import DICT_SOURCE, plain
+from crossing.problem.source import DICT_SOURCE, MAX_ITEMS, check_shape, count_items, plain
 from robots.base import RobotSpec
 
-__all__ = ["validate", "revalidate", "check_relations", "DICT_DEFAULT_NAME"]
+__all__ = [
+    "DICT_DEFAULT_NAME",
+    "check_changed_shape",
+    "check_relations",
+    "revalidate",
+    "validate",
+]
 
 DICT_DEFAULT_NAME = "unnamed"
 """The ``name`` of a problem given as a mapping without one."""
@@ -110,6 +116,43 @@ def revalidate(
             out[section] = data[section]
     check_relations(out)
     return out
+
+
+def check_changed_shape(
+    data: Mapping[str, Any], changed: Mapping[str, Mapping[str, Any]], base_items: int
+) -> bool:
+    """``check_shape`` of ``data`` with ``changed`` applied, walking only the changes.
+
+    ``data`` passed the check already. The values are walked in the order the whole
+    walk meets them (sections in file order, keys in ``data``'s order, new keys last),
+    so the first excess is the one the whole check reports, with its message.
+
+    Args:
+        data: a validated problem's data.
+        changed: section -> key -> new value.
+        base_items: :func:`~crossing.problem.source.count_items` of ``data``.
+
+    Returns:
+        False if the changed problem may hold more than :data:`MAX_ITEMS` values (then
+        only the whole check can say which key passes it); True otherwise.
+
+    Raises:
+        ProblemError: a changed value too long or nested too deep.
+    """
+    shape = {}
+    for section in SECTIONS:
+        if section in changed:
+            order = list(data[section])
+            shape[section] = dict(
+                sorted(
+                    changed[section].items(),
+                    key=lambda kv, o=order: (0, o.index(kv[0])) if kv[0] in o else (1, 0),
+                )
+            )
+    if base_items + count_items(shape) > MAX_ITEMS:
+        return False
+    check_shape(shape)
+    return True
 
 
 def check_relations(data: Mapping[str, Any]) -> None:
