@@ -107,6 +107,8 @@ CASES = [
     {"timing.duration": "x" * 10_001},
     {"path.end": [[[[[[[[[[[[[[[[[[0.1]]]]]]]]]]]]]]]]]]},
     {"path.end": list(range(10_001))},
+    {"path.end": [[[[[[[[[[[[[[[[[[0.1]]]]]]]]]]]]]]]]]], "timing.duration": "x" * 10_001},
+    {"timing.duration": "x" * 10_001, "path.end": "y" * 10_001, "robot.new": "z" * 10_001},
     {"timing.duration": 0.5, "robot.m2": -1.0, "path.end": "x"},
     # the whole path: another robot, a top-level key, a dotted key, a section alone
     {"robot.name": "paminsa"},
