@@ -311,34 +311,42 @@ def run_cases(
     attempts: dict[int, int] = {}
     alone: list[Any] = []  # the isolated case in flight (at most one)
 
-    def submit(batch: list[Case], slot: int | None = None) -> Any:
-        payload = [(c.index, dict(c.values), c.method) for c in batch]
+    def submit(group: list[list[Case]], slot: int | None = None) -> list[Any]:
+        """One message to the scheduler for the tasks of one worker slot."""
         where = {}
         if slot is not None and slot < len(addresses):  # preferred, not required
             where = {"workers": [addresses[slot]], "allow_other_workers": True}
-        fut = client.submit(run_batch, base, payload, plan_fn, pure=False, **where)
-        by_future[fut] = batch
-        return fut
+        payloads = [[(c.index, dict(c.values), c.method) for c in batch] for batch in group]
+        n = len(group)
+        futs = client.map(run_batch, [base] * n, payloads, [plan_fn] * n, pure=False, **where)
+        by_future.update(zip(futs, group, strict=True))
+        return futs
 
+    slots: dict[int | None, list[list[Case]]] = {}
     for slot, batch in tasks(cases, n_workers, batch_size):
-        submit(batch, slot)
+        slots.setdefault(slot, []).append(batch)
+    for slot, group in slots.items():
+        submit(group, slot)
     if on_start is not None:
         on_start()
-    pending = distributed.as_completed(list(by_future), loop=client.loop)
-    for fut in pending:
+    # results fetched on the event loop as tasks finish (no round trip per .result())
+    pending = distributed.as_completed(
+        list(by_future), loop=client.loop, with_results=True, raise_errors=False
+    )
+    for fut, result in pending:
         batch = by_future.pop(fut)
         if alone and fut is alone[0]:
             alone.clear()
         if fut.status == "finished":
-            result = dict(fut.result())
-            on_rows([(c, result[c.index]) for c in batch])
+            rows = dict(result)
+            on_rows([(c, rows[c.index]) for c in batch])
         elif fut.status == "cancelled":
             raise CrossingError(
                 "lost the Dask scheduler before the sweep ended; the rows written so far "
                 "are kept: run the same sweep again to resume"
             )
         else:
-            exc = fut.exception()
+            exc = result if isinstance(result, BaseException) else fut.exception()
             if isinstance(exc, distributed.KilledWorker) and len(batch) > 1:
                 isolate.extend(batch)  # find the case that kills its worker
             elif isinstance(exc, distributed.KilledWorker):
@@ -353,5 +361,5 @@ def run_cases(
                 msg = f"{type(exc).__name__}: {exc}"
                 on_rows([(c, failure_row(c.values, c.method, "exception", msg)) for c in batch])
         if isolate and not alone:  # one case at a time, so a killer takes no one with it
-            alone.append(submit([isolate.popleft()]))
+            alone.extend(submit([[isolate.popleft()]]))
             pending.add(alone[0])
