@@ -61,8 +61,8 @@ def _plain(value: Any) -> Any:
 class Sweep:
     """A validated sweep, before it runs: the problem, the grid, the cases, the columns.
 
-    Built by :func:`prepare`; every case has been validated with
-    :func:`crossing.load_problem`.
+    Built by :func:`prepare`; every case has been validated as
+    :func:`crossing.load_problem` would (:meth:`~crossing.problem.Problem.with_values`).
 
     Attributes:
         problem: the base problem (``overrides`` applied).
@@ -179,9 +179,9 @@ def sweep(
         plan_fn: ``plan_fn(problem, method) -> Solution`` run on the workers (default
             :func:`crossing.plan`); must be importable there (a module-level function).
         batch_size: cases per Dask task (consecutive cases, on any worker). Default:
-            about 4 tasks per worker of at most 64 cases, the cases of one robot
-            (``robot.*`` grid values) on one worker (see
-            :func:`crossing.sweep.runner.tasks`).
+            tasks of decreasing size per worker (a quarter of the cases it has left,
+            4 to 64), the cases of one robot (``robot.*`` grid values) on one worker
+            (see :func:`crossing.sweep.runner.tasks`).
 
     Returns:
         A DataFrame with the result columns (grid values TOML-typed, numbers float, NaN

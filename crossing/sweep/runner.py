@@ -1,10 +1,11 @@
 """Running sweep cases on Dask: a local cluster by default, or an existing scheduler.
 
-Cases go to the workers in a few large batches per worker; each worker is a long-lived
-process, so the planning caches (robot models, path analyses, built NLP solvers) serve
-every case it runs, and the cases of one robot (``robot.*`` grid values) are kept on one
-worker, so no two workers build the same model. A batch
-whose worker dies is re-run by Dask on another worker; a batch that kills its worker
+Cases go to the workers in batches (Dask tasks) of decreasing size per worker
+(:func:`guided`), each carrying the base problem and its cases' grid values; each worker
+is a long-lived process, so the planning caches (robot models, path analyses, built NLP
+solvers) serve every case it runs, and the cases of one robot (``robot.*`` grid values)
+are kept on one worker, so no two workers build the same model. A batch whose worker
+dies is re-run by Dask on another worker; a batch that kills its worker
 every time (``distributed.KilledWorker``) is split into single cases run one at a time,
 and a case that kills its worker again (:data:`LOST_RETRIES`) is recorded as
 ``worker_lost``.
