@@ -268,12 +268,14 @@ def rows(workers: tuple[int, ...] = (1, 2), grid=GRID, repeats: int = REPEATS) -
             row["target"] = ">= 1.7x serial"
             row["met"] = row["ratio"] >= 1.7
             if not row["met"]:
+                free = row["free_cores"]
+                load = row["load_1min"]
                 row["why"] = (
-                    f"{row['free_cores']:.2f} cores free at rest (load average "
-                    f"{row['load_1min']:.2f} on {os.cpu_count()} cores); 2 plain processes "
-                    f"reached {out[1]['ratio']:.2f}x, the sweep {row['ratio']:.2f}x "
-                    f"({row['ratio'] / out[1]['ratio']:.0%} of it); parent CPU "
-                    f"{1e3 * row['parent_cpu_per_case_s']:.2f} ms per case of a "
+                    f"{'?' if free is None else f'{free:.2f}'} cores free at rest (load "
+                    f"average {'?' if load is None else f'{load:.2f}'} on {os.cpu_count()} "
+                    f"cores); 2 plain processes reached {out[1]['ratio']:.2f}x, the sweep "
+                    f"{row['ratio']:.2f}x ({row['ratio'] / out[1]['ratio']:.0%} of it); "
+                    f"parent CPU {1e3 * row['parent_cpu_per_case_s']:.2f} ms per case of a "
                     f"{1e3 * serial / n:.2f} ms plan"
                 )
         out.append(row)
