@@ -63,6 +63,17 @@ def _serial(cases) -> tuple[float, float]:
     return wall, time.process_time() - c0
 
 
+def _plan_only_cpu(cases) -> float:
+    """CPU seconds of ``crossing.plan`` alone on the cases' problems (built beforehand)."""
+    import crossing
+
+    problems = [crossing.load_problem(PROBLEM, [*SETS, *c]) for c in cases]
+    c0 = time.process_time()
+    for p in problems:
+        crossing.plan(p, METHOD)
+    return time.process_time() - c0
+
+
 def _warm() -> None:
     import crossing
 
@@ -124,6 +135,7 @@ def _on_cluster(n_workers: int, grid, cases, folder: Path, repeats: int) -> dict
             free = _free_cores()
             load = _load()
             serial, serial_cpu = _serial(cases)
+            plan_only = _plan_only_cpu(cases) if n_workers == 1 else None
             (p0, w0), t0 = _cpu(client), time.perf_counter()
             table = sweep(
                 PROBLEM,
@@ -145,6 +157,7 @@ def _on_cluster(n_workers: int, grid, cases, folder: Path, repeats: int) -> dict
                 {
                     "serial_s": serial,
                     "serial_cpu_s": serial_cpu,
+                    "plan_only_cpu_s": plan_only,
                     "wall_s": wall,
                     "ratio": serial / wall,
                     "parent_cpu_s": p1 - p0,
@@ -207,9 +220,13 @@ def rows(workers: tuple[int, ...] = (1, 2), grid=GRID, repeats: int = REPEATS) -
         [s]), ``overhead_fraction`` [-], the same in CPU time of every process
         (``cpu_overhead_s``, ``cpu_overhead_fraction``), the share of it the idle
         cluster burns anyway per case of wall time (``background_cpu_s``) and the rest
-        (``net_cpu_overhead_fraction``). ``met``: the larger of the wall and CPU
-        fractions is <= 10 %. The 2-worker row's ``why`` says, when the target is not
-        met, what the machine allowed.
+        (``net_cpu_overhead_fraction``); and, stricter, the sweep's CPU against
+        ``crossing.plan`` alone on problems built beforehand (``plan_only_cpu_s`` per
+        case, ``cpu_overhead_vs_plan_only_fraction``: the serial loop's
+        ``load_problem`` counted as overhead too, as the sweep's own problem building
+        is). ``met``: the larger of the wall and CPU fractions is <= 10 %. The
+        2-worker row's ``why`` says, when the target is not met, what the machine
+        allowed.
     """
     from crossing.sweep import prepare
 
@@ -302,6 +319,11 @@ def rows(workers: tuple[int, ...] = (1, 2), grid=GRID, repeats: int = REPEATS) -
                 "cpu_overhead_fraction": cpu_overhead / plan_cpu,
                 "background_cpu_s": background,
                 "net_cpu_overhead_fraction": (cpu_overhead - background) / plan_cpu,
+                "plan_only_cpu_s": _median(pairs, "plan_only_cpu_s") / n,
+                "cpu_overhead_vs_plan_only_fraction": statistics.median(
+                    (p["parent_cpu_s"] + p["worker_cpu_s"]) / p["plan_only_cpu_s"] - 1
+                    for p in pairs
+                ),
                 "target": "<= 10 % of a plan",
                 "met": max(overhead / plan_s, cpu_overhead / plan_cpu) <= 0.10,
             }
