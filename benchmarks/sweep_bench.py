@@ -12,8 +12,9 @@ How it is measured, so that a ratio is not an artefact of a loaded machine:
 - the serial baseline is a user's loop, ``crossing.plan(crossing.load_problem(PROBLEM,
   [*SETS, *case]))`` per case, in this process (warmed by one plan first);
 - the local clusters are the ones ``crossing sweep`` starts
-  (:func:`crossing.sweep.runner.local_cluster`), started and warmed with a small sweep
-  before the clock starts: the rates are the steady state of a sweep, not its start-up;
+  (:func:`crossing.sweep.runner.local_cluster`), started and warmed with the same sweep
+  before the clock starts, as this process is with the same loop: the rates are the
+  steady state (models built, caches filled), not the start-up;
 - each ratio is a pair, serial then sweep, back to back; the pair is repeated
   :data:`REPEATS` times and the median is reported (every pair is in ``pairs``);
 - beside each run: the 1-minute load average and the cores the rest of the machine
@@ -118,15 +119,9 @@ def _on_cluster(n_workers: int, grid, cases, folder: Path, repeats: int) -> dict
 
     pairs = []
     with local_cluster(n_workers) as client:
-        speeds = [0.5 + 0.1 * k for k in range(4 * n_workers)]  # warm every worker
-        sweep(
-            PROBLEM,
-            {"timing.crossing_speed": speeds},
-            METHOD,
-            client=client,
-            overrides=SETS,
-            progress=False,
-        )
+        # warm every worker with the sweep itself: each builds its robots' models once,
+        # as the serial loop's process did (the timed runs are the steady state)
+        sweep(PROBLEM, grid, METHOD, client=client, overrides=SETS, progress=False)
         (p0, w0), t0 = _cpu(client), time.perf_counter()
         time.sleep(IDLE_S)
         (p1, w1) = _cpu(client)
@@ -234,6 +229,7 @@ def rows(workers: tuple[int, ...] = (1, 2), grid=GRID, repeats: int = REPEATS) -
     cases = [[f"{k}={v!r}" for k, v in c.values.items()] for c in sw.cases]
     n = len(cases)
     _warm()
+    _plan_all(cases)  # this process's caches hold every robot of the grid, as a worker's will
     procs = _on_processes(cases, repeats)
     runs = {}
     with tempfile.TemporaryDirectory() as tmp:
