@@ -499,7 +499,10 @@ def test_tasks_keep_one_robot_on_one_worker(n_workers):
     for slot in range(n_workers):  # each worker's tasks shrink: a balanced end
         sizes = [len(b) for s, b in plan if s == slot]
         assert sizes == sorted(sizes, reverse=True)
-        assert sizes[-1] <= MIN_BATCH and sizes[0] >= 2 * MIN_BATCH
+        if n_workers > 1:
+            assert sizes[-1] <= MIN_BATCH and sizes[0] >= 2 * MIN_BATCH
+        else:  # one worker, nothing to balance: the fewest tasks
+            assert len(sizes) == -(-200 // MAX_BATCH) and max(sizes) - min(sizes) <= 1
     slot_of: dict[float, set] = {}
     per_slot = [0] * n_workers
     for slot, batch in plan:

@@ -180,8 +180,9 @@ def sweep(
             :func:`crossing.plan`); must be importable there (a module-level function).
         batch_size: cases per Dask task (consecutive cases, on any worker). Default:
             tasks of decreasing size per worker (a quarter of the cases it has left,
-            4 to 64), the cases of one robot (``robot.*`` grid values) on one worker
-            (see :func:`crossing.sweep.runner.tasks`).
+            4 to 64; one worker: equal tasks of at most 64), the cases of one robot
+            (``robot.*`` grid values) on one worker (see
+            :func:`crossing.sweep.runner.tasks`).
 
     Returns:
         A DataFrame with the result columns (grid values TOML-typed, numbers float, NaN

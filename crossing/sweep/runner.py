@@ -249,12 +249,17 @@ def tasks(
 
     Default: each worker's :func:`shares` cut into tasks of decreasing size
     (:func:`guided`), marked with its slot (``0 .. n_workers - 1``: the worker it should
-    run on, for its caches; another worker may take it when idle). With ``size``: tasks
+    run on, for its caches; another worker may take it when idle); with one worker,
+    nothing to balance: equal tasks of at most :data:`MAX_BATCH` cases (each task costs
+    the parent a few ms of event-loop CPU). With ``size``: tasks
     of ``size`` consecutive cases, on any worker.
     """
     if size is not None:
         return [(None, list(cases[i : i + size])) for i in range(0, len(cases), size)]
     n = max(1, n_workers)
+    if n == 1:  # nothing to balance: the fewest tasks of at most MAX_BATCH cases
+        k = math.ceil(len(cases) / MAX_BATCH)
+        return [(0, list(cases[j * len(cases) // k : (j + 1) * len(cases) // k])) for j in range(k)]
     return [(slot, chunk) for slot, share in enumerate(shares(cases, n)) for chunk in guided(share)]
 
 
