@@ -45,20 +45,12 @@ distributed = pytest.importorskip("distributed")
 
 @pytest.fixture(scope="module")
 def client():
-    """A local cluster of 2 worker processes, shared by the tests of this file."""
-    import logging
+    """A local cluster of 2 worker processes as ``crossing sweep`` starts it, shared by
+    the tests of this file."""
+    from crossing.sweep.runner import local_cluster
 
-    cluster = distributed.LocalCluster(
-        n_workers=2,
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=None,
-        silence_logs=logging.CRITICAL,
-    )
-    c = distributed.Client(cluster, set_as_default=False)
-    yield c
-    c.close()
-    cluster.close()
+    with local_cluster(2) as c:
+        yield c
 
 
 @pytest.fixture(scope="module")
@@ -240,6 +232,20 @@ def test_local_cluster_sweep_matches_serial_plans(client, reference, tmp_path):
     assert record["format"] == "crossing-sweep"
     assert record["problem"]["plan"]["samples"] == 41
     assert record["grid"] == {"timing.crossing_speed": [repr(v) for v in SPEEDS]}
+
+
+def test_local_clusters_run_quiet(client):
+    """The workers of a sweep's own cluster run without Dask's statistical profiler
+    (a thread sampling the planning thread every 10 ms) and with slow monitors."""
+    import dask
+
+    from crossing.sweep.runner import QUIET
+
+    got = client.run(lambda: {k: dask.config.get(k) for k in QUIET})
+    assert len(got) == 2
+    for settings in got.values():
+        assert settings == QUIET
+        assert settings["distributed.worker.profile.enabled"] is False
 
 
 def test_workers_are_long_lived_processes(client):
@@ -481,7 +487,7 @@ def _grid_cases(grid: dict) -> list:
 def test_tasks_keep_one_robot_on_one_worker(n_workers):
     """200 cases over 10 robots: every case once, a few tasks per worker, a robot's
     cases all on one worker slot, the slots within one robot of each other."""
-    from crossing.sweep.runner import MAX_BATCH, TASKS_PER_WORKER, tasks
+    from crossing.sweep.runner import MAX_BATCH, MIN_BATCH, tasks
 
     speeds = [0.5 + 0.05 * k for k in range(20)]
     masses = [1.0 + 0.1 * k for k in range(10)]
@@ -489,7 +495,14 @@ def test_tasks_keep_one_robot_on_one_worker(n_workers):
     plan = tasks(cases, n_workers)
     assert sorted(c.index for _, b in plan for c in b) == list(range(200))
     assert all(0 < len(b) <= MAX_BATCH for _, b in plan)
-    assert len(plan) <= TASKS_PER_WORKER * n_workers + n_workers
+    assert len(plan) <= 15 * n_workers  # a few large tasks, then small ones
+    for slot in range(n_workers):  # each worker's tasks shrink: a balanced end
+        sizes = [len(b) for s, b in plan if s == slot]
+        assert sizes == sorted(sizes, reverse=True)
+        if n_workers > 1:
+            assert sizes[-1] <= MIN_BATCH and sizes[0] >= 2 * MIN_BATCH
+        else:  # one worker, nothing to balance: the fewest tasks
+            assert len(sizes) == -(-200 // MAX_BATCH) and max(sizes) - min(sizes) <= 1
     slot_of: dict[float, set] = {}
     per_slot = [0] * n_workers
     for slot, batch in plan:

@@ -1,10 +1,11 @@
 """Running sweep cases on Dask: a local cluster by default, or an existing scheduler.
 
-Cases go to the workers in a few large batches per worker; each worker is a long-lived
-process, so the planning caches (robot models, path analyses, built NLP solvers) serve
-every case it runs, and the cases of one robot (``robot.*`` grid values) are kept on one
-worker, so no two workers build the same model. A batch
-whose worker dies is re-run by Dask on another worker; a batch that kills its worker
+Cases go to the workers in batches (Dask tasks) of decreasing size per worker
+(:func:`guided`), each carrying the base problem and its cases' grid values; each worker
+is a long-lived process, so the planning caches (robot models, path analyses, built NLP
+solvers) serve every case it runs, and the cases of one robot (``robot.*`` grid values)
+are kept on one worker, so no two workers build the same model. A batch whose worker
+dies is re-run by Dask on another worker; a batch that kills its worker
 every time (``distributed.KilledWorker``) is split into single cases run one at a time,
 and a case that kills its worker again (:data:`LOST_RETRIES`) is recorded as
 ``worker_lost``.
@@ -29,8 +30,11 @@ __all__ = [
     "MAX_BATCH",
     "Progress",
     "dask_client",
+    "local_cluster",
+    "QUIET",
     "run_cases",
     "batches",
+    "guided",
     "shares",
     "tasks",
 ]
@@ -39,9 +43,11 @@ CONNECT_TIMEOUT = 8.0
 """Seconds to wait for a scheduler (``--scheduler``) or for its first worker."""
 MAX_BATCH = 64
 """Most cases per Dask task."""
+MIN_BATCH = 4
+"""Fewest cases per Dask task (but the last of a worker's share)."""
 TASKS_PER_WORKER = 4
-"""Tasks per worker when the cases allow (fewer, larger tasks cost less to schedule;
-a few per worker keep the progress moving and the end of the sweep balanced)."""
+"""A task takes 1/TASKS_PER_WORKER of the cases its worker has left (:func:`guided`):
+large tasks first (less to schedule), small ones last (a balanced end)."""
 LOST_RETRIES = 1
 """Extra runs, alone on a worker, of a case whose worker died (then: ``worker_lost``)."""
 
@@ -114,8 +120,6 @@ def dask_client(
         CrossingError: the scheduler does not answer within :data:`CONNECT_TIMEOUT`, has
             no worker, or its workers cannot import ``crossing``.
     """
-    import logging
-
     import distributed
 
     if client is not None:
@@ -141,15 +145,49 @@ def dask_client(
     n = workers or os.cpu_count() or 1
     if n < 1:
         raise CrossingError(f"workers must be >= 1, got {n}", workers=n)
-    cluster = distributed.LocalCluster(
-        n_workers=n,
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=None,
-        silence_logs=logging.CRITICAL,
-    )
+    with local_cluster(n) as own:
+        yield own
+
+
+QUIET = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.admin.system-monitor.disk": False,
+    "distributed.admin.tick.interval": "200ms",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
+"""Dask settings of the local clusters a sweep starts: no statistical profiler in the
+workers (a thread sampling the planning thread every 10 ms), and the system and memory
+monitors and the event-loop health check at a slower pace. Measured on the benchmark's
+2-worker cluster at rest: 0.09 CPU s per s with Dask's defaults, 0.03 with these (the
+rest of the machine gets the difference)."""
+
+
+@contextmanager
+def local_cluster(n_workers: int) -> Iterator[Any]:
+    """A client on a new local cluster of ``n_workers`` worker processes, closed on exit.
+
+    One thread per worker, the settings :data:`QUIET`, no dashboard.
+    """
+    import logging
+
+    import dask
+    import distributed
+
+    with dask.config.set(QUIET):  # read by the scheduler, the nannies and the client
+        cluster = distributed.LocalCluster(
+            n_workers=n_workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.CRITICAL,
+        )
+        try:
+            own = distributed.Client(cluster, set_as_default=False)
+        except BaseException:
+            cluster.close()
+            raise
     try:
-        own = distributed.Client(cluster, set_as_default=False)
         try:
             yield own
         finally:
@@ -209,19 +247,37 @@ def tasks(
 ) -> list[tuple[int | None, list[Case]]]:
     """Cases cut into Dask tasks: ``[(worker slot or None, cases), ...]``.
 
-    Default: each worker's :func:`shares` cut into :data:`TASKS_PER_WORKER` tasks of at
-    most :data:`MAX_BATCH` cases, marked with its slot (``0 .. n_workers - 1``: the
-    worker it should run on, for its caches). With ``size``: tasks of ``size``
-    consecutive cases, on any worker.
+    Default: each worker's :func:`shares` cut into tasks of decreasing size
+    (:func:`guided`), marked with its slot (``0 .. n_workers - 1``: the worker it should
+    run on, for its caches; another worker may take it when idle); with one worker,
+    nothing to balance: equal tasks of at most :data:`MAX_BATCH` cases (each task costs
+    the parent a few ms of event-loop CPU). With ``size``: tasks
+    of ``size`` consecutive cases, on any worker.
     """
     if size is not None:
         return [(None, list(cases[i : i + size])) for i in range(0, len(cases), size)]
     n = max(1, n_workers)
-    size = max(1, min(MAX_BATCH, math.ceil(len(cases) / (TASKS_PER_WORKER * n))))
-    out: list[tuple[int | None, list[Case]]] = []
-    for slot, share in enumerate(shares(cases, n)):
-        k = math.ceil(len(share) / size)
-        out.extend((slot, share[j * len(share) // k : (j + 1) * len(share) // k]) for j in range(k))
+    if n == 1:  # nothing to balance: the fewest tasks of at most MAX_BATCH cases
+        k = math.ceil(len(cases) / MAX_BATCH)
+        return [(0, list(cases[j * len(cases) // k : (j + 1) * len(cases) // k])) for j in range(k)]
+    return [(slot, chunk) for slot, share in enumerate(shares(cases, n)) for chunk in guided(share)]
+
+
+def guided(share: Sequence[Case]) -> list[list[Case]]:
+    """One worker's cases in tasks of decreasing size (guided self-scheduling).
+
+    Each task takes 1/:data:`TASKS_PER_WORKER` of the cases left (at least
+    :data:`MIN_BATCH`, at most :data:`MAX_BATCH`), so the first tasks are large (little
+    Dask overhead per case) and the last ones small: a worker that finishes early finds
+    small tasks left to steal from a slower one, and the end of the sweep waits for a few
+    cases, not for a quarter of a worker's share. 100 cases: 25, 19, 14, 11, 8, 6, 5, 4,
+    4, 4.
+    """
+    out, i, n = [], 0, len(share)
+    while i < n:
+        size = min(MAX_BATCH, max(MIN_BATCH, math.ceil((n - i) / TASKS_PER_WORKER)))
+        out.append(list(share[i : i + size]))
+        i += size
     return out
 
 
@@ -232,7 +288,7 @@ def batches(cases: Sequence[Case], n_workers: int, size: int | None = None) -> l
 
 def run_cases(
     client: Any,
-    base: dict,
+    base: Any,
     cases: Sequence[Case],
     on_rows: Callable[[list[tuple[Case, dict]]], None],
     plan_fn: Callable[..., Any] | None = None,
@@ -240,6 +296,10 @@ def run_cases(
     on_start: Callable[[], None] | None = None,
 ) -> None:
     """Run ``cases`` on ``client``'s workers; ``on_rows`` gets each finished batch.
+
+    ``base`` is the base :class:`~crossing.problem.Problem` (or its data); a task carries
+    it and its cases' grid values, and the worker applies them
+    (:func:`crossing.sweep.worker.run_batch`).
 
     ``on_start`` is called once the cases are submitted.
 
@@ -257,34 +317,42 @@ def run_cases(
     attempts: dict[int, int] = {}
     alone: list[Any] = []  # the isolated case in flight (at most one)
 
-    def submit(batch: list[Case], slot: int | None = None) -> Any:
-        payload = [(c.index, dict(c.values), c.method) for c in batch]
+    def submit(group: list[list[Case]], slot: int | None = None) -> list[Any]:
+        """One message to the scheduler for the tasks of one worker slot."""
         where = {}
         if slot is not None and slot < len(addresses):  # preferred, not required
             where = {"workers": [addresses[slot]], "allow_other_workers": True}
-        fut = client.submit(run_batch, base, payload, plan_fn, pure=False, **where)
-        by_future[fut] = batch
-        return fut
+        payloads = [[(c.index, dict(c.values), c.method) for c in batch] for batch in group]
+        n = len(group)
+        futs = client.map(run_batch, [base] * n, payloads, [plan_fn] * n, pure=False, **where)
+        by_future.update(zip(futs, group, strict=True))
+        return futs
 
+    slots: dict[int | None, list[list[Case]]] = {}
     for slot, batch in tasks(cases, n_workers, batch_size):
-        submit(batch, slot)
+        slots.setdefault(slot, []).append(batch)
+    for slot, group in slots.items():
+        submit(group, slot)
     if on_start is not None:
         on_start()
-    pending = distributed.as_completed(list(by_future), loop=client.loop)
-    for fut in pending:
+    # results fetched on the event loop as tasks finish (no round trip per .result())
+    pending = distributed.as_completed(
+        list(by_future), loop=client.loop, with_results=True, raise_errors=False
+    )
+    for fut, result in pending:
         batch = by_future.pop(fut)
         if alone and fut is alone[0]:
             alone.clear()
         if fut.status == "finished":
-            result = dict(fut.result())
-            on_rows([(c, result[c.index]) for c in batch])
+            rows = dict(result)
+            on_rows([(c, rows[c.index]) for c in batch])
         elif fut.status == "cancelled":
             raise CrossingError(
                 "lost the Dask scheduler before the sweep ended; the rows written so far "
                 "are kept: run the same sweep again to resume"
             )
         else:
-            exc = fut.exception()
+            exc = result if isinstance(result, BaseException) else fut.exception()
             if isinstance(exc, distributed.KilledWorker) and len(batch) > 1:
                 isolate.extend(batch)  # find the case that kills its worker
             elif isinstance(exc, distributed.KilledWorker):
@@ -299,5 +367,5 @@ def run_cases(
                 msg = f"{type(exc).__name__}: {exc}"
                 on_rows([(c, failure_row(c.values, c.method, "exception", msg)) for c in batch])
         if isolate and not alone:  # one case at a time, so a killer takes no one with it
-            alone.append(submit([isolate.popleft()]))
+            alone.extend(submit([[isolate.popleft()]]))
             pending.add(alone[0])
