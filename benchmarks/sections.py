@@ -327,6 +327,7 @@ def report_sweep(data: dict) -> list[str]:
             lines.append(
                 f"\n{r['name']}: {r['ratio']:.2f}x serial, {r['ratio'] / 1.7:.2f} of the 1.7x "
                 f"target ({data.get('load_after')})"
+                + (f". Why: {r['why']}" if r.get("why") else "")
             )
     if over:
         o = over[0]
@@ -365,6 +366,11 @@ def readme_sweep(data: dict) -> list[str]:
             out.append(
                 f"- sweep, {r['name'].split('of ')[-1]}: {r['cases_per_s']:.3g} cases/s, "
                 f"{r['ratio']:.2f}x serial{tgt}"
+            )
+        elif r.get("cases_per_s") and r["name"].startswith("2 plain processes"):
+            out.append(
+                f"- sweep, 2 plain processes without Dask (what the machine allows): "
+                f"{r['ratio']:.2f}x serial"
             )
         elif "overhead_fraction" in r:
             out.append(

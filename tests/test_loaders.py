@@ -625,3 +625,10 @@ def test_batched_model_workspace_check_decides_as_the_per_pose_one(rrr):
         assert rrr.check_workspace(q, x) == want, q
         kinds.add(None if want is None else want.split(" ")[0])
     assert kinds == {None, "joint", "the"}  # inside, a range, a working-mode change
+
+
+@pytest.mark.parametrize("value", ["heavy", [1.0, "x", 2.0], [[1.0], [2.0, 3.0]]])
+def test_body_override_of_the_wrong_type_is_a_model_error(value):
+    key = "com" if isinstance(value, list) else "mass"
+    with pytest.raises(ModelError, match=rf"robot\.body\.link1\.{key} needs"):
+        loaders.load_robot({**FB_MJCF, "body": {"link1": {key: value}}}, MODELS)

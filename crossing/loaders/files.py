@@ -148,7 +148,10 @@ def _check_overrides(overrides: Mapping[str, Any], bodies: Mapping[str, Any]) ->
                     f"robot.body.{b}.com, robot.body.{b}.inertia",
                     key=f"robot.body.{b}.{k}",
                 )
-            arr = np.atleast_1d(np.asarray(v, dtype=float))
+            try:
+                arr = np.atleast_1d(np.asarray(v, dtype=float))
+            except (TypeError, ValueError):  # a word or a ragged list: refused below
+                arr = np.full(n + 1, np.nan)
             if arr.size != n or not np.all(np.isfinite(arr)):
                 raise ModelError(
                     f"robot.body.{b}.{k} needs {n} finite number(s), got {v!r}",
