@@ -123,6 +123,10 @@ class FreePathSetup:
     expand: bool | None = None
     """Expand the NLP graph to SX (fast per iteration, slow to build for big trees);
     None: expand when nv <= EXPAND_MAX_NV."""
+    node_derivatives: bool | None = None
+    """Derivatives of the node rows from SX functions of one node, placed in the NLP's
+    Jacobian and Hessian (:mod:`crossing.nlp.free_derivatives`) instead of CasADi's
+    differentiation of the MX graph; None: when the graph is not expanded."""
     q_start: np.ndarray | None = None
     """(nq,) configuration at rest at t = 0 (the wanted assembly and working mode): the
     first node is chained to it (:meth:`_Draft.continuity_rows`); None: not chained."""

@@ -22,6 +22,7 @@ import numpy as np
 
 from crossing.dynamics import efforts, efforts_limit
 from crossing.interrupt import native_section
+from crossing.nlp.free_derivatives import derivative_functions, node_call, node_rows_sx
 from crossing.nlp.limits import joint_position_bounds
 from crossing.nlp.result import NlpResult
 from crossing.nlp.spline import TwoSegmentMotion, basis, gauss_nodes
@@ -195,6 +196,19 @@ def _cached_node_functions(sm: SymbolicMechanism, key: str):
     return _NODE_FUNCTIONS[key]
 
 
+def _cached_node_calls(key: str, F, Fx, nt: int, p: int, dyn: tuple, has_T: bool):
+    """The regular and crossing :class:`NodeCall` s (SX derivatives), cached."""
+    k = (key, "calls", p, dyn, has_T)
+    if k not in _NODE_FUNCTIONS:
+        _NODE_FUNCTIONS[k] = (
+            node_call(F, 5, nt, p, 3, dyn, has_T),
+            node_call(Fx, 7, nt, p, 4, dyn, has_T),
+        )
+        while len(_NODE_FUNCTIONS) > CACHE_SIZE:
+            _NODE_FUNCTIONS.popitem(last=False)
+    return _NODE_FUNCTIONS[k]
+
+
 def clear_cache() -> None:
     """Forget every built free-path solver (the next plan builds again)."""
     _SOLVERS.clear()
@@ -223,6 +237,8 @@ class _Draft:
         self.lbg: list = []
         self.ubg: list = []
         self.psym: list = []
+        self.scale_sym: dict = {}
+        self.node_blocks: dict[int, tuple] = {}
         self.pval: list = []
 
     # ---------------------------------------------------------------- helpers
@@ -246,10 +262,11 @@ class _Draft:
         self.blocks[name] = (k0, n)
         sc = np.ones(n) if scale is None else np.broadcast_to(scale, (n,)).astype(float)
         self.scales[name] = sc
+        self.scale_sym[name] = ca.DM.ones(n) if scale is None else self.par("sc_" + name, sc)
         self.lbx.extend((np.broadcast_to(lo, (n,)) / sc).tolist())
         self.ubx.extend((np.broadcast_to(hi, (n,)) / sc).tolist())
         self.x0.extend((np.broadcast_to(guess, (n,)) / sc).tolist())
-        return u if scale is None else u * self.par("sc_" + name, sc)
+        return u if scale is None else u * self.scale_sym[name]
 
     def ineq(self, expr, lo, hi):
         """Rows ``lo <= expr <= hi``."""
@@ -280,6 +297,10 @@ class _Draft:
         self.nb1, self.nb2 = self.n1 + setup.degree, self.n2 + setup.degree
         self.free_tf = setup.objective == "time"
         self.free_ts = self.free_tf or setup.ts is None
+        big = setup.sm.nv > EXPAND_MAX_NV
+        self.expand = setup.expand if setup.expand is not None else not big
+        nd = setup.node_derivatives
+        self.sx_derivatives = nd if nd is not None else not self.expand
 
     def variables(self):
         """Control points, durations, node states and efforts, crossing node, epigraph."""
@@ -306,11 +327,17 @@ class _Draft:
         if self.free_tf:
             self.T1 = self.var("T1", 1, 1e-3 * setup.tf, 100 * setup.tf, ts0)
             self.T2 = self.var("T2", 1, 1e-3 * setup.tf, 100 * setup.tf, setup.tf - ts0)
+            # per segment: T = a + b * x[index] (index None: T = a, a parameter)
+            self.T_affine = ((0.0, 1.0, self.blocks["T1"][0]), (0.0, 1.0, self.blocks["T2"][0]))
         elif self.free_ts:
             self.T1 = self.var("T1", 1, 0.02 * setup.tf, 0.98 * setup.tf, ts0)
-            self.T2 = self.par("tf", setup.tf) - self.T1
+            tf_p = self.par("tf", setup.tf)
+            self.T2 = tf_p - self.T1
+            k_T1 = self.blocks["T1"][0]
+            self.T_affine = ((0.0, 1.0, k_T1), (tf_p, -1.0, k_T1))
         else:
             self.T1, self.T2 = self.par("T1", setup.ts), self.par("T2", setup.tf - setup.ts)
+            self.T_affine = ((self.T1, 0.0, None), (self.T2, 0.0, None))
         # node times and warm states
         self.g1, self.w1, _ = gauss_nodes(n1, setup.n_gauss)
         self.g2, self.w2, _ = gauss_nodes(n2, setup.n_gauss)
@@ -408,6 +435,14 @@ class _Draft:
             B2 = ca.DM(basis(n2, p, self.g2, k))
             Xk.append(ca.horzcat((ca.mtimes(B1, C1) / T1**k).T, (ca.mtimes(B2, C2) / T2**k).T))
         F, Fx, D = _cached_node_functions(sm, key)
+        # the balance rows in units of the warm start's RNEA (the rest is O(1) already)
+        rs = self.row_dyn = self.par("row_dyn", 1.0 / self.sdyn)
+        if self.sx_derivatives:
+            n_kin = F.size1_out(0) - nv
+            has_T = self.T_affine[0][2] is not None
+            node_rows_sx(self, _cached_node_calls(key, F, Fx, sm.nt, p, (n_kin, n_kin + nv), has_T))
+            self.side_rows(D)
+            return
         R = F.map(N)(
             ca.reshape(self.Q, nv, N),
             ca.reshape(self.QD, nv, N),
@@ -418,8 +453,6 @@ class _Draft:
             Xk[1],
             Xk[2],
         )
-        # the balance rows in units of the warm start's RNEA (the rest is O(1) already)
-        rs = self.par("row_dyn", 1.0 / self.sdyn)
         n_kin = R.size1() - nv
         R = ca.vertcat(R[:n_kin, :], R[n_kin:, :] * ca.repmat(rs, 1, N))
         self.eq(ca.vec(R))
@@ -548,8 +581,8 @@ class _Draft:
             fp, setup.objective, self.n1, self.n2, setup.degree, setup.n_gauss,
             self.free_tf, self.free_ts, setup.crossing_point is not None,
             getattr(self, "n_linear", 0), setup.tol, setup.max_iter, setup.scaled,
-            setup.expand, setup.max_wall_time, setup.verbose, setup.q_start is not None,
-            setup.q_end is not None, getattr(self, "n_side", 0),
+            setup.expand, setup.node_derivatives, setup.max_wall_time, setup.verbose,
+            setup.q_start is not None, setup.q_end is not None, getattr(self, "n_side", 0),
         )  # fmt: skip
 
     def solver(self, t_build: float, key: tuple) -> FreePathSolver:
@@ -578,8 +611,10 @@ class _Draft:
                 # good start far into the interior, and a re-solve then wanders off)
                 "ipopt.mu_init": 1e-4,
                 "ipopt.warm_start_init_point": "yes",
-                "expand": setup.expand if setup.expand is not None else not big,
+                "expand": self.expand,
             }
+            if self.node_blocks:  # derivatives of the node rows from SX (free_derivatives)
+                opts["jac_g"], opts["hess_lag"] = derivative_functions(self, xv, pp, self.f, g)
             if setup.max_wall_time is not None:
                 opts["ipopt.max_wall_time"] = float(setup.max_wall_time)
             if big:
