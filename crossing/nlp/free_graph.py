@@ -82,6 +82,8 @@ CONTINUITY_TOL = 0.05
 """Largest Hermite defect between consecutive nodes [rad or m] (see
 :meth:`_Draft.continuity_rows`): far above the rule's error on a smooth motion, far below
 a jump to another assembly or working mode."""
+MUMPS_PIVOT_ORDER = 4
+"""MUMPS ordering of the KKT systems (4: PORD; IPOPT's default, 7, lets MUMPS choose)."""
 EXPAND_MAX_NV = 10
 """Largest tree (nv) whose free-path NLP is expanded to SX by default (measured: the
 five-bar, nv = 4, builds in 0.8 s expanded; the PAMINSA, nv = 31, does not finish in 8
@@ -611,6 +613,9 @@ class _Draft:
                 # good start far into the interior, and a re-solve then wanders off)
                 "ipopt.mu_init": 1e-4,
                 "ipopt.warm_start_init_point": "yes",
+                # MUMPS' fill-reducing ordering: PORD (measured on the PAMINSA at 40
+                # intervals, 25 iterations: 4.5 s against 49 s with the default choice)
+                "ipopt.mumps_pivot_order": MUMPS_PIVOT_ORDER,
                 "expand": self.expand,
             }
             if self.node_blocks:  # derivatives of the node rows from SX (free_derivatives)
