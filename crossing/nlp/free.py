@@ -72,6 +72,7 @@ __all__ = [
     "FreePathSetup",
     "FreePathSolver",
     "build_free_path",
+    "draft_free_path",
     "solve_free_path",
     "node_functions",
     "locus_function",
@@ -148,6 +149,12 @@ def solve_free_path(setup: FreePathSetup) -> NlpResult:
 def build_free_path(setup: FreePathSetup) -> FreePathSolver:
     """Build the free-path NLP of ``setup``, or reuse the one built for its structure."""
     t_build = time.perf_counter()
+    d, fp = draft_free_path(setup)
+    return d.solver(t_build, d.key(fp))
+
+
+def draft_free_path(setup: FreePathSetup) -> tuple[_Draft, str]:
+    """The assembled NLP of ``setup`` (no solver yet) and the model's fingerprint."""
     fp = _fingerprint(setup.sm)
     d = _Draft(setup)
     d.segments()
@@ -157,7 +164,7 @@ def build_free_path(setup: FreePathSetup) -> FreePathSolver:
     d.continuity_rows()
     d.workspace_rows()
     d.objective()
-    return d.solver(t_build, d.key(fp))
+    return d, fp
 
 
 def warm_states_from(mech, path, law, guide=None):

@@ -90,19 +90,23 @@ five-bar, nv = 4, builds in 0.8 s expanded; the PAMINSA, nv = 31, does not finis
 min, so it keeps the MX graph of mapped node functions)."""
 
 
-def _fit_segment(wm, n: int, p: int, ta: float, tb: float) -> np.ndarray:
+def _fit_segment(wm, n: int, p: int, ta: float, tb: float, rest: float) -> np.ndarray:
     """(n + p, nt) control points of one segment fitted to the warm motion on [ta, tb].
 
-    Least squares on positions, with the segment's ends held exactly (position and the
-    first three derivatives, in normalised time): the warm start then meets the rest
-    conditions and the C3 junction, whatever the warm law's own knots were.
+    Least squares on positions, with the segment's ends held exactly in normalised time:
+    position and the first three derivatives at the junction (``ts``), position and the
+    first two at the rest end (``rest``: 0.0 or 1.0): the warm start then meets the rest
+    conditions and the C3 junction, whatever the warm law's own knots were. The jerk at
+    a rest end is left to the fit (the NLP does not hold it): measured on the PAMINSA's
+    min-peak warm law, 1.7e3 m/s^3 at t = 0 would put a control point 6 m away.
     """
     T = tb - ta
     tt = np.linspace(0.0, 1.0, 8 * (n + p))
     B = basis(n, p, tt, 0)
     X = np.asarray(wm(ta + tt * T, 0), float)  # the warm motion takes (M,) times
-    E = np.vstack([basis(n, p, [u], k) for u in (0.0, 1.0) for k in range(4)])
-    e = np.array([np.asarray(wm(ta + u * T, k)) * T**k for u in (0.0, 1.0) for k in range(4)])
+    ends = [(u, k) for u in (0.0, 1.0) for k in range(3 if u == rest else 4)]
+    E = np.vstack([basis(n, p, [u], k) for u, k in ends])
+    e = np.array([np.asarray(wm(ta + u * T, k)) * T**k for u, k in ends])
     m = E.shape[0]
     K = np.block([[B.T @ B, E.T], [E, np.zeros((m, m))]])
     rhs = np.vstack([B.T @ X, e])
@@ -318,8 +322,8 @@ class _Draft:
         self.lo_c = np.minimum(setup.start, setup.end) - 10 * span
         self.hi_c = np.maximum(setup.start, setup.end) + 10 * span
         wm = setup.warm_motion
-        C10 = _fit_segment(wm, n1, p, 0.0, ts0)
-        C20 = _fit_segment(wm, n2, p, ts0, setup.tf)
+        C10 = _fit_segment(wm, n1, p, 0.0, ts0, rest=0.0)
+        C20 = _fit_segment(wm, n2, p, ts0, setup.tf, rest=1.0)
         self.C0 = (C10, C20)
         # control points stored column-major per task coordinate: (nb, nt) -> vec
         lo_c, hi_c = self.lo_c, self.hi_c
