@@ -225,6 +225,12 @@ def plan_free(problem, mech, path):
     start, end = np.asarray(problem.path_start, float), np.asarray(problem.path_end, float)
     chord = LinePath(start, end)
     warm_pb = problem.with_overrides({"nlp.crossing_point": None})
+    # big trees start at BIG_TREE_INTERVALS intervals: a warm law as coarse (measured on
+    # the PAMINSA, min peak: the 40-node law's start, jerk 1.7e3 m/s^3, took 892 iterations
+    # and failed; from the 8-node law 24 + 28 iterations, converged)
+    coarse = mech.nv > EXPAND_MAX_NV and int(problem.nlp_nodes) > BIG_TREE_INTERVALS
+    if coarse:
+        warm_pb = warm_pb.with_overrides({"nlp.nodes": BIG_TREE_INTERVALS})
     if problem.path_kind == "free":
         line, warm, warm_name = _free_kind_warm(warm_pb, mech, chord, point)
     else:
@@ -500,7 +506,7 @@ def plan_free(problem, mech, path):
     )
     if not sol.found:
         return sol
-    if obj == "time":  # the line's true minimum time (TOPP-RA), not the warm start's
+    if obj == "time" or coarse:  # the line's own optimum (min time: TOPP-RA), not the warm's
         from crossing.methods._nlp_fixed import plan_fixed
 
         best = plan_fixed(problem.with_overrides({"nlp.path": "fixed"}), mech, line)

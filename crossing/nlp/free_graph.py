@@ -84,10 +84,14 @@ CONTINUITY_TOL = 0.05
 a jump to another assembly or working mode."""
 MUMPS_PIVOT_ORDER = 4
 """MUMPS ordering of the KKT systems (4: PORD; IPOPT's default, 7, lets MUMPS choose)."""
+BIG_TREE_MU_STRATEGY = "adaptive"
+"""IPOPT's barrier update on graphs not expanded (measured on the PAMINSA, min effort at
+40 intervals from the 8-interval solution: 22 iterations against 29 with "monotone")."""
 EXPAND_MAX_NV = 10
 """Largest tree (nv) whose free-path NLP is expanded to SX by default (measured: the
 five-bar, nv = 4, builds in 0.8 s expanded; the PAMINSA, nv = 31, does not finish in 8
-min, so it keeps the MX graph of mapped node functions)."""
+min, so it keeps the MX graph of mapped node functions, whose derivatives come from SX
+functions of one node: :mod:`crossing.nlp.free_derivatives`)."""
 
 
 def _fit_segment(wm, n: int, p: int, ta: float, tb: float, rest: float) -> np.ndarray:
@@ -624,6 +628,8 @@ class _Draft:
             }
             if self.node_blocks:  # derivatives of the node rows from SX (free_derivatives)
                 opts["jac_g"], opts["hess_lag"] = derivative_functions(self, xv, pp, self.f, g)
+            if not self.expand:
+                opts["ipopt.mu_strategy"] = BIG_TREE_MU_STRATEGY
             if setup.max_wall_time is not None:
                 opts["ipopt.max_wall_time"] = float(setup.max_wall_time)
             if big:
