@@ -50,6 +50,7 @@ from crossing.nlp.free_graph import (
     EXPAND_MAX_NV,
     LIMIT_MARGIN,
     SMOOTHING,
+    WHOLE_SX_MAX_NV,
     FreePathSolver,
     _Draft,
     _fingerprint,
@@ -66,6 +67,7 @@ __all__ = [
     "CROSSING_POINT_SINGULAR",
     "CROSSING_POINT_TOL",
     "EXPAND_MAX_NV",
+    "WHOLE_SX_MAX_NV",
     "LIMIT_MARGIN",
     "SMOOTHING",
     "TwoSegmentMotion",
@@ -123,7 +125,7 @@ class FreePathSetup:
     """IPOPT's own output and the warm start's violated blocks (diagnostics)."""
     expand: bool | None = None
     """Expand the NLP graph to SX (fast per iteration, slow to build for big trees);
-    None: expand when nv <= EXPAND_MAX_NV."""
+    None: expand when nv <= WHOLE_SX_MAX_NV."""
     node_derivatives: bool | None = None
     """Derivatives of the node rows from SX functions of one node, placed in the NLP's
     Jacobian and Hessian (:mod:`crossing.nlp.free_derivatives`) instead of CasADi's

@@ -84,14 +84,21 @@ CONTINUITY_TOL = 0.05
 a jump to another assembly or working mode."""
 MUMPS_PIVOT_ORDER = 4
 """MUMPS ordering of the KKT systems (4: PORD; IPOPT's default, 7, lets MUMPS choose)."""
-BIG_TREE_MU_STRATEGY = "adaptive"
+MX_GRAPH_MU_STRATEGY = "adaptive"
 """IPOPT's barrier update on graphs not expanded (measured on the PAMINSA, min effort at
 40 intervals from the 8-interval solution: 22 iterations against 29 with "monotone")."""
 EXPAND_MAX_NV = 10
-"""Largest tree (nv) whose free-path NLP is expanded to SX by default (measured: the
-five-bar, nv = 4, builds in 0.8 s expanded; the PAMINSA, nv = 31, does not finish in 8
-min, so it keeps the MX graph of mapped node functions, whose derivatives come from SX
-functions of one node: :mod:`crossing.nlp.free_derivatives`)."""
+"""Largest tree (nv) planned as a small one: the locus-side rows (the determinant of an
+nv x nv stack, in SX) and one stage at nlp.nodes; bigger trees (the PAMINSA, nv = 31)
+start at 8 intervals (:mod:`crossing.methods._nlp_free`). Which graph is expanded to SX
+is :data:`WHOLE_SX_MAX_NV`."""
+WHOLE_SX_MAX_NV = 4
+"""Largest tree (nv) whose whole free-path NLP is expanded to SX by default (the
+five-bar, nv = 4: 0.8 s to build, the fastest per iteration). Above, the MX graph of
+mapped node functions keeps, with the derivatives of the node rows from SX functions of
+one node (:mod:`crossing.nlp.free_derivatives`). Measured: expanding the PAMINSA's NLP
+does not finish in 8 min; the 3-RRR (nv = 9) builds in 0.4 s instead of 4.5 s and its
+warm plans take 1.0 / 2.4 / 4.4 s instead of 1.5 / 2.7 / 5.6 s (effort / peak / time)."""
 
 
 def _fit_segment(wm, n: int, p: int, ta: float, tb: float, rest: float) -> np.ndarray:
@@ -307,8 +314,8 @@ class _Draft:
         self.nb1, self.nb2 = self.n1 + setup.degree, self.n2 + setup.degree
         self.free_tf = setup.objective == "time"
         self.free_ts = self.free_tf or setup.ts is None
-        big = setup.sm.nv > EXPAND_MAX_NV
-        self.expand = setup.expand if setup.expand is not None else not big
+        whole = setup.sm.nv <= WHOLE_SX_MAX_NV
+        self.expand = setup.expand if setup.expand is not None else whole
         nd = setup.node_derivatives
         self.sx_derivatives = nd if nd is not None else not self.expand
 
@@ -629,7 +636,7 @@ class _Draft:
             if self.node_blocks:  # derivatives of the node rows from SX (free_derivatives)
                 opts["jac_g"], opts["hess_lag"] = derivative_functions(self, xv, pp, self.f, g)
             if not self.expand:
-                opts["ipopt.mu_strategy"] = BIG_TREE_MU_STRATEGY
+                opts["ipopt.mu_strategy"] = MX_GRAPH_MU_STRATEGY
             if setup.max_wall_time is not None:
                 opts["ipopt.max_wall_time"] = float(setup.max_wall_time)
             if big:
