@@ -99,7 +99,6 @@ def test_place_sums_duplicates_like_a_dense_reference():
     # a permutation (no duplicates) too
     k = rng.permutation(shape[0] * shape[1])[:12]
     r, c = k % shape[0], k // shape[0]
-    M = ca.Function("m", [s[:12]] if False else [ca.MX.sym("t", 12)], [])
     t = ca.MX.sym("t", 12)
     M = ca.Function("m", [t], [place(t, r, c, shape)])(v[:12])
     ref = np.zeros(shape)
