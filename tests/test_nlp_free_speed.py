@@ -15,7 +15,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-import crossing.methods._nlp_free as nlp_free
+import crossing.nlp.free_graph as free_graph
 from crossing.nlp.free import draft_free_path
 from crossing.nlp.free_derivatives import derivative_functions, place
 from crossing.planning import plan
@@ -26,14 +26,14 @@ from crossing.problem import load_problem
 def five_bar_setup():
     """The FreePathSetup of a five-bar free-path plan (captured at its build)."""
     seen = []
-    build = nlp_free.build_free_path
+    init = free_graph._Draft.__init__
 
-    def spy(setup):
+    def spy(self, setup):
         seen.append(setup)
-        return build(setup)
+        init(self, setup)
 
     mp = pytest.MonkeyPatch()
-    mp.setattr(nlp_free, "build_free_path", spy)
+    mp.setattr(free_graph._Draft, "__init__", spy)
     try:
         sol = plan(load_problem("five_bar_thesis", ["nlp.path=free", "nlp.nodes=6"]), "nlp")
     finally:
