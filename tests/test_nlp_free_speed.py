@@ -17,7 +17,7 @@ import pytest
 
 import crossing.nlp.free_graph as free_graph
 from crossing.nlp.free import draft_free_path
-from crossing.nlp.free_derivatives import derivative_functions, place
+from crossing.nlp.free_derivatives import derivative_functions, mapped_triplets, place
 from crossing.planning import plan
 from crossing.problem import load_problem
 
@@ -104,3 +104,23 @@ def test_place_sums_duplicates_like_a_dense_reference():
     ref = np.zeros(shape)
     ref[r, c] = v[:12]
     np.testing.assert_array_equal(np.array(ca.densify(M)), ref)
+
+
+def test_mapped_hessian_blocks_land_in_the_upper_triangle():
+    """Local triu blocks on shuffled, shared unknowns sum to triu(sum_k P_k^T A_k P_k)."""
+    rng = np.random.default_rng(5)
+    m, N, nx = 4, 3, 7
+    idx = np.array([rng.permutation(nx)[:m] for _ in range(N)]).T  # (m, N), shared
+    A = [rng.standard_normal((m, m)) for _ in range(N)]
+    A = [a + a.T for a in A]
+    sp = ca.Sparsity.upper(m)
+    vals = np.concatenate([np.array(ca.DM(ca.triu(ca.DM(a))).nonzeros()) for a in A])
+    r, c = mapped_triplets(sp, idx, by_u=True)
+    s = ca.MX.sym("s", vals.size)
+    H = np.array(ca.densify(ca.Function("h", [s], [place(s, r, c, (nx, nx))])(vals)))
+    ref = np.zeros((nx, nx))
+    for k in range(N):
+        P = np.zeros((m, nx))
+        P[np.arange(m), idx[:, k]] = 1.0
+        ref += P.T @ A[k] @ P
+    np.testing.assert_allclose(H, np.triu(ref), rtol=0, atol=1e-12)
