@@ -144,13 +144,13 @@ def _setup(problem, sm, warm, point) -> FreePathSetup:
     )
 
 
-def _line_optimum(problem, mech, warm):
+def _line_optimum(problem, mech, warm, coarse=False):
     """The line's own optimum of the objective, for the give-way rule.
 
     For ``time`` the true minimum time of the line (TOPP-RA), not the warm start's
-    B-spline law; else the warm start itself.
+    B-spline law; else the warm start itself (unless ``coarse``: solved at fewer nodes).
     """
-    if problem.nlp_objective != "time":
+    if problem.nlp_objective != "time" and not coarse:
         return warm.solution
     from crossing.methods._nlp_fixed import plan_fixed
 
@@ -165,7 +165,12 @@ def plan_free(problem, mech, path):
     obj = problem.nlp_objective
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
-    warm = warm_start(problem, mech, path, point)  # step 1
+    # big trees start at BIG_TREE_INTERVALS intervals, from a warm law as coarse (measured
+    # on the PAMINSA, min peak: from the 40-node law, whose start has a jerk of 1.7e3 m/s^3,
+    # 892 iterations and refused; from the 8-node law 20 + 25 iterations, converged)
+    coarse = mech.nv > EXPAND_MAX_NV and int(problem.nlp_nodes) > BIG_TREE_INTERVALS
+    warm_pb = problem.with_overrides({"nlp.nodes": BIG_TREE_INTERVALS}) if coarse else problem
+    warm = warm_start(warm_pb, mech, path, point)  # step 1
     timings["warm_start"] = time.perf_counter() - t0
     extra: dict = {"objective": obj, "path": "free", "warm_start": warm.name}
     if isinstance(warm.path, ViaPath):
@@ -190,6 +195,6 @@ def plan_free(problem, mech, path):
     if not sol.found:
         return sol
     t0 = time.perf_counter()
-    best = _line_optimum(problem, mech, warm)
+    best = _line_optimum(problem, mech, warm, coarse)
     timings["line_optimum"] = time.perf_counter() - t0
     return no_worse_than(sol, best, problem)  # step 5

@@ -50,6 +50,7 @@ from crossing.nlp.free_graph import (
     EXPAND_MAX_NV,
     LIMIT_MARGIN,
     SMOOTHING,
+    WHOLE_SX_MAX_NV,
     FreePathSolver,
     _Draft,
     _fingerprint,
@@ -66,12 +67,14 @@ __all__ = [
     "CROSSING_POINT_SINGULAR",
     "CROSSING_POINT_TOL",
     "EXPAND_MAX_NV",
+    "WHOLE_SX_MAX_NV",
     "LIMIT_MARGIN",
     "SMOOTHING",
     "TwoSegmentMotion",
     "FreePathSetup",
     "FreePathSolver",
     "build_free_path",
+    "draft_free_path",
     "solve_free_path",
     "node_functions",
     "locus_function",
@@ -122,7 +125,11 @@ class FreePathSetup:
     """IPOPT's own output and the warm start's violated blocks (diagnostics)."""
     expand: bool | None = None
     """Expand the NLP graph to SX (fast per iteration, slow to build for big trees);
-    None: expand when nv <= EXPAND_MAX_NV."""
+    None: expand when nv <= WHOLE_SX_MAX_NV."""
+    node_derivatives: bool | None = None
+    """Derivatives of the node rows from SX functions of one node, placed in the NLP's
+    Jacobian and Hessian (:mod:`crossing.nlp.free_derivatives`) instead of CasADi's
+    differentiation of the MX graph; None: when the graph is not expanded."""
     q_start: np.ndarray | None = None
     """(nq,) configuration at rest at t = 0 (the wanted assembly and working mode): the
     first node is chained to it (:meth:`_Draft.continuity_rows`); None: not chained."""
@@ -144,6 +151,12 @@ def solve_free_path(setup: FreePathSetup) -> NlpResult:
 def build_free_path(setup: FreePathSetup) -> FreePathSolver:
     """Build the free-path NLP of ``setup``, or reuse the one built for its structure."""
     t_build = time.perf_counter()
+    d, fp = draft_free_path(setup)
+    return d.solver(t_build, d.key(fp))
+
+
+def draft_free_path(setup: FreePathSetup) -> tuple[_Draft, str]:
+    """The assembled NLP of ``setup`` (no solver yet) and the model's fingerprint."""
     fp = _fingerprint(setup.sm)
     d = _Draft(setup)
     d.segments()
@@ -153,7 +166,7 @@ def build_free_path(setup: FreePathSetup) -> FreePathSolver:
     d.continuity_rows()
     d.workspace_rows()
     d.objective()
-    return d.solver(t_build, d.key(fp))
+    return d, fp
 
 
 def warm_states_from(mech, path, law, guide=None):

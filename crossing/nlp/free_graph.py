@@ -22,6 +22,7 @@ import numpy as np
 
 from crossing.dynamics import efforts, efforts_limit
 from crossing.interrupt import native_section
+from crossing.nlp.free_derivatives import derivative_functions, node_call, node_rows_sx
 from crossing.nlp.limits import joint_position_bounds
 from crossing.nlp.result import NlpResult
 from crossing.nlp.spline import TwoSegmentMotion, basis, gauss_nodes
@@ -81,25 +82,42 @@ CONTINUITY_TOL = 0.05
 """Largest Hermite defect between consecutive nodes [rad or m] (see
 :meth:`_Draft.continuity_rows`): far above the rule's error on a smooth motion, far below
 a jump to another assembly or working mode."""
+MUMPS_PIVOT_ORDER = 4
+"""MUMPS ordering of the KKT systems (4: PORD; IPOPT's default, 7, lets MUMPS choose)."""
+MX_GRAPH_MU_STRATEGY = "adaptive"
+"""IPOPT's barrier update on graphs not expanded (measured on the PAMINSA, min effort at
+40 intervals from the 8-interval solution: 22 iterations against 29 with "monotone")."""
 EXPAND_MAX_NV = 10
-"""Largest tree (nv) whose free-path NLP is expanded to SX by default (measured: the
-five-bar, nv = 4, builds in 0.8 s expanded; the PAMINSA, nv = 31, does not finish in 8
-min, so it keeps the MX graph of mapped node functions)."""
+"""Largest tree (nv) planned as a small one: the locus-side rows (the determinant of an
+nv x nv stack, in SX) and one stage at nlp.nodes; bigger trees (the PAMINSA, nv = 31)
+start at 8 intervals (:mod:`crossing.methods._nlp_free`). Which graph is expanded to SX
+is :data:`WHOLE_SX_MAX_NV`."""
+WHOLE_SX_MAX_NV = 4
+"""Largest tree (nv) whose whole free-path NLP is expanded to SX by default (the
+five-bar, nv = 4: 0.8 s to build, the fastest per iteration). Above, the MX graph of
+mapped node functions keeps, with the derivatives of the node rows from SX functions of
+one node (:mod:`crossing.nlp.free_derivatives`). Measured: expanding the PAMINSA's NLP
+does not finish in 8 min; the 3-RRR (nv = 9) builds in 0.4 s instead of 4.5 s and its
+warm plans take 1.0 / 2.4 / 4.4 s instead of 1.5 / 2.7 / 5.6 s (effort / peak / time)."""
 
 
-def _fit_segment(wm, n: int, p: int, ta: float, tb: float) -> np.ndarray:
+def _fit_segment(wm, n: int, p: int, ta: float, tb: float, rest: float) -> np.ndarray:
     """(n + p, nt) control points of one segment fitted to the warm motion on [ta, tb].
 
-    Least squares on positions, with the segment's ends held exactly (position and the
-    first three derivatives, in normalised time): the warm start then meets the rest
-    conditions and the C3 junction, whatever the warm law's own knots were.
+    Least squares on positions, with the segment's ends held exactly in normalised time:
+    position and the first three derivatives at the junction (``ts``), position and the
+    first two at the rest end (``rest``: 0.0 or 1.0): the warm start then meets the rest
+    conditions and the C3 junction, whatever the warm law's own knots were. The jerk at
+    a rest end is left to the fit (the NLP does not hold it): measured on the PAMINSA's
+    min-peak warm law, 1.7e3 m/s^3 at t = 0 would put a control point 6 m away.
     """
     T = tb - ta
     tt = np.linspace(0.0, 1.0, 8 * (n + p))
     B = basis(n, p, tt, 0)
     X = np.asarray(wm(ta + tt * T, 0), float)  # the warm motion takes (M,) times
-    E = np.vstack([basis(n, p, [u], k) for u in (0.0, 1.0) for k in range(4)])
-    e = np.array([np.asarray(wm(ta + u * T, k)) * T**k for u in (0.0, 1.0) for k in range(4)])
+    ends = [(u, k) for u in (0.0, 1.0) for k in range(3 if u == rest else 4)]
+    E = np.vstack([basis(n, p, [u], k) for u, k in ends])
+    e = np.array([np.asarray(wm(ta + u * T, k)) * T**k for u, k in ends])
     m = E.shape[0]
     K = np.block([[B.T @ B, E.T], [E, np.zeros((m, m))]])
     rhs = np.vstack([B.T @ X, e])
@@ -195,6 +213,19 @@ def _cached_node_functions(sm: SymbolicMechanism, key: str):
     return _NODE_FUNCTIONS[key]
 
 
+def _cached_node_calls(key: str, F, Fx, nt: int, p: int, dyn: tuple, has_T: bool):
+    """The regular and crossing :class:`NodeCall` s (SX derivatives), cached."""
+    k = (key, "calls", p, dyn, has_T)
+    if k not in _NODE_FUNCTIONS:
+        _NODE_FUNCTIONS[k] = (
+            node_call(F, 5, nt, p, 3, dyn, has_T),
+            node_call(Fx, 7, nt, p, 4, dyn, has_T),
+        )
+        while len(_NODE_FUNCTIONS) > CACHE_SIZE:
+            _NODE_FUNCTIONS.popitem(last=False)
+    return _NODE_FUNCTIONS[k]
+
+
 def clear_cache() -> None:
     """Forget every built free-path solver (the next plan builds again)."""
     _SOLVERS.clear()
@@ -223,6 +254,8 @@ class _Draft:
         self.lbg: list = []
         self.ubg: list = []
         self.psym: list = []
+        self.scale_sym: dict = {}
+        self.node_blocks: dict[int, tuple] = {}
         self.pval: list = []
 
     # ---------------------------------------------------------------- helpers
@@ -246,10 +279,11 @@ class _Draft:
         self.blocks[name] = (k0, n)
         sc = np.ones(n) if scale is None else np.broadcast_to(scale, (n,)).astype(float)
         self.scales[name] = sc
+        self.scale_sym[name] = ca.DM.ones(n) if scale is None else self.par("sc_" + name, sc)
         self.lbx.extend((np.broadcast_to(lo, (n,)) / sc).tolist())
         self.ubx.extend((np.broadcast_to(hi, (n,)) / sc).tolist())
         self.x0.extend((np.broadcast_to(guess, (n,)) / sc).tolist())
-        return u if scale is None else u * self.par("sc_" + name, sc)
+        return u if scale is None else u * self.scale_sym[name]
 
     def ineq(self, expr, lo, hi):
         """Rows ``lo <= expr <= hi``."""
@@ -280,6 +314,10 @@ class _Draft:
         self.nb1, self.nb2 = self.n1 + setup.degree, self.n2 + setup.degree
         self.free_tf = setup.objective == "time"
         self.free_ts = self.free_tf or setup.ts is None
+        whole = setup.sm.nv <= WHOLE_SX_MAX_NV
+        self.expand = setup.expand if setup.expand is not None else whole
+        nd = setup.node_derivatives
+        self.sx_derivatives = nd if nd is not None else not self.expand
 
     def variables(self):
         """Control points, durations, node states and efforts, crossing node, epigraph."""
@@ -295,8 +333,8 @@ class _Draft:
         self.lo_c = np.minimum(setup.start, setup.end) - 10 * span
         self.hi_c = np.maximum(setup.start, setup.end) + 10 * span
         wm = setup.warm_motion
-        C10 = _fit_segment(wm, n1, p, 0.0, ts0)
-        C20 = _fit_segment(wm, n2, p, ts0, setup.tf)
+        C10 = _fit_segment(wm, n1, p, 0.0, ts0, rest=0.0)
+        C20 = _fit_segment(wm, n2, p, ts0, setup.tf, rest=1.0)
         self.C0 = (C10, C20)
         # control points stored column-major per task coordinate: (nb, nt) -> vec
         lo_c, hi_c = self.lo_c, self.hi_c
@@ -306,11 +344,17 @@ class _Draft:
         if self.free_tf:
             self.T1 = self.var("T1", 1, 1e-3 * setup.tf, 100 * setup.tf, ts0)
             self.T2 = self.var("T2", 1, 1e-3 * setup.tf, 100 * setup.tf, setup.tf - ts0)
+            # per segment: T = a + b * x[index] (index None: T = a, a parameter)
+            self.T_affine = ((0.0, 1.0, self.blocks["T1"][0]), (0.0, 1.0, self.blocks["T2"][0]))
         elif self.free_ts:
             self.T1 = self.var("T1", 1, 0.02 * setup.tf, 0.98 * setup.tf, ts0)
-            self.T2 = self.par("tf", setup.tf) - self.T1
+            tf_p = self.par("tf", setup.tf)
+            self.T2 = tf_p - self.T1
+            k_T1 = self.blocks["T1"][0]
+            self.T_affine = ((0.0, 1.0, k_T1), (tf_p, -1.0, k_T1))
         else:
             self.T1, self.T2 = self.par("T1", setup.ts), self.par("T2", setup.tf - setup.ts)
+            self.T_affine = ((self.T1, 0.0, None), (self.T2, 0.0, None))
         # node times and warm states
         self.g1, self.w1, _ = gauss_nodes(n1, setup.n_gauss)
         self.g2, self.w2, _ = gauss_nodes(n2, setup.n_gauss)
@@ -408,6 +452,14 @@ class _Draft:
             B2 = ca.DM(basis(n2, p, self.g2, k))
             Xk.append(ca.horzcat((ca.mtimes(B1, C1) / T1**k).T, (ca.mtimes(B2, C2) / T2**k).T))
         F, Fx, D = _cached_node_functions(sm, key)
+        # the balance rows in units of the warm start's RNEA (the rest is O(1) already)
+        rs = self.row_dyn = self.par("row_dyn", 1.0 / self.sdyn)
+        if self.sx_derivatives:
+            n_kin = F.size1_out(0) - nv
+            has_T = self.T_affine[0][2] is not None
+            node_rows_sx(self, _cached_node_calls(key, F, Fx, sm.nt, p, (n_kin, n_kin + nv), has_T))
+            self.side_rows(D)
+            return
         R = F.map(N)(
             ca.reshape(self.Q, nv, N),
             ca.reshape(self.QD, nv, N),
@@ -418,8 +470,6 @@ class _Draft:
             Xk[1],
             Xk[2],
         )
-        # the balance rows in units of the warm start's RNEA (the rest is O(1) already)
-        rs = self.par("row_dyn", 1.0 / self.sdyn)
         n_kin = R.size1() - nv
         R = ca.vertcat(R[:n_kin, :], R[n_kin:, :] * ca.repmat(rs, 1, N))
         self.eq(ca.vec(R))
@@ -548,8 +598,8 @@ class _Draft:
             fp, setup.objective, self.n1, self.n2, setup.degree, setup.n_gauss,
             self.free_tf, self.free_ts, setup.crossing_point is not None,
             getattr(self, "n_linear", 0), setup.tol, setup.max_iter, setup.scaled,
-            setup.expand, setup.max_wall_time, setup.verbose, setup.q_start is not None,
-            setup.q_end is not None, getattr(self, "n_side", 0),
+            setup.expand, setup.node_derivatives, setup.max_wall_time, setup.verbose,
+            setup.q_start is not None, setup.q_end is not None, getattr(self, "n_side", 0),
         )  # fmt: skip
 
     def solver(self, t_build: float, key: tuple) -> FreePathSolver:
@@ -578,8 +628,15 @@ class _Draft:
                 # good start far into the interior, and a re-solve then wanders off)
                 "ipopt.mu_init": 1e-4,
                 "ipopt.warm_start_init_point": "yes",
-                "expand": setup.expand if setup.expand is not None else not big,
+                # MUMPS' fill-reducing ordering: PORD (measured on the PAMINSA at 40
+                # intervals, 25 iterations: 4.5 s against 49 s with the default choice)
+                "ipopt.mumps_pivot_order": MUMPS_PIVOT_ORDER,
+                "expand": self.expand,
             }
+            if self.node_blocks:  # derivatives of the node rows from SX (free_derivatives)
+                opts["jac_g"], opts["hess_lag"] = derivative_functions(self, xv, pp, self.f, g)
+            if not self.expand:
+                opts["ipopt.mu_strategy"] = MX_GRAPH_MU_STRATEGY
             if setup.max_wall_time is not None:
                 opts["ipopt.max_wall_time"] = float(setup.max_wall_time)
             if big:
