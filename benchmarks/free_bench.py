@@ -34,6 +34,18 @@ CASES = [
     ("five_bar_thesis", "effort", []),
     ("five_bar_thesis", "time", ["limits.effort=0.3435"]),
     ("five_bar_thesis", "peak", []),
+    ("three_rrr_line", "effort", []),
+    ("three_rrr_line", "time", ["@limit"]),
+    ("three_rrr_line", "peak", []),
+    ("paminsa_thesis", "effort", []),
+    ("paminsa_thesis", "time", ["@limit"]),
+    ("paminsa_thesis", "peak", []),
+]
+"""(problem, nlp.objective, extra --set); ``@limit``: limits.effort = the per-actuator
+peaks of the problem's own default law (so that min time has a bound to meet). Every
+robot at its problem's default 40 intervals (the issue's targets); the full run adds
+:data:`FULL_CASES`."""
+FULL_CASES = [
     ("three_rrr_line", "effort", ["nlp.nodes=8"]),
     ("three_rrr_line", "time", ["nlp.nodes=8", "@limit"]),
     ("three_rrr_line", "peak", ["nlp.nodes=8"]),
@@ -41,15 +53,7 @@ CASES = [
     ("paminsa_thesis", "time", ["nlp.nodes=8", "@limit"]),
     ("paminsa_thesis", "peak", ["nlp.nodes=8"]),
 ]
-"""(problem, nlp.objective, extra --set); ``@limit``: limits.effort = the per-actuator
-peaks of the problem's own default law (so that min time has a bound to meet). The
-3-RRR and the PAMINSA at 8 intervals (quick); the full run adds :data:`FULL_CASES`."""
-FULL_CASES = [
-    ("three_rrr_line", "effort", []),
-    ("three_rrr_line", "time", ["@limit"]),
-    ("three_rrr_line", "peak", []),
-]
-"""Rows of the full run only: the 3-RRR at its default 40 intervals."""
+"""Rows of the full run only: the 3-RRR and the PAMINSA at 8 intervals."""
 TARGET_S = {"five_bar": 0.5, "three_rrr": 10.0, "paminsa": 10.0}
 """Warm plan targets of issue 12 [s], everything included, by robot."""
 
@@ -258,7 +262,8 @@ def rows(cases=None, intervals=None, quick: bool = True) -> list[dict]:
             :data:`FULL_CASES` unless ``quick``).
         intervals: totals of the interval sweep (None: :data:`QUICK_INTERVALS` when
             ``quick``, else :data:`INTERVALS`).
-        quick: the small sizes (the 3-RRR and the PAMINSA at 8 intervals).
+        quick: the interval sweep without its 64-interval point and no 8-interval rows
+            (every robot is still planned at its default intervals).
     """
     if cases is None:
         cases = CASES if quick else CASES + FULL_CASES

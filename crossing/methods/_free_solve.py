@@ -73,7 +73,8 @@ tightened by more costs the optimum what a finer grid keeps (PAMINSA, min time, 
 intervals: 23 % on the second actuator, tf 0.875 -> 0.990 s)."""
 TIGHTENINGS = 1
 """Bound tightenings per level of intervals while the grid may still be refined (then
-:data:`crossing.nlp.result.REFINE_MAX`)."""
+:data:`crossing.nlp.result.REFINE_MAX`), on trees small enough to expand; trees too big
+to expand get REFINE_MAX at every level (a doubling costs them more than a re-solve)."""
 _BOUNDS: OrderedDict = OrderedDict()
 """(problem numbers, split, intervals) -> the effort bounds its last refinement ended with."""
 
@@ -372,7 +373,12 @@ def _refine_level(problem, mech, solver, cands, out, q_ref, start_bounds, coarse
     # bounds known from the last plan: no re-solve; else one tightening per level while
     # the grid may be refined (a second one mostly chases the overshoot to another
     # node: five-bar, 16 intervals, 3 re-solves and still 0.09 % over)
-    n_max = 0 if start_bounds is not None else (TIGHTENINGS if grid_left else REFINE_MAX)
+    # on trees too big to expand a doubling costs several solves' worth (PAMINSA, min
+    # time, 40 intervals: 25+15 -> 50+30 -> 100+60 for a 0.3-1 % excess, minutes), so
+    # there the bounds are tightened up to REFINE_MAX times before the grid is refined
+    big = not getattr(solver.draft, "n_side", 0)
+    per_level = REFINE_MAX if big else TIGHTENINGS
+    n_max = 0 if start_bounds is not None else (per_level if grid_left else REFINE_MAX)
     for cand in cands:
         trust = cand.details["trust"]
         res, traj, bad, n_ref, t_v = refine_limits(
