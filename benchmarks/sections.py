@@ -430,8 +430,24 @@ def readme_free(data: dict) -> list[str]:
         if not items:
             continue
         (_, head), rest = items[0], items[1:5]
+        if "warm_plan_s" in r:  # a (robot, objective) case: the issue's numbers
+            rest = [(k, r.get(k)) for k in README_FREE_KEYS if r.get(k) is not None]
         out.append(f"- free path, {head}: " + ", ".join(f"{k} {_fmt(v)}" for k, v in rest))
     return out
+
+
+README_FREE_KEYS = (
+    "objective",
+    "nodes",
+    "converged",
+    "warm_plan_s",
+    "warm_plan_cpu_s",
+    "target_s",
+    "first_plan_s",
+    "ratio_to_fixed",
+    "limits_verified_on_grid",
+)
+"""The README line of a free-path case: what issue 12 asks to see."""
 
 
 def plot_free(data: dict, path) -> bool:
