@@ -539,3 +539,25 @@ def test_casadi_openblas_runs_one_thread_after_a_free_plan(free_effort):
         pytest.skip("this CasADi build bundles no OpenBLAS")
     assert free_effort.found
     assert ctypes.CDLL(sorted(found)[0]).openblas_get_num_threads() == 1
+
+
+def test_paminsa_free_path_converges_small_and_beats_its_line():
+    """The PAMINSA (nv = 31, the MX graph with SX node derivatives) at 8 intervals: the
+    free motion itself converges, lowers the fixed-path NLP's own optimum of the same
+    size, stays in the robot's workspace (slider strokes, folds: robots/paminsa.py's own
+    check) at every sample, and the efforts re-verify from the motion."""
+    small = ["nlp.nodes=8"]
+    p = load_problem("paminsa_thesis", small + FREE)
+    fixed = plan(load_problem("paminsa_thesis", small), "nlp")
+    sol = plan(p, "nlp")
+    assert fixed.found and fixed.status == "ok", fixed.message
+    assert sol.found and sol.status == "ok", sol.message
+    assert sol.extra["path"] == "free" and sol.extra["ipopt_status"] == "Solve_Succeeded"
+    assert sol.trajectory.effort_integral < fixed.trajectory.effort_integral
+    mech = build_mechanism(p)
+    tr = sol.trajectory
+    for q, x in zip(tr.q_full, tr.x, strict=True):
+        assert mech.check_workspace(q, x) is None
+    assert len(sol.locus_times) == 1
+    assert np.allclose(tr.x[[0, -1]], [p.path_start, p.path_end], atol=1e-9)
+    _check_reverified(sol, p)
