@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from crossing.mechanism import ClosedLoopMechanism, KinematicState
+from crossing.roots import brentq
 
 __all__ = [
     "type1_indicator",
@@ -202,8 +203,6 @@ def find_sign_changes(
             if not roots or roots[-1] != g[i]:
                 roots.append(float(g[i]))
         elif a * b < 0:
-            from scipy.optimize import brentq  # lazy: scipy.optimize costs ~0.35 s to import
-
             roots.append(float(brentq(f, g[i], g[i + 1], xtol=xtol, rtol=4 * np.finfo(float).eps)))
     if v[-1] == 0.0 and (not roots or roots[-1] != g[-1]):
         roots.append(float(g[-1]))

@@ -14,6 +14,7 @@ import numpy as np
 from crossing.analysis import analyse_crossing
 from crossing.errors import CrossingError
 from crossing.methods.base import Method
+from crossing.roots import brentq
 from crossing.sampling import locus_times, residual_of_law, sample_law, sample_times
 from crossing.solution import CROSSING_VIOLATED, OK, Solution
 from crossing.timing import rest_to_rest_quintic
@@ -35,8 +36,6 @@ def options(problem) -> QuinticOptions:
 
 
 def _crossing_instant(law, s_star: float, tf: float) -> float:
-    from scipy.optimize import brentq  # lazily: scipy.optimize is slow to import
-
     return float(brentq(lambda t: float(law(t, 0)) - s_star, 0.0, tf, xtol=1e-14))
 
 
