@@ -524,21 +524,52 @@ def test_three_rrr_free_kind_changes_assembly_mode_once():
     _check_reverified(sol, p)
 
 
-def test_casadi_openblas_runs_one_thread_after_a_free_plan(free_effort):
-    """IPOPT's bundled OpenBLAS gains nothing from more threads here (they only spin)."""
+def test_casadi_openblas_runs_one_thread_unless_the_user_chose(monkeypatch):
+    """IPOPT's bundled OpenBLAS gains nothing from more threads here (they only spin);
+    a user's OPENBLAS_NUM_THREADS / OMP_NUM_THREADS is left alone."""
     import ctypes
     import glob
     import os
 
     import casadi
 
-    if os.environ.get("OPENBLAS_NUM_THREADS") or os.environ.get("OMP_NUM_THREADS"):
-        pytest.skip("the user chose the threads: left alone")
+    from crossing.nlp import threads
+
     found = glob.glob(os.path.join(os.path.dirname(casadi.__file__), "libcasadi-tp-openblas.so*"))
     if not found:
-        pytest.skip("this CasADi build bundles no OpenBLAS")
-    assert free_effort.found
-    assert ctypes.CDLL(sorted(found)[0]).openblas_get_num_threads() == 1
+        pytest.skip("this CasADi build bundles no OpenBLAS")  # PyPI's wheels do
+    lib = ctypes.CDLL(sorted(found)[0])
+    before = lib.openblas_get_num_threads()
+    try:
+        lib.openblas_set_num_threads(2)
+        monkeypatch.setattr(threads, "_DONE", [])
+        monkeypatch.setenv("OMP_NUM_THREADS", "2")
+        assert threads.single_threaded_blas() is False
+        assert lib.openblas_get_num_threads() == 2
+        monkeypatch.setattr(threads, "_DONE", [])
+        monkeypatch.delenv("OMP_NUM_THREADS")
+        monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+        assert threads.single_threaded_blas() is True
+        assert lib.openblas_get_num_threads() == 1
+        assert threads.single_threaded_blas() is False  # once per process
+    finally:
+        lib.openblas_set_num_threads(before)
+
+
+def test_a_fixed_path_plan_sets_one_blas_thread(monkeypatch):
+    from crossing.nlp import threads
+
+    calls = []
+    monkeypatch.setattr(threads, "_DONE", [])
+    real = threads.single_threaded_blas
+    monkeypatch.setattr(
+        "crossing.nlp.fixed_graph.single_threaded_blas", lambda: calls.append(1) or real()
+    )
+    from crossing.nlp import fixed
+
+    monkeypatch.setattr(fixed, "SOLVER_CACHE", {})  # built here, not taken from the cache
+    assert plan(load_problem(PB, ["nlp.nodes=10"]), "nlp").found
+    assert calls  # where the solver is built
 
 
 def test_paminsa_free_path_converges_small_and_beats_its_line():

@@ -24,7 +24,6 @@ from collections import OrderedDict
 import numpy as np
 
 from crossing.errors import ProblemError
-from crossing.methods._casadi_threads import single_threaded_blas
 from crossing.methods._free_solve import (
     BIG_TREE_INTERVALS,
     GRID_REFINEMENTS,
@@ -161,7 +160,6 @@ def _line_optimum(problem, mech, warm, coarse=False):
 def plan_free(problem, mech, path):
     """The ``nlp`` method with ``nlp.path = "free"`` (see the module docstring)."""
     point = _checked(problem, mech)
-    single_threaded_blas()  # IPOPT's MUMPS gains nothing from more (see the module)
     obj = problem.nlp_objective
     timings: dict[str, float] = {}
     t0 = time.perf_counter()

@@ -18,6 +18,7 @@ import numpy as np
 
 from crossing.interrupt import native_section
 from crossing.nlp.spline import basis, gauss_nodes
+from crossing.nlp.threads import single_threaded_blas
 
 if TYPE_CHECKING:
     from crossing.nlp.fixed import FixedPathSetup, StructureKey
@@ -297,6 +298,7 @@ def _build(setup: FixedPathSetup, key: StructureKey) -> _Built:
     if setup.hessian != "exact":
         opts["ipopt.hessian_approximation"] = "limited-memory"
     nlp = {"x": x, "f": f_raw * P.f_scale, "g": gg, "p": pv}
+    single_threaded_blas()  # IPOPT's MUMPS gains nothing from more (crossing.nlp.threads)
     with native_section():  # seconds of C++: Ctrl-C must not wait for it
         solver = ca.nlpsol("crossing_fixed", "ipopt", nlp, opts)
     probe = ca.Function("probe", [x, pv], [tau_all, f_raw])

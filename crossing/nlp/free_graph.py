@@ -27,6 +27,7 @@ from crossing.nlp.limits import joint_position_bounds
 from crossing.nlp.result import NlpResult
 from crossing.nlp.spline import TwoSegmentMotion, basis, gauss_nodes
 from crossing.nlp.symbolic import SymbolicMechanism, time_derivative
+from crossing.nlp.threads import single_threaded_blas
 from crossing.singularity import uncontrollable_motion
 
 if TYPE_CHECKING:
@@ -650,6 +651,7 @@ class _Draft:
                 xv.numel(), len(self.lbg), label, every=10, after=0.0 if big else 2.0
             )
             opts["iteration_callback"] = printer
+            single_threaded_blas()  # MUMPS gains nothing from more (crossing.nlp.threads)
             with native_section():  # seconds of C++: Ctrl-C must not wait for it
                 solver = ca.nlpsol(
                     "crossing_free",

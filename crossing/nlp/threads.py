@@ -1,5 +1,7 @@
 """One thread for the OpenBLAS that CasADi bundles (IPOPT's MUMPS factorisations).
 
+Called where the fixed-path and the free-path IPOPT solvers are built.
+
 By default that OpenBLAS starts a thread per core, and on these NLPs (KKT systems of a
 few thousand rows) the extra threads only spin: measured on a 2-core machine, the
 five-bar free-path min time took 0.48 s wall either way but 0.75-0.93 s CPU with the
