@@ -148,6 +148,52 @@ def test_bad_input_refused_before_any_case(grid, sets, methods, words):
         assert w in msg
 
 
+def _first_refused_case(base, grid):
+    """The first case (grid order) that ``base.with_values`` refuses, checked one by
+    one: the reference for the sweep's section-by-section validation."""
+    import itertools
+
+    for combo in itertools.product(*grid.values()):
+        values = dict(zip(grid, combo, strict=True))
+        try:
+            base.with_values(values)
+        except ProblemError as e:
+            return values, e
+    return None, None
+
+
+@pytest.mark.parametrize(
+    "grid",
+    [
+        # a relation inside [timing]: crossing_time in (0, duration)
+        {"timing.duration": [1.0, 3.0], "timing.crossing_time": [1.4, 0.8]},
+        {"timing.duration": [3.0, 2.0, 1.0], "timing.crossing_time": [0.8, 1.4]},
+        {"timing.crossing_time": [0.8, 2.5], "timing.duration": [3.0, 2.0]},
+        # across sections: each valid alone, valid together
+        {"robot.m2": [1.0, 2.0], "timing.duration": [2.0, 3.0], "timing.crossing_time": [1.4]},
+        # path.end equal to path.start for one combination only
+        {"path.start": [[-0.1, 0.15], [-0.1, 0.145]], "path.end": [[-0.1, 0.145]]},
+        # a bad value in one section behind a good one in another
+        {"robot.m2": [1.0, -1.0], "timing.crossing_speed": [0.5, 1.0]},
+        {"timing.crossing_speed": [0.5, 1.0], "limits.effort": [[1.0, 1.0], [1.0, -2.0]]},
+    ],
+)
+def test_section_validation_is_case_by_case_validation(grid):
+    """prepare() checks each section's values once; it refuses exactly the grids in which
+    some case is refused one by one, at the same first case, with its message."""
+    base = crossing.load_problem("five_bar_thesis", SETS)
+    values, error = _first_refused_case(base, grid)
+    if values is None:
+        assert len(prepare(base, grid, "polynomial").cases) == np.prod(
+            [len(v) for v in grid.values()]
+        )
+        return
+    with pytest.raises(ProblemError) as e:
+        prepare(base, grid, "polynomial")
+    where = ", ".join(f"{k}={value_text(v)}" for k, v in values.items())
+    assert str(e.value) == f"grid case {where}: {error}"
+
+
 def test_the_module_is_callable():
     import crossing.sweep
 

@@ -158,6 +158,9 @@ def check_changed_shape(
 def check_relations(data: Mapping[str, Any]) -> None:
     """The constraints between keys of a problem whose keys are each valid.
 
+    Each relation is between keys of one section: a sweep validates each section's grid
+    values once and relies on it (:func:`crossing.sweep.grid.expand`).
+
     Raises:
         ProblemError: ``path.end`` equal to ``path.start``; ``timing.crossing_time``
             outside ``(0, timing.duration)`` by its margin; ``timing.crossing_speed``

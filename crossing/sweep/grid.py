@@ -21,6 +21,7 @@ import numpy as np
 
 from crossing.errors import ProblemError
 from crossing.problem import parse_override, valid_keys
+from crossing.problem.schema import SECTIONS
 
 __all__ = [
     "Case",
@@ -226,9 +227,14 @@ def expand(problem, grid: Mapping[str, Sequence[Any]], methods: Sequence[str]) -
         grid: key -> values (see :func:`parse_grid`).
         methods: method names (validated as ``plan.method`` values).
 
-    Each case is validated as ``load_problem(problem.data, values)`` would, by
-    :meth:`~crossing.problem.Problem.with_values` (only the sections the grid keys touch
-    are checked again: about a tenth of a millisecond a case).
+    Each case is validated as ``load_problem(problem.data, values)`` would
+    (:meth:`~crossing.problem.Problem.with_values`), section by section: the keys of a
+    problem section are checked together, and every relation between keys is within one
+    section (:func:`crossing.problem.validate.check_relations`), so a case is valid iff
+    the values it gives each section are. Each distinct section combination is checked
+    once (:func:`section_outcomes`): a 20 x 10 grid over two sections costs 30 checks,
+    not 200. The workers build each case's problem with ``with_values`` again, and a
+    case refused there is a ``refused`` row.
 
     Returns:
         Cases in grid order (the last key varies fastest), methods innermost.
@@ -253,18 +259,68 @@ def expand(problem, grid: Mapping[str, Sequence[Any]], methods: Sequence[str]) -
             )
     for m in methods:
         problem.with_values({"plan.method": m})
+    errors = section_outcomes(problem, grid)
+    by_section = _by_section(grid)
     cases = []
     for combo in itertools.product(*grid.values()):
         values = dict(zip(grid, combo, strict=True))
-        try:
-            problem.with_values(values)  # load_problem(base, values), fast
-        except ProblemError as e:
-            where = ", ".join(f"{k}={value_text(v)}" for k, v in values.items())
-            data = {("grid_key" if k == "key" else k): v for k, v in e.data.items()}
-            raise ProblemError(f"grid case {where}: {e}", **data) from None
+        for section, keys in by_section.items():
+            e = errors.get((section, tuple(value_text(values[k]) for k in keys)))
+            if e is not None:
+                where = ", ".join(f"{k}={value_text(v)}" for k, v in values.items())
+                data = {("grid_key" if k == "key" else k): v for k, v in e.data.items()}
+                raise ProblemError(f"grid case {where}: {e}", **data) from None
         for m in methods:
             cases.append(Case(len(cases), values, m))
     return cases
+
+
+_WHICH_ROBOT = ("robot.name", "robot.model", "robot.module")
+"""Grid keys that change which robot it is, and so the schema of every section: their
+cases are checked whole."""
+
+
+def _by_section(grid: Mapping[str, Sequence[Any]]) -> dict[str, list[str]]:
+    """Grid keys grouped by problem section (``timing.duration`` -> ``timing``).
+
+    Keys in grid order within a section, sections in problem order (:data:`SECTIONS`);
+    one group ``""`` of every key when a key changes which robot it is
+    (:data:`_WHICH_ROBOT`).
+    """
+    if any(k in _WHICH_ROBOT for k in grid):
+        return {"": list(grid)}
+    out: dict[str, list[str]] = {}
+    for key in grid:
+        out.setdefault(key.partition(".")[0], []).append(key)
+    return {s: out[s] for s in sorted(out, key=_section_rank)}
+
+
+def _section_rank(section: str) -> int:
+    return SECTIONS.index(section) if section in SECTIONS else len(SECTIONS)
+
+
+def section_outcomes(
+    problem, grid: Mapping[str, Sequence[Any]]
+) -> dict[tuple[str, tuple[str, ...]], ProblemError]:
+    """Check each section's combinations of grid values once; the refused ones.
+
+    Args:
+        problem: the base :class:`~crossing.problem.Problem`.
+        grid: key -> values.
+
+    Returns:
+        ``(section, value texts of its grid keys in grid order) -> the ProblemError``
+        that ``problem.with_values`` raises for them, for the refused combinations only
+        (section ``""``: the whole case, when a grid key changes which robot it is).
+    """
+    errors = {}
+    for section, keys in _by_section(grid).items():
+        for combo in itertools.product(*(grid[k] for k in keys)):
+            try:
+                problem.with_values(dict(zip(keys, combo, strict=True)))
+            except ProblemError as e:
+                errors[(section, tuple(value_text(v) for v in combo))] = e
+    return errors
 
 
 def result_columns(grid_keys: Sequence[str], actuators: Sequence[str]) -> list[str]:
