@@ -15,7 +15,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-import crossing.nlp.free_graph as free_graph
+import crossing.nlp.free_draft as free_draft
 from crossing.nlp.free import draft_free_path
 from crossing.nlp.free_derivatives import derivative_functions, mapped_triplets, place
 from crossing.planning import plan
@@ -26,14 +26,14 @@ from crossing.problem import load_problem
 def five_bar_setup():
     """The FreePathSetup of a five-bar free-path plan (captured at its build)."""
     seen = []
-    init = free_graph._Draft.__init__
+    init = free_draft._Draft.__init__
 
     def spy(self, setup):
         seen.append(setup)
         init(self, setup)
 
     mp = pytest.MonkeyPatch()
-    mp.setattr(free_graph._Draft, "__init__", spy)
+    mp.setattr(free_draft._Draft, "__init__", spy)
     try:
         sol = plan(load_problem("five_bar_thesis", ["nlp.path=free", "nlp.nodes=6"]), "nlp")
     finally:

@@ -39,7 +39,7 @@ from crossing.methods._free_verify import (
 )
 from crossing.methods._free_warm import _checked_crossing_point, _checked_end, warm_start
 from crossing.nlp.free import EXPAND_MAX_NV, FreePathSetup
-from crossing.nlp.free_graph import _fingerprint
+from crossing.nlp.free_nodes import _fingerprint
 from crossing.nlp.symbolic import SymbolicMechanism
 from crossing.path import ViaPath
 

@@ -33,6 +33,14 @@ Where on the locus, when (unless ``timing.crossing_time``) and how fast (unless
 ``s = (x - start) . d / |d|^2``, the same 1/s as on the fixed path) are decision
 variables. The warm start is the fixed-path NLP solution along the problem's line.
 Everything is re-verified afterwards by the numeric core on the problem's sample grid.
+
+Here: the problem statement (:class:`FreePathSetup`) and the entry points
+(:func:`draft_free_path`, :func:`build_free_path`, :func:`solve_free_path`), which run
+the steps of the CasADi graph, one concept per module: the node functions
+(:mod:`crossing.nlp.free_nodes`), the draft and its unknowns
+(:mod:`crossing.nlp.free_draft`), the rows and objective (:mod:`crossing.nlp.free_rows`),
+the built IPOPT solver (:mod:`crossing.nlp.free_solver`). The orchestration (warm start,
+trust boxes, refinement, verification) is in :mod:`crossing.methods._nlp_free`.
 """
 
 from __future__ import annotations
@@ -43,21 +51,21 @@ from dataclasses import dataclass
 import numpy as np
 
 from crossing.kinematics import motion_state
-from crossing.nlp.free_graph import (
+from crossing.nlp.free_draft import WHOLE_SX_MAX_NV, _Draft
+from crossing.nlp.free_nodes import EXPAND_MAX_NV, _fingerprint, locus_function, node_functions
+from crossing.nlp.free_rows import (
     CONTINUITY_TOL,
     CROSSING_POINT_SINGULAR,
     CROSSING_POINT_TOL,
-    EXPAND_MAX_NV,
     LIMIT_MARGIN,
     SMOOTHING,
-    WHOLE_SX_MAX_NV,
-    FreePathSolver,
-    _Draft,
-    _fingerprint,
-    clear_cache,
-    locus_function,
-    node_functions,
+    continuity_rows,
+    ends_and_junction,
+    node_rows,
+    objective,
+    workspace_rows,
 )
+from crossing.nlp.free_solver import FreePathSolver, build_solver, clear_cache, solver_key
 from crossing.nlp.result import NlpResult
 from crossing.nlp.spline import TwoSegmentMotion
 from crossing.nlp.symbolic import SymbolicMechanism
@@ -132,7 +140,8 @@ class FreePathSetup:
     differentiation of the MX graph; None: when the graph is not expanded."""
     q_start: np.ndarray | None = None
     """(nq,) configuration at rest at t = 0 (the wanted assembly and working mode): the
-    first node is chained to it (:meth:`_Draft.continuity_rows`); None: not chained."""
+    first node is chained to it (:func:`~crossing.nlp.free_rows.continuity_rows`); None:
+    not chained."""
     q_end: np.ndarray | None = None
     """(nq,) configuration at rest at t = tf, chained to the last node likewise."""
     split: tuple[int, int] | None = None
@@ -152,7 +161,7 @@ def build_free_path(setup: FreePathSetup) -> FreePathSolver:
     """Build the free-path NLP of ``setup``, or reuse the one built for its structure."""
     t_build = time.perf_counter()
     d, fp = draft_free_path(setup)
-    return d.solver(t_build, d.key(fp))
+    return build_solver(d, t_build, solver_key(d, fp))
 
 
 def draft_free_path(setup: FreePathSetup) -> tuple[_Draft, str]:
@@ -161,11 +170,11 @@ def draft_free_path(setup: FreePathSetup) -> tuple[_Draft, str]:
     d = _Draft(setup)
     d.segments()
     d.variables()
-    d.ends_and_junction()
-    d.node_rows(fp)
-    d.continuity_rows()
-    d.workspace_rows()
-    d.objective()
+    ends_and_junction(d)
+    node_rows(d, fp)
+    continuity_rows(d)
+    workspace_rows(d)
+    objective(d)
     return d, fp
 
 
