@@ -21,6 +21,7 @@ does, so that ``crossing simulate`` can rebuild the exact problem without repeat
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
@@ -54,6 +55,12 @@ def record_path(csv_path: str | os.PathLike[str]) -> Path:
 
 def versions() -> dict[str, str]:
     """Versions of the toolkit and of the libraries that shape its numbers."""
+    return dict(_versions())
+
+
+@functools.cache
+def _versions() -> dict[str, str]:
+    """:func:`versions`, read once per process (5 ms of package metadata a call)."""
     from importlib import metadata
 
     out = {"python": platform.python_version()}

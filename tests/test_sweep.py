@@ -529,47 +529,125 @@ def _grid_cases(grid: dict) -> list:
     return [Case(i, dict(zip(grid, c, strict=True)), "polynomial") for i, c in enumerate(combos)]
 
 
-@pytest.mark.parametrize("n_workers", [1, 2, 3])
-def test_tasks_keep_one_robot_on_one_worker(n_workers):
-    """200 cases over 10 robots: every case once, a few tasks per worker, a robot's
-    cases all on one worker slot, the slots within one robot of each other."""
-    from crossing.sweep.runner import MAX_BATCH, MIN_BATCH, tasks
-
+def _ten_robots() -> list:
+    """200 cases: 20 crossing speeds x 10 link masses (10 robot models)."""
     speeds = [0.5 + 0.05 * k for k in range(20)]
     masses = [1.0 + 0.1 * k for k in range(10)]
-    cases = _grid_cases({"timing.crossing_speed": speeds, "robot.m2": masses})
-    plan = tasks(cases, n_workers)
-    assert sorted(c.index for _, b in plan for c in b) == list(range(200))
-    assert all(0 < len(b) <= MAX_BATCH for _, b in plan)
-    assert len(plan) <= 15 * n_workers  # a few large tasks, then small ones
-    for slot in range(n_workers):  # each worker's tasks shrink: a balanced end
-        sizes = [len(b) for s, b in plan if s == slot]
-        assert sizes == sorted(sizes, reverse=True)
-        if n_workers > 1:
-            assert sizes[-1] <= MIN_BATCH and sizes[0] >= 2 * MIN_BATCH
-        else:  # one worker, nothing to balance: the fewest tasks
-            assert len(sizes) == -(-200 // MAX_BATCH) and max(sizes) - min(sizes) <= 1
+    return _grid_cases({"timing.crossing_speed": speeds, "robot.m2": masses})
+
+
+@pytest.mark.parametrize("n_workers", [1, 2, 3])
+def test_shares_keep_one_robot_on_one_slot(n_workers):
+    """Every case in one share; a robot's cases all in one share; shares within one
+    robot (20 cases) of each other; each share in grid order."""
+    from crossing.sweep.schedule import shares
+
+    out = shares(_ten_robots(), n_workers)
+    assert len(out) == n_workers
+    assert sorted(c.index for s in out for c in s) == list(range(200))
     slot_of: dict[float, set] = {}
-    per_slot = [0] * n_workers
-    for slot, batch in plan:
-        per_slot[slot] += len(batch)
-        for c in batch:
+    for slot, share in enumerate(out):
+        assert [c.index for c in share] == sorted(c.index for c in share)
+        for c in share:
             slot_of.setdefault(c.values["robot.m2"], set()).add(slot)
     assert all(len(s) == 1 for s in slot_of.values()) and len(slot_of) == 10
-    assert max(per_slot) - min(per_slot) <= 20  # one robot's cases at most
+    assert max(map(len, out)) - min(map(len, out)) <= 20
 
 
-def test_tasks_without_robot_keys_deal_the_grid():
+def _drain(feeder, order, case_s=0.007):
+    """Ask ``feeder`` for tasks as run_cases does: AHEAD per slot of ``order`` first, then
+    one per finished task, slot by slot in ``order`` (repeated), each task taking
+    ``case_s`` a case, until no case is left; ``[(slot, task), ...]``."""
+    from crossing.sweep.schedule import AHEAD
+
+    got = [(slot, feeder.next(slot)) for slot in order for _ in range(AHEAD)]
+    for _, task in got:
+        feeder.record(len(task), case_s * len(task))
+    while True:
+        for slot in order:
+            task = feeder.next(slot)
+            if not task:
+                return got
+            got.append((slot, task))
+            feeder.record(len(task), case_s * len(task))
+
+
+def test_feeder_equal_workers_keep_their_share_in_shrinking_tasks():
+    """Two workers at the same pace: each runs its own share only (its robots), in AHEAD
+    probes of MIN_BATCH then tasks that shrink, a few tasks in all."""
+    from crossing.sweep.schedule import MIN_BATCH, Feeder, shares
+
+    cases = _ten_robots()
+    feeder = Feeder(cases, 2)
+    got = _drain(feeder, [0, 1])
+    assert sorted(c.index for _, t in got for c in t) == list(range(200))
+    for slot, share in enumerate(shares(cases, 2)):
+        mine = [t for s, t in got if s == slot]
+        assert [c.index for t in mine for c in t] == [c.index for c in share]  # in order
+        sizes = [len(t) for t in mine]
+        assert sizes[:2] == [MIN_BATCH] * 2  # probes: the time per case is not known yet
+        assert sizes[2:] == sorted(sizes[2:], reverse=True) and sizes[2] >= 8 * MIN_BATCH
+        assert len(sizes) <= 10
+
+
+def test_feeder_idle_worker_takes_the_tail_of_a_slow_one():
+    """Slot 1 holds its first task and never asks again (a slow or stuck worker): slot 0
+    runs the rest, taking slot 1's cases from the end of its share, at most half of what
+    is left each time."""
+    from crossing.sweep.schedule import Feeder, shares
+
+    cases = _ten_robots()
+    feeder = Feeder(cases, 2)
+    held = feeder.next(1)
+    share1 = [c.index for c in shares(cases, 2)[1]]
+    before = len(feeder.left[1])
+    got = _drain(feeder, [0])
+    assert sorted([c.index for c in held] + [c.index for _, t in got for c in t]) == list(
+        range(200)
+    )
+    stolen = [t for _, t in got if t[0].index in share1]
+    assert stolen, "slot 0 took nothing of slot 1's share"
+    left = before
+    for t in stolen:  # from the end of slot 1's share, backwards, in grid order
+        assert len(t) <= -(-left // 2)
+        assert [c.index for c in t] == share1[len(held) :][left - len(t) : left]
+        left -= len(t)
+    assert left == 0
+
+
+def test_feeder_sizes_tasks_by_measured_time():
+    """Cases of 2 s (a free-path NLP): after the probe, one case per task (TASK_S);
+    cases of 1 ms: tasks up to MAX_BATCH."""
+    from crossing.sweep.schedule import MAX_BATCH, TASK_S, Feeder
+
+    cases = _grid_cases({"timing.crossing_speed": [0.5 + 0.001 * k for k in range(400)]})
+    slow = Feeder(cases, 2)
+    slow.record(4, 4 * 2.0)
+    assert TASK_S < 2.0 and len(slow.next(0)) == 1
+    fast = Feeder(cases, 2)
+    fast.record(4, 4 * 1e-3)
+    assert len(fast.next(0)) == MAX_BATCH
+
+
+def test_chunks_for_any_worker():
+    """One worker or an explicit size: tasks for any worker, submitted at once."""
+    from crossing.sweep.schedule import MAX_BATCH, chunks
+
+    cases = _ten_robots()
+    sized = chunks(cases, 7)
+    assert [[c.index for c in b] for b in sized][0] == list(range(7))
+    assert [c.index for b in sized for c in b] == list(range(200))
+    default = chunks(cases)
+    assert len(default) == -(-200 // MAX_BATCH) and max(map(len, default)) <= MAX_BATCH
+    assert max(map(len, default)) - min(map(len, default)) <= 1
+    assert [c.index for b in default for c in b] == list(range(200))
+
+
+def test_shares_without_robot_keys_deal_the_grid():
     """One robot, two workers: each slot gets every other case (a sample of the whole
-    grid, so their costs match); an explicit size gives consecutive tasks, any worker."""
-    from crossing.sweep.runner import tasks
+    grid, so their costs match)."""
+    from crossing.sweep.schedule import shares
 
     cases = _grid_cases({"timing.crossing_speed": [0.5 + 0.01 * k for k in range(40)]})
-    plan = tasks(cases, 2)
-    for slot in (0, 1):
-        got = sorted(c.index for s, b in plan if s == slot for c in b)
-        assert got == list(range(slot, 40, 2))
-    sized = tasks(cases, 2, size=7)
-    assert [s for s, _ in sized] == [None] * 6
-    assert [[c.index for c in b] for _, b in sized][0] == list(range(7))
-    assert sum(len(b) for _, b in sized) == 40
+    for slot, share in enumerate(shares(cases, 2)):
+        assert [c.index for c in share] == list(range(slot, 40, 2))

@@ -178,11 +178,12 @@ def sweep(
         progress: draw the progress bar on stderr.
         plan_fn: ``plan_fn(problem, method) -> Solution`` run on the workers (default
             :func:`crossing.plan`); must be importable there (a module-level function).
-        batch_size: cases per Dask task (consecutive cases, on any worker). Default:
-            tasks of decreasing size per worker (a quarter of the cases it has left,
-            4 to 64; one worker: equal tasks of at most 64), the cases of one robot
-            (``robot.*`` grid values) on one worker (see
-            :func:`crossing.sweep.runner.tasks`).
+        batch_size: cases per Dask task (consecutive cases, on any worker, all
+            submitted at once). Default: tasks handed out as others finish, of
+            decreasing size per worker (a third of the cases its share has left, 2 to
+            64), the cases of one robot (``robot.*`` grid values) on one worker, a
+            worker done early taking the tail of another's share; one worker: equal
+            tasks of at most 64 (see :mod:`crossing.sweep.schedule`).
 
     Returns:
         A DataFrame with the result columns (grid values TOML-typed, numbers float, NaN

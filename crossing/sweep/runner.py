@@ -1,13 +1,13 @@
 """Running sweep cases on Dask: a local cluster by default, or an existing scheduler.
 
-Cases go to the workers in batches (Dask tasks) of decreasing size per worker
-(:func:`guided`), each carrying the base problem and its cases' grid values; each worker
-is a long-lived process, so the planning caches (robot models, path analyses, built NLP
-solvers) serve every case it runs, and the cases of one robot (``robot.*`` grid values)
-are kept on one worker, so no two workers build the same model. A batch whose worker
-dies is re-run by Dask on another worker; a batch that kills its worker
-every time (``distributed.KilledWorker``) is split into single cases run one at a time,
-and a case that kills its worker again (:data:`LOST_RETRIES`) is recorded as
+Cases go to the workers in batches (Dask tasks), each carrying the base problem and its
+cases' grid values, handed out as tasks finish (:class:`crossing.sweep.schedule.Feeder`:
+the cases of one robot on one worker, tasks of decreasing size, a worker done early
+takes the tail of another's share). Each worker is a long-lived process, so the planning
+caches (robot models, path analyses, built NLP solvers) serve every case it runs. A
+batch whose worker dies is re-run by Dask on another worker; a batch that kills its
+worker every time (``distributed.KilledWorker``) is split into single cases run one at a
+time, and a case that kills its worker again (:data:`LOST_RETRIES`) is recorded as
 ``worker_lost``.
 """
 
@@ -23,31 +23,21 @@ from typing import Any, TextIO
 
 from crossing.errors import CrossingError
 from crossing.sweep.grid import Case
+from crossing.sweep.schedule import AHEAD, Feeder, chunks
 from crossing.sweep.worker import failure_row, run_batch
 
 __all__ = [
     "CONNECT_TIMEOUT",
-    "MAX_BATCH",
+    "LOST_RETRIES",
     "Progress",
+    "QUIET",
     "dask_client",
     "local_cluster",
-    "QUIET",
     "run_cases",
-    "batches",
-    "guided",
-    "shares",
-    "tasks",
 ]
 
 CONNECT_TIMEOUT = 8.0
 """Seconds to wait for a scheduler (``--scheduler``) or for its first worker."""
-MAX_BATCH = 64
-"""Most cases per Dask task."""
-MIN_BATCH = 4
-"""Fewest cases per Dask task (but the last of a worker's share)."""
-TASKS_PER_WORKER = 4
-"""A task takes 1/TASKS_PER_WORKER of the cases its worker has left (:func:`guided`):
-large tasks first (less to schedule), small ones last (a balanced end)."""
 LOST_RETRIES = 1
 """Extra runs, alone on a worker, of a case whose worker died (then: ``worker_lost``)."""
 
@@ -213,79 +203,6 @@ def _check_workers(client: Any, what: str) -> None:
         ) from None
 
 
-AFFINITY_PREFIX = "robot."
-"""Grid keys that change the robot model: cases that share their values run on the same
-worker, so each worker builds only its share of the models (and their path analyses)."""
-
-
-def _affinity(case: Case) -> tuple[str, ...]:
-    return tuple(repr(v) for k, v in case.values.items() if k.startswith(AFFINITY_PREFIX))
-
-
-def shares(cases: Sequence[Case], n_workers: int) -> list[list[Case]]:
-    """Cases split among ``n_workers`` workers, those of one robot on one worker.
-
-    The cases sharing their ``robot.*`` grid values (one robot model) go together, whole
-    groups to the worker with the fewest cases so far; with fewer robots than workers,
-    the cases are dealt round-robin instead (so every worker gets a sample of the grid).
-    Each share keeps grid order.
-    """
-    n = max(1, n_workers)
-    groups: dict[tuple[str, ...], list[Case]] = {}
-    for c in cases:
-        groups.setdefault(_affinity(c), []).append(c)
-    if len(groups) < n:
-        return [list(cases[w::n]) for w in range(n)]
-    out: list[list[Case]] = [[] for _ in range(n)]
-    for group in sorted(groups.values(), key=len, reverse=True):
-        min(out, key=len).extend(group)
-    return [sorted(share, key=lambda c: c.index) for share in out]
-
-
-def tasks(
-    cases: Sequence[Case], n_workers: int, size: int | None = None
-) -> list[tuple[int | None, list[Case]]]:
-    """Cases cut into Dask tasks: ``[(worker slot or None, cases), ...]``.
-
-    Default: each worker's :func:`shares` cut into tasks of decreasing size
-    (:func:`guided`), marked with its slot (``0 .. n_workers - 1``: the worker it should
-    run on, for its caches; another worker may take it when idle); with one worker,
-    nothing to balance: equal tasks of at most :data:`MAX_BATCH` cases (each task costs
-    the parent a few ms of event-loop CPU). With ``size``: tasks
-    of ``size`` consecutive cases, on any worker.
-    """
-    if size is not None:
-        return [(None, list(cases[i : i + size])) for i in range(0, len(cases), size)]
-    n = max(1, n_workers)
-    if n == 1:  # nothing to balance: the fewest tasks of at most MAX_BATCH cases
-        k = math.ceil(len(cases) / MAX_BATCH)
-        return [(0, list(cases[j * len(cases) // k : (j + 1) * len(cases) // k])) for j in range(k)]
-    return [(slot, chunk) for slot, share in enumerate(shares(cases, n)) for chunk in guided(share)]
-
-
-def guided(share: Sequence[Case]) -> list[list[Case]]:
-    """One worker's cases in tasks of decreasing size (guided self-scheduling).
-
-    Each task takes 1/:data:`TASKS_PER_WORKER` of the cases left (at least
-    :data:`MIN_BATCH`, at most :data:`MAX_BATCH`), so the first tasks are large (little
-    Dask overhead per case) and the last ones small: a worker that finishes early finds
-    small tasks left to steal from a slower one, and the end of the sweep waits for a few
-    cases, not for a quarter of a worker's share. 100 cases: 25, 19, 14, 11, 8, 6, 5, 4,
-    4, 4.
-    """
-    out, i, n = [], 0, len(share)
-    while i < n:
-        size = min(MAX_BATCH, max(MIN_BATCH, math.ceil((n - i) / TASKS_PER_WORKER)))
-        out.append(list(share[i : i + size]))
-        i += size
-    return out
-
-
-def batches(cases: Sequence[Case], n_workers: int, size: int | None = None) -> list[list[Case]]:
-    """The cases of each of :func:`tasks`."""
-    return [batch for _, batch in tasks(cases, n_workers, size)]
-
-
 def run_cases(
     client: Any,
     base: Any,
@@ -301,7 +218,11 @@ def run_cases(
     it and its cases' grid values, and the worker applies them
     (:func:`crossing.sweep.worker.run_batch`).
 
-    ``on_start`` is called once the cases are submitted.
+    With several workers and no ``batch_size``, tasks are handed out as others finish
+    (:class:`~crossing.sweep.schedule.Feeder`, :data:`~crossing.sweep.schedule.AHEAD`
+    in flight per worker); otherwise every task is submitted at once
+    (:func:`~crossing.sweep.schedule.chunks`). ``on_start`` is called once the first
+    tasks are submitted.
 
     Never raises for a failing case (its row says why). Raises ``CrossingError`` if the
     scheduler is lost (the rows already passed to ``on_rows`` are kept).
@@ -313,12 +234,15 @@ def run_cases(
     addresses = sorted(client.scheduler_info(n_workers=-1).get("workers", {}))
     n_workers = max(1, len(addresses))
     by_future: dict[Any, list[Case]] = {}
+    slot_of: dict[Any, int] = {}
+    sent: dict[Any, float] = {}  # future -> when it was submitted [s, perf_counter]
+    last_done: dict[int, float] = {}  # slot -> when its last task finished
     isolate: collections.deque[Case] = collections.deque()
     attempts: dict[int, int] = {}
     alone: list[Any] = []  # the isolated case in flight (at most one)
 
     def submit(group: list[list[Case]], slot: int | None = None) -> list[Any]:
-        """One message to the scheduler for the tasks of one worker slot."""
+        """One message to the scheduler for ``group``'s tasks, preferably on ``slot``."""
         where = {}
         if slot is not None and slot < len(addresses):  # preferred, not required
             where = {"workers": [addresses[slot]], "allow_other_workers": True}
@@ -326,13 +250,20 @@ def run_cases(
         n = len(group)
         futs = client.map(run_batch, [base] * n, payloads, [plan_fn] * n, pure=False, **where)
         by_future.update(zip(futs, group, strict=True))
+        if slot is not None:
+            slot_of.update(dict.fromkeys(futs, slot))
+            sent.update(dict.fromkeys(futs, time.perf_counter()))
         return futs
 
-    slots: dict[int | None, list[list[Case]]] = {}
-    for slot, batch in tasks(cases, n_workers, batch_size):
-        slots.setdefault(slot, []).append(batch)
-    for slot, group in slots.items():
-        submit(group, slot)
+    feeder = None
+    if batch_size is None and n_workers > 1:
+        feeder = Feeder(cases, n_workers)
+        for slot in range(n_workers):
+            group = [b for b in (feeder.next(slot) for _ in range(AHEAD)) if b]
+            if group:
+                submit(group, slot)
+    else:
+        submit(chunks(cases, batch_size), 0 if n_workers == 1 else None)
     if on_start is not None:
         on_start()
     # results fetched on the event loop as tasks finish (no round trip per .result())
@@ -341,6 +272,16 @@ def run_cases(
     )
     for fut, result in pending:
         batch = by_future.pop(fut)
+        slot = slot_of.pop(fut, None)
+        if feeder is not None and slot is not None:  # keep the slot's queue full
+            now = time.perf_counter()  # it ran from when it was sent or the one before ended
+            began = max(sent.pop(fut), last_done.get(slot, 0.0))
+            if fut.status == "finished":
+                feeder.record(len(batch), now - began)
+            last_done[slot] = now
+            nxt = feeder.next(slot)
+            if nxt:
+                pending.update(submit([nxt], slot))
         if alone and fut is alone[0]:
             alone.clear()
         if fut.status == "finished":
