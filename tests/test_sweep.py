@@ -88,6 +88,13 @@ def _counting_plan(problem, method):
     return sol
 
 
+def _solver_tagging_plan(problem, method):
+    """Tag the message with the worker's pid and whether the NLP solver was built anew."""
+    sol = crossing.plan(problem, method)
+    sol.message = f"pid {os.getpid()} cached {bool(sol.extra.get('nlp_cached'))}"
+    return sol
+
+
 def _always_killing_plan(problem, method, victim=0.8):
     if problem.crossing_speed == victim:
         os._exit(1)
@@ -315,6 +322,29 @@ def test_workers_are_long_lived_processes(client):
     for v in calls.values():  # one import per process: its counter only grows
         assert sorted(v) == list(range(min(v), min(v) + len(v)))
     assert max(len(v) for v in calls.values()) >= 2
+
+
+def test_a_mass_sweep_builds_the_nlp_solver_once_per_worker(client):
+    """Sweeping link masses and crossing speeds with the fixed-path NLP: the masses are
+    NLP parameters, so each worker builds the solver at most once (its first case) and
+    every later case, of any mass, reuses it."""
+    table = sweep(
+        "five_bar_thesis",
+        {"robot.m2": [1.0, 1.5, 2.0], "timing.crossing_speed": [0.8, 1.0]},
+        "nlp",
+        client=client,
+        overrides=SETS,
+        plan_fn=_solver_tagging_plan,
+        progress=False,
+    )
+    assert table["found"].all(), table["message"].tolist()
+    by_pid: dict[str, list[bool]] = {}
+    for msg in table["message"]:
+        _, pid, _, cached = msg.split(";")[0].split()
+        by_pid.setdefault(pid, []).append(cached == "True")
+    assert sum(len(v) for v in by_pid.values()) == 6
+    assert all(v.count(False) <= 1 for v in by_pid.values()), by_pid
+    assert sum(v.count(True) for v in by_pid.values()) >= 6 - len(by_pid)
 
 
 def test_failing_cases_are_rows(client, tmp_path):
