@@ -18,6 +18,7 @@ the result; every way the conditions can be unusable raises
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -68,14 +69,20 @@ def _falling(k: int, r: int) -> float:
     return float(math.perm(k, r)) if r <= k else 0.0
 
 
+@functools.cache
+def _falling_table(n: int) -> NDArray[np.float64]:
+    """``(n, n)`` read-only table of ``k! / (k - r)!`` at ``[r, k]`` (0 when ``r > k``)."""
+    table = np.array([[_falling(k, r) for k in range(n)] for r in range(n)])
+    table.setflags(write=False)
+    return table
+
+
 def _derivative_u(coefficients: NDArray[np.float64], order: int) -> NDArray[np.float64]:
     """Coefficients (in ``u``) of the ``order``-th derivative with respect to ``u``."""
     n = coefficients.size
     if order >= n:
         return np.zeros(1)
-    k = np.arange(order, n)
-    factors = np.array([_falling(int(j), order) for j in k])
-    return coefficients[order:] * factors
+    return coefficients[order:] * _falling_table(n)[order, order:]
 
 
 class Polynomial:
@@ -307,13 +314,13 @@ def fit_polynomial(
             )
 
     k = np.arange(degree + 1)
+    falling = _falling_table(degree + 1)
     A = np.zeros((n, degree + 1))
     b = np.zeros(n)
     for i, c in enumerate(conds):
-        u = (c.time - t_start) / h
-        for j in k[c.order :]:
-            A[i, j] = _falling(int(j), c.order) * u ** (j - c.order)
-        b[i] = c.value * h**c.order
+        r = c.order
+        A[i, r:] = falling[r, r:] * ((c.time - t_start) / h) ** (k[r:] - r)
+        b[i] = c.value * h**r
     row_norm = np.linalg.norm(A, axis=1)
     An = A / row_norm[:, None]
     bn = b / row_norm

@@ -306,3 +306,18 @@ def test_residual_check_reports_unmet_condition(monkeypatch):
     monkeypatch.setattr(polynomial, "RESIDUAL_RTOL", -1.0)  # force the post-solve check to fail
     with pytest.raises(BoundaryConditionError, match="not met after solving"):
         fit_polynomial([(0, 0, 0.0), (1, 0, 1.0)])
+
+
+def test_falling_factorial_table_is_math_perm():
+    """The cached table behind the fit and the derivatives: k!/(k-r)! at [r, k], 0 for
+    r > k (math.perm), read-only so no caller can corrupt the cache."""
+    import math
+
+    from crossing.polynomial import _falling_table
+
+    table = _falling_table(12)
+    for r in range(12):
+        for k in range(12):
+            assert table[r, k] == (math.perm(k, r) if r <= k else 0)
+    with pytest.raises(ValueError):
+        table[0, 0] = 2.0
