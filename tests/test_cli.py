@@ -162,11 +162,12 @@ def test_failing_plot_leaves_the_old_csv(tmp_path, capsys, monkeypatch):
 )
 def test_no_traceback_ever(monkeypatch, capsys, exc, code, words):
     import crossing.cli as cli
+    import crossing.cli.delegates
 
     def boom(args):
         raise exc
 
-    monkeypatch.setattr(cli, "_cmd_problems", boom)
+    monkeypatch.setattr(crossing.cli.delegates, "cmd_problems", boom)
     monkeypatch.delenv(cli.DEBUG_ENV, raising=False)
     assert main(["problems"]) == code
     err = capsys.readouterr().err.strip()
@@ -177,11 +178,12 @@ def test_no_traceback_ever(monkeypatch, capsys, exc, code, words):
 
 def test_debug_env_shows_the_traceback(monkeypatch, capsys):
     import crossing.cli as cli
+    import crossing.cli.delegates
 
     def boom(args):
         raise ValueError("a bug")
 
-    monkeypatch.setattr(cli, "_cmd_problems", boom)
+    monkeypatch.setattr(crossing.cli.delegates, "cmd_problems", boom)
     monkeypatch.setenv(cli.DEBUG_ENV, "1")
     assert main(["problems"]) == 3
     err = capsys.readouterr().err
@@ -189,7 +191,7 @@ def test_debug_env_shows_the_traceback(monkeypatch, capsys):
 
 
 def test_flag_hint_only_for_keys_not_given_with_set():
-    from crossing.cli import _with_flag
+    from crossing.cli.run import _with_flag
     from crossing.errors import ProblemError
 
     e = ProblemError("timing.duration must be > 0 [s], got -1.0", key="timing.duration")

@@ -174,7 +174,8 @@ def test_signal_during_write_leaves_no_temporary(tmp_path, sig, code):
     script = textwrap.dedent(
         f"""
         import signal, sys, time
-        from crossing import cli, files
+        from crossing import files
+        from crossing.cli import run as cli
         signal.signal(signal.SIGTERM, cli._on_sigterm)
         signal.signal(signal.SIGINT, signal.default_int_handler)  # even if inherited ignored
         def slow(fh):

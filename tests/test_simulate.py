@@ -394,7 +394,7 @@ def test_gain_and_step_options(problem, plans):
 
 def test_cli_takes_step_and_gains(plans, tmp_path, capsys):
     """The simulate verb's options (``--step``, ``--kp``, ``--kd``, ``--pd-bandwidth``),
-    parsed in cli.py into the library's typed arguments."""
+    parsed in crossing/cli/simulate.py into the library's typed arguments."""
     base = ["simulate", "five_bar_thesis", str(plans["polynomial"]), "--controller", "pd"]
     base += ["--mismatch", "robot.m2=1.2", "--step", "1e-2"]
 

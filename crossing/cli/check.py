@@ -1,0 +1,69 @@
+"""``crossing check``: print the crossing analysis of a problem (no plan, no file).
+
+Where the problem's line meets the Type 2 locus, ``t_s``, the Type 1 margin, the terms
+of the crossing condition, the required acceleration, and the design sensitivities.
+Exit 0.
+"""
+
+from __future__ import annotations
+
+
+def _fmt_vec(v) -> str:
+    import numpy as np
+
+    return "(" + ", ".join(f"{x:.6g}" for x in np.atleast_1d(v)) + ")"
+
+
+def cmd_check(args) -> int:
+    """Run ``crossing check`` from its parsed arguments; returns the exit code."""
+    from crossing.analysis import analyse_crossing
+    from crossing.path import LinePath
+    from crossing.planning import build_mechanism
+    from crossing.problem import load_problem
+
+    problem = load_problem(args.problem, args.overrides)
+    mech = build_mechanism(problem)
+    import numpy as np
+
+    path = LinePath(np.asarray(problem.path_start, float), np.asarray(problem.path_end, float))
+    ana = analyse_crossing(mech, path, problem.crossing_speed)
+    names = mech.task_names
+    print(f"problem        {problem.name} (robot {mech.name})")
+    print(f"crossing at    s* = {ana.s_star:.10g} (path parameter), t = {problem.crossing_time}")
+    print(
+        "point          "
+        + ", ".join(f"{n} = {v:.10g}" for n, v in zip(names, ana.point, strict=True))
+    )
+    print(f"t_s            {_fmt_vec(ana.t_s)} over ({', '.join(names)}) (unit twist)")
+    kin = ana.kin
+    a1 = np.vstack([kin.closure_jacobian, kin.task_jacobian])
+    sv = np.linalg.svd(a1 / np.linalg.norm(a1, axis=1)[:, None], compute_uv=False)
+    print(
+        f"type1          indicator {ana.type1:.4g}, rcond of [Jc; Jt] {sv[-1] / sv[0]:.3g} "
+        "(rcond > 0: not a Type 1 singularity)"
+    )
+    print("condition      t_s . W_p = sum of:")
+    for name, c in ana.form.terms():
+        if abs(c) > 1e-12:
+            print(f"  {c:+.6g} {name}")
+    cond = ana.condition
+    print(
+        f"along path     a s_dd + b s_d^2 + c = 0 with a = {cond.a:.8g}, b = {cond.b:.8g}, "
+        f"c = {cond.c:.8g}"
+    )
+    if ana.s_dd is not None:
+        print(f"required       s_dd(ts) = {ana.s_dd:.8g} 1/s^2 for s_d(ts) = {ana.s_d:g} 1/s")
+        dx = path.tangent(ana.s_star)
+        print(
+            "  task         "
+            + ", ".join(
+                f"{n}_d = {v * ana.s_d:.6g}, {n}_dd = {v * ana.s_dd:.6g}"
+                for n, v in zip(names, dx, strict=True)
+                if abs(v) > 0
+            )
+        )
+    from crossing.design import sensitivity_lines
+
+    for line in sensitivity_lines(problem):
+        print(line)
+    return 0

@@ -1,0 +1,146 @@
+"""The argument parser of ``crossing``: every verb and every flag, in one place.
+
+Only argparse here: no checks beyond argparse's own, no work. A new flag is added here
+and read by its verb's module; a new flag naming an output FILE is also listed in
+:data:`crossing.cli.outputs.OUTPUT_FILES` (checked before any work).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``crossing`` parser; ``args.verb`` names the verb run."""
+    p = argparse.ArgumentParser(
+        prog="crossing",
+        description="Plan parallel-robot trajectories through Type 2 singularities.",
+    )
+    sub = p.add_subparsers(dest="verb", required=True)
+
+    def common(sp):
+        sp.add_argument("problem", help="a registered problem name or a TOML file")
+        sp.add_argument(
+            "--set",
+            dest="overrides",
+            action="append",
+            default=[],
+            metavar="KEY=VALUE",
+            help="override a problem key (dot path, TOML value); repeatable",
+        )
+
+    pl = sub.add_parser("plan", help="plan a trajectory, write CSV and plot")
+    common(pl)
+    pl.add_argument(
+        "--method", help="polynomial | piecewise | quintic | nlp (default: the problem's)"
+    )
+    pl.add_argument("--out", metavar="FILE.csv", help="trajectory CSV to write")
+    pl.add_argument("--plot", metavar="FILE.png", help="plot to write")
+
+    ck = sub.add_parser("check", help="print the crossing analysis of a problem")
+    common(ck)
+
+    sm = sub.add_parser(
+        "simulate",
+        help="forward-simulate a planned trajectory CSV",
+        description="Simulate a planned CSV (the problem from the JSON record beside it). "
+        "Exit 0 status ok; 1 off_plan, extra_crossings, wrong_assembly_mode or diverged "
+        "(the CSV is still written); 2 misuse.",
+    )
+    common(sm)
+    sm.add_argument("trajectory", metavar="TRAJ.csv", help="a CSV written by 'crossing plan'")
+    sm.add_argument(
+        "--controller", default="feedforward", help="feedforward | pd | computed-torque"
+    )
+    sm.add_argument(
+        "--saturate",
+        type=float,
+        default=None,
+        metavar="LIMIT",
+        help="actuator saturation |tau| <= LIMIT [N m or N]",
+    )
+    sm.add_argument(
+        "--mismatch",
+        action="append",
+        default=[],
+        metavar="robot.KEY=FACTOR",
+        help="scale a robot parameter of the simulated robot; repeatable",
+    )
+    sm.add_argument("--friction", type=float, default=0.0, help="viscous friction [N m s/rad]")
+    sm.add_argument(
+        "--step", type=float, default=None, metavar="SECONDS", help="largest RK4 step [s] (1e-3)"
+    )
+    gains = sm.add_mutually_exclusive_group()
+    gains.add_argument(
+        "--kp",
+        default=None,
+        metavar="KP[,KP...]",
+        help="pd proportional gains: one or per actuator",
+    )
+    sm.add_argument(
+        "--kd", default=None, metavar="KD[,KD...]", help="pd derivative gains: one or per actuator"
+    )
+    gains.add_argument(
+        "--pd-bandwidth",
+        type=float,
+        default=None,
+        metavar="RAD_S",
+        help="pd gains kp = w^2 Ma_ii, kd = 2 w Ma_ii from the actuated inertia (not with --kp)",
+    )
+    sm.add_argument(
+        "--tolerance",
+        default=None,
+        metavar="M[,RAD]",
+        help="largest task error of status ok: positions [m], angles [rad] (1e-3,1e-2)",
+    )
+    sm.add_argument("--out", metavar="SIM.csv", help="simulated motion CSV to write")
+    sm.add_argument("--plot", metavar="SIM.png", help="plot to write")
+
+    bn = sub.add_parser("bench", help="run the benchmark suite and write a report")
+    bn.add_argument(
+        "--quick", action="store_true", help="short run (a few minutes; the full run is longer)"
+    )
+    bn.add_argument("--out", default="bench-out", metavar="DIR", help="output folder")
+    bn.add_argument("--readme", action="store_true", help="rewrite the README's benchmark block")
+
+    sub.add_parser("problems", help="list the registered problems")
+
+    dg = sub.add_parser("design", help="robot masses that let the crossing exist, optimised")
+    common(dg)
+    dg.add_argument(
+        "--vary",
+        action="append",
+        default=[],
+        required=True,
+        metavar="KEY=LO:HI",
+        help="a robot parameter and its bounds, e.g. robot.m_cw=0:10; repeatable",
+    )
+    dg.add_argument(
+        "--objective",
+        default=None,
+        help="peak | effort | added_mass (default: peak, or added_mass when the efforts mix "
+        "units and limits.effort is not set)",
+    )
+    dg.add_argument("--method", help="planning method (default: the problem's)")
+    dg.add_argument(
+        "--actuators", default=None, metavar="NAME[,NAME...]", help="efforts the objective sees"
+    )
+    dg.add_argument("--out", metavar="FILE.json", help="design result (JSON) to write")
+    dg.add_argument("--plot", metavar="FILE.png", help="objective against the varied key")
+    dg.add_argument("--csv", metavar="FILE.csv", help="re-planned trajectory CSV to write")
+
+    sw = sub.add_parser("sweep", help="plan a grid of cases in parallel (Dask), one CSV row each")
+    common(sw)
+    sw.add_argument(
+        "--grid",
+        action="append",
+        default=[],
+        metavar="KEY=V1,V2,...|KEY=LO:HI:N",
+        help="a swept problem key (TOML values; arrays: [a,b],[c,d]); repeatable: product",
+    )
+    sw.add_argument("--method", help="M[,M...] (default: the problem's plan.method)")
+    sw.add_argument("--out", default="sweep.csv", metavar="FILE.csv", help="results (resumed)")
+    sw.add_argument("--plot", metavar="FILE.png", help="plot of one or two grid keys")
+    sw.add_argument("--workers", type=int, default=None, help="local processes (default: cores)")
+    sw.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="an existing Dask scheduler")
+    return p
