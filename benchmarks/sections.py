@@ -281,7 +281,10 @@ def design_section() -> _Section:
 
 # --------------------------------------------------------------------------- sweep
 
-SWEEP_QUICK = ["timing.crossing_speed=0.5:1.5:40"]
+SWEEP_REPEATS = {True: 5, False: 9}
+"""Back-to-back (serial, sweep) pairs per run kind: quick, full. Both run the issue's
+200-case grid (:data:`benchmarks.sweep_bench.GRID`): on a smaller one the fixed cost of
+a sweep (~30 ms) is what the ratio measures."""
 
 
 def run_sweep(quick: bool) -> dict:
@@ -289,7 +292,7 @@ def run_sweep(quick: bool) -> dict:
     from benchmarks import sweep_bench
 
     load0 = _load()
-    rows = sweep_bench.rows(grid=SWEEP_QUICK) if quick else sweep_bench.rows()
+    rows = sweep_bench.rows(repeats=SWEEP_REPEATS[bool(quick)])
     return {"rows": rows, "load_before": load0, "load_after": _load()}
 
 
@@ -356,21 +359,35 @@ def report_sweep(data: dict) -> list[str]:
     return lines
 
 
+def _pair_range(r: dict) -> str:
+    ratios = [p["ratio"] for p in r.get("pairs", [])]
+    if not ratios:
+        return ""
+    return f"median of {len(ratios)} pairs, {min(ratios):.2f}-{max(ratios):.2f}"
+
+
 def readme_sweep(data: dict) -> list[str]:
     out = []
+    plain = next(
+        (r["ratio"] for r in data["rows"] if r.get("name", "").startswith("2 plain")), None
+    )
     for r in data["rows"]:
         if r.get("cases_per_s") and "worker" in r["name"]:
-            tgt = ""
+            notes = [_pair_range(r)]
             if "met" in r:
-                tgt = f" (target 1.7x, {'met' if r['met'] else 'not met'})"
+                notes.insert(0, f"target 1.7x, {'met' if r['met'] else 'not met'}")
+                if plain:
+                    notes.append(f"{r['ratio'] / plain:.0%} of 2 plain processes")
+            note = "; ".join(n for n in notes if n)
             out.append(
                 f"- sweep, {r['name'].split('of ')[-1]}: {r['cases_per_s']:.3g} cases/s, "
-                f"{r['ratio']:.2f}x serial{tgt}"
+                f"{r['ratio']:.2f}x serial" + (f" ({note})" if note else "")
             )
         elif r.get("cases_per_s") and r["name"].startswith("2 plain processes"):
+            note = _pair_range(r)
             out.append(
                 f"- sweep, 2 plain processes without Dask (what the machine allows): "
-                f"{r['ratio']:.2f}x serial"
+                f"{r['ratio']:.2f}x serial" + (f" ({note})" if note else "")
             )
         elif "overhead_fraction" in r:
             out.append(

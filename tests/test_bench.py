@@ -447,6 +447,14 @@ def _sweep_rows():
             "cpu_s": 4.0,
         },
         {
+            "name": "2 plain processes, half the cases each (no Dask: what the machine allows)",
+            "cases": 40,
+            "wall_s": 2.0,
+            "cases_per_s": 20.0,
+            "ratio": 2.0,
+            "pairs": [{"ratio": 1.9}, {"ratio": 2.0}, {"ratio": 2.1}],
+        },
+        {
             "name": "crossing sweep, local cluster of 1 worker",
             "cases": 40,
             "wall_s": 4.4,
@@ -463,6 +471,7 @@ def _sweep_rows():
             "cpu_s": 4.6,
             "target": ">= 1.7x serial",
             "met": False,
+            "pairs": [{"ratio": 1.5}, {"ratio": 1.6}, {"ratio": 1.75}],
         },
         {
             "name": "sweep machinery overhead per case (1 worker - serial)",
@@ -483,10 +492,17 @@ def _sweep_rows():
 def test_sweep_section_quick_grid_targets_and_load(monkeypatch):
     from benchmarks import sections, sweep_bench
 
-    grids = []
-    monkeypatch.setattr(sweep_bench, "rows", lambda grid=None: grids.append(grid) or _sweep_rows())
+    calls = []
+
+    def rows(workers=(1, 2), grid=sweep_bench.GRID, repeats=sweep_bench.REPEATS):
+        calls.append((grid, repeats))
+        return _sweep_rows()
+
+    monkeypatch.setattr(sweep_bench, "rows", rows)
     data = sections.run_sweep(True)
-    assert grids == [["timing.crossing_speed=0.5:1.5:40"]]
+    assert calls == [(sweep_bench.GRID, 5)]  # the 200 cases, even when quick
+    assert len(sweep_bench.GRID) == 2 and sweep_bench.GRID[0].endswith(":20")
+    assert sweep_bench.GRID[1].endswith(":10")
     assert "on" in data["load_before"] and "cores" in data["load_after"]
     text = "\n".join(sections.report_sweep(data))
     row2 = "| crossing sweep, local cluster of 2 workers | 40 | 2.5 | 16 | 1.6 | >= 1.7x serial |"
@@ -494,8 +510,16 @@ def test_sweep_section_quick_grid_targets_and_load(monkeypatch):
     assert "1.60x serial, 0.94 of the 1.7x target" in text
     assert "| 0.01 | 0.1 | 0.1 | 0.125 | 0.075 | <= 10 % of a plan | not met |" in text
     readme = sections.readme_sweep(data)
-    assert readme[1] == "- sweep, 2 workers: 16 cases/s, 1.60x serial (target 1.7x, not met)"
-    assert readme[2].startswith("- sweep overhead per case: 10.0 % of a plan (wall), 12.5 % (CPU)")
+    assert readme[0] == (
+        "- sweep, 2 plain processes without Dask (what the machine allows): 2.00x serial "
+        "(median of 3 pairs, 1.90-2.10)"
+    )
+    assert readme[1] == "- sweep, 1 worker: 9.09 cases/s, 0.91x serial"
+    assert readme[2] == (
+        "- sweep, 2 workers: 16 cases/s, 1.60x serial (target 1.7x, not met; median of 3 "
+        "pairs, 1.50-1.75; 80% of 2 plain processes)"
+    )
+    assert readme[3].startswith("- sweep overhead per case: 10.0 % of a plan (wall), 12.5 % (CPU)")
 
 
 def test_free_path_section_optional_module(tmp_path, monkeypatch):
