@@ -129,6 +129,23 @@ def _plot_1d(plt, table, key, peaks, methods, statuses):
     return fig
 
 
+_UNITS = {
+    "effort_integral": "N^2 m^2 s",
+    "duration": "s",
+    "crossing_time": "s",
+    "solve_time": "s",
+    "crossing_residual": "N m or N",
+    "max_limit_violation": "N m, N, rad/s or m/s",
+}
+"""Units of the numeric result columns (``peak_tau_*``: N m or N)."""
+
+
+def _unit(column: str) -> str:
+    """The colour-bar label of a mapped result column: its unit, or '' if unknown."""
+    unit = "N m or N" if column.startswith("peak_tau_") else _UNITS.get(column)
+    return f"[{unit}]" if unit else ""
+
+
 def _plot_2d(plt, table, keys, metrics, methods, statuses):
     (kx, ky) = keys[1], keys[0]  # the last key varies fastest: along x
     xl, _ = _axis(table[kx])
@@ -165,7 +182,7 @@ def _plot_2d(plt, table, keys, metrics, methods, statuses):
             z[iy, ix] = np.where(failed, np.nan, vals)
             ax = axes[r, c]
             im = ax.imshow(z, origin="lower", aspect="auto", interpolation="nearest")
-            fig.colorbar(im, ax=ax)
+            fig.colorbar(im, ax=ax, label=_unit(col))
             ax.set_title(f"{col} ({m})", fontsize=9)
         for ax in axes[r]:
             ax.scatter(ix[failed], iy[failed], marker="x", color="k", s=18)
