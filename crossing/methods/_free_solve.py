@@ -10,7 +10,9 @@
 3. where they are exceeded by more (or still, after those re-solves), or a joint limit,
    a ``LinearLimit`` or the Type 2 locus is met between the nodes (:func:`grid_break`),
    double the intervals of the segment where it happened and solve from there (up to
-   :data:`GRID_REFINEMENTS` times); on trees too big to expand, carry the first
+   :data:`GRID_REFINEMENTS` times); on trees too big to expand (no locus-side rows) a
+   motion meeting the locus besides ts is first solved again in the narrower boxes of
+   :data:`TRUST_BIG_TREE_LOCUS`; on those trees, carry the first
    :data:`BIG_TREE_INTERVALS`-interval solution to ``nlp.nodes`` intervals likewise.
 
 A re-plan of the same problem starts each solve from the effort bounds its last
@@ -43,6 +45,7 @@ __all__ = [
     "GRID_REFINEMENTS",
     "OVERSHOOT_GRID",
     "TRUST_BIG_TREE",
+    "TRUST_BIG_TREE_LOCUS",
     "TRUST_SMALL_TREE",
     "Outcome",
     "grid_break",
@@ -60,6 +63,16 @@ five-bar): starting at 1 chord gives the optimum a 0.25-chord box then 1 chord g
 TRUST_BIG_TREE: tuple[float | None, ...] = (0.25,)
 """The same on trees without the locus-side rows (the PAMINSA): a wider box mostly buys
 extra crossings (PAMINSA: 4 more at 1 chord, 24 iterations thrown away)."""
+TRUST_BIG_TREE_LOCUS: tuple[float, ...] = (0.1, 0.04)
+"""Narrower boxes tried, in turn and from the same warm start, when the optimum of a tree
+without the locus-side rows meets the Type 2 locus besides ts: nothing in that NLP keeps
+its nodes on their side, and doubling the intervals from a motion that goes across and
+back keeps it there. Measured (PAMINSA, 8 intervals, effort): from the fixed-path warm
+start's optimum of integral tau^2 228045 (which IPOPT reaches instead of the 227676 one
+from round-off: s* moved by 1.6e-14 by another root finder, or the fixed NLP's initial
+law scaled by 1 + 1e-15), the 0.25-chord optimum crosses the locus and back at t = 0.78
+and 0.93 s and three doublings keep it (refused); the 0.1-chord box gives 227833, one
+crossing (0.04 chord: 227946)."""
 GRID_REFINEMENTS = 3
 """Re-solves with twice the intervals of a segment where a limit broke between the
 nodes, before the motion is refused."""
@@ -324,6 +337,11 @@ def solve_and_refine(problem, mech, setup, q_ref, fingerprint: str) -> Outcome:
         res, where, sides, walked = _refine_level(  # step 3, at these intervals
             problem, mech, solver, cands, out, q_ref, start_bounds, coarse
         )
+        if not getattr(solver.draft, "n_side", 0):  # no locus-side rows: guard the locus
+            res, where, sides, walked = _narrower_boxes(
+                problem, mech, solver, (res, where, sides, walked), out, q_ref, start_bounds,
+                coarse,
+            )  # fmt: skip
         if not res.ok:
             break
         if lim is not None and res.effort_limit is not None:
@@ -341,6 +359,36 @@ def solve_and_refine(problem, mech, setup, q_ref, fingerprint: str) -> Outcome:
         setup = _next_level(mech, setup, res, doubled, walked, n_total)
     out.res = replace(out.res, iterations=out.iterations, solve_time=out.solve_s)
     return out
+
+
+def _narrower_boxes(problem, mech, solver, level, out, q_ref, start_bounds, coarse: bool):
+    """A level's result on a tree without the locus-side rows, once it holds the locus.
+
+    ``level`` is :func:`_refine_level`'s ``(result, violation, sides, walked)``. While
+    the sampled motion meets the Type 2 locus besides ts, the level is solved again from
+    the same warm start in the next, narrower box of :data:`TRUST_BIG_TREE_LOCUS` (the
+    warm path meets the locus once: close enough to it, so does the motion); the first
+    result that meets it only at ts stands, else ``level`` does (its violation then
+    doubles the intervals as before). Nothing is solved when ``level`` meets it only at ts.
+    """
+    res = level[0]
+    for trust in TRUST_BIG_TREE_LOCUS:
+        cur = res.details.get("trust")
+        if not res.ok or not other_crossings(out.traj) or (cur is not None and trust >= cur):
+            break
+        kept = (out.res, out.traj, out.bad)
+        cand = solver.solve(trust=trust)
+        out.iterations += cand.iterations
+        out.solve_s += cand.solve_time
+        out.trail.append(f"{cand.intervals[0]}+{cand.intervals[1]} intervals, {trust:g} chord: "
+                         f"{cand.iterations} it")  # fmt: skip
+        if not cand.ok:
+            continue
+        narrow = _refine_level(problem, mech, solver, [cand], out, q_ref, start_bounds, coarse)
+        if narrow[0].ok and not other_crossings(out.traj):
+            return narrow
+        out.res, out.traj, out.bad = kept
+    return level
 
 
 def _refine_level(problem, mech, solver, cands, out, q_ref, start_bounds, coarse: bool):
