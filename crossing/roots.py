@@ -5,7 +5,9 @@ of a short ``crossing plan``; every plan roots the Type 2 indicator along its pa
 the root finder lives here. It is Brent's method (R. P. Brent, *Algorithms for
 Minimization without Derivatives*, 1973, ch. 4) in the arrangement of scipy's
 ``brentq``; tests/test_roots.py holds it to ``scipy.optimize.brentq``: the same roots,
-bit for bit, on the test functions.
+bit for bit, on the test functions. No plan hinges on that bit pattern: another correct
+root finder moves the PAMINSA's s* by 1.6e-14 and the free path still converges
+(tests/test_root_choice.py, docs/roots.md).
 """
 
 from __future__ import annotations
