@@ -96,7 +96,7 @@ def _locus_points(mech, start: np.ndarray, end: np.ndarray) -> list[np.ndarray]:
     the chord and one other task axis, up to one chord length), the first sign change of
     the Type 2 indicator over reachable poses, refined by Brent's method.
     """
-    from scipy.optimize import brentq
+    from crossing.roots import brentq  # scipy.optimize.brentq, bit for bit, without its import
 
     mid, d = 0.5 * (start + end), end - start
     length = float(np.linalg.norm(d))
