@@ -617,7 +617,7 @@ def test_feeder_equal_workers_keep_their_share_in_shrinking_tasks():
         sizes = [len(t) for t in mine]
         assert sizes[:2] == [MIN_BATCH] * 2  # probes: the time per case is not known yet
         assert sizes[2:] == sorted(sizes[2:], reverse=True) and sizes[2] >= 8 * MIN_BATCH
-        assert len(sizes) <= 10
+        assert min(sizes) >= MIN_BATCH and len(sizes) <= 8  # no tiny remainder task
 
 
 def test_feeder_idle_worker_takes_the_tail_of_a_slow_one():

@@ -42,7 +42,8 @@ MIN_BATCH = 4
 """Fewest cases per Dask task, unless fewer are left or :data:`TASK_S` says fewer."""
 DIVISOR = 2
 """A task takes 1/DIVISOR of the cases its share has left (within [:data:`MIN_BATCH`,
-:data:`MAX_BATCH`]): 92 cases are handed out as 46, 23, 12, 6, 4, 1."""
+:data:`MAX_BATCH`], and none leaving fewer than :data:`MIN_BATCH` behind): 92 cases are
+handed out as 46, 23, 12, 6, 5."""
 TASK_S = 1.0
 """Seconds of work a task holds at most, from the measured time per case: rows reach the
 results file at least this often per worker, and an interrupted sweep loses at most
@@ -119,6 +120,8 @@ class Feeder:
     def size(self, left: int) -> int:
         """Cases in the next task of a share with ``left`` cases left (``left`` >= 1)."""
         guided = min(MAX_BATCH, max(MIN_BATCH, math.ceil(left / DIVISOR)))
+        if left - guided < MIN_BATCH:  # no task of fewer than MIN_BATCH left behind
+            guided = min(MAX_BATCH, left)
         if self.case_s is None:  # probe
             guided = MIN_BATCH
         elif self.case_s > 0:
