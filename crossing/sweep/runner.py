@@ -38,6 +38,10 @@ __all__ = [
 
 CONNECT_TIMEOUT = 8.0
 """Seconds to wait for a scheduler (``--scheduler``) or for its first worker."""
+RELEASE_EVERY = 64
+"""Finished tasks whose results the workers keep until they are released together (each
+release is a message from the client to the scheduler and on to a worker: ~1 ms of the
+parent's CPU per task when released one by one)."""
 LOST_RETRIES = 1
 """Extra runs, alone on a worker, of a case whose worker died (then: ``worker_lost``)."""
 
@@ -270,7 +274,11 @@ def run_cases(
     pending = distributed.as_completed(
         list(by_future), loop=client.loop, with_results=True, raise_errors=False
     )
+    done: list[Any] = []  # futures released RELEASE_EVERY at a time, not one message each
     for fut, result in pending:
+        done.append(fut)
+        if len(done) >= RELEASE_EVERY:
+            done.clear()
         batch = by_future.pop(fut)
         slot = slot_of.pop(fut, None)
         if feeder is not None and slot is not None:  # keep the slot's queue full
