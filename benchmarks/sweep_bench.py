@@ -10,19 +10,21 @@ a fraction of a plan). Targets (issue 15): 2 workers >= 1.7x the serial rate; ov
 How it is measured, so that a ratio is not an artefact of a loaded machine:
 
 - the serial baseline is a user's loop, ``crossing.plan(crossing.load_problem(PROBLEM,
-  [*SETS, *case]))`` per case, in this process (warmed by one plan first);
+  [*SETS, *case]))`` per case, in one fresh process (spawned, warmed by a pass over the
+  cases first), as the plain processes and the Dask workers are;
 - the local clusters are the ones ``crossing sweep`` starts
   (:func:`crossing.sweep.runner.local_cluster`), started and warmed with the same sweep
-  before the clock starts, as this process is with the same loop: the rates are the
-  steady state (models built, caches filled), not the start-up;
+  before the clock starts, as the baseline's process is with the same loop: the rates
+  are the steady state (models built, caches filled), not the start-up;
 - each ratio is a pair, serial then sweep, back to back; the pair is repeated
   :data:`REPEATS` times and the median is reported (every pair is in ``pairs``);
 - beside each run: the 1-minute load average and the cores the rest of the machine
   left free (from ``/proc/stat``, measured while our processes rest just before), and
   the CPU the parent (client and scheduler) and the workers spent per case.
 
-On a 2-core machine shared with other work, no 2-process run can reach 1.7x: the row
-``2 plain processes`` is that bound, measured the same way.
+On a machine whose cores are not all free, or a virtual machine whose host slows both
+cores when both are busy, no 2-process run reaches 2x: the row ``2 plain processes`` is
+that bound, measured the same way.
 """
 
 from __future__ import annotations
@@ -57,15 +59,37 @@ def _plan_all(cases) -> float:
     return time.perf_counter() - t0
 
 
-def _serial(cases) -> tuple[float, float]:
-    """(wall, CPU) seconds of the cases planned in a plain loop in this process."""
+def _timed_loop(cases) -> tuple[float, float]:
+    """(wall, CPU) seconds of the cases planned in a plain loop, in the calling process."""
     c0 = time.process_time()
     wall = _plan_all(cases)
     return wall, time.process_time() - c0
 
 
+_SERIAL: list = []
+"""The serial baseline's process (a one-process pool, warmed): see :func:`_serial`."""
+
+
+def _serial(cases) -> tuple[float, float]:
+    """(wall, CPU) seconds of the cases planned in a plain loop in one fresh process.
+
+    Not in this process: the baseline should not depend on what ran before it (after
+    three of the bench's sections this process holds 104 k objects against 31 k fresh,
+    and the loop ran 2 % slower; in one whole-bench run the 1-worker sweep came out
+    1.21x this process's loop, against 1.01-1.05x in a fresh process). The baseline
+    process, the plain processes and the Dask workers all start fresh and are warmed
+    the same way.
+    """
+    return _SERIAL[0].submit(_timed_loop, cases).result()
+
+
 def _plan_only_cpu(cases) -> float:
-    """CPU seconds of ``crossing.plan`` alone on the cases' problems (built beforehand)."""
+    """CPU seconds of ``crossing.plan`` alone on the cases' problems (built beforehand), in
+    the serial baseline's process."""
+    return _SERIAL[0].submit(_plan_only_cpu_here, cases).result()
+
+
+def _plan_only_cpu_here(cases) -> float:
     import crossing
 
     problems = [crossing.load_problem(PROBLEM, [*SETS, *c]) for c in cases]
@@ -228,13 +252,19 @@ def rows(workers: tuple[int, ...] = (1, 2), grid=GRID, repeats: int = REPEATS) -
     sw = prepare(PROBLEM, grid, METHOD, SETS)
     cases = [[f"{k}={v!r}" for k, v in c.values.items()] for c in sw.cases]
     n = len(cases)
-    _warm()
-    _plan_all(cases)  # this process's caches hold every robot of the grid, as a worker's will
-    procs = _on_processes(cases, repeats)
-    runs = {}
-    with tempfile.TemporaryDirectory() as tmp:
-        for w in workers:
-            runs[w] = _on_cluster(w, grid, cases, Path(tmp), repeats)
+    ctx = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(1, mp_context=ctx, initializer=_warm) as one:
+        _SERIAL[:] = [one]
+        # its caches hold every robot of the grid, as a worker's will
+        one.submit(_plan_all, cases).result()
+        try:
+            procs = _on_processes(cases, repeats)
+            runs = {}
+            with tempfile.TemporaryDirectory() as tmp:
+                for w in workers:
+                    runs[w] = _on_cluster(w, grid, cases, Path(tmp), repeats)
+        finally:
+            _SERIAL.clear()
     every = procs + [p for r in runs.values() for p in r["pairs"]]
     serial = _median(every, "serial_s")
     serial_cpu = _median([p for r in runs.values() for p in r["pairs"]], "serial_cpu_s")
