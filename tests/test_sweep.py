@@ -659,6 +659,28 @@ def test_feeder_sizes_tasks_by_measured_time():
     assert len(fast.next(0)) == MAX_BATCH
 
 
+def test_feeder_with_a_known_case_time_skips_the_probes(client):
+    """A sweep remembers its time per case for the same problem and methods: run again,
+    its first tasks are full size (fewer tasks), with the same rows."""
+    import crossing.sweep.runner as runner
+    from crossing.sweep.schedule import MIN_BATCH, Feeder
+
+    grid = {"timing.crossing_speed": [0.6 + 0.02 * k for k in range(24)]}
+    runner.CASE_TIMES.clear()
+    first = sweep(
+        "five_bar_thesis", grid, "polynomial", client=client, overrides=SETS, progress=False
+    )
+    assert len(runner.CASE_TIMES) == 1
+    (case_s,) = runner.CASE_TIMES.values()
+    assert 1e-4 < case_s < 1.0  # a five-bar polynomial plan: milliseconds
+    again = sweep(
+        "five_bar_thesis", grid, "polynomial", client=client, overrides=SETS, progress=False
+    )
+    assert first.drop(columns=["solve_time"]).equals(again.drop(columns=["solve_time"]))
+    feeder = Feeder(_grid_cases(grid), 2, case_s)
+    assert len(feeder.next(0)) == 6 > MIN_BATCH  # half of the 12 a slot holds
+
+
 def test_chunks_for_any_worker():
     """One worker or an explicit size: tasks for any worker, submitted at once."""
     from crossing.sweep.schedule import MAX_BATCH, chunks

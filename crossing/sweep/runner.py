@@ -38,6 +38,12 @@ __all__ = [
 
 CONNECT_TIMEOUT = 8.0
 """Seconds to wait for a scheduler (``--scheduler``) or for its first worker."""
+CASE_TIMES: dict[tuple, float] = {}
+"""Time of one case [s] measured by the last sweep of a problem and methods in this
+process: a sweep run again (a loop over sweeps, the benchmark's repeats) starts with
+tasks of the right size instead of probes."""
+CASE_TIMES_SIZE = 32
+"""Most entries kept in :data:`CASE_TIMES` (the oldest is dropped)."""
 RELEASE_EVERY = 64
 """Finished tasks whose results the workers keep until they are released together (each
 release is a message from the client to the scheduler and on to a worker: ~1 ms of the
@@ -261,7 +267,8 @@ def run_cases(
 
     feeder = None
     if batch_size is None and n_workers > 1:
-        feeder = Feeder(cases, n_workers)
+        known = _case_key(base, cases, plan_fn)
+        feeder = Feeder(cases, n_workers, CASE_TIMES.get(known))
         for slot in range(n_workers):
             group = [b for b in (feeder.next(slot) for _ in range(AHEAD)) if b]
             if group:
@@ -318,3 +325,14 @@ def run_cases(
         if isolate and not alone:  # one case at a time, so a killer takes no one with it
             alone.extend(submit([[isolate.popleft()]]))
             pending.add(alone[0])
+    if feeder is not None and feeder.case_s is not None:
+        CASE_TIMES[known] = feeder.case_s
+        while len(CASE_TIMES) > CASE_TIMES_SIZE:
+            CASE_TIMES.pop(next(iter(CASE_TIMES)))
+
+
+def _case_key(base: Any, cases: Sequence[Case], plan_fn: Any) -> tuple:
+    """What sets the time of a case: the base problem's data, the methods, the planner."""
+    data = getattr(base, "data", base)
+    methods = tuple(sorted({c.method for c in cases}))
+    return (repr(data), methods, getattr(plan_fn, "__qualname__", None))

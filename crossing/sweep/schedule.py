@@ -50,7 +50,8 @@ results file at least this often per worker, and an interrupted sweep loses at m
 this much work per worker (a free-path NLP case of 2 s is a task of its own)."""
 AHEAD = 2
 """Tasks in flight per worker slot: the one it runs and one queued behind it. The first
-two of each slot are :data:`MIN_BATCH` cases (probes: the time per case is not known)."""
+two of each slot are :data:`MIN_BATCH` cases (probes) unless the time per case is known
+from an earlier sweep of the same problem and methods in this process."""
 AFFINITY_PREFIX = "robot."
 """Grid keys that change the robot model: cases that share their values go to the same
 worker slot."""
@@ -99,15 +100,17 @@ class Feeder:
     Args:
         cases: the cases to run.
         n_workers: worker slots (>= 1).
+        case_s: the time of one case [s] if known (an earlier sweep of the same problem
+            and methods): no probes then.
 
     Attributes:
         left: per slot, the cases not yet handed out (grid order).
         case_s: the estimated time of one case [s] (None until a task is recorded).
     """
 
-    def __init__(self, cases: Sequence[Case], n_workers: int) -> None:
+    def __init__(self, cases: Sequence[Case], n_workers: int, case_s: float | None = None) -> None:
         self.left = [collections.deque(s) for s in shares(cases, n_workers)]
-        self.case_s: float | None = None
+        self.case_s = case_s
 
     def __len__(self) -> int:
         return sum(len(q) for q in self.left)
