@@ -1,4 +1,7 @@
-"""Timing laws ``s(t)`` of Briot (2007), chapter 5, built on :mod:`crossing.polynomial`.
+"""Timing laws ``s(t)`` of Briot (2007), chapter 5.
+
+Built on :mod:`crossing.polynomial` (single laws) and :mod:`crossing.piecewise_polynomial`
+(the two-segment law).
 
 ``s`` is a normalised path parameter (``s = 0`` at the start, ``s = 1`` at the end of the path)
 or any scalar coordinate; its unit is written ``[-]`` below, and its derivatives are in
@@ -16,13 +19,8 @@ from __future__ import annotations
 import math
 
 from crossing.errors import BoundaryConditionError
-from crossing.polynomial import (
-    Condition,
-    PiecewisePolynomial,
-    Polynomial,
-    fit_piecewise,
-    fit_polynomial,
-)
+from crossing.piecewise_polynomial import PiecewisePolynomial, fit_piecewise
+from crossing.polynomial import Condition, Polynomial, fit_polynomial
 
 __all__ = ["rest_to_rest_quintic", "eighth_order_crossing_law", "piecewise_crossing_law"]
 
@@ -158,7 +156,7 @@ def piecewise_crossing_law(
     ``ts``. Segment 2 on ``[ts, tf]``: the same four at ``ts`` and ``(sf, 0, 0)`` at
     ``tf``. Both segments share position, velocity, acceleration and jerk at ``ts``, so
     the law is C3 there. At ``t = ts`` the law evaluates segment 2 (see
-    :class:`~crossing.polynomial.PiecewisePolynomial`).
+    :class:`~crossing.piecewise_polynomial.PiecewisePolynomial`).
 
     Args:
         t0: start time [s].
@@ -172,7 +170,8 @@ def piecewise_crossing_law(
         jerk_s: jerk at the crossing [1/s^3] (the thesis uses 0).
 
     Returns:
-        A :class:`~crossing.polynomial.PiecewisePolynomial` with breakpoints ``[t0, ts, tf]``.
+        A :class:`~crossing.piecewise_polynomial.PiecewisePolynomial` with breakpoints
+        ``[t0, ts, tf]``.
 
     Raises:
         BoundaryConditionError: the times are not ordered ``t0 < ts < tf``, or non-finite data.
