@@ -233,10 +233,11 @@ def test_grid_limit_violation_names_the_joint_and_the_instant(rrr_small):
 def test_a_limit_broken_between_nodes_refines_that_segment(monkeypatch):
     """Every 4+4-interval motion is reported broken before ts: the planner doubles the
     first segment's intervals, re-solves from it, and verifies again (for real)."""
+    import crossing.methods._free_grid_checks as checks
     import crossing.methods._free_solve as nf
     from crossing.nlp.free_checks import GridViolation
 
-    real = nf.grid_break
+    real = checks.grid_break
 
     def broken_at_first(mech, res, traj, q_ref):
         worst, sides, walked = real(mech, res, traj, q_ref)
@@ -244,7 +245,7 @@ def test_a_limit_broken_between_nodes_refines_that_segment(monkeypatch):
             return GridViolation("joint b1 (test) breaks", 0.1, 0.1, "b1"), (True, False), walked
         return worst, sides, walked
 
-    monkeypatch.setattr(nf, "grid_break", broken_at_first)
+    monkeypatch.setattr(checks, "grid_break", broken_at_first)  # what check_motion calls
     # the bounds this fake refinement chain ends with are not the real problem's
     monkeypatch.setattr(nf, "_BOUNDS", type(nf._BOUNDS)())
     sol = plan(load_problem(RRR, SMALL + FREE), "nlp")

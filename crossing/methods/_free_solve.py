@@ -8,12 +8,18 @@
    are exceeded between the nodes by a little (:data:`OVERSHOOT_GRID`), re-solve with the
    bounds tightened by the measured ratio (:func:`crossing.nlp.result.refine_limits`);
 3. where they are exceeded by more (or still, after those re-solves), or a joint limit,
-   a ``LinearLimit`` or the Type 2 locus is met between the nodes (:func:`grid_break`),
-   double the intervals of the segment where it happened and solve from there (up to
+   a ``LinearLimit`` or the Type 2 locus is met between the nodes
+   (:func:`crossing.methods._free_grid_checks.check_motion`), double the intervals of
+   the segment where it happened and solve from there (up to
    :data:`GRID_REFINEMENTS` times); on trees too big to expand (no locus-side rows) a
    motion meeting the locus besides ts is first solved again in the narrower boxes of
    :data:`TRUST_BIG_TREE_LOCUS`; on those trees, carry the first
    :data:`BIG_TREE_INTERVALS`-interval solution to ``nlp.nodes`` intervals likewise.
+
+What a solved motion is checked for on the grid (the samples, the locus met besides ts,
+the joint and linear limits, the overshoot of ``limits.*``) is
+:mod:`crossing.methods._free_grid_checks`; this module decides what to solve next from
+its answers (the homotopy's boxes, the tightenings, the doublings, the memo).
 
 A re-plan of the same problem starts each solve from the effort bounds its last
 refinement ended with at those intervals (:data:`_BOUNDS`): the same optimum, without
@@ -33,12 +39,10 @@ from typing import Any
 import numpy as np
 
 from crossing.errors import UnreachablePoseError
-from crossing.kinematics import solve_pose
+from crossing.methods._free_grid_checks import check_motion, grid_sampler, other_crossings
 from crossing.nlp.free import build_free_path, warm_states_from
-from crossing.nlp.free_checks import GridViolation, grid_limit_violation
-from crossing.nlp.result import REFINE_MAX, REFINE_RTOL, refine_limits
+from crossing.nlp.result import REFINE_MAX, refine_limits
 from crossing.path import TimedPath
-from crossing.sampling import sample_law, sample_times
 
 __all__ = [
     "BIG_TREE_INTERVALS",
@@ -48,7 +52,6 @@ __all__ = [
     "TRUST_BIG_TREE_LOCUS",
     "TRUST_SMALL_TREE",
     "Outcome",
-    "grid_break",
     "solve_and_refine",
     "solve_homotopy",
 ]
@@ -154,101 +157,6 @@ def solve_homotopy(solver, steps) -> list:
     return [replace(r, iterations=total_it, solve_time=total_s) for r in good]
 
 
-def other_crossings(traj) -> list[float]:
-    """Instants (between samples) where ``traj`` meets the locus besides the crossing."""
-    if traj is None:
-        return []
-    v = np.asarray(traj.type2, float).copy()
-    if traj.crossing_index is not None:
-        v[traj.crossing_index] = 0.0
-    k = np.flatnonzero(v[:-1] * v[1:] < 0)
-    return [float(0.5 * (traj.t[i] + traj.t[i + 1])) for i in k]
-
-
-def grid_break(mech, res, traj, q_ref):
-    """The worst joint or linear limit the sampled motion breaks, and where.
-
-    Returns:
-        ``(worst or None, (before ts, after ts), (t, q))``: the worst
-        :class:`GridViolation` (None: all hold), whether one breaks before / after the
-        crossing (the segments to refine), and the sampled joint motion checked.
-
-    ``traj`` None means the core refused a sample (a workspace limit): the poses are then
-    solved again without the workspace check, each from the NLP's nearest node
-    configuration (the NLP's mode), to find which limit broke, and when.
-    """
-    if traj is not None:
-        times, q = traj.t, traj.q_full
-    else:
-        times, _ = sample_times(res.tf, 401, res.ts)
-        qn = res.details["q_nodes"]
-        tn = np.asarray(res.details["t_nodes"])
-        keep, qs = [], []
-        for k, t in enumerate(times):
-            guess = qn[int(np.argmin(np.abs(tn - t)))]
-            try:
-                qs.append(solve_pose(mech, res.law(t, 0), guess, check_workspace=False).q)
-                keep.append(k)
-            except UnreachablePoseError:
-                continue
-        if not qs:
-            return None, (False, False), None
-        times, q = times[keep], np.array(qs)
-    worst = grid_limit_violation(mech, times, q, q_ref)
-    if worst is None:
-        return None, (False, False), (times, q)
-    first = times <= res.ts
-    sides = tuple(
-        bool(np.any(m)) and grid_limit_violation(mech, times[m], q[m], q_ref) is not None
-        for m in (first, ~first)
-    )
-    return worst, sides, (times, q)
-
-
-def _overshoot(traj, res, effort_limit, velocity_limit):
-    """A :class:`GridViolation` when a sampled peak still exceeds its limit.
-
-    By more than REFINE_RTOL, after :func:`refine_limits`: more than it tightens away.
-
-    Returns ``(violation or None, (before ts, after ts))``.
-    """
-    if traj is None:
-        return None, (False, False)
-    worst, where = None, np.zeros(len(traj.t), bool)
-    for values, lim, what in ((traj.tau, effort_limit, "limits.effort"),
-                              (traj.qd, velocity_limit, "limits.velocity")):  # fmt: skip
-        if lim is None:
-            continue
-        ratio = np.abs(values) / np.asarray(lim, float)[None, :]
-        over = np.any(ratio > 1 + REFINE_RTOL, axis=1)
-        if not np.any(over):
-            continue
-        where |= over
-        k = int(np.argmax(np.max(ratio, axis=1)))
-        excess = float(np.max(ratio[k]) - 1)
-        if worst is None or excess > worst.excess:
-            msg = f"{what} exceeded by {100 * excess:.3g} % at t = {traj.t[k]:.6g} s"
-            worst = GridViolation(msg, float(traj.t[k]), excess, what)
-    if worst is None:
-        return None, (False, False)
-    first = traj.t <= res.ts
-    return worst, (bool(np.any(where & first)), bool(np.any(where & ~first)))
-
-
-def _sampler(problem, mech):
-    """``sample(result) -> (trajectory or None, refusal or None)`` on the problem's grid."""
-
-    def sample(res):
-        tpath = TimedPath(res.law, res.tf)
-        times, _ = sample_times(res.tf, problem.samples, res.ts)
-        try:
-            return sample_law(mech, tpath, tpath.law, times, crossing_time=res.ts), None
-        except UnreachablePoseError as e:
-            return None, str(e)
-
-    return sample
-
-
 def _memo_key(setup, fingerprint) -> tuple:
     """The numbers that decide a free-path optimum at given intervals (see _BOUNDS)."""
 
@@ -266,29 +174,6 @@ def _remember(memo: OrderedDict, key, value) -> None:
     memo[key] = value
     while len(memo) > 32:
         memo.popitem(last=False)
-
-
-def _check(mech, res, traj, q_ref, lim, vlim):
-    """Step 3's checks of a refined result: ``(violation or None, (before, after), walked)``."""
-    where, sides, walked = grid_break(mech, res, traj, q_ref)
-    others = other_crossings(traj)
-    if others and where is None:
-        where = GridViolation(
-            "the motion meets the Type 2 locus at t = "
-            + ", ".join(f"{t:.6g}" for t in others)
-            + f" s besides the planned ts = {res.ts:.6g} s",
-            others[0],
-            1.0,
-            "Type 2 locus",
-        )
-    if others:
-        sides = (
-            sides[0] or any(t <= res.ts for t in others),
-            sides[1] or any(t > res.ts for t in others),
-        )
-    if where is None:
-        where, sides = _overshoot(traj, res, lim, vlim)
-    return where, sides, walked
 
 
 def solve_and_refine(problem, mech, setup, q_ref, fingerprint: str) -> Outcome:
@@ -411,12 +296,12 @@ def _refine_level(problem, mech, solver, cands, out, q_ref, start_bounds, coarse
         ``(result, violation or None, (before ts, after ts), sampled (t, q))``.
     """
     lim, vlim = problem.effort_limit, problem.velocity_limit
-    sample = _sampler(problem, mech)
+    sample = grid_sampler(problem, mech)
     if coarse:
         t1 = time.perf_counter()
         out.traj, out.bad = sample(cands[0])
         out.verify_s += time.perf_counter() - t1
-        return (cands[0], *_check(mech, cands[0], out.traj, q_ref, None, None))
+        return (cands[0], *check_motion(mech, cands[0], out.traj, q_ref, None, None))
     grid_left = out.grid_refinements < GRID_REFINEMENTS
     # bounds known from the last plan: no re-solve; else one tightening per level while
     # the grid may be refined (a second one mostly chases the overshoot to another
@@ -447,7 +332,7 @@ def _refine_level(problem, mech, solver, cands, out, q_ref, start_bounds, coarse
         if not res.ok:
             return res, None, (False, False), None
         limits = (lim, vlim) if grid_left else (None, None)
-        where, sides, walked = _check(mech, res, traj, q_ref, *limits)
+        where, sides, walked = check_motion(mech, res, traj, q_ref, *limits)
         if where is None:
             break
     return res, where, sides, walked

@@ -7,9 +7,10 @@
    locus point), as a task motion and joint states;
 2. solve (:mod:`crossing.methods._free_solve`): the transcription of
    :mod:`crossing.nlp.free`, inside a box around the warm path (deviation homotopy);
-3. refine (same module): effort bounds tightened where the core's samples exceed
-   ``limits.*`` a little, intervals doubled where a limit or the locus is met between
-   the nodes;
+3. refine (same module, with the grid checks of
+   :mod:`crossing.methods._free_grid_checks`): effort bounds tightened where the core's
+   samples exceed ``limits.*`` a little, intervals doubled where a limit or the locus is
+   met between the nodes;
 4. verify (:mod:`crossing.methods._free_verify`): the Solution from the numeric core's
    samples, never from the NLP;
 5. give way (same module): the line's own optimum is returned, with a warning, if it

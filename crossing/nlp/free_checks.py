@@ -5,6 +5,11 @@ The free-path NLP bounds the joint positions and the robot's linear workspace li
 break them. :func:`grid_limit_violation` checks every sample of the re-verified
 trajectory against the exact limits (no margin) and says where the worst excess is, so
 that the planner can refine the spline there before refusing the motion.
+
+Only the limit arithmetic on given joint samples lives here (the NLP layer). Turning a
+solved result into those samples and every other check of the refinement (the locus
+met besides ts, the overshoot of ``limits.*``) is
+:mod:`crossing.methods._free_grid_checks`, one layer up.
 """
 
 from __future__ import annotations
