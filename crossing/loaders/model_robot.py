@@ -17,6 +17,12 @@ the assembly and working modes, which the mechanism then keeps: its ``ik_guess``
 the seed's pose to any pose by continuation (:func:`crossing.continuation.continue_to`)
 and its ``workspace_check`` refuses joint-limit violations and working-mode changes; the
 finite joint ranges of the file are its ``linear_limits`` (what the free-path NLP keeps).
+
+The modules: :mod:`crossing.loaders.model_table` reads and checks the table into typed
+pieces (tasks, declared closures, actuated joints, reference), and
+:mod:`crossing.loaders.model_closures` assembles the closure at the seed and keeps its
+independent rows; this module builds the mechanism from them (:func:`_build`, with the
+seed's checks and callbacks) and is the public entry (:func:`load_robot`).
 """
 
 from __future__ import annotations
@@ -32,216 +38,23 @@ from crossing import _pin
 from crossing.continuation import continue_to, leg_groups, leg_indicators, limit_violation
 from crossing.errors import ModelError
 from crossing.loaders.files import WRAPPER, read_model_file
-from crossing.mechanism import _AXES, ClosedLoopMechanism, Closure, LinearLimit, TaskCoordinate
+from crossing.loaders.model_closures import _assemble, _independent_rows, _Probe, _reduce
+from crossing.loaders.model_table import (
+    RESERVED_COLUMNS,
+    TABLE_KEYS,
+    _actuated,
+    _body_overrides,
+    _check_columns,
+    _closures,
+    _names_error,
+    _reference,
+    _tasks,
+)
+from crossing.mechanism import ClosedLoopMechanism, LinearLimit
 from crossing.singularity import type1_indicator, type2_indicator
 from robots.base import RobotSpec
 
 __all__ = ["load_robot", "TABLE_KEYS", "RESERVED_COLUMNS"]
-
-TABLE_KEYS = ("model", "actuated", "reference", "gravity", "task", "closures", "body")
-RESERVED_COLUMNS = ("t", "s", "s_d", "s_dd", "type2")
-
-
-def _body_overrides(table: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
-    """Map body -> {mass|com|inertia: value} from nested ``body`` or flat ``body.<b>.<k>`` keys."""
-    out: dict[str, dict[str, Any]] = {}
-    nested = table.get("body", {})
-    if not isinstance(nested, Mapping):
-        raise ModelError(
-            "robot.body must be a table: [robot.body.<body>] mass = ...", key="robot.body"
-        )
-    for b, vals in nested.items():
-        if not isinstance(vals, Mapping):
-            raise ModelError(
-                f"robot.body.{b} must be a table (mass, com, inertia)", key=f"robot.body.{b}"
-            )
-        out.setdefault(b, {}).update(vals)
-    for k, v in table.items():
-        if k.startswith("body."):
-            parts = k.split(".")
-            if len(parts) != 3:
-                raise ModelError(
-                    f"robot.{k}: write robot.body.<body>.mass|com|inertia", key=f"robot.{k}"
-                )
-            out.setdefault(parts[1], {})[parts[2]] = v
-    return out
-
-
-_PLURAL = {"body": "bodies"}
-
-
-def _names_error(key: str, what: str, name: Any, valid) -> ModelError:
-    return ModelError(
-        f"{key}: no {what} {name!r} in the model; {_PLURAL.get(what, what + 's')}: "
-        f"{', '.join(valid)}",
-        key=key,
-        value=name,
-    )
-
-
-def _tasks(table: Mapping[str, Any], frames: list[str]) -> list[TaskCoordinate]:
-    task = table.get("task")
-    if not isinstance(task, Mapping) or not task:
-        raise ModelError(
-            "robot.task: missing; add [robot.task] with name = { frame = ..., kind = "
-            '"x"|"y"|"z"|"rz" } per task coordinate',
-            key="robot.task",
-        )
-    out = []
-    for name, spec in task.items():
-        key = f"robot.task.{name}"
-        if not isinstance(spec, Mapping) or set(spec) != {"frame", "kind"}:
-            raise ModelError(f'{key} must be {{ frame = "<frame>", kind = "x" }}', key=key)
-        if spec["kind"] not in ("x", "y", "z", "rz"):
-            raise ModelError(f"{key}.kind must be x, y, z or rz, got {spec['kind']!r}", key=key)
-        if spec["frame"] not in frames:
-            raise _names_error(f"{key}.frame", "frame", spec["frame"], frames)
-        out.append(TaskCoordinate(str(name), str(spec["frame"]), str(spec["kind"])))
-    return out
-
-
-def _axes(key: str, v: Any, default: tuple[str, ...]) -> tuple[str, ...]:
-    if v is None:
-        return default
-    if not isinstance(v, list | tuple) or any(a not in _AXES for a in v) or len(set(v)) != len(v):
-        raise ModelError(f"{key} must be a list of distinct axes among x, y, z, got {v!r}", key=key)
-    return tuple(v)
-
-
-def _closures(table, mf, frames) -> list[Closure]:
-    given = table.get("closures")
-    model = mf.model
-    if mf.kind == "mjcf":
-        if given:
-            raise ModelError(
-                "robot.closures: an MJCF file brings its own loop closures (<equality>"
-                "<connect>); remove robot.closures or add <connect> to the file",
-                key="robot.closures",
-            )
-        out = []
-        for name, kind, j1, M1, j2, M2 in mf.closures:
-            fa = _unique(model, f"{name}_a")
-            fb = _unique(model, f"{name}_b")
-            _pin.add_frame(model, fa, j1, M1)
-            _pin.add_frame(model, fb, j2, M2)
-            rot = ("x", "y", "z") if kind == "weld" else ()
-            out.append(Closure(name, fa, fb, ("x", "y", "z"), rot))
-        return out
-    if not given:
-        raise ModelError(
-            "robot.closures: a URDF describes the open tree only; add [[robot.closures]] "
-            'frame_a = "...", frame_b = "..." for each pair of frames that coincide',
-            key="robot.closures",
-        )
-    out = []
-    for i, c in enumerate(given):
-        key = f"robot.closures[{i}]"
-        if not isinstance(c, Mapping) or not {"frame_a", "frame_b"} <= set(c):
-            raise ModelError(f"{key} needs frame_a and frame_b", key=key)
-        extra = set(c) - {"frame_a", "frame_b", "axes", "rot_axes", "name"}
-        if extra:
-            raise ModelError(
-                f"{key}: unknown key(s) {', '.join(sorted(extra))}; valid: frame_a, frame_b, "
-                "axes, rot_axes, name",
-                key=key,
-            )
-        for side in ("frame_a", "frame_b"):
-            if c[side] not in frames:
-                raise _names_error(f"{key}.{side}", "frame", c[side], frames)
-        out.append(
-            Closure(
-                str(c.get("name", f"closure{i + 1}")),
-                c["frame_a"],
-                c["frame_b"],
-                _axes(f"{key}.axes", c.get("axes"), ("x", "y", "z")),
-                _axes(f"{key}.rot_axes", c.get("rot_axes"), ()),
-            )
-        )
-    return out
-
-
-def _unique(model, name: str) -> str:
-    n, k = name, 1
-    while model.existFrame(n):
-        k += 1
-        n = f"{name}{k}"
-    return n
-
-
-class _Probe:
-    """Closure rows and Jacobian of candidate closures at q, before the count is known."""
-
-    def __init__(self, model, closures):
-        self.model, self.data = model, model.createData()
-        self.fr = [
-            (_pin.frame_id(model, c.frame_a), _pin.frame_id(model, c.frame_b)) for c in closures
-        ]
-        self.closures = closures
-
-    def __call__(self, q):
-        _pin.kinematics(self.model, self.data, q)
-        res, jac = [], []
-        for c, (fa, fb) in zip(self.closures, self.fr, strict=True):
-            pa, Ra = _pin.frame_pose(self.data, fa)
-            pb, Rb = _pin.frame_pose(self.data, fb)
-            Ja = _pin.frame_jacobian(self.model, self.data, fa)
-            Jb = _pin.frame_jacobian(self.model, self.data, fb)
-            ax = [_AXES[a] for a in c.axes]
-            rx = [_AXES[a] for a in c.rot_axes]
-            res.append((pa - pb)[ax])
-            jac.append((Ja[:3] - Jb[:3])[ax])
-            if rx:
-                w = Ra @ _pin.pin.log3(Ra.T @ Rb)
-                res.append(-w[rx])
-                jac.append((Ja[3:] - Jb[3:])[rx])
-        return np.concatenate(res), np.vstack(jac)
-
-
-def _assemble(probe: _Probe, q0: np.ndarray, passive: list[int]) -> tuple[np.ndarray, float]:
-    """Gauss-Newton on the closure over the passive joints from q0 (min-norm steps)."""
-    q = q0.copy()
-    for _ in range(100):
-        r, J = probe(q)
-        if np.max(np.abs(r)) < 1e-13:
-            break
-        dq = np.linalg.lstsq(J[:, passive], -r, rcond=1e-12)[0]
-        step = 1.0
-        for _ls in range(30):
-            qn = q.copy()
-            qn[passive] += step * dq
-            if np.linalg.norm(probe(qn)[0]) < np.linalg.norm(r):
-                break
-            step *= 0.5
-        q = qn
-    return q, float(np.max(np.abs(probe(q)[0])))
-
-
-def _independent_rows(J: np.ndarray, tol: float = 1e-9) -> list[int]:
-    keep: list[int] = []
-    scale = max(float(np.max(np.abs(J))), 1e-300)
-    for i in range(J.shape[0]):
-        cand = keep + [i]
-        sv = np.linalg.svd(J[cand] / scale, compute_uv=False)
-        if sv[-1] > tol:
-            keep = cand
-    return keep
-
-
-def _reduce(closures: list[Closure], keep: list[int]) -> list[Closure]:
-    out, row = [], 0
-    for c in closures:
-        ax, rx = [], []
-        for a in c.axes:
-            if row in keep:
-                ax.append(a)
-            row += 1
-        for a in c.rot_axes:
-            if row in keep:
-                rx.append(a)
-            row += 1
-        if ax or rx:
-            out.append(Closure(c.name, c.frame_a, c.frame_b, tuple(ax), tuple(rx)))
-    return out
 
 
 def _build(
@@ -250,6 +63,14 @@ def _build(
     params: Mapping[str, Any],
     units: Mapping[str, str] | None = None,
 ) -> ClosedLoopMechanism:
+    """The mechanism of the model file ``path`` for the structural ``table`` and ``params``.
+
+    Reads the file with the ``body.<b>.*`` params applied, checks the table
+    (:mod:`~crossing.loaders.model_table`), assembles the seed and keeps the closure's
+    independent rows (:mod:`~crossing.loaders.model_closures`), refuses a row count that
+    does not match, a singular seed or one outside the joint ranges, then gives the
+    mechanism the seed-keeping callbacks (:func:`_keep_seed`).
+    """
     overrides = {}
     for k, v in params.items():
         if k.startswith("body."):
@@ -267,25 +88,9 @@ def _build(
     frames = [f for f in _pin.frame_names(model) if not f.startswith(WRAPPER)]
     closures = _closures(table, mf, frames)
     tasks = _tasks(table, frames)
-    actuated = table.get("actuated", mf.actuated or None)
-    if not actuated:
-        raise ModelError(
-            "robot.actuated: missing; list the actuated joints, e.g. actuated = "
-            f'["{joints[0]}", ...] (joints: {", ".join(joints)})',
-            key="robot.actuated",
-        )
-    for j in actuated:
-        if j not in joints:
-            raise _names_error("robot.actuated", "joint", j, joints)
-    if len(set(actuated)) != len(actuated):
-        raise ModelError(f"robot.actuated lists a joint twice: {actuated}", key="robot.actuated")
+    actuated = _actuated(table, mf, joints)
     _check_columns([t.name for t in tasks], list(actuated))
-    ref = table.get("reference", {}) or {}
-    q0 = mf.qpos0.copy()
-    for j, v in ref.items():
-        if j not in joints:
-            raise _names_error("robot.reference", "joint", j, joints)
-        q0[model.joints[_pin.joint_id(model, j)].idx_q] = float(v)
+    q0 = _reference(table, mf, joints)
     act_idx = [model.joints[_pin.joint_id(model, j)].idx_v for j in actuated]
     passive = [i for i in range(model.nv) if i not in act_idx]
     probe = _Probe(model, closures)
@@ -335,6 +140,18 @@ def _build(
         raise ModelError(
             f"robot.reference: the seed has {lim}; move it inside", key="robot.reference"
         )
+    _keep_seed(mech, model, kin, q_seed)
+    return mech
+
+
+def _keep_seed(mech: ClosedLoopMechanism, model, kin, q_seed: np.ndarray) -> None:
+    """Give ``mech`` the callbacks that keep the seed's working modes and joint ranges.
+
+    ``workspace_check(_states)`` refuses joint-limit violations and a sign change of any
+    leg's Type 1 indicator (or of the whole ``[Jc; Jt]``'s) from the seed ``q_seed``
+    (kin: its evaluation); ``ik_guess`` continues from the seed; ``linear_limits`` are
+    the file's finite joint ranges (None if there are none).
+    """
     groups = leg_groups(mech)
     signs = np.sign(leg_indicators(mech, kin, groups))
     if np.any(signs == 0):
@@ -404,7 +221,6 @@ def _build(
     mech.workspace_check_states = workspace_check_states  # batched; read by _poses
     mech.ik_guess = ik_guess
     mech.linear_limits = linear_limits if ranges else None
-    return mech
 
 
 def _normdet_batch(B: np.ndarray) -> np.ndarray:
@@ -412,30 +228,6 @@ def _normdet_batch(B: np.ndarray) -> np.ndarray:
     n = np.linalg.norm(B, axis=2)
     n[n == 0] = 1.0
     return np.linalg.det(B / n[:, :, None])
-
-
-def _check_columns(tasks: list[str], actuated: list[str]) -> None:
-    cols: dict[str, str] = {}
-    for n in tasks:
-        cols.setdefault(n, "task")
-    for j in actuated:
-        for c in (j, f"{j}_d", f"{j}_dd", f"tau_{j}"):
-            if c in cols:
-                raise ModelError(
-                    f"robot: CSV column {c!r} (of actuated joint {j}) clashes with the "
-                    f"{cols[c]} column of that name; rename the joint or the task coordinate",
-                    key="robot.actuated",
-                )
-            cols[c] = f"joint {j}"
-    for c, who in cols.items():
-        if c in RESERVED_COLUMNS:
-            raise ModelError(
-                f"robot: the {who} column {c!r} clashes with the reserved columns "
-                f"{', '.join(RESERVED_COLUMNS)}; rename it",
-                key="robot.task" if who == "task" else "robot.actuated",
-            )
-    if len(set(tasks)) != len(tasks):
-        raise ModelError(f"robot.task: duplicated name in {tasks}", key="robot.task")
 
 
 def load_robot(table: Mapping[str, Any], base_dir: Path | str = ".") -> RobotSpec:
