@@ -326,6 +326,17 @@ def report_sweep(data: dict) -> list[str]:
         body,
     )
     for r in runs:
+        if r.get("stalled_pairs") is not None and r.get("pairs"):
+            lines.append(
+                f"\n{r['name']}: the host took {1e3 * (r.get('steal_s') or 0):.0f} ms of the "
+                f"cores (median of the parallel runs); {_stalls(r)}"
+                + (
+                    f"; on cores nothing else takes (CPU-time bound): {r['cpu_bound_ratio']:.2f}x"
+                    if r.get("cpu_bound_ratio") is not None
+                    else ""
+                )
+            )
+    for r in runs:
         if r.get("target") and not r["met"]:
             lines.append(
                 f"\n{r['name']}: {r['ratio']:.2f}x serial, {r['ratio'] / 1.7:.2f} of the 1.7x "
@@ -366,6 +377,17 @@ def _pair_range(r: dict) -> str:
     return f"median of {len(ratios)} pairs, {min(ratios):.2f}-{max(ratios):.2f}"
 
 
+def _stalls(r: dict) -> str:
+    """``host stall in 5 of 9 pairs, the other 4: 1.71x`` ('' where steal is unknown)."""
+    stalled, n = r.get("stalled_pairs"), len(r.get("pairs", []))
+    if stalled is None or not n:
+        return ""
+    text = f"host stall in {stalled} of {n} pairs"
+    if stalled < n and r.get("unstalled_ratio") is not None:
+        text += f", the other {n - stalled}: {r['unstalled_ratio']:.2f}x"
+    return text
+
+
 def readme_sweep(data: dict) -> list[str]:
     out = []
     plain = next(
@@ -373,7 +395,7 @@ def readme_sweep(data: dict) -> list[str]:
     )
     for r in data["rows"]:
         if r.get("cases_per_s") and "worker" in r["name"]:
-            notes = [_pair_range(r)]
+            notes = [_pair_range(r), _stalls(r)]
             if "met" in r:
                 notes.insert(0, f"target 1.7x, {'met' if r['met'] else 'not met'}")
                 if plain:
@@ -384,7 +406,7 @@ def readme_sweep(data: dict) -> list[str]:
                 f"{r['ratio']:.2f}x serial" + (f" ({note})" if note else "")
             )
         elif r.get("cases_per_s") and r["name"].startswith("2 plain processes"):
-            note = _pair_range(r)
+            note = "; ".join(n for n in (_pair_range(r), _stalls(r)) if n)
             out.append(
                 f"- sweep, 2 plain processes without Dask (what the machine allows): "
                 f"{r['ratio']:.2f}x serial" + (f" ({note})" if note else "")

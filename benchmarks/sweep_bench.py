@@ -24,7 +24,11 @@ How it is measured, so that a ratio is not an artefact of a loaded machine:
 
 On a machine whose cores are not all free, or a virtual machine whose host slows both
 cores when both are busy, no 2-process run reaches 2x: the row ``2 plain processes`` is
-that bound, measured the same way.
+that bound, measured the same way. On the 2-vCPU development VM the host takes one vCPU
+for ~90-100 ms about once a second whenever both are busy (``/proc/stat`` steal sampled
+every 10 ms), never while one is idle (the serial run): a 0.65 s sweep that such a stall
+lands in loses ~50 ms, 0.1-0.15 of its ratio. Each pair records the steal of both of its
+runs, and each parallel row the ratio of the pairs the host left alone.
 """
 
 from __future__ import annotations
@@ -122,6 +126,20 @@ def _free_cores(seconds: float = FREE_S) -> float | None:
     return (os.cpu_count() or 1) * (i1 - i0) / max(1, t1 - t0)
 
 
+def _steal() -> float | None:
+    """Seconds the hypervisor has so far taken from this machine's cores (``/proc/stat``
+    steal, summed over the cores), or None where there is no such count."""
+    try:
+        with open("/proc/stat") as f:
+            return int(f.readline().split()[8]) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+def _delta(a: float | None, b: float | None) -> float | None:
+    return None if a is None or b is None else b - a
+
+
 def _load() -> float | None:
     try:
         return os.getloadavg()[0]
@@ -153,9 +171,11 @@ def _on_cluster(n_workers: int, grid, cases, folder: Path, repeats: int) -> dict
         for k in range(repeats):
             free = _free_cores()
             load = _load()
+            s_serial = _steal()
             serial, serial_cpu = _serial(cases)
+            s_serial = _delta(s_serial, _steal())
             plan_only = _plan_only_cpu(cases) if n_workers == 1 else None
-            (p0, w0), t0 = _cpu(client), time.perf_counter()
+            (p0, w0), s0, t0 = _cpu(client), _steal(), time.perf_counter()
             table = sweep(
                 PROBLEM,
                 grid,
@@ -166,6 +186,7 @@ def _on_cluster(n_workers: int, grid, cases, folder: Path, repeats: int) -> dict
                 progress=False,
             )
             wall = time.perf_counter() - t0
+            steal = _delta(s0, _steal())
             p1, w1 = _cpu(client)
             if not table["found"].all():
                 raise RuntimeError(
@@ -181,6 +202,8 @@ def _on_cluster(n_workers: int, grid, cases, folder: Path, repeats: int) -> dict
                     "ratio": serial / wall,
                     "parent_cpu_s": p1 - p0,
                     "worker_cpu_s": w1 - w0,
+                    "steal_s": steal,
+                    "serial_steal_s": s_serial,
                     "load_1min": load,
                     "free_cores": free,
                 }
@@ -197,20 +220,56 @@ def _on_processes(cases, repeats: int) -> list[dict]:
         list(pool.map(_plan_all, [cases[:2], cases[2:4]]))  # both started and warm
         for _ in range(repeats):
             free, load = _free_cores(), _load()
+            s_serial = _steal()
             serial, _ = _serial(cases)
-            t0 = time.perf_counter()
+            s_serial = _delta(s_serial, _steal())
+            s0, t0 = _steal(), time.perf_counter()
             list(pool.map(_plan_all, halves))
             wall = time.perf_counter() - t0
+            steal = _delta(s0, _steal())
             pairs.append(
                 {
                     "serial_s": serial,
                     "wall_s": wall,
                     "ratio": serial / wall,
+                    "steal_s": steal,
+                    "serial_steal_s": s_serial,
                     "load_1min": load,
                     "free_cores": free,
                 }
             )
     return pairs
+
+
+def _steal_fields(pairs) -> dict:
+    """What the hypervisor took during a row's parallel runs, and the ratio without it.
+
+    ``steal_s``: median seconds stolen from the cores during the parallel run [s];
+    ``stalled_pairs``: pairs with any steal during the serial or the parallel run;
+    ``unstalled_ratio``: the median ratio of the other pairs (None if there is none).
+    """
+    known = [p for p in pairs if p.get("steal_s") is not None]
+    if not known:
+        return {"steal_s": None, "stalled_pairs": None, "unstalled_ratio": None}
+    clean = [p for p in known if p["steal_s"] <= 0 and not p.get("serial_steal_s")]
+    return {
+        "steal_s": _median(known, "steal_s"),
+        "stalled_pairs": len(known) - len(clean),
+        "unstalled_ratio": _median(clean, "ratio"),
+    }
+
+
+def _stall_text(row: dict) -> str:
+    """``; the host took ... `` for a row with :func:`_steal_fields` ('' if unknown)."""
+    if row.get("stalled_pairs") is None:
+        return ""
+    n = len(row.get("pairs", []))
+    clean = row.get("unstalled_ratio")
+    return (
+        f"; the host took {1e3 * row['steal_s']:.0f} ms of the cores (median) during the "
+        f"parallel run, in {row['stalled_pairs']} of {n} pairs"
+        + (f"; pairs it did not touch: {clean:.2f}x" if clean is not None else "")
+    )
 
 
 def _median(pairs, key):
@@ -245,7 +304,11 @@ def rows(workers: tuple[int, ...] = (1, 2), grid=GRID, repeats: int = REPEATS) -
         ``load_problem`` counted as overhead too, as the sweep's own problem building
         is). ``met``: the larger of the wall and CPU fractions is <= 10 %. The
         2-worker row's ``why`` says, when the target is not met, what the machine
-        allowed.
+        allowed. The parallel rows also carry what the hypervisor took
+        (:func:`_steal_fields`: ``steal_s``, ``stalled_pairs``, ``unstalled_ratio``) and
+        the sweep rows ``cpu_bound_ratio``: the ratio on cores nothing else takes, with
+        perfect balance (``workers`` x serial CPU / CPU of every process), the ceiling
+        of the wall-clock ratio.
     """
     from crossing.sweep import prepare
 
@@ -287,6 +350,7 @@ def rows(workers: tuple[int, ...] = (1, 2), grid=GRID, repeats: int = REPEATS) -
             "ratio": _median(procs, "ratio"),
             "load_1min": _median(procs, "load_1min"),
             "free_cores": _median(procs, "free_cores"),
+            **_steal_fields(procs),
             "pairs": procs,
         },
     ]
@@ -305,6 +369,10 @@ def rows(workers: tuple[int, ...] = (1, 2), grid=GRID, repeats: int = REPEATS) -
             "idle_cpu_per_s": r["idle"],
             "load_1min": _median(pairs, "load_1min"),
             "free_cores": _median(pairs, "free_cores"),
+            **_steal_fields(pairs),
+            "cpu_bound_ratio": statistics.median(
+                w * p["serial_cpu_s"] / (p["parent_cpu_s"] + p["worker_cpu_s"]) for p in pairs
+            ),
             "pairs": pairs,
         }
         if w == 2:
@@ -319,7 +387,7 @@ def rows(workers: tuple[int, ...] = (1, 2), grid=GRID, repeats: int = REPEATS) -
                     f"cores); 2 plain processes reached {out[1]['ratio']:.2f}x, the sweep "
                     f"{row['ratio']:.2f}x ({row['ratio'] / out[1]['ratio']:.0%} of it); "
                     f"parent CPU {1e3 * row['parent_cpu_per_case_s']:.2f} ms per case of a "
-                    f"{1e3 * serial / n:.2f} ms plan"
+                    f"{1e3 * serial / n:.2f} ms plan" + _stall_text(row)
                 )
         out.append(row)
     if 1 in runs:

@@ -452,6 +452,9 @@ def _sweep_rows():
             "wall_s": 2.0,
             "cases_per_s": 20.0,
             "ratio": 2.0,
+            "steal_s": 0.05,
+            "stalled_pairs": 1,
+            "unstalled_ratio": 2.05,
             "pairs": [{"ratio": 1.9}, {"ratio": 2.0}, {"ratio": 2.1}],
         },
         {
@@ -471,6 +474,10 @@ def _sweep_rows():
             "cpu_s": 4.6,
             "target": ">= 1.7x serial",
             "met": False,
+            "steal_s": 0.1,
+            "stalled_pairs": 2,
+            "unstalled_ratio": 1.75,
+            "cpu_bound_ratio": 1.8,
             "pairs": [{"ratio": 1.5}, {"ratio": 1.6}, {"ratio": 1.75}],
         },
         {
@@ -508,16 +515,22 @@ def test_sweep_section_quick_grid_targets_and_load(monkeypatch):
     row2 = "| crossing sweep, local cluster of 2 workers | 40 | 2.5 | 16 | 1.6 | >= 1.7x serial |"
     assert row2 + " not met |" in text
     assert "1.60x serial, 0.94 of the 1.7x target" in text
+    assert (
+        "local cluster of 2 workers: the host took 100 ms of the cores (median of the "
+        "parallel runs); host stall in 2 of 3 pairs, the other 1: 1.75x; on cores nothing "
+        "else takes (CPU-time bound): 1.80x"
+    ) in text
     assert "| 0.01 | 0.1 | 0.1 | 0.125 | 0.075 | <= 10 % of a plan | not met |" in text
     readme = sections.readme_sweep(data)
     assert readme[0] == (
         "- sweep, 2 plain processes without Dask (what the machine allows): 2.00x serial "
-        "(median of 3 pairs, 1.90-2.10)"
+        "(median of 3 pairs, 1.90-2.10; host stall in 1 of 3 pairs, the other 2: 2.05x)"
     )
     assert readme[1] == "- sweep, 1 worker: 9.09 cases/s, 0.91x serial"
     assert readme[2] == (
         "- sweep, 2 workers: 16 cases/s, 1.60x serial (target 1.7x, not met; median of 3 "
-        "pairs, 1.50-1.75; 80% of 2 plain processes)"
+        "pairs, 1.50-1.75; host stall in 2 of 3 pairs, the other 1: 1.75x; 80% of 2 plain "
+        "processes)"
     )
     assert readme[3].startswith("- sweep overhead per case: 10.0 % of a plan (wall), 12.5 % (CPU)")
 
@@ -593,3 +606,19 @@ def test_free_path_plot_of_ipopt_time_against_intervals(tmp_path):
     ]
     assert sections.plot_free({"rows": rows}, tmp_path / "b.png") is True
     assert (tmp_path / "b.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_sweep_bench_steal_fields_split_stalled_pairs():
+    from benchmarks import sweep_bench
+
+    pairs = [
+        {"ratio": 1.2, "steal_s": 0.3, "serial_steal_s": 0.0},  # stalled in the sweep
+        {"ratio": 1.9, "steal_s": 0.0, "serial_steal_s": 0.1},  # stalled in the serial run
+        {"ratio": 1.8, "steal_s": 0.0, "serial_steal_s": 0.0},
+        {"ratio": 2.0, "steal_s": 0.0, "serial_steal_s": 0.0},
+    ]
+    f = sweep_bench._steal_fields(pairs)
+    assert f == {"steal_s": 0.0, "stalled_pairs": 2, "unstalled_ratio": 1.9}
+    assert sweep_bench._steal_fields([{"ratio": 1.5, "steal_s": None}])["stalled_pairs"] is None
+    stolen = sweep_bench._steal()
+    assert stolen is None or stolen >= 0.0

@@ -183,7 +183,7 @@ def local_cluster(n_workers: int) -> Iterator[Any]:
             silence_logs=logging.CRITICAL,
         )
         try:
-            own = distributed.Client(cluster, set_as_default=False)
+            own = distributed.Client(cluster, set_as_default=False, direct_to_workers=True)
         except BaseException:
             cluster.close()
             raise
