@@ -177,6 +177,12 @@ def uncontrollable_motion(mech: ClosedLoopMechanism, kin: KinematicState) -> Unc
     )
 
 
+DIP_DROP = 0.5
+"""A sampled local minimum of ``|f|`` whose parabola through it and its neighbours
+drops below ``DIP_DROP`` times its value is searched for two roots between the samples
+(:func:`find_sign_changes`)."""
+
+
 def find_sign_changes(
     f: Callable[[float], float],
     grid: np.ndarray,
@@ -184,6 +190,13 @@ def find_sign_changes(
     xtol: float = 1e-13,
 ) -> list[float]:
     """Roots of a scalar function, bracketed by sign changes of ``f`` over ``grid``.
+
+    Two roots between two samples leave no sign change on the grid (a path that dips
+    through the locus and back within one cell): where ``|f|`` has a sampled local
+    minimum that the parabola through it and its neighbours says may reach zero
+    (:data:`DIP_DROP`), ``f`` is minimised there (bounded Brent) and, if it changes sign,
+    both roots are added. A dip that touches zero without changing sign (a tangency) is
+    not a root.
 
     Args:
         f: the function (e.g. the Type 2 indicator along a path parameter or time).
@@ -196,6 +209,7 @@ def find_sign_changes(
     """
     g = np.asarray(grid, dtype=float)
     v = np.array([f(x) for x in g]) if values is None else np.asarray(values, dtype=float)
+    rtol = 4 * np.finfo(float).eps
     roots: list[float] = []
     for i in range(len(g) - 1):
         a, b = v[i], v[i + 1]
@@ -203,7 +217,72 @@ def find_sign_changes(
             if not roots or roots[-1] != g[i]:
                 roots.append(float(g[i]))
         elif a * b < 0:
-            roots.append(float(brentq(f, g[i], g[i + 1], xtol=xtol, rtol=4 * np.finfo(float).eps)))
+            roots.append(float(brentq(f, g[i], g[i + 1], xtol=xtol, rtol=rtol)))
     if v[-1] == 0.0 and (not roots or roots[-1] != g[-1]):
         roots.append(float(g[-1]))
-    return roots
+    for lo, hi in _dips(g, v):
+        roots += _dip_roots(f, lo, hi, float(np.sign(v[np.searchsorted(g, lo)])), xtol, rtol)
+    return sorted(roots)
+
+
+def _dips(g: np.ndarray, v: np.ndarray) -> list[tuple[float, float]]:
+    """Brackets of the dips of ``|v|`` that may hide two roots.
+
+    ``(g[i-1], g[i+1])`` (clipped to the grid) around each sampled local minimum of
+    ``|v|`` with no sign change around it whose parabola may reach zero.
+    """
+    n = len(g)
+    if n < 3:
+        return []
+    h = np.abs(v)
+    out = []
+    for i in range(n):
+        lo, hi = max(i - 1, 0), min(i + 1, n - 1)
+        if v[i] == 0.0 or v[lo] * v[i] <= 0 or v[hi] * v[i] <= 0:
+            continue  # a zero or a sign change: found by the brackets
+        if h[i] > h[lo] or (h[i] >= h[hi] if hi > i else h[i] >= h[lo]):
+            continue  # not a local minimum of |f| (of equal samples, the right one is)
+        j = min(max(i - 1, 0), n - 3)  # the 3 samples the parabola goes through
+        x, y = g[j : j + 3], h[j : j + 3]
+        c2, c1, c0 = np.polyfit(x - x[1], y, 2)
+        if c2 <= 0:
+            continue
+        xm = min(max(-c1 / (2 * c2), g[lo] - x[1]), g[hi] - x[1])
+        if c0 + c1 * xm + c2 * xm * xm < DIP_DROP * h[i]:
+            out.append((float(g[lo]), float(g[hi])))
+    return out
+
+
+class _SignChangedError(Exception):
+    """Raised by the dip search at the first abscissa where ``f`` changed sign."""
+
+    def __init__(self, x: float) -> None:
+        self.x = x
+
+
+def _dip_roots(
+    f: Callable[[float], float], lo: float, hi: float, sign: float, xtol: float, rtol: float
+) -> list[float]:
+    """The two roots in ``[lo, hi]`` if ``sign * f`` goes below zero there, else [].
+
+    Bounded Brent minimisation of ``sign * f``, stopped at the first point below zero.
+    """
+    from scipy.optimize import minimize_scalar
+
+    def g(x: float) -> float:
+        y = sign * f(x)
+        if y < 0:
+            raise _SignChangedError(x)
+        return y
+
+    try:
+        minimize_scalar(
+            g, bounds=(lo, hi), method="bounded", options={"xatol": xtol, "maxiter": 100}
+        )
+    except _SignChangedError as below:
+        xm = below.x
+        return [
+            float(brentq(f, lo, xm, xtol=xtol, rtol=rtol)),
+            float(brentq(f, xm, hi, xtol=xtol, rtol=rtol)),
+        ]
+    return []

@@ -100,3 +100,51 @@ def test_type2_sign_and_batched_indicators_match_the_indicator():
         assert np.any(one > 0) and np.any(one < 0)
         np.testing.assert_array_equal(type2_indicators(m, kins), one)
         np.testing.assert_array_equal([type2_sign(m, k) for k in kins], np.sign(one))
+
+
+def test_sign_changes_find_two_roots_between_two_samples():
+    """Roots against the analytic ones, where the grid shows no sign change."""
+    from crossing.singularity import find_sign_changes
+
+    grid = np.linspace(0.0, 1.0, 101)  # cells of 0.01
+    cases = [
+        (lambda x: (x - 0.503) * (x - 0.507), [0.503, 0.507]),  # both in [0.50, 0.51]
+        (lambda x: (x - 0.2) * (x - 0.503) * (x - 0.507), [0.2, 0.503, 0.507]),
+        (lambda x: (x - 0.001) * (x - 0.004), [0.001, 0.004]),  # in the first cell
+        (lambda x: (x - 0.9955) * (x - 0.9985), [0.9955, 0.9985]),  # in the last cell
+        (lambda x: (x - 0.505) ** 2 + 1e-4, []),  # a dip that stays positive
+        (lambda x: (x - 0.505) ** 2, []),  # a tangency: no sign change
+        (lambda x: np.cos(40 * x), [(2 * k + 1) * np.pi / 80 for k in range(13)]),
+    ]
+    for f, expected in cases:
+        roots = find_sign_changes(f, grid)
+        assert len(roots) == len(expected), (roots, expected)
+        assert np.allclose(roots, expected, atol=1e-10)
+
+
+def test_scan_finds_a_chord_of_the_locus_inside_one_scan_cell(five_bar):
+    """A line just below the top (0, sqrt(0.06)) of the five-bar's locus meets it twice,
+    0.0022 apart in s: inside one cell of the default 201-point scan. Reference: a scan
+    10x finer (roots in separate cells) and the geometry (B, C, D collinear)."""
+    from crossing.errors import NotSingularError
+
+    y = np.sqrt(0.06) - 1e-7
+    a = 0.1
+    path = LinePath(np.array([-a, y]), np.array([a / 0.4975 - a, y]))  # top at s = 0.4975
+    coarse = scan_path(five_bar, path)
+    assert coarse.crossings and np.all(np.diff(np.sign(coarse.type2)) == 0)  # no bracket
+    fine = scan_path(five_bar, path, n=2001).crossings
+    assert len(fine) == 2 and fine[1] - fine[0] < 0.005
+    assert np.allclose(coarse.crossings, fine, atol=1e-8)
+    for s in coarse.crossings:
+        q1, _, q2, _ = solve_pose(five_bar, path(s)).q
+        B = np.array([-0.2 + 0.25 * np.cos(q1), 0.25 * np.sin(q1)])
+        D = np.array([0.2 + 0.25 * np.cos(q2), 0.25 * np.sin(q2)])
+        C = path(s)
+        assert abs((C - B)[0] * (D - C)[1] - (C - B)[1] * (D - C)[0]) < 1e-9
+    try:
+        analyse_crossing(five_bar, path, 1.0)
+    except NotSingularError as e:
+        assert "meets the Type 2 locus 2 times" in str(e)
+    else:
+        raise AssertionError("a path through the locus twice was taken for one crossing")

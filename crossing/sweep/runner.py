@@ -167,7 +167,9 @@ rest of the machine gets the difference)."""
 def local_cluster(n_workers: int) -> Iterator[Any]:
     """A client on a new local cluster of ``n_workers`` worker processes, closed on exit.
 
-    One thread per worker, the settings :data:`QUIET`, no dashboard.
+    One thread per worker, the settings :data:`QUIET`, no dashboard. The client fetches
+    results straight from the workers (``direct_to_workers``): through the scheduler,
+    which runs in this process, each result would cross this process twice.
     """
     import logging
 
