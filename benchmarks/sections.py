@@ -395,7 +395,7 @@ def readme_sweep(data: dict) -> list[str]:
     )
     for r in data["rows"]:
         if r.get("cases_per_s") and "worker" in r["name"]:
-            notes = [_pair_range(r), _stalls(r)]
+            notes = [_pair_range(r), _stalls(r) if "met" in r else ""]  # 1 worker: no stall
             if "met" in r:
                 notes.insert(0, f"target 1.7x, {'met' if r['met'] else 'not met'}")
                 if plain:
