@@ -99,6 +99,7 @@ def _poses_row(name: str, n: int = 201) -> dict:
         "limit": 1.0,
         "unit": "ratio of process CPU times (follow_path's time beside it) -- informative: "
         "above 1 the built-in robots keep their analytic guesses",
+        "informative": True,  # a choice between two ways, not a target
         "met": t_fp / t_an <= 1.0,
     }
 

@@ -125,12 +125,14 @@ def run_plan_speed(quick: bool) -> dict:
     rows = plan_speed.rows()
     for r in rows:
         r["ratio"] = r["measured"] / r["limit"]
-        if not r["met"]:
+        if not r["met"] and not r.get("informative"):
             r["reason"] = _why(r)
     return {"rows": rows}
 
 
 def _target_cell(r: dict) -> str:
+    if r.get("informative"):
+        return "informative"
     unit = "RNEA calls" if r["unit"] == "RNEA calls" else "s"
     return f"<= {r['limit']:g} {unit}"
 
@@ -147,6 +149,8 @@ def report_plan_speed(data: dict) -> list[str]:
     body = []
     for r in data["rows"]:
         met = "met" if r["met"] else f"not met: {r['ratio']:.2f}x the target"
+        if r.get("informative"):
+            met = "-"
         body.append(
             [
                 r["target"],
@@ -163,6 +167,12 @@ def report_plan_speed(data: dict) -> list[str]:
 def readme_plan_speed(data: dict) -> list[str]:
     out = []
     for r in data["rows"]:
+        if r.get("informative"):  # follow_path against the analytic guess: a ratio
+            out.append(
+                f"- plan speed, {r['target']}: {r['measured']:g}x in CPU time "
+                f"(informative: {r['unit'].split('informative: ')[-1]})"
+            )
+            continue
         unit = "RNEA calls" if r["unit"] == "RNEA calls" else "s CPU"
         state = "met" if r["met"] else f"not met, {r['ratio']:.2f}x"
         out.append(

@@ -310,6 +310,16 @@ def _plan_speed_rows():
             "unit": "s (process CPU time)",
             "met": True,
         },
+        {
+            "target": "poses five_bar_thesis (201 samples): follow_path / analytic guess",
+            "measured": 1.82,
+            "measured_wall": 0.05,
+            "limit": 1.0,
+            "unit": "ratio of process CPU times -- informative: above 1 the built-in robots "
+            "keep their analytic guesses",
+            "informative": True,
+            "met": False,
+        },
     ]
 
 
@@ -327,14 +337,22 @@ def test_plan_speed_section_ratio_and_reason_only_when_not_met(monkeypatch):
     asked = []
     monkeypatch.setattr(sections, "_why", lambda r: asked.append(r["target"]) or "slow IK")
     data = sections.run_plan_speed(True)
-    assert [r["ratio"] for r in data["rows"]] == [2.0, pytest.approx(0.4)]
-    assert asked == [_plan_speed_rows()[0]["target"]]  # the met target is not profiled
+    assert [r["ratio"] for r in data["rows"]][:2] == [2.0, pytest.approx(0.4)]
+    # the met target and the informative ratio are not profiled
+    assert asked == [_plan_speed_rows()[0]["target"]]
     text = "\n".join(sections.report_plan_speed(data))
     assert "| not met: 2.00x the target | slow IK |" in text
     assert "| warm plan five_bar_thesis polynomial | 0.02 | 0.03 | <= 0.05 s | met | - |" in text
     readme = sections.readme_plan_speed(data)
     assert readme[0].endswith("60 RNEA calls (target <= 30, not met, 2.00x)")
     assert readme[1].endswith("0.02 s CPU (target <= 0.05, met)")
+    # a ratio between two ways of doing it: no unit of seconds, no "not met"
+    assert readme[2] == (
+        "- plan speed, poses five_bar_thesis (201 samples): follow_path / analytic guess: "
+        "1.82x in CPU time (informative: above 1 the built-in robots keep their analytic "
+        "guesses)"
+    )
+    assert "| informative | - |" in text
 
 
 def test_profile_names_where_the_time_goes():
