@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import os
+import pickle
 import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -24,7 +25,7 @@ from typing import Any, TextIO
 from crossing.errors import CrossingError
 from crossing.sweep.grid import Case
 from crossing.sweep.schedule import AHEAD, Feeder, chunks
-from crossing.sweep.worker import failure_row, run_batch
+from crossing.sweep.worker import failure_row, run_packed
 
 __all__ = [
     "CONNECT_TIMEOUT",
@@ -48,6 +49,8 @@ RELEASE_EVERY = 64
 """Finished tasks whose results the workers keep until they are released together (each
 release is a message from the client to the scheduler and on to a worker: ~1 ms of the
 parent's CPU per task when released one by one)."""
+PROTOCOL = pickle.HIGHEST_PROTOCOL
+"""Pickle protocol of the cases a task carries (the workers run the same Python)."""
 LOST_RETRIES = 1
 """Extra runs, alone on a worker, of a case whose worker died (then: ``worker_lost``)."""
 
@@ -228,7 +231,7 @@ def run_cases(
 
     ``base`` is the base :class:`~crossing.problem.Problem` (or its data); a task carries
     it and its cases' grid values, and the worker applies them
-    (:func:`crossing.sweep.worker.run_batch`).
+    (:func:`crossing.sweep.worker.run_packed`: the cases and rows cross as bytes).
 
     With several workers and no ``batch_size``, tasks are handed out as others finish
     (:class:`~crossing.sweep.schedule.Feeder`, :data:`~crossing.sweep.schedule.AHEAD`
@@ -258,9 +261,12 @@ def run_cases(
         where = {}
         if slot is not None and slot < len(addresses):  # preferred, not required
             where = {"workers": [addresses[slot]], "allow_other_workers": True}
-        payloads = [[(c.index, dict(c.values), c.method) for c in batch] for batch in group]
+        payloads = [
+            pickle.dumps([(c.index, dict(c.values), c.method) for c in batch], PROTOCOL)
+            for batch in group
+        ]
         n = len(group)
-        futs = client.map(run_batch, [base] * n, payloads, [plan_fn] * n, pure=False, **where)
+        futs = client.map(run_packed, [base] * n, payloads, [plan_fn] * n, pure=False, **where)
         by_future.update(zip(futs, group, strict=True))
         if slot is not None:
             slot_of.update(dict.fromkeys(futs, slot))
@@ -302,7 +308,7 @@ def run_cases(
         if alone and fut is alone[0]:
             alone.clear()
         if fut.status == "finished":
-            rows = dict(result)
+            rows = dict(pickle.loads(result))
             on_rows([(c, rows[c.index]) for c in batch])
         elif fut.status == "cancelled":
             raise CrossingError(

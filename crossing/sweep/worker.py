@@ -15,6 +15,7 @@ on this case every time it was tried).
 from __future__ import annotations
 
 import math
+import pickle
 import time
 import traceback
 from collections.abc import Callable, Mapping, Sequence
@@ -27,7 +28,7 @@ from crossing.errors import CrossingError, NotSingularError, UnreachablePoseErro
 if TYPE_CHECKING:
     from crossing.problem import Problem
 
-__all__ = ["run_batch", "run_case", "failure_row", "FAILED_STATUSES"]
+__all__ = ["run_batch", "run_packed", "run_case", "failure_row", "FAILED_STATUSES"]
 
 FAILED_STATUSES = frozenset(
     {"unreachable_pose", "not_singular", "refused", "nonfinite", "exception", "worker_lost"}
@@ -147,3 +148,15 @@ def run_batch(
 ) -> list[tuple[int, dict]]:
     """Plan each ``(index, values, method)`` of ``cases``; ``[(index, row), ...]``."""
     return [(i, run_case(base, values, method, plan_fn)) for i, values, method in cases]
+
+
+def run_packed(
+    base: Problem | Mapping[str, Any], packed: bytes, plan_fn: Callable[..., Any] | None = None
+) -> bytes:
+    """:func:`run_batch` on pickled cases, its rows pickled: what a Dask task runs.
+
+    Opaque to Dask both ways: the scheduler does not walk the cases of a task looking for
+    dependencies, nor the worker the rows measuring their size (together ~10 ms of CPU
+    per 200-case sweep on each side, measured on the benchmark's sweep).
+    """
+    return pickle.dumps(run_batch(base, pickle.loads(packed), plan_fn), pickle.HIGHEST_PROTOCOL)
