@@ -16,8 +16,11 @@ How it is measured, so that a ratio is not an artefact of a loaded machine:
   (:func:`crossing.sweep.runner.local_cluster`), started and warmed with the same sweep
   before the clock starts, as the baseline's process is with the same loop: the rates
   are the steady state (models built, caches filled), not the start-up;
-- each ratio is a pair, serial then sweep, back to back; the pair is repeated
-  :data:`REPEATS` times and the median is reported (every pair is in ``pairs``);
+- each ratio is a pair, serial then parallel, back to back; the pairs of every run kind
+  (2 plain processes, each cluster) are interleaved, one of each per round in an order
+  rotated from round to round, so that every kind meets the same phases of a host whose
+  speed drifts; :data:`REPEATS` rounds, the median is reported (every pair is in
+  ``pairs``);
 - beside each run: the 1-minute load average and the cores the rest of the machine
   left free (from ``/proc/stat``, measured while our processes rest just before), and
   the CPU the parent (client and scheduler) and the workers spent per case.
@@ -153,92 +156,97 @@ def _cpu(client) -> tuple[float, float]:
     return time.process_time(), sum(client.run(time.process_time).values())
 
 
-def _on_cluster(n_workers: int, grid, cases, folder: Path, repeats: int) -> dict:
-    """Pairs (serial, sweep on a warmed local cluster of ``n_workers``), with the cluster's
+def _warm_cluster(client, grid) -> float:
+    """Warm every worker with the sweep itself (each builds its robots' models once, as
+    the serial loop's process did: the timed runs are the steady state); the cluster's
     idle CPU rate [CPU s per s] (event loops, heartbeats)."""
     from crossing.sweep import sweep
+
+    sweep(PROBLEM, grid, METHOD, client=client, overrides=SETS, progress=False)
+    (p0, w0), t0 = _cpu(client), time.perf_counter()
+    time.sleep(IDLE_S)
+    (p1, w1) = _cpu(client)
+    return (p1 - p0 + w1 - w0) / (time.perf_counter() - t0)
+
+
+def _serial_half(cases) -> dict:
+    """The serial half of a pair, with the machine's state just before it."""
+    free, load = _free_cores(), _load()
+    s0 = _steal()
+    serial, serial_cpu = _serial(cases)
+    return {
+        "serial_s": serial,
+        "serial_cpu_s": serial_cpu,
+        "serial_steal_s": _delta(s0, _steal()),
+        "load_1min": load,
+        "free_cores": free,
+    }
+
+
+def _cluster_pair(client, n_workers: int, grid, cases, out: Path) -> dict:
+    """A pair (serial, sweep on the warmed local cluster ``client`` of ``n_workers``)."""
+    from crossing.sweep import sweep
+
+    pair = _serial_half(cases)
+    pair["plan_only_cpu_s"] = _plan_only_cpu(cases) if n_workers == 1 else None
+    (p0, w0), s0, t0 = _cpu(client), _steal(), time.perf_counter()
+    table = sweep(PROBLEM, grid, METHOD, client=client, out=out, overrides=SETS, progress=False)
+    wall = time.perf_counter() - t0
+    steal = _delta(s0, _steal())
+    p1, w1 = _cpu(client)
+    if not table["found"].all():
+        raise RuntimeError(
+            f"benchmark sweep on {n_workers} workers: {len(table)} rows, "
+            f"{int((~table['found']).sum())} without a trajectory"
+        )
+    pair.update(
+        wall_s=wall,
+        ratio=pair["serial_s"] / wall,
+        parent_cpu_s=p1 - p0,
+        worker_cpu_s=w1 - w0,
+        steal_s=steal,
+    )
+    return pair
+
+
+def _plain_pair(pool, cases) -> dict:
+    """A pair (serial, the same cases split over the 2 warmed plain processes ``pool``)."""
+    pair = _serial_half(cases)
+    s0, t0 = _steal(), time.perf_counter()
+    list(pool.map(_plan_all, [cases[0::2], cases[1::2]]))
+    wall = time.perf_counter() - t0
+    pair.update(wall_s=wall, ratio=pair["serial_s"] / wall, steal_s=_delta(s0, _steal()))
+    return pair
+
+
+def _rounds(workers, grid, cases, folder: Path, repeats: int):
+    """Pairs of every run kind, interleaved: round k times one pair of each kind (in an
+    order rotated from round to round), so that the kinds meet the same phases of a host
+    whose speed drifts. Returns (plain pairs, {n_workers: pairs}, {n_workers: idle rate}).
+    """
+    import contextlib
+
     from crossing.sweep.runner import local_cluster
 
-    pairs = []
-    with local_cluster(n_workers) as client:
-        # warm every worker with the sweep itself: each builds its robots' models once,
-        # as the serial loop's process did (the timed runs are the steady state)
-        sweep(PROBLEM, grid, METHOD, client=client, overrides=SETS, progress=False)
-        (p0, w0), t0 = _cpu(client), time.perf_counter()
-        time.sleep(IDLE_S)
-        (p1, w1) = _cpu(client)
-        idle = (p1 - p0 + w1 - w0) / (time.perf_counter() - t0)
-        for k in range(repeats):
-            free = _free_cores()
-            load = _load()
-            s_serial = _steal()
-            serial, serial_cpu = _serial(cases)
-            s_serial = _delta(s_serial, _steal())
-            plan_only = _plan_only_cpu(cases) if n_workers == 1 else None
-            (p0, w0), s0, t0 = _cpu(client), _steal(), time.perf_counter()
-            table = sweep(
-                PROBLEM,
-                grid,
-                METHOD,
-                client=client,
-                out=folder / f"sweep_{n_workers}_{k}.csv",
-                overrides=SETS,
-                progress=False,
-            )
-            wall = time.perf_counter() - t0
-            steal = _delta(s0, _steal())
-            p1, w1 = _cpu(client)
-            if not table["found"].all():
-                raise RuntimeError(
-                    f"benchmark sweep on {n_workers} workers: {len(table)} rows, "
-                    f"{int((~table['found']).sum())} without a trajectory"
-                )
-            pairs.append(
-                {
-                    "serial_s": serial,
-                    "serial_cpu_s": serial_cpu,
-                    "plan_only_cpu_s": plan_only,
-                    "wall_s": wall,
-                    "ratio": serial / wall,
-                    "parent_cpu_s": p1 - p0,
-                    "worker_cpu_s": w1 - w0,
-                    "steal_s": steal,
-                    "serial_steal_s": s_serial,
-                    "load_1min": load,
-                    "free_cores": free,
-                }
-            )
-    return {"pairs": pairs, "idle": idle}
-
-
-def _on_processes(cases, repeats: int) -> list[dict]:
-    """Pairs (serial, the same cases split over 2 warmed plain processes)."""
     ctx = multiprocessing.get_context("spawn")
-    halves = [cases[0::2], cases[1::2]]
-    pairs = []
-    with concurrent.futures.ProcessPoolExecutor(2, mp_context=ctx, initializer=_warm) as pool:
+    with contextlib.ExitStack() as stack:
+        pool = stack.enter_context(
+            concurrent.futures.ProcessPoolExecutor(2, mp_context=ctx, initializer=_warm)
+        )
         list(pool.map(_plan_all, [cases[:2], cases[2:4]]))  # both started and warm
-        for _ in range(repeats):
-            free, load = _free_cores(), _load()
-            s_serial = _steal()
-            serial, _ = _serial(cases)
-            s_serial = _delta(s_serial, _steal())
-            s0, t0 = _steal(), time.perf_counter()
-            list(pool.map(_plan_all, halves))
-            wall = time.perf_counter() - t0
-            steal = _delta(s0, _steal())
-            pairs.append(
-                {
-                    "serial_s": serial,
-                    "wall_s": wall,
-                    "ratio": serial / wall,
-                    "steal_s": steal,
-                    "serial_steal_s": s_serial,
-                    "load_1min": load,
-                    "free_cores": free,
-                }
-            )
-    return pairs
+        clients = {w: stack.enter_context(local_cluster(w)) for w in workers}
+        idle = {w: _warm_cluster(c, grid) for w, c in clients.items()}
+        kinds = ["plain", *workers]
+        plain: list[dict] = []
+        runs: dict[int, list[dict]] = {w: [] for w in workers}
+        for k in range(repeats):
+            for kind in kinds[k % len(kinds) :] + kinds[: k % len(kinds)]:
+                if kind == "plain":
+                    plain.append(_plain_pair(pool, cases))
+                else:
+                    out = folder / f"sweep_{kind}_{k}.csv"
+                    runs[kind].append(_cluster_pair(clients[kind], kind, grid, cases, out))
+    return plain, runs, idle
 
 
 def _steal_fields(pairs) -> dict:
@@ -321,13 +329,11 @@ def rows(workers: tuple[int, ...] = (1, 2), grid=GRID, repeats: int = REPEATS) -
         # its caches hold every robot of the grid, as a worker's will
         one.submit(_plan_all, cases).result()
         try:
-            procs = _on_processes(cases, repeats)
-            runs = {}
             with tempfile.TemporaryDirectory() as tmp:
-                for w in workers:
-                    runs[w] = _on_cluster(w, grid, cases, Path(tmp), repeats)
+                procs, pairs_of, idle_of = _rounds(workers, grid, cases, Path(tmp), repeats)
         finally:
             _SERIAL.clear()
+    runs = {w: {"pairs": pairs_of[w], "idle": idle_of[w]} for w in workers}
     every = procs + [p for r in runs.values() for p in r["pairs"]]
     serial = _median(every, "serial_s")
     serial_cpu = _median([p for r in runs.values() for p in r["pairs"]], "serial_cpu_s")

@@ -170,7 +170,10 @@ rest of the machine gets the difference)."""
 def local_cluster(n_workers: int) -> Iterator[Any]:
     """A client on a new local cluster of ``n_workers`` worker processes, closed on exit.
 
-    One thread per worker, the settings :data:`QUIET`, no dashboard. The client fetches
+    One thread per worker, the settings :data:`QUIET`. The scheduler's HTTP server
+    (Dask's dashboard where bokeh is installed, not a dependency of crossing) takes a
+    free port, not 8787: a second cluster on the machine (two sweeps at once) would
+    otherwise warn that the port is taken. The client fetches
     results straight from the workers (``direct_to_workers``): through the scheduler,
     which runs in this process, each result would cross this process twice.
     """
@@ -184,7 +187,7 @@ def local_cluster(n_workers: int) -> Iterator[Any]:
             n_workers=n_workers,
             threads_per_worker=1,
             processes=True,
-            dashboard_address=None,
+            dashboard_address=":0",
             silence_logs=logging.CRITICAL,
         )
         try:
