@@ -16,6 +16,8 @@ import os
 import pstats
 from typing import TYPE_CHECKING
 
+from benchmarks.report import cell, fmt
+
 if TYPE_CHECKING:
     from benchmarks.suite import Section as _Section
 
@@ -23,21 +25,9 @@ if TYPE_CHECKING:
 # --------------------------------------------------------------------------- helpers
 
 
-def _fmt(v) -> str:
-    from benchmarks.suite import _fmt as fmt  # the suite imports this module at its end
-
-    return fmt(v)
-
-
 def _g(v, digits: int = 4) -> str:
     """A number to ``digits`` significant digits ("-" for none)."""
     return "-" if v is None else f"{v:.{digits}g}"
-
-
-def _cell(text) -> str:
-    from benchmarks.suite import _cell as cell
-
-    return cell(text)
 
 
 def _section(*args, **kw):
@@ -47,9 +37,9 @@ def _section(*args, **kw):
 
 
 def _table(header: list[str], body: list[list]) -> list[str]:
-    """A Markdown table; cells through :func:`_cell` (a bare | would split them)."""
+    """A Markdown table; cells through :func:`~benchmarks.report.cell` (a bare | splits)."""
     lines = ["| " + " | ".join(header) + " |", "|" + " --- |" * len(header)]
-    lines += ["| " + " | ".join(_cell(_fmt(c)) for c in r) + " |" for r in body]
+    lines += ["| " + " | ".join(cell(fmt(c)) for c in r) + " |" for r in body]
     return lines
 
 
@@ -452,7 +442,7 @@ def run_free(quick: bool) -> dict:
 def _scalar(v) -> object:
     """A cell of the generic table: dicts as k=v pairs, nested lists flattened."""
     if isinstance(v, dict):
-        return "; ".join(f"{k}={_fmt(x)}" for k, x in v.items())
+        return "; ".join(f"{k}={fmt(x)}" for k, x in v.items())
     if isinstance(v, list | tuple) and not all(isinstance(x, int | float) for x in v):
         return "; ".join(str(_scalar(x)) for x in v)
     if isinstance(v, tuple):
@@ -481,7 +471,7 @@ def readme_free(data: dict) -> list[str]:
         (_, head), rest = items[0], items[1:5]
         if "warm_plan_s" in r:  # a (robot, objective) case: the issue's numbers
             rest = [(k, r.get(k)) for k in README_FREE_KEYS if r.get(k) is not None]
-        out.append(f"- free path, {head}: " + ", ".join(f"{k} {_fmt(v)}" for k, v in rest))
+        out.append(f"- free path, {head}: " + ", ".join(f"{k} {fmt(v)}" for k, v in rest))
     return out
 
 

@@ -1,7 +1,9 @@
 """Benchmark suite: thesis reproduction, method comparison, core timing ratios, NLP scaling.
 
 The thesis table lives in :mod:`benchmarks.thesis`, the NLP solve time against the number
-of nodes in :mod:`benchmarks.scaling` (``nlp_scaling.png``).
+of nodes in :mod:`benchmarks.scaling` (``nlp_scaling.png``), the extra sections in
+:mod:`benchmarks.sections`; :mod:`benchmarks.report` renders the results (``report.md``,
+the README block) and :mod:`benchmarks.plots` draws them.
 
 ``crossing bench [--quick] [--out DIR] [--readme]`` writes ``DIR/report.md``,
 ``DIR/results.json`` (every figure of the report) and plots; ``--readme`` replaces the
@@ -23,6 +25,8 @@ from pathlib import Path
 import numpy as np
 
 import crossing
+from benchmarks.plots import plot
+from benchmarks.report import README_END, README_START, readme_block, report
 from crossing import files
 from crossing.errors import CrossingError
 
@@ -290,349 +294,6 @@ def core_timings(repeats: int) -> dict[str, float]:
     return out
 
 
-def _fmt(v) -> str:
-    if v is None:
-        return "-"
-    if isinstance(v, list):
-        return ", ".join(f"{x:.4g}" for x in v)
-    if isinstance(v, float):
-        return f"{v:.6g}"
-    return str(v)
-
-
-def _num(v) -> str:
-    """A thesis-table number: enough digits to show the printed ones."""
-    if v is None:
-        return "-"
-    return f"{v:.10g}"
-
-
-def _cell(text: str) -> str:
-    """Text for a markdown table cell (a bare | would split the cell)."""
-    return str(text).replace("|", "\\|")
-
-
-def thesis_summary(rows: list[dict]) -> dict:
-    """Counts of the thesis table: agreeing, within printed rounding, explained."""
-    agree = sum(1 for r in rows if r["rel_diff"] is not None and r["rel_diff"] <= 1e-9)
-    rounding = sum(1 for r in rows if r.get("within_rounding") and (r["rel_diff"] or 0.0) > 1e-9)
-    unpaired = sum(1 for r in rows if r["rel_diff"] is None and not r.get("within_rounding"))
-    return {
-        "rows": len(rows),
-        "agree": agree,
-        "within_rounding": rounding,
-        "explained_differences": len(rows) - agree - rounding - unpaired,
-        "unpaired": unpaired,
-    }
-
-
-def _report(results: dict) -> str:
-    lines = ["# crossing benchmark report", ""]
-    lines.append(f"Run {results['when']} ({'quick' if results['quick'] else 'full'}).")
-    lines += ["", "## Thesis reproduction", ""]
-    sm = thesis_summary(results["thesis"])
-    lines.append(
-        f"{sm['rows']} rows: {sm['agree']} agree to 1e-9, {sm['within_rounding']} within the "
-        f"printed rounding, {sm['explained_differences']} differ (explained in the note), "
-        f"{sm['unpaired']} have no thesis number or none of ours to compare (see the note). "
-        "Thesis values are typed from the thesis; ours are computed in this run."
-    )
-    lines.append("")
-    lines.append("| quantity | thesis | ours | rel. diff | note |")
-    lines.append("| --- | --- | --- | --- | --- |")
-    for r in results["thesis"]:
-        rel = "-" if r["rel_diff"] is None else f"{100 * r['rel_diff']:.3g} %"
-        lines.append(
-            f"| {_cell(r['quantity'])} | {_num(r['thesis'])} | {_num(r['ours'])} | {rel} "
-            f"| {_cell(r['note'])} |"
-        )
-    lines += ["", "## Method comparison", ""]
-    for name, rows in results["methods"].items():
-        lines += [f"### {name}", ""]
-        lines.append(
-            "| method | status | peak abs(tau) | RMS tau | tf [s] | s_d(ts) | solve [s] "
-            "| effort rel. err | crossing residual |"
-        )
-        lines.append("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
-        for r in rows:
-            lines.append(
-                f"| {r['method']} | {r['status']} | {_fmt(r.get('peak'))} | {_fmt(r.get('rms'))} "
-                f"| {_fmt(r.get('duration'))} | {_fmt(r.get('crossing_speed'))} "
-                f"| {_fmt(r.get('solve_s'))} | {_fmt(r.get('effort_rel_error'))} "
-                f"| {_fmt(r.get('crossing_residual'))} |"
-            )
-        lines.append("")
-        notes = [
-            f"- {r['method']}: limits.effort = {r['effort_limit']}"
-            for r in rows
-            if "effort_limit" in r
-        ]
-        notes += [
-            f"- {r['method']}: {r['message']}"
-            for r in rows
-            if r.get("status") in ("skipped", "error") and r.get("message")
-        ]
-        notes += [
-            f"- {r['method']}: largest distance from the line {r['max_path_deviation']:.3g} m"
-            for r in rows
-            if r.get("max_path_deviation") is not None
-        ]
-        if notes:
-            lines += notes + [""]
-        if any("free" in r["method"] and r.get("peak") for r in rows):
-            lines += [
-                "The free-path rows' s_d(ts) is the rate of the chord coordinate at the "
-                "crossing; the effort objective sums tau^2 over actuators in SI units (N m "
-                "and N weigh alike).",
-                "",
-            ]
-    lines += ["## Core timings (ratios to one RNEA call, same run)", ""]
-    lines.append("| operation | value |")
-    lines.append("| --- | --- |")
-    for k, v in results["timings"].items():
-        lines.append(f"| {k} | {v:.3g} |")
-    sc = results.get("nlp_scaling")
-    if sc:
-        lines += ["", f"## NLP solve time against nodes ({sc['problem']}, fixed path)", ""]
-        k = sc.get("exponent")
-        lines.append(
-            f"Medians of {sc['rows'][0]['repeats']} runs per node count"
-            + (f"; solve time grows like nodes^{k:.2f} over the solved rows" if k else "")
-            + ". Plot: `nlp_scaling.png`."
-        )
-        lines += [
-            "",
-            "| nodes | status | variables | constraints | IPOPT solve [s] | iterations "
-            "| NLP build [s] | plan() [s] | peak abs(tau) |",
-            "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
-        ]
-        for r in sc["rows"]:
-            lines.append(
-                f"| {r['nodes']} | {', '.join(r['statuses'])}"
-                + ("" if r["found"] else f" ({r['ipopt_status']})")
-                + f" | {_fmt(r['n_variables'])} "
-                f"| {_fmt(r['n_constraints'])} | {_fmt(r['solve_s_median'])} "
-                f"| {_fmt(r['iterations_median'])} | {_fmt(r['build_s_median'])} "
-                f"| {_fmt(r['plan_s_median'])} | {_fmt(r['peak'])} |"
-            )
-    if results.get("plots"):
-        lines += ["", "## Plots", ""] + [f"- `{f}`" for f in results["plots"]]
-    if results.get("nlp"):
-        lines += _nlp_report(results["nlp"])
-        tg = results["nlp"].get("targets") or []
-        if tg:
-            lines += ["", "## NLP solve-time targets (this machine)", ""]
-            lines.append("| target | target [s] | IPOPT solve [s] | first build [s] | met |")
-            lines.append("| --- | --- | --- | --- | --- |")
-            for r in tg:
-                lines.append(
-                    f"| {r['target']} | {r['target_s']:g} | {_fmt(r['solve_s'])} "
-                    f"| {_fmt(r['build_first_s'])} | {'yes' if r['met'] else 'no'} |"
-                )
-    for sec in EXTRA_SECTIONS:
-        data = (results.get("sections") or {}).get(sec.key)
-        if data is None:
-            continue
-        lines += ["", f"## {sec.title}", ""]
-        if "error" in data and len(data) == 1:
-            lines.append(f"Not measured: {data['error']}")
-        else:
-            lines += list(sec.report(data))
-    return "\n".join(lines) + "\n"
-
-
-def _nlp_report(nlp: dict) -> list[str]:
-    """The NLP benchmark (benchmarks.nlp_bench) as a table, one row per robot and case."""
-    lines = ["", f"## NLP objectives (medians of {nlp.get('repeats', '?')} runs)", ""]
-    lines.append(
-        "| problem | case | status | iterations | IPOPT solve [s] | plan() [s] | first build [s] "
-        "| tf [s] | peak abs(tau) | integral tau^2 | max violation |"
-    )
-    lines.append("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
-    for name, rob in (nlp.get("robots") or {}).items():
-        if "skipped" in rob or "error" in rob:
-            lines.append(
-                f"| {name} | - | {_cell(rob.get('skipped') or rob.get('error'))} |" + " - |" * 8
-            )
-            continue
-        base = rob.get("baseline") or {}
-        if base:
-            lines.append(
-                f"| {name} | baseline ({base.get('method')}) | - | - | - "
-                f"| {_fmt(base.get('plan_time_median'))} | - | - "
-                f"| {_fmt(base.get('peak_effort'))} | {_fmt(base.get('effort_integral'))} | - |"
-            )
-        for case, r in rob.items():
-            if case == "baseline":
-                continue
-            label = case.removeprefix("nlp_").replace("_", " ")
-            if "error" in r:
-                lines.append(f"| {name} | {label} | error: {_cell(r['error'])} |" + " - |" * 8)
-                continue
-            lines.append(
-                f"| {name} | {label} | {r.get('status')} | {_fmt(r.get('iterations_median'))} "
-                f"| {_fmt(r.get('solve_time_median'))} | {_fmt(r.get('plan_time_median'))} "
-                f"| {_fmt(r.get('build_time_first'))} | {_fmt(r.get('tf'))} "
-                f"| {_fmt(r.get('peak_effort'))} | {_fmt(r.get('effort_integral'))} "
-                f"| {_fmt(r.get('max_violation'))} |"
-            )
-    return lines
-
-
-def _plot(results: dict, out: Path) -> list[str]:
-    files = []
-    for name, rows in results["methods"].items():
-        f = _plot_methods(name, rows, out)
-        if f:
-            files.append(f)
-    if results.get("nlp_scaling"):
-        from benchmarks import scaling
-
-        f = out / "nlp_scaling.png"
-        scaling.plot(results["nlp_scaling"], f)
-        files.append(f.name)
-    free = (results.get("sections") or {}).get("free_path") or {}
-    if "error" not in free:
-        from benchmarks.sections import plot_free
-
-        f = out / "free_intervals.png"
-        if plot_free(free, f):
-            files.append(f.name)
-    return files
-
-
-def _plot_methods(name: str, rows: list[dict], out: Path) -> str | None:
-    """Peak effort per actuator and method, one panel per effort unit (N m, N).
-
-    A method whose efforts are unbounded near the crossing (status crossing_violated:
-    the quintic) is drawn as a hatched bar at the top of the axis, labelled, so that its
-    sampled peak (which only says how close a sample came to the pole) does not set the
-    scale of the others.
-    """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    ok = [r for r in rows if r.get("peak")]
-    if not ok:
-        return None
-    actuators = ok[0].get("actuators") or [f"#{j + 1}" for j in range(len(ok[0]["peak"]))]
-    units = ok[0].get("effort_units") or ["N m or N"] * len(actuators)
-    groups = list(dict.fromkeys(units))
-    fig, axes = plt.subplots(
-        len(groups),
-        1,
-        figsize=(max(6.0, 2.5 + 1.4 * len(ok)), 1.0 + 3.2 * len(groups)),
-        squeeze=False,
-    )
-    for ax, unit in zip(axes[:, 0], groups, strict=True):
-        cols = [j for j, u in enumerate(units) if u == unit]
-        bounded = [r for r in ok if r.get("status") != "crossing_violated"]
-        top = max((max(r["peak"][j] for j in cols) for r in bounded), default=1.0) * 1.25
-        width = 0.8 / len(cols)
-        flags = [r.get("status") == "crossing_violated" for r in ok]
-        legend_at = flags.index(False) if False in flags else 0  # a plain bar in the legend
-        for k, j in enumerate(cols):
-            xs = np.arange(len(ok)) + (k - (len(cols) - 1) / 2) * width
-            for i, r in enumerate(ok):
-                unbounded = r.get("status") == "crossing_violated"
-                h = top * 0.97 if unbounded else r["peak"][j]
-                ax.bar(
-                    xs[i],
-                    h,
-                    width,
-                    color=f"C{j}",
-                    hatch="//" if unbounded else None,
-                    alpha=0.45 if unbounded else 1.0,
-                    label=f"tau_{actuators[j]}" if i == legend_at else None,
-                )
-        for i, r in enumerate(ok):
-            if r.get("status") == "crossing_violated":
-                ax.text(
-                    i,
-                    top * 0.5,
-                    "unbounded\nnear the\ncrossing",
-                    ha="center",
-                    fontsize=8,
-                    bbox={"facecolor": "white", "alpha": 0.8, "lw": 0},
-                )
-        ax.set_ylim(0, top)
-        ax.set_xticks(np.arange(len(ok)))
-        ax.set_xticklabels([r["method"] for r in ok], rotation=25, ha="right", fontsize=9)
-        ax.set_ylabel(f"peak |tau| [{unit}]")
-        ax.set_title(f"actuators in {unit}", fontsize=10)
-        ax.grid(True, axis="y", alpha=0.3)
-        ax.legend(fontsize=8)
-    fig.suptitle(f"{name}: peak effort per actuator and method")
-    fig.tight_layout()
-    f = out / f"{name}_methods.png"
-    from benchmarks.scaling import _save
-
-    _save(fig, f)
-    plt.close(fig)
-    return f.name
-
-
-README_START, README_END = "<!-- bench:start -->", "<!-- bench:end -->"
-
-
-def _readme_timings(timings: dict[str, float]) -> list[str]:
-    """One README line per robot: its RNEA time and the other operations in RNEA calls."""
-    per: dict[str, list[str]] = {}
-    for k, v in timings.items():
-        name, op = k.split(": ", 1)
-        if op == "RNEA [us]":
-            per.setdefault(name, []).insert(0, f"one RNEA {v:.3g} us")
-        else:
-            per.setdefault(name, []).append(f"{op.removesuffix(' / RNEA')} {v:.3g}")
-    return [f"- {name} timings in RNEA calls: {', '.join(ops)}" for name, ops in per.items()]
-
-
-def _readme_block(results: dict) -> str:
-    lines = [README_START, "", f"Generated by `crossing bench` on {results['when']}.", ""]
-    sm = thesis_summary(results["thesis"])
-    lines.append(
-        f"- thesis reproduction: {sm['rows']} numbers, {sm['agree']} agree, "
-        f"{sm['within_rounding']} within the printed rounding, "
-        f"{sm['explained_differences']} differ with an explanation, {sm['unpaired']} without "
-        "a pair to compare (report.md)"
-    )
-    for name, rows in results["methods"].items():
-        for r in rows:
-            if r.get("status") == "skipped":
-                continue  # the reason is in report.md
-            if r.get("peak"):
-                lines.append(
-                    f"- {name}, {r['method']}: peak |tau| {_fmt(r['peak'])}, "
-                    f"status {r['status']}, solve {r['solve_s']:.3g} s"
-                )
-            else:
-                solve = f", after {r['solve_s']:.3g} s" if r.get("solve_s") is not None else ""
-                lines.append(f"- {name}, {r['method']}: no trajectory, status {r['status']}{solve}")
-    lines += _readme_timings(results["timings"])
-    sc = results.get("nlp_scaling")
-    if sc:
-        for r in sc["rows"]:
-            solve = "-" if r["solve_s_median"] is None else f"{r['solve_s_median']:.3g} s"
-            lines.append(
-                f"- {sc['problem']} NLP, {r['nodes']} nodes: IPOPT {solve}, "
-                f"{_fmt(r['iterations_median'])} iterations, {', '.join(r['statuses'])}"
-            )
-    for sec in EXTRA_SECTIONS:
-        data = (results.get("sections") or {}).get(sec.key)
-        if sec.readme is not None and data is not None and "error" not in data:
-            lines += list(sec.readme(data))
-    for r in (results.get("nlp") or {}).get("targets") or []:
-        lines.append(
-            f"- NLP target, {r['target']}: IPOPT {_fmt(r['solve_s'])} s (target "
-            f"{r['target_s']:g} s, {'met' if r['met'] else 'not met'}; first build "
-            f"{_fmt(r['build_first_s'])} s)"
-        )
-    lines += ["", README_END]
-    return "\n".join(lines)
-
-
 def run(quick: bool, out: Path, update_readme: bool = False) -> dict:
     """Run the suite; write report.md, results.json and plots into ``out``."""
     from benchmarks import scaling
@@ -690,11 +351,11 @@ def run(quick: bool, out: Path, update_readme: bool = False) -> dict:
         prog.step(sec.title)
     prog.done = prog.total - 1  # the count above is exact; never end short of the bar
     prog.step("report")
-    results["plots"] = _plot(results, out)
+    results["plots"] = plot(results, out)
     results["elapsed_s"] = time.perf_counter() - t_start
     outputs = {
         out / "results.json": json.dumps(results, indent=1, default=str),
-        out / "report.md": _report(results),
+        out / "report.md": report(results, EXTRA_SECTIONS),
     }
     if update_readme:
         readme = Path(__file__).resolve().parent.parent / "README.md"
@@ -702,7 +363,7 @@ def run(quick: bool, out: Path, update_readme: bool = False) -> dict:
         if README_START in text and README_END in text:
             a = text.index(README_START)
             b = text.index(README_END) + len(README_END)
-            outputs[readme] = text[:a] + _readme_block(results) + text[b:]
+            outputs[readme] = text[:a] + readme_block(results, EXTRA_SECTIONS) + text[b:]
     files.write_outputs(outputs)  # together or not at all, never a partial file
     return results
 

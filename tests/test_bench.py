@@ -7,7 +7,7 @@ import re
 
 import pytest
 
-from benchmarks import scaling, suite, thesis
+from benchmarks import plots, report, scaling, suite, thesis
 
 
 @pytest.fixture(scope="module")
@@ -133,7 +133,7 @@ def test_report_and_json_written(tmp_path, monkeypatch, capsys):
     assert "NLP solve time against nodes" in text
     table = [ln for ln in text.splitlines() if ln.startswith("| 5.")]
     assert table and all(len(re.findall(r"(?<!\\)\|", ln)) == 6 for ln in table)
-    assert suite._cell("a | b") == "a \\| b"
+    assert report.cell("a | b") == "a \\| b"
     assert res["timings"]["five_bar_thesis: RNEA [us]"] > 0
     for op in (
         "IK from a nearby guess",
@@ -148,8 +148,8 @@ def test_report_and_json_written(tmp_path, monkeypatch, capsys):
     last = err.replace("\r", "\n").strip().splitlines()[-1]
     done, total = last.split("] ")[1].split()[0].split("/")
     assert done == total
-    block = suite._readme_block(res)
-    assert block.startswith(suite.README_START) and block.endswith(suite.README_END)
+    block = report.readme_block(res, suite.EXTRA_SECTIONS)
+    assert block.startswith(report.README_START) and block.endswith(report.README_END)
     assert "thesis reproduction" in block and "20 nodes" in block
 
 
@@ -221,7 +221,7 @@ def test_report_is_readable_and_has_extra_sections(tmp_path, monkeypatch):
         suite.Section("broken", "Broken things", lambda q: {}, lambda d: ["never"]),
     ]
     monkeypatch.setattr(suite, "EXTRA_SECTIONS", sections)
-    text = suite._report(_fake_results())
+    text = report.report(_fake_results(), suite.EXTRA_SECTIONS)
     assert "```" not in text and "{" not in text  # no raw JSON dump
     assert not re.search(r"\bissue\b|README", text)  # no internal references
     assert "## NLP objectives" in text and "| robot | effort | ok | 9 |" in text
@@ -230,7 +230,7 @@ def test_report_is_readable_and_has_extra_sections(tmp_path, monkeypatch):
 
 
 def test_method_plot_per_actuator_and_unit(tmp_path):
-    name = suite._plot_methods("robot", _fake_results()["methods"]["robot"], tmp_path)
+    name = plots.plot_methods("robot", _fake_results()["methods"]["robot"], tmp_path)
     assert name == "robot_methods.png" and (tmp_path / name).stat().st_size > 10_000
 
 
@@ -440,7 +440,7 @@ def test_design_rows_join_the_thesis_table(tmp_path, monkeypatch):
     monkeypatch.setattr(suite, "thesis_five_bar", lambda: [])
     res = suite.run(True, tmp_path)
     assert [r["quantity"] for r in res["thesis"]] == [r["quantity"] for r in design_rows]
-    sm = suite.thesis_summary(res["thesis"])
+    sm = report.thesis_summary(res["thesis"])
     assert (sm["within_rounding"] + sm["agree"], sm["explained_differences"], sm["unpaired"]) == (
         1,
         1,
@@ -449,7 +449,7 @@ def test_design_rows_join_the_thesis_table(tmp_path, monkeypatch):
     text = (tmp_path / "report.md").read_text()
     assert "| 6.3.2 m_cw minimising the peak rotary torque [kg] | 1.3 | 2.72 | 109 % |" in text
     assert "3 rows of the dynamic-parameter design" in text
-    block = suite._readme_block(res)
+    block = report.readme_block(res, suite.EXTRA_SECTIONS)
     assert "- design, 6.3.2 m_cw minimising the peak rotary torque [kg]: 2.72 (thesis 1.3)" in block
     assert "- design, 5.58 smallest m_cw with a valid 8th-order law [kg]: none found" in block
 
@@ -598,7 +598,7 @@ def test_readme_block_is_compact():
     res = _fake_results()
     res["methods"]["robot"].append({"method": "nlp free time", "status": "skipped"})
     res["timings"] = {"robot: RNEA [us]": 3.0, "robot: closure Jacobian / RNEA": 19.4}
-    block = suite._readme_block(res)
+    block = report.readme_block(res, suite.EXTRA_SECTIONS)
     assert "- robot timings in RNEA calls: one RNEA 3 us, closure Jacobian 19.4" in block
     assert "nlp free time" not in block  # skipped rows stay in report.md
     assert "- robot, piecewise: peak |tau| 3, 0.5, 310, status ok" in block
