@@ -703,3 +703,39 @@ def test_shares_without_robot_keys_deal_the_grid():
     cases = _grid_cases({"timing.crossing_speed": [0.5 + 0.01 * k for k in range(40)]})
     for slot, share in enumerate(shares(cases, 2)):
         assert [c.index for c in share] == list(range(slot, 40, 2))
+
+
+def test_plot_labels_efforts_in_each_actuators_unit():
+    """The PAMINSA-4D3L (thesis 5.3.2) has three rotary actuators (N m) and the linear
+    vertical one qv (N): one effort panel per unit on a 1-key plot, the unit on each
+    colour bar."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import pandas
+
+    from crossing.sweep import plot as sp
+
+    units = sp.effort_units(crossing.load_problem("paminsa_thesis"))
+    assert units == {"q1": "N m", "q2": "N m", "q3": "N m", "qv": "N"}
+    assert set(sp.effort_units(crossing.load_problem("five_bar_thesis")).values()) == {"N m"}
+    peaks = [f"peak_tau_{a}" for a in units]
+    table = pandas.DataFrame(
+        {
+            "timing.crossing_speed": [0.1, 0.2, 0.3],
+            "method": ["piecewise"] * 3,
+            "status": ["ok", "ok", "invalid_motion"],
+            "found": [True, True, False],
+            **{c: [1.0, 2.0, float("nan")] for c in peaks},
+        }
+    )
+    fig = sp._plot_1d(
+        plt, table, "timing.crossing_speed", peaks, ["piecewise"], ["ok", "invalid_motion"], units
+    )
+    labels = [ax.get_ylabel() for ax in fig.axes]
+    plt.close(fig)
+    assert labels == ["peak |effort| [N m]", "peak |effort| [N]", ""]
+    assert sp._unit("peak_tau_qv", units) == "[N]"
+    assert sp._unit("peak_tau_q1", units) == "[N m]"
+    assert sp._unit("peak_tau_q1") == "[N m or N]"  # no units given: both named

@@ -19,7 +19,7 @@ def run(args) -> int:
     from crossing.errors import CrossingError
     from crossing.sweep import prepare
     from crossing.sweep import run as run_sweep
-    from crossing.sweep.plot import check_plottable, plot_sweep
+    from crossing.sweep.plot import check_plottable, effort_units, plot_sweep
     from crossing.sweep.store import identity_path
 
     if not args.grid:
@@ -59,6 +59,7 @@ def run(args) -> int:
         f"{identity_path(args.out)})"
     )
     if args.plot:
-        plot_sweep(table, list(sw.grid), args.plot, title=sw.problem.name)
+        units = effort_units(sw.problem)
+        plot_sweep(table, list(sw.grid), args.plot, title=sw.problem.name, units=units)
         print(f"wrote {args.plot}")
     return 0 if found else 1

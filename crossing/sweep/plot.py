@@ -9,7 +9,7 @@ of maps per method, failed cases (no trajectory) marked with a cross.
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -17,7 +17,7 @@ import numpy as np
 from crossing.errors import CrossingError
 from crossing.sweep.grid import value_text
 
-__all__ = ["plot_sweep", "check_plottable"]
+__all__ = ["plot_sweep", "check_plottable", "effort_units"]
 
 
 def check_plottable(grid_keys: Sequence[str]) -> None:
@@ -61,6 +61,7 @@ def plot_sweep(
     path: str | os.PathLike[str],
     metrics: Sequence[str] | None = None,
     title: str | None = None,
+    units: Mapping[str, str] | None = None,
 ) -> None:
     """Write the figure of a sweep.
 
@@ -70,6 +71,9 @@ def plot_sweep(
         path: image file (``.png``, ``.pdf``, ``.svg`` ...).
         metrics: columns to map for two keys (default: every ``peak_tau_*`` column).
         title: figure title.
+        units: actuator -> effort unit (``"N m"`` or ``"N"``; :func:`effort_units`), for
+            the axis and colour-bar labels; one key: one effort panel per unit. Without
+            it efforts are labelled "N m or N".
     """
     check_plottable(grid_keys)
     import matplotlib
@@ -81,9 +85,9 @@ def plot_sweep(
     methods = list(dict.fromkeys(table["method"]))
     statuses = sorted(set(table["status"]), key=lambda s: (s != "ok", s))
     if len(grid_keys) == 1:
-        fig = _plot_1d(plt, table, grid_keys[0], peaks, methods, statuses)
+        fig = _plot_1d(plt, table, grid_keys[0], peaks, methods, statuses, units or {})
     else:
-        fig = _plot_2d(plt, table, grid_keys, metrics or peaks, methods, statuses)
+        fig = _plot_2d(plt, table, grid_keys, metrics or peaks, methods, statuses, units or {})
     if title:
         fig.suptitle(title)
     fig.tight_layout()
@@ -96,27 +100,48 @@ def plot_sweep(
         plt.close(fig)
 
 
-def _plot_1d(plt, table, key, peaks, methods, statuses):
+def effort_units(problem) -> dict[str, str]:
+    """Actuator -> effort unit of a problem's robot: ``"N m"`` revolute, ``"N"`` prismatic.
+
+    The units come from the Pinocchio joints (the problem's mechanism is built).
+    """
+    from crossing.planning import build_mechanism
+
+    mech = build_mechanism(problem)
+    return dict(zip(mech.actuator_names, mech.effort_units, strict=True))
+
+
+def _plot_1d(plt, table, key, peaks, methods, statuses, units):
     labels, nums = _axis(table[key])
     pos = {t: (nums[i] if nums is not None else i) for i, t in enumerate(labels)}
-    fig, (ax1, ax2) = plt.subplots(
-        2, 1, figsize=(8, 6.5), sharex=True, gridspec_kw={"height_ratios": [3, 1.3]}
+    groups: dict[str | None, list[str]] = {}  # unit -> its peak columns (one panel each)
+    for col in peaks:
+        groups.setdefault(units.get(col.removeprefix("peak_tau_")), []).append(col)
+    fig, axes = plt.subplots(
+        len(groups) + 1,
+        1,
+        figsize=(8, 2.6 + 3.2 * len(groups)),
+        sharex=True,
+        gridspec_kw={"height_ratios": [3] * len(groups) + [1.3]},
     )
+    ax2 = axes[-1]
     markers = "os^vD<>"
     for k, m in enumerate(methods):
         rows = table[table["method"] == m]
         x = np.array([pos[value_text(v)] for v in rows[key]], float)
         order = np.argsort(x)
-        for col in peaks:
-            y = np.where(rows["found"], rows[col], np.nan)[order]
-            name = col.removeprefix("peak_")
-            label = name if len(methods) == 1 else f"{name} ({m})"
-            ax1.plot(x[order], y, marker=markers[k % len(markers)], ms=4, label=label)
+        for ax1, cols in zip(axes, groups.values(), strict=False):
+            for col in cols:
+                y = np.where(rows["found"], rows[col], np.nan)[order]
+                name = col.removeprefix("peak_")
+                label = name if len(methods) == 1 else f"{name} ({m})"
+                ax1.plot(x[order], y, marker=markers[k % len(markers)], ms=4, label=label)
         ys = [statuses.index(s) for s in rows["status"]]
         ax2.scatter(x, ys, marker=markers[k % len(markers)], label=m)
-    ax1.set_ylabel("peak |effort| [N m or N]")
-    ax1.grid(alpha=0.3)
-    ax1.legend(fontsize=8)
+    for ax1, unit in zip(axes, groups, strict=False):
+        ax1.set_ylabel(f"peak |effort| [{unit or 'N m or N'}]")
+        ax1.grid(alpha=0.3)
+        ax1.legend(fontsize=8)
     ax2.set_yticks(range(len(statuses)))
     ax2.set_yticklabels(statuses, fontsize=8)
     ax2.set_ylim(-0.5, len(statuses) - 0.5)
@@ -140,13 +165,19 @@ _UNITS = {
 """Units of the numeric result columns (``peak_tau_*``: N m or N)."""
 
 
-def _unit(column: str) -> str:
-    """The colour-bar label of a mapped result column: its unit, or '' if unknown."""
-    unit = "N m or N" if column.startswith("peak_tau_") else _UNITS.get(column)
+def _unit(column: str, units: Mapping[str, str] | None = None) -> str:
+    """The colour-bar label of a mapped result column: its unit, or '' if unknown.
+
+    ``peak_tau_<actuator>``: the actuator's unit in ``units``, else "N m or N".
+    """
+    if column.startswith("peak_tau_"):
+        unit = (units or {}).get(column.removeprefix("peak_tau_"), "N m or N")
+    else:
+        unit = _UNITS.get(column)
     return f"[{unit}]" if unit else ""
 
 
-def _plot_2d(plt, table, keys, metrics, methods, statuses):
+def _plot_2d(plt, table, keys, metrics, methods, statuses, units):
     (kx, ky) = keys[1], keys[0]  # the last key varies fastest: along x
     xl, _ = _axis(table[kx])
     yl, _ = _axis(table[ky])
@@ -182,7 +213,7 @@ def _plot_2d(plt, table, keys, metrics, methods, statuses):
             z[iy, ix] = np.where(failed, np.nan, vals)
             ax = axes[r, c]
             im = ax.imshow(z, origin="lower", aspect="auto", interpolation="nearest")
-            fig.colorbar(im, ax=ax, label=_unit(col))
+            fig.colorbar(im, ax=ax, label=_unit(col, units))
             ax.set_title(f"{col} ({m})", fontsize=9)
         for ax in axes[r]:
             ax.scatter(ix[failed], iy[failed], marker="x", color="k", s=18)
