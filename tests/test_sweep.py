@@ -141,7 +141,12 @@ def test_grid_specs():
         (["timing.crossing_speed=1,"], [], None, ["empty value"]),
         (["timing.crossing_speed"], [], None, ["no '='"]),
         (["plan.method=polynomial,quintic"], [], None, ["--method"]),
-        (["timing.crossing_speed=1"], [], "polynomial,sideways", ["plan.method", "sideways"]),
+        (
+            ["timing.crossing_speed=1"],
+            [],
+            "polynomial,sideways",
+            ["sideways", "--method", "polynomial, piecewise, quintic, nlp"],
+        ),
         (["timing.crossing_speed=1", "timing.crossing_speed=2"], [], None, ["twice"]),
         (["timing.crossing_speed=1"], ["timing.crossing_speed=2"], None, ["both swept"]),
     ],
@@ -225,6 +230,7 @@ def test_cli_bad_input_exit_2_without_workers(monkeypatch, tmp_path, capsys):
         (["--grid", "timing.crossing_speed=1", "--out", str(tmp_path / "s.json")], ".csv"),
         (["--grid", "timing.crossing_speed=1", "--workers", "0"], "--workers"),
         (["--grid", "timing.crossing_speed=x,y"], "timing.crossing_speed"),
+        (["--grid", "timing.crossing_speed=1", "--method", "nope"], "give --method"),
         (["--grid", "a.b=1", "--grid", "c.d=1", "--grid", "e.f=1"], "a.b"),
         (
             [f"--grid=timing.crossing_speed={v}" for v in (1,)]

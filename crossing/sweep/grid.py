@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from crossing.errors import ProblemError
+from crossing.methods import NAMES
 from crossing.problem import parse_override, valid_keys
 from crossing.problem.schema import SECTIONS
 
@@ -258,6 +259,12 @@ def expand(problem, grid: Mapping[str, Sequence[Any]], methods: Sequence[str]) -
                 grid_key=key,
             )
     for m in methods:
+        if m not in NAMES:  # the sweep's own flag, not the problem's plan.method
+            raise ProblemError(
+                f"unknown method {m!r}: give --method (methods= in Python) as one or more "
+                f"of {', '.join(NAMES)}, comma-separated",
+                method=m,
+            )
         problem.with_values({"plan.method": m})
     errors = section_outcomes(problem, grid)
     by_section = _by_section(grid)
