@@ -745,3 +745,15 @@ def test_plot_labels_efforts_in_each_actuators_unit():
     assert sp._unit("peak_tau_qv", units) == "[N]"
     assert sp._unit("peak_tau_q1", units) == "[N m]"
     assert sp._unit("peak_tau_q1") == "[N m or N]"  # no units given: both named
+
+
+def test_a_sweep_csv_given_as_a_trajectory_says_what_it_is(tmp_path):
+    from crossing.errors import TrajectoryFileError
+    from crossing.record import read_record
+    from crossing.sweep.store import FORMAT
+
+    (tmp_path / "s.csv").write_text("timing.crossing_speed,method\n1.0,polynomial\n")
+    (tmp_path / "s.json").write_text(json.dumps({"format": FORMAT, "version": 1}))
+    with pytest.raises(TrajectoryFileError) as e:
+        read_record(tmp_path / "s.csv")
+    assert "holds a sweep's results" in str(e.value) and "crossing plan" in str(e.value)
