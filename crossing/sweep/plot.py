@@ -205,7 +205,9 @@ def _plot_2d(plt, table, keys, metrics, methods, statuses, units):
             interpolation="nearest",
         )
         handles = [plt.Rectangle((0, 0), 1, 1, color=cmap(i % 10)) for i in range(len(statuses))]
-        ax.legend(handles, statuses, fontsize=7, loc="upper right")
+        ax.legend(  # beside the map, not over it
+            handles, statuses, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0)
+        )
         ax.set_title(f"status ({m})", fontsize=9)
         for c, col in enumerate(metrics, start=1):
             z = np.full((len(yl), len(xl)), np.nan)
