@@ -220,15 +220,15 @@ def find_sign_changes(
             roots.append(float(brentq(f, g[i], g[i + 1], xtol=xtol, rtol=rtol)))
     if v[-1] == 0.0 and (not roots or roots[-1] != g[-1]):
         roots.append(float(g[-1]))
-    for lo, hi in _dips(g, v):
-        roots += _dip_roots(f, lo, hi, float(np.sign(v[np.searchsorted(g, lo)])), xtol, rtol)
+    for lo, hi, sign in _dips(g, v):
+        roots += _dip_roots(f, lo, hi, sign, xtol, rtol)
     return sorted(roots)
 
 
-def _dips(g: np.ndarray, v: np.ndarray) -> list[tuple[float, float]]:
-    """Brackets of the dips of ``|v|`` that may hide two roots.
+def _dips(g: np.ndarray, v: np.ndarray) -> list[tuple[float, float, float]]:
+    """Brackets of the dips of ``|v|`` that may hide two roots, with the sign of ``v`` there.
 
-    ``(g[i-1], g[i+1])`` (clipped to the grid) around each sampled local minimum of
+    ``(g[i-1], g[i+1], sign)`` (clipped to the grid) around each sampled local minimum of
     ``|v|`` with no sign change around it whose parabola may reach zero.
     """
     n = len(g)
@@ -249,7 +249,7 @@ def _dips(g: np.ndarray, v: np.ndarray) -> list[tuple[float, float]]:
             continue
         xm = min(max(-c1 / (2 * c2), g[lo] - x[1]), g[hi] - x[1])
         if c0 + c1 * xm + c2 * xm * xm < DIP_DROP * h[i]:
-            out.append((float(g[lo]), float(g[hi])))
+            out.append((float(g[lo]), float(g[hi]), float(np.sign(v[i]))))
     return out
 
 
