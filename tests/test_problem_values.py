@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 import crossing
 from crossing.errors import ProblemError
 from crossing.problem import Problem, load_problem
+from crossing.problem.source import plain
 
 THESIS = "five_bar_thesis"
 PAMINSA = "paminsa_thesis"
@@ -207,3 +208,54 @@ def test_a_pickled_model_file_problem_is_validated_again():
     back = pickle.loads(pickle.dumps(p))
     assert back == p and back.source == p.source
     _same_problem(back, p)
+
+
+MODEL_CASES = [
+    {"timing.crossing_speed": 0.8},
+    {"timing.duration": 3.0, "timing.crossing_time": 1.5},
+    {"plan.method": "piecewise", "plan.samples": 61},
+    {"nlp.nodes": 12, "nlp.objective": "time"},
+    # refused: the whole path's message
+    {"timing.crossing_time": 5.0},
+    {"timing.crossing_speed": "fast"},
+    {"path.end": [0.1]},
+    {"limits.effort": [1.0]},
+    {"plan.method": "magic"},
+]
+
+
+@pytest.mark.parametrize("source", ["five_bar_mjcf", "five_bar_urdf", "three_rrr_line"])
+def test_with_values_on_model_files_keeps_the_loaded_robot(source):
+    """A model file's robot is not loaded again for a case that leaves [robot] alone (6-8
+    ms a case before): the same problem, or the same error, as load_problem."""
+    base = load_problem(source, ["plan.samples=41"])
+    for overrides in MODEL_CASES:
+        fast = _check(base, overrides)
+        if fast is not None:
+            assert fast.data["robot"] is base.data["robot"]  # shared: not loaded again
+            assert fast.robot_spec() is base.robot_spec()
+    back = pickle.loads(pickle.dumps(base))  # as on a Dask worker
+    assert back.with_values({"timing.crossing_speed": 0.8}).data["robot"] is back.data["robot"]
+    body = next(k for k in base.robot_params if k.startswith("body.") and k.endswith(".mass"))
+    changed = _check(base, {f"robot.{body}": 2.0 * base.robot_params[body]})
+    assert changed.robot_params[body] == 2.0 * base.robot_params[body]  # loaded again
+
+
+@pytest.mark.parametrize("source", [THESIS, PAMINSA, "five_bar_mjcf", "three_rrr_line"])
+def test_dot_keys_are_the_keys_a_problem_takes(source):
+    """Every key of dot_keys() takes its own value back (load_problem on the data), and a
+    key of another robot is not among them."""
+    base = load_problem(source)
+    keys = base.dot_keys()
+    assert len(keys) == len(set(keys))
+    for k in keys:
+        section, _, name = k.partition(".")
+        value = base.data[section].get(name) if name else base.data[k]
+        if value is None:
+            continue
+        assert load_problem(base.data, {k: plain(value)}) == base, k
+    if "robot.model" in keys:  # a model file: its bodies, not a registered robot's masses
+        assert any(k.startswith("robot.body.") and k.endswith(".mass") for k in keys)
+        assert "robot.m2" not in keys and "robot.name" not in keys
+    else:
+        assert "robot.name" in keys and "robot.model" not in keys

@@ -757,3 +757,17 @@ def test_a_sweep_csv_given_as_a_trajectory_says_what_it_is(tmp_path):
     with pytest.raises(TrajectoryFileError) as e:
         read_record(tmp_path / "s.csv")
     assert "holds a sweep's results" in str(e.value) and "crossing plan" in str(e.value)
+
+
+def test_sweeps_of_model_file_robots_take_their_own_keys():
+    """The 3-RRR (an MJCF file, not a registered robot) and the five-bar's MJCF model:
+    their bodies' masses are grid keys; a registered robot's key is refused naming them."""
+    sw = prepare("three_rrr_line", ["robot.body.distal1.mass=0.8,1.0", "timing.crossing_speed=1"])
+    assert len(sw.cases) == 2 and sw.columns[:2] == [
+        "robot.body.distal1.mass",
+        "timing.crossing_speed",
+    ]
+    assert sw.problem.with_values(sw.cases[1].values).robot_params["body.distal1.mass"] == 1.0
+    with pytest.raises(ProblemError) as e:
+        prepare("five_bar_mjcf", ["robot.m2=1,2"])
+    assert "robot.m2" in str(e.value) and "robot.body.link2.mass" in str(e.value)

@@ -84,7 +84,7 @@ import numpy as np
 
 from crossing.errors import ProblemError
 from crossing.problem.overrides import apply_overrides, override_items
-from crossing.problem.robot import get_robot, robot_keys
+from crossing.problem.robot import get_robot, robot_keys, robot_section
 from crossing.problem.schema import SECTIONS, dot, sections
 from crossing.problem.source import DICT_SOURCE, check_shape, count_items, plain, read_source
 from crossing.problem.validate import check_changed_shape, revalidate, validate
@@ -210,6 +210,18 @@ class Problem:
         """Return the :class:`~robots.base.RobotSpec` of :attr:`robot`."""
         return self._spec if self._spec is not None else get_robot(self.robot)
 
+    def dot_keys(self) -> list[str]:
+        """Every dot key of this problem, in file order: what ``--set`` and ``--grid`` take.
+
+        Its robot's own keys: a registered robot's parameters (``robot.m2``), a model
+        file's tables and inertial parameters (``robot.model``, ``robot.body.link2.mass``)
+        or a module's spec parameters; the other sections as for every problem. The
+        schema is the one :func:`load_problem` validates against.
+        """
+        spec, keys = robot_section(plain(self.data["robot"]), None)
+        schema = sections(keys, spec.task_names, spec.actuator_names)
+        return [dot(section, key) for section, ks in schema.items() for key in ks]
+
     def with_overrides(self, overrides: Sequence[str] | Mapping[str, Any] | str | None) -> Problem:
         """Return a copy with ``--set`` overrides applied, re-validated.
 
@@ -238,8 +250,8 @@ class Problem:
         sections the overrides touch are validated again, against the schema of this
         problem's robot kept from the first call, and the relations between keys are
         checked; the other sections are shared with this problem. Overrides that change
-        the robot (``robot.name``, a model file's robot) or a top-level key take the
-        whole path.
+        the robot (``robot.name``, any ``robot.*`` key of a model file's or a module's
+        robot, which loads it again) or a top-level key take the whole path.
 
         Args:
             overrides: as for :func:`load_problem`.
@@ -346,12 +358,15 @@ def _with_values(problem: Problem, overrides: Any) -> Problem:
         ):
             return load_problem(problem.data, overrides)  # the whole path, its messages
         changed.setdefault(section, {})[name] = value
-    if "name" not in problem.data["robot"]:  # a model file or module: loaded again
-        return load_problem(problem.data, overrides)
-    try:
-        spec = problem.robot_spec()  # unpickled: looked up by name
-    except ProblemError:  # not registered in this process: the whole path says so
-        return load_problem(problem.data, overrides)
+    if "name" not in problem.data["robot"]:  # a model file or module
+        if "robot" in changed or problem._spec is None:
+            return load_problem(problem.data, overrides)  # its robot loaded again
+        spec = problem._spec  # the robot section is not touched: its robot stands
+    else:
+        try:
+            spec = problem.robot_spec()  # unpickled: looked up by name
+        except ProblemError:  # not registered in this process: the whole path says so
+            return load_problem(problem.data, overrides)
     cache = problem.__dict__.get("_fast")
     if cache is None:
         schema = sections(robot_keys(spec), spec.task_names, spec.actuator_names)

@@ -91,9 +91,10 @@ def revalidate(
     """The validated data of ``data`` with the ``changed`` values, checking only those.
 
     Equals ``validate(data with changed applied, DICT_SOURCE)[1]`` when the robot stays
-    the same (its ``robot.name`` is not changed) and it is a registered robot (not a
-    model file): the other sections of ``data`` are valid already, so only the changed
-    sections and the relations between keys are checked again.
+    the same: a registered robot whose ``robot.name`` is not changed, or a model file's
+    or module's robot whose ``[robot]`` is not changed at all. The other sections of
+    ``data`` are valid already, so only the changed sections and the relations between
+    keys are checked again.
 
     Args:
         data: a validated problem's data (``Problem.data``).

@@ -21,7 +21,7 @@ import numpy as np
 
 from crossing.errors import ProblemError
 from crossing.methods import NAMES
-from crossing.problem import parse_override, valid_keys
+from crossing.problem import parse_override
 from crossing.problem.schema import SECTIONS
 
 __all__ = [
@@ -216,10 +216,6 @@ def parse_grid(specs: Sequence[str] | Mapping[str, Any]) -> dict[str, list[Any]]
     return grid
 
 
-def _dot_keys(robot: str) -> list[str]:
-    return [line.split(":", 1)[0] for line in valid_keys(robot)]
-
-
 def expand(problem, grid: Mapping[str, Sequence[Any]], methods: Sequence[str]) -> list[Case]:
     """Every case of the grid for each method, each validated against the problem.
 
@@ -249,7 +245,7 @@ def expand(problem, grid: Mapping[str, Sequence[Any]], methods: Sequence[str]) -
         raise ProblemError("empty grid: give at least one grid key with values (KEY=V1,V2,...)")
     if not methods:
         raise ProblemError("no method: give at least one method (e.g. polynomial)")
-    keys = _dot_keys(problem.robot)
+    keys = problem.dot_keys()  # its own robot's: registered, model file or module
     for key in grid:
         if key in _RESERVED:
             raise ProblemError(f"grid key {key}: {_RESERVED[key]}", grid_key=key)
