@@ -240,6 +240,11 @@ def build_urdf(path: str) -> pin.Model:
     return pin.buildModelFromUrdf(str(path))
 
 
+def copy_model(model: pin.Model) -> pin.Model:
+    """An independent copy of ``model`` (editing one leaves the other as it was)."""
+    return model.copy()
+
+
 def set_gravity(model: pin.Model, g) -> None:
     """Set the gravity vector (3,) [m/s^2] of ``model``."""
     model.gravity = pin.Motion(np.concatenate([np.asarray(g, float), np.zeros(3)]))

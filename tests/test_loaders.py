@@ -172,11 +172,13 @@ SECOND = """<body name="r2" pos="1 1 0"><joint name="j2" type="hinge" axis="0 0 
  <inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/><site name="tip2" pos="0 0.5 0"/></body>"""
 
 
+_CHAIN_DEFAULTS = dict(
+    option="", wsite="", pos="0 0 0", quat="1 0 0 0", rng="", inertial=INERTIAL, second=""
+)
+
+
 def chain_file(tmp_path, **kw):
-    fmt = dict(
-        option="", wsite="", pos="0 0 0", quat="1 0 0 0", rng="", inertial=INERTIAL, second=""
-    )
-    fmt.update(kw)
+    fmt = {**_CHAIN_DEFAULTS, **kw}
     p = tmp_path / "chain.xml"
     p.write_text(CHAIN.format(**fmt))
     return p
@@ -632,3 +634,36 @@ def test_body_override_of_the_wrong_type_is_a_model_error(value):
     key = "com" if isinstance(value, list) else "mass"
     with pytest.raises(ModelError, match=rf"robot\.body\.link1\.{key} needs"):
         loaders.load_robot({**FB_MJCF, "body": {"link1": {key: value}}}, MODELS)
+
+
+def test_parsed_files_are_kept_but_never_shared_or_stale(tmp_path):
+    """read_model_file keeps parses (a sweep builds its robot every case): a second read
+    is an equal, independent model; new content or other overrides are parsed again."""
+    from crossing.loaders import files
+
+    p = chain_file(tmp_path)
+    a = loaders.read_model_file(p)
+    b = loaders.read_model_file(p)
+    assert a.model is not b.model and a.model == b.model
+    a.model.gravity = pin.Motion(np.array([1.0, 2.0, 3.0, 0.0, 0.0, 0.0]))  # the build does so
+    a.bodies.clear()
+    c = loaders.read_model_file(p)
+    np.testing.assert_allclose(c.model.gravity.linear, [0, 0, -9.81])
+    assert c.bodies == b.bodies != {}
+    heavy = loaders.read_model_file(p, {"l1": {"mass": 7.0}})
+    assert heavy.model.inertias[1].mass == 7.0 != c.model.inertias[1].mass
+    p.write_text(CHAIN.format(**{**_CHAIN_DEFAULTS, "pos": "1 2 0"}))  # same name, new text
+    moved = loaders.read_model_file(p)
+    np.testing.assert_allclose(frame_pos(moved, "tip") - frame_pos(c, "tip"), [1, 2, 0])
+    assert len(files._PARSED) <= files.PARSED_SIZE
+
+
+def test_seed_continuations_are_kept_and_equal_a_fresh_one(fb_mjcf):
+    from crossing.continuation import continue_to
+
+    x = np.array([0.05, 0.3])
+    first = fb_mjcf.ik_guess(x)
+    again = fb_mjcf.ik_guess(x)
+    assert again is not first
+    np.testing.assert_array_equal(again, first)
+    np.testing.assert_allclose(first, continue_to(fb_mjcf, x, fb_mjcf.seed).q, atol=1e-13)

@@ -20,9 +20,13 @@ Body inertial overrides (``body.<b>.mass|com|inertia``) are written into the fil
 
 from __future__ import annotations
 
+import copy
+import dataclasses
+import hashlib
 import os
 import tempfile
 import xml.etree.ElementTree as ET
+from collections import OrderedDict
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -33,10 +37,14 @@ import numpy as np
 from crossing import _pin
 from crossing.errors import ModelError
 
-__all__ = ["ModelFile", "read_model_file", "WRAPPER"]
+__all__ = ["ModelFile", "read_model_file", "WRAPPER", "PARSED_SIZE"]
 
 WRAPPER = "crossing_world"
 """Name of the fixed body that holds every root chain of an MJCF file."""
+PARSED_SIZE = 16
+"""Parsed model files kept for the process (each plan builds its robot: a sweep over
+timing or path re-reads the same file with the same body overrides every case)."""
+_PARSED: OrderedDict[tuple, ModelFile] = OrderedDict()
 
 
 @dataclass
@@ -422,11 +430,53 @@ def read_model_file(
     """
     path = Path(path)
     ov = {b: dict(v) for b, v in (overrides or {}).items()}
+    key = _file_key(path, ov)
+    if key is not None and key in _PARSED:
+        _PARSED.move_to_end(key)
+        return _fresh(_PARSED[key])
     if path.suffix.lower() == ".urdf":
-        return _read_urdf(path, ov)
-    if path.suffix.lower() in (".xml", ".mjcf"):
-        return _read_mjcf(path, ov)
-    raise ModelError(
+        mf = _read_urdf(path, ov)
+    elif path.suffix.lower() in (".xml", ".mjcf"):
+        mf = _read_mjcf(path, ov)
+    else:
+        raise _not_a_model(path)
+    if key is not None:
+        _PARSED[key] = _fresh(mf)
+        while len(_PARSED) > PARSED_SIZE:
+            _PARSED.popitem(last=False)
+    return mf
+
+
+def _file_key(path: Path, ov: Mapping[str, Mapping[str, Any]]) -> tuple | None:
+    """What a parse depends on: the file (path and content), the body overrides.
+
+    The content, not the modification time: a file rewritten within the file system's
+    time resolution is still a new key. None if the file cannot be read (the parse says
+    why).
+    """
+    try:
+        content = hashlib.sha256(path.read_bytes()).digest()
+        frozen = tuple(
+            (b, tuple((f, np.asarray(v, float).tobytes()) for f, v in sorted(fields.items())))
+            for b, fields in sorted(ov.items())
+        )
+    except (OSError, TypeError, ValueError):
+        return None
+    return (str(path.resolve()), content, frozen)
+
+
+def _fresh(mf: ModelFile) -> ModelFile:
+    """A copy of a parsed file that its caller may edit (the robot build sets gravity)."""
+    rest = {
+        f.name: copy.deepcopy(getattr(mf, f.name))
+        for f in dataclasses.fields(mf)
+        if f.name != "model"
+    }
+    return ModelFile(model=_pin.copy_model(mf.model), **rest)
+
+
+def _not_a_model(path: Path) -> ModelError:
+    return ModelError(
         f"robot.model: {path.name}: use an MJCF (.xml) or URDF (.urdf) file",
         key="robot.model",
         value=str(path),

@@ -28,6 +28,7 @@ seed's checks and callbacks) and is the public entry (:func:`load_robot`).
 from __future__ import annotations
 
 import os
+from collections import OrderedDict
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -35,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from crossing import _pin
+from crossing._poses import kinematic_key
 from crossing.continuation import continue_to, leg_groups, leg_indicators, limit_violation
 from crossing.errors import ModelError
 from crossing.loaders.files import WRAPPER, read_model_file
@@ -51,6 +53,7 @@ from crossing.loaders.model_table import (
     _tasks,
 )
 from crossing.mechanism import ClosedLoopMechanism, LinearLimit
+from crossing.path import LinePath
 from crossing.singularity import type1_indicator, type2_indicator
 from robots.base import RobotSpec
 
@@ -144,6 +147,12 @@ def _build(
     return mech
 
 
+GUESSES_SIZE = 256
+"""Continuations from the seed kept for the process (:func:`_keep_seed`'s ``ik_guess``):
+each plan checks its path's end poses from no guess, ~2 ms each by continuation."""
+_GUESSES: OrderedDict[tuple, np.ndarray] = OrderedDict()
+
+
 def _keep_seed(mech: ClosedLoopMechanism, model, kin, q_seed: np.ndarray) -> None:
     """Give ``mech`` the callbacks that keep the seed's working modes and joint ranges.
 
@@ -206,7 +215,16 @@ def _keep_seed(mech: ClosedLoopMechanism, model, kin, q_seed: np.ndarray) -> Non
         return workspace_check_states([mech.evaluate(q)], [x])[0]
 
     def ik_guess(x):
-        return continue_to(mech, x, q_seed).q
+        x = np.asarray(x, float)
+        key = kinematic_key(mech, LinePath(x, x))  # the kinematics, the seed and x
+        q = _GUESSES.get(key)
+        if q is None:
+            q = _GUESSES[key] = continue_to(mech, x, q_seed).q
+            while len(_GUESSES) > GUESSES_SIZE:
+                _GUESSES.popitem(last=False)
+        else:
+            _GUESSES.move_to_end(key)
+        return q.copy()
 
     ranges = [
         LinearLimit(f"range of joint {name}", np.eye(model.nq)[iq], lo, up)
