@@ -199,6 +199,13 @@ def test_flag_hint_only_for_keys_not_given_with_set():
     assert "--set" not in _with_flag(e, ["timing.duration=-1"])
 
 
+def test_an_unknown_model_body_field_names_the_valid_ones_without_a_wrong_hint(capsys):
+    code = main(["plan", "five_bar_mjcf", "--set", "robot.body.link2.com[0]=0.1"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "robot.body.link2.mass, .com, .inertia" in err
+    assert "--set body." not in err  # the hint named the key without its section
+
+
 def test_sigterm_exits_143_with_one_line(tmp_path):
     """SIGTERM to the command: one line, exit 143, no temporary left."""
     import os

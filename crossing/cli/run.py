@@ -57,7 +57,7 @@ def _with_flag(e: CrossingError, given: Sequence[str] = ()) -> str:
         and "." in key
         and key not in set_keys
         and "--set" not in msg
-        and "unknown key" not in msg
+        and "unknown" not in msg  # the message lists the valid keys
     ):
         msg += f" (in the problem file, or override it with --set {key}=...)"
     return msg

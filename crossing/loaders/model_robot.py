@@ -300,7 +300,8 @@ def load_robot(table: Mapping[str, Any], base_dir: Path | str = ".") -> RobotSpe
             key = f"body.{b}.{k}"
             if key not in defaults:
                 raise ModelError(
-                    f"robot.{key}: unknown; valid: robot.body.{b}.mass, .com, .inertia", key=key
+                    f"robot.{key}: unknown; valid: robot.body.{b}.mass, .com, .inertia",
+                    key=f"robot.{key}",
                 )
             given[key] = v
     structural = {
