@@ -259,3 +259,28 @@ def test_dot_keys_are_the_keys_a_problem_takes(source):
         assert "robot.m2" not in keys and "robot.name" not in keys
     else:
         assert "robot.name" in keys and "robot.model" not in keys
+
+
+_MODEL_KEYS = st.sampled_from(
+    [
+        "timing.duration",
+        "timing.crossing_time",
+        "timing.crossing_speed",
+        "path.start",
+        "path.end",
+        "plan.samples",
+        "nlp.nodes",
+        "limits.effort",
+    ]
+)
+
+
+@pytest.fixture(scope="module")
+def rrr_model():
+    return load_problem("three_rrr_line", ["plan.samples=41"])
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(overrides=st.dictionaries(_MODEL_KEYS, _VALUES, min_size=1, max_size=3))
+def test_with_values_on_a_model_file_agrees_on_random_values(rrr_model, overrides):
+    _check(rrr_model, overrides)
