@@ -73,7 +73,8 @@ def _nearest_forward(margin: Callable[[int], float], order: np.ndarray) -> int |
     least :data:`COARSE_STRIDE` indices (the laws of this module: one interval per
     speed, or none), this is what a scan of ``order`` returns, in about 20-40 evaluations instead
     of ``len(order)``: the five nearest indices in the scan's order; then every
-    :data:`COARSE_STRIDE`-th index; failing that, the largest margins refined by ternary
+    :data:`COARSE_STRIDE`-th index on each side, outwards, up to the first forward one;
+    failing that, the largest margins refined by ternary
     search around the two best of them (a forward interval narrower than the stride);
     then, on each side of the target with a forward index, bisection between the nearest
     index known to run backwards and the nearest forward one.
@@ -85,9 +86,14 @@ def _nearest_forward(margin: Callable[[int], float], order: np.ndarray) -> int |
     near = order[:5]
     lo_in, hi_in = int(near.min()), int(near.max())  # known backwards: lo_in..hi_in
     coarse = sorted({*range(0, n, COARSE_STRIDE), n - 1} - set(range(lo_in, hi_in + 1)))
-    vals = [margin(k) for k in coarse]
-    good = [k for k, v in zip(coarse, vals, strict=True) if v >= 0.0]
-    if not good:
+    good = []
+    for side in ([k for k in coarse if k < lo_in][::-1], [k for k in coarse if k > hi_in]):
+        for k in side:  # outwards from the target: the first forward one is the nearest
+            if margin(k) >= 0.0:
+                good.append(k)
+                break
+    if not good:  # every coarse index was evaluated
+        vals = [margin(k) for k in coarse]
         for j in np.argsort(vals)[::-1][:2].tolist():  # the two largest margins
             lo = max(coarse[j] - COARSE_STRIDE, 0)
             hi = min(coarse[j] + COARSE_STRIDE, n - 1)
