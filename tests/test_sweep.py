@@ -771,3 +771,36 @@ def test_sweeps_of_model_file_robots_take_their_own_keys():
     with pytest.raises(ProblemError) as e:
         prepare("five_bar_mjcf", ["robot.m2=1,2"])
     assert "robot.m2" in str(e.value) and "robot.body.link2.mass" in str(e.value)
+
+
+def test_an_out_that_cannot_be_written_is_a_clear_error(tmp_path, monkeypatch):
+    import crossing.files
+
+    sw = prepare("five_bar_thesis", ["robot.m2=1,2"], "polynomial", SETS)
+
+    def no_temp(*a, **k):
+        raise PermissionError(13, "Permission denied")
+
+    with monkeypatch.context() as m:
+        m.setattr(crossing.files.tempfile, "mkstemp", no_temp)
+        with pytest.raises(CrossingError) as e:
+            sw.store(tmp_path / "s.csv")
+    assert "cannot write" in str(e.value) and "Permission denied" in str(e.value)
+    assert "choose a folder you can write to" in str(e.value)
+    assert not (tmp_path / "s.json").exists()
+    # rows that cannot be appended (a full disk): named, and the rows on disk stay
+    store = sw.store(tmp_path / "s.csv")
+    store.append([["1", "polynomial", "ok", "true"] + [""] * (len(sw.columns) - 4)])
+    kept = (tmp_path / "s.csv").read_text()
+
+    def full(fd):
+        raise OSError(28, "No space left on device")
+
+    with monkeypatch.context() as m:
+        m.setattr("crossing.sweep.store.os.fsync", full)
+        with pytest.raises(CrossingError) as e:
+            store.append([["2", "polynomial", "ok", "true"] + [""] * (len(sw.columns) - 4)])
+    store.close()
+    assert "No space left on device" in str(e.value) and "resume" in str(e.value)
+    assert (tmp_path / "s.csv").read_text().startswith(kept)
+    assert ("2", "polynomial") not in store

@@ -195,26 +195,41 @@ class ResultStore:
         return (*cells[: self.n_grid], cells[self.n_grid])
 
     def _write_record(self, ident: Path, record: dict) -> None:
-        tmp = ident.with_suffix(".json.tmp")
-        tmp.write_text(json.dumps(record, indent=1) + "\n", encoding="utf-8")
-        os.replace(tmp, ident)
+        from crossing.files import write_outputs
+
+        try:
+            write_outputs({ident: json.dumps(record, indent=1) + "\n"})  # whole or not at all
+        except CrossingError as e:
+            raise CrossingError(
+                f"--out {self.path}: {e}; choose a folder you can write to", path=str(self.path)
+            ) from None
 
     def __contains__(self, key: tuple[str, ...]) -> bool:
         return key in self.rows
 
     def append(self, rows: Sequence[Sequence[str]]) -> None:
         """Append rows (cells) and push them to disk before returning."""
-        if self._file is None:
-            new = not self.path.exists() or self.path.stat().st_size == 0
-            self._file = self.path.open("a", encoding="utf-8", newline="")
-            if new:
-                csv.writer(self._file, lineterminator="\n").writerow(self.columns)
-        writer = csv.writer(self._file, lineterminator="\n")
+        try:
+            if self._file is None:
+                new = not self.path.exists() or self.path.stat().st_size == 0
+                self._file = self.path.open("a", encoding="utf-8", newline="")
+                if new:
+                    csv.writer(self._file, lineterminator="\n").writerow(self.columns)
+            writer = csv.writer(self._file, lineterminator="\n")
+            for cells in rows:
+                writer.writerow(cells)
+            self._file.flush()
+            os.fsync(self._file.fileno())
+        except OSError as e:  # a full disk, a lost mount: the rows on disk stay
+            raise CrossingError(
+                f"--out {self.path}: cannot append rows ({e.strerror or e}); the rows "
+                "written so far are kept: free the disk or fix the folder, then run the same "
+                "sweep again to resume",
+                path=str(self.path),
+                reason=getattr(e, "strerror", None),
+            ) from None
         for cells in rows:
-            writer.writerow(cells)
             self.rows[self.key(cells)] = list(cells)
-        self._file.flush()
-        os.fsync(self._file.fileno())
 
     def close(self) -> None:
         """Close the file (rows are already on disk)."""
