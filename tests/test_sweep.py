@@ -804,3 +804,40 @@ def test_an_out_that_cannot_be_written_is_a_clear_error(tmp_path, monkeypatch):
     assert "No space left on device" in str(e.value) and "resume" in str(e.value)
     assert (tmp_path / "s.csv").read_text().startswith(kept)
     assert ("2", "polynomial") not in store
+
+
+def test_a_results_file_is_written_by_one_running_sweep_at_a_time(tmp_path):
+    """Two runs of one sweep on one --out at the same time would append the same cases
+    twice: the second is refused while the first holds the file, and resumes after."""
+    sw = prepare("five_bar_thesis", ["robot.m2=1,2"], "polynomial", SETS)
+    first = sw.store(tmp_path / "s.csv")
+    with pytest.raises(CrossingError) as e:
+        sw.store(tmp_path / "s.csv")
+    assert "another running sweep is writing it" in str(e.value)
+    first.append([["1", "polynomial", "ok", "true"] + [""] * (len(sw.columns) - 4)])
+    first.close()
+    again = sw.store(tmp_path / "s.csv")  # the lock went with the first run
+    assert ("1", "polynomial") in again
+    again.close()
+    # another sweep, refused, leaves the file as it was
+    other = prepare("five_bar_thesis", ["robot.m3=1,2"], "polynomial", SETS)
+    with pytest.raises(CrossingError):
+        other.store(tmp_path / "s.csv")
+    assert (tmp_path / "s.csv").read_text().count("\n") == 2
+    with pytest.raises(CrossingError):
+        sw.store(tmp_path / "no_such_folder" / "s.csv")
+    assert not (tmp_path / "no_such_folder").exists()
+
+
+def test_cli_sweep_refuses_an_out_another_run_is_writing(tmp_path, capsys):
+    sw = prepare("five_bar_thesis", ["robot.m2=1,2"], "polynomial", SETS)
+    held = sw.store(tmp_path / "s.csv")
+    try:
+        code = main(
+            ["sweep", "five_bar_thesis", "--grid", "robot.m2=1,2", "--method", "polynomial"]
+            + [a for s in SETS for a in ("--set", s)]
+            + ["--out", str(tmp_path / "s.csv")]
+        )
+    finally:
+        held.close()
+    assert code == 2 and "another running sweep is writing it" in capsys.readouterr().err

@@ -34,6 +34,38 @@ FORMAT = "crossing-sweep"
 VERSION = 1
 
 
+def _locked(path: Path) -> io.TextIOWrapper:
+    """``path`` opened for appending (created empty if missing), locked for this run.
+
+    Raises:
+        CrossingError: the folder cannot be written, or another running sweep holds the
+            lock.
+    """
+    try:
+        f = path.open("a", encoding="utf-8", newline="")
+    except OSError as e:
+        raise CrossingError(
+            f"--out {path}: cannot open it ({e.strerror or e}); choose a folder you can write to",
+            path=str(path),
+        ) from None
+    try:
+        import fcntl
+    except ImportError:  # no advisory locks on this platform: runs are not guarded
+        return f
+    try:
+        fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        f.close()
+        raise CrossingError(
+            f"--out {path}: another running sweep is writing it; wait for that one to end "
+            "(running it again then resumes it) or choose another --out",
+            path=str(path),
+        ) from None
+    except OSError:  # a file system without locks (some network mounts): not guarded
+        pass
+    return f
+
+
 def identity_path(csv_path: str | os.PathLike[str]) -> Path:
     """``run/sweep.csv`` -> ``run/sweep.json``."""
     return Path(csv_path).with_suffix(".json")
@@ -104,7 +136,10 @@ class ResultStore:
     Raises:
         CrossingError: the file exists and belongs to another sweep (another problem or
             other columns), has no identity record, or is malformed; the message says to
-            choose another ``--out`` or delete the file.
+            choose another ``--out`` or delete the file. Or another running sweep is
+            writing it: the file is locked (``flock``, where the platform has it) from
+            here until :meth:`close`, so that two runs of one sweep never append the same
+            cases twice.
     """
 
     def __init__(
@@ -122,12 +157,24 @@ class ResultStore:
         self.n_grid = n_grid
         self.rows: dict[tuple[str, ...], list[str]] = {}
         self._file: io.TextIOWrapper | None = None
+        self._header = False  # the header is on disk
         ident = identity_path(self.path)
         if ident == self.path:
             raise CrossingError(
                 f"--out {self.path}: .json is the sweep record's name; give a .csv file",
                 path=str(self.path),
             )
+        created = not self.path.exists()
+        self._file = _locked(self.path)
+        try:
+            self._open(ident, problem, grid, methods, overrides)
+        except BaseException:
+            self.close()
+            if created and self.path.exists() and self.path.stat().st_size == 0:
+                self.path.unlink()  # refused: leave nothing behind
+            raise
+
+    def _open(self, ident, problem, grid, methods, overrides) -> None:
         record = {
             "format": FORMAT,
             "version": VERSION,
@@ -138,7 +185,7 @@ class ResultStore:
             "overrides": list(overrides),
             "versions": versions(),
         }
-        if self.path.exists() and self.path.stat().st_size > 0:
+        if self.path.stat().st_size > 0:
             old = self._check(ident, record)
             self._read()
             for k, v in old.get("grid", {}).items():  # the file holds both runs' values
@@ -209,12 +256,15 @@ class ResultStore:
 
     def append(self, rows: Sequence[Sequence[str]]) -> None:
         """Append rows (cells) and push them to disk before returning."""
+        if self._file is None:
+            raise CrossingError(
+                f"--out {self.path}: the results file is closed", path=str(self.path)
+            )
         try:
-            if self._file is None:
-                new = not self.path.exists() or self.path.stat().st_size == 0
-                self._file = self.path.open("a", encoding="utf-8", newline="")
-                if new:
+            if not self._header:
+                if self.path.stat().st_size == 0:
                     csv.writer(self._file, lineterminator="\n").writerow(self.columns)
+                self._header = True
             writer = csv.writer(self._file, lineterminator="\n")
             for cells in rows:
                 writer.writerow(cells)
@@ -232,7 +282,7 @@ class ResultStore:
             self.rows[self.key(cells)] = list(cells)
 
     def close(self) -> None:
-        """Close the file (rows are already on disk)."""
+        """Close the file and release its lock (rows are already on disk)."""
         if self._file is not None:
             self._file.close()
             self._file = None
