@@ -841,3 +841,51 @@ def test_cli_sweep_refuses_an_out_another_run_is_writing(tmp_path, capsys):
     finally:
         held.close()
     assert code == 2 and "another running sweep is writing it" in capsys.readouterr().err
+
+
+def test_plots_without_any_trajectory_draw_no_effort_scale():
+    """All cases failed: the effort panels say so, with no ticks or colour bar whose range
+    (matplotlib's default -0.05..0.05 or -0.1..0.1) would read as efforts."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import pandas
+
+    from crossing.sweep import plot as sp
+
+    table = pandas.DataFrame(
+        {
+            "timing.crossing_speed": [0.1, 0.2, 0.1, 0.2],
+            "robot.m_cw": [2.0, 2.0, 3.0, 3.0],
+            "method": ["polynomial"] * 4,
+            "status": ["invalid_motion"] * 4,
+            "found": [False] * 4,
+            "peak_tau_q1": [float("nan")] * 4,
+        }
+    )
+    statuses = ["invalid_motion"]
+    one = sp._plot_1d(
+        plt,
+        table.iloc[:2],
+        "timing.crossing_speed",
+        ["peak_tau_q1"],
+        ["polynomial"],
+        statuses,
+        {"q1": "N m"},
+    )
+    assert list(one.axes[0].get_yticks()) == []
+    assert any("no case with a trajectory" in t.get_text() for t in one.axes[0].texts)
+    two = sp._plot_2d(
+        plt,
+        table,
+        ["timing.crossing_speed", "robot.m_cw"],
+        ["peak_tau_q1"],
+        ["polynomial"],
+        statuses,
+        {"q1": "N m"},
+    )
+    assert len(two.axes) == 2  # the status map and the effort map, no colour bar axis
+    assert any("no case with a trajectory" in t.get_text() for t in two.axes[1].texts)
+    plt.close(one)
+    plt.close(two)

@@ -138,10 +138,24 @@ def _plot_1d(plt, table, key, peaks, methods, statuses, units):
                 ax1.plot(x[order], y, marker=markers[k % len(markers)], ms=4, label=label)
         ys = [statuses.index(s) for s in rows["status"]]
         ax2.scatter(x, ys, marker=markers[k % len(markers)], label=m)
-    for ax1, unit in zip(axes, groups, strict=False):
+    drawn = table["found"].to_numpy(bool)
+    for ax1, (unit, cols) in zip(axes, groups.items(), strict=False):
         ax1.set_ylabel(f"peak |effort| [{unit or 'N m or N'}]")
         ax1.grid(alpha=0.3)
-        ax1.legend(fontsize=8)
+        values = table.loc[drawn, cols].to_numpy(float)
+        if np.isfinite(values).any():
+            ax1.legend(fontsize=8)
+        else:  # not an empty axis whose ticks look like efforts
+            ax1.set_yticks([])
+            ax1.text(
+                0.5,
+                0.5,
+                "no case with a trajectory",
+                transform=ax1.transAxes,
+                ha="center",
+                va="center",
+                color="0.4",
+            )
     ax2.set_yticks(range(len(statuses)))
     ax2.set_yticklabels(statuses, fontsize=8)
     ax2.set_ylim(-0.5, len(statuses) - 0.5)
@@ -215,7 +229,19 @@ def _plot_2d(plt, table, keys, metrics, methods, statuses, units):
             z[iy, ix] = np.where(failed, np.nan, vals)
             ax = axes[r, c]
             im = ax.imshow(z, origin="lower", aspect="auto", interpolation="nearest")
-            fig.colorbar(im, ax=ax, label=_unit(col, units))
+            if np.isfinite(z).any():
+                fig.colorbar(im, ax=ax, label=_unit(col, units))
+            else:  # no colour bar whose range would look like values
+                ax.text(
+                    0.5,
+                    0.5,
+                    "no case with a trajectory",
+                    transform=ax.transAxes,
+                    ha="center",
+                    va="center",
+                    color="0.4",
+                    fontsize=8,
+                )
             ax.set_title(f"{col} ({m})", fontsize=9)
         for ax in axes[r]:
             ax.scatter(ix[failed], iy[failed], marker="x", color="k", s=18)
