@@ -139,8 +139,24 @@ def build_parser() -> argparse.ArgumentParser:
         help="a swept problem key (TOML values; arrays: [a,b],[c,d]); repeatable: product",
     )
     sw.add_argument("--method", help="M[,M...] (default: the problem's plan.method)")
-    sw.add_argument("--out", default="sweep.csv", metavar="FILE.csv", help="results (resumed)")
+    sw.add_argument(
+        "--out",
+        default="sweep.csv",
+        metavar="FILE.csv",
+        help="results, a row per case and method, appended as they finish; run again to "
+        "resume (default: sweep.csv)",
+    )
     sw.add_argument("--plot", metavar="FILE.png", help="plot of one or two grid keys")
-    sw.add_argument("--workers", type=int, default=None, help="local processes (default: cores)")
-    sw.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="an existing Dask scheduler")
+    sw.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="processes of the local Dask cluster (default: the number of cores)",
+    )
+    sw.add_argument(
+        "--scheduler",
+        metavar="tcp://HOST:PORT",
+        help="run on an existing Dask scheduler instead of a local cluster",
+    )
     return p
