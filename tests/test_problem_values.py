@@ -154,21 +154,17 @@ _VALUES = st.one_of(
     st.text(max_size=5),
     st.lists(st.floats(-1.0, 1.0), max_size=3),
 )
-_KEYS = st.sampled_from(
-    [
-        "robot.m2",
-        "robot.L1",
-        "robot.mode_1",
-        "timing.duration",
-        "timing.crossing_time",
-        "timing.crossing_speed",
-        "path.start",
-        "path.end",
-        "plan.samples",
-        "nlp.nodes",
-        "limits.effort",
-    ]
-)
+_SECTION_KEYS = [  # keys every robot has (no [robot] key)
+    "timing.duration",
+    "timing.crossing_time",
+    "timing.crossing_speed",
+    "path.start",
+    "path.end",
+    "plan.samples",
+    "nlp.nodes",
+    "limits.effort",
+]
+_KEYS = st.sampled_from(["robot.m2", "robot.L1", "robot.mode_1", *_SECTION_KEYS])
 
 
 @settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -261,18 +257,7 @@ def test_dot_keys_are_the_keys_a_problem_takes(source):
         assert "robot.name" in keys and "robot.model" not in keys
 
 
-_MODEL_KEYS = st.sampled_from(
-    [
-        "timing.duration",
-        "timing.crossing_time",
-        "timing.crossing_speed",
-        "path.start",
-        "path.end",
-        "plan.samples",
-        "nlp.nodes",
-        "limits.effort",
-    ]
-)
+_MODEL_KEYS = st.sampled_from(_SECTION_KEYS)  # [robot] untouched: the loaded robot stands
 
 
 @pytest.fixture(scope="module")
