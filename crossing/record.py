@@ -116,16 +116,15 @@ def read_record(csv_path: str | os.PathLike[str]) -> dict[str, Any] | None:
             "re-plan to write a new one",
             path=str(path),
         ) from None
-    if isinstance(data, dict) and data.get("format") != FORMAT:
-        from crossing.sweep.store import FORMAT as SWEEP_FORMAT
-
-        if data.get("format") == SWEEP_FORMAT:
-            raise TrajectoryFileError(
-                f"{csv_path} holds a sweep's results ({path} is its sweep record), not a "
-                "trajectory: give a CSV written by 'crossing plan --out' (re-plan a case of "
-                "the sweep with 'crossing plan PROBLEM --set KEY=VALUE ... --out case.csv')",
-                path=str(path),
-            )
+    # crossing.sweep.store.FORMAT, not imported: the sweep depends on this module (a test
+    # of the sweep ties the two)
+    if isinstance(data, dict) and data.get("format") == "crossing-sweep":
+        raise TrajectoryFileError(
+            f"{csv_path} holds a sweep's results ({path} is its sweep record), not a "
+            "trajectory: give a CSV written by 'crossing plan --out' (re-plan a case of "
+            "the sweep with 'crossing plan PROBLEM --set KEY=VALUE ... --out case.csv')",
+            path=str(path),
+        )
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise TrajectoryFileError(
             f"{path}: not a crossing record (no format {FORMAT!r}); delete it or re-plan",
