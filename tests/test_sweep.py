@@ -781,13 +781,16 @@ def test_an_out_that_cannot_be_written_is_a_clear_error(tmp_path, monkeypatch):
     def no_temp(*a, **k):
         raise PermissionError(13, "Permission denied")
 
+    row = ["1", "polynomial", "ok", "true"] + [""] * (len(sw.columns) - 4)
     with monkeypatch.context() as m:
         m.setattr(crossing.files.tempfile, "mkstemp", no_temp)
+        store = sw.store(tmp_path / "s.csv")  # the record is written with the first rows
         with pytest.raises(CrossingError) as e:
-            sw.store(tmp_path / "s.csv")
+            store.append([row])
+        store.close()
     assert "cannot write" in str(e.value) and "Permission denied" in str(e.value)
     assert "choose a folder you can write to" in str(e.value)
-    assert not (tmp_path / "s.json").exists()
+    assert not (tmp_path / "s.json").exists() and not (tmp_path / "s.csv").exists()
     # rows that cannot be appended (a full disk): named, and the rows on disk stay
     store = sw.store(tmp_path / "s.csv")
     store.append([["1", "polynomial", "ok", "true"] + [""] * (len(sw.columns) - 4)])

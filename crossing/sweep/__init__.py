@@ -35,6 +35,7 @@ from typing import TYPE_CHECKING, Any
 from crossing.errors import ProblemError
 from crossing.problem import Problem, load_problem, parse_override
 from crossing.sweep.grid import (
+    MAX_CASES,
     Case,
     expand,
     parse_grid,
@@ -47,7 +48,17 @@ from crossing.sweep.store import ResultStore, parse_cells, row_cells
 if TYPE_CHECKING:
     import pandas
 
-__all__ = ["sweep", "prepare", "run", "Sweep", "parse_grid", "parse_grid_spec"]
+__all__ = [
+    "sweep",
+    "prepare",
+    "run",
+    "Sweep",
+    "parse_grid",
+    "parse_grid_spec",
+    "check_workers",
+    "max_workers",
+    "MAX_CASES",
+]
 
 
 def _plain(value: Any) -> Any:
@@ -138,8 +149,39 @@ def prepare(
         methods = [problem.method]
     elif isinstance(methods, str):
         methods = [m.strip() for m in methods.split(",")]
+    elif not isinstance(methods, Sequence) or not all(isinstance(m, str) for m in methods):
+        raise ProblemError(
+            "methods: give a method name, 'polynomial,nlp' or a list of names, not "
+            f"{type(methods).__name__}",
+            argument="methods",
+        )
     methods = list(dict.fromkeys(methods))
     return Sweep(problem, grid, methods, overrides)
+
+
+def max_workers() -> int:
+    """The most worker processes a local cluster starts: 4 per core."""
+    return 4 * (os.cpu_count() or 1)
+
+
+def check_workers(workers: Any, flag: str = "workers") -> None:
+    """Refuse a worker count that is not an integer from 1 to :func:`max_workers`.
+
+    Raises:
+        ProblemError: naming ``flag`` and the bounds.
+    """
+    if workers is None:
+        return
+    if isinstance(workers, bool) or not isinstance(workers, int):
+        raise ProblemError(
+            f"{flag} must be an integer number of processes, got {type(workers).__name__}",
+            argument="workers",
+        )
+    if not 1 <= workers <= max_workers():
+        raise ProblemError(
+            f"{flag} must be from 1 to {max_workers()} (4 per core on this machine), got {workers}",
+            argument="workers",
+        )
 
 
 def sweep(
@@ -195,6 +237,7 @@ def sweep(
         CrossingError: an ``out`` of another sweep, an unreachable scheduler (within
             :data:`crossing.sweep.runner.CONNECT_TIMEOUT` s), workers without crossing.
     """
+    check_workers(workers)
     sw = prepare(problem, grid, methods, overrides)
     return run(
         sw,
@@ -224,6 +267,30 @@ def run(
 
     from crossing.sweep.runner import Progress, dask_client, run_cases
 
+    if not isinstance(sw, Sweep):
+        raise ProblemError(
+            f"run: give the Sweep that prepare() returns, not {type(sw).__name__}",
+            argument="sw",
+        )
+    check_workers(workers)
+    if batch_size is not None and (
+        isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1
+    ):
+        raise ProblemError(
+            f"batch_size must be an integer >= 1 (cases per task), got {batch_size!r}",
+            argument="batch_size",
+        )
+    if scheduler is not None and not isinstance(scheduler, str):
+        raise ProblemError(
+            f"scheduler must be a 'tcp://HOST:PORT' string, got {type(scheduler).__name__}",
+            argument="scheduler",
+        )
+    if plan_fn is not None and not callable(plan_fn):
+        raise ProblemError("plan_fn must be a function (problem, method) -> Solution")
+    if out is not None and not isinstance(out, str | os.PathLike):
+        raise ProblemError(
+            f"out must be a path to a .csv file, got {type(out).__name__}", argument="out"
+        )
     store = sw.store(out) if out is not None else None
     todo = [c for c in sw.cases if store is None or c.key not in store]
     done: dict[int, list[str]] = {}

@@ -17,7 +17,7 @@ __all__ = ["run"]
 def run(args) -> int:
     """Run ``crossing sweep`` from its parsed arguments; returns the exit code."""
     from crossing.errors import CrossingError
-    from crossing.sweep import prepare
+    from crossing.sweep import check_workers, prepare
     from crossing.sweep import run as run_sweep
     from crossing.sweep.plot import check_plottable, effort_units, plot_sweep
     from crossing.sweep.store import identity_path
@@ -27,8 +27,7 @@ def run(args) -> int:
             "empty grid: give at least one --grid KEY=V1,V2,... or KEY=LO:HI:N "
             "(e.g. --grid timing.crossing_speed=0.5:1.5:5)"
         )
-    if args.workers is not None and args.workers < 1:
-        raise CrossingError(f"--workers must be >= 1, got {args.workers}")
+    check_workers(args.workers, "--workers")
     sw = prepare(args.problem, args.grid, args.method, args.overrides)
     if args.plot:
         check_plottable(list(sw.grid))

@@ -6,6 +6,11 @@ Values are separated by commas *outside* brackets and quotes, so a list of array
 written ``path.end=[-0.1,0.145],[-0.1,0.15]``. ``LO:HI:N`` is ``N`` evenly spaced
 numbers from ``LO`` to ``HI``, both included (``numpy.linspace``, rounded to 12
 significant digits).
+
+Bounds (refused up front, before any case is built): a sweep holds at most
+:data:`MAX_CASES` cases (the product of the grid's value counts times the methods), and
+a key's values are distinct (a value given twice, or a ``LO:HI:N`` whose values round
+to the same number, would plan the same case twice).
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ import numpy as np
 from crossing.errors import ProblemError
 from crossing.methods import NAMES
 from crossing.problem import parse_override
+from crossing.problem.keys import short
 from crossing.problem.schema import SECTIONS
 
 __all__ = [
@@ -34,7 +40,12 @@ __all__ = [
     "result_columns",
     "FIXED_COLUMNS",
     "TAIL_COLUMNS",
+    "MAX_CASES",
+    "check_size",
 ]
+
+MAX_CASES = 1_000_000
+"""Most cases of one sweep (grid points times methods); a larger sweep is refused."""
 
 FIXED_COLUMNS = ("method", "status", "found")
 """Columns after the grid keys, before the peak efforts."""
@@ -118,9 +129,14 @@ def split_values(text: str) -> list[str]:
 def _number(text: str) -> float | None:
     try:
         v = tomllib.loads("v = " + text.strip())["v"]
-    except tomllib.TOMLDecodeError:
+    except (tomllib.TOMLDecodeError, ValueError, RecursionError):
         return None
-    return float(v) if isinstance(v, int | float) and not isinstance(v, bool) else None
+    if not isinstance(v, int | float) or isinstance(v, bool):
+        return None
+    try:
+        return float(v)
+    except OverflowError:  # an integer beyond the floats
+        return math.inf if v > 0 else -math.inf
 
 
 def _range(key: str, text: str) -> list[float] | None:
@@ -132,9 +148,23 @@ def _range(key: str, text: str) -> list[float] | None:
     if lo is None or hi is None:
         return None
     n = _number(parts[2])
-    if n is None or n != int(n) or n < 1:
+    if n is None or not math.isfinite(n) or n != int(n) or n < 1:
         raise ProblemError(
-            f"grid {key}={text}: N in LO:HI:N must be an integer >= 1, got {parts[2]!r}",
+            f"grid {key}={short(text)}: N in LO:HI:N must be an integer >= 1, got "
+            f"{short(parts[2])}",
+            grid_key=key,
+            value=text,
+        )
+    if n > MAX_CASES:
+        raise ProblemError(
+            f"grid {key}={short(text)}: N = {n:.6g} values, more than a sweep holds "
+            f"({MAX_CASES:,} cases); give a smaller N",
+            grid_key=key,
+            value=text,
+        )
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise ProblemError(
+            f"grid {key}={short(text)}: LO and HI in LO:HI:N must be finite numbers",
             grid_key=key,
             value=text,
         )
@@ -198,22 +228,100 @@ def parse_grid(specs: Sequence[str] | Mapping[str, Any]) -> dict[str, list[Any]]
                 items.append((str(k).strip(), [v]))
     elif isinstance(specs, str):
         items = [parse_grid_spec(specs)]
-    else:
+    elif isinstance(specs, Sequence):
+        if _length(specs) > 1000:
+            raise ProblemError(f"a grid of {_length(specs):,} keys; give at most 1,000")
         items = [parse_grid_spec(s) for s in specs]
+    else:
+        raise ProblemError(
+            f"grid: give a list of 'KEY=V1,V2,...' / 'KEY=LO:HI:N' strings or a mapping "
+            f"key -> values, not {type(specs).__name__}",
+            argument="grid",
+        )
     for key, vals in items:
         if key in grid:
             raise ProblemError(
                 f"grid key {key} is given twice; give all its values in one grid", grid_key=key
             )
-        if not vals:
+        if not isinstance(key, str) or not key:
+            raise ProblemError(f"grid key {key!r}: give a problem dot key", grid_key=str(key))
+        if _length(vals) == 0:
             raise ProblemError(f"grid key {key} has no values", grid_key=key)
-        grid[key] = list(vals)
+        if _length(vals) > MAX_CASES:
+            raise ProblemError(
+                f"grid key {key}: more than {MAX_CASES:,} values, more than a sweep holds; "
+                "give fewer",
+                grid_key=key,
+            )
+        vals = list(vals)
+        seen: dict[str, int] = {}
+        for v in vals:
+            text = _safe_text(key, v)
+            seen[text] = seen.get(text, 0) + 1
+        twice = [t for t, n in seen.items() if n > 1]
+        if twice:
+            raise ProblemError(
+                f"grid key {key}: value {twice[0]} is given {seen[twice[0]]} times (each "
+                "value is one case); give each value once",
+                grid_key=key,
+                value=twice[0],
+            )
+        grid[key] = vals
     if not grid:
         raise ProblemError(
             "empty grid: give at least one --grid KEY=V1,V2,... (e.g. "
             "timing.crossing_speed=0.5:1.5:5)"
         )
+    check_size(grid, 1)
     return grid
+
+
+def _length(values: Any) -> int:
+    try:
+        return len(values)
+    except (TypeError, OverflowError):
+        return MAX_CASES + 1
+
+
+def _safe_text(key: str, value: Any) -> str:
+    """``value_text(value)``, refusing values a grid cannot hold (deep lists, objects)."""
+    if isinstance(value, bool | int | float | str):
+        if isinstance(value, str) and len(value) > 10_000:
+            raise ProblemError(
+                f"grid key {key}: a value of more than 10,000 characters", grid_key=key
+            )
+        return value_text(value)
+    if isinstance(value, list | tuple) and all(
+        isinstance(x, bool | int | float | str) for x in value
+    ):
+        if len(value) > 10_000:
+            raise ProblemError(f"grid key {key}: an array of more than 10,000 values", grid_key=key)
+        return value_text(value)
+    raise ProblemError(
+        f"grid key {key}: a value of type {type(value).__name__}; give numbers, booleans, "
+        "strings or flat arrays of them",
+        grid_key=key,
+    )
+
+
+def check_size(grid: Mapping[str, Sequence[Any]], n_methods: int) -> int:
+    """The number of cases of ``grid`` times ``n_methods``; refused beyond :data:`MAX_CASES`.
+
+    Raises:
+        ProblemError: more than :data:`MAX_CASES` cases (the message gives the count).
+    """
+    n = max(1, int(n_methods))
+    for vals in grid.values():
+        n *= len(vals)
+    if n > MAX_CASES:
+        sizes = " x ".join(str(len(v)) for v in grid.values())
+        meth = f" x {n_methods} methods" if n_methods > 1 else ""
+        raise ProblemError(
+            f"grid of {n:,} cases ({sizes}{meth}), more than a sweep holds ({MAX_CASES:,}); "
+            "sweep fewer values, or split it into several sweeps",
+            cases=n,
+        )
+    return n
 
 
 def expand(problem, grid: Mapping[str, Sequence[Any]], methods: Sequence[str]) -> list[Case]:
@@ -262,6 +370,7 @@ def expand(problem, grid: Mapping[str, Sequence[Any]], methods: Sequence[str]) -
                 method=m,
             )
         problem.with_values({"plan.method": m})
+    check_size(grid, len(methods))
     errors = section_outcomes(problem, grid)
     by_section = _by_section(grid)
     cases = []

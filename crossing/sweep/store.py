@@ -8,6 +8,13 @@ applies to), ``columns``, ``grid`` (key -> value texts), ``methods``, ``override
 and flushed to disk, so an interrupted sweep keeps what it had; opening the same file
 again for the same problem and columns skips the cases it already holds (resume), and
 a file of another sweep is refused rather than mixed.
+
+Nothing is written before the first rows: opening a store only reads and checks (a
+refused resume, or a run that cannot start, leaves the CSV and its record byte for byte
+as they were, and a new ``--out`` that gets no row is removed again). A corrupted file
+(not UTF-8, not CSV, a cell that is not a value of its column, a record that is not
+JSON, nested too deeply or whose ``columns``, ``problem``, ``grid`` or ``methods`` are
+of the wrong type) is refused with the file, the line or field, and the fix.
 """
 
 from __future__ import annotations
@@ -25,6 +32,7 @@ from typing import Any
 
 from crossing.errors import CrossingError
 from crossing.problem import parse_override
+from crossing.problem.keys import short
 from crossing.record import jsonable, versions
 from crossing.sweep.grid import TAIL_COLUMNS, value_text
 
@@ -32,6 +40,12 @@ __all__ = ["FORMAT", "VERSION", "ResultStore", "identity_path", "row_cells", "pa
 
 FORMAT = "crossing-sweep"
 VERSION = 1
+MAX_RECORD_BYTES = 64 * 1024 * 1024
+"""Largest sweep record read [bytes] (a record of a 10^6-case grid is a few MB)."""
+
+
+def _texts(value: Any) -> bool:
+    return isinstance(value, list) and all(isinstance(v, str) for v in value)
 
 
 def _locked(path: Path) -> io.TextIOWrapper:
@@ -164,14 +178,16 @@ class ResultStore:
                 f"--out {self.path}: .json is the sweep record's name; give a .csv file",
                 path=str(self.path),
             )
-        created = not self.path.exists()
+        self._created = not self.path.exists()
+        self._record: dict | None = None  # written with the first rows
+        self._wrote = False  # rows were appended by this run
+        self._keep = -1  # bytes of the file that hold whole rows (-1: all of it)
+        self._ident = ident
         self._file = _locked(self.path)
         try:
             self._open(ident, problem, grid, methods, overrides)
         except BaseException:
             self.close()
-            if created and self.path.exists() and self.path.stat().st_size == 0:
-                self.path.unlink()  # refused: leave nothing behind
             raise
 
     def _open(self, ident, problem, grid, methods, overrides) -> None:
@@ -188,10 +204,11 @@ class ResultStore:
         if self.path.stat().st_size > 0:
             old = self._check(ident, record)
             self._read()
-            for k, v in old.get("grid", {}).items():  # the file holds both runs' values
+            for k, v in old["grid"].items():  # the file holds both runs' values
                 record["grid"][k] = list(dict.fromkeys([*v, *record["grid"].get(k, [])]))
-            record["methods"] = list(dict.fromkeys([*old.get("methods", []), *methods]))
-        self._write_record(ident, record)
+            record["methods"] = list(dict.fromkeys([*old["methods"], *methods]))
+        self._record = record  # nothing is written before the first rows (a refused run
+        # leaves the file and its record byte for byte as they were)
 
     def _refuse(self, why: str) -> CrossingError:
         return CrossingError(
@@ -203,39 +220,91 @@ class ResultStore:
         if not ident.is_file():
             raise self._refuse(f"exists but has no sweep record {ident.name} beside it")
         try:
+            if ident.stat().st_size > MAX_RECORD_BYTES:
+                raise self._refuse(
+                    f"its record {ident.name} is larger than {MAX_RECORD_BYTES:,} bytes"
+                )
             old = json.loads(ident.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError):
-            raise self._refuse(f"its record {ident.name} is not readable JSON") from None
+        except (OSError, UnicodeDecodeError, ValueError, RecursionError) as e:
+            why = {
+                UnicodeDecodeError: "not UTF-8 text",
+                RecursionError: "nested too deeply",
+            }.get(type(e), "malformed JSON" if isinstance(e, ValueError) else "unreadable")
+            raise self._refuse(f"its record {ident.name} is not a sweep record ({why})") from None
         if not isinstance(old, dict) or old.get("format") != FORMAT:
             raise self._refuse(f"{ident.name} is not a sweep record (format {FORMAT!r})")
         if old.get("version") != VERSION:
-            raise self._refuse(f"sweep record version {old.get('version')!r}, not {VERSION}")
-        if old.get("columns") != record["columns"]:
+            raise self._refuse(f"sweep record version {short(old.get('version'))}, not {VERSION}")
+        for name, ok, what in (
+            ("columns", _texts(old.get("columns")), "a list of column names"),
+            ("problem", isinstance(old.get("problem"), dict), "a table of the problem"),
+            (
+                "grid",
+                isinstance(old.get("grid"), dict) and all(_texts(v) for v in old["grid"].values()),
+                "a table key -> list of value texts",
+            ),
+            ("methods", _texts(old.get("methods")), "a list of method names"),
+        ):
+            if not ok:
+                raise self._refuse(f"its record {ident.name} is corrupted: {name!r} is not {what}")
+        if old["columns"] != record["columns"]:
             raise self._refuse(
                 "belongs to another sweep (columns "
-                + ", ".join(old.get("columns") or [])
+                + ", ".join(old["columns"])
                 + ", not "
                 + ", ".join(record["columns"])
                 + ")"
             )
-        if not _same_problem(old.get("problem"), record["problem"]):
+        if not _same_problem(old["problem"], record["problem"]):
             raise self._refuse("belongs to another sweep (another problem or other --set values)")
         return old
 
     def _read(self) -> None:
         raw = self.path.read_bytes()
-        if raw and not raw.endswith(b"\n"):  # a row torn by an interruption: drop it
-            raw = raw[: raw.rfind(b"\n") + 1]
-            with self.path.open("r+b") as f:
-                f.truncate(len(raw))
-        reader = csv.reader(io.StringIO(raw.decode("utf-8"), newline=""))
-        header = next(reader, None)
-        if header != self.columns:
-            raise self._refuse("its header is not the columns of its sweep record")
-        for n, cells in enumerate(reader, start=2):
-            if len(cells) != len(self.columns):
-                raise self._refuse(f"line {n} has {len(cells)} cells, not {len(self.columns)}")
-            self.rows[self.key(cells)] = cells
+        if raw and not raw.endswith(b"\n"):  # a row torn by an interruption: dropped
+            self._keep = raw.rfind(b"\n") + 1  # (cut from the file with the first new rows)
+            raw = raw[: self._keep]
+        try:
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError as e:
+            line = raw[: e.start].count(b"\n") + 1
+            raise self._refuse(f"line {line} is not UTF-8 text (not a results file)") from None
+        try:
+            reader = csv.reader(io.StringIO(text, newline=""))
+            header = next(reader, None)
+            if header != self.columns:
+                raise self._refuse("its header is not the columns of its sweep record")
+            for n, cells in enumerate(reader, start=2):
+                if len(cells) != len(self.columns):
+                    raise self._refuse(f"line {n} has {len(cells)} cells, not {len(self.columns)}")
+                bad = self._bad_cell(cells)
+                if bad is not None:
+                    cell = short(cells[self.columns.index(bad)])
+                    raise self._refuse(f"line {n}, column {bad}: {cell} is not a value of it")
+                self.rows[self.key(cells)] = cells
+        except csv.Error as e:
+            raise self._refuse(f"line {reader.line_num}: not CSV ({e})") from None
+
+    def _bad_cell(self, cells: Sequence[str]) -> str | None:
+        """The first column whose cell :func:`parse_cells` could not read, or None."""
+        for i, (col, cell) in enumerate(zip(self.columns, cells, strict=True)):
+            if i < self.n_grid:
+                try:
+                    _grid_value(col, cell)
+                except (CrossingError, ValueError, RecursionError):
+                    return col
+            elif col in ("method", "status", "message"):
+                continue
+            elif col == "found":
+                if cell not in ("true", "false"):
+                    return col
+            elif cell:
+                try:
+                    if not math.isfinite(float(cell)):
+                        return col
+                except ValueError:
+                    return col
+        return None
 
     def key(self, cells: Sequence[str]) -> tuple[str, ...]:
         """Case identity of a row: its grid value texts and its method."""
@@ -261,6 +330,12 @@ class ResultStore:
                 f"--out {self.path}: the results file is closed", path=str(self.path)
             )
         try:
+            if self._record is not None:
+                self._write_record(self._ident, self._record)
+                self._record = None
+            if self._keep >= 0:
+                os.ftruncate(self._file.fileno(), self._keep)
+                self._keep = -1
             if not self._header:
                 if self.path.stat().st_size == 0:
                     csv.writer(self._file, lineterminator="\n").writerow(self.columns)
@@ -278,6 +353,7 @@ class ResultStore:
                 path=str(self.path),
                 reason=getattr(e, "strerror", None),
             ) from None
+        self._wrote = True
         for cells in rows:
             self.rows[self.key(cells)] = list(cells)
 
@@ -286,3 +362,9 @@ class ResultStore:
         if self._file is not None:
             self._file.close()
             self._file = None
+            if self._created and not self._wrote:  # no row came: leave nothing
+                try:
+                    if self.path.stat().st_size == 0:
+                        self.path.unlink()
+                except OSError:
+                    pass

@@ -1,0 +1,195 @@
+"""Data and code safety (issue 22 section 1): inputs are never overwritten, stores never
+shortened by a refusal, corrupted files and huge values are misuse (exit 2, one line),
+sizes are bounded up front, files never name code to run, the public API raises only
+library errors. Each test is one class of the fuzzing findings.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import pytest
+
+import crossing
+from crossing.cli import main
+from crossing.errors import CrossingError
+
+ROOT = Path(__file__).resolve().parents[1]
+SETS = ["plan.samples=41"]
+
+
+def _one_line_exit_2(capsys, argv, *words):
+    """``main(argv)`` exits 2 with one line on stderr holding ``words``; the stderr."""
+    code = main(argv)
+    err = capsys.readouterr().err.strip()
+    assert code == 2, err
+    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
+    for w in words:
+        assert w in err, err
+    return err
+
+
+@pytest.fixture
+def no_cluster(monkeypatch):
+    import crossing.sweep.runner as runner
+
+    def refuse(*a, **k):
+        raise AssertionError("a cluster was started for a refused sweep")
+
+    monkeypatch.setattr(runner, "dask_client", refuse)
+
+
+# --- sweep stores: refused as they are, byte for byte --------------------------------
+
+
+@pytest.fixture(scope="module")
+def swept():
+    """A prepared two-case sweep and the bytes of its results file and record."""
+    from crossing.sweep import prepare
+
+    return prepare("five_bar_thesis", ["robot.m2=1,2"], "polynomial", SETS)
+
+
+def _store(sw, folder: Path) -> tuple[Path, Path]:
+    out = folder / "s.csv"
+    store = sw.store(out)
+    row = ["1", "polynomial", "ok", "true"] + ["0.5"] * (len(sw.columns) - 5) + ["fine"]
+    store.append([row])
+    store.close()
+    return out, out.with_suffix(".json")
+
+
+def _sweep_argv(out):
+    return (
+        ["sweep", "five_bar_thesis", "--grid", "robot.m2=1,2", "--method", "polynomial"]
+        + [a for s in SETS for a in ("--set", s)]
+        + ["--out", str(out)]
+    )
+
+
+def _header_cut(csv: bytes, rec: bytes) -> tuple[bytes, bytes]:
+    return csv.split(b"\n")[0], rec  # the header line, its newline lost
+
+
+def _binary(csv: bytes, rec: bytes) -> tuple[bytes, bytes]:
+    return bytes(range(256)) * 4, rec
+
+
+def _latin1(csv: bytes, rec: bytes) -> tuple[bytes, bytes]:
+    return csv.replace(b"fine", b"caf\xe9"), rec
+
+
+def _not_a_number(csv: bytes, rec: bytes) -> tuple[bytes, bytes]:
+    return csv.replace(b"0.5,", b"abc,", 1), rec
+
+
+def _record(change):
+    def corrupt(csv: bytes, rec: bytes) -> tuple[bytes, bytes]:
+        data = json.loads(rec)
+        change(data)
+        return csv, json.dumps(data).encode()
+
+    return corrupt
+
+
+def _deep(csv: bytes, rec: bytes) -> tuple[bytes, bytes]:
+    return csv, b"[" * 200_000 + b"]" * 200_000
+
+
+def _huge_int(csv: bytes, rec: bytes) -> tuple[bytes, bytes]:
+    return csv, rec.replace(b'"version": 1', b'"version": ' + b"9" * 5001)
+
+
+@pytest.mark.parametrize(
+    ("corrupt", "words"),
+    [
+        (_header_cut, ["header"]),
+        (_binary, ["not UTF-8"]),
+        (_latin1, ["line 2", "not UTF-8"]),
+        (_not_a_number, ["line 2", "peak_tau_q1", "abc"]),
+        (_deep, ["nested too deeply"]),
+        (_huge_int, ["malformed JSON"]),
+        (_record(lambda d: d.update(grid=[])), ["'grid'"]),
+        (_record(lambda d: d.update(methods=5)), ["'methods'"]),
+        (_record(lambda d: d.update(columns=5)), ["'columns'"]),
+        (_record(lambda d: d.update(problem="x")), ["'problem'"]),
+        (_record(lambda d: d["grid"].update({"robot.m2": [1, 2]})), ["'grid'"]),
+    ],
+)
+def test_a_refused_resume_leaves_the_store_byte_for_byte(
+    swept, tmp_path, capsys, no_cluster, corrupt, words
+):
+    out, ident = _store(swept, tmp_path)
+    csv_bytes, rec_bytes = corrupt(out.read_bytes(), ident.read_bytes())
+    out.write_bytes(csv_bytes)
+    ident.write_bytes(rec_bytes)
+    _one_line_exit_2(capsys, _sweep_argv(out), str(out), "delete it to start over", *words)
+    assert out.read_bytes() == csv_bytes and ident.read_bytes() == rec_bytes
+
+
+def test_a_torn_row_is_cut_only_when_the_resumed_run_writes(swept, tmp_path):
+    out, _ = _store(swept, tmp_path)
+    whole = out.read_bytes()
+    out.write_bytes(whole + b"2,polyn")  # a row torn by an interruption
+    store = swept.store(out)
+    assert out.read_bytes() == whole + b"2,polyn"  # opened: nothing changed yet
+    store.append([["2", "polynomial", "ok", "true"] + [""] * (len(swept.columns) - 4)])
+    store.close()
+    assert out.read_bytes().startswith(whole) and b"polyn\n" not in out.read_bytes()
+    assert out.read_bytes().count(b"\n") == 3
+
+
+def test_a_sweep_that_cannot_start_creates_nothing(tmp_path, capsys, monkeypatch):
+    import socket
+
+    import crossing.sweep.runner as runner
+
+    monkeypatch.setattr(runner, "CONNECT_TIMEOUT", 1.0)
+    with socket.socket() as s:  # a free port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    out = tmp_path / "n.csv"
+    _one_line_exit_2(
+        capsys, _sweep_argv(out) + ["--scheduler", f"tcp://127.0.0.1:{port}"], "scheduler"
+    )
+    assert sorted(os.listdir(tmp_path)) == []
+
+
+# --- grids and workers: bounded up front ----------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("grid", "words"),
+    [
+        ("timing.crossing_speed=0.5:1:inf", ["integer >= 1", "inf"]),
+        ("timing.crossing_speed=0.5:1:nan", ["integer >= 1", "nan"]),
+        ("timing.crossing_speed=0.5:1:1e9", ["1e+09", "1,000,000"]),
+        ("timing.crossing_speed=0.5:1:" + "9" * 5001, ["integer >= 1"]),
+        ("timing.crossing_speed=0:1e400:3", ["finite"]),
+        ("timing.crossing_speed=" + ",".join(["0.5"] * 20_000), ["0.5", "20000 times"]),
+        ("timing.crossing_speed=0.5:0.5:3", ["0.5", "3 times"]),
+    ],
+)
+def test_bad_grid_ranges_exit_2_before_any_case(tmp_path, capsys, no_cluster, grid, words):
+    out = tmp_path / "s.csv"
+    argv = ["sweep", "five_bar_thesis", "--grid", grid, "--out", str(out)]
+    _one_line_exit_2(capsys, argv, "timing.crossing_speed", *words)
+    assert not out.exists()
+
+
+def test_a_grid_product_beyond_the_bound_is_refused_up_front(capsys, no_cluster, tmp_path):
+    grid = [f"{k}=1:2:1000" for k in ("robot.m2", "robot.m3", "robot.m4")]  # 10^9 cases
+    argv = ["sweep", "five_bar_thesis", "--out", str(tmp_path / "s.csv")]
+    argv += [a for g in grid for a in ("--grid", g)]
+    _one_line_exit_2(capsys, argv, "1,000,000,000 cases", "1,000,000")
+    with pytest.raises(CrossingError, match="more than a sweep holds"):
+        crossing.sweep("five_bar_thesis", {"robot.m2": range(10**9)}, progress=False)
+
+
+@pytest.mark.parametrize("workers", ["100000", "0", "-3"])
+def test_workers_beyond_the_bound_are_refused(capsys, no_cluster, tmp_path, workers):
+    argv = _sweep_argv(tmp_path / "s.csv") + ["--workers", workers]
+    _one_line_exit_2(capsys, argv, "--workers", f"1 to {4 * (os.cpu_count() or 1)}")
+    assert os.listdir(tmp_path) == []
