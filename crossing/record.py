@@ -15,8 +15,12 @@ does, so that ``crossing simulate`` can rebuild the exact problem without repeat
 - ``solver``: method statistics (iterations, solve time ...), JSON-able values only.
 - ``versions``: crossing, python, numpy, pinocchio, casadi.
 - ``crossing_time`` [s] (or null), ``warnings`` (list of strings).
-- ``csv_sha256``: SHA-256 of the CSV's bytes, written by the CLI (the record and its CSV
-  are written together, :mod:`crossing.files`; a reader can check they belong together).
+- ``csv_sha256``: SHA-256 of the CSV's bytes, written with the CSV (the record and its
+  CSV are written together, :mod:`crossing.files`; a reader checks they belong together).
+  Required in a ``"plan"`` record.
+
+:func:`read_record` refuses a record whose fields are of the wrong type
+(:func:`check_record`), one larger than :data:`MAX_RECORD_BYTES` or nested too deeply.
 """
 
 from __future__ import annotations
@@ -39,6 +43,8 @@ __all__ = [
     "versions",
     "jsonable",
     "read_record",
+    "check_record",
+    "MAX_RECORD_BYTES",
     "solution_record",
     "record_bytes",
     "write_record",
@@ -98,21 +104,141 @@ def jsonable(value: Any) -> Any:
     return f if math.isfinite(f) else None
 
 
+MAX_RECORD_BYTES = 16 * 1024 * 1024
+"""Largest record read [bytes] (a plan's record is a few kB)."""
+
+_SHA256 = frozenset("0123456789abcdef")
+
+
+def _number(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _texts(v: Any) -> bool:
+    return isinstance(v, list) and all(isinstance(x, str) for x in v)
+
+
+def _optional(check):
+    return lambda v: v is None or check(v)
+
+
+_FIELDS: dict[str, tuple[Any, str]] = {
+    "kind": (lambda v: v in ("plan", "simulation"), '"plan" or "simulation"'),
+    "problem": (lambda v: isinstance(v, dict), "a table of the problem"),
+    "overrides": (lambda v: _texts(v) or isinstance(v, dict), "a list of --set strings"),
+    "method": (_optional(lambda v: isinstance(v, str)), "a method name or null"),
+    "status": (_optional(lambda v: isinstance(v, str)), "a status text or null"),
+    "found": (lambda v: isinstance(v, bool), "true or false"),
+    "message": (_optional(lambda v: isinstance(v, str)), "a text or null"),
+    "robot": (_optional(lambda v: isinstance(v, str)), "a robot name or null"),
+    "columns": (_texts, "a list of column names"),
+    "samples": (
+        lambda v: isinstance(v, int) and not isinstance(v, bool) and 0 <= v <= 10**9,
+        "a row count",
+    ),
+    "duration": (_optional(_number), "a finite number of seconds or null"),
+    "end_pose": (
+        _optional(
+            lambda v: (
+                (isinstance(v, dict) and all(_number(x) for x in v.values()))
+                or (isinstance(v, list) and all(_number(x) for x in v))
+            )
+        ),
+        "a table task coordinate -> number, or null",
+    ),
+    "crossing_time": (_optional(_number), "a finite number of seconds or null"),
+    "warnings": (_texts, "a list of texts"),
+    "solver": (lambda v: isinstance(v, dict), "a table"),
+    "versions": (lambda v: isinstance(v, dict), "a table"),
+    "csv_sha256": (
+        lambda v: isinstance(v, str) and len(v) == 64 and set(v.lower()) <= _SHA256,
+        "a SHA-256 hex string of the CSV (64 hex digits)",
+    ),
+}
+"""Record field -> (check of its value, what it must be). Fields not listed are kept."""
+
+
+def check_record(data: Any, where: str | os.PathLike[str] = "record") -> dict[str, Any]:
+    """Refuse a record whose fields are of the wrong type (see the module docstring).
+
+    A record of kind ``"plan"`` must hold its CSV's ``csv_sha256`` (a record without it
+    could describe another CSV). Fields the format does not define are kept as they are.
+
+    Args:
+        data: the parsed JSON record.
+        where: the record's path, for messages.
+
+    Returns:
+        ``data``.
+
+    Raises:
+        TrajectoryFileError: not a crossing record of this version, or a field of the wrong
+            type (``data["key"]`` names it); the message says to re-plan.
+    """
+    fix = "re-plan to write a new one, or delete it"
+    if not isinstance(data, Mapping) or data.get("format") != FORMAT:
+        raise TrajectoryFileError(
+            f"{where}: not a crossing record (no format {FORMAT!r}); {fix}", path=str(where)
+        )
+    if data.get("version") != VERSION or isinstance(data.get("version"), bool):
+        raise TrajectoryFileError(
+            f"{where}: record version {_short(data.get('version'))}, this toolkit reads "
+            f"{VERSION}; re-plan with this version",
+            path=str(where),
+        )
+    for key, (ok, what) in _FIELDS.items():
+        if key in data and not ok(data[key]):
+            raise TrajectoryFileError(
+                f"{where}: {key} is not {what} (got {_short(data[key])}); {fix}",
+                path=str(where),
+                key=key,
+            )
+    if data.get("kind") == "plan" and "csv_sha256" not in data:
+        raise TrajectoryFileError(
+            f"{where}: a plan's record without the csv_sha256 of its CSV (it could describe "
+            f"another CSV); {fix}",
+            path=str(where),
+            key="csv_sha256",
+        )
+    return dict(data)
+
+
+def _short(value: Any) -> str:
+    text = repr(value) if not isinstance(value, int) or abs(value) < 10**30 else "<a huge int>"
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
 def read_record(csv_path: str | os.PathLike[str]) -> dict[str, Any] | None:
     """The record beside ``csv_path``, or None if there is none.
 
+    Args:
+        csv_path: the CSV whose record (same stem, ``.json``) is read.
+
     Raises:
-        TrajectoryFileError: the record exists but is not a crossing record (malformed
-            JSON, another format or version).
+        TrajectoryFileError: ``csv_path`` is not a path; the record exists but is not a
+            crossing record (malformed JSON, too big or too deep, another format or
+            version, a field of the wrong type: :func:`check_record`).
     """
+    if not isinstance(csv_path, str | os.PathLike) or not os.fspath(csv_path):
+        raise TrajectoryFileError(
+            f"read_record: give the path of a trajectory CSV, not {_short(csv_path)}",
+            argument="csv_path",
+        )
     path = record_path(csv_path)
     if not path.is_file():
         return None
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as e:
+        with path.open("rb") as fh:
+            raw = fh.read(MAX_RECORD_BYTES + 1)
+        if len(raw) > MAX_RECORD_BYTES:
+            raise ValueError(f"larger than {MAX_RECORD_BYTES:,} bytes")
+        data = json.loads(raw.decode("utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as e:
+        why = {RecursionError: "nested too deeply", UnicodeDecodeError: "not UTF-8"}.get(
+            type(e), type(e).__name__ if type(e) is not ValueError else str(e)[:80]
+        )
         raise TrajectoryFileError(
-            f"{path}: not a readable crossing record ({type(e).__name__}); delete it or "
+            f"{path}: not a readable crossing record ({why}); delete it or "
             "re-plan to write a new one",
             path=str(path),
         ) from None
@@ -125,18 +251,7 @@ def read_record(csv_path: str | os.PathLike[str]) -> dict[str, Any] | None:
             "the sweep with 'crossing plan PROBLEM --set KEY=VALUE ... --out case.csv')",
             path=str(path),
         )
-    if not isinstance(data, dict) or data.get("format") != FORMAT:
-        raise TrajectoryFileError(
-            f"{path}: not a crossing record (no format {FORMAT!r}); delete it or re-plan",
-            path=str(path),
-        )
-    if data.get("version") != VERSION:
-        raise TrajectoryFileError(
-            f"{path}: record version {data.get('version')!r}, this toolkit reads {VERSION}; "
-            "re-plan with this version",
-            path=str(path),
-        )
-    return data
+    return check_record(data, path)
 
 
 def solution_record(
@@ -223,11 +338,31 @@ def record_bytes(data: Mapping[str, Any]) -> bytes:
 
 
 def write_record(csv_path: str | os.PathLike[str], data: Mapping[str, Any]) -> Path:
-    """Write ``data`` atomically to the record beside ``csv_path``; return its path.
+    """Write ``data`` atomically to the record beside the CSV ``csv_path``; its path.
+
+    The record's ``csv_sha256`` is set to the SHA-256 of the CSV as it is on disk.
 
     Raises:
-        CrossingError: the record path cannot be written (see :mod:`crossing.files`).
+        CrossingError: ``data`` is not a crossing record (:func:`check_record`), the CSV
+            does not exist, or the record path cannot be written (:mod:`crossing.files`).
     """
+    import hashlib
+
     from crossing import files
 
+    if not isinstance(csv_path, str | os.PathLike) or not isinstance(data, Mapping):
+        raise TrajectoryFileError(
+            "write_record(csv_path, data): give the CSV's path and the dict of "
+            f"solution_record, not {type(csv_path).__name__} and {type(data).__name__}",
+            argument="csv_path" if isinstance(data, Mapping) else "data",
+        )
+    try:
+        digest = hashlib.sha256(Path(csv_path).read_bytes()).hexdigest()
+    except OSError as e:
+        raise TrajectoryFileError(
+            f"{os.fspath(csv_path)}: cannot read the CSV the record describes "
+            f"({e.strerror or e}); write the CSV first (crossing.write_csv writes both)",
+            path=os.fspath(csv_path),
+        ) from None
+    data = check_record({**data, "csv_sha256": digest}, record_path(csv_path))
     return files.write_bytes(record_path(csv_path), record_bytes(data))

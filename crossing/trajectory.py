@@ -14,6 +14,7 @@ import csv
 import io
 import os
 import stat
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -140,11 +141,13 @@ def write_csv(
     Args:
         traj: the trajectory (anything with a :meth:`Trajectory.table`).
         path: the CSV file; written through a unique temporary (:mod:`crossing.files`).
-        record: optional JSON record (:mod:`crossing.record`) written beside it, at
-            ``<stem>.json``, together with the CSV or not at all.
+        record: optional JSON record (:func:`crossing.record.solution_record`) written
+            beside it, at ``<stem>.json``, together with the CSV or not at all, with the
+            CSV's ``csv_sha256`` set.
 
     Raises:
-        CrossingError: ``traj`` is not a trajectory, a value is not finite, or ``path`` is
+        CrossingError: ``traj`` is not a trajectory, a value is not finite, ``record`` is
+            not a crossing record (:func:`crossing.record.check_record`), or ``path`` is
             not a writable regular file path (a directory, a symlink, a device, read-only:
             ``data["path"]``). Nothing is written then.
     """
@@ -153,8 +156,20 @@ def write_csv(
     content = csv_bytes(traj)
     outputs: dict[Any, files.Content] = {path: content}
     if record is not None:
-        from crossing.record import record_bytes, record_path
+        import hashlib
 
+        from crossing.record import check_record, record_bytes, record_path
+
+        if not isinstance(record, Mapping):
+            raise TrajectoryFileError(
+                f"record must be the dict of crossing.record.solution_record(problem, "
+                f"solution), not {type(record).__name__}",
+                argument="record",
+            )
+        files.check_target(path)
+        record = check_record(
+            {**record, "csv_sha256": hashlib.sha256(content).hexdigest()}, "record"
+        )
         outputs[record_path(path)] = record_bytes(record)
     files.write_outputs(outputs)
 

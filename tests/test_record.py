@@ -1,5 +1,6 @@
 """The JSON record beside every CSV: what produced it, enough to rebuild the problem."""
 
+import hashlib
 import json
 
 import numpy as np
@@ -59,9 +60,12 @@ def test_solution_record_is_plain_json(five_bar_problem, thesis_solution, tmp_pa
     text = record.record_bytes(rec).decode()
     assert json.loads(text) == rec  # only JSON types: nothing lost on the way
     assert "NaN" not in text and "Infinity" not in text
+    (tmp_path / "a.csv").write_bytes(b"t\n0\n")
     path = record.write_record(tmp_path / "a.csv", rec)
-    assert path == tmp_path / "a.json" and record.read_record(tmp_path / "a.csv") == rec
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.json"]
+    sha = hashlib.sha256(b"t\n0\n").hexdigest()
+    assert path == tmp_path / "a.json"
+    assert record.read_record(tmp_path / "a.csv") == {**rec, "csv_sha256": sha}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.csv", "a.json"]
 
 
 def test_jsonable_turns_numpy_and_nonfinite_into_json():

@@ -114,7 +114,7 @@ def _huge_int(csv: bytes, rec: bytes) -> tuple[bytes, bytes]:
         (_record(lambda d: d.update(grid=[])), ["'grid'"]),
         (_record(lambda d: d.update(methods=5)), ["'methods'"]),
         (_record(lambda d: d.update(columns=5)), ["'columns'"]),
-        (_record(lambda d: d.update(problem="x")), ["'problem'"]),
+        (_record(lambda d: d.update(problem="x")), ["problem is not"]),
         (_record(lambda d: d["grid"].update({"robot.m2": [1, 2]})), ["'grid'"]),
     ],
 )
@@ -193,3 +193,80 @@ def test_workers_beyond_the_bound_are_refused(capsys, no_cluster, tmp_path, work
     argv = _sweep_argv(tmp_path / "s.csv") + ["--workers", workers]
     _one_line_exit_2(capsys, argv, "--workers", f"1 to {4 * (os.cpu_count() or 1)}")
     assert os.listdir(tmp_path) == []
+
+
+# --- records: a schema, a checksum, no code -------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def planned(tmp_path_factory):
+    """A planned CSV with its record (41 samples), as bytes: (csv, record)."""
+    out = tmp_path_factory.mktemp("planned") / "t.csv"
+    assert main(["plan", "five_bar_thesis", "--set", "plan.samples=41", "--out", str(out)]) == 0
+    return out.read_bytes(), out.with_suffix(".json").read_bytes()
+
+
+def _simulate_with(tmp_path, planned, change):
+    csv, rec = planned
+    out = tmp_path / "t.csv"
+    out.write_bytes(csv)
+    data = json.loads(rec)
+    change(data)
+    text = json.dumps(data)
+    if "HUGE" in text:
+        text = text.replace('"HUGE"', "9" * 5001)
+    out.with_suffix(".json").write_text(text)
+    return ["simulate", "five_bar_thesis", str(out)]
+
+
+@pytest.mark.parametrize(
+    ("change", "words"),
+    [
+        (lambda d: d.update(csv_sha256=None), ["csv_sha256 is not", "None"]),
+        (lambda d: d.pop("csv_sha256"), ["csv_sha256", "plan's record"]),
+        (lambda d: d.update(csv_sha256="abc"), ["csv_sha256 is not", "64 hex"]),
+        (lambda d: d.update(duration="x"), ["duration is not", "'x'"]),
+        (lambda d: d.update(columns=5), ["columns is not", "5"]),
+        (lambda d: d.update(found="yes"), ["found is not"]),
+        (lambda d: d.update(samples="HUGE"), ["not a readable crossing record", "digits"]),
+        (lambda d: d.update(problem=[1]), ["problem is not"]),
+    ],
+)
+def test_a_record_of_the_wrong_schema_is_refused(tmp_path, capsys, planned, change, words):
+    argv = _simulate_with(tmp_path, planned, change)
+    _one_line_exit_2(capsys, argv, "t.json", *words)
+    assert not (tmp_path / "sim.csv").exists()
+
+
+@pytest.fixture
+def no_system(monkeypatch):
+    """os.system replaced by a recorder: a call would be code run on a file's say-so."""
+    calls = []
+    monkeypatch.setattr(os, "system", lambda *a: calls.append(a) or 0)
+    return calls
+
+
+def test_a_problem_never_calls_the_code_it_names(tmp_path, capsys, no_system):
+    p = tmp_path / "p.toml"
+    p.write_text('[robot]\nmodule = "os:system"\n')
+    _one_line_exit_2(capsys, ["check", str(p)], "robot.module", "not a RobotSpec")
+    with pytest.raises(CrossingError, match="not a RobotSpec"):
+        crossing.load_problem({"robot": {"module": "os:system"}})
+    assert no_system == []
+
+
+def test_a_record_never_names_the_code_simulate_runs(tmp_path, capsys, planned, no_system):
+    argv = _simulate_with(
+        tmp_path, planned, lambda d: d["problem"].update(robot={"module": "os:system"})
+    )
+    _one_line_exit_2(capsys, argv, "robot.module", "'os:system'", "trust")
+    # a record's --set of robot.module applies only where the problem names that module
+    thesis = (ROOT / "problems" / "five_bar_thesis.toml").read_text()
+    mod = tmp_path / "mod.toml"
+    mod.write_text(thesis.replace('name = "five_bar"', 'module = "robots.five_bar:SPEC"'))
+    argv = _simulate_with(
+        tmp_path, planned, lambda d: d.update(overrides=['robot.module="os:system"'])
+    )
+    main(["simulate", str(mod), argv[-1]])
+    err = capsys.readouterr().err
+    assert no_system == [] and "Traceback" not in err and "internal error" not in err, err

@@ -7,8 +7,10 @@ followed to 1.9e-10 m; the quintic saturated at 0.687 N m (twice the 8th-order p
 
 from __future__ import annotations
 
+import hashlib
 import json
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -44,6 +46,7 @@ def _write_record(csv_path, problem, overrides, method="polynomial"):
         "end_pose": [float(cols[n][-1]) for n in ("x", "y")],
         "solver": {},
         "versions": {},
+        "csv_sha256": hashlib.sha256(Path(csv_path).read_bytes()).hexdigest(),
     }
     csv_path.with_suffix(".json").write_text(json.dumps(rec))
     return rec
@@ -217,7 +220,9 @@ def test_truncated_csv_is_refused(five_bar_problem, files, tmp_path, capsys):
     heavy = files["heavy"]
     q = tmp_path / "heavy_cut.csv"
     _rewrite(heavy, q, cut)
-    shutil.copy(heavy.with_suffix(".json"), q.with_suffix(".json"))
+    rec = json.loads(heavy.with_suffix(".json").read_text())  # its checksum is q's
+    rec["csv_sha256"] = hashlib.sha256(q.read_bytes()).hexdigest()
+    q.with_suffix(".json").write_text(json.dumps(rec))
     with pytest.raises(TrajectoryFileError, match="the record .*heavy_cut.json lasts 2 s"):
         simulate(load_problem("five_bar_thesis", ["robot.m2=2.0"]), q)
 

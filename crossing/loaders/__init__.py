@@ -38,23 +38,38 @@ __all__ = [
 ENTRY_POINT_GROUP = "crossing.robots"
 
 
-def as_spec(obj: Any, key: str = "robot.module") -> RobotSpec:
-    """The :class:`RobotSpec` ``obj``, or what ``obj()`` returns; else a ProblemError.
+def as_spec(obj: Any, key: str = "robot.module", call: bool = False) -> RobotSpec:
+    """The :class:`RobotSpec` ``obj``; with ``call``, what calling ``obj()`` returns.
+
+    A problem or a record is data: the robot it names must BE a RobotSpec, never a
+    function run on its say-so (``robot.module = "os:system"`` would run a shell).
+    Only an installed package's entry point (``crossing.robots``, a choice of the user
+    who installed it) may name a function returning a spec: ``call=True`` is for those.
 
     Raises:
-        ProblemError: not a RobotSpec (the message names ``key``).
+        ModelError: not a RobotSpec (the message names ``key``).
     """
-    if callable(obj) and not isinstance(obj, RobotSpec):
+    if call and callable(obj) and not isinstance(obj, RobotSpec):
         obj = obj()
     if not isinstance(obj, RobotSpec):
+        what = "a function" if callable(obj) else f"a {type(obj).__name__}"
         raise ModelError(
-            f"{key}: {type(obj).__name__} is not a RobotSpec (robots.base.RobotSpec)", key=key
+            f"{key}: names {what}, not a RobotSpec (robots.base.RobotSpec): name the "
+            "module attribute that holds the spec object, e.g. my_pkg.my_robot:SPEC (a "
+            "function returning a spec is called only when registered under the "
+            f"{ENTRY_POINT_GROUP!r} entry points)",
+            key=key,
         )
     return obj
 
 
 def spec_from_module(ref: str) -> RobotSpec:
     """The RobotSpec named by ``"package.module:ATTRIBUTE"`` (``robot.module``).
+
+    The attribute must be a :class:`RobotSpec` object; nothing it names is called
+    (:func:`as_spec`). Importing the module runs its top level, as any ``import`` does:
+    name only modules you trust (a record's ``robot.module`` is honoured only when the
+    problem given names the same module, :func:`crossing.sim.model.nominal_problem`).
 
     Raises:
         ProblemError: malformed reference, module not importable, no such attribute, or
@@ -64,7 +79,12 @@ def spec_from_module(ref: str) -> RobotSpec:
         raise ModelError(
             f'robot.module must read "package.module:SPEC", got {ref!r}', key="robot.module"
         )
-    mod, attr = ref.split(":")
+    mod, attr = (p.strip() for p in ref.split(":"))
+    if not all(p.isidentifier() for p in mod.split(".")) or not attr.isidentifier():
+        raise ModelError(
+            f'robot.module {ref!r}: expected "package.module:SPEC" (Python names)',
+            key="robot.module",
+        )
     try:
         m = importlib.import_module(mod)
     except ImportError as e:

@@ -76,7 +76,7 @@ def get_robot(name: Any, key: str = "robot.name") -> RobotSpec:
             return runtime[name]
         eps = entry_point_robots()
         if name in eps:
-            return as_spec(eps[name].load(), key=key)
+            return as_spec(eps[name].load(), key=key, call=True)  # installed: trusted
         raise fail(
             f"{key}: unknown robot {short(name)}; known robots: {known_robots()}",
             key=key,

@@ -19,6 +19,7 @@ from crossing.record import read_record, record_path
 
 __all__ = [
     "check_csv_hash",
+    "check_record_module",
     "load_for_record",
     "nominal_problem",
     "parse_mismatch",
@@ -200,15 +201,51 @@ def load_for_record(source: Any, overrides: Sequence[str], record: Mapping[str, 
         ProblemError: ``source`` or ``overrides`` invalid.
     """
     from crossing import load_problem
+    from crossing.problem import parse_override
 
     given = list(overrides)
     planned = record.get("overrides") if record else None
     if isinstance(planned, list) and planned and all(isinstance(o, str) for o in planned):
         try:
+            modules = [
+                parse_override(o)[1]
+                for o in planned
+                if o.split("=", 1)[0].strip() == "robot.module"
+            ]
+            if modules:  # code named by a record: only the module the caller names
+                own = load_problem(source, given).data["robot"].get("module")
+                if any(m != own for m in modules):
+                    return load_problem(source, given)
             return load_problem(source, [*planned, *given])
         except CrossingError:
             pass
     return load_problem(source, given)
+
+
+def check_record_module(record: Mapping[str, Any], problem, where: Any) -> None:
+    """Refuse a record whose problem names a ``robot.module`` the caller's does not.
+
+    A record is data found beside a CSV: the Python module its problem names would be
+    imported to rebuild it, so it is honoured only when the problem given (on the
+    command line) names the same module.
+
+    Raises:
+        TrajectoryFileError: the modules differ (``data["key"] == "robot.module"``).
+    """
+    robot = record.get("problem", {}).get("robot") if isinstance(record, Mapping) else None
+    named = robot.get("module") if isinstance(robot, Mapping) else None
+    if named is None:
+        return
+    own = problem.data.get("robot", {}).get("module")
+    if named != own:
+        raise TrajectoryFileError(
+            f"{where}: its problem names the Python module robot.module = {named!r}, which "
+            f"the problem given does not ({own!r}); a record never makes this command "
+            f"import code: give a problem file with robot.module = {named!r} if you trust "
+            "it, or delete the record",
+            key="robot.module",
+            path=str(where),
+        )
 
 
 def nominal_problem(problem, trajectory: Any, factors: Mapping[str, float]):
@@ -245,6 +282,7 @@ def nominal_problem(problem, trajectory: Any, factors: Mapping[str, float]):
         )
     where = record_path(trajectory)
     check_csv_hash(trajectory, record)
+    check_record_module(record, problem, where)
     try:
         planned = load_problem(record["problem"])
     except (CrossingError, KeyError, TypeError) as e:
