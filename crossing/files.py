@@ -98,7 +98,9 @@ def check_target(
                 same = False
             if same:
                 raise CrossingError(
-                    f"{text} is also an input of this command; write to another file",
+                    f"{text} is also an input of this command"
+                    + ("" if os.fspath(other) == text else f" ({os.fspath(other)})")
+                    + "; write to another file",
                     path=text,
                 )
     folder = p.parent if str(p.parent) else Path(".")

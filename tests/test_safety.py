@@ -114,7 +114,7 @@ def _huge_int(csv: bytes, rec: bytes) -> tuple[bytes, bytes]:
         (_record(lambda d: d.update(grid=[])), ["'grid'"]),
         (_record(lambda d: d.update(methods=5)), ["'methods'"]),
         (_record(lambda d: d.update(columns=5)), ["'columns'"]),
-        (_record(lambda d: d.update(problem="x")), ["problem is not"]),
+        (_record(lambda d: d.update(problem="x")), ["'problem' is not"]),
         (_record(lambda d: d["grid"].update({"robot.m2": [1, 2]})), ["'grid'"]),
     ],
 )
@@ -270,3 +270,78 @@ def test_a_record_never_names_the_code_simulate_runs(tmp_path, capsys, planned, 
     main(["simulate", str(mod), argv[-1]])
     err = capsys.readouterr().err
     assert no_system == [] and "Traceback" not in err and "internal error" not in err, err
+
+
+# --- outputs never overwrite inputs ---------------------------------------------------
+
+
+@pytest.fixture
+def inputs(tmp_path, planned):
+    """A problem file naming a model file, and a planned CSV with its record."""
+    import shutil
+
+    model = tmp_path / "m.xml"
+    shutil.copy(ROOT / "robots" / "models" / "three_rrr.xml", model)
+    (tmp_path / "p.toml").write_text((ROOT / "problems" / "five_bar_thesis.toml").read_text())
+    (tmp_path / "mp.toml").write_text(
+        (ROOT / "problems" / "three_rrr_line.toml")
+        .read_text()
+        .replace("../robots/models/three_rrr.xml", "m.xml")
+    )
+    (tmp_path / "q.json").write_text((tmp_path / "p.toml").read_text())  # TOML, named .json
+    (tmp_path / "t.csv").write_bytes(planned[0])
+    (tmp_path / "t.json").write_bytes(planned[1])
+    os.link(tmp_path / "p.toml", tmp_path / "hard.csv")  # another name of p.toml
+    return tmp_path
+
+
+@pytest.mark.parametrize(
+    ("argv", "target"),
+    [
+        (["plan", "p.toml", "--out", "p.toml"], "p.toml"),
+        (["plan", "p.toml", "--out", "./sub/../p.toml"], "p.toml"),
+        (["plan", "p.toml", "--out", "hard.csv"], "p.toml"),  # a hard link: same inode
+        (["plan", "q.json", "--out", "q.csv"], "q.json"),  # its record is the problem
+        (["plan", "mp.toml", "--out", "m.xml"], "m.xml"),
+        (["plan", "p.toml", "--set", 'robot.model="m.xml"', "--out", "m.xml"], "m.xml"),
+        (["simulate", "p.toml", "t.csv", "--out", "t.csv"], "t.csv"),
+        (["simulate", "p.toml", "t.csv", "--out", "./t.csv"], "t.csv"),
+        (["simulate", "t.json", "t.csv", "--out", "t.csv"], "t.csv"),
+        (["design", "q.json", "--vary", "robot.m2=1:2", "--out", "q.json"], "q.json"),
+        (["design", "q.json", "--vary", "robot.m2=1:2", "--csv", "q.csv"], "q.json"),
+        (["sweep", "q.json", "--grid", "robot.m2=1,2", "--out", "q.csv"], "q.json"),
+    ],
+)
+def test_no_verb_writes_over_one_of_its_inputs(
+    inputs, capsys, monkeypatch, no_cluster, argv, target
+):
+    (inputs / "sub").mkdir()
+    monkeypatch.chdir(inputs)
+    before = {p.name: p.read_bytes() for p in inputs.iterdir() if p.is_file()}
+    _one_line_exit_2(capsys, argv, "also an input", target)
+    assert {p.name: p.read_bytes() for p in inputs.iterdir() if p.is_file()} == before
+
+
+@pytest.mark.parametrize(
+    ("argv", "words"),
+    [
+        (["--csv", "x.json"], ["--csv x.json", ".csv"]),
+        (["--out", "x.csv"], ["--out x.csv", "JSON", ".json"]),
+        (["--actuators", ""], ["--actuators", "empty"]),
+        (["--actuators", " , "], ["--actuators", "empty"]),
+    ],
+)
+def test_design_refuses_bad_outputs_and_actuators_before_planning(
+    tmp_path, capsys, monkeypatch, argv, words
+):
+    import crossing.design
+
+    def no_plans(*a, **k):
+        raise AssertionError("design ran before its arguments were checked")
+
+    monkeypatch.setattr(crossing.design, "design", no_plans)
+    monkeypatch.chdir(tmp_path)
+    _one_line_exit_2(
+        capsys, ["design", "five_bar_thesis", "--vary", "robot.m_cw=0:10", *argv], *words
+    )
+    assert os.listdir(tmp_path) == []

@@ -53,7 +53,15 @@ def cmd_design(args) -> int:
             files.check_target(rec)
         except CrossingError as e:
             raise CrossingError(f"--csv (its record): {e}", **e.data) from None
-    acts = [a.strip() for a in args.actuators.split(",") if a.strip()] if args.actuators else None
+    acts = None
+    if args.actuators is not None:
+        acts = [a.strip() for a in args.actuators.split(",") if a.strip()]
+        if not acts:
+            raise CrossingError(
+                f"--actuators {args.actuators!r}: empty; give actuator names, comma-separated "
+                "(e.g. --actuators q1,q2), or leave the flag out for all of them",
+                argument="actuators",
+            )
     problem = load_problem(args.problem, args.overrides)
     try:
         objective = args.objective

@@ -9,6 +9,7 @@ first solve. :func:`write` writes a verb's outputs atomically (:mod:`crossing.fi
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 from crossing.errors import CrossingError
 
@@ -38,8 +39,79 @@ def write(outputs: dict) -> None:
         files.write_outputs(outputs)
 
 
+RECORD_BESIDE = {"plan": "out", "simulate": "out", "design": "csv", "sweep": "out"}
+"""Per verb, the flag whose CSV gets a JSON record beside it (same stem, ``.json``)."""
+
+EXTENSIONS = {("design", "out"): ".json"}
+"""Flags whose file must have this extension (what is written into it)."""
+
+
+def _problem_files(args) -> list[str]:
+    """The problem file and the model file it names (or a ``--set robot.model`` names).
+
+    Best effort and cheap (TOML only, no model is read): what cannot be read here is
+    refused by the verb itself with its own message.
+    """
+    source = getattr(args, "problem", None)
+    if not isinstance(source, str) or not source:
+        return []
+    out: list[str] = []
+    folder = None
+    try:
+        import problems
+
+        path = problems.REGISTRY.get(source) or source
+        if os.path.isfile(path):
+            out.append(str(path))
+            folder = os.path.dirname(os.path.abspath(path))
+            from crossing.problem.source import read_toml
+
+            robot = read_toml(Path(path)).get("robot")
+            model = robot.get("model") if isinstance(robot, dict) else None
+            if isinstance(model, str):
+                out.append(os.path.join(folder, os.path.expanduser(model)))
+    except (CrossingError, OSError, ValueError, ImportError):
+        pass
+    for item in getattr(args, "overrides", None) or ():
+        key, sep, value = str(item).partition("=")
+        if sep and key.strip() == "robot.model":
+            text = value.strip().strip("\"'")
+            out.append(os.path.expanduser(text))
+            if folder:
+                out.append(os.path.join(folder, os.path.expanduser(text)))
+    return out
+
+
+def verb_inputs(args) -> list[str]:
+    """Every file the verb of ``args`` reads: problem, model, trajectory and its record."""
+    inputs = _problem_files(args)
+    traj = getattr(args, "trajectory", None)
+    if isinstance(traj, str) and traj:
+        from crossing.record import record_path
+
+        inputs += [traj, str(record_path(traj))]
+    return inputs
+
+
+def _same(a: str, b: str) -> bool:
+    """The same file: the same resolved path, or the same inode (a hard link)."""
+    try:
+        if os.path.realpath(a) == os.path.realpath(b):
+            return True
+        return os.path.samefile(a, b)
+    except (OSError, ValueError):
+        return False
+
+
 def check_outputs(args) -> None:
-    """Refuse output paths that cannot be written, before any work is done."""
+    """Refuse output paths that cannot be written, before any work is done.
+
+    Refused (misuse, exit 2): a path :func:`crossing.files.check_target` refuses; a plot
+    format matplotlib does not write; a wrong extension (:data:`EXTENSIONS`); two flags
+    naming one file; an output (or the record written beside it) that is one of the
+    verb's inputs: the problem file, its model file, the trajectory or its record
+    (:func:`verb_inputs`; same resolved path or same inode).
+    """
     from crossing import files
 
     targets = []
@@ -48,34 +120,50 @@ def check_outputs(args) -> None:
         if path is None:
             continue
         targets.append((f"--{flag}", path))
-        if flag == "out" and args.verb == "plan":
+        want = EXTENSIONS.get((args.verb, flag))
+        if want and path.strip() and os.path.splitext(path)[1].lower() != want:
+            what = "a JSON result" if want == ".json" else "a CSV trajectory"
+            beside = " (its record goes beside it as <stem>.json)" if want == ".csv" else ""
+            raise CrossingError(
+                f"--{flag} {path}: {args.verb} writes {what} there{beside}; give a {want} name",
+                path=path,
+            )
+        if RECORD_BESIDE.get(args.verb) == flag and path.strip():
             from crossing.record import record_path
 
-            if str(path).lower().endswith(".json"):
+            if os.path.splitext(path)[1].lower() == ".json":
                 raise CrossingError(
-                    f"--out {path}: the trajectory is a CSV and its record goes beside it as "
-                    "<stem>.json; give a .csv name",
+                    f"--{flag} {path}: the CSV's record goes beside it as <stem>.json; give "
+                    "a .csv name",
                     path=path,
                 )
-            if path.strip():
-                targets.append(("--out (its record)", str(record_path(path))))
+            what = "its sweep record" if args.verb == "sweep" else "its record"
+            targets.append((f"--{flag} ({what})", str(record_path(path))))
         if flag == "plot" and path.strip() and plot_format(path) not in PLOT_FORMATS:
             raise CrossingError(
                 f"--plot {path}: unsupported image format {plot_format(path)!r}; use one of: "
                 + ", ".join(PLOT_FORMATS),
                 path=path,
             )
-    inputs = [getattr(args, "trajectory", None)] if getattr(args, "trajectory", None) else []
-    seen = {}
+    inputs = verb_inputs(args)
+    seen: list[tuple[str, str]] = []
     for flag, path in targets:
         try:
             files.check_target(path, inputs)
         except CrossingError as e:
             where = flag if path and str(path) in str(e) else f"{flag} {path!r}"
             raise CrossingError(f"{where}: {e}", **e.data) from None
-        key = os.path.abspath(path)
-        if key in seen:
-            raise CrossingError(
-                f"{flag} {path}: the same file as {seen[key]}; use distinct files", path=path
-            )
-        seen[key] = flag
+        for other in inputs:
+            if _same(path, other):
+                raise CrossingError(
+                    f"{flag} {path}: is also an input of this command ({other}); write to "
+                    "another file",
+                    path=path,
+                )
+        for other_path, other_flag in seen:
+            if _same(path, other_path) or os.path.abspath(path) == os.path.abspath(other_path):
+                raise CrossingError(
+                    f"{flag} {path}: the same file as {other_flag}; use distinct files",
+                    path=path,
+                )
+        seen.append((path, flag))

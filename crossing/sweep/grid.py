@@ -222,6 +222,7 @@ def parse_grid(specs: Sequence[str] | Mapping[str, Any]) -> dict[str, list[Any]]
             if isinstance(v, str):
                 items.append(parse_grid_spec(f"{k}={v}"))
             elif isinstance(v, Sequence) or isinstance(v, np.ndarray):
+                _check_count(str(k).strip(), v)  # before a range(10**9) is listed
                 vals = [x.item() if isinstance(x, np.generic) else x for x in v]
                 items.append((str(k).strip(), vals))
             else:
@@ -247,12 +248,7 @@ def parse_grid(specs: Sequence[str] | Mapping[str, Any]) -> dict[str, list[Any]]
             raise ProblemError(f"grid key {key!r}: give a problem dot key", grid_key=str(key))
         if _length(vals) == 0:
             raise ProblemError(f"grid key {key} has no values", grid_key=key)
-        if _length(vals) > MAX_CASES:
-            raise ProblemError(
-                f"grid key {key}: more than {MAX_CASES:,} values, more than a sweep holds; "
-                "give fewer",
-                grid_key=key,
-            )
+        _check_count(key, vals)
         vals = list(vals)
         seen: dict[str, int] = {}
         for v in vals:
@@ -274,6 +270,15 @@ def parse_grid(specs: Sequence[str] | Mapping[str, Any]) -> dict[str, list[Any]]
         )
     check_size(grid, 1)
     return grid
+
+
+def _check_count(key: str, values: Any) -> None:
+    """Refuse more values than a sweep holds, before they are listed."""
+    if _length(values) > MAX_CASES:
+        raise ProblemError(
+            f"grid key {key}: more than {MAX_CASES:,} values, more than a sweep holds; give fewer",
+            grid_key=key,
+        )
 
 
 def _length(values: Any) -> int:
