@@ -26,7 +26,82 @@ __all__ = [
     "tree_is_depth_first",
     "nonlinear_effects",
     "energies",
+    "integrate",
+    "difference",
+    "normalize",
+    "neutral",
+    "rpy_of",
+    "rpy_jacobian_inverse",
+    "rpy_jacobian_derivative",
+    "joint_dofs",
 ]
+
+
+def integrate(model: pin.Model, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """(nq,) configuration reached from ``q`` (nq,) by the tangent motion ``v`` (nv,).
+
+    ``q (+) v`` on the configuration manifold (Lie group): plain ``q + v`` for revolute
+    and prismatic joints, the exponential map for ball joints (unit quaternions) and
+    continuous joints (unit complex numbers).
+    """
+    return pin.integrate(model, np.asarray(q, float), np.asarray(v, float))
+
+
+def difference(model: pin.Model, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+    """(nv,) tangent motion ``v`` with ``integrate(q0, v) = q1`` (``q1 (-) q0``)."""
+    return pin.difference(model, np.asarray(q0, float), np.asarray(q1, float))
+
+
+def normalize(model: pin.Model, q: np.ndarray) -> np.ndarray:
+    """(nq,) ``q`` with its quaternions (ball joints) and unit complex numbers normalised."""
+    out = np.array(q, dtype=float)
+    pin.normalize(model, out)
+    return out
+
+
+def neutral(model: pin.Model) -> np.ndarray:
+    """(nq,) neutral configuration (zero angles, identity quaternions)."""
+    return pin.neutral(model)
+
+
+def joint_dofs(model: pin.Model) -> list[tuple[str, int, int, int, int, str]]:
+    """(name, idx_q, nq, idx_v, nv, shortname) of every joint 1..njoints-1."""
+    out = []
+    for j in range(1, model.njoints):
+        jm = model.joints[j]
+        out.append((model.names[j], jm.idx_q, jm.nq, jm.idx_v, jm.nv, jm.shortname()))
+    return out
+
+
+def rpy_of(R: np.ndarray) -> np.ndarray:
+    """(3,) roll, pitch, yaw [rad] of a rotation, ``R = Rz(yaw) Ry(pitch) Rx(roll)``."""
+    return pin.rpy.matrixToRpy(np.asarray(R, float))
+
+
+def rpy_jacobian_inverse(rpy: np.ndarray) -> np.ndarray:
+    """(3, 3) ``Jinv`` with ``d(rpy)/dt = Jinv omega``, omega in world axes [rad/s].
+
+    Singular at pitch = +-pi/2 (gimbal lock): entries grow like 1 / cos(pitch).
+    """
+    return pin.rpy.computeRpyJacobianInverse(np.asarray(rpy, float), pin.ReferenceFrame.WORLD)
+
+
+def rpy_jacobian_derivative(rpy: np.ndarray, rpy_dot: np.ndarray) -> np.ndarray:
+    """(3, 3) time derivative of the world rpy Jacobian (``omega = J d(rpy)/dt``)."""
+    return pin.rpy.computeRpyJacobianTimeDerivative(
+        np.asarray(rpy, float), np.asarray(rpy_dot, float), pin.ReferenceFrame.WORLD
+    )
+
+
+def frame_rotation(model: pin.Model, data: pin.Data, fid: int) -> np.ndarray:
+    """(3, 3) world rotation of a frame from the joint placements (after forward kinematics)."""
+    f = model.frames[fid]
+    return data.oMi[f.parentJoint].rotation @ f.placement.rotation
+
+
+def frame_velocity(model: pin.Model, data: pin.Data, fid: int) -> np.ndarray:
+    """(6,) velocity [linear; angular] of a frame in LOCAL_WORLD_ALIGNED (after FK with v)."""
+    return pin.getFrameVelocity(model, data, fid, LWA).vector.copy()
 
 
 def frame_id(model: pin.Model, name: str) -> int:
@@ -267,17 +342,29 @@ def frame_names(model: pin.Model) -> list[str]:
 
 
 def frame_support(model: pin.Model, fid: int) -> list[int]:
-    """Indices in v of the joints that move frame ``fid`` (root to frame)."""
+    """Indices in v of the joints that move frame ``fid`` (root to frame; every dof)."""
     jid = model.frames[fid].parentJoint
-    return [model.joints[j].idx_v for j in model.supports[jid] if j > 0]
+    return [
+        model.joints[j].idx_v + c
+        for j in model.supports[jid]
+        if j > 0
+        for c in range(model.joints[j].nv)
+    ]
 
 
 def joint_table(model: pin.Model) -> list[tuple[str, int, float, float]]:
-    """(name, idx_q, lower, upper) of every 1-dof joint; limits [rad or m], +-inf if none."""
+    """(name, idx_q, lower, upper) of every joint; limits [rad or m], +-inf if none.
+
+    Joints with more than one position coordinate (ball joints' quaternions, continuous
+    joints' unit complex numbers) have no position range: (-inf, inf).
+    """
     lo, up = model.lowerPositionLimit, model.upperPositionLimit
     out = []
     for j in range(1, model.njoints):
         iq = model.joints[j].idx_q
+        if model.joints[j].nq != 1:
+            out.append((model.names[j], iq, -np.inf, np.inf))
+            continue
         out.append((model.names[j], iq, float(lo[iq]), float(up[iq])))
     return out
 

@@ -104,6 +104,8 @@ def path_poses(
             # product; Clenshaw's chebval costs ~10x more ufunc calls)
             u = 2.0 * np.clip(s, -TABLE_SLACK, 1.0 + TABLE_SLACK) - 1.0
             qs = cheb.chebvander(u, TABLE_DEGREE) @ coef
+            if mech.nq != mech.nv:  # back on the manifold (unit quaternions)
+                qs = np.array([mech.normalize(q) for q in qs])
             if inside.all():  # the usual: every start in one batch, no per-pose lists
                 solved = _already_solved(mech, X, qs)
                 return _continue(mech, X, q0, check_workspace, labels, qs, solved=solved)
@@ -236,7 +238,7 @@ def _continue(
             n0 = float(d0 @ d0)
             if n0 > 0.0:
                 r = float(np.clip((X[k] - X[k - 1]) @ d0 / n0, -2.0, 2.0))
-                guesses.append(out[-1].q + r * (out[-1].q - out[-2].q))
+                guesses.append(mech.integrate(out[-1].q, r * mech.difference(out[-2].q, out[-1].q)))
         guesses.append(q_prev)
         err = None
         for g in guesses:

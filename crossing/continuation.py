@@ -74,14 +74,17 @@ def leg_groups(mech: ClosedLoopMechanism) -> list[LegGroup]:
     inner loops of a pantograph) are watched through the sign of the whole ``[Jc; Jt]``.
     """
     m = mech.model
-    names = {m.joints[j].idx_v: m.names[j] for j in range(1, m.njoints)}
+    names = {}
+    for name, _iq, _nq, iv, nvj, _ in _pin.joint_dofs(m):
+        for c in range(iv, iv + nvj):
+            names[c] = name
     row = 0
     blocks = []  # (closure, rows, joints moving its rows, the two sides)
     for c, (fa, fb) in zip(mech.closures, mech._closure_frames, strict=True):
         sa, sb = set(_pin.frame_support(m, fa)), set(_pin.frame_support(m, fb))
         blocks.append((c, tuple(range(row, row + c.n_rows)), sa ^ sb, (sa - sb, sb - sa)))
         row += c.n_rows
-    task_cols: set[int] = set()
+    task_cols: set[int] = set(mech.idle_columns)  # idle rows E(q) couple their joints
     for fid in mech._task_frames:
         task_cols |= set(_pin.frame_support(m, fid))
     groups: list[LegGroup] = []
@@ -206,7 +209,7 @@ def follow_path(
     _check_pose(mech, kin.q, 0, s[0], check_limits)
     for k in range(1, len(s)):
         kin = _advance(mech, path, s[k - 1], s[k], kins[-1], max_step, tol, counter)
-        dq = kin.q - kins[-1].q
+        dq = mech.difference(kins[-1].q, kin.q)
         j = int(np.argmax(np.abs(dq)))
         if abs(dq[j]) > max_jump:
             raise UnreachablePoseError(
@@ -332,10 +335,10 @@ def _advance(mech, path, s0, s1, kin, max_step, tol, counter) -> KinematicState:
         speed = float(np.max(np.abs(dqds)))
         h = min(h, s1 - sig, max_step / speed if speed > 0 else np.inf)
         while True:
-            pred = kin.q + h * dqds
+            pred = mech.integrate(kin.q, h * dqds)
             new = _correct(mech, np.asarray(path(sig + h), float), pred, tol, 6, counter)
             if new is not None:
-                corr = float(np.max(np.abs(new.q - pred)))
+                corr = float(np.max(np.abs(mech.difference(pred, new.q))))
                 if corr <= 0.5 * max(h * speed, 1e-9) + 1e-9:
                     break
             h *= 0.5
@@ -367,7 +370,7 @@ def _correct(mech, x, q, tol, max_iter, counter) -> KinematicState | None:
             dq = np.linalg.solve(_stack(kin), -_residual(kin, x))
         except np.linalg.LinAlgError:
             return None
-        kin = mech.evaluate(kin.q + dq)
+        kin = mech.evaluate(mech.integrate(kin.q, dq))
         counter[0] += 1
     err = residual_norm(kin, x)
     return kin if err <= 1e3 * tol * scale else None  # NaN fails too

@@ -2,7 +2,11 @@
 
 The square system ``[Jc; Jt]`` (closure Jacobian stacked with the task Jacobian, nv x nv)
 maps joint velocities to (closure velocity = 0, task velocity). It is singular only at
-Type 1 (serial) singularities, so it stays invertible through a Type 2 crossing.
+Type 1 (serial) singularities, so it stays invertible through a Type 2 crossing. With
+idle motions, ``Jc`` carries the idle rows ``E(q)`` of the mechanism (``E v = 0``): the
+velocities and accelerations solved here are the minimum-norm ones (no idle component),
+and Newton steps are minimum-norm too. Configurations move by ``mech.integrate``
+(the Lie group of the joints: quaternions for ball joints).
 """
 
 from __future__ import annotations
@@ -13,7 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from crossing.errors import UnreachablePoseError
+from crossing import _pin
+from crossing.errors import CrossingError, UnreachablePoseError
 from crossing.mechanism import ClosedLoopMechanism, KinematicState
 
 __all__ = ["MotionState", "solve_pose", "joint_velocity", "joint_acceleration", "motion_state"]
@@ -25,7 +30,8 @@ class MotionState:
 
     Attributes:
         x, xd, xdd: (nt,) task position [m, rad], velocity, acceleration.
-        q, qd, qdd: (nv,) joint positions [rad, m], velocities, accelerations.
+        q: (nq,) joint positions [rad, m; quaternions for ball joints].
+        qd, qdd: (nv,) joint velocities and accelerations.
         kin: the :class:`KinematicState` at q.
     """
 
@@ -89,13 +95,21 @@ def solve_pose(
             f"pose must be {mech.n_task} finite numbers ({', '.join(mech.task_names)}), got {x}",
             x=x,
         )
+    if mech.analysed is None:
+        raise CrossingError(
+            f"{mech.name}: its closure rows are redundant or it has idle motions, decided at an "
+            "assembled configuration: give the mechanism a seed (crossing.assembly.assemble, "
+            "then mech.set_seed)"
+        )
     if q_guess is None:
         if mech.ik_guess is None:
-            q = np.zeros(mech.nq)
+            q = _pin.neutral(mech.model) if mech.nq != mech.nv else np.zeros(mech.nq)
         else:
             q = np.asarray(mech.ik_guess(x), dtype=float)
     else:
         q = np.array(q_guess, dtype=float)
+    if mech.nq != mech.nv:
+        q = mech.normalize(q)
     kin = mech.evaluate(q)
     scale = 1.0 + max(map(abs, xs), default=0.0)
     err = residual_norm(kin, x)
@@ -114,7 +128,7 @@ def solve_pose(
         at_roundoff = err <= 1e-12 * scale
         step = 1.0
         for _ls in range(2 if at_roundoff else 20):
-            kin_new = mech.evaluate(q + step * dq)
+            kin_new = mech.evaluate(mech.integrate(q, step * dq))
             err_n = residual_norm(kin_new, x)
             if err_n < err:  # False for NaN
                 break
@@ -122,7 +136,7 @@ def solve_pose(
         else:
             if at_roundoff:
                 break
-        q = q + step * dq
+        q = mech.integrate(q, step * dq)
         kin, err = kin_new, err_n
     if not err <= 1e-9 * scale:  # NaN fails too
         raise UnreachablePoseError(

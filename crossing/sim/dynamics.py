@@ -126,7 +126,8 @@ class ClosedLoopDynamics:
         cdrift, _ = m.drifts(q, v)
         M = self.mass_matrix(q)
         h = _pin.nonlinear_effects(m.model, m.data, q, v) + self.friction * v
-        Jc, phi = kin.closure_jacobian, kin.closure
+        nr = m.n_rows  # the real closure rows: idle motions are free in the dynamics
+        Jc, phi, cdrift = kin.closure_jacobian[:nr], kin.closure[:nr], cdrift[:nr]
         nv, nc = M.shape[0], Jc.shape[0]
         K = np.zeros((nv + nc, nv + nc))
         K[:nv, :nv], K[:nv, nv:], K[nv:, :nv] = M, Jc.T, Jc

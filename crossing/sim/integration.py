@@ -1,5 +1,10 @@
 """Fixed-step RK4 over a sample grid, with its guards (step bounds, cost bound, progress).
 
+The configuration moves on the joints' Lie group: every stage is ``q (+) h k``
+(:meth:`crossing.mechanism.ClosedLoopMechanism.integrate`, quaternions for ball joints),
+the velocity stages are tangent (nv,); with revolute and prismatic joints only this is
+the plain RK4 on ``q``.
+
 Each interval of the sample grid is split into ``ceil(dt / step)`` equal RK4 steps, so
 every sample (and the crossing instant, one of them for the crossing laws) is an
 integration node. The cost is proportional to the number of RK4 steps; more than
@@ -185,7 +190,8 @@ def integrate(
         u, _ = effort(t, q, v)
         return v, dyn.acceleration(q, v, u)
 
-    q, v = np.array(q0, float), np.array(v0, float)
+    step_q = dyn.mech.integrate  # q (+) dq on the joints' Lie group (q + dq if nq == nv)
+    q, v = dyn.mech.normalize(np.asarray(q0, float)), np.array(v0, float)
     Q, V, A, U, D = [], [], [], [], []
     failure = ""
 
@@ -209,10 +215,10 @@ def integrate(
                 for i in range(n):
                     t = t0 + i * h
                     k1q, k1v = f(t, q, v)
-                    k2q, k2v = f(t + h / 2, q + h / 2 * k1q, v + h / 2 * k1v)
-                    k3q, k3v = f(t + h / 2, q + h / 2 * k2q, v + h / 2 * k2v)
-                    k4q, k4v = f(t + h, q + h * k3q, v + h * k3v)
-                    q = q + h / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
+                    k2q, k2v = f(t + h / 2, step_q(q, h / 2 * k1q), v + h / 2 * k1v)
+                    k3q, k3v = f(t + h / 2, step_q(q, h / 2 * k2q), v + h / 2 * k2v)
+                    k4q, k4v = f(t + h, step_q(q, h * k3q), v + h * k3v)
+                    q = step_q(q, h / 6 * (k1q + 2 * k2q + 2 * k3q + k4q))
                     v = v + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
             except np.linalg.LinAlgError:
                 failure = f"the KKT matrix became singular after t = {t0:.6g} s (Jc lost rank)"

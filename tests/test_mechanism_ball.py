@@ -1,0 +1,138 @@
+"""Ball joints (nq != nv) and an idle rod spin in a closed loop: the spatial RSSR four-bar.
+
+References: numeric Pinocchio forward kinematics called directly, finite differences
+along curves on the configuration manifold (pin.integrate), the rod axis (the spin is
+about it), the virtual-power balance of the tree RNEA.
+"""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from mechanism_models import rssr
+
+from crossing.continuation import follow_path
+from crossing.dynamics import efforts
+from crossing.errors import ModelError
+from crossing.kinematics import joint_acceleration, joint_velocity, motion_state, solve_pose
+from crossing.mechanism import ClosedLoopMechanism, Closure, TaskCoordinate
+from crossing.singularity import type2_indicator, uncontrollable_motion
+
+
+@pytest.fixture(scope="module")
+def rig():
+    return rssr()
+
+
+def _pin_closure_task(mech, q):
+    """(closure (3,), roll) from Pinocchio's frame placements, read independently."""
+    m = mech.model
+    d = m.createData()
+    pin.framesForwardKinematics(m, d, q)
+    a = d.oMf[m.getFrameId("rod_end")].translation
+    b = d.oMf[m.getFrameId("rocker_tip")].translation
+    roll = pin.rpy.matrixToRpy(d.oMf[m.getFrameId("rocker_frame")].rotation)[0]
+    return a - b, roll
+
+
+def test_idle_spin_found_by_rank(rig):
+    mech, _ = rig
+    assert (mech.nq, mech.nv) == (6, 5)
+    assert mech.idle.count == 1 and mech.idle.joints == ("ball",)
+    assert mech.mobility == 2  # nv 5 less 3 closure rows: the crank and the spin
+    N = mech.idle.basis[:, 0]
+    # the spin is about the rod's own axis: local x of the ball's child frame
+    np.testing.assert_allclose(np.abs(N), [0, 1, 0, 0, 0], atol=1e-12)
+
+
+def test_poses_solved_on_the_manifold(rig):
+    mech, q0 = rig
+    q = q0
+    for roll in np.linspace(0.6, 0.8, 5):
+        kin = solve_pose(mech, np.array([roll]), q)
+        q = kin.q
+        c, r = _pin_closure_task(mech, q)
+        assert np.max(np.abs(c)) < 1e-12 and abs(r - roll) < 1e-12
+        assert abs(np.linalg.norm(q[1:5]) - 1.0) < 1e-14
+
+
+def test_velocity_acceleration_finite_differences_and_min_norm(rig):
+    mech, q0 = rig
+    kin = solve_pose(mech, np.array([0.7]), q0)
+    rng = np.random.default_rng(3)
+    xd, xdd = rng.normal(size=1), rng.normal(size=1)
+    qd = joint_velocity(kin, xd)
+    qdd = joint_acceleration(mech, kin, qd, xdd)
+    N = mech.idle.basis[:, 0]
+    assert abs(qd @ N) < 1e-14 and abs(qdd @ N) < 1e-13  # zero idle velocity / acceleration
+    h = 1e-4
+
+    def at(t):
+        return _pin_closure_task(mech, pin.integrate(mech.model, kin.q, t * qd + 0.5 * t * t * qdd))
+
+    (cm, rm), (c0, r0), (cp, rp) = at(-h), at(0.0), at(h)
+    assert abs((rp - rm) / (2 * h) - xd[0]) < 1e-7
+    assert abs((rp - 2 * r0 + rm) / h**2 - xdd[0]) < 1e-5
+    np.testing.assert_allclose((cp - cm) / (2 * h), 0, atol=1e-8)
+    np.testing.assert_allclose((cp - 2 * c0 + cm) / h**2, 0, atol=1e-5)
+
+
+def test_idle_motion_is_not_a_type2_singularity(rig):
+    mech, q0 = rig
+    kin = solve_pose(mech, np.array([0.7]), q0)
+    real = np.vstack([kin.closure_jacobian[: mech.n_rows], mech.S])  # (4, 5)
+    null = np.linalg.svd(real)[2][-1]
+    np.testing.assert_allclose(abs(null @ mech.idle.basis[:, 0]), 1.0, atol=1e-9)
+    assert abs(type2_indicator(mech, kin)) > 1e-3
+    um = uncontrollable_motion(mech, kin)
+    assert abs(um.n @ mech.idle.basis[:, 0]) < 1e-9  # n excludes the idle motion
+
+
+def test_efforts_balance_virtual_power(rig):
+    mech, q0 = rig
+    st = motion_state(mech, np.array([0.7]), np.array([0.8]), np.array([-1.5]), q0)
+    eff = efforts(mech, st)
+    tau_tree = pin.rnea(mech.model, mech.model.createData(), st.q, st.qd, st.qdd)
+    # any closure-compatible, idle-free virtual velocity: the actuator does the tree's power
+    for xd in (np.array([1.0]), np.array([-0.3])):
+        dq = joint_velocity(st.kin, xd)
+        assert abs(eff.tau @ (mech.S @ dq) - tau_tree @ dq) < 1e-10
+
+
+def test_continuation_along_roll(rig):
+    mech, q0 = rig
+    pp = follow_path(mech, lambda s: np.array([0.6 + 0.3 * s]), np.linspace(0, 1, 7), q0)
+    for q, x in zip(pp.q, pp.x, strict=True):
+        c, r = _pin_closure_task(mech, q)
+        assert np.max(np.abs(c)) < 1e-11 and abs(r - x[0]) < 1e-12
+    assert pp.type2_changes == []
+
+
+def test_count_rule_names_the_idle_motion(rig):
+    mech, q0 = rig
+    with pytest.raises(
+        ModelError, match=r"1 of them idle.*joints ball.*task coordinates are too many"
+    ):
+        ClosedLoopMechanism(
+            name="rssr2",
+            model=mech.model,
+            closures=mech.declared_closures,
+            actuated=["crank"],
+            tasks=[
+                TaskCoordinate("roll", "rocker_frame", "rx"),
+                TaskCoordinate("z", "rocker_tip", "z"),
+            ],
+            seed=q0,
+        )
+
+
+def test_task_coordinate_that_cannot_move(rig):
+    mech, q0 = rig
+    with pytest.raises(ModelError, match=r"task coordinate x .*cannot move"):
+        ClosedLoopMechanism(
+            name="rssr3",
+            model=mech.model,
+            closures=[Closure("S2", "rod_end", "rocker_tip")],
+            actuated=["crank"],
+            tasks=[TaskCoordinate("x", "rocker_tip", "x")],
+            seed=q0,
+        )
