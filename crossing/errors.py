@@ -64,3 +64,11 @@ class InvalidMotionError(CrossingError):
 
 class TrajectoryFileError(CrossingError):
     """A trajectory CSV is malformed or does not match the robot."""
+
+
+class AssemblyError(ModelError):
+    """No assembly found from the start configuration, or only a singular one.
+
+    The message gives the residual reached; the start (robot.reference, keyframe, q0)
+    has to change.
+    """
