@@ -54,7 +54,7 @@ def _pose_table(mech: ClosedLoopMechanism, path, key: tuple) -> np.ndarray | Non
     try:
         X = np.array([path(float(v)) for v in s])
         if mech.seed is not None:  # no analytic IK: continuation from the seed
-            kins = _follow(mech, X, None, False, None, TABLE_TOL)
+            kins = _follow(mech, X, None, False, None, TABLE_TOL, s=s)
         else:
             kins = _continue(mech, X, None, False, None, tol=TABLE_TOL)
         coef = cheb.chebfit(u, np.array([k.q for k in kins]), TABLE_DEGREE)
@@ -113,19 +113,23 @@ def path_poses(
             if mech.seed is not None:
                 starts = None  # poses off the interpolant: follow them all
     if mech.seed is not None and starts is None:
-        return _follow(mech, X, q0, check_workspace, labels)
+        return _follow(mech, X, q0, check_workspace, labels, s=s)
     return _continue(mech, X, q0, check_workspace, labels, starts)
 
 
-def _follow(mech, X, q0, check_workspace, labels, tol: float = 1e-12) -> list[KinematicState]:
+def _follow(
+    mech, X, q0, check_workspace, labels, tol: float = 1e-12, s=None
+) -> list[KinematicState]:
     """The poses ``X`` (N, nt) by :func:`crossing.continuation.follow_path` from the seed.
 
     For robots with no analytic inverse kinematics (``mech.seed`` set): the poses are
-    joined by straight segments (parameter = sample index) and followed by predictor +
-    Newton with step control from ``q0`` (else the seed), so that a switch of working
-    mode, a jump of a joint or a joint limit is refused, never taken; the Type 2 sign
-    changes are those of the motion (the planned crossing; callers refuse extra ones).
-    Each pose then passes the robot's workspace check (``check_workspace``).
+    joined by straight segments and followed by predictor + Newton with step control
+    from ``q0`` (else the seed), so that a switch of working mode, a jump of a joint or a
+    joint limit is refused, never taken; the Type 2 sign changes are those of the motion
+    (the planned crossing; callers refuse extra ones). The segments' parameter is the
+    poses' path parameter ``s`` (N,) when given and increasing, else the fraction of the
+    samples on [0, 1], so that messages speak of s on [0, 1]. Each pose then passes the
+    robot's workspace check (``check_workspace``).
     """
     from crossing.continuation import follow_path
 
@@ -133,32 +137,38 @@ def _follow(mech, X, q0, check_workspace, labels, tol: float = 1e-12) -> list[Ki
     n = len(X)
     if n == 0:
         return []
+    par = None if s is None else np.asarray(s, float)
+    if par is None or par.shape != (n,) or (n > 1 and not np.all(np.diff(par) > 0)):
+        par = np.linspace(0.0, 1.0, n) if n > 1 else np.zeros(1)
+
+    def seg(sig: float) -> int:
+        return min(max(int(np.searchsorted(par, sig, side="right")) - 1, 0), max(n - 2, 0))
 
     def poly(sig: float) -> np.ndarray:
-        j = int(sig)
-        if j == sig and 0 <= j < n:
-            return X[j]  # the samples exactly
-        k = min(max(int(np.floor(sig)), 0), max(n - 2, 0))
-        return X[k] + (sig - k) * (X[min(k + 1, n - 1)] - X[k])
+        k = seg(sig)
+        if n == 1:
+            return X[0]
+        if sig == par[k]:
+            return X[k]  # the samples exactly
+        if sig == par[k + 1]:
+            return X[k + 1]
+        return X[k] + (sig - par[k]) / (par[k + 1] - par[k]) * (X[k + 1] - X[k])
 
     def tangent(sig: float) -> np.ndarray:
-        k = min(max(int(np.floor(sig)), 0), max(n - 2, 0))
         if n == 1:
             return np.zeros(X.shape[1])
-        # on a knot, the segment ahead (continuation always moves forward)
-        return X[k + 1] - X[k]
+        k = seg(sig)  # on a knot, the segment ahead (continuation always moves forward)
+        return (X[k + 1] - X[k]) / (par[k + 1] - par[k])
 
     poly.tangent = tangent  # type: ignore[attr-defined]
     seed = mech.seed if q0 is None else np.asarray(q0, float)
     try:
-        pp = follow_path(
-            mech, poly, np.arange(n, dtype=float), seed, check_limits=check_workspace, tol=tol
-        )
+        pp = follow_path(mech, poly, par, seed, check_limits=check_workspace, tol=tol)
     except UnreachablePoseError as e:
-        k = e.data.get("s")
-        if labels is None or k is None:
+        sv = e.data.get("s")
+        if labels is None or sv is None:
             raise
-        k = int(round(float(k)))
+        k = int(np.argmin(np.abs(par - float(sv))))
         raise UnreachablePoseError(f"{labels(k)}: {e}", x=X[k], index=k) from None
     out = pp.kin
     if check_workspace:

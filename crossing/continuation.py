@@ -344,9 +344,9 @@ def _advance(mech, path, s0, s1, kin, max_step, tol, counter) -> KinematicState:
             h *= 0.5
             if h < hmin:
                 raise UnreachablePoseError(
-                    f"{mech.name}: the continuation stalls at s = {sig:.6g} on the way to "
-                    f"s = {s1:.6g} (pose {_fmt(mech, path(sig))}): a Type 1 singularity or "
-                    "the workspace boundary; move the path inside the workspace",
+                    f"{mech.name}: the continuation stalls at path parameter s = {sig:.6g} "
+                    f"(pose {_fmt(mech, path(sig))}, next sample at s = {s1:.6g}): a Type 1 "
+                    "singularity or the workspace boundary; move the path inside the workspace",
                     s=float(sig),
                 )
         sig = s1 if s1 - (sig + h) <= 1e-15 * max(1.0, abs(s1)) else sig + h

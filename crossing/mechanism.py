@@ -212,6 +212,9 @@ class ClosedLoopMechanism:
                     f"with {m.joints[jid].nv})"
                 )
             self._act_idx.append(m.joints[jid].idx_v)
+        jms = [m.joints[_pin.joint_id(m, j)] for j in self.actuated]
+        self._act_q = np.array([jm.idx_q for jm in jms], dtype=int)
+        self._act_plain = all(jm.nq == 1 for jm in jms)  # positions are q entries
         self.S = np.zeros((len(self.actuated), m.nv))
         self.S[np.arange(len(self.actuated)), self._act_idx] = 1.0
         if self.effort_units is None:
@@ -224,6 +227,7 @@ class ClosedLoopMechanism:
         nrows = sum(c.n_rows for c in self.closures)
         self._set_rows(list(range(nrows)))
         self.analysed = False
+        self.mobility = m.nv - nrows  # as declared; analyse() decides by rank
         if self.seed is not None:
             self.seed = _pin.normalize(m, self.seed)
             self.analyse(self.seed)
@@ -470,6 +474,33 @@ class ClosedLoopMechanism:
     def actuated_indices(self) -> list[int]:
         """Indices of the actuated joints in v."""
         return list(self._act_idx)
+
+    @property
+    def actuated_q_indices(self) -> list[int]:
+        """Indices in q of the actuated joints (their first coordinate)."""
+        m = self.model
+        return [m.joints[_pin.joint_id(m, j)].idx_q for j in self.actuated]
+
+    def actuated_positions(self, Q: np.ndarray) -> np.ndarray:
+        """(..., na) actuated joint positions [rad or m] of configurations ``Q`` (..., nq).
+
+        A revolute or prismatic joint's coordinate; a continuous joint (unit complex
+        number ``(cos, sin)``, nq = 2) its angle ``atan2(sin, cos)``, unwrapped along the
+        first axis of a stack of samples (N, nq) so that it stays continuous.
+        """
+        Q = np.asarray(Q, float)
+        if self._act_plain:
+            return Q[..., self._act_q]
+        m = self.model
+        cols = []
+        for j in self.actuated:
+            jm = m.joints[_pin.joint_id(m, j)]
+            if jm.nq == 1:
+                cols.append(Q[..., jm.idx_q])
+            else:
+                a = np.arctan2(Q[..., jm.idx_q + 1], Q[..., jm.idx_q])
+                cols.append(np.unwrap(a, axis=0) if a.ndim == 1 else a)
+        return np.stack(cols, axis=-1) if cols else np.zeros((*Q.shape[:-1], 0))
 
     def _index_rows(self) -> None:
         """Index arrays that gather every closure and task row from one stack per quantity.

@@ -290,7 +290,7 @@ def sample_law(
         x=X,
         xd=XD,
         xdd=XDD,
-        q=Q[:, ai],
+        q=mech.actuated_positions(Q),
         qd=QD[:, ai],
         qdd=QDD[:, ai],
         tau=tau,

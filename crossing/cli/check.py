@@ -1,6 +1,7 @@
 """``crossing check``: print the crossing analysis of a problem (no plan, no file).
 
-Where the problem's line meets the Type 2 locus, ``t_s``, the Type 1 margin, the terms
+The mechanism's mobility and idle motions (how many, which joints), then where the
+problem's line meets the Type 2 locus, ``t_s``, the Type 1 margin, the terms
 of the crossing condition, the required acceleration, and the design sensitivities.
 Exit 0.
 """
@@ -29,6 +30,11 @@ def cmd_check(args) -> int:
     ana = analyse_crossing(mech, path, problem.crossing_speed)
     names = mech.task_names
     print(f"problem        {problem.name} (robot {mech.name})")
+    print(
+        f"mobility       {mech.mobility} (nv = {mech.nv} less {mech.n_rows} independent "
+        f"closure rows of {sum(c.n_rows for c in mech.declared_closures)})"
+    )
+    print(f"idle motions   {mech.idle.describe()}")
     print(f"crossing at    s* = {ana.s_star:.10g} (path parameter), t = {problem.crossing_time}")
     print(
         "point          "

@@ -159,11 +159,12 @@ def make_controller(
     if name == "feedforward":
         return lambda t, q, v: plan.tau_at(t)
     ai = list(nominal.actuated_indices)
+    pos = nominal.actuated_positions  # q (nq,) -> actuated positions (na,)
     if name == "pd":
         kp, kd = np.asarray(gains.kp, float), np.asarray(gains.kd, float)
 
         def pd(t, q, v):
-            return plan.tau_at(t) + kp * (plan.qa_at(t) - q[ai]) + kd * (plan.qad_at(t) - v[ai])
+            return plan.tau_at(t) + kp * (plan.qa_at(t) - pos(q)) + kd * (plan.qad_at(t) - v[ai])
 
         return pd
     if name != "computed-torque":

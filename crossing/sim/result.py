@@ -198,6 +198,7 @@ class SimulationResult:
     saturated_steps: int
     planned_peak: np.ndarray
     tolerance: Tolerance = DEFAULT_TOLERANCE
+    qa_full: np.ndarray | None = None
     findings: list[str] = field(default_factory=lambda: ["ok"])
     failure: str = ""
     planned_samples: int = 0
@@ -267,7 +268,7 @@ class SimulationResult:
             x=self.x,
             xd=self.xd,
             xdd=self.xdd,
-            q=self.q_full[:, ai],
+            q=self.q_full[:, ai] if self.qa_full is None else self.qa_full,
             qd=self.v_full[:, ai],
             qdd=self.a_full[:, ai],
             tau=self.tau,
