@@ -212,30 +212,42 @@ def tree_description(model: pin.Model) -> dict:
 
     Returns:
         dict with ``joints``: one dict per joint 1..njoints-1 (``parent`` joint index,
-        ``kind`` "R" or "P", ``axis`` (3,) unit vector in the joint frame, ``idx_q``,
-        ``R`` (3, 3) and ``p`` (3,) of the placement in the parent joint frame [m],
-        ``mass`` [kg], ``com`` (3,) [m] and ``inertia`` (3, 3) about the COM [kg m^2]);
-        ``frames``: name -> (parent joint, R (3, 3), p (3,)); ``gravity`` (3,) [m/s^2].
+        ``kind`` "R" (revolute), "RUB" (continuous: ``(cos, sin)``, nq = 2), "P"
+        (prismatic), "S" (ball: quaternion ``(x, y, z, w)``, nq = 4, nv = 3, angular
+        velocity in the child frame) or "U" (universal: ``axis`` then ``axis2``),
+        ``axis`` (3,) unit vector in the joint frame, ``idx_q``, ``nq``, ``idx_v``,
+        ``nv``, ``R`` (3, 3) and ``p`` (3,) of the placement in the parent joint frame
+        [m], ``mass`` [kg], ``com`` (3,) [m] and ``inertia`` (3, 3) about the COM
+        [kg m^2]); ``frames``: name -> (parent joint, R (3, 3), p (3,)); ``gravity``
+        (3,) [m/s^2].
 
     Raises:
-        ValueError: a joint is neither revolute nor prismatic (name and type given).
+        ValueError: a joint of another type (free-flyer, planar, ...; name and type given).
     """
     axes = {"X": np.array([1.0, 0, 0]), "Y": np.array([0, 1.0, 0]), "Z": np.array([0, 0, 1.0])}
     joints = []
     for i in range(1, model.njoints):
         jm = model.joints[i]
         name = jm.shortname()
-        kind, axis = None, None
-        for pre, k in (("JointModelR", "R"), ("JointModelP", "P")):
-            if name.startswith(pre) and name[len(pre) :] in axes:
+        kind, axis, axis2 = None, None, None
+        for pre, k in (("JointModelRUB", "RUB"), ("JointModelR", "R"), ("JointModelP", "P")):
+            if kind is None and name.startswith(pre) and name[len(pre) :] in axes:
                 kind, axis = k, axes[name[len(pre) :]]
         if kind is None and name in ("JointModelRevoluteUnaligned", "JointModelPrismaticUnaligned"):
             kind = "R" if "Revolute" in name else "P"
             axis = np.asarray(jm.extract().axis, float).copy()
+        if kind is None and name == "JointModelRevoluteUnboundedUnaligned":
+            kind, axis = "RUB", np.asarray(jm.extract().axis, float).copy()
+        if kind is None and name == "JointModelSpherical":
+            kind, axis = "S", np.zeros(3)
+        if kind is None and name == "JointModelUniversal":
+            kind = "U"
+            axis = np.asarray(jm.extract().axis1, float).copy()
+            axis2 = np.asarray(jm.extract().axis2, float).copy()
         if kind is None:
             raise ValueError(
-                f"joint {model.names[i]!r} is a {name}: the symbolic twin supports revolute "
-                "and prismatic joints (axis-aligned or unaligned) only"
+                f"joint {model.names[i]!r} is a {name}: the symbolic twin supports revolute, "
+                "continuous, prismatic, ball (spherical) and universal joints"
             )
         M = model.jointPlacements[i]
         Y = model.inertias[i]
@@ -245,7 +257,11 @@ def tree_description(model: pin.Model) -> dict:
                 "parent": int(model.parents[i]),
                 "kind": kind,
                 "axis": axis,
+                "axis2": axis2,
                 "idx_q": int(jm.idx_q),
+                "nq": int(jm.nq),
+                "idx_v": int(jm.idx_v),
+                "nv": int(jm.nv),
                 "R": M.rotation.copy(),
                 "p": M.translation.copy(),
                 "mass": float(Y.mass),

@@ -481,6 +481,15 @@ class ClosedLoopMechanism:
         m = self.model
         return [m.joints[_pin.joint_id(m, j)].idx_q for j in self.actuated]
 
+    @property
+    def ball_joints(self) -> tuple[tuple[str, int], ...]:
+        """(name, index in q) of every ball (spherical) joint: its quaternion's 4 entries."""
+        return tuple(
+            (name, iq)
+            for name, iq, _nq, _iv, _nv, short in _pin.joint_dofs(self.model)
+            if short == "JointModelSpherical"
+        )
+
     def actuated_positions(self, Q: np.ndarray) -> np.ndarray:
         """(..., na) actuated joint positions [rad or m] of configurations ``Q`` (..., nq).
 

@@ -297,6 +297,7 @@ def sample_law(
         type2=_DeferredIndicator(np.concatenate([Jc, Sel], axis=1)),
         q_full=Q,
         crossing_index=cidx,
+        ball_joints=mech.ball_joints,
     )
 
 

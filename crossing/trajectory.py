@@ -4,8 +4,13 @@ CSV columns, in order: ``t`` [s]; each task coordinate (``x``, ``y`` ...) [m or 
 their velocities ``<name>_d`` and accelerations ``<name>_dd``; for each actuated joint
 ``<q>``, ``<q>_d``, ``<q>_dd`` [rad or m, /s, /s^2]; each effort ``tau_<q>`` [N m or N];
 ``type2`` (signed, normalised Type 2 indicator, 0 on the locus); then ``s``, ``s_d``,
-``s_dd`` (path parameter [-], [1/s], [1/s^2]). One header row; values with 12
-significant digits. Never a NaN: writing refuses non-finite values.
+``s_dd`` (path parameter [-], [1/s], [1/s^2]); then, only for robots with ball
+(spherical) joints, each ball joint's unit quaternion ``q_<joint>_qx``, ``q_<joint>_qy``,
+``q_<joint>_qz``, ``q_<joint>_qw`` (Pinocchio's order: vector part then scalar; the
+rotation of the joint's child frame in its parent frame), read back by
+:func:`ball_joint_columns`. Robots of revolute and prismatic joints keep exactly the
+columns above. One header row; values with 12 significant digits. Never a NaN: writing
+refuses non-finite values.
 """
 
 from __future__ import annotations
@@ -21,7 +26,18 @@ import numpy as np
 
 from crossing.errors import CrossingError, TrajectoryFileError
 
-__all__ = ["Trajectory", "write_csv", "read_csv", "csv_columns", "csv_bytes"]
+__all__ = [
+    "Trajectory",
+    "write_csv",
+    "read_csv",
+    "csv_columns",
+    "csv_bytes",
+    "ball_joint_columns",
+    "QUATERNION",
+]
+
+QUATERNION = ("qx", "qy", "qz", "qw")
+"""Suffixes of a ball joint's quaternion columns (``q_<joint>_qx`` ...), in q order."""
 
 
 @dataclass
@@ -37,8 +53,10 @@ class Trajectory:
         q, qd, qdd: (N, na) actuated joint motion [rad or m].
         tau: (N, na) actuator efforts [N m or N]; at the crossing instant, the limit.
         type2: (N,) Type 2 indicator.
-        q_full: (N, nv) every joint of the tree (not written to CSV).
+        q_full: (N, nq) every joint of the tree (only ball joints written to CSV).
         crossing_index: index of the crossing instant in ``t`` (None if none).
+        ball_joints: (name, index in q) of each ball joint, whose quaternion (4 entries
+            of ``q_full`` from that index) the CSV writes after ``s_dd``.
     """
 
     robot: str
@@ -60,6 +78,7 @@ class Trajectory:
     q_full: np.ndarray | None = None
     crossing_index: int | None = None
     meta: dict = field(default_factory=dict)
+    ball_joints: tuple[tuple[str, int], ...] = ()
 
     @property
     def peak_effort(self) -> np.ndarray:
@@ -73,23 +92,64 @@ class Trajectory:
 
     def table(self) -> tuple[list[str], np.ndarray]:
         """(column names, (N, ncols) values) in CSV order."""
-        cols = csv_columns(self.task_names, self.actuator_names)
+        balls = tuple(self.ball_joints) if self.q_full is not None else ()
+        cols = csv_columns(self.task_names, self.actuator_names, [b for b, _ in balls])
         parts = [self.t[:, None], self.x, self.xd, self.xdd]
         for j in range(len(self.actuator_names)):
             parts += [self.q[:, j : j + 1], self.qd[:, j : j + 1], self.qdd[:, j : j + 1]]
         parts += [self.tau, self.type2[:, None], self.s[:, None], self.s_d[:, None]]
         parts += [self.s_dd[:, None]]
+        for _, iq in balls:
+            parts.append(np.asarray(self.q_full)[:, iq : iq + 4])
         return cols, np.hstack(parts)
 
 
-def csv_columns(task_names, actuator_names) -> list[str]:
-    """CSV column names for the given task and actuator names (see module docstring)."""
+def csv_columns(task_names, actuator_names, ball_joints=()) -> list[str]:
+    """CSV column names for the given task, actuator and ball joint names (module doc)."""
     cols = ["t", *task_names]
     cols += [f"{n}_d" for n in task_names] + [f"{n}_dd" for n in task_names]
     for a in actuator_names:
         cols += [a, f"{a}_d", f"{a}_dd"]
     cols += [f"tau_{a}" for a in actuator_names]
-    return [*cols, "type2", "s", "s_d", "s_dd"]
+    cols += ["type2", "s", "s_d", "s_dd"]
+    return cols + [f"q_{b}_{c}" for b in ball_joints for c in QUATERNION]
+
+
+def ball_joint_columns(columns: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The ball joints' quaternions ``{joint: (N, 4) (x, y, z, w)}`` of CSV columns.
+
+    ``columns``: :func:`read_csv`'s dict; the quaternion columns are those named
+    ``q_<joint>_qx`` ... ``q_<joint>_qw``.
+
+    Raises:
+        TrajectoryFileError: a joint has some of its four columns but not all, or a
+            quaternion is not of unit norm (to 1e-6: the CSV's 12 digits).
+    """
+    out: dict[str, np.ndarray] = {}
+    names = {k[2 : -len("_qx")] for k in columns if k.startswith("q_") and k[-3:-2] == "_"}
+    for b in sorted(names):
+        keys = [f"q_{b}_{c}" for c in QUATERNION]
+        have = [k in columns for k in keys]
+        if not any(have):
+            continue
+        if not all(have):
+            missing = [k for k, h in zip(keys, have, strict=True) if not h]
+            raise TrajectoryFileError(
+                f"ball joint {b}: quaternion columns {missing} missing (a ball joint has four: "
+                + ", ".join(keys)
+                + ")",
+                columns=missing,
+            )
+        quat = np.stack([columns[k] for k in keys], axis=1)
+        err = float(np.max(np.abs(np.linalg.norm(quat, axis=1) - 1.0)))
+        if err > 1e-6:
+            raise TrajectoryFileError(
+                f"ball joint {b}: the quaternion columns are not of unit norm (off by "
+                f"{err:.3g}); write q_{b}_qx..qw as a unit quaternion",
+                joint=b,
+            )
+        out[b] = quat
+    return out
 
 
 MAX_CSV_BYTES = 256 * 2**20

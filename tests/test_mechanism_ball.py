@@ -136,3 +136,28 @@ def test_task_coordinate_that_cannot_move(rig):
             tasks=[TaskCoordinate("x", "rocker_tip", "x")],
             seed=q0,
         )
+
+
+def test_sampled_trajectory_writes_ball_joints_as_quaternion_columns(rig, tmp_path):
+    from crossing.path import LinePath
+    from crossing.sampling import sample_law
+    from crossing.trajectory import ball_joint_columns, csv_columns, read_csv, write_csv
+
+    mech, _ = rig
+
+    def law(t, k):
+        t = np.asarray(t, float)
+        return [3 * t**2 - 2 * t**3, 6 * t - 6 * t**2, 6 - 12 * t][k]
+
+    traj = sample_law(mech, LinePath(np.array([0.6]), np.array([0.8])), law, np.linspace(0, 1, 21))
+    assert traj.ball_joints == (("ball", 1),)
+    path = tmp_path / "rssr.csv"
+    write_csv(traj, path)
+    cols = read_csv(path)
+    assert list(cols) == csv_columns(("roll",), ("crank",), ["ball"])
+    assert list(cols)[-4:] == ["q_ball_qx", "q_ball_qy", "q_ball_qz", "q_ball_qw"]
+    back = ball_joint_columns(cols)["ball"]
+    np.testing.assert_allclose(back, traj.q_full[:, 1:5], atol=1e-11)
+    # the crank column is the crank joint's q entry (idx_q 0), the roll the rocker's angle
+    np.testing.assert_allclose(cols["crank"], traj.q_full[:, 0], atol=1e-11)
+    np.testing.assert_allclose(cols["roll"], traj.q_full[:, 5], atol=1e-11)
