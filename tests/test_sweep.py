@@ -889,3 +889,40 @@ def test_plots_without_any_trajectory_draw_no_effort_scale():
     assert any("no case with a trajectory" in t.get_text() for t in two.axes[1].texts)
     plt.close(one)
     plt.close(two)
+
+
+def test_a_plain_script_without_main_guard_sweeps(tmp_path):
+    """A script calling ``crossing.sweep`` at top level (no ``if __name__ == "__main__":``)
+    runs once: the workers do not run it again; a planner defined in the script reaches
+    them; ``__file__`` is the script's again after the sweep."""
+    script = tmp_path / "plain_sweep.py"
+    script.write_text(
+        "import os\n"
+        "import crossing\n"
+        "print('script body ran', os.getpid())\n"
+        "def tagged(problem, method):\n"
+        "    sol = crossing.plan(problem, method)\n"
+        "    sol.message = f'planned by {os.getpid()}'\n"
+        "    return sol\n"
+        "t = crossing.sweep('five_bar_thesis', {'timing.crossing_speed': '0.8,1.2'},\n"
+        "                   'polynomial', overrides=['plan.samples=41'], workers=2,\n"
+        "                   progress=False, plan_fn=tagged)\n"
+        "print('statuses', ' '.join(t['status']))\n"
+        "print('messages', ' '.join(m.split(';')[0] for m in t['message']))\n"
+        "print('file', __file__)\n"
+    )
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    run = subprocess.run(
+        [sys.executable, str(script)], capture_output=True, text=True, env=env, timeout=120
+    )
+    assert run.returncode == 0, run.stderr[-2000:]
+    lines = run.stdout.splitlines()
+    assert [line.split()[:3] for line in lines if line.startswith("script")] == [
+        ["script", "body", "ran"]
+    ], run.stdout
+    assert "statuses ok ok" in lines
+    parent = lines[0].split()[-1]
+    workers = next(x for x in lines if x.startswith("messages")).split()[1:]
+    assert workers.count("planned") == 2 and parent not in workers
+    assert f"file {script}" in lines
+    assert "Nanny failed" not in run.stderr

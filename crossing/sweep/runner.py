@@ -182,7 +182,7 @@ def local_cluster(n_workers: int) -> Iterator[Any]:
     import dask
     import distributed
 
-    with dask.config.set(QUIET):  # read by the scheduler, the nannies and the client
+    with _main_not_rerun(), dask.config.set(QUIET):  # read by the scheduler, nannies, client
         cluster = distributed.LocalCluster(
             n_workers=n_workers,
             threads_per_worker=1,
@@ -195,13 +195,41 @@ def local_cluster(n_workers: int) -> Iterator[Any]:
         except BaseException:
             cluster.close()
             raise
-    try:
         try:
-            yield own
+            try:
+                yield own
+            finally:
+                own.close()
         finally:
-            own.close()
+            cluster.close()
+
+
+@contextmanager
+def _main_not_rerun() -> Iterator[None]:
+    """While the local cluster lives, its worker processes do not run the user's script.
+
+    Dask starts (and restarts) each worker with multiprocessing's ``spawn``, which runs
+    the parent's main module again in the child (as ``__mp_main__``) when the parent's
+    ``__main__`` has a ``__file__`` or a ``__spec__``: a plain script calling
+    ``crossing.sweep(...)`` without an ``if __name__ == "__main__":`` guard would then print
+    everything again in each worker and start a cluster of its own there ("Nanny failed
+    to start"). The workers need nothing from the script (a ``plan_fn`` defined there
+    travels by value, pickled by cloudpickle), so the two attributes are hidden from
+    multiprocessing while the cluster lives (its nannies restart dead workers) and put
+    back on exit.
+    """
+    main = sys.modules.get("__main__")
+    saved = {k: main.__dict__[k] for k in ("__file__", "__spec__") if main and k in main.__dict__}
+    for k in saved:
+        if k == "__file__":
+            del main.__dict__[k]
+        else:
+            main.__dict__[k] = None
+    try:
+        yield
     finally:
-        cluster.close()
+        if main is not None:
+            main.__dict__.update(saved)
 
 
 def _check_workers(client: Any, what: str) -> None:
