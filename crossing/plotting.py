@@ -4,7 +4,9 @@
 y axis per unit), the Type 2 indicator against the path parameter ``s`` with the crossing
 marked, and the path over the Type 2 locus in the plane of the first two task
 coordinates, the other task coordinates held at the crossing pose (the slice through
-the crossing). The locus is traced as a curve from the crossing point (predictor along
+the crossing); when that slice touches the locus in a point only (the 3-RRR's line,
+which moves mostly in ``phi``), the first pair of task coordinates whose slice cuts it
+along a curve. The locus is traced as a curve from the crossing point (predictor along
 the secant, corrector along the normal, every pose solve warm-started from the previous
 point), a few hundred pose solves at most instead of a grid.
 """
@@ -29,10 +31,12 @@ def locus_curve(
     *,
     steps: int = 45,
     budget_s: float = 0.6,
+    axes: tuple[int, int] = (0, 1),
 ) -> np.ndarray:
-    """The Type 2 locus through ``point`` in the plane of the first two task coordinates.
+    """The Type 2 locus through ``point`` in the plane of two task coordinates.
 
-    The other task coordinates are held at ``point[2:]``. Traced in both directions from
+    The plane of task coordinates ``axes`` (default: the first two); the other task
+    coordinates are held at their values in ``point``. Traced in both directions from
     ``point`` until it leaves the window, closes on itself, meets an unreachable pose, or
     the time budget runs out.
 
@@ -40,19 +44,22 @@ def locus_curve(
         mech: the mechanism.
         point: (nt,) a pose on (or within round-off of) the locus [m, rad].
         q_seed: (nq,) joint positions at ``point`` (the warm start).
-        xlim: the window in the first task coordinate (low, high) [m or rad].
-        ylim: the window in the second task coordinate (low, high) [m or rad].
+        xlim: the window in task coordinate ``axes[0]`` (low, high) [m or rad].
+        ylim: the window in task coordinate ``axes[1]`` (low, high) [m or rad].
         steps: points per window diagonal (step length = diagonal / steps).
         budget_s: wall-time budget [s] over both directions.
+        axes: the indices of the two task coordinates of the plane.
 
     Returns:
-        (M, 2) points of the curve in order (may be empty if ``point`` is not on the locus).
+        (M, 2) points of the curve in order, M >= 2; empty (0, 2) if there is no curve
+        (``point`` is not on the locus, or the plane touches the locus in a point).
     """
     from crossing.errors import CrossingError
     from crossing.kinematics import solve_pose
     from crossing.singularity import type2_indicator
 
     base = np.asarray(point, float).copy()
+    ij = list(axes)
     span = np.array([xlim[1] - xlim[0], ylim[1] - ylim[0]], float)
     span[span <= 0] = 1.0  # work in coordinates normalised by the window: u in [0, 1]^2
     ds = 1.0 / steps
@@ -63,7 +70,7 @@ def locus_curve(
 
     def f(u, q):
         pose = base.copy()
-        pose[:2] = to_xy(u)
+        pose[ij] = to_xy(u)
         kin = solve_pose(mech, pose, q, tol=1e-10)
         return type2_indicator(mech, kin), kin.q
 
@@ -91,7 +98,7 @@ def locus_curve(
             a0, f0, q0, a1 = a1, f1, q1, a1 - f1 / slope
         return None
 
-    u0 = (base[:2] - np.array([xlim[0], ylim[0]])) / span
+    u0 = (base[ij] - np.array([xlim[0], ylim[0]])) / span
     # the gradient at the seed (two warm pose solves)
     try:
         g0, q0 = f(u0, q_seed)
@@ -134,7 +141,39 @@ def locus_curve(
             break
     back = branches[1][::-1] if len(branches) > 1 else []
     uv = np.array(back[:-1] + branches[0]) if back else np.array(branches[0])
+    if len(uv) < 2:  # the plane touches the locus in a point: no curve to draw
+        return np.zeros((0, 2))
     return np.array([to_xy(u) for u in uv])
+
+
+def _window(v: np.ndarray, pad_min: float = 0.05) -> tuple[float, float]:
+    pad = 0.6 * max(float(np.ptp(v)), pad_min)
+    return float(v.min() - pad), float(v.max() + pad)
+
+
+def _locus_plane(traj, mech, point, q):
+    """The plane of the path panel: ``(axes, curve, xlim, ylim)``.
+
+    The first two task coordinates if the locus crosses their slice at the crossing pose
+    as a curve; else the first pair of task coordinates (in order) whose slice does (the
+    3-RRR's line moves mostly in ``phi``: its (x, y) slice at the crossing orientation
+    touches the locus in a point, its (x, phi) slice cuts it along a curve); else the
+    first two with no curve.
+    """
+    import itertools
+
+    nt = traj.x.shape[1]
+    first = None
+    for ij in itertools.combinations(range(nt), 2):
+        xlim, ylim = _window(traj.x[:, ij[0]]), _window(traj.x[:, ij[1]])
+        curve = (
+            np.zeros((0, 2)) if point is None else locus_curve(mech, point, q, xlim, ylim, axes=ij)
+        )
+        if first is None:
+            first = (ij, curve, xlim, ylim)
+        if len(curve) or point is None:
+            return ij, curve, xlim, ylim
+    return first
 
 
 def _locus_seed(sol, mech):
@@ -266,23 +305,19 @@ def _render(sol, mech, fmt: str, title: str | None) -> bytes:
     ax2.legend(fontsize=8)
 
     # 3. path over the locus, in the slice through the crossing
-    x, y = traj.x[:, 0], traj.x[:, 1]
-    pad = 0.6 * max(np.ptp(x), np.ptp(y), 0.05)
-    xlim = (x.min() - pad, x.max() + pad)
-    ylim = (y.min() - pad, y.max() + pad)
     seed = _locus_seed(sol, mech)
+    point, q = seed if seed is not None else (None, None)
+    (i, j), curve, xlim, ylim = _locus_plane(traj, mech, point, q)
+    x, y = traj.x[:, i], traj.x[:, j]
     names = traj.task_names
     slice_text = ""
-    if seed is not None:
-        point, q = seed
-        curve = locus_curve(mech, point, q, xlim, ylim)
-        if len(curve):
+    if point is not None:
+        if len(curve):  # never a legend entry for a curve that is not drawn
             ax3.plot(curve[:, 0], curve[:, 1], "r-", lw=1.2, label="Type 2 locus")
-        ax3.plot(point[0], point[1], "ko", label="crossing point")
-        if len(names) > 2:
-            slice_text = ", ".join(
-                f"{n} = {v:.4g} {_task_unit(n)}" for n, v in zip(names[2:], point[2:], strict=True)
-            )
+        ax3.plot(point[i], point[j], "ko", label="crossing point")
+        slice_text = ", ".join(
+            f"{n} = {point[k]:.4g} {_task_unit(n)}" for k, n in enumerate(names) if k not in (i, j)
+        )
     sign = np.sign(traj.type2)
     for sg, color, label in ((1, "C0", "path, type2 > 0"), (-1, "C2", "path, type2 < 0")):
         m = np.where(sign == sg, 1.0, np.nan)
@@ -290,9 +325,10 @@ def _render(sol, mech, fmt: str, title: str | None) -> bytes:
             ax3.plot(x * m, y * m, color=color, lw=2, label=label)
     ax3.set_xlim(*xlim)
     ax3.set_ylim(*ylim)
-    ax3.set_aspect("equal")
-    ax3.set_xlabel(f"{names[0]} [{_task_unit(names[0])}]")
-    ax3.set_ylabel(f"{names[1]} [{_task_unit(names[1])}]")
+    if _task_unit(names[i]) == _task_unit(names[j]):
+        ax3.set_aspect("equal")
+    ax3.set_xlabel(f"{names[i]} [{_task_unit(names[i])}]")
+    ax3.set_ylabel(f"{names[j]} [{_task_unit(names[j])}]")
     ax3.set_title(
         "path over the Type 2 locus"
         + (f"\n(slice at the crossing: {slice_text})" if slice_text else ""),

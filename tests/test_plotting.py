@@ -58,3 +58,41 @@ def test_matplotlib_is_imported_only_when_drawing():
     code = "import sys, crossing, crossing.plotting; print('matplotlib' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
     assert out.stdout.strip() == "False"
+
+
+@pytest.fixture(scope="module")
+def three_rrr():
+    problem = crossing.load_problem("three_rrr_line", ["plan.samples=101"])
+    return crossing.build_mechanism(problem), crossing.plan(problem)
+
+
+def test_three_rrr_plot_draws_its_locus(three_rrr):
+    """The 3-RRR's line moves mostly in phi: its (x, y) slice at the crossing orientation
+    touches the locus in a point (no curve, not a one-point "curve"); the plot draws the
+    (x, phi) slice, where the locus is a curve, singular by fresh pose solves."""
+    from crossing.plotting import _locus_plane
+
+    mech, sol = three_rrr
+    a = sol.analysis
+    flat = locus_curve(mech, a.point, a.kin.q, (-0.07, 0.07), (-0.06, 0.06))
+    assert flat.shape == (0, 2)
+    (i, j), curve, _, _ = _locus_plane(sol.trajectory, mech, a.point, a.kin.q)
+    assert (i, j) == (0, 2) and len(curve) > 20
+    q = a.kin.q
+    for p in curve[:: max(1, len(curve) // 8)]:
+        pose = np.array(a.point, float)
+        pose[[i, j]] = p
+        kin = solve_pose(mech, pose, q)
+        q = kin.q
+        assert abs(type2_indicator(mech, kin)) < 1e-5
+    svg = render_solution(sol, mech, "svg")
+    assert b"<!-- Type 2 locus -->" in svg and b"y = " in svg
+
+
+def test_no_legend_entry_for_a_locus_not_drawn(thesis_solution, five_bar, monkeypatch):
+    import crossing.plotting as plotting
+
+    assert b"<!-- Type 2 locus -->" in render_solution(thesis_solution, five_bar, "svg")
+    monkeypatch.setattr(plotting, "locus_curve", lambda *a, **k: np.zeros((0, 2)))
+    svg = render_solution(thesis_solution, five_bar, "svg")
+    assert b"<!-- Type 2 locus -->" not in svg and b"crossing point" in svg
