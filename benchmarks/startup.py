@@ -3,7 +3,8 @@ pinocchio in the same run, and what ``--plot`` adds to a plan.
 
 Targets: ``crossing problems`` <= 2x and ``crossing plan five_bar_thesis --method
 polynomial --out x.csv`` <= 4x the wall time of ``python -c "import numpy, pinocchio"``;
-the whole figure of a plan (locus included) <= 1 s.
+what ``--plot`` adds to that plan, in fresh processes (matplotlib's import, the locus
+and the figure), <= 1 s.
 """
 
 from __future__ import annotations
@@ -32,6 +33,42 @@ def _wall(cmd: list[str], repeats: int) -> float:
         subprocess.run(cmd, env=env, capture_output=True, check=True, cwd=ROOT)
         ts.append(time.perf_counter() - t0)
     return statistics.median(ts)
+
+
+def _plot_added(repeats: int) -> dict:
+    """Wall time ``--plot`` adds to ``crossing plan five_bar_thesis`` [s]: the two commands
+    run in turn (with, without, with, ...), the median of the pairs' differences; the same
+    for their CPU time (user + system of the child, steadier than wall on a loaded machine)."""
+    import resource
+
+    def cpu() -> float:
+        r = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return r.ru_utime + r.ru_stime
+
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    added, added_cpu = [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        base = [sys.executable, "-m", "crossing", "plan", "five_bar_thesis", "--out"]
+        cmds = [[*base, os.path.join(tmp, "a.csv"), "--plot", os.path.join(tmp, "a.png")]]
+        cmds.append([*base, os.path.join(tmp, "b.csv")])
+        for _ in range(repeats):
+            pair, pair_cpu = [], []
+            for cmd in cmds:
+                t0, c0 = time.perf_counter(), cpu()
+                subprocess.run(cmd, env=env, capture_output=True, check=True, cwd=ROOT)
+                pair.append(time.perf_counter() - t0)
+                pair_cpu.append(cpu() - c0)
+            added.append(pair[0] - pair[1])
+            added_cpu.append(pair_cpu[0] - pair_cpu[1])
+    med = statistics.median(added)
+    return {
+        "added_s": med,
+        "min_s": min(added),
+        "max_s": max(added),
+        "added_cpu_s": statistics.median(added_cpu),
+        "met": med <= PLOT_TARGET_S,
+    }
 
 
 def _plot_cost(name: str, method: str, repeats: int) -> dict:
@@ -129,6 +166,7 @@ def run(quick: bool = True) -> dict:
         "import_crossing_loads": heavy,
         "rows": rows,
         "plots": plots,
+        "plot_added": _plot_added(reps),
     }
 
 
@@ -160,6 +198,14 @@ def report(data: dict) -> list[str]:
             f"| {r['problem']} | {r['method']} | {r['plan_s']:.3g} | {r['figure_s_median']:.3g} "
             f"| {r['locus_s']:.3g} | {r['locus_points']} | {'yes' if r['met'] else 'no'} |"
         )
+    a = data["plot_added"]
+    lines += [
+        "",
+        f"`--plot` adds {a['added_s']:.3g} s to `crossing plan five_bar_thesis` in fresh "
+        f"processes (median of {data['repeats']} pairs, {a['min_s']:.3g}-{a['max_s']:.3g}; "
+        f"CPU {a['added_cpu_s']:.3g} s; target <= {PLOT_TARGET_S:g} s: "
+        f"{'met' if a['met'] else 'not met'}).",
+    ]
     return lines
 
 
@@ -175,6 +221,12 @@ def readme(data: dict) -> list[str]:
         f"{r['locus_s']:.3g} s; target <= {PLOT_TARGET_S:g} s)"
         for r in data["plots"]
     ]
+    a = data["plot_added"]
+    out.append(
+        f"- --plot adds {a['added_s']:.3g} s (CPU {a['added_cpu_s']:.3g} s) to a five-bar "
+        f"plan in fresh processes (target <= {PLOT_TARGET_S:g} s, "
+        f"{'met' if a['met'] else 'not met'})"
+    )
     return out
 
 

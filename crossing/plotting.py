@@ -246,13 +246,14 @@ def render_solution(
 
 
 def _render(sol, mech, fmt: str, title: str | None) -> bytes:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    # a bare Figure on an Agg canvas: no pyplot (its import is a third of the plot's time)
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
     traj = sol.trajectory
-    fig, (ax1, ax2, ax3) = plt.subplots(1, 3, figsize=(16, 4.8))
+    fig = Figure(figsize=(16, 4.8))
+    FigureCanvasAgg(fig)
+    ax1, ax2, ax3 = fig.subplots(1, 3)
 
     # 1. efforts per actuator, one y axis per unit
     units = list(dict.fromkeys(traj.effort_units))
@@ -282,7 +283,7 @@ def _render(sol, mech, fmt: str, title: str | None) -> bytes:
         )
     ax1.set_xlabel("t [s]")
     ax1.set_ylabel(f"effort [{units[0]}]")
-    ax1.set_title(f"efforts ({sol.method}: {sol.status})")
+    ax1.set_title(f"efforts ({sol.method}: {sol.status})", y=1.0)
     ax1.grid(True, alpha=0.3)
     handles = [h for a in axes.values() for h in a.get_legend_handles_labels()[0]]
     ax1.legend(handles, [h.get_label() for h in handles], fontsize=8)
@@ -300,7 +301,7 @@ def _render(sol, mech, fmt: str, title: str | None) -> bytes:
     free = (sol.extra or {}).get("path") == "free"
     ax2.set_xlabel("s = t/tf (free path) [-]" if free else "s (path parameter) [-]")
     ax2.set_ylabel("signed Type 2 indicator [-]")
-    ax2.set_title("distance to the Type 2 locus along the path")
+    ax2.set_title("distance to the Type 2 locus along the path", y=1.0)
     ax2.grid(True, alpha=0.3)
     ax2.legend(fontsize=8)
 
@@ -333,6 +334,7 @@ def _render(sol, mech, fmt: str, title: str | None) -> bytes:
         "path over the Type 2 locus"
         + (f"\n(slice at the crossing: {slice_text})" if slice_text else ""),
         fontsize=10,
+        y=1.0,
     )
     ax3.grid(True, alpha=0.3)
     ax3.legend(fontsize=8)
@@ -347,11 +349,11 @@ def figure_bytes(fig, fmt: str, dpi: int = 110) -> bytes:
     """The image file of a matplotlib figure in format ``fmt`` (the figure is closed)."""
     import io
 
-    import matplotlib.pyplot as plt
-
     buf = io.BytesIO()
     try:
         fig.savefig(buf, format=fmt, dpi=dpi)
     finally:
-        plt.close(fig)
+        plt = sys.modules.get("matplotlib.pyplot")  # a pyplot figure is released there
+        if plt is not None and getattr(fig.canvas, "manager", None) is not None:
+            plt.close(fig)
     return buf.getvalue()

@@ -282,12 +282,19 @@ def test_startup_section_measures_ratios(monkeypatch):
             "met": True,
         },
     )
+    monkeypatch.setattr(
+        startup,
+        "_plot_added",
+        lambda r: {"added_s": 0.8, "min_s": 0.7, "max_s": 1.2, "added_cpu_s": 0.6, "met": True},
+    )
     data = startup.run(True)
     assert [r["ratio"] for r in data["rows"]] == [1.5, 1.5]
     assert [r["met"] for r in data["rows"]] == [True, True]
     assert data["import_crossing_loads"] == "[]"  # import crossing pulls nothing heavy
     text = "\n".join(startup.report(data))
     assert "| `crossing problems` | 1.5 | 1.5 | <= 2 | yes |" in text
+    assert "`--plot` adds 0.8 s" in text and "0.7-1.2; CPU 0.6 s; target <= 1 s: met" in text
+    assert "- --plot adds 0.8 s (CPU 0.6 s) to a five-bar plan" in "\n".join(startup.readme(data))
 
 
 # ------------------------------------------------------------------ the extra sections

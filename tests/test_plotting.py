@@ -96,3 +96,19 @@ def test_no_legend_entry_for_a_locus_not_drawn(thesis_solution, five_bar, monkey
     monkeypatch.setattr(plotting, "locus_curve", lambda *a, **k: np.zeros((0, 2)))
     svg = render_solution(thesis_solution, five_bar, "svg")
     assert b"<!-- Type 2 locus -->" not in svg and b"crossing point" in svg
+
+
+def test_a_plan_plot_does_not_import_pyplot():
+    """The plan figure is a bare Figure on an Agg canvas: pyplot's import (a third of a
+    plot's time) is not paid by ``crossing plan --plot``."""
+    root = Path(__file__).resolve().parent.parent
+    env = dict(os.environ, PYTHONPATH=str(root) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    code = (
+        "import sys, crossing\n"
+        "from crossing.plotting import render_solution\n"
+        "p = crossing.load_problem('five_bar_thesis', ['plan.samples=41'])\n"
+        "png = render_solution(crossing.plan(p), crossing.build_mechanism(p), 'png')\n"
+        "print(png[:4] == b'\\x89PNG', 'matplotlib.pyplot' in sys.modules)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert out.stdout.split() == ["True", "False"], out.stderr[-2000:]
