@@ -10,8 +10,7 @@ whatever the conditions impose there (e.g. the thesis's two-piece crossing law,
 :func:`crossing.timing.piecewise_crossing_law`).
 
 This module builds on :mod:`crossing.polynomial` (the single polynomial and its fit), which
-never imports it back; ``from crossing.polynomial import PiecewisePolynomial, fit_piecewise``
-still works through a lazy alias there.
+never imports it back.
 """
 
 from __future__ import annotations

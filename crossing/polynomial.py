@@ -15,42 +15,23 @@ with printed formulas.
 ``u`` and then verifies the result; every way the conditions can be unusable raises
 :class:`~crossing.errors.BoundaryConditionError` with a one-line message saying what to change.
 
-Piecewise laws (segments joined end to end, :class:`PiecewisePolynomial` and
-:func:`fit_piecewise`) live in :mod:`crossing.piecewise_polynomial`, which builds on this
-module. Both names are still importable from here: they are re-exported lazily (on first
-access, by the module ``__getattr__``) so that this module never imports the one above it.
+Piecewise laws (segments joined end to end) live in :mod:`crossing.piecewise_polynomial`,
+which builds on this module; this module never imports it.
 """
 
 from __future__ import annotations
 
 import functools
-import importlib
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from crossing.errors import BoundaryConditionError
 
-if TYPE_CHECKING:  # pragma: no cover  (names for type checkers; resolved by __getattr__)
-    from crossing.piecewise_polynomial import PiecewisePolynomial, fit_piecewise
-
-__all__ = [
-    "Condition",
-    "Polynomial",
-    "PiecewisePolynomial",
-    "fit_polynomial",
-    "fit_piecewise",
-]
-
-#: Names re-exported from the module that now holds them (imported on first access).
-_MOVED = {
-    "PiecewisePolynomial": "crossing.piecewise_polynomial",
-    "fit_piecewise": "crossing.piecewise_polynomial",
-}
+__all__ = ["Condition", "Polynomial", "fit_polynomial"]
 
 #: Relative tolerance of the residual check done after every fit.
 RESIDUAL_RTOL = 1e-9
@@ -372,17 +353,3 @@ def fit_polynomial(
             residual=float(residual[i]),
         )
     return Polynomial(a, (t_start, t_end))
-
-
-def __getattr__(name: str) -> Any:
-    """Resolve the piecewise names re-exported from :mod:`crossing.piecewise_polynomial`."""
-    module = _MOVED.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_MOVED))

@@ -1,6 +1,6 @@
 """Tests of crossing.piecewise_polynomial (segments joined end to end) against each segment
-evaluated alone, and of the re-export that keeps ``from crossing.polynomial import
-PiecewisePolynomial, fit_piecewise`` working."""
+evaluated alone; the single-polynomial module below it knows nothing of it (no re-export,
+no import)."""
 
 from __future__ import annotations
 
@@ -87,33 +87,24 @@ def test_piecewise_segment_error_names_segment():
     assert info.value.data["index"] == 1
 
 
-# --- the old import path -------------------------------------------------------------------------
+# --- one concept, one place ------------------------------------------------------------------
 
 
-def test_old_import_path_gives_the_same_objects():
-    import crossing.piecewise_polynomial as piecewise
+def test_the_piecewise_names_live_only_in_their_module():
     import crossing.polynomial as polynomial
-    from crossing.polynomial import PiecewisePolynomial as Old
-    from crossing.polynomial import fit_piecewise as old_fit
 
-    assert Old is piecewise.PiecewisePolynomial and old_fit is piecewise.fit_piecewise
-    assert {"PiecewisePolynomial", "fit_piecewise"} <= set(polynomial.__all__)
-    assert {"PiecewisePolynomial", "fit_piecewise"} <= set(dir(polynomial))
-    star: dict = {}
-    exec("from crossing.polynomial import *", star)
-    assert star["fit_piecewise"] is fit_piecewise
-    assert star["PiecewisePolynomial"] is PiecewisePolynomial
-    with pytest.raises(AttributeError, match="no_such_name"):
-        polynomial.no_such_name  # noqa: B018
+    for name in ("PiecewisePolynomial", "fit_piecewise"):
+        assert name not in polynomial.__all__ and name not in dir(polynomial)
+        with pytest.raises(AttributeError):
+            getattr(polynomial, name)
 
 
 def test_single_polynomial_module_does_not_load_the_piecewise_one():
     """The lower module stays below: importing crossing.polynomial and fitting with it
-    leaves crossing.piecewise_polynomial unimported until a piecewise name is asked for."""
+    leaves crossing.piecewise_polynomial unimported."""
     code = (
         "import sys, crossing.polynomial as p; p.fit_polynomial([(0, 0, 0.0), (1, 0, 1.0)]); "
-        "a = 'crossing.piecewise_polynomial' in sys.modules; p.fit_piecewise; "
-        "print(a, 'crossing.piecewise_polynomial' in sys.modules)"
+        "print('crossing.piecewise_polynomial' in sys.modules)"
     )
     env = {
         **os.environ,
@@ -122,4 +113,4 @@ def test_single_polynomial_module_does_not_load_the_piecewise_one():
     out = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True
     )
-    assert out.stdout.split() == ["False", "True"]
+    assert out.stdout.split() == ["False"]
