@@ -7,10 +7,8 @@ as ``results.json``): nothing here measures anything.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
 
-if TYPE_CHECKING:
-    from benchmarks.suite import Section
+from benchmarks.section import Section
 
 
 def fmt(v) -> str:

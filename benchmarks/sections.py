@@ -1,6 +1,6 @@
 """Extra sections of the bench report: plan speed, TOPP, design, sweep, free path.
 
-Each ``*_section()`` returns a :class:`benchmarks.suite.Section` built on one benchmark
+Each ``*_section()`` returns a :class:`benchmarks.section.Section` built on one benchmark
 module (its ``rows()`` keeps its own measurements; this module only picks the quick
 inputs, adds the comparison with the issue's target and renders Markdown). Sections
 whose module is missing (``benchmarks.free_bench``) report "not available", not an error.
@@ -14,13 +14,9 @@ import importlib.util
 import inspect
 import os
 import pstats
-from typing import TYPE_CHECKING
 
 from benchmarks.report import cell, fmt
-
-if TYPE_CHECKING:
-    from benchmarks.suite import Section as _Section
-
+from benchmarks.section import Section
 
 # --------------------------------------------------------------------------- helpers
 
@@ -28,12 +24,6 @@ if TYPE_CHECKING:
 def _g(v, digits: int = 4) -> str:
     """A number to ``digits`` significant digits ("-" for none)."""
     return "-" if v is None else f"{v:.{digits}g}"
-
-
-def _section(*args, **kw):
-    from benchmarks.suite import Section
-
-    return Section(*args, **kw)
 
 
 def _table(header: list[str], body: list[list]) -> list[str]:
@@ -172,8 +162,8 @@ def readme_plan_speed(data: dict) -> list[str]:
     return out
 
 
-def plan_speed_section() -> _Section:
-    return _section(
+def plan_speed_section() -> Section:
+    return Section(
         "plan_speed",
         "Planning speed (issue 13 targets)",
         run_plan_speed,
@@ -233,8 +223,8 @@ def readme_topp(data: dict) -> list[str]:
     return out
 
 
-def topp_section() -> _Section:
-    return _section(
+def topp_section() -> Section:
+    return Section(
         "topp", "Time-optimal vs TOPP-RA (fixed path)", run_topp, report_topp, readme_topp
     )
 
@@ -268,8 +258,8 @@ def readme_design(data: dict) -> list[str]:
     return out
 
 
-def design_section() -> _Section:
-    return _section(
+def design_section() -> Section:
+    return Section(
         "design",
         "Dynamic-parameter design",
         run_design,
@@ -420,8 +410,8 @@ def readme_sweep(data: dict) -> list[str]:
     return out + [f"- sweep machine: {data.get('load_after')}"]
 
 
-def sweep_section() -> _Section:
-    return _section("sweep", "Sweep throughput (Dask)", run_sweep, report_sweep, readme_sweep)
+def sweep_section() -> Section:
+    return Section("sweep", "Sweep throughput (Dask)", run_sweep, report_sweep, readme_sweep)
 
 
 # --------------------------------------------------------------------------- free path
@@ -536,10 +526,10 @@ def plot_free(data: dict, path) -> bool:
     return True
 
 
-def free_section() -> _Section:
-    return _section("free_path", "Free path", run_free, report_free, readme_free)
+def free_section() -> Section:
+    return Section("free_path", "Free path", run_free, report_free, readme_free)
 
 
-def all_sections() -> list[_Section]:
+def all_sections() -> list[Section]:
     """The extra sections in report order."""
     return [plan_speed_section(), topp_section(), design_section(), sweep_section(), free_section()]

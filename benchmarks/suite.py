@@ -18,8 +18,6 @@ import json
 import os
 import sys
 import time
-from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +25,7 @@ import numpy as np
 import crossing
 from benchmarks.plots import plot
 from benchmarks.report import README_END, README_START, readme_block, report
+from benchmarks.section import Section
 from crossing import files
 from crossing.errors import CrossingError
 
@@ -71,28 +70,6 @@ def thesis_paminsa() -> list[dict]:
     from benchmarks import thesis
 
     return thesis.thesis_paminsa()
-
-
-@dataclass(frozen=True)
-class Section:
-    """An extra section of the report, run after the built-in ones.
-
-    Attributes:
-        key: key under ``results["sections"]`` (and in results.json).
-        title: the report's heading.
-        run: ``run(quick) -> dict`` of JSON-able results (its own progress on stderr).
-        report: ``report(data) -> list[str]`` of Markdown lines (tables, notes).
-        readme: optional ``readme(data) -> list[str]`` of README bullet lines.
-        thesis_rows: ``data["rows"]`` are thesis-table rows (:func:`benchmarks.thesis.row`):
-            they are added to the thesis table (the design rows).
-    """
-
-    key: str
-    title: str
-    run: Callable[[bool], dict]
-    report: Callable[[dict], list[str]]
-    readme: Callable[[dict], list[str]] | None = None
-    thesis_rows: bool = False
 
 
 def _startup_section() -> Section:

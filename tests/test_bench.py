@@ -7,7 +7,7 @@ import re
 
 import pytest
 
-from benchmarks import plots, report, scaling, suite, thesis
+from benchmarks import plots, report, scaling, section, suite, thesis
 
 
 @pytest.fixture(scope="module")
@@ -217,8 +217,8 @@ def _fake_results():
 
 def test_report_is_readable_and_has_extra_sections(tmp_path, monkeypatch):
     sections = [
-        suite.Section("extra", "Extra things", lambda q: {}, lambda d: [f"value {d['value']}"]),
-        suite.Section("broken", "Broken things", lambda q: {}, lambda d: ["never"]),
+        section.Section("extra", "Extra things", lambda q: {}, lambda d: [f"value {d['value']}"]),
+        section.Section("broken", "Broken things", lambda q: {}, lambda d: ["never"]),
     ]
     monkeypatch.setattr(suite, "EXTRA_SECTIONS", sections)
     text = report.report(_fake_results(), suite.EXTRA_SECTIONS)
@@ -246,10 +246,10 @@ def test_extra_sections_run_and_survive_failures(tmp_path, monkeypatch):
         suite,
         "EXTRA_SECTIONS",
         [
-            suite.Section(
+            section.Section(
                 "a", "Section A", lambda q: {"quick": q}, lambda d: [f"quick={d['quick']}"]
             ),
-            suite.Section("b", "Section B", boom, lambda d: []),
+            section.Section("b", "Section B", boom, lambda d: []),
         ],
     )
     res = suite.run(True, tmp_path)
