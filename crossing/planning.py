@@ -4,7 +4,6 @@ The methods live in :mod:`crossing.methods` (one module each); the sampling of a
 :mod:`crossing.sampling`; the result type in :mod:`crossing.solution`. This module only
 builds the robot and the path of a problem, checks the end poses, runs the method and
 adds the checks every method gets (limits exceeded by a method that ignores them).
-The names below ``plan`` are re-exported for the code that imported them from here.
 """
 
 from __future__ import annotations
@@ -20,22 +19,10 @@ from crossing.errors import ProblemError, UnreachablePoseError
 from crossing.kinematics import solve_pose
 from crossing.mechanism import ClosedLoopMechanism
 from crossing.path import LinePath
-from crossing.sampling import law_remarks, locus_times, residual_of_law, sample_law
-from crossing.solution import Solution, refused, sampled_solution
+from crossing.solution import Solution
 from crossing.trajectory import Trajectory
 
-__all__ = [
-    "Solution",
-    "plan",
-    "METHODS",
-    "sample_law",
-    "build_mechanism",
-    "law_remarks",
-    "locus_times",
-    "residual_of_law",
-    "refused",
-    "sampled_solution",
-]
+__all__ = ["plan", "METHODS", "build_mechanism"]
 
 
 class _Registry(Mapping):

@@ -218,7 +218,7 @@ def render_solution(
     """The plan's figure: efforts, Type 2 indicator against s, path over the locus slice.
 
     Args:
-        sol: a :class:`crossing.planning.Solution` with a trajectory.
+        sol: a :class:`crossing.solution.Solution` with a trajectory.
         mech: the mechanism (for the locus).
         fmt: image format (png, pdf, svg, jpg).
         title: figure title.

@@ -174,3 +174,18 @@ def test_planning_refuses_payload_and_names_the_public_plan():
     with pytest.raises(crossing.ProblemError, match="crossing.plan") as e:
         plan_one(p)
     assert e.value.data["key"] == "plan.payload"
+
+
+def test_no_shim_modules_left():
+    """Former homes kept for importers are gone: the simulator is crossing.sim, and
+    crossing.planning defines what it exports (no re-export of the sampling and result
+    helpers, which live in crossing.sampling and crossing.solution)."""
+    from pathlib import Path
+
+    import crossing.planning as planning
+
+    assert not (Path(crossing.__file__).resolve().parent / "simulate.py").exists()
+    for name in planning.__all__:
+        assert getattr(planning, name).__module__ == "crossing.planning", name
+    for name in ("sample_law", "law_remarks", "locus_times", "residual_of_law", "refused"):
+        assert name not in planning.__all__

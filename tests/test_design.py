@@ -232,7 +232,7 @@ def test_five_bar_residual_independent_of_motion_only_without_distal_moments(fiv
 
 
 def _residual(problem, sol):
-    from crossing.planning import residual_of_law
+    from crossing.sampling import residual_of_law
 
     mech = crossing.build_mechanism(problem)
     k = sol.trajectory.crossing_index
@@ -293,7 +293,7 @@ def test_cli_design_plot(tmp_path):
 def test_residual_sensitivity_against_the_replanned_motion(paminsa):
     # d(n.RNEA)/d m_cw from the regressor vs the planned motion run on perturbed robots
     from crossing import regressor as rg
-    from crossing.planning import residual_of_law
+    from crossing.sampling import residual_of_law
 
     sol = crossing.plan(paminsa)
     assert sol.found

@@ -124,7 +124,7 @@ def test_reverification_of_the_thesis_plan(thesis_solution, five_bar):
 
 def test_public_law_checks(thesis_solution, five_bar, five_bar_problem):
     from crossing.path import LinePath
-    from crossing.planning import law_remarks, locus_times
+    from crossing.sampling import law_remarks, locus_times
 
     sol = thesis_solution
     path = LinePath(five_bar_problem.path_start, five_bar_problem.path_end)
@@ -136,7 +136,7 @@ def test_public_law_checks(thesis_solution, five_bar, five_bar_problem):
 
 
 def test_sampled_solution_refuses_a_second_crossing(thesis_solution):
-    from crossing.planning import refused, sampled_solution
+    from crossing.solution import refused, sampled_solution
 
     sol = thesis_solution
     kw = dict(law=sol.law, analysis=sol.analysis, crossing_time=sol.crossing_time)

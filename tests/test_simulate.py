@@ -29,7 +29,7 @@ from crossing.errors import ProblemError, TrajectoryFileError
 from crossing.kinematics import joint_velocity, solve_pose
 from crossing.planning import build_mechanism, plan
 from crossing.problem import load_problem
-from crossing.simulate import (
+from crossing.sim import (
     ClosedLoopDynamics,
     Gains,
     actuated_inertia,

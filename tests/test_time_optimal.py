@@ -17,7 +17,7 @@ from crossing.analysis import analyse_crossing
 from crossing.dynamics import efforts
 from crossing.kinematics import motion_state
 from crossing.path import LinePath
-from crossing.planning import sample_law
+from crossing.sampling import sample_law
 from crossing.time_optimal import (
     ConstantAccelerationLaw,
     crossing_grid,

@@ -118,7 +118,8 @@ def _least_worst_peak(pmid, key, lo, hi, sd0, method, factors=(0.25, 0.5, 1.0, 2
     the efforts of a violated condition are unbounded); the worst peak |tau| over the
     two is the score (mixed units weighed by ``limits.effort`` when given).
     """
-    from crossing.planning import plan, sample_law
+    from crossing.planning import plan
+    from crossing.sampling import sample_law
 
     path = path_of(pmid)
     best = None

@@ -4,7 +4,7 @@ The functions here are imported once per worker process (Dask pickles them by
 reference), so the caches of the planning code (robot models, fitted path dynamics,
 built NLP solvers) live as long as the worker and serve every later case.
 
-Statuses of a row: the :class:`~crossing.planning.Solution` status (``ok``,
+Statuses of a row: the :class:`~crossing.solution.Solution` status (``ok``,
 ``crossing_violated``, ``invalid_motion``, ``infeasible``, ``solver_failed``, ...), or
 ``unreachable_pose`` / ``not_singular`` / ``refused`` (``plan`` raised a
 ``CrossingError`` for this case), ``nonfinite`` (a non-finite sample: never written),
