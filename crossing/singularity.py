@@ -18,12 +18,9 @@ matrix, the former scale, is the product of all nv singular values: on the PAMIN
 31x31 ``[Jc; S]`` it is about 1e-15 everywhere, so that absolute thresholds took it for
 zero; its inverse condition number is about 5e-3 away from the locus.)
 
-Measured along the planned laws: five_bar_thesis 0.153 at the start, -0.231 at the
-end, 2.0e-3 one sample (5 ms) either side of the crossing, 8e-16 at it;
-paminsa_thesis -5.2e-3 at the start, 1.2e-3 at the end (its 31-joint tree has several
-small singular values however far from the locus), 1.5e-5 at 10 ms from the crossing,
-1e-16 at it. Exactly on the locus the value is at the level of the SVD's rounding
-(``~ nv * eps``), so tests of "on the locus" use thresholds like 1e-12.
+Exactly on the locus the value is at the level of the SVD's rounding (``~ nv * eps``),
+so tests of "on the locus" use thresholds like 1e-12. Its values along the shipped
+problems' laws: docs/planning.md.
 """
 
 from __future__ import annotations
