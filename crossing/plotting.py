@@ -246,7 +246,7 @@ def render_solution(
 
 
 def _render(sol, mech, fmt: str, title: str | None) -> bytes:
-    # a bare Figure on an Agg canvas: no pyplot (its import is a third of the plot's time)
+    # a bare Figure on an Agg canvas: no pyplot import (docs/planning.md, the plot's cost)
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -340,7 +340,7 @@ def _render(sol, mech, fmt: str, title: str | None) -> bytes:
     ax3.legend(fontsize=8)
     if title:
         fig.suptitle(title)
-    # fixed margins: tight_layout measured every label (a quarter of the render time)
+    # fixed margins: tight_layout measures every label (docs/planning.md, the plot's cost)
     fig.subplots_adjust(left=0.05, right=0.95, bottom=0.11, top=0.86, wspace=0.45)
     return figure_bytes(fig, fmt)
 

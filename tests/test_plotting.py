@@ -99,8 +99,8 @@ def test_no_legend_entry_for_a_locus_not_drawn(thesis_solution, five_bar, monkey
 
 
 def test_a_plan_plot_does_not_import_pyplot():
-    """The plan figure is a bare Figure on an Agg canvas: pyplot's import (a third of a
-    plot's time) is not paid by ``crossing plan --plot``."""
+    """The plan figure is a bare Figure on an Agg canvas: pyplot's import is not paid by
+    ``crossing plan --plot``."""
     root = Path(__file__).resolve().parent.parent
     env = dict(os.environ, PYTHONPATH=str(root) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     code = (

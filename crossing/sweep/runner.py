@@ -47,8 +47,8 @@ CASE_TIMES_SIZE = 32
 """Most entries kept in :data:`CASE_TIMES` (the oldest is dropped)."""
 RELEASE_EVERY = 64
 """Finished tasks whose results the workers keep until they are released together (each
-release is a message from the client to the scheduler and on to a worker: ~1 ms of the
-parent's CPU per task when released one by one)."""
+release is a message from the client to the scheduler and on to a worker: a cost in the
+parent's CPU per task when released one by one; docs/sweep.md)."""
 PROTOCOL = pickle.HIGHEST_PROTOCOL
 """Pickle protocol of the cases a task carries (the workers run the same Python)."""
 LOST_RETRIES = 1
@@ -161,9 +161,8 @@ QUIET = {
 }
 """Dask settings of the local clusters a sweep starts: no statistical profiler in the
 workers (a thread sampling the planning thread every 10 ms), and the system and memory
-monitors and the event-loop health check at a slower pace. Measured on the benchmark's
-2-worker cluster at rest: 0.09 CPU s per s with Dask's defaults, 0.03 with these (the
-rest of the machine gets the difference)."""
+monitors and the event-loop health check at a slower pace (what that saves: docs/sweep.md,
+"Settings of the local cluster")."""
 
 
 @contextmanager

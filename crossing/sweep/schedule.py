@@ -12,8 +12,8 @@ the parent.
 
 Why the parent does it rather than Dask's work stealing: stealing estimates a task's
 cost from the mean duration of its key prefix, which is meaningless for tasks of 40 and
-of 2 cases, and it did not move the queued tasks of a worker whose share took 0.3 s
-longer (measured on the benchmark's 200-case sweep, 2 workers).
+of 2 cases, and it did not move the queued tasks of a worker whose share took longer
+(docs/sweep.md, "Settings of the local cluster").
 """
 
 from __future__ import annotations

@@ -156,7 +156,7 @@ def run_packed(
     """:func:`run_batch` on pickled cases, its rows pickled: what a Dask task runs.
 
     Opaque to Dask both ways: the scheduler does not walk the cases of a task looking for
-    dependencies, nor the worker the rows measuring their size (together ~10 ms of CPU
-    per 200-case sweep on each side, measured on the benchmark's sweep).
+    dependencies, nor the worker the rows measuring their size (what that saves:
+    docs/sweep.md, "Settings of the local cluster").
     """
     return pickle.dumps(run_batch(base, pickle.loads(packed), plan_fn), pickle.HIGHEST_PROTOCOL)
