@@ -378,3 +378,26 @@ def test_model_file_robot_plans_and_simulates_from_a_relative_toml(tmp_path, cap
     text = capsys.readouterr().out
     assert rc == 0 and "status          ok" in text
     assert "as planned (Type 2 crossings: 1, planned 1)" in text
+
+
+def test_status_line_says_what_the_plan_was(five_bar_problem, tmp_path, capsys):
+    """A crossing_violated plan (the quintic) that the robot follows: the status line says
+    the run follows the plan AND that the plan's own status is crossing_violated."""
+    q = tmp_path / "quintic.csv"
+    assert main(["plan", "five_bar_thesis", "--method", "quintic", "--out", str(q)]) in (0, 1)
+    capsys.readouterr()
+    r = simulate(five_bar_problem, q, step=1e-2)
+    assert r.plan_status == ("quintic", "crossing_violated")
+    line = r.summary()[1]
+    assert line.startswith("status          ok: follows the plan")
+    assert "plan: quintic, status crossing_violated (the plan itself is not ok" in line
+    rc = main(["simulate", "five_bar_thesis", str(q), "--step", "1e-2"])
+    assert rc == 0 and "plan: quintic, status crossing_violated" in capsys.readouterr().out
+    bare = simulate(five_bar_problem, write_csv_copy(q, tmp_path / "bare.csv"), step=1e-2)
+    assert bare.plan_status == (None, None)
+    assert "plan status unknown (no record beside the CSV)" in bare.summary()[1]
+
+
+def write_csv_copy(src, dst):
+    shutil.copy(src, dst)  # the CSV without its record
+    return dst

@@ -212,6 +212,32 @@ class SimulationResult:
         return self.status == "ok"
 
     @property
+    def plan_status(self) -> tuple[str | None, str | None]:
+        """``(method, status)`` of the plan, from the record beside its CSV.
+
+        ``(None, None)`` without a record.
+        """
+        record = self.extra.get("record") or {}
+        method, status = record.get("method"), record.get("status")
+        return (
+            method if isinstance(method, str) else None,
+            status if isinstance(status, str) else None,
+        )
+
+    def plan_text(self) -> str:
+        """What the plan was, for the status line.
+
+        ``plan: quintic, status crossing_violated (the plan itself is not ok: ...)``.
+        """
+        method, status = self.plan_status
+        if status is None:
+            return "plan status unknown (no record beside the CSV)"
+        text = f"plan: {method or 'unknown method'}, status {status}"
+        if status != "ok":
+            text += " (the plan itself is not ok: following it is no valid motion)"
+        return text
+
+    @property
     def max_err_task(self) -> float:
         """Largest task distance to the plan [m]."""
         return float(np.max(self.err_task))
@@ -423,6 +449,7 @@ class SimulationResult:
             + ("".join(f", robot.{k} x{v:g}" for k, v in self.mismatch.items())),
             f"status          {self.status}: {why[self.status]}"
             + (" (also " + ", ".join(self.findings[1:]) + ")" if len(self.findings) > 1 else "")
+            + f"; {self.plan_text()}"
             + f"; {len(self.t)} of {self.planned_samples or len(self.t)} samples to "
             f"t = {self.t[-1]:.6g} s, {self.wall_time:.2f} s wall",
             f"task error      max {self.max_err_task:.3e} m, final {self.final_err_task:.3e} m"
