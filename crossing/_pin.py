@@ -286,3 +286,41 @@ def set_position_limits(model: pin.Model, lower: np.ndarray, upper: np.ndarray) 
     """Set the joint position limits (nq,) [rad or m] of ``model``."""
     model.lowerPositionLimit = np.asarray(lower, float).copy()
     model.upperPositionLimit = np.asarray(upper, float).copy()
+
+
+# model files (crossing.loaders) ---------------------------------------------------
+
+
+def frame_in_joint(model: pin.Model, name: str) -> tuple[int, pin.SE3]:
+    """(parent joint id, placement in that joint's frame) of frame ``name``."""
+    f = model.frames[frame_id(model, name)]
+    return int(f.parentJoint), pin.SE3(f.placement)
+
+
+def frame_parent_joints(model: pin.Model) -> dict[str, int]:
+    """Frame name -> id of its parent joint (0: fixed to the world), first frame of a name."""
+    out: dict[str, int] = {}
+    for f in model.frames:
+        out.setdefault(f.name, int(f.parentJoint))
+    return out
+
+
+def neutral_configuration(model: pin.Model) -> np.ndarray:
+    """(nq,) ``pin.neutral``: zero angles, unit complex numbers and quaternions."""
+    return pin.neutral(model)
+
+
+def joint_coordinates(model: pin.Model) -> list[tuple[str, int, int]]:
+    """(name, idx_q, nq) of every joint 1..njoints-1."""
+    return [
+        (model.names[j], model.joints[j].idx_q, model.joints[j].nq) for j in range(1, model.njoints)
+    ]
+
+
+def reduced_model(model: pin.Model, joints: list[int], q: np.ndarray) -> pin.Model:
+    """``model`` with ``joints`` (ids) made fixed at their values in ``q`` (nq,) [rad, m].
+
+    ``pin.buildReducedModel``: frames (added ones too) are kept, moved to the joint that
+    now carries them; the locked joints' frames become fixed-joint frames.
+    """
+    return pin.buildReducedModel(model, list(joints), np.asarray(q, float))

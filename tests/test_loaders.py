@@ -289,7 +289,7 @@ def test_pose_beyond_joint_range_is_refused():
         ({**FB_MJCF, "reference": {"q1": np.pi, "q2": 0.0}}, r"does not assemble.*residual"),
         ({**FB_MJCF, "reference": {"zz": 1.0}}, r"robot.reference: no joint 'zz'"),
         ({**FB_MJCF, "body": {"link9": {"mass": 1.0}}}, r"robot.body.link9: no body.*link1"),
-        ({**FB_MJCF, "body": {"link1": {"mass": -1.0}}}, r"robot.body.link1.mass must be > 0"),
+        ({**FB_MJCF, "body": {"link1": {"mass": -1.0}}}, r"robot.body.link1.mass must be >= 0"),
         ({**FB_MJCF, "body": {"link1": {"com": [0, 1]}}}, r"robot.body.link1.com needs 3"),
         ({**FB_MJCF, "task": {"s": XY["x"], "y": XY["y"]}}, r"'s' clashes with the reserved"),
         ({**FB_MJCF, "task": {"q1_d": XY["x"], "y": XY["y"]}}, r"'q1_d'.*clashes with the task"),

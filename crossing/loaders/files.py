@@ -8,11 +8,21 @@ instead of at MuJoCo's reference configuration ``qpos0`` (the joints' ``ref``). 
 is therefore rewritten before Pinocchio reads it: every root body and the worldbody's
 sites go under one fixed wrapper body (so none is lost and every offset is honoured),
 gravity and the equality names are read here, and the closure anchors are recomputed at
-``qpos0``. What cannot be handled is refused with the fix: a moving body with no
-``<inertial>`` (Pinocchio would refuse it or guess from geoms), ``<include>``, equality
-constraints other than ``connect``/``weld``, site-based ``connect``. Joint ranges are set
-here too: Pinocchio subtracts a joint's ``ref`` from its ``range`` (MuJoCo does not), and
-a hinge without ``range`` is unlimited, as in MuJoCo.
+``qpos0``; a site-form ``connect``/``weld`` (``site1``/``site2``) closes the two sites
+(as MuJoCo does), and ``body2`` omitted or ``world`` is the world. Default classes,
+compiler options and the first keyframe are resolved first
+(:mod:`crossing.loaders.mjcf_compile`). What cannot be handled is refused with the fix: a
+moving body with no ``<inertial>``, ``<include>``, equality constraints other than
+``connect``/``weld``. Joint ranges are set here too: Pinocchio subtracts a joint's ``ref``
+from its ``range`` (MuJoCo does not), and a hinge without ``range`` is unlimited, as in
+MuJoCo; a URDF ``continuous`` joint, or a ``revolute``/``prismatic`` one whose ``<limit>``
+has no ``lower``/``upper``, is unlimited on that side (Pinocchio reads it as 0).
+
+Every file is read by :func:`crossing.loaders.model_bytes.read_model_bytes` (a regular
+file of at most 50 MiB), the C++ parsers run with their stderr captured into the message,
+and every number of the file this module reads is checked finite, so bad content is a
+:class:`ModelError` naming the file, the element and the fix. Inertias are checked as
+physics (:mod:`crossing.loaders.inertia`) on the bodies that move.
 
 Body inertial overrides (``body.<b>.mass|com|inertia``) are written into the file's
 ``<inertial>`` elements before Pinocchio reads it.
@@ -23,8 +33,10 @@ from __future__ import annotations
 import copy
 import dataclasses
 import hashlib
+import math
 import os
 import tempfile
+import warnings
 import xml.etree.ElementTree as ET
 from collections import OrderedDict
 from collections.abc import Mapping
@@ -36,8 +48,11 @@ import numpy as np
 
 from crossing import _pin
 from crossing.errors import ModelError
+from crossing.loaders.inertia import ModelWarning, implausible, inertia_error
+from crossing.loaders.mjcf_compile import compile_options, keyframe, resolve_defaults
+from crossing.loaders.model_bytes import quiet_c_stderr, read_model_bytes
 
-__all__ = ["ModelFile", "read_model_file", "WRAPPER", "PARSED_SIZE"]
+__all__ = ["ModelFile", "read_model_file", "WRAPPER", "PARSED_SIZE", "check_bodies"]
 
 WRAPPER = "crossing_world"
 """Name of the fixed body that holds every root chain of an MJCF file."""
@@ -56,10 +71,14 @@ class ModelFile:
         model: the ``pin.Model`` tree (overrides and gravity applied).
         closures: MJCF equality constraints ``(name, kind, j1, M1, j2, M2)``, anchors at qpos0.
         gravity: (3,) gravity of the file [m/s^2] (before any override).
-        qpos0: (nq,) reference configuration of the file (MJCF joint ``ref``) [rad, m].
+        qpos0: (nq,) reference configuration of the file (MJCF joint ``ref``, URDF
+            ``pin.neutral``) [rad, m].
         actuated: joints driven by the file's actuators, in order (MJCF), else empty.
         bodies: body -> {"mass": kg, "com": (3,) m, "inertia": (6,) kg m^2}, file values.
-        body_frames: body names that are frames of the tree.
+        fixed_bodies: the bodies of ``bodies`` fixed to the world (not checked as moving).
+        keyframe: (nq,) the first MJCF ``<key qpos>`` as Pinocchio's q, or None.
+        keyframe_name: its name.
+        path: the file.
     """
 
     kind: str
@@ -69,15 +88,30 @@ class ModelFile:
     qpos0: np.ndarray | None = None
     actuated: list[str] = field(default_factory=list)
     bodies: dict[str, dict[str, Any]] = field(default_factory=dict)
+    fixed_bodies: frozenset = frozenset()
+    keyframe: np.ndarray | None = None
+    keyframe_name: str | None = None
+    path: str = ""
 
 
 def _floats(text: str | None, n: int | None = None, what: str = "") -> np.ndarray:
     try:
         v = np.array([float(t) for t in (text or "").split()])
     except ValueError:
-        raise ModelError(f"robot.model: {what} is not a list of numbers: {text!r}") from None
+        raise ModelError(
+            f"robot.model: {what} is not a list of numbers: {text!r}; fix the file",
+            key="robot.model",
+        ) from None
     if n is not None and v.size != n:
-        raise ModelError(f"robot.model: {what} needs {n} numbers, got {text!r}")
+        raise ModelError(
+            f"robot.model: {what} needs {n} numbers, got {text!r}; fix the file",
+            key="robot.model",
+        )
+    if not np.all(np.isfinite(v)):
+        raise ModelError(
+            f"robot.model: {what} must be finite numbers, got {text!r}; fix the file",
+            key="robot.model",
+        )
     return v
 
 
@@ -123,16 +157,9 @@ def _rpy_R(r: np.ndarray) -> np.ndarray:
     return Rz @ Ry @ Rx
 
 
-def _parse(path: Path) -> ET.Element:
-    if not path.is_file():
-        raise ModelError(
-            f"robot.model: no file {str(path)!r}; give a path relative to the problem file "
-            "or an absolute one",
-            key="robot.model",
-            value=str(path),
-        )
+def _parse(path: Path, data: bytes) -> ET.Element:
     try:
-        return ET.parse(path).getroot()
+        return ET.fromstring(data)
     except ET.ParseError as e:
         raise ModelError(
             f"robot.model: {path.name} is not valid XML ({e}); fix the file",
@@ -166,20 +193,75 @@ def _check_overrides(overrides: Mapping[str, Any], bodies: Mapping[str, Any]) ->
                     key=f"robot.body.{b}.{k}",
                     value=v,
                 )
-            if k == "mass" and not arr[0] > 0:
+            if k == "mass" and not arr[0] >= 0:
                 raise ModelError(
-                    f"robot.body.{b}.mass must be > 0 [kg], got {v!r}",
+                    f"robot.body.{b}.mass must be >= 0 [kg], got {v!r}",
                     key=f"robot.body.{b}.mass",
                     value=v,
                 )
 
 
-def _with_tempfile(root: ET.Element, suffix: str, reader):
+def check_bodies(
+    bodies: Mapping[str, Mapping[str, Any]],
+    fixed: frozenset | set = frozenset(),
+    overridden: frozenset | set = frozenset(),
+    where: str = "",
+) -> list[str]:
+    """Refuse a moving body whose mass and inertia are not physics; the warnings.
+
+    Args:
+        bodies: body -> {"mass", "inertia"} (values in use: file, then overrides).
+        fixed: bodies fixed to the world (not checked).
+        overridden: bodies whose values come from ``robot.body.<b>`` (named so).
+        where: the file name, for messages about its own values.
+
+    Returns:
+        Warnings (implausible values), one per body, naming it.
+
+    Raises:
+        ModelError: a moving body's inertia breaks a rule of
+            :func:`crossing.loaders.inertia.inertia_error` (the body and the rule).
+    """
+    notes = []
+    for b, vals in bodies.items():
+        if b in fixed:
+            continue
+        err = inertia_error(vals["mass"], vals["inertia"])
+        if err:
+            src = (
+                "as given (robot.body)"
+                if b in overridden
+                else f"in {where}; fix the file or set robot.body.{b}.inertia"
+            )
+            raise ModelError(
+                f"robot.body.{b}.inertia {err} ({src})", key=f"robot.body.{b}.inertia", body=b
+            )
+        odd = implausible(vals["mass"], vals["inertia"])
+        if odd:
+            notes.append(f"body {b!r}{'' if b in overridden else f' of {where}'}: {odd}")
+    return notes
+
+
+def _with_tempfile(root: ET.Element, suffix: str, reader, path: Path):
+    """``reader(tmpname)`` on ``root`` written out, its C-level stderr in the message."""
     fd, name = tempfile.mkstemp(suffix=suffix, prefix="crossing_model_")
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(ET.tostring(root))
-        return reader(name)
+        with quiet_c_stderr() as lines:
+            try:
+                return reader(name)
+            except (RuntimeError, ValueError, IndexError, KeyError) as e:
+                err = e
+        said = "; ".join(lines[:3])
+        first = (str(err).strip().splitlines() or [type(err).__name__])[-1].strip()
+        raise ModelError(
+            f"robot.model: Pinocchio cannot read {path.name}: {first}"
+            + (f" (parser: {said})" if said else "")
+            + "; fix the file",
+            key="robot.model",
+            value=str(path),
+        )
     finally:
         os.unlink(name)
 
@@ -235,17 +317,98 @@ def _apply_mjcf_overrides(root: ET.Element, overrides: Mapping[str, Mapping[str,
             inn.set("fullinertia", " ".join(repr(float(c)) for c in vals["inertia"]))
 
 
-def _read_mjcf(path: Path, overrides: Mapping[str, Mapping[str, Any]]) -> ModelFile:
-    root = _parse(path)
+def _fixed_bodies(model, names) -> frozenset:
+    parents = _pin.frame_parent_joints(model)
+    return frozenset(b for b in names if parents.get(b, 0) == 0)
+
+
+def _mjcf_equalities(root, wb, path: Path) -> list[tuple[str, str, tuple[str, str] | None]]:
+    """(name, kind, (site1, site2) or None) of each equality; body-form names rewritten.
+
+    A site-form constraint is given to Pinocchio as the body form on the sites' bodies
+    (so it reads one constraint there); its anchors are the sites (set after the read).
+    """
+    bodies = {b.get("name") for b in wb.iter("body") if b.get("name")}
+    site_body = {}
+    for b in wb.iter("body"):
+        for s in b.findall("site"):
+            if s.get("name"):
+                site_body[s.get("name")] = b
+    eq = []
+    eqel = root.find("equality")
+    for i, e in enumerate(list(eqel) if eqel is not None else []):
+        label = f"<{e.tag} {e.get('name')!r}>" if e.get("name") else f"<{e.tag}> number {i + 1}"
+        if e.tag not in ("connect", "weld"):
+            raise ModelError(
+                f"robot.model: equality <{e.tag}> of {path.name} is not supported; close "
+                "loops with <connect> (or <weld>)",
+                key="robot.model",
+            )
+        if e.get("active", "true") == "false":
+            raise ModelError(
+                f"robot.model: {label} of {path.name} is inactive; remove it",
+                key="robot.model",
+            )
+        sites = None
+        if e.get("site1") is not None or e.get("site2") is not None:
+            s1, s2 = e.get("site1"), e.get("site2")
+            for s in (s1, s2):
+                if s not in site_body:
+                    raise ModelError(
+                        f"robot.model: {label} of {path.name} names site {s!r}, which is no "
+                        f"site of a body; name two sites (site1, site2) of the file, or use "
+                        "body1/body2/anchor",
+                        key="robot.model",
+                    )
+            if e.get("body1") is not None or e.get("anchor") is not None:
+                raise ModelError(
+                    f"robot.model: {label} of {path.name} mixes site1/site2 with body1/anchor; "
+                    "give one form",
+                    key="robot.model",
+                )
+            sites = (s1, s2)
+            anchor = site_body[s1].find(f"site[@name='{s1}']").get("pos", "0 0 0")
+            for a in ("site1", "site2"):
+                e.attrib.pop(a)
+            e.set("body1", site_body[s1].get("name"))
+            e.set("body2", site_body[s2].get("name"))
+            if e.tag == "connect":
+                e.set("anchor", anchor)
+        if e.get("body1") is None:
+            raise ModelError(
+                f"robot.model: {label} of {path.name} names no body; give body1 (and body2, "
+                "anchor) or site1 and site2",
+                key="robot.model",
+            )
+        if e.get("body2") in (None, "world"):
+            e.set("body2", WRAPPER)
+        for side in ("body1", "body2"):
+            if e.get(side) not in bodies:
+                raise ModelError(
+                    f"robot.model: {label} of {path.name} names {side}={e.get(side)!r}, which "
+                    f"is no body of the file; bodies: {', '.join(sorted(bodies - {WRAPPER}))}",
+                    key="robot.model",
+                )
+        if e.tag == "connect" and sites is None:
+            _floats(e.get("anchor"), 3, f"anchor of {label}")
+        eq.append((e.get("name") or f"{e.tag}{i + 1}", e.tag, sites))
+    return eq
+
+
+def _read_mjcf(path: Path, data: bytes, overrides: Mapping[str, Mapping[str, Any]]) -> ModelFile:
+    root = _parse(path, data)
     if root.tag != "mujoco":
         raise ModelError(f"robot.model: {path.name} is not an MJCF file (root <{root.tag}>)")
     if root.find(".//include") is not None:
         raise ModelError(
             f"robot.model: {path.name} uses <include>; inline the included file", key="robot.model"
         )
+    opts = compile_options(root, path.name)
+    resolve_defaults(root, path.name)
     wb = root.find("worldbody")
     if wb is None or wb.find("body") is None:
         raise ModelError(f"robot.model: {path.name} has no <body> under <worldbody>")
+    kf = keyframe(root, path.name)
     for body in wb.iter("body"):
         moving = body.find("joint") is not None or body.find("freejoint") is not None
         if moving and body.find("inertial") is None:
@@ -258,8 +421,7 @@ def _read_mjcf(path: Path, overrides: Mapping[str, Mapping[str, Any]]) -> ModelF
     bodies = _mjcf_bodies(root)
     _check_overrides(overrides, bodies)
     _apply_mjcf_overrides(root, overrides)
-    compiler = root.find("compiler")
-    degree = compiler is None or compiler.get("angle", "degree") == "degree"
+    degree = opts.degree
     opt = root.find("option")
     gravity = _floats(
         opt.get("gravity") if opt is not None and opt.get("gravity") else "0 0 -9.81",
@@ -279,47 +441,36 @@ def _read_mjcf(path: Path, overrides: Mapping[str, Mapping[str, Any]]) -> ModelF
     if len(sites_body) == 0:
         wrap.remove(sites_body)
     wb.append(wrap)
-    eq = []
-    eqel = root.find("equality")
-    for i, e in enumerate(list(eqel) if eqel is not None else []):
-        if e.tag not in ("connect", "weld"):
-            raise ModelError(
-                f"robot.model: equality <{e.tag}> of {path.name} is not supported; close "
-                "loops with <connect> (or <weld>)",
-                key="robot.model",
-            )
-        if e.get("site1") is not None or e.get("body1") is None:
-            raise ModelError(
-                f"robot.model: <{e.tag}> number {i + 1} of {path.name} is not given by body1/"
-                "body2/anchor; write it that way",
-                key="robot.model",
-            )
-        if e.get("active", "true") == "false":
-            raise ModelError(
-                f"robot.model: <{e.tag}> {e.get('name', i + 1)!r} is inactive; remove it",
-                key="robot.model",
-            )
-        eq.append((e.get("name") or f"{e.tag}{i + 1}", e.tag))
+    eq = _mjcf_equalities(root, wb, path)
     refs, ranges = {}, {}
-    for j in root.iter("joint"):
+    for j in wb.iter("joint"):
+        jn = j.get("name")
         scale = np.pi / 180 if j.get("type", "hinge") == "hinge" and degree else 1.0
-        if j.get("name") and j.get("ref") is not None:
-            refs[j.get("name")] = float(j.get("ref")) * scale
-        if j.get("name") and j.get("range") is not None and j.get("limited") != "false":
-            ranges[j.get("name")] = _floats(j.get("range"), 2, f"range of {j.get('name')}") * scale
+        if jn and j.get("ref") is not None:
+            refs[jn] = float(_floats(j.get("ref"), 1, f"ref of joint {jn}")[0]) * scale
+        limited = j.get("limited", "auto")
+        if j.get("range") is not None and limited == "auto" and not opts.autolimits:
+            raise ModelError(
+                f"robot.model: joint {jn!r} of {path.name} has a range but no limited, with "
+                '<compiler autolimits="false">: MuJoCo refuses it; add limited="true" or '
+                '"false", or set autolimits="true"',
+                key="robot.model",
+            )
+        if jn and j.get("range") is not None and limited != "false":
+            r = _floats(j.get("range"), 2, f"range of joint {jn}") * scale
+            if r[0] > r[1]:
+                raise ModelError(
+                    f"robot.model: range of joint {jn!r} of {path.name} is {j.get('range')!r}, "
+                    "lower above upper; fix the file",
+                    key="robot.model",
+                )
+            ranges[jn] = r
     act = []
     acts = root.find("actuator")
     for a in list(acts) if acts is not None else []:
         if a.get("joint"):
             act.append(a.get("joint"))
-    try:
-        model, cons = _with_tempfile(root, ".xml", _pin.build_mjcf)
-    except RuntimeError as e:
-        raise ModelError(
-            f"robot.model: Pinocchio cannot read {path.name}: {str(e).splitlines()[0]}; fix the "
-            "file",
-            key="robot.model",
-        ) from None
+    model, cons = _with_tempfile(root, ".xml", _pin.build_mjcf, path)
     order = [c for c in eq if c[1] == "connect"] + [c for c in eq if c[1] == "weld"]
     if len(order) != len(cons):
         raise ModelError(
@@ -327,19 +478,28 @@ def _read_mjcf(path: Path, overrides: Mapping[str, Mapping[str, Any]]) -> ModelF
             f"{len(cons)}; check their bodies",
             key="robot.model",
         )
-    q0 = np.zeros(model.nq)
+    q0 = _pin.neutral_configuration(model)
     lo, up = np.full(model.nq, -np.inf), np.full(model.nq, np.inf)
-    for name, iq, _, _ in _pin.joint_table(model):
-        q0[iq] = refs.get(name, 0.0)
-        if name in ranges:
+    for name, iq, nq in _pin.joint_coordinates(model):
+        if nq == 1:
+            q0[iq] = refs.get(name, 0.0)
+        if name in ranges and nq == 1:
             lo[iq], up[iq] = ranges[name]
     _pin.set_position_limits(model, lo, up)  # Pinocchio shifts ranges by the joint's ref
     oM = _pin.joint_placements(model, model.createData(), q0)
     closures = []
-    for (name, kind), (k2, j1, M1, j2, _M2) in zip(order, cons, strict=True):
+    for (name, kind, sites), (k2, j1, M1, j2, _M2) in zip(order, cons, strict=True):
         assert kind == k2
-        M2 = oM[j2].inverse() * oM[j1] * M1  # second anchor where the first is, at qpos0
+        if sites is not None:  # the two sites coincide (MuJoCo's site form)
+            j1, M1 = _pin.frame_in_joint(model, sites[0])
+            j2, M2 = _pin.frame_in_joint(model, sites[1])
+        else:
+            M2 = oM[j2].inverse() * oM[j1] * M1  # second anchor where the first is, at qpos0
         closures.append((name, kind, j1, M1, j2, M2))
+    kq, kname = None, None
+    if kf is not None:
+        kname, by_joint = kf
+        kq = _keyframe_q(model, by_joint)
     return ModelFile(
         kind="mjcf",
         model=model,
@@ -348,10 +508,37 @@ def _read_mjcf(path: Path, overrides: Mapping[str, Mapping[str, Any]]) -> ModelF
         qpos0=q0,
         actuated=act,
         bodies=bodies,
+        fixed_bodies=_fixed_bodies(model, bodies),
+        keyframe=kq,
+        keyframe_name=kname,
+        path=str(path),
     )
 
 
+def _keyframe_q(model, by_joint: Mapping[str, np.ndarray]) -> np.ndarray:
+    """(nq,) Pinocchio's q of a MuJoCo qpos by joint (quaternions w x y z -> x y z w)."""
+    q = _pin.neutral_configuration(model)
+    for name, iq, nq in _pin.joint_coordinates(model):
+        v = np.asarray(by_joint.get(name, q[iq : iq + nq]), float)
+        if nq == 4 and v.size == 4:
+            v = np.array([v[1], v[2], v[3], v[0]])
+        elif nq == 7 and v.size == 7:
+            v = np.concatenate([v[:3], v[4:], v[3:4]])
+        if v.size == nq:
+            q[iq : iq + nq] = v
+    return q
+
+
 # URDF --------------------------------------------------------------------------------
+
+
+def _urdf_float(el: ET.Element | None, attr: str, what: str, default: float | None = 0.0):
+    text = el.get(attr) if el is not None else None
+    if text is None:
+        if default is None:
+            raise ModelError(f"robot.model: {what} has no {attr}=; add it", key="robot.model")
+        return default
+    return float(_floats(text, 1, f"{attr} of {what}")[0])
 
 
 def _urdf_bodies(root: ET.Element) -> dict[str, dict[str, Any]]:
@@ -365,11 +552,18 @@ def _urdf_bodies(root: ET.Element) -> dict[str, dict[str, Any]]:
         xyz = _floats(org.get("xyz", "0 0 0") if org is not None else "0 0 0", 3, f"{name} xyz")
         rpy = _floats(org.get("rpy", "0 0 0") if org is not None else "0 0 0", 3, f"{name} rpy")
         it = inn.find("inertia")
-        g = {k: float(it.get(k, 0.0)) for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")}
+        what = f"the <inertia> of link {name!r}"
+        g = {k: _urdf_float(it, k, what) for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")}
         I = _mat([g["ixx"], g["iyy"], g["izz"], g["ixy"], g["ixz"], g["iyz"]])  # noqa: E741
         R = _rpy_R(rpy)
+        mass_el = inn.find("mass")
+        if mass_el is None:
+            raise ModelError(
+                f"robot.model: the <inertial> of link {name!r} has no <mass value=...>; add it",
+                key="robot.model",
+            )
         out[name] = {
-            "mass": float(inn.find("mass").get("value")),
+            "mass": _urdf_float(mass_el, "value", f"the <mass> of link {name!r}", None),
             "com": [float(c) for c in xyz],
             "inertia": _six(R @ I @ R.T),
         }
@@ -393,26 +587,55 @@ def _apply_urdf_overrides(root: ET.Element, overrides: Mapping[str, Mapping[str,
             org.set("rpy", "0 0 0")
             v = [float(c) for c in vals["inertia"]]
             it = inn.find("inertia")
+            if it is None:
+                it = ET.SubElement(inn, "inertia")
             for k, x in zip(("ixx", "iyy", "izz", "ixy", "ixz", "iyz"), v, strict=True):
                 it.set(k, repr(x))
 
 
-def _read_urdf(path: Path, overrides: Mapping[str, Mapping[str, Any]]) -> ModelFile:
-    root = _parse(path)
+def _urdf_ranges(root: ET.Element) -> dict[str, tuple[float, float]]:
+    """Joint -> (lower, upper) as URDF means them [rad, m]; a missing side is unlimited."""
+    out = {}
+    for j in root.iter("joint"):
+        name, kind = j.get("name"), j.get("type")
+        if kind == "continuous":
+            out[name] = (-math.inf, math.inf)
+        elif kind in ("revolute", "prismatic"):
+            lim = j.find("limit")
+            what = f"the <limit> of joint {name!r}"
+            lo = _urdf_float(lim, "lower", what, -math.inf)
+            up = _urdf_float(lim, "upper", what, math.inf)
+            if lo > up:
+                raise ModelError(
+                    f"robot.model: {what} has lower {lo:g} above upper {up:g}; fix the file",
+                    key="robot.model",
+                )
+            out[name] = (lo, up)
+    return out
+
+
+def _read_urdf(path: Path, data: bytes, overrides: Mapping[str, Mapping[str, Any]]) -> ModelFile:
+    root = _parse(path, data)
     if root.tag != "robot":
         raise ModelError(f"robot.model: {path.name} is not a URDF file (root <{root.tag}>)")
     bodies = _urdf_bodies(root)
+    ranges = _urdf_ranges(root)
     _check_overrides(overrides, bodies)
     _apply_urdf_overrides(root, overrides)
-    try:
-        model = _with_tempfile(root, ".urdf", _pin.build_urdf)
-    except (RuntimeError, ValueError) as e:
-        raise ModelError(
-            f"robot.model: Pinocchio cannot read {path.name}: {str(e).splitlines()[0]}; fix the "
-            "file",
-            key="robot.model",
-        ) from None
-    return ModelFile(kind="urdf", model=model, qpos0=np.zeros(model.nq), bodies=bodies)
+    model = _with_tempfile(root, ".urdf", _pin.build_urdf, path)
+    lo, up = np.full(model.nq, -np.inf), np.full(model.nq, np.inf)
+    for name, iq, nq in _pin.joint_coordinates(model):
+        if name in ranges and nq == 1:
+            lo[iq], up[iq] = ranges[name]
+    _pin.set_position_limits(model, lo, up)
+    return ModelFile(
+        kind="urdf",
+        model=model,
+        qpos0=_pin.neutral_configuration(model),
+        bodies=bodies,
+        fixed_bodies=_fixed_bodies(model, bodies),
+        path=str(path),
+    )
 
 
 def read_model_file(
@@ -420,26 +643,37 @@ def read_model_file(
 ) -> ModelFile:
     """Parse an MJCF (``.xml``) or URDF (``.urdf``) file; see the module docstring.
 
+    The first read of a file (without overrides) warns (:class:`ModelWarning`, the file
+    named) about implausible masses and inertias; a moving body whose inertia is not
+    physics is refused.
+
     Args:
         path: the file.
         overrides: body -> {"mass": kg, "com": (3,) m, "inertia": (6,) kg m^2 about the COM
             [Ixx, Iyy, Izz, Ixy, Ixz, Iyz], body axes}.
 
     Raises:
-        ModelError: missing or unreadable file, unknown body, a quirk that is refused.
+        ModelError: missing, special or too large file, bad content, unknown body, a quirk
+            that is refused.
     """
     path = Path(path)
+    if path.suffix.lower() not in (".urdf", ".xml", ".mjcf"):
+        raise _not_a_model(path)
+    data = read_model_bytes(path)
     ov = {b: dict(v) for b, v in (overrides or {}).items()}
-    key = _file_key(path, ov)
+    key = _file_key(path, data, ov)
     if key is not None and key in _PARSED:
         _PARSED.move_to_end(key)
         return _fresh(_PARSED[key])
     if path.suffix.lower() == ".urdf":
-        mf = _read_urdf(path, ov)
-    elif path.suffix.lower() in (".xml", ".mjcf"):
-        mf = _read_mjcf(path, ov)
+        mf = _read_urdf(path, data, ov)
     else:
-        raise _not_a_model(path)
+        mf = _read_mjcf(path, data, ov)
+    used = {b: {**v, **{k: x for k, x in ov.get(b, {}).items()}} for b, v in mf.bodies.items()}
+    notes = check_bodies(used, mf.fixed_bodies, set(ov), path.name)
+    if not ov:
+        for n in notes:
+            warnings.warn_explicit(n, ModelWarning, str(path), 0)
     if key is not None:
         _PARSED[key] = _fresh(mf)
         while len(_PARSED) > PARSED_SIZE:
@@ -447,15 +681,15 @@ def read_model_file(
     return mf
 
 
-def _file_key(path: Path, ov: Mapping[str, Mapping[str, Any]]) -> tuple | None:
+def _file_key(path: Path, data: bytes, ov: Mapping[str, Mapping[str, Any]]) -> tuple | None:
     """What a parse depends on: the file (path and content), the body overrides.
 
     The content, not the modification time: a file rewritten within the file system's
-    time resolution is still a new key. None if the file cannot be read (the parse says
-    why).
+    time resolution is still a new key. None if the overrides cannot be frozen (the
+    parse says why).
     """
     try:
-        content = hashlib.sha256(path.read_bytes()).digest()
+        content = hashlib.sha256(data).digest()
         frozen = tuple(
             (b, tuple((f, np.asarray(v, float).tobytes()) for f, v in sorted(fields.items())))
             for b, fields in sorted(ov.items())

@@ -48,6 +48,7 @@ from crossing.loaders.model_table import (
     _body_overrides,
     _check_columns,
     _closures,
+    _locked,
     _names_error,
     _reference,
     _tasks,
@@ -89,18 +90,31 @@ def _build(
     _pin.set_gravity(model, g)
     joints = [n for n, *_ in _pin.joint_table(model)]
     frames = [f for f in _pin.frame_names(model) if not f.startswith(WRAPPER)]
-    closures = _closures(table, mf, frames)
-    tasks = _tasks(table, frames)
-    actuated = _actuated(table, mf, joints)
-    _check_columns([t.name for t in tasks], list(actuated))
+    closures, yaml_actuated = _closures(table, mf, frames)  # adds the MJCF closure frames
+    locked = _locked(table, joints, table.get("actuated", mf.actuated or list(yaml_actuated)))
     q0 = _reference(table, mf, joints)
+    if locked:
+        model, q0 = _lock(model, locked, q0)
+        joints = [n for n, *_ in _pin.joint_table(model)]
+    tasks = _tasks(table, frames)
+    actuated = _actuated(table, mf, joints, yaml_actuated)
+    _check_columns([t.name for t in tasks], list(actuated))
     act_idx = [model.joints[_pin.joint_id(model, j)].idx_v for j in actuated]
     passive = [i for i in range(model.nv) if i not in act_idx]
     probe = _Probe(model, closures)
     q_seed, res = _assemble(probe, q0, passive)
+    if res > 1e-9 and not table.get("reference"):  # the file's own start: move every joint
+        q_seed, res = _assemble(probe, q0, list(range(model.nv)))  # (min-norm steps)
     if res > 1e-9:
+        start = (
+            "robot.reference"
+            if table.get("reference")
+            else f"the keyframe {mf.keyframe_name!r}"
+            if mf.keyframe is not None
+            else "the file's reference configuration (q = ref, 0)"
+        )
         raise ModelError(
-            f"robot.reference: the closure does not assemble from the reference (residual "
+            f"robot.reference: the closure does not assemble from {start} (residual "
             f"{res:.3g} m); give robot.reference joint values near an assembled configuration",
             key="robot.reference",
             residual=res,
@@ -129,6 +143,7 @@ def _build(
         param_units=dict(units or {}),
         seed=q_seed,
     )
+    mech.assembly_start = q0  # (nq,) where the assembly started: keyframe, qpos0, reference
     kin = mech.evaluate(q_seed)
     t1, t2 = type1_indicator(mech, kin), type2_indicator(mech, kin)
     if abs(t1) < 1e-8 or abs(t2) < 1e-8:
@@ -145,6 +160,15 @@ def _build(
         )
     _keep_seed(mech, model, kin, q_seed)
     return mech
+
+
+def _lock(model, locked: list[str], q0: np.ndarray):
+    """(model with ``locked`` joints fixed at their ``q0`` values, the reduced q0)."""
+    ids = [_pin.joint_id(model, j) for j in locked]
+    keep = [(n, iq, nq) for n, iq, nq in _pin.joint_coordinates(model) if n not in locked]
+    reduced = _pin.reduced_model(model, ids, q0)
+    q = np.concatenate([q0[iq : iq + nq] for _, iq, nq in keep]) if keep else np.zeros(0)
+    return reduced, q
 
 
 GUESSES_SIZE = 256
@@ -280,6 +304,7 @@ def load_robot(table: Mapping[str, Any], base_dir: Path | str = ".") -> RobotSpe
         raise ModelError(
             'robot.model must be a file name, e.g. model = "my_robot.xml"', key="robot.model"
         )
+    base_dir = Path(base_dir)
     path = Path(table["model"])
     if not path.is_absolute():  # absolute and normalised: a record holds the same file name
         path = Path(os.path.abspath(Path(base_dir) / path))  # from any folder
@@ -305,8 +330,13 @@ def load_robot(table: Mapping[str, Any], base_dir: Path | str = ".") -> RobotSpe
                 )
             given[key] = v
     structural = {
-        k: table[k] for k in ("model", "actuated", "reference", "task", "closures") if k in table
+        k: table[k]
+        for k in ("model", "actuated", "reference", "task", "closures", "locked")
+        if k in table
     }
+    if isinstance(structural.get("closures"), str):  # a robot.yaml beside the problem
+        c = Path(structural["closures"])
+        structural["closures"] = str(c if c.is_absolute() else Path(os.path.abspath(base_dir / c)))
     mech = _build(path, structural, given, units)
 
     def build(params: Mapping[str, Any]) -> ClosedLoopMechanism:

@@ -4,7 +4,8 @@ The helpers :func:`crossing.loaders.model_robot._build` calls, each refusing bad
 a :class:`ModelError` that names the key and the fix: the body overrides
 (``robot.body.<b>.mass|com|inertia``), the task coordinates (``[robot.task]``), the
 declared loop closures (an MJCF file's ``<connect>``/``<weld>`` as frames added to the
-model, or a URDF's ``[[robot.closures]]``), the actuated joints, the seed's reference
+model, a URDF's ``[[robot.closures]]`` or Gepetto ``robot.yaml``), the joints held still
+(``robot.locked``), the actuated joints, the seed's reference
 configuration and the CSV columns they make. The numeric side of the closures (assembly
 at the seed, dropping redundant rows) is :mod:`crossing.loaders.model_closures`.
 """
@@ -12,17 +13,19 @@ at the seed, dropping redundant rows) is :mod:`crossing.loaders.model_closures`.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from crossing import _pin
 from crossing.errors import ModelError
+from crossing.loaders.closure_yaml import read_closure_yaml
 from crossing.mechanism import _AXES, Closure, TaskCoordinate
 
 __all__ = ["TABLE_KEYS", "RESERVED_COLUMNS"]
 
-TABLE_KEYS = ("model", "actuated", "reference", "gravity", "task", "closures", "body")
+TABLE_KEYS = ("model", "actuated", "reference", "gravity", "task", "closures", "locked", "body")
 RESERVED_COLUMNS = ("t", "s", "s_d", "s_dd", "type2")
 
 
@@ -92,7 +95,8 @@ def _axes(key: str, v: Any, default: tuple[str, ...]) -> tuple[str, ...]:
     return tuple(v)
 
 
-def _closures(table, mf, frames) -> list[Closure]:
+def _closures(table, mf, frames) -> tuple[list[Closure], tuple[str, ...]]:
+    """The declared closures and the actuated joints they name (Gepetto ``name_mot``)."""
     given = table.get("closures")
     model = mf.model
     if mf.kind == "mjcf":
@@ -102,6 +106,13 @@ def _closures(table, mf, frames) -> list[Closure]:
                 "<connect>); remove robot.closures or add <connect> to the file",
                 key="robot.closures",
             )
+        if not mf.closures:
+            raise ModelError(
+                f"robot.model: {Path(mf.path).name} has no loop closure (<equality> with "
+                "<connect> or <weld>); add one per loop, e.g. <equality><connect "
+                'site1="..." site2="..."/></equality>',
+                key="robot.model",
+            )
         out = []
         for name, kind, j1, M1, j2, M2 in mf.closures:
             fa = _unique(model, f"{name}_a")
@@ -110,11 +121,29 @@ def _closures(table, mf, frames) -> list[Closure]:
             _pin.add_frame(model, fb, j2, M2)
             rot = ("x", "y", "z") if kind == "weld" else ()
             out.append(Closure(name, fa, fb, ("x", "y", "z"), rot))
-        return out
+        return out, ()
     if not given:
         raise ModelError(
             "robot.closures: a URDF describes the open tree only; add [[robot.closures]] "
-            'frame_a = "...", frame_b = "..." for each pair of frames that coincide',
+            'frame_a = "...", frame_b = "..." for each pair of frames that coincide, or '
+            'closures = "robot.yaml" (Gepetto\'s closed_loop file)',
+            key="robot.closures",
+        )
+    if isinstance(given, str):
+        cf = read_closure_yaml(given)
+        out = []
+        for i, (a, b, kind) in enumerate(cf.pairs):
+            for side in (a, b):
+                if side not in frames:
+                    raise _names_error(
+                        f"robot.closures ({given}) closed_loop[{i}]", "frame", side, frames
+                    )
+            rot = ("x", "y", "z") if kind == "6d" else ()
+            out.append(Closure(f"{a}C{b}", a, b, ("x", "y", "z"), rot))
+        return out, cf.actuated
+    if not isinstance(given, list | tuple):
+        raise ModelError(
+            "robot.closures must be [[robot.closures]] tables or the name of a robot.yaml",
             key="robot.closures",
         )
     out = []
@@ -132,16 +161,19 @@ def _closures(table, mf, frames) -> list[Closure]:
         for side in ("frame_a", "frame_b"):
             if c[side] not in frames:
                 raise _names_error(f"{key}.{side}", "frame", c[side], frames)
-        out.append(
-            Closure(
-                str(c.get("name", f"closure{i + 1}")),
-                c["frame_a"],
-                c["frame_b"],
-                _axes(f"{key}.axes", c.get("axes"), ("x", "y", "z")),
-                _axes(f"{key}.rot_axes", c.get("rot_axes"), ()),
+        ax = _axes(f"{key}.axes", c.get("axes"), ("x", "y", "z"))
+        rx = _axes(f"{key}.rot_axes", c.get("rot_axes"), ())
+        if not ax and not rx:
+            raise ModelError(
+                f"{key}: axes and rot_axes are both empty, so the closure has no row; give "
+                'axes = ["x", "y", "z"] (origins coincide) and/or rot_axes (6-D: frames '
+                "coincide), or remove the closure",
+                key=f"{key}.axes",
             )
+        out.append(
+            Closure(str(c.get("name", f"closure{i + 1}")), c["frame_a"], c["frame_b"], ax, rx)
         )
-    return out
+    return out, ()
 
 
 def _unique(model, name: str) -> str:
@@ -152,9 +184,11 @@ def _unique(model, name: str) -> str:
     return n
 
 
-def _actuated(table: Mapping[str, Any], mf, joints: list[str]) -> list[str]:
-    """The actuated joints: ``robot.actuated``, else the joints of the MJCF <actuator>s."""
-    actuated = table.get("actuated", mf.actuated or None)
+def _actuated(
+    table: Mapping[str, Any], mf, joints: list[str], default: tuple[str, ...] = ()
+) -> list[str]:
+    """The actuated joints: ``robot.actuated``, else the MJCF <actuator>s' or ``default``."""
+    actuated = table.get("actuated", mf.actuated or list(default) or None)
     if not actuated:
         raise ModelError(
             "robot.actuated: missing; list the actuated joints, e.g. actuated = "
@@ -166,19 +200,67 @@ def _actuated(table: Mapping[str, Any], mf, joints: list[str]) -> list[str]:
             raise _names_error("robot.actuated", "joint", j, joints)
     if len(set(actuated)) != len(actuated):
         raise ModelError(f"robot.actuated lists a joint twice: {actuated}", key="robot.actuated")
-    return actuated
+    return list(actuated)
 
 
 def _reference(table: Mapping[str, Any], mf, joints: list[str]) -> np.ndarray:
-    """(nq,) the file's qpos0 with the ``robot.reference`` joint values [rad or m] set."""
+    """(nq,) the start of the assembly [rad or m].
+
+    The ``robot.reference`` joint values set on the file's first keyframe (MJCF), else on
+    its qpos0 (MJCF ``ref``, URDF ``pin.neutral``).
+    """
     model = mf.model
     ref = table.get("reference", {}) or {}
-    q0 = mf.qpos0.copy()
+    if not isinstance(ref, Mapping):
+        raise ModelError(
+            "robot.reference must be a table { joint = value } [rad or m]", key="robot.reference"
+        )
+    q0 = (mf.keyframe if mf.keyframe is not None else mf.qpos0).copy()
     for j, v in ref.items():
         if j not in joints:
             raise _names_error("robot.reference", "joint", j, joints)
-        q0[model.joints[_pin.joint_id(model, j)].idx_q] = float(v)
+        jm = model.joints[_pin.joint_id(model, j)]
+        if jm.nq != 1:
+            raise ModelError(
+                f"robot.reference.{j}: joint {j} has {jm.nq} position coordinates; give "
+                "a value for 1-dof joints only (the assembly finds the others)",
+                key=f"robot.reference.{j}",
+            )
+        try:
+            x = float(v)
+        except (TypeError, ValueError):
+            x = float("nan")
+        if not np.isfinite(x):
+            raise ModelError(
+                f"robot.reference.{j} must be a finite number [rad or m], got {v!r}",
+                key=f"robot.reference.{j}",
+                value=v,
+            )
+        q0[jm.idx_q] = x
     return q0
+
+
+def _locked(table: Mapping[str, Any], joints: list[str], actuated: Any) -> list[str]:
+    """The ``robot.locked`` joints (held still at the assembly start), checked."""
+    locked = table.get("locked", []) or []
+    if not isinstance(locked, list | tuple) or not all(isinstance(j, str) for j in locked):
+        raise ModelError(
+            'robot.locked must be a list of joint names, e.g. locked = ["wrist1"]',
+            key="robot.locked",
+        )
+    for j in locked:
+        if j not in joints:
+            raise _names_error("robot.locked", "joint", j, joints)
+    if len(set(locked)) != len(locked):
+        raise ModelError(f"robot.locked lists a joint twice: {list(locked)}", key="robot.locked")
+    both = [j for j in locked if j in (actuated or [])]
+    if both:
+        raise ModelError(
+            f"robot.locked: joint {both[0]} is also in robot.actuated; a joint held still is "
+            "not driven: remove it from one of them",
+            key="robot.locked",
+        )
+    return list(locked)
 
 
 def _check_columns(tasks: list[str], actuated: list[str]) -> None:

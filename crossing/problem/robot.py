@@ -9,6 +9,7 @@ out. Other ways to describe a robot (a model file) extend this module only.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import numbers
 from collections.abc import Mapping, Sequence
@@ -124,6 +125,22 @@ def robot_keys(spec: RobotSpec | None) -> dict[str, Key]:
     return keys
 
 
+MODEL_BODY_BOUNDS = {"mass": (0.0, 1e9), "inertia": (-1e9, 1e9)}
+"""Bounds of a model file's ``body.<b>.mass`` [kg] and each ``body.<b>.inertia`` entry
+[kg m^2]: products of inertia are signed, and a mass or inertia beyond
+:data:`UNIT_BOUNDS` is warned about, not refused (a CAD default density); the inertia is
+checked as physics by :mod:`crossing.loaders.inertia` (positive semi-definite, triangle
+inequality) when the robot is built."""
+
+
+def _model_body_key(name: str, key: Key) -> Key:
+    """``key`` with :data:`MODEL_BODY_BOUNDS` if ``name`` is a model file's body mass/inertia."""
+    field = name.rsplit(".", 1)[-1]
+    if name.startswith("body.") and field in MODEL_BODY_BOUNDS:
+        return dataclasses.replace(key, bounds=MODEL_BODY_BOUNDS[field])
+    return key
+
+
 def robot_section(
     raw_robot: Mapping[str, Any], source_dir: Path | None = None
 ) -> tuple[RobotSpec, dict[str, Key]]:
@@ -152,13 +169,15 @@ def robot_section(
 
         base = Path.cwd() if source_dir is None else Path(source_dir)
         spec = load_robot(raw_robot, base)
-        keys = {k: v for k, v in robot_keys(spec).items() if k != "name"}
+        keys = {k: _model_body_key(k, v) for k, v in robot_keys(spec).items() if k != "name"}
         notes = {
             "model": "MJCF or URDF file, relative to the problem file",
             "actuated": "actuated joint names (MJCF default: its <actuator>s)",
             "reference": "{ joint = value } seed configuration [rad, m]",
             "task": "{ name = { frame = ..., kind = x|y|z|rz } }, in order",
-            "closures": "URDF: [[robot.closures]] frame_a, frame_b, axes, rot_axes",
+            "closures": "URDF: [[robot.closures]] frame_a, frame_b, axes, rot_axes; or "
+            '"robot.yaml" (Gepetto closed_loop file, relative to the problem file)',
+            "locked": "[joint, ...] held still at their reference values",
             "body": "{ body = { mass, com, inertia } } inertial overrides",
         }
         for k in TABLE_KEYS:

@@ -20,7 +20,9 @@
   <site name="tip1" pos="0.35 0 0"/>
   <body name="platform" pos="0.35 0 0" euler="0 0 2.5677572010697625">
   <joint name="c1" type="hinge" axis="0 0 1" ref="2.5677572010697625"/>
-  <inertial pos="-7.347880794884118e-18 -0.12 0" mass="1.5" diaginertia="1e-05 1e-05 0.012"/>
+  <!-- Ixx, Iyy never enter the planar dynamics; 0.03 keeps the triangle inequality of
+       principal moments (which MuJoCo and crossing check) for any Izz in [0.001, 0.05] -->
+  <inertial pos="-7.347880794884118e-18 -0.12 0" mass="1.5" diaginertia="0.03 0.03 0.012"/>
   <site name="centre" pos="-7.347880794884118e-18 -0.12 0"/>
 </body></body></body>
 <body name="proximal2" pos="-0.4330127018922193 -0.25000000000000006 0" euler="0 0 1.5205596498731653">
