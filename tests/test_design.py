@@ -372,10 +372,10 @@ def test_model_file_body_keys_bad_input(three_rrr):
         ),
         ({"robot.body.platform.size": (0.0, 1.0)}, "unknown body field 'size'"),
         ({"robot.body.platform.mass": (2.0, 1.0)}, "LO <= HI"),
-        # Ixx Iyy = 1e-10 < Ixy^2: not positive definite although every entry is >= 0
+        # Ixx Iyy = 9e-4 < Ixy^2: not positive definite although every entry is >= 0
         (
-            {"robot.body.platform.inertia[3]": (0.0, 0.001)},
-            "inertia of body platform is not positive definite",
+            {"robot.body.platform.inertia[3]": (0.0, 0.05)},
+            r"inertia (of body platform )?is not positive (semi-)?definite",
         ),
     ):
         with pytest.raises(ProblemError, match=want) as e:

@@ -2,6 +2,9 @@
 
 Where the problem's line meets the Type 2 locus, ``t_s``, the Type 1 margin, the terms
 of the crossing condition, the required acceleration, and the design sensitivities.
+First the two end poses are solved exactly as ``plan`` solves them (from the seed, within
+the model's assembly and working modes): an end that ``plan`` would refuse is refused
+here (exit 2, the same message), so a ``check`` that passes means the plan can start.
 Exit 0.
 """
 
@@ -18,7 +21,7 @@ def cmd_check(args) -> int:
     """Run ``crossing check`` from its parsed arguments; returns the exit code."""
     from crossing.analysis import analyse_crossing
     from crossing.path import LinePath
-    from crossing.planning import build_mechanism
+    from crossing.planning import _check_end_poses, build_mechanism
     from crossing.problem import load_problem
 
     problem = load_problem(args.problem, args.overrides)
@@ -26,6 +29,7 @@ def cmd_check(args) -> int:
     import numpy as np
 
     path = LinePath(np.asarray(problem.path_start, float), np.asarray(problem.path_end, float))
+    _check_end_poses(mech, path)  # what plan checks first (path.start, path.end)
     ana = analyse_crossing(mech, path, problem.crossing_speed)
     names = mech.task_names
     print(f"problem        {problem.name} (robot {mech.name})")

@@ -236,7 +236,7 @@ def check_bodies(
             raise ModelError(
                 f"robot.body.{b}.inertia {err} ({src})", key=f"robot.body.{b}.inertia", body=b
             )
-        odd = implausible(vals["mass"], vals["inertia"])
+        odd = implausible(vals["mass"], vals["inertia"], b)
         if odd:
             notes.append(f"body {b!r}{'' if b in overridden else f' of {where}'}: {odd}")
     return notes
@@ -253,8 +253,9 @@ def _with_tempfile(root: ET.Element, suffix: str, reader, path: Path):
                 return reader(name)
             except (RuntimeError, ValueError, IndexError, KeyError) as e:
                 err = e
-        said = "; ".join(lines[:3])
+        said = "; ".join(lines[:3]).replace(name, path.name)
         first = (str(err).strip().splitlines() or [type(err).__name__])[-1].strip()
+        first = first.replace(name, path.name)
         raise ModelError(
             f"robot.model: Pinocchio cannot read {path.name}: {first}"
             + (f" (parser: {said})" if said else "")
@@ -315,6 +316,18 @@ def _apply_mjcf_overrides(root: ET.Element, overrides: Mapping[str, Mapping[str,
             for a in ("quat", "diaginertia"):
                 inn.attrib.pop(a, None)
             inn.set("fullinertia", " ".join(repr(float(c)) for c in vals["inertia"]))
+
+
+_NUMERIC = ("pos", "quat", "euler", "axis", "axisangle", "xyaxes", "zaxis", "ref", "range")
+
+
+def _check_numbers(wb: ET.Element, path: Path) -> None:
+    """Refuse a placement or joint attribute of the worldbody that is not finite numbers."""
+    for el in wb.iter():
+        for a in _NUMERIC:
+            if el.get(a) is not None:
+                label = f"<{el.tag} {el.get('name')!r}>" if el.get("name") else f"a <{el.tag}>"
+                _floats(el.get(a), None, f"{a} of {label} in {path.name}")
 
 
 def _fixed_bodies(model, names) -> frozenset:
@@ -418,6 +431,7 @@ def _read_mjcf(path: Path, data: bytes, overrides: Mapping[str, Mapping[str, Any
                 "from geoms)",
                 key="robot.model",
             )
+    _check_numbers(wb, path)
     bodies = _mjcf_bodies(root)
     _check_overrides(overrides, bodies)
     _apply_mjcf_overrides(root, overrides)
@@ -620,6 +634,9 @@ def _read_urdf(path: Path, data: bytes, overrides: Mapping[str, Mapping[str, Any
         raise ModelError(f"robot.model: {path.name} is not a URDF file (root <{root.tag}>)")
     bodies = _urdf_bodies(root)
     ranges = _urdf_ranges(root)
+    for j in root.iter("joint"):  # urdfdom refuses a revolute without <limit>: unlimited
+        if j.get("type") in ("revolute", "prismatic") and j.find("limit") is None:
+            ET.SubElement(j, "limit", {"effort": "0", "velocity": "0"})
     _check_overrides(overrides, bodies)
     _apply_urdf_overrides(root, overrides)
     model = _with_tempfile(root, ".urdf", _pin.build_urdf, path)

@@ -86,17 +86,17 @@ def inertia_error(mass: float, inertia: Sequence[float]) -> str | None:
     return None
 
 
-def implausible(mass: float, inertia: Sequence[float]) -> str | None:
-    """Why ``(mass, inertia)`` looks like a modelling slip, or None (a warning, not an error)."""
+def implausible(mass: float, inertia: Sequence[float], body: str = "<b>") -> str | None:
+    """Why ``(mass, inertia)`` of ``body`` looks like a modelling slip, or None (a warning)."""
     lam = np.linalg.eigvalsh(_matrix(inertia))
     if mass > MASS_WARN:
         return (
             f"mass {mass:.6g} kg is above {MASS_WARN:g} kg (a CAD default density?); "
-            "check the file or set robot.body.<b>.mass"
+            f"check the file or set robot.body.{body}.mass"
         )
     if lam[-1] > INERTIA_WARN:
         return (
             f"principal moment {lam[-1]:.6g} kg m^2 is above {INERTIA_WARN:g} kg m^2; check the "
-            "file or set robot.body.<b>.inertia"
+            f"file or set robot.body.{body}.inertia"
         )
     return None
