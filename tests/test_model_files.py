@@ -576,3 +576,28 @@ def test_cli_refuses_impossible_inertia_and_checks_the_end_as_plan(tmp_path, cap
     )  # noqa: E501
     err_plan = capsys.readouterr().err.strip()
     assert err_check.startswith("crossing: error: path.end: ") and err_check == err_plan
+
+
+def test_problem_with_robot_yaml_and_a_record_naming_a_special_file(tmp_path, monkeypatch):
+    """The yaml path is relative to the TOML and absolute in the problem's data (what a
+    record holds); a record naming a FIFO as its model is refused before reading it."""
+    import crossing
+
+    d = gepetto_five_bar(tmp_path, "3d")
+    text = (Path(__file__).resolve().parents[1] / "problems" / "five_bar_mjcf.toml").read_text()
+    text = re.sub(
+        r'model = "[^"]*"',
+        'model = "g3d/robot.urdf"\nclosures = "g3d/robot.yaml"\n'
+        "reference = { q1 = 1.77, qB = -1.75, q2 = 1.37, qD = 1.75 }",
+        text,
+    )
+    (tmp_path / "p.toml").write_text(text)
+    monkeypatch.chdir(d)  # another folder: paths are the TOML's
+    problem = crossing.load_problem(str(tmp_path / "p.toml"))
+    data = crossing.record.jsonable(problem.data)
+    assert data["robot"]["closures"] == str(d / "robot.yaml")
+    assert crossing.load_problem(data).robot_spec().actuator_names == ("q1", "q2")
+    os.mkfifo(tmp_path / "fifo.urdf")
+    data["robot"]["model"] = str(tmp_path / "fifo.urdf")
+    with pytest.raises(ModelError, match=r"fifo.urdf' is a FIFO"):
+        crossing.load_problem(data)

@@ -350,5 +350,12 @@ def load_robot(table: Mapping[str, Any], base_dir: Path | str = ".") -> RobotSpe
         defaults=given,
         units=units,
         build=build,
-        notes={"model": str(path)},
+        notes={
+            "model": str(path),
+            **(
+                {"closures": structural["closures"]}
+                if isinstance(structural.get("closures"), str)
+                else {}
+            ),
+        },
     )

@@ -288,6 +288,8 @@ def _build(raw: dict[str, Any], source: str) -> Problem:
     spec, data = validate(raw, source)
     if data["robot"].get("model") is not None:  # absolute: data stays a valid source
         data["robot"]["model"] = spec.notes["model"]
+        if isinstance(data["robot"].get("closures"), str):  # a robot.yaml, the same way
+            data["robot"]["closures"] = spec.notes["closures"]
     robot_params = {k: v for k, v in data["robot"].items() if k in spec.defaults}
     if data["robot"].get("model") is not None:
         from crossing.loaders import check_start
