@@ -96,6 +96,21 @@ def build_parser() -> argparse.ArgumentParser:
     sm.add_argument("--out", metavar="SIM.csv", help="simulated motion CSV to write")
     sm.add_argument("--plot", metavar="SIM.png", help="plot to write")
 
+    an = sub.add_parser(
+        "animate",
+        help="a GIF or MP4 of a planned or simulated CSV, the mechanism drawn from its model",
+        description="Animate TRAJ.csv (from 'crossing plan' or 'crossing simulate'): the "
+        "mechanism, the Type 2 locus, the uncontrollable motion at the crossing, the efforts. "
+        "Exit 0 written; 2 misuse.",
+    )
+    common(an)
+    an.add_argument("trajectory", metavar="TRAJ.csv", help="a planned or simulated CSV")
+    an.add_argument("--out", required=True, metavar="FILE.gif|FILE.mp4", help="file to write")
+    an.add_argument("--plan", metavar="PLAN.csv", help="the plan of a simulation, drawn as a ghost")
+    an.add_argument("--frames", type=int, metavar="N", help="number of frames (default 60)")
+    an.add_argument("--fps", type=float, help="frames per second (default 20)")
+    an.add_argument("--dpi", type=int, help="dots per inch of the 9 x 4.5 in frames (default 80)")
+
     bn = sub.add_parser("bench", help="run the benchmark suite and write a report")
     bn.add_argument(
         "--quick", action="store_true", help="short run (a few minutes; the full run is longer)"
