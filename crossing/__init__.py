@@ -48,6 +48,7 @@ __all__ = [
     "Trajectory",
     "TrajectoryFileError",
     "UnreachablePoseError",
+    "animate",
     "build_mechanism",
     "load_problem",
     "plan",
@@ -57,6 +58,7 @@ __all__ = [
 
 _LAZY = {
     "METHODS": "crossing.planning",
+    "animate": "crossing.animation",
     "build_mechanism": "crossing.planning",
     "plan": "crossing.api",
     "Problem": "crossing.problem",
@@ -68,6 +70,7 @@ _LAZY = {
 }
 
 _SUBMODULES = (
+    "animation",
     "design",
     "errors",
     "files",
