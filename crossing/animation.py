@@ -626,16 +626,20 @@ def _render(
         axb = fig.add_subplot(gs[0, 1])
         axt = fig.add_subplot(gs[1, 1])
         lines = _draw_static(ax, axb, axt, mech, scene, motion, ghost, cloud, project, plane)
-        _draw_crossing(ax, axt, motion, cross_idx, cross_point, twist, t_s, locus, project, plane)
+        turning = any(t.kind == "rz" for t in mech.tasks)
+        _draw_crossing(
+            ax, axt, motion, cross_idx, cross_point, twist, t_s, locus, project, plane, turning
+        )
         fig.suptitle(title, fontsize=10)
         fig.subplots_adjust(left=0.04, right=0.97, bottom=0.1, top=0.9, hspace=0.55, wspace=0.3)
-        _freeze_background(fig, _dynamic(lines))
         if fmt == "gif":
-            writer = mpl_animation.PillowWriter(fps=fps)
+            writer = _blit_writer(mpl_animation.PillowWriter)(fps=fps)
         else:
-            writer = mpl_animation.FFMpegWriter(fps=fps)
+            writer = _blit_writer(mpl_animation.FFMpegWriter)(fps=fps)
         segments = []
-        with writer.saving(fig, str(target), dpi):
+        dynamic = _dynamic(lines)
+        with writer.saving(fig, str(target), dpi):  # may round the size for the codec
+            background = _background(fig, dynamic)
             for f, i in enumerate(idx):
                 segments.append(
                     _update(
@@ -643,12 +647,57 @@ def _render(
                     )
                 )
                 _update_panels(lines, motion, ghost, i, plan_idx[f] if ghost else None, cross_idx)
+                fig.canvas.restore_region(background)
+                for a in dynamic:
+                    fig.draw_artist(a)
                 writer.grab_frame()
                 if progress is not None:
                     progress(f + 1, len(idx))
         return _Drawn(plane=plane, segments=segments)
     finally:
         plt.close(fig)
+
+
+def _blit_writer(base: type) -> type:
+    """A matplotlib movie writer that grabs the canvas as drawn (blitted), not redrawn.
+
+    ``PillowWriter`` and ``FFMpegWriter`` grab a frame by saving the whole figure again
+    (ticks, labels and legends laid out at each frame); here the still parts are drawn
+    once (:func:`_background`) and each frame restores them and draws the moving artists
+    only, then hands the canvas's pixels to the writer. A GIF's frames share one
+    fast-octree palette (Pillow otherwise quantises each frame by median cut, most of
+    the encoding time): flat colours, no flicker, a smaller file.
+    """
+
+    class BlitWriter(base):
+        def grab_frame(self, **savefig_kwargs) -> None:
+            from PIL import Image
+
+            canvas = self.fig.canvas
+            w, h = canvas.get_width_height()
+            rgba = bytes(canvas.buffer_rgba())
+            if hasattr(self, "_frames"):  # PillowWriter: its list of frames
+                self._frames.append(Image.frombytes("RGB", (w, h), rgba, "raw", "RGBX"))
+            else:  # FFMpegWriter: raw RGBA frames on ffmpeg's standard input
+                self._proc.stdin.write(rgba)
+
+        def finish(self) -> None:
+            frames = getattr(self, "_frames", None)
+            if frames:
+                from PIL import Image
+
+                picks = [frames[0], frames[len(frames) // 2], frames[-1]]
+                w, h = picks[0].size
+                sheet = Image.new("RGB", (w, h * len(picks)))
+                for k, f in enumerate(picks):
+                    sheet.paste(f, (0, k * h))
+                palette = sheet.quantize(colors=128, method=Image.Quantize.FASTOCTREE)
+                self._frames = [
+                    f.quantize(palette=palette, dither=Image.Dither.NONE) for f in frames
+                ]
+            super().finish()
+
+    return BlitWriter
 
 
 def _dynamic(lines: dict) -> list:
@@ -661,27 +710,16 @@ def _dynamic(lines: dict) -> list:
     return out
 
 
-def _freeze_background(fig, dynamic: list) -> None:
-    """Render what does not move once, as an image behind the moving artists.
-
-    Every frame then draws that image and the moving artists only (ticks, labels and
-    legends are laid out once instead of at each frame: a frame costs a few
-    milliseconds instead of a few hundred on this machine).
-    """
-    keep = set(map(id, dynamic))
+def _background(fig, dynamic: list):
+    """Draw the figure without the moving artists once; the saved canvas region."""
     for a in dynamic:
         a.set_visible(False)
     fig.canvas.draw()
-    background = np.asarray(fig.canvas.buffer_rgba()).copy()
+    background = fig.canvas.copy_from_bbox(fig.bbox)
     for a in dynamic:
         a.set_visible(True)
-    for ax in fig.axes:
-        for child in ax.get_children():
-            if id(child) not in keep:
-                child.set_visible(False)
-    for t in fig.texts:
-        t.set_visible(False)
-    fig.figimage(background, zorder=-1)
+        a.set_animated(True)  # drawn by draw_artist only
+    return background
 
 
 def _draw_static(ax, axb, axt, mech, scene, motion, ghost, cloud, project, plane) -> dict:
@@ -800,7 +838,7 @@ def _axis_label(v: np.ndarray) -> str:
 
 
 def _draw_crossing(
-    ax, axt, motion, cross_idx, cross_point, twist, t_s, locus, project, plane
+    ax, axt, motion, cross_idx, cross_point, twist, t_s, locus, project, plane, turning
 ) -> None:
     """The locus, the crossing point and the uncontrollable motion's arrow."""
     three_d = plane is None
@@ -819,7 +857,9 @@ def _draw_crossing(
     # platform turning with it: the arrow and the arc share the picture's scale
     v = project(twist[None, :3])[0]
     radius = 0.1 * span
-    w = float(twist[3:] @ _normal(plane)) if not three_d else 0.0
+    # the platform's rotation when the task has an angle (a point's frame turns with its
+    # link: no part of the task)
+    w = float(twist[3:] @ _normal(plane)) if not three_d and turning else 0.0
     ref = max(float(np.linalg.norm(v)), abs(w) * radius, 1e-300)
     label = "uncontrollable motion"
     if t_s is not None:
