@@ -7,7 +7,7 @@ import re
 
 import pytest
 
-from benchmarks import plots, report, scaling, suite, thesis
+from benchmarks import plots, report, scaling, section, suite, thesis
 
 
 @pytest.fixture(scope="module")
@@ -217,8 +217,8 @@ def _fake_results():
 
 def test_report_is_readable_and_has_extra_sections(tmp_path, monkeypatch):
     sections = [
-        suite.Section("extra", "Extra things", lambda q: {}, lambda d: [f"value {d['value']}"]),
-        suite.Section("broken", "Broken things", lambda q: {}, lambda d: ["never"]),
+        section.Section("extra", "Extra things", lambda q: {}, lambda d: [f"value {d['value']}"]),
+        section.Section("broken", "Broken things", lambda q: {}, lambda d: ["never"]),
     ]
     monkeypatch.setattr(suite, "EXTRA_SECTIONS", sections)
     text = report.report(_fake_results(), suite.EXTRA_SECTIONS)
@@ -246,10 +246,10 @@ def test_extra_sections_run_and_survive_failures(tmp_path, monkeypatch):
         suite,
         "EXTRA_SECTIONS",
         [
-            suite.Section(
+            section.Section(
                 "a", "Section A", lambda q: {"quick": q}, lambda d: [f"quick={d['quick']}"]
             ),
-            suite.Section("b", "Section B", boom, lambda d: []),
+            section.Section("b", "Section B", boom, lambda d: []),
         ],
     )
     res = suite.run(True, tmp_path)
@@ -282,12 +282,19 @@ def test_startup_section_measures_ratios(monkeypatch):
             "met": True,
         },
     )
+    monkeypatch.setattr(
+        startup,
+        "_plot_added",
+        lambda r: {"added_s": 0.8, "min_s": 0.7, "max_s": 1.2, "added_cpu_s": 0.6, "met": True},
+    )
     data = startup.run(True)
     assert [r["ratio"] for r in data["rows"]] == [1.5, 1.5]
     assert [r["met"] for r in data["rows"]] == [True, True]
     assert data["import_crossing_loads"] == "[]"  # import crossing pulls nothing heavy
     text = "\n".join(startup.report(data))
     assert "| `crossing problems` | 1.5 | 1.5 | <= 2 | yes |" in text
+    assert "`--plot` adds 0.8 s" in text and "0.7-1.2; CPU 0.6 s; target <= 1 s: met" in text
+    assert "- --plot adds 0.8 s (CPU 0.6 s) to a five-bar plan" in "\n".join(startup.readme(data))
 
 
 # ------------------------------------------------------------------ the extra sections

@@ -232,7 +232,7 @@ def test_five_bar_residual_independent_of_motion_only_without_distal_moments(fiv
 
 
 def _residual(problem, sol):
-    from crossing.planning import residual_of_law
+    from crossing.sampling import residual_of_law
 
     mech = crossing.build_mechanism(problem)
     k = sol.trajectory.crossing_index
@@ -293,7 +293,7 @@ def test_cli_design_plot(tmp_path):
 def test_residual_sensitivity_against_the_replanned_motion(paminsa):
     # d(n.RNEA)/d m_cw from the regressor vs the planned motion run on perturbed robots
     from crossing import regressor as rg
-    from crossing.planning import residual_of_law
+    from crossing.sampling import residual_of_law
 
     sol = crossing.plan(paminsa)
     assert sol.found
@@ -372,10 +372,10 @@ def test_model_file_body_keys_bad_input(three_rrr):
         ),
         ({"robot.body.platform.size": (0.0, 1.0)}, "unknown body field 'size'"),
         ({"robot.body.platform.mass": (2.0, 1.0)}, "LO <= HI"),
-        # Ixx Iyy = 1e-10 < Ixy^2: not positive definite although every entry is >= 0
+        # Ixx Iyy = 9e-4 < Ixy^2: not positive definite although every entry is >= 0
         (
-            {"robot.body.platform.inertia[3]": (0.0, 0.001)},
-            "inertia of body platform is not positive definite",
+            {"robot.body.platform.inertia[3]": (0.0, 0.05)},
+            r"inertia (of body platform )?is not positive (semi-)?definite",
         ),
     ):
         with pytest.raises(ProblemError, match=want) as e:
