@@ -349,6 +349,12 @@ class ClosedLoopMechanism:
         self.mobility = mobility
         self._idle_cols = tuple(cols)
         na, nt, free = len(self.actuated), len(self.tasks), mobility - k
+        if not na or not nt:
+            raise ModelError(
+                f"{self.name}: {na} actuated joints and {nt} task coordinates; a mechanism "
+                "needs at least one of each (give robot.actuated and the task coordinates)",
+                key="robot.actuated",
+            )
         if na != free or nt != free:
             why = (
                 f"{self.name}: the closures leave {mobility} degrees of freedom (nv = {nv} "

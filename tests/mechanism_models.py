@@ -26,7 +26,7 @@ def _rssr_start(theta1, theta2):
     return P1, P2
 
 
-def rssr(theta1=0.3, theta2=0.6, tilt=0.0):
+def rssr(theta1=0.3, theta2=0.6, tilt=0.0, continuous=False):
     """Spatial RSSR four-bar: crank (actuated hinge about z), ball, rod, ball, rocker.
 
     The second ball is the closure (a point coincidence of the rod's end with the rocker
@@ -34,12 +34,14 @@ def rssr(theta1=0.3, theta2=0.6, tilt=0.0):
     the rocker frame (the rocker turns about world x). Returns (mech, q_seed): the seed is
     assembled exactly by construction (rod length = distance of the two ball centres at
     ``theta1``, ``theta2``); ``tilt`` (rad) spins the rod about its axis in the seed.
+    ``continuous``: the crank is a continuous joint (``(cos, sin)``, nq = 2).
     """
     P1, P2 = _rssr_start(theta1, theta2)
     L = float(np.linalg.norm(P2 - P1))
     m = pin.Model()
     m.gravity = pin.Motion(np.array([0.0, 0.0, -9.81, 0, 0, 0]))
-    j1 = m.addJoint(0, pin.JointModelRZ(), pin.SE3.Identity(), "crank")
+    crank = pin.JointModelRUBZ() if continuous else pin.JointModelRZ()
+    j1 = m.addJoint(0, crank, pin.SE3.Identity(), "crank")
     m.appendBodyToJoint(j1, _rod_inertia(0.5, A_CRANK), pin.SE3.Identity())
     jb = m.addJoint(
         j1, pin.JointModelSpherical(), pin.SE3(np.eye(3), np.array([A_CRANK, 0, 0])), "ball"
@@ -63,7 +65,8 @@ def rssr(theta1=0.3, theta2=0.6, tilt=0.0):
     R = pin.Quaternion.FromTwoVectors(np.array([1.0, 0, 0]), d_local).matrix()
     R = R @ pin.rpy.rpyToMatrix(tilt, 0.0, 0.0)  # spin about the rod axis
     quat = pin.Quaternion(R).coeffs()  # (x, y, z, w)
-    q = np.concatenate([[theta1], quat, [theta2]])
+    c1 = [np.cos(theta1), np.sin(theta1)] if continuous else [theta1]
+    q = np.concatenate([c1, quat, [theta2]])
     mech = ClosedLoopMechanism(
         name="rssr",
         model=m,

@@ -161,3 +161,17 @@ def test_sampled_trajectory_writes_ball_joints_as_quaternion_columns(rig, tmp_pa
     # the crank column is the crank joint's q entry (idx_q 0), the roll the rocker's angle
     np.testing.assert_allclose(cols["crank"], traj.q_full[:, 0], atol=1e-11)
     np.testing.assert_allclose(cols["roll"], traj.q_full[:, 5], atol=1e-11)
+
+
+def test_continuous_actuated_crank():
+    """The crank as a continuous joint (nq = 2): same poses as the revolute crank."""
+    cont, qc = rssr(continuous=True)
+    plain, qp = rssr()
+    assert (cont.nq, cont.nv) == (7, 5) and cont.idle.count == 1
+    for roll in (0.62, 0.7, 0.78):
+        kc = solve_pose(cont, np.array([roll]), qc)
+        kp = solve_pose(plain, np.array([roll]), qp)
+        qc, qp = kc.q, kp.q
+        np.testing.assert_allclose(cont.actuated_positions(kc.q), kp.q[:1], atol=1e-12)
+        np.testing.assert_allclose(kc.q[2:], kp.q[1:], atol=1e-12)
+        assert abs(np.hypot(*kc.q[:2]) - 1) < 1e-14
