@@ -391,16 +391,24 @@ class ClosedLoopMechanism:
             self._idle_basis = N0
         self.analysed = True
 
-    def _idle_rows(self, base: np.ndarray) -> np.ndarray:
-        """(k, nv) ``E(q)``: the seed's idle basis projected on null(base) at q.
+    def _idle_stack(self, val: np.ndarray, jac: np.ndarray):
+        """Insert the idle rows into stacks of base rows: (n, nv) values, (n, nv, nv).
 
-        ``base`` (nv - k, nv) is ``[Jc; Jt]`` at q; its null space holds the idle
-        motions there, and ``E v = 0`` is the minimum-norm rule. Projecting the seed's
-        basis keeps the rows continuous in q (no sign flips of an SVD basis).
+        ``val`` (n, nv - k) and ``jac`` (n, nv - k, nv) are ``[closure; task]`` at n
+        configurations; the k rows ``E(q)`` go after the closure rows. ``E(q)`` is the
+        seed's idle basis projected on the null space of the base rows at q (which holds
+        the idle motions there): ``E v = 0`` is the minimum-norm rule, and the projection
+        keeps the rows continuous in q (no sign flips of an SVD basis). One code path for
+        one configuration and for many (the same results bit for bit).
         """
         k = self._idle_basis.shape[1]
-        Nt = np.linalg.svd(base)[2][-k:]  # (k, nv) orthonormal null basis at q
-        return (self._idle_basis.T @ Nt.T) @ Nt
+        nc = self._nc
+        Nt = np.linalg.svd(jac)[2][:, -k:]  # (n, k, nv) orthonormal null bases
+        E = (self._idle_basis.T @ Nt.transpose(0, 2, 1)) @ Nt  # (n, k, nv)
+        n = len(val)
+        vout = np.concatenate([val[:, :nc], np.zeros((n, k)), val[:, nc:]], axis=1)
+        jout = np.concatenate([jac[:, :nc], E, jac[:, nc:]], axis=1)
+        return vout, jout
 
     # the configuration manifold ------------------------------------------------
     def integrate(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -566,37 +574,36 @@ class ClosedLoopMechanism:
         self._rot_rows = rot
         # per rotation task frame: (frame id, its slot, [(row, rpy index), ...])
         self._rpy_frames = [(fid, frames.index(fid), rows) for fid, rows in rpy.items()]
+        # (row, frame id) of the yaw (rz) tasks among them
+        self._rz_rows = [(r, fid) for fid, rows in rpy.items() for r, i in rows if i == 2]
         self._nc = nc
         self._zero_j = np.zeros((6, self.model.nv))
         self._zero_p = np.zeros(3)
         self._zero_a = np.zeros(6)
         self._zero_v = np.zeros(self.model.nv)
 
-    def _rpy_tasks(self, val, jac, J, rotation) -> None:
-        """Overwrite the rotation task rows of ``val``/``jac`` with rpy angles and rates.
+    def _rpy_stack(self, val: np.ndarray, jac: np.ndarray, J: np.ndarray, R: np.ndarray):
+        """Overwrite the rotation task rows of stacks with rpy angles and their rates.
 
-        ``J`` (6 nf + 6, nv): the stacked frame Jacobians; ``rotation(fid)``: a frame's
-        (3, 3) rotation. Rate rows: ``Jinv(rpy) @ J_angular`` (:mod:`crossing.task_kinds`).
+        ``val`` (n, nb), ``jac`` (n, nb, nv): the base rows at n configurations; ``J``
+        (n, 6 nf (+ 6), nv) the stacked frame Jacobians; ``R`` (n, n_rpy_frames, 3, 3) the
+        rotation of each rotation-task frame. Angles from :mod:`crossing.task_kinds`, rate
+        rows ``Jinv(rpy) @ J_angular`` (Pinocchio's inverse rpy Jacobian), summed in the
+        order :meth:`evaluate` sums them (the same results bit for bit).
         """
-        for fid, sl, rows in self._rpy_frames:
-            R = rotation(fid)
-            ang = [task_kinds.rpy_angle(R, i, math.atan2, math.sqrt) for i in range(3)]
-            Jinv = _pin.rpy_jacobian_inverse(np.array(ang))
-            Jw = J[6 * sl + 3 : 6 * sl + 6]
+        inv = _pin.rpy_jacobian_inverse
+        for j, (_fid, sl, rows) in enumerate(self._rpy_frames):
+            Rt = R[:, j].transpose(1, 2, 0)  # (3, 3, n): Rt[a, b] is the (n,) entries
+            ang = np.stack([task_kinds.rpy_angle(Rt, i, np.arctan2, np.sqrt) for i in range(3)], 1)
+            Jinv = np.array([inv(a) for a in ang])  # (n, 3, 3)
+            Jw = J[:, 6 * sl + 3 : 6 * sl + 6]  # (n, 3, nv)
             for r, i in rows:
-                val[r] = ang[i]
-                jac[r] = Jinv[i] @ Jw
-
-    def _with_idle(self, q, val, jac) -> KinematicState:
-        """The state from base rows ``[closure; task]``, idle rows inserted if any."""
-        nc = self._nc
-        if self._idle_basis is not None:
-            E = self._idle_rows(jac)
-            k = E.shape[0]
-            val = np.concatenate([val[:nc], np.zeros(k), val[nc:]])
-            jac = np.concatenate([jac[:nc], E, jac[nc:]])
-            nc += k
-        return KinematicState._of(q, val[:nc], jac[:nc], val[nc:], jac[nc:], val, jac)
+                val[:, r] = ang[:, i]
+                jac[:, r] = (
+                    Jinv[:, i, 0, None] * Jw[:, 0]
+                    + Jinv[:, i, 1, None] * Jw[:, 1]
+                    + Jinv[:, i, 2, None] * Jw[:, 2]
+                )
 
     # kinematics at q ---------------------------------------------------------
     def evaluate(self, q: np.ndarray) -> KinematicState:
@@ -623,9 +630,20 @@ class ClosedLoopMechanism:
             Ra, Rb = oMf[fa].rotation, oMf[fb].rotation
             w = Ra @ _pin.pin.log3(Ra.T @ Rb)  # rotation a -> b, world axes
             val[r] = -w[k]
-        if self._rpy_frames:
-            self._rpy_tasks(val, jac, J, lambda f: oMf[f].rotation)
-        return self._with_idle(q, val, jac)
+        for fid, sl, rows in self._rpy_frames:  # _rpy_stack's arithmetic, one configuration
+            R = oMf[fid].rotation
+            ang = np.array([task_kinds.rpy_angle(R, i, np.arctan2, np.sqrt) for i in range(3)])
+            Jinv = _pin.rpy_jacobian_inverse(ang)
+            Jw = J[6 * sl + 3 : 6 * sl + 6]
+            for r, i in rows:
+                val[r] = ang[i]
+                jac[r] = Jinv[i, 0] * Jw[0] + Jinv[i, 1] * Jw[1] + Jinv[i, 2] * Jw[2]
+        nc = self._nc
+        if self._idle_basis is not None:
+            v2, j2 = self._idle_stack(val[None], jac[None])
+            val, jac = v2[0], j2[0]
+            nc += self._idle_basis.shape[1]
+        return KinematicState._of(q, val[:nc], jac[:nc], val[nc:], jac[nc:], val, jac)
 
     def evaluate_many(self, Q: np.ndarray, *, stacks: bool = False):
         """:meth:`evaluate` at each row of ``Q`` (N, nq), the gathering into rows batched.
@@ -644,11 +662,6 @@ class ClosedLoopMechanism:
         n, nb, nc = len(Q), len(self._ka), self._nc
         if n == 0:
             return ([], np.zeros((0, nv)), np.zeros((0, nv, nv))) if stacks else []
-        if self._idle_basis is not None or self._rpy_frames:  # the rare robots: one by one
-            states = [self.evaluate(q) for q in Q]
-            val = np.array([s.values for s in states])
-            jac = np.array([s.jacobian for s in states])
-            return (states, val, jac) if stacks else states
         fr, nf = self._frames, len(self._frames)
         kin, fj, lwa = _pin.kinematics, _pin.pin.getFrameJacobian, _pin.LWA
         r = nb
@@ -656,8 +669,11 @@ class ClosedLoopMechanism:
         it = self._fab[nc:r]  # task rows: the a end alone (b is the zero frame)
         pa, pb, pt = self._pab[:nc], self._pab[r : r + nc], self._pab[nc:r]
         jac = np.empty((n, nb, nv))
+        val_rpy = np.zeros((n, nb))  # the rotation tasks' angles (their rows only)
         P = np.empty((n, nf, 3))  # the frames' origins
         rot_vals = np.zeros((n, len(self._rot_rows)))
+        rpy_frames = [fid for fid, _, _ in self._rpy_frames]
+        Rr = np.empty((n, len(rpy_frames), 3, 3))  # rotations of the rotation-task frames
         for c0 in range(0, n, _CHUNK):  # chunks: the (chunk, 6 nf, nv) stack stays in cache
             c1 = min(c0 + _CHUNK, n)
             Js: list[np.ndarray] = []
@@ -669,15 +685,25 @@ class ClosedLoopMechanism:
                 for j, (_, fa, fb, k) in enumerate(self._rot_rows):
                     Ra, Rb = oMf[fa].rotation, oMf[fb].rotation
                     rot_vals[i, j] = -(Ra @ _pin.pin.log3(Ra.T @ Rb))[k]  # as evaluate
+                for j, fid in enumerate(rpy_frames):
+                    Rr[i, j] = oMf[fid].rotation
             J = np.array(Js).reshape(c1 - c0, 6 * nf, nv)
             jac[c0:c1, :nc] = J[:, ia] - J[:, ib]
             jac[c0:c1, nc:] = J[:, it]
+            if rpy_frames:
+                self._rpy_stack(val_rpy[c0:c1], jac[c0:c1], J, Rr[c0:c1])
         P = P.reshape(n, 3 * nf)
         val = np.empty((n, nb))
         val[:, :nc] = P[:, pa] - P[:, pb]
         val[:, nc:] = P[:, pt]
         for j, (row, *_) in enumerate(self._rot_rows):
             val[:, row] = rot_vals[:, j]
+        for _fid, _sl, rows in self._rpy_frames:
+            for r, _i in rows:
+                val[:, r] = val_rpy[:, r]
+        if self._idle_basis is not None:
+            val, jac = self._idle_stack(val, jac)
+            nc += self._idle_basis.shape[1]
         of = KinematicState._of
         states = [
             of(Q[i], val[i, :nc], jac[i, :nc], val[i, nc:], jac[i, nc:], val[i], jac[i])

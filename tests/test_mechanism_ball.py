@@ -175,3 +175,18 @@ def test_continuous_actuated_crank():
         np.testing.assert_allclose(cont.actuated_positions(kc.q), kp.q[:1], atol=1e-12)
         np.testing.assert_allclose(kc.q[2:], kp.q[1:], atol=1e-12)
         assert abs(np.hypot(*kc.q[:2]) - 1) < 1e-14
+
+
+def test_batched_evaluation_with_idle_rows_and_rpy_tasks_bit_for_bit(rig):
+    mech, q0 = rig
+    rng = np.random.default_rng(12)
+    Q = np.array(
+        [pin.integrate(mech.model, q0, 0.05 * rng.normal(size=mech.nv)) for _ in range(40)]
+    )
+    states, vals, jacs = mech.evaluate_many(Q, stacks=True)
+    for q, k, v, j in zip(Q, states, vals, jacs, strict=True):
+        one = mech.evaluate(q)
+        assert np.array_equal(one.values, v) and np.array_equal(one.jacobian, j)
+        assert np.array_equal(one.closure, k.closure) and np.array_equal(
+            one.task_jacobian, k.task_jacobian
+        )
