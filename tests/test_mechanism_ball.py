@@ -190,3 +190,21 @@ def test_batched_evaluation_with_idle_rows_and_rpy_tasks_bit_for_bit(rig):
         assert np.array_equal(one.closure, k.closure) and np.array_equal(
             one.task_jacobian, k.task_jacobian
         )
+
+
+def test_free_motion_integrates_on_the_manifold_and_keeps_energy(rig):
+    """Unactuated RSSR under gravity, the rod spinning: RK4 on the Lie group keeps unit
+    quaternions, the closure (Baumgarte) and the energy (no friction: a physics check)."""
+    from crossing.sim.dynamics import ClosedLoopDynamics
+    from crossing.sim.integration import integrate
+
+    mech, q0 = rig
+    dyn = ClosedLoopDynamics(mech, friction=0.0, baumgarte=(20.0, 1.0))
+    v0 = joint_velocity(mech.evaluate(q0), np.array([0.5])) + 2.0 * mech.idle.basis[:, 0]
+    run = integrate(dyn, q0, v0, np.linspace(0.0, 0.3, 31), lambda t, q, v: np.zeros(1), step=5e-4)
+    assert run.completed and run.q.shape == (31, 6)
+    assert np.max(np.abs(np.linalg.norm(run.q[:, 1:5], axis=1) - 1)) < 1e-12
+    gaps = [np.max(np.abs(_pin_closure_task(mech, q)[0])) for q in run.q]
+    assert max(gaps) < 1e-6
+    energy = np.array([dyn.energy(q, v) for q, v in zip(run.q, run.v, strict=True)])
+    assert np.ptp(energy) < 1e-5 * max(1.0, abs(energy[0]))

@@ -100,7 +100,7 @@ class Integration:
     """Samples of an integration.
 
     Attributes:
-        t: (N,) sample times [s]; q, v, a: (N, nv); tau: (N, na) applied efforts;
+        t: (N,) sample times [s]; q: (N, nq); v, a: (N, nv); tau: (N, na) applied efforts;
         demand: (N, na) efforts before saturation; completed: False if the run stopped
         early (the arrays then stop at the last finite sample); failure: why ("" if
         completed); saturated_steps: effort evaluations clipped by the saturation.
