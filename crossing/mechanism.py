@@ -369,15 +369,22 @@ class ClosedLoopMechanism:
             off = []
             if na != nt:
                 off.append(f"actuated joints ({na}) and task coordinates ({nt}) must be as many")
-            if na != free and nt != free and na == nt:
+            if na == nt and free > na:
                 off.append(
-                    f"the mobility less idle motions ({free}) is off: a closure missing or extra "
-                    "(or the seed on a Type 1 singularity)"
+                    f"the mobility less idle motions ({free}) is off: a closure missing, or "
+                    "an actuated joint and a task coordinate missing"
                 )
-            elif na != free:
-                off.append(f"the actuated joints are {'too many' if na > free else 'too few'}")
-            elif nt != free:
-                off.append(f"the task coordinates are {'too many' if nt > free else 'too few'}")
+            elif na == nt:
+                off.append(
+                    f"the mobility less idle motions ({free}) is off: a closure extra, or, if "
+                    f"the robot does move with {na} degrees of freedom, the seed on a Type 1 "
+                    "singularity (a leg stretched or folded); move the seed (robot.reference)"
+                )
+            else:
+                if na != free:
+                    off.append(f"the actuated joints are {'too many' if na > free else 'too few'}")
+                if nt != free:
+                    off.append(f"the task coordinates are {'too many' if nt > free else 'too few'}")
             raise ModelError(
                 why + "; " + "; ".join(off) + "; fix robot.actuated, the task or the closures",
                 key="robot.actuated",
