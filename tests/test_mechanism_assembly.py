@@ -110,3 +110,65 @@ def test_unassemblable_start_is_refused_with_the_residual(five_bar):
     )
     with pytest.raises(AssemblyError, match=r"does not assemble.*best residual"):
         assemble(mech, np.zeros(mech.nq))
+
+
+RSSR_MJCF = """<mujoco model="rssr">
+  <option gravity="0 0 -9.81"/>
+  <worldbody>
+    <body name="crank" pos="0 0 0">
+      <joint name="crank" type="hinge" axis="0 0 1"/>
+      <inertial pos="0.05 0 0" mass="0.5" diaginertia="1e-4 4e-4 4e-4"/>
+      <body name="rod" pos="0.1 0 0">
+        <joint name="ball" type="ball"/>
+        <inertial pos="0.1 0.1 0.02" mass="0.3" diaginertia="1e-3 1e-3 1e-5"/>
+        <site name="rod_end" pos="0.05 0.2 0.05"/>
+      </body>
+    </body>
+    <body name="rocker" pos="0.15 0.2 0.05">
+      <joint name="rocker" type="hinge" axis="1 0 0"/>
+      <inertial pos="0 0.075 0" mass="0.4" diaginertia="7e-4 1e-5 7e-4"/>
+      <site name="rocker_tip" pos="0 0.15 0"/>
+    </body>
+  </worldbody>
+  <equality>
+    <connect site1="rod_end" site2="rocker_tip"/>
+  </equality>
+  <actuator><motor joint="crank"/></actuator>
+</mujoco>
+"""
+
+
+def test_mjcf_ball_joint_loop_assembles_from_its_qpos0(tmp_path):
+    """An MJCF with a ball joint and a site-form connect, read as the loaders read it, is
+    assembled from its qpos0 (not assembled) on the manifold; one idle spin is found."""
+    from crossing import _pin
+    from crossing.loaders.files import read_model_file
+
+    path = tmp_path / "rssr.xml"
+    path.write_text(RSSR_MJCF)
+    mf = read_model_file(path)
+    model = mf.model
+    closures = []
+    for name, _kind, j1, M1, j2, M2 in mf.closures:
+        _pin.add_frame(model, f"{name}_a", j1, M1)
+        _pin.add_frame(model, f"{name}_b", j2, M2)
+        closures.append(Closure(name, f"{name}_a", f"{name}_b"))
+    mech = ClosedLoopMechanism(
+        name="rssr_mjcf",
+        model=model,
+        closures=closures,
+        actuated=["crank"],
+        tasks=[TaskCoordinate("z", "rocker_tip", "z")],
+    )
+    assert np.max(np.abs(mech.declared_closure(mf.qpos0)[0])) > 0.1  # qpos0 is not assembled
+    q, rep = assemble(mech, mf.qpos0)
+    d = model.createData()
+    pin.framesForwardKinematics(model, d, q)
+    gap = (
+        d.oMf[model.getFrameId("connect1_a")].translation
+        - d.oMf[model.getFrameId("connect1_b")].translation
+    )
+    assert np.max(np.abs(gap)) < 1e-12 and rep.moved == "passive"
+    assert rep.idle == 1 and abs(np.linalg.norm(q[1:5]) - 1) < 1e-14
+    mech.set_seed(q)
+    assert mech.idle.joints == ("ball",)
