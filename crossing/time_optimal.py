@@ -140,7 +140,7 @@ def path_coefficients(
     for k, sk in enumerate(s):
         if k == k_star:
             continue
-        guess = None if q is None else q + dq * (float(sk) - s_prev)  # tangent predictor
+        guess = None if q is None else mech.integrate(q, dq * (float(sk) - s_prev))  # tangent
         A[k], B[k], C[k], QP[k], q, dq = _abc(mech, path, float(sk), guess)
         s_prev = float(sk)
         solves += 1
