@@ -165,7 +165,7 @@ def test_batched_reads_of_rotation_closures_and_yaw_tasks_bit_for_bit(tmp_path):
         tmp_path,
     )
     mech = spec.build(spec.defaults)
-    assert mech._rot_rows and mech._rz_rows  # the rows under test exist
+    assert mech._rot_rows and mech._rpy_frames  # the rows under test exist
     Q = np.random.default_rng(3).uniform(-1.2, 1.2, (37, mech.nq))
     for q, k in zip(Q, mech.evaluate_many(Q), strict=True):
         ref = mech.evaluate(q)
