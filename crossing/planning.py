@@ -19,8 +19,8 @@ from crossing.errors import ProblemError, UnreachablePoseError
 from crossing.kinematics import solve_pose
 from crossing.mechanism import ClosedLoopMechanism
 from crossing.path import LinePath
-from crossing.solution import Solution
-from crossing.trajectory import Trajectory
+from crossing.solution import OK, SOLVER_FAILED, Solution
+from crossing.verify import LIMIT_RTOL, limit_excesses
 
 __all__ = ["plan", "METHODS", "build_mechanism"]
 
@@ -97,33 +97,39 @@ def plan(problem, method: str | None = None) -> Solution:
         warnings.simplefilter("error", RuntimeWarning)
         sol = m.plan(problem, mech, path)
     sol.timings["total"] = time.perf_counter() - t0
-    if not m.plans_limits and sol.trajectory is not None:
-        sol.warnings += _limit_warnings(problem, sol.trajectory, method)
+    if sol.trajectory is not None:
+        _check_limits(problem, sol, m.plans_limits)
     return sol
 
 
-def _limit_warnings(problem, traj: Trajectory, method: str) -> list[str]:
-    """Warnings for limits.effort / limits.velocity exceeded by a law that ignores them.
+def _check_limits(problem, sol: Solution, plans_limits: bool) -> None:
+    """The limits on the re-sampled motion, against :data:`crossing.verify.LIMIT_RTOL`.
 
-    Only the ``nlp`` method plans against the limits; the polynomial laws are fixed by
-    their boundary conditions, so the limits are checked on their samples and reported.
+    A method that plans against the limits (``nlp``) and exceeds one beyond the
+    tolerance is not ``ok``: status ``solver_failed``, the trajectory kept as evidence,
+    the message naming the excess; within the tolerance its message names the largest
+    excess and the tolerance. The polynomial laws are fixed by their boundary
+    conditions: the limits are only checked on their samples and reported (a warning).
     """
-    out = []
-    for key, lim, val, unit in (
-        ("limits.effort", problem.effort_limit, traj.tau, "N m or N"),
-        ("limits.velocity", problem.velocity_limit, traj.qd, "rad/s or m/s"),
-    ):
-        if lim is None:
-            continue
-        peak = np.max(np.abs(val), axis=0)
-        over = [
-            f"{n} {p:.4g} > {v:.4g}"
-            for n, p, v in zip(traj.actuator_names, peak, lim, strict=True)
-            if p > v * (1 + 1e-9)
-        ]
-        if over:
-            out.append(
-                f"{key} exceeded by the {method} law ({', '.join(over)} [{unit}]): only "
-                "plan.method = nlp plans against the limits"
+    excess = limit_excesses(sol.trajectory, problem.effort_limit, problem.velocity_limit)
+    beyond = [e for e in excess if e.relative > LIMIT_RTOL]
+    if not plans_limits:
+        for key in dict.fromkeys(e.key for e in beyond):
+            over = ", ".join(e.describe().split(": ", 1)[1] for e in beyond if e.key == key)
+            sol.warnings.append(
+                f"{key} exceeded by the {sol.method} law ({over}; tolerance {LIMIT_RTOL:g}): "
+                "only plan.method = nlp plans against the limits"
             )
-    return out
+        return
+    if beyond and sol.status == OK:
+        sol.status = SOLVER_FAILED
+        sol.message += (
+            f"; NOT ok: beyond the tolerance {LIMIT_RTOL:g} on limits ("
+            + "; ".join(e.describe() for e in beyond)
+            + "): raise the limit"
+        )
+    elif excess:
+        sol.message += (
+            f"; limits met within the tolerance {LIMIT_RTOL:g} (largest excess "
+            f"{excess[0].describe()})"
+        )

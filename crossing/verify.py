@@ -16,7 +16,65 @@ from crossing.kinematics import motion_state
 from crossing.mechanism import ClosedLoopMechanism
 from crossing.trajectory import Trajectory
 
-__all__ = ["Verification", "verify_trajectory"]
+__all__ = ["LIMIT_RTOL", "LimitExcess", "Verification", "limit_excesses", "verify_trajectory"]
+
+LIMIT_RTOL = 1e-4
+"""The tolerance on ``limits.effort`` and ``limits.velocity``, relative to each limit: the
+one place it is set. A plan whose re-sampled peak |tau| or |qd| of an actuator exceeds
+its limit by more than this fraction of it is never ``ok`` (:func:`crossing.planning.plan`
+says so); within it, the plan's message names the excess and the tolerance. The
+time-optimal timing re-solves with tightened bounds until its re-sampled peaks are
+within it (``crossing.time_optimal.REFINE_RTOL``, the same value)."""
+
+
+@dataclass(frozen=True)
+class LimitExcess:
+    """An actuator's peak over its limit.
+
+    Attributes:
+        key: ``limits.effort`` or ``limits.velocity``.
+        actuator: the actuator's name.
+        peak: the sampled peak |tau| [N m or N] or |qd| [rad/s or m/s].
+        limit: the limit [same unit].
+        relative: ``(peak - limit) / limit`` [-], > 0.
+    """
+
+    key: str
+    actuator: str
+    peak: float
+    limit: float
+    relative: float
+
+    def describe(self) -> str:
+        """``limits.effort: q1 0.3437 > 0.3435 (relative 5.8e-04)``."""
+        return (
+            f"{self.key}: {self.actuator} {self.peak:.4g} > {self.limit:.4g} "
+            f"(relative {self.relative:.2g})"
+        )
+
+
+def limit_excesses(
+    traj: Trajectory, effort_limit: np.ndarray | None, velocity_limit: np.ndarray | None
+) -> list[LimitExcess]:
+    """Every actuator whose sampled peak exceeds its limit (any excess), largest first.
+
+    Args:
+        traj: the sampled motion (``tau``, ``qd`` (N, na)).
+        effort_limit: (na,) ``limits.effort`` [N m or N], or None.
+        velocity_limit: (na,) ``limits.velocity`` [rad/s or m/s], or None.
+    """
+    out = []
+    for key, lim, values in (
+        ("limits.effort", effort_limit, traj.tau),
+        ("limits.velocity", velocity_limit, traj.qd),
+    ):
+        if lim is None:
+            continue
+        peak = np.max(np.abs(np.asarray(values, float)), axis=0)
+        for name, p, v in zip(traj.actuator_names, peak, np.asarray(lim, float), strict=True):
+            if p > v:
+                out.append(LimitExcess(key, name, float(p), float(v), float((p - v) / v)))
+    return sorted(out, key=lambda e: -e.relative)
 
 
 @dataclass(frozen=True)

@@ -303,3 +303,37 @@ def test_plan_method_choices_are_the_registry():
     with pytest.raises(ProblemError, match="plan.method must be one of") as e:
         crossing.load_problem("five_bar_thesis", ["plan.method=nope"])
     assert all(n in str(e.value) for n in methods.NAMES)
+
+
+def test_no_plan_is_ok_beyond_the_tolerance_on_limits(thesis_solution, five_bar_problem):
+    """One tolerance on limits (crossing.verify.LIMIT_RTOL): a method that plans against
+    the limits and exceeds one by more than it is not ok (evidence kept, the excess
+    named); within it, ok, and the message names the excess and the tolerance."""
+    import copy
+    import dataclasses
+
+    from crossing.planning import _check_limits
+    from crossing.time_optimal import REFINE_RTOL
+    from crossing.verify import LIMIT_RTOL
+
+    assert LIMIT_RTOL == REFINE_RTOL == 1e-4  # the time optimum refines to this tolerance
+    peak = np.max(np.abs(thesis_solution.trajectory.tau), axis=0)
+
+    def checked(factor, plans_limits=True):
+        p = dataclasses.replace(five_bar_problem, effort_limit=peak / factor)
+        sol = copy.copy(thesis_solution)
+        sol.warnings = []
+        _check_limits(p, sol, plans_limits)
+        return sol
+
+    beyond = checked(1 + 3 * LIMIT_RTOL)
+    assert beyond.status == "solver_failed" and beyond.trajectory is not None
+    assert "NOT ok: beyond the tolerance 0.0001 on limits (limits.effort: q1" in beyond.message
+    within = checked(1 + 0.5 * LIMIT_RTOL)
+    assert within.status == "ok" and "limits met within the tolerance 0.0001" in within.message
+    assert "relative 5e-05" in within.message
+    clean = checked(0.5)
+    assert clean.status == "ok" and clean.message == thesis_solution.message
+    law = checked(1 + 3 * LIMIT_RTOL, plans_limits=False)
+    assert law.status == "ok" and "tolerance 0.0001" in law.warnings[0]
+    assert checked(1 + 0.5 * LIMIT_RTOL, plans_limits=False).warnings == []
