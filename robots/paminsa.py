@@ -97,8 +97,8 @@ DEFAULTS: dict[str, Any] = {
     "I_B10": 0.02,
     # limits (section 2.3.1)
     "slider_stroke": 0.3,
-    "fold_min": 30.0,
-    "fold_max": 150.0,
+    "fold_min": math.pi / 6,  # 30 deg
+    "fold_max": 5 * math.pi / 6,  # 150 deg
     "gravity": 9.81,
 }
 
@@ -112,8 +112,8 @@ UNITS: dict[str, str] = {
     **{n: "kg" for n in DEFAULTS if n.startswith("m_B")},
     **{n: "kg m^2" for n in DEFAULTS if n.startswith("I")},
     "slider_stroke": "m",
-    "fold_min": "deg",
-    "fold_max": "deg",
+    "fold_min": "rad",
+    "fold_max": "rad",
     "gravity": "m/s^2",
 }
 
@@ -134,8 +134,8 @@ NOTES: dict[str, str] = {
     "I_B2": "axial inertia of the vertical limb B2 (it only turns about the vertical)",
     "I_B10": "inertia of B10 about the vertical through its centre of mass",
     "slider_stroke": "largest distance of input point 8 from the axis of O_i",
-    "fold_min": "smallest angle between links B8 and B4 at the knee 9",
-    "fold_max": "largest angle between links B8 and B4 at the knee 9",
+    "fold_min": "smallest angle between links B8 and B4 at the knee 9 (pi/6, 30 deg)",
+    "fold_max": "largest angle between links B8 and B4 at the knee 9 (5 pi/6, 150 deg)",
     "gravity": "magnitude along -z [m/s^2]",
 }
 
@@ -143,9 +143,14 @@ NOTES: dict[str, str] = {
 def _check_params(p: Mapping[str, Any]) -> None:
     from crossing.errors import ProblemError
 
-    for key in ("Rb", "Rpl", "L_B2", "L_B3", "L_B4", "L_B7", "L_B8", "L_B10", "slider_stroke"):
+    lengths = ("Rb", "Rpl", *(n for n in DEFAULTS if n.startswith("L_B")), "slider_stroke")
+    for key in lengths:  # every length, the unused L_B1 and L_B5 too (Lc is a signed offset)
         if not float(p[key]) > 0:
-            raise ProblemError(f"robot.{key} must be > 0, got {p[key]!r}", key=key)
+            raise ProblemError(
+                f"robot.{key} must be > 0 [m], got {p[key]!r} (lengths of the PAMINSA are "
+                "positive)",
+                key=key,
+            )
     for key in DEFAULTS:
         if (key.startswith("m") or key.startswith("I")) and float(p[key]) < 0:
             raise ProblemError(f"robot.{key} must be >= 0, got {p[key]!r}", key=key)
@@ -166,9 +171,19 @@ def _check_params(p: Mapping[str, Any]) -> None:
             "8-9-4-7); set both",
             key="L_B8",
         )
-    if not 0 <= float(p["fold_min"]) < float(p["fold_max"]) <= 180:
+    for key in ("fold_min", "fold_max"):  # radians (SI); they were degrees before
+        if float(p[key]) > math.pi + 1e-12:
+            raise ProblemError(
+                f"robot.{key} = {p[key]!r} is beyond pi: robot.fold_min and robot.fold_max "
+                f"are in rad (SI, no longer deg); {float(p[key]):g} deg would be "
+                f"{math.radians(float(p[key])):.6g} rad",
+                key=key,
+            )
+    if not 0 <= float(p["fold_min"]) < float(p["fold_max"]) <= math.pi + 1e-12:
         raise ProblemError(
-            "robot.fold_min < robot.fold_max must lie in [0, 180] deg", key="fold_min"
+            "robot.fold_min < robot.fold_max must lie in [0, pi] rad, got "
+            f"{p['fold_min']!r} and {p['fold_max']!r}",
+            key="fold_min",
         )
 
 
@@ -419,12 +434,12 @@ def build(params: Mapping[str, Any]):
                 )
             # directions 8->9 (B8) and 5->9 (B4) in the leg plane; fold angle at 9
             a, d = float(q[i_a]), float(q[i_d])
-            fold = math.degrees(abs((a - d + math.pi) % (2 * math.pi) - math.pi))
+            fold = abs((a - d + math.pi) % (2 * math.pi) - math.pi)
             if not fold_lo - 1e-9 <= fold <= fold_hi + 1e-9:
                 return (
-                    f"the pantograph fold of leg {n}: angle {fold:.4g} deg between B8 and "
+                    f"the pantograph fold of leg {n}: angle {fold:.4g} rad between B8 and "
                     f"B4 at the knee, outside [robot.fold_min, robot.fold_max] = "
-                    f"[{fold_lo:g}, {fold_hi:g}] deg"
+                    f"[{fold_lo:.4g}, {fold_hi:.4g}] rad"
                 )
             # lower root: the knee lies below the line 8 -> 5 (working mode of eq. A.6);
             # P8 = (s, 0), P9 = P8 + L8 (cos a, -sin a), P5 = P9 - L4 (cos d, -sin d)
@@ -440,7 +455,7 @@ def build(params: Mapping[str, Any]):
 
     def linear_limits(q_ref):
         out = []
-        lo_f, hi_f = np.radians(float(f["fold_min"])), np.radians(float(f["fold_max"]))
+        lo_f, hi_f = float(f["fold_min"]), float(f["fold_max"])
         for n in (1, 2, 3):
             row = np.zeros(model.nq)
             row[idx[f"s{n}"]] = -1.0

@@ -594,7 +594,7 @@ def _old_workspace_check(mech, q):
             return ("stroke", n)
         a = q[idx[f"a{n}"]]
         d = q[idx[f"d{n}"]]
-        fold = np.degrees(abs(wrap(a - d)))
+        fold = abs(wrap(a - d))
         if not f["fold_min"] - 1e-9 <= fold <= f["fold_max"] + 1e-9:
             return ("fold", n)
         u8 = np.array([np.cos(a), -np.sin(a)])
@@ -644,7 +644,7 @@ def test_workspace_check_same_decisions_as_the_numpy_version(mech, piecewise):
                     qs.append(q)
             for lim in (f["fold_min"] - 1e-9, f["fold_max"] + 1e-9):
                 for sgn in (1.0, -1.0):
-                    w = sgn * np.radians(lim)
+                    w = sgn * lim
                     for step in (-2, -1, 0, 1, 2):
                         q = base[k].copy()
                         q[idx[f"a{n}"]] = q[idx[f"d{n}"]] + w + step * np.spacing(w)
@@ -655,3 +655,30 @@ def test_workspace_check_same_decisions_as_the_numpy_version(mech, piecewise):
         assert _decision(mech.check_workspace(q, np.zeros(4))) == old, q
         kinds.add(None if old is None else old[0])
     assert kinds == {None, "stroke", "fold", "knee"}  # every branch decided somewhere
+
+
+def test_fold_limits_are_radians():
+    """robot.fold_min/max are SI (rad): the thesis's 30/150 deg are the defaults; a value
+    in degrees is refused naming the key, the unit and the value in radians."""
+    import math
+
+    p = crossing.load_problem("paminsa_thesis")
+    assert p.robot_params["fold_min"] == pytest.approx(math.radians(30))
+    assert p.robot_params["fold_max"] == pytest.approx(math.radians(150))
+    with pytest.raises(
+        crossing.ProblemError, match=r"rad \(SI, no longer deg\); 5 deg would be 0.0872665"
+    ) as e:
+        crossing.build_mechanism(crossing.load_problem("paminsa_thesis", ["robot.fold_max=5"]))
+    assert e.value.data["key"] == "fold_max"
+    with pytest.raises(crossing.ProblemError, match=r"must be in \[-6.28319, 6.28319\] \[rad\]"):
+        crossing.load_problem("paminsa_thesis", ["robot.fold_max=150"])
+    tight = crossing.load_problem("paminsa_thesis", ["robot.fold_min=2.0"])
+    with pytest.raises(crossing.UnreachablePoseError, match=r"1.121 rad .* \[2, 2.618\] rad"):
+        crossing.plan(tight)
+
+
+@pytest.mark.parametrize("key", ["Rb", "L_B1", "L_B3", "L_B5", "L_B10", "slider_stroke"])
+def test_negative_lengths_are_refused_with_the_key(key):
+    with pytest.raises(crossing.ProblemError, match=rf"robot.{key} must be > 0 \[m\]") as e:
+        crossing.build_mechanism(crossing.load_problem("paminsa_thesis", [f"robot.{key}=-0.1"]))
+    assert e.value.data["key"] == key
