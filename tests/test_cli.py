@@ -286,3 +286,29 @@ def test_ctrl_c_during_startup_imports_exits_130():
     p = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
     assert p.returncode == 130
     assert p.stderr.strip() == "crossing: interrupted"
+
+
+def test_version_prints_the_installed_version(capsys):
+    from importlib.metadata import version
+
+    with pytest.raises(SystemExit) as e:
+        main(["--version"])
+    assert e.value.code == 0
+    assert capsys.readouterr().out == f"crossing {version('crossing')}\n"
+
+
+def test_problems_lists_name_robot_and_description(capsys):
+    import tomllib
+
+    from problems import REGISTRY
+
+    assert main(["problems"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert [line.split()[0] for line in lines] == sorted(REGISTRY)
+    rows = dict(zip(sorted(REGISTRY), lines, strict=True))
+    assert rows["five_bar_thesis"].split()[1] == "five_bar"
+    assert rows["paminsa_thesis"].split()[1] == "paminsa"
+    assert rows["three_rrr_line"].split()[1] == "three_rrr.xml"
+    for name, line in rows.items():
+        description = tomllib.loads(REGISTRY[name].read_text())["description"]
+        assert line.endswith(description), line

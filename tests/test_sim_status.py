@@ -401,3 +401,27 @@ def test_status_line_says_what_the_plan_was(five_bar_problem, tmp_path, capsys):
 def write_csv_copy(src, dst):
     shutil.copy(src, dst)  # the CSV without its record
     return dst
+
+
+def test_simulate_takes_the_problem_from_the_record(files, tmp_path, capsys):
+    """``crossing simulate TRAJ.csv``: PROBLEM left out when the record beside the CSV
+    names it (the old form ``simulate PROBLEM TRAJ.csv`` still works, same result)."""
+    rc = main(["simulate", str(files["heavy"]), "--step", "1e-2"])
+    alone = capsys.readouterr()
+    assert rc == 0, alone.err
+    rc_old = main(["simulate", "five_bar_thesis", str(files["heavy"]), "--step", "1e-2"])
+    both = capsys.readouterr()
+    assert rc_old == 0
+    pick = [line for line in alone.out.splitlines() if line.startswith("task error")]
+    assert pick and pick == [x for x in both.out.splitlines() if x.startswith("task error")]
+    assert main(["simulate", str(files["heavy_bare"])]) == 2
+    err = capsys.readouterr().err
+    assert "no PROBLEM given and no record naming one" in err
+    assert f"crossing simulate PROBLEM {files['heavy_bare']}" in err
+    rec = json.loads(files["heavy"].with_suffix(".json").read_text())
+    rec["problem"]["robot"]["module"] = "os:system"
+    code = tmp_path / "code.csv"
+    shutil.copy(files["heavy"], code)
+    code.with_suffix(".json").write_text(json.dumps(rec))
+    assert main(["simulate", str(code)]) == 2
+    assert "a record alone never runs code" in capsys.readouterr().err

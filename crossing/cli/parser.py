@@ -10,16 +10,47 @@ from __future__ import annotations
 import argparse
 
 
+class _Version(argparse.Action):
+    """``--version``: ``crossing 0.1.0`` (the installed distribution's version), exit 0.
+
+    Looked up only when asked (``importlib.metadata`` is not imported otherwise).
+    """
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, **kw) -> None:
+        kw.setdefault("help", "print the version of crossing and exit")
+        super().__init__(option_strings, dest=dest, default=argparse.SUPPRESS, nargs=0, **kw)
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            text = version("crossing")
+        except PackageNotFoundError:
+            text = "unknown (not installed: run from a source tree)"
+        print(f"crossing {text}")  # on stdout, as argparse's own version action
+        parser.exit()
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``crossing`` parser; ``args.verb`` names the verb run."""
     p = argparse.ArgumentParser(
         prog="crossing",
         description="Plan parallel-robot trajectories through Type 2 singularities.",
     )
+    p.add_argument("--version", action=_Version)
     sub = p.add_subparsers(dest="verb", required=True)
 
-    def common(sp):
-        sp.add_argument("problem", help="a registered problem name or a TOML file")
+    def common(sp, optional: bool = False):
+        if optional:
+            sp.add_argument(
+                "problem",
+                nargs="?",
+                default=None,
+                help="a registered problem name or a TOML file (default: the problem of "
+                "the record beside TRAJ.csv)",
+            )
+        else:
+            sp.add_argument("problem", help="a registered problem name or a TOML file")
         sp.add_argument(
             "--set",
             dest="overrides",
@@ -43,11 +74,12 @@ def build_parser() -> argparse.ArgumentParser:
     sm = sub.add_parser(
         "simulate",
         help="forward-simulate a planned trajectory CSV",
-        description="Simulate a planned CSV (the problem from the JSON record beside it). "
-        "Exit 0 status ok; 1 off_plan, extra_crossings, wrong_assembly_mode or diverged "
-        "(the CSV is still written); 2 misuse.",
+        description="Simulate a planned CSV (the problem from the JSON record beside it; "
+        "PROBLEM may be left out when that record names it). Exit 0 status ok; 1 off_plan, "
+        "extra_crossings, wrong_assembly_mode or diverged (the CSV is still written); 2 "
+        "misuse.",
     )
-    common(sm)
+    common(sm, optional=True)
     sm.add_argument("trajectory", metavar="TRAJ.csv", help="a CSV written by 'crossing plan'")
     sm.add_argument(
         "--controller", default="feedforward", help="feedforward | pd | computed-torque"

@@ -24,6 +24,35 @@ _SIM_FLAGS = {
 }
 
 
+def _source(args, record) -> object:
+    """The problem to load: PROBLEM as given, else the problem of the record.
+
+    Raises:
+        CrossingError: no PROBLEM and no usable record beside TRAJ.csv, or a record whose
+            problem names code (``robot.module``: a record alone never names code to run).
+    """
+    if args.problem is not None:
+        return args.problem
+    from crossing.record import record_path
+
+    where = record_path(args.trajectory)
+    data = record.get("problem") if record else None
+    if not isinstance(data, dict):
+        raise CrossingError(
+            f"simulate {args.trajectory}: no PROBLEM given and no record naming one beside "
+            f"it ({where}); give it: crossing simulate PROBLEM {args.trajectory}",
+            argument="problem",
+        )
+    robot = data.get("robot")
+    if isinstance(robot, dict) and "module" in robot:
+        raise CrossingError(
+            f"{where}: its problem's robot.module names code to import; a record alone never "
+            f"runs code: give PROBLEM (crossing simulate PROBLEM {args.trajectory})",
+            key="robot.module",
+        )
+    return data
+
+
 def cmd_simulate(args) -> int:
     """``crossing simulate``: exit 0 status ok, 1 not ok (CSV written as evidence)."""
     from dataclasses import replace
@@ -64,7 +93,7 @@ def cmd_simulate(args) -> int:
         tolerance = tol[0] if len(tol) == 1 else tol
     try:
         record = record_of(args.trajectory)
-        problem = load_for_record(args.problem, args.overrides, record)
+        problem = load_for_record(_source(args, record), args.overrides, record)
         res = simulate(
             problem,
             args.trajectory,
