@@ -185,10 +185,12 @@ def check_relations(data: Mapping[str, Any]) -> None:
             value=ts,
         )
     if ts is None and timing["crossing_speed"] is not None:
-        raise fail(
-            "timing.crossing_speed is set but timing.crossing_time is not; set "
-            "timing.crossing_time or unset timing.crossing_speed (timing.crossing_speed = "
-            "none)",
-            key="timing.crossing_speed",
-            value=timing["crossing_speed"],
+        raise fail(  # the key left out first: crossing_speed is only a speed at that time
+            f"timing.crossing_time = none, but timing.crossing_speed = "
+            f"{timing['crossing_speed']!r} is the speed at that instant: plan.method = "
+            "polynomial, piecewise and the fixed-time NLP need timing.crossing_time (give "
+            "it); without a crossing instant (quintic, nlp.objective = time) set "
+            "timing.crossing_speed = none as well",
+            key="timing.crossing_time",
+            value=None,
         )
