@@ -10,6 +10,12 @@ vector the uncontrollable motion ``n``: a motion is consistent there only if
 ``n . RNEA = 0`` (the crossing condition). With ``n`` scaled so that ``t_s = Jt n`` has
 unit norm, ``n . RNEA`` equals the thesis's ``t_s . W_p`` (eq. 5.11): the power of the
 inertia, gravity and external loads along the uncontrollable motion.
+
+With idle motions (a rod spinning between two ball joints), ``Jc`` carries the idle rows
+``E(q)`` after the real closure rows (:class:`crossing.mechanism.ClosedLoopMechanism`):
+the part of ``RNEA`` along the idle directions is taken by their multipliers (the last
+``n_idle`` entries of ``closure_forces``), none by the actuators, and ``n`` (the null
+vector of ``[Jc; E; S]``) has no idle component, so the crossing residual excludes them.
 """
 
 from __future__ import annotations
@@ -42,7 +48,8 @@ class Efforts:
 
     Attributes:
         tau: (na,) actuator efforts [N m or N].
-        closure_forces: (nc,) closure multipliers [N or N m].
+        closure_forces: (nc,) closure multipliers [N or N m]: the real closure rows', then
+            the idle rows' (the efforts along the idle directions, which no actuator gives).
         method: "direct" (regular solve) or "limit" (finite limit at a crossing instant).
         balance: (nv, nv) the balance matrix ``[S; Jc]^T`` the efforts were solved with.
         rcond: reciprocal condition number of ``[S; Jc]^T`` (0 at a Type 2 singularity),

@@ -5,7 +5,11 @@ is rigid unless the square matrix ``A2 = [Jc; S]`` (nv x nv) is singular: that i
 Type 2 (parallel) singularity; its null vector ``n`` is the joint-space uncontrollable
 motion and ``t_s = Jt n`` the platform's uncontrollable twist (task coordinates).
 With the platform fixed (``Jt v = 0``), ``A1 = [Jc; Jt]`` singular is a Type 1 (serial)
-singularity.
+singularity. Idle motions (motions the closures allow with the actuators locked that move
+no task coordinate, e.g. a rod spinning between two ball joints) are not Type 2
+singularities: their rows ``E(q)`` are part of ``Jc`` (see
+:class:`crossing.mechanism.ClosedLoopMechanism`), so ``[Jc; S]`` stays regular and ``n``
+excludes them.
 
 The indicators are signed inverse condition numbers of those matrices with
 unit-normalised rows: ``sign(det A) * sigma_min(A) / sigma_max(A)``, dimensionless and in
