@@ -208,3 +208,28 @@ def test_free_motion_integrates_on_the_manifold_and_keeps_energy(rig):
     assert max(gaps) < 1e-6
     energy = np.array([dyn.energy(q, v) for q, v in zip(run.q, run.v, strict=True)])
     assert np.ptp(energy) < 1e-5 * max(1.0, abs(energy[0]))
+
+
+def test_type2_crossing_of_the_idle_mechanism_is_the_geometric_one(rig):
+    """The crossing found on the RSSR is where the rocker tip's velocity is normal to the
+    rod (the rod, crank locked, cannot resist the rocker's motion): geometry, not the spin."""
+    from mechanism_models import A_CRANK, B_ROCKER
+
+    from crossing.analysis import analyse_crossing
+    from crossing.path import LinePath
+
+    mech, _ = rig
+    ana = analyse_crossing(mech, LinePath(np.array([0.6]), np.array([-0.6])), 1.0)
+    assert 0.0 < ana.s_star < 1.0
+    q = ana.kin.q
+    th1, th2 = q[0], q[5]
+    P1 = np.array([A_CRANK * np.cos(th1), A_CRANK * np.sin(th1), 0.0])
+    m = mech.model
+    d = m.createData()
+    pin.framesForwardKinematics(m, d, q)
+    P2 = d.oMf[m.getFrameId("rocker_tip")].translation
+    t = B_ROCKER * np.array([0.0, -np.sin(th2), np.cos(th2)])  # dP2 / d theta2
+    rod = P2 - P1
+    assert abs(rod @ t) / (np.linalg.norm(rod) * np.linalg.norm(t)) < 1e-9
+    um = uncontrollable_motion(mech, ana.kin)
+    assert abs(um.n @ mech.idle.basis[:, 0]) < 1e-12  # the spin is not in n
