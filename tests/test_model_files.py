@@ -601,3 +601,19 @@ def test_problem_with_robot_yaml_and_a_record_naming_a_special_file(tmp_path, mo
     data["robot"]["model"] = str(tmp_path / "fifo.urdf")
     with pytest.raises(ModelError, match=r"fifo.urdf' is a FIFO"):
         crossing.load_problem(data)
+
+
+def test_locked_mjcf_wrist_keeps_the_connect(tmp_path, reference):
+    """A massless wrist (mass 0, zero inertia) on link2 of the MJCF five-bar, locked: the
+    connect's frames survive the reduction and the robot is the five-bar."""
+    wrist = (
+        '<site name="C_left" pos="0.25 0 0"/><body name="tool" pos="0.25 0 0"><joint '
+        'name="wrist" type="hinge" axis="0 0 1"/><inertial pos="0.05 0 0" mass="0" '
+        'diaginertia="0 0 0"/><site name="tip" pos="0.05 0 0"/></body></body></body>'
+    )
+    old = '<site name="C_left" pos="0.25 0 0"/></body></body>'
+    assert old in MJCF_TEXT
+    (tmp_path / "w.xml").write_text(MJCF_TEXT.replace(old, wrist))
+    m = build({"model": "w.xml", "task": XY, "locked": ["wrist"]}, tmp_path)
+    assert m.model.nq == 4 and [c.name for c in m.closures] == ["C"]
+    same_robot(m, reference)
