@@ -1,7 +1,8 @@
 """Robots from outside the built-in registry: model files, Python specs, entry points.
 
 - :func:`load_robot` — a ``[robot]`` table with ``model = "<file>"`` (MJCF with its
-  ``<connect>`` closures, or URDF + ``[[robot.closures]]``) -> :class:`RobotSpec`;
+  ``<connect>``/``<weld>`` closures, or URDF + ``[[robot.closures]]`` or a Gepetto
+  ``robot.yaml``) -> :class:`RobotSpec`;
 - :func:`spec_from_module` — ``robot.module = "package.module:SPEC"`` -> its RobotSpec;
 - :func:`entry_point_robots` — the robots that installed packages register under the
   entry-point group ``crossing.robots`` (name -> ``"package.module:SPEC"``).

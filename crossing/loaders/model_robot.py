@@ -8,11 +8,16 @@ The table (keys of a problem's ``[robot]`` section)::
     gravity = [0.0, -9.81, 0.0]         # default: MJCF <option gravity>, URDF (0, 0, -9.81)
     task = { x = { frame = "platform", kind = "x" }, ... }
     closures = [{ frame_a = ..., frame_b = ..., axes = [...], rot_axes = [...] }]  # URDF
+    closures = "robot.yaml"             # or: a Gepetto closure file (name_mot: actuated)
+    locked = ["wrist"]                  # joints held still at their reference values
     body = { link1 = { mass = 1.2, com = [...], inertia = [...] } }   # overrides
 
 Closure rows that are redundant at the seed (the z row of a planar ``connect``) are
 dropped by rank; then ``closure rows + actuated = nv = closure rows + task`` must hold.
-The seed is the closure solved from ``reference`` with the actuated joints held; it picks
+The seed is the closure solved from ``reference`` (set on the MJCF keyframe, else on the
+file's qpos0) with the actuated joints held; with no ``reference``, a start that does not
+assemble is solved over every joint (minimum-norm Gauss-Newton). The start is kept as
+``mech.assembly_start`` (nq,) for the mechanism's own assembly. The seed picks
 the assembly and working modes, which the mechanism then keeps: its ``ik_guess`` carries
 the seed's pose to any pose by continuation (:func:`crossing.continuation.continue_to`)
 and its ``workspace_check`` refuses joint-limit violations and working-mode changes; the
