@@ -305,6 +305,11 @@ def frame_parent_joints(model: pin.Model) -> dict[str, int]:
     return out
 
 
+def se3(R: np.ndarray, p: np.ndarray) -> pin.SE3:
+    """The rigid transform of rotation ``R`` (3, 3) and translation ``p`` (3,) [m]."""
+    return pin.SE3(np.asarray(R, float), np.asarray(p, float))
+
+
 def neutral_configuration(model: pin.Model) -> np.ndarray:
     """(nq,) ``pin.neutral``: zero angles, unit complex numbers and quaternions."""
     return pin.neutral(model)

@@ -617,3 +617,48 @@ def test_locked_mjcf_wrist_keeps_the_connect(tmp_path, reference):
     m = build({"model": "w.xml", "task": XY, "locked": ["wrist"]}, tmp_path)
     assert m.model.nq == 4 and [c.name for c in m.closures] == ["C"]
     same_robot(m, reference)
+
+
+def test_weld_relpose_is_body2_in_body1(tmp_path):
+    """relpose (1 0 0, turned -0.4 rad about z): b2 sits at a's x = 1 with j2 + j3 - j1 =
+    -0.4, so j1 = j2 and j3 = -0.4; MuJoCo's weld holds there and not elsewhere."""
+    qz = " ".join(repr(float(v)) for v in (np.cos(-0.2), 0, 0, np.sin(-0.2)))
+    text = WELD_SITES.format(qb="1 0 0 0").replace(
+        '<weld name="W" site1="sa" site2="sb"/>',
+        f'<weld name="W" body1="a" body2="b2" relpose="1 0 0 {qz}"/>',
+    )
+    (tmp_path / "r.xml").write_text(text)
+    m = build({"model": "r.xml", "task": {"th": {"frame": "sa", "kind": "rz"}}}, tmp_path)
+    q = m.seed
+    assert abs(q[2] + 0.4) < 1e-9 and abs(q[0] - q[1]) < 1e-9
+    mj = mujoco.MjModel.from_xml_path(str(tmp_path / "r.xml"))
+    d = mujoco.MjData(mj)
+    for qq, holds in ((q, True), (q + [0, 0, 0.1], False)):
+        d.qpos[:] = qq
+        mujoco.mj_forward(mj, d)
+        assert (np.max(np.abs(d.efc_pos[: d.nefc])) < 1e-9) == holds
+
+
+@pytest.mark.parametrize("name", ["five_bar.xml", "three_rrr.xml"])
+def test_shipped_mjcf_inertias_and_ranges_are_mujocos(name):
+    """What Pinocchio holds after crossing's read equals what MuJoCo compiles: each moving
+    body's mass, COM and principal moments, each joint's range and qpos0."""
+    mf = loaders.read_model_file(MODELS / name)
+    mj = mujoco.MjModel.from_xml_path(str(MODELS / name))
+    model = mf.model
+    for i in range(1, mj.nbody):
+        b = mujoco.mj_id2name(mj, mujoco.mjtObj.mjOBJ_BODY, i)
+        jid = model.frames[model.getFrameId(b)].parentJoint
+        inertia = model.inertias[jid]  # one body per joint in these files
+        assert inertia.mass == pytest.approx(mj.body_mass[i], rel=1e-12)
+        np.testing.assert_allclose(inertia.lever, mj.body_ipos[i], atol=1e-12)
+        np.testing.assert_allclose(
+            np.sort(np.linalg.eigvalsh(inertia.inertia)), np.sort(mj.body_inertia[i]), rtol=1e-9
+        )
+    for j in range(mj.njnt):
+        jn = mujoco.mj_id2name(mj, mujoco.mjtObj.mjOBJ_JOINT, j)
+        iq = model.joints[model.getJointId(jn)].idx_q
+        lo, up = mj.jnt_range[j] if mj.jnt_limited[j] else (-np.inf, np.inf)
+        assert model.lowerPositionLimit[iq] == pytest.approx(lo)
+        assert model.upperPositionLimit[iq] == pytest.approx(up)
+        assert mf.qpos0[iq] == pytest.approx(mj.qpos0[mj.jnt_qposadr[j]], abs=1e-14)

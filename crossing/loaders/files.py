@@ -335,8 +335,11 @@ def _fixed_bodies(model, names) -> frozenset:
     return frozenset(b for b in names if parents.get(b, 0) == 0)
 
 
-def _mjcf_equalities(root, wb, path: Path) -> list[tuple[str, str, tuple[str, str] | None]]:
-    """(name, kind, (site1, site2) or None) of each equality; body-form names rewritten.
+def _mjcf_equalities(root, wb, path: Path) -> list[tuple]:
+    """(name, kind, (site1, site2) or None, weld relpose or None) of each equality.
+
+    Body-form names are rewritten (``world`` or no ``body2``: the wrapper body); a weld's
+    ``relpose`` with a non-zero quaternion is ``(body1, body2, pos, R)``.
 
     A site-form constraint is given to Pinocchio as the body form on the sites' bodies
     (so it reads one constraint there); its anchors are the sites (set after the read).
@@ -404,7 +407,12 @@ def _mjcf_equalities(root, wb, path: Path) -> list[tuple[str, str, tuple[str, st
                 )
         if e.tag == "connect" and sites is None:
             _floats(e.get("anchor"), 3, f"anchor of {label}")
-        eq.append((e.get("name") or f"{e.tag}{i + 1}", e.tag, sites))
+        rel = None
+        if e.tag == "weld" and sites is None and e.get("relpose") is not None:
+            rp = _floats(e.get("relpose"), 7, f"relpose of {label} in {path.name}")
+            if np.any(rp[3:] != 0):  # MuJoCo: a zero quaternion means "as at qpos0"
+                rel = (e.get("body1"), e.get("body2"), rp[:3], _quat_R(rp[3:]))
+        eq.append((e.get("name") or f"{e.tag}{i + 1}", e.tag, sites, rel))
     return eq
 
 
@@ -502,11 +510,15 @@ def _read_mjcf(path: Path, data: bytes, overrides: Mapping[str, Mapping[str, Any
     _pin.set_position_limits(model, lo, up)  # Pinocchio shifts ranges by the joint's ref
     oM = _pin.joint_placements(model, model.createData(), q0)
     closures = []
-    for (name, kind, sites), (k2, j1, M1, j2, _M2) in zip(order, cons, strict=True):
+    for (name, kind, sites, rel), (k2, j1, M1, j2, _M2) in zip(order, cons, strict=True):
         assert kind == k2
         if sites is not None:  # the two sites coincide (MuJoCo's site form)
             j1, M1 = _pin.frame_in_joint(model, sites[0])
             j2, M2 = _pin.frame_in_joint(model, sites[1])
+        elif rel is not None:  # body2's pose in body1's frame is relpose
+            j1, M1 = _pin.frame_in_joint(model, rel[0])
+            j2, P2 = _pin.frame_in_joint(model, rel[1])
+            M2 = P2 * _pin.se3(rel[3], rel[2]).inverse()
         else:
             M2 = oM[j2].inverse() * oM[j1] * M1  # second anchor where the first is, at qpos0
         closures.append((name, kind, j1, M1, j2, M2))
