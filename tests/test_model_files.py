@@ -662,3 +662,17 @@ def test_shipped_mjcf_inertias_and_ranges_are_mujocos(name):
         assert model.lowerPositionLimit[iq] == pytest.approx(lo)
         assert model.upperPositionLimit[iq] == pytest.approx(up)
         assert mf.qpos0[iq] == pytest.approx(mj.qpos0[mj.jnt_qposadr[j]], abs=1e-14)
+
+
+def test_with_values_refuses_an_unreachable_start_as_load_problem():
+    """A sweep's fast path checks a model file's path.start from the seed too."""
+    import crossing
+
+    problem = crossing.load_problem("three_rrr_line")
+    bad = {"path.start": [0.0, 1.0, 0.0]}
+    with pytest.raises(ModelError) as slow:
+        crossing.load_problem(problem.data, bad)
+    with pytest.raises(ModelError) as fast:
+        problem.with_values(bad)
+    assert str(fast.value) == str(slow.value) and "not reachable from the seed" in str(fast.value)
+    assert problem.with_values({"path.start": [0.02, 0.01, -0.4]}).path_start[2] == -0.4

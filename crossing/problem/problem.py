@@ -378,6 +378,10 @@ def _with_values(problem: Problem, overrides: Any) -> Problem:
     if not check_changed_shape(problem.data, changed, base_items):  # near the size limit
         return load_problem(problem.data, overrides)
     data = revalidate(problem.data, changed, schema)
+    if "path" in changed and problem.data["robot"].get("model") is not None:
+        from crossing.loaders import check_start  # as _build: the start from the seed
+
+        check_start(spec, problem.robot_params, data["path"]["start"])
     frozen = {k: (_freeze(v) if k in changed else v) for k, v in data.items()}
     given = {k: v for k, v in problem.data.items()}
     for s, values in changed.items():
