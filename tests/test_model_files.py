@@ -676,3 +676,34 @@ def test_with_values_refuses_an_unreachable_start_as_load_problem():
         problem.with_values(bad)
     assert str(fast.value) == str(slow.value) and "not reachable from the seed" in str(fast.value)
     assert problem.with_values({"path.start": [0.02, 0.01, -0.4]}).path_start[2] == -0.4
+
+
+@pytest.mark.parametrize(
+    ("sets", "match"),
+    [
+        (['robot.model="/dev/zero"'], r"robot.model: zero: use an MJCF"),
+        (['robot.model="zero.urdf"'], r"is a device; name a regular"),
+        (['robot.model="abc.urdf"'], r"value of the <mass> of link 'link1' is not a list"),
+        (
+            ["robot.reference={q1=nan,qB=-1.75,q2=1.37,qD=1.75}"],
+            r"robot.reference.q1 must be a finite number",
+        ),
+        (['robot.closures=[{frame_a="C_left",frame_b="C_right",axes=[]}]'], r"no row"),
+    ],
+)
+def test_cli_bad_model_input_is_one_line_exit_2(tmp_path, capfd, sets, match):
+    from crossing.cli import main
+
+    problems = Path(__file__).resolve().parents[1] / "problems"
+    text = (problems / "five_bar_urdf.toml").read_text()
+    (tmp_path / "p.toml").write_text(text.replace("../robots/models/", str(MODELS) + "/"))
+    (tmp_path / "zero.urdf").symlink_to("/dev/zero")
+    (tmp_path / "abc.urdf").write_text(
+        URDF_TEXT.replace('<mass value="2.81"/>', '<mass value="abc"/>', 1)
+    )  # noqa: E501
+    args = ["check", str(tmp_path / "p.toml")]
+    for s in sets:
+        args += ["--set", s]
+    assert main(args) == 2
+    err = capfd.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and re.search(match, err), err

@@ -224,7 +224,7 @@ def _reference(table: Mapping[str, Any], mf, joints: list[str]) -> np.ndarray:
             raise ModelError(
                 f"robot.reference.{j}: joint {j} has {jm.nq} position coordinates; give "
                 "a value for 1-dof joints only (the assembly finds the others)",
-                key=f"robot.reference.{j}",
+                key="robot.reference",
             )
         try:
             x = float(v)
@@ -233,7 +233,7 @@ def _reference(table: Mapping[str, Any], mf, joints: list[str]) -> np.ndarray:
         if not np.isfinite(x):
             raise ModelError(
                 f"robot.reference.{j} must be a finite number [rad or m], got {v!r}",
-                key=f"robot.reference.{j}",
+                key="robot.reference",
                 value=v,
             )
         q0[jm.idx_q] = x
