@@ -19,6 +19,7 @@ import os
 import stat
 import sys
 import tempfile
+import threading
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -28,6 +29,7 @@ __all__ = ["MAX_MODEL_BYTES", "read_model_bytes", "quiet_c_stderr"]
 
 MAX_MODEL_BYTES = 50 * 2**20
 """Largest model file read [bytes] (50 MiB; published robot files are < 1 MiB)."""
+_FD2 = threading.Lock()  # one redirection of fd 2 at a time (threads share it)
 
 
 def read_model_bytes(path: Path, key: str = "robot.model") -> bytes:
@@ -103,21 +105,24 @@ def quiet_c_stderr() -> Iterator[list[str]]:
 
     Python's ``sys.stderr`` is flushed first; the captured text goes nowhere else (the
     caller puts it in its message). If fd 2 cannot be redirected, the block runs as is.
+    Threads take turns (a lock): fd 2 is the process's, so another thread's C-level
+    stderr during the block is captured too.
     """
     lines: list[str] = []
-    try:
-        sys.stderr.flush()
-        saved = os.dup(2)
-    except (OSError, ValueError, AttributeError):
-        yield lines
-        return
-    with tempfile.TemporaryFile() as tmp:
-        os.dup2(tmp.fileno(), 2)
+    with _FD2:
         try:
+            sys.stderr.flush()
+            saved = os.dup(2)
+        except (OSError, ValueError, AttributeError):
             yield lines
-        finally:
-            os.dup2(saved, 2)
-            os.close(saved)
-            tmp.seek(0)
-            text = tmp.read(64 * 1024).decode("utf-8", "replace")
-            lines.extend(s.strip() for s in text.splitlines() if s.strip())
+            return
+        with tempfile.TemporaryFile() as tmp:
+            os.dup2(tmp.fileno(), 2)
+            try:
+                yield lines
+            finally:
+                os.dup2(saved, 2)
+                os.close(saved)
+                tmp.seek(0)
+                text = tmp.read(64 * 1024).decode("utf-8", "replace")
+                lines.extend(s.strip() for s in text.splitlines() if s.strip())
