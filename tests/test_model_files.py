@@ -707,3 +707,53 @@ def test_cli_bad_model_input_is_one_line_exit_2(tmp_path, capfd, sets, match):
     assert main(args) == 2
     err = capfd.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and re.search(match, err), err
+
+
+ORIENTED = """<mujoco><compiler angle="{angle}" {seq}/><worldbody>
+<body name="a" pos="0.1 0.2 0.3" {o}><joint name="j" axis="0 1 0"/>
+ <inertial pos="0.1 0 0" mass="1" diaginertia="0.1 0.2 0.25" {o}/>
+ <site name="s" pos="1 0.5 0.2" {o}/>
+ <body name="b" pos="0.3 0 0" {o}><joint name="j2" axis="1 0 0"/>
+  <inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/><site name="t" pos="0.2 0.1 0"/></body>
+</body></worldbody><equality><connect body1="b" body2="a" anchor="0 0 0"/></equality></mujoco>"""
+
+
+@pytest.mark.parametrize(
+    ("angle", "seq", "orient"),
+    [
+        ("radian", "", 'euler="0.3 -0.5 0.9"'),
+        ("degree", 'eulerseq="zyx"', 'euler="30 -50 90"'),
+        ("radian", 'eulerseq="XYZ"', 'euler="0.3 -0.5 0.9"'),  # fixed axes
+        ("degree", 'eulerseq="ZXZ"', 'euler="30 -50 90"'),
+        ("degree", 'eulerseq="xYz"', 'euler="30 -50 90"'),  # mixed
+        ("radian", "", 'axisangle="1 2 3 0.7"'),  # a non-unit axis
+        ("degree", "", 'axisangle="1 2 3 40"'),
+        ("radian", "", 'xyaxes="1 1 0 -1 1 0.5"'),
+        ("radian", "", 'zaxis="1 2 3"'),
+    ],
+)
+def test_orientations_place_frames_and_inertias_as_mujoco(tmp_path, angle, seq, orient):
+    import pinocchio as pin
+
+    o_inertial = orient if "euler" in orient or "axisangle" in orient else ""
+    text = ORIENTED.format(angle=angle, seq=seq, o=orient).replace(
+        f'diaginertia="0.1 0.2 0.25" {orient}', f'diaginertia="0.1 0.2 0.25" {o_inertial}'
+    )
+    (tmp_path / "o.xml").write_text(text)
+    mf = loaders.read_model_file(tmp_path / "o.xml")
+    mj = mujoco.MjModel.from_xml_path(str(tmp_path / "o.xml"))
+    q = np.array([0.4, -0.2])
+    model, data = mf.model, mf.model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    d = mujoco.MjData(mj)
+    d.qpos[:] = q
+    mujoco.mj_kinematics(mj, d)
+    for i, s in enumerate(("s", "t")):
+        pose = data.oMf[model.getFrameId(s)]
+        np.testing.assert_allclose(pose.translation, d.site_xpos[i], atol=1e-12)
+        np.testing.assert_allclose(pose.rotation, d.site_xmat[i].reshape(3, 3), atol=1e-12)
+    ia = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_BODY, "a")
+    Iw_mj = d.ximat[ia].reshape(3, 3) @ np.diag(mj.body_inertia[ia]) @ d.ximat[ia].reshape(3, 3).T
+    Y = data.oMi[model.getJointId("j")]
+    Iw_pin = Y.rotation @ model.inertias[model.getJointId("j")].inertia @ Y.rotation.T
+    np.testing.assert_allclose(Iw_pin, Iw_mj, atol=1e-12)  # the inertia, in world axes

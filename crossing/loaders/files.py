@@ -49,7 +49,12 @@ import numpy as np
 from crossing import _pin
 from crossing.errors import ModelError
 from crossing.loaders.inertia import ModelWarning, implausible, inertia_error
-from crossing.loaders.mjcf_compile import compile_options, keyframe, resolve_defaults
+from crossing.loaders.mjcf_compile import (
+    compile_options,
+    euler_to_quat,
+    keyframe,
+    resolve_defaults,
+)
 from crossing.loaders.model_bytes import quiet_c_stderr, read_model_bytes
 
 __all__ = ["ModelFile", "read_model_file", "WRAPPER", "PARSED_SIZE", "check_bodies"]
@@ -280,11 +285,11 @@ def _mjcf_bodies(root: ET.Element) -> dict[str, dict[str, Any]]:
         inn = body.find("inertial")
         if inn is None:
             continue
-        for attr in ("euler", "axisangle", "xyaxes", "zaxis"):
+        for attr in ("xyaxes", "zaxis"):  # euler, axisangle: already made quat
             if inn.get(attr) is not None:
                 raise ModelError(
                     f"robot.model: the <inertial> of body {name!r} is oriented by {attr!r}; "
-                    "write it with quat=... or fullinertia=... instead",
+                    "write it with quat=..., euler=... or fullinertia=... instead",
                     key="robot.model",
                 )
         if inn.get("fullinertia") is not None:
@@ -426,6 +431,7 @@ def _read_mjcf(path: Path, data: bytes, overrides: Mapping[str, Mapping[str, Any
         )
     opts = compile_options(root, path.name)
     resolve_defaults(root, path.name)
+    euler_to_quat(root, opts, path.name)
     wb = root.find("worldbody")
     if wb is None or wb.find("body") is None:
         raise ModelError(f"robot.model: {path.name} has no <body> under <worldbody>")

@@ -10,8 +10,12 @@ So the file is first rewritten here:
   attributes); the ``<default>`` section is then removed;
 - ``<compiler angle>`` (degree by default) and ``autolimits`` (true by default: a
   ``range`` limits its joint; false: only with ``limited="true"``) are read into
-  :class:`CompilerOptions`; ``eulerseq`` is read by Pinocchio itself (tested against
-  MuJoCo in tests/test_model_files.py);
+  :class:`CompilerOptions`;
+- every ``euler`` and ``axisangle`` attribute becomes the ``quat`` MuJoCo would compute,
+  in the file's ``eulerseq`` (lower case: rotating axes, upper case: fixed axes) and
+  ``angle`` (:func:`euler_to_quat`): Pinocchio 4.1 reads a fixed-axes sequence (``XYZ``)
+  as the rotating one and a non-unit ``axisangle`` axis as it is, placing bodies and
+  sites wrongly;
 - ``inertiafromgeom="false"`` (use the ``<inertial>`` elements only) becomes ``auto``
   (Pinocchio's reader fails on a body without one, such as the fixed wrapper body);
   ``inertiafromgeom="true"`` (inertias from the geoms, ``<inertial>`` ignored) is
@@ -29,7 +33,7 @@ import numpy as np
 
 from crossing.errors import ModelError
 
-__all__ = ["CompilerOptions", "compile_options", "resolve_defaults", "keyframe"]
+__all__ = ["CompilerOptions", "compile_options", "resolve_defaults", "keyframe", "euler_to_quat"]
 
 
 @dataclass(frozen=True)
@@ -43,6 +47,7 @@ class CompilerOptions:
 
     degree: bool = True
     autolimits: bool = True
+    eulerseq: str = "xyz"
 
 
 def _bool(el: ET.Element, attr: str, default: bool, name: str) -> bool:
@@ -63,8 +68,16 @@ def compile_options(root: ET.Element, name: str) -> CompilerOptions:
     Raises:
         ModelError: an unknown ``angle``, ``inertiafromgeom="true"``.
     """
-    degree, auto = True, True
+    degree, auto, seq = True, True, "xyz"
     for c in root.iter("compiler"):
+        if c.get("eulerseq") is not None:
+            seq = c.get("eulerseq")
+            if len(seq) != 3 or any(a not in "xyzXYZ" for a in seq):
+                raise ModelError(
+                    f'robot.model: <compiler eulerseq="{seq}"> of {name} must be 3 of x, y, z '
+                    "(rotating axes) or X, Y, Z (fixed axes)",
+                    key="robot.model",
+                )
         angle = c.get("angle")
         if angle is not None:
             if angle not in ("degree", "radian"):
@@ -92,7 +105,71 @@ def compile_options(root: ET.Element, name: str) -> CompilerOptions:
                 '"auto" or "true"',
                 key="robot.model",
             )
-    return CompilerOptions(degree=degree, autolimits=auto)
+    return CompilerOptions(degree=degree, autolimits=auto, eulerseq=seq)
+
+
+def _qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    w1, x1, y1, z1 = a
+    w2, x2, y2, z2 = b
+    return np.array(
+        [
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+        ]
+    )
+
+
+def euler_to_quat(root: ET.Element, opts: CompilerOptions, name: str) -> None:
+    """Rewrite every ``euler`` and ``axisangle`` of the worldbody as MuJoCo's ``quat``.
+
+    MuJoCo: ``eulerseq`` lower case composes rotations about the rotating axes
+    (``xyz``: ``q = qx qy qz``), upper case about the fixed axes (``XYZ``: ``q = qz qy qx``);
+    an ``axisangle`` axis need not be unit. Both take ``<compiler angle>``. (Pinocchio 4.1
+    reads ``XYZ`` as ``xyz`` and does not normalise the axis: measured 0.2-0.8 m and 250 m
+    off on test files.)
+
+    Raises:
+        ModelError: an ``euler`` not 3 finite numbers, an ``axisangle`` not 4 (axis != 0).
+    """
+    wb = root.find("worldbody")
+    scale = np.pi / 180 if opts.degree else 1.0
+    seq = opts.eulerseq
+    for el in wb.iter() if wb is not None else []:
+        for attr, n in (("euler", 3), ("axisangle", 4)):
+            text = el.get(attr)
+            if text is None:
+                continue
+            try:
+                v = np.array([float(t) for t in text.split()])
+            except ValueError:
+                v = np.array([np.nan])
+            bad = v.size != n or not np.all(np.isfinite(v))
+            if not bad and attr == "axisangle":
+                bad = not np.linalg.norm(v[:3]) > 0
+            if bad:
+                raise ModelError(
+                    f"robot.model: {attr} of <{el.tag} {el.get('name', '')!r}> in {name} must "
+                    f"be {n} finite numbers{' (a non-zero axis)' if n == 4 else ''}, got "
+                    f"{text!r}; fix the file",
+                    key="robot.model",
+                )
+            if attr == "euler":
+                quat = np.array([1.0, 0.0, 0.0, 0.0])
+                for a, axis in zip(v * scale, seq, strict=True):  # MuJoCo's rule, by axis
+                    q = np.zeros(4)
+                    q[0] = np.cos(a / 2)
+                    q[1 + "xyz".index(axis.lower())] = np.sin(a / 2)
+                    quat = _qmul(q, quat) if axis.isupper() else _qmul(quat, q)
+            else:  # the axis need not be unit (MuJoCo normalises it)
+                a = v[3] * scale
+                u = v[:3] / np.linalg.norm(v[:3])
+                quat = np.concatenate([[np.cos(a / 2)], np.sin(a / 2) * u])
+            del el.attrib[attr]
+            el.set("quat", " ".join(repr(float(x)) for x in quat))
+    for c in root.iter("compiler"):
+        c.attrib.pop("eulerseq", None)
 
 
 def _classes(root: ET.Element) -> dict[str, dict[str, dict[str, str]]]:
