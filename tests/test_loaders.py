@@ -279,14 +279,14 @@ def test_pose_beyond_joint_range_is_refused():
         ({**FB_MJCF, "actuated": ["q1", "qq"]}, r"robot.actuated: no joint 'qq'.*qB"),
         (
             {**FB_MJCF, "actuated": ["q1"]},
-            r"2 independent closure rows \(of 3\) \+ 1 actuated.*nv = 4",
+            r"nv = 4 joint velocities less 2 independent closure rows of 3\), so 2 to control "
+            r"with 1 actuated joints",
         ),
-        ({**FB_MJCF, "task": {"x": XY["x"]}}, r"2 \+ 1 task coordinates.*nv = 4"),
+        ({**FB_MJCF, "task": {"x": XY["x"]}}, r"2 actuated joints and 1 task coordinates"),
         (
             {**FB_MJCF, "closures": [{"frame_a": "C_left", "frame_b": "C_right"}]},
             r"robot.closures: an MJCF file brings its own",
         ),
-        ({**FB_MJCF, "reference": {"q1": np.pi, "q2": 0.0}}, r"does not assemble.*residual"),
         ({**FB_MJCF, "reference": {"zz": 1.0}}, r"robot.reference: no joint 'zz'"),
         ({**FB_MJCF, "body": {"link9": {"mass": 1.0}}}, r"robot.body.link9: no body.*link1"),
         ({**FB_MJCF, "body": {"link1": {"mass": -1.0}}}, r"robot.body.link1.mass must be >= 0"),
@@ -321,12 +321,18 @@ def test_unparsable_model_is_refused(tmp_path):
         loaders.load_robot({**FB_MJCF, "model": "m.txt"}, tmp_path)
 
 
-def test_seed_on_a_singularity_is_refused(builtin):
-    # the five-bar's exact Type 2 point C = (0, sqrt(0.06)): B, C, D aligned
+def test_seed_on_a_singularity_is_moved_off(builtin):
+    # the five-bar's exact Type 2 point C = (0, sqrt(0.06)): B, C, D aligned; the
+    # assembly moves the start off it (crossing.assembly) and reports by how much
+    from crossing.assembly import SINGULAR_TOL
+    from crossing.singularity import type2_indicator
+
     q = builtin.ik_guess(np.array([0.0, np.sqrt(0.06)]))
     ref = dict(zip(["q1", "qB", "q2", "qD"], (float(v) for v in q), strict=True))
-    with pytest.raises(ProblemError, match=r"robot.reference: the seed sits on a Type 2"):
-        loaders.load_robot({**FB_MJCF, "reference": ref}, MODELS)
+    m = build({**FB_MJCF, "reference": ref})
+    assert m.assembly.perturbation > 0
+    assert abs(type2_indicator(m, m.evaluate(m.seed))) > SINGULAR_TOL
+    assert np.max(np.abs(m.evaluate(m.seed).closure)) < 1e-9
 
 
 # Python specs and entry points --------------------------------------------------------
@@ -430,20 +436,14 @@ def test_three_rrr_problem_columns_and_efforts(tmp_path):
         ),
         (
             MODEL_ROBOT.replace("[robot.task]", 'actuated = ["q1"]\n\n[robot.task]'),
-            r"closure rows.*1 actuated.*nv = 4",
-        ),
-        (
-            MODEL_ROBOT.replace(
-                "[robot.task]", "reference = { q1 = 3.14159, q2 = 0.0 }\n\n[robot.task]"
-            ),
-            r"robot.reference: the closure does not assemble.*residual",
+            r"closure rows of 3\), so 2 to control with 1 actuated",
         ),
         (MODEL_ROBOT.replace('y = { frame = "C_left", kind = "y" }\n', ""), r"1 task coordinates"),
         (
             MODEL_ROBOT.replace(
                 'kind = "y" }', 'kind = "y" }\nz = { frame = "C_left", kind = "z" }'
             ),
-            r"3 task coordinates.*nv = 4",
+            r"task coordinate z \(kind z of frame C_left\) cannot move",
         ),
         (
             MODEL_ROBOT.replace("[robot.task]", 'module = "robots.five_bar:SPEC"\n\n[robot.task]'),

@@ -287,7 +287,8 @@ def test_robot_yaml_misuse(tmp_path):
 
 def test_locked_joint_is_as_if_fixed(tmp_path, reference):
     """A serial wrist on C_left: locked at its reference value, the task frame it carries
-    sits where the fixed joint would put it, and the robot is the five-bar."""
+    sits where the fixed joint would put it, and the robot is the five-bar (unlocked,
+    the wrist is the mechanism's one idle motion)."""
     wrist = (
         '<link name="tool"><inertial><mass value="0.2"/><inertia ixx="1e-4" iyy="1e-4" '
         'izz="1e-4" ixy="0" ixz="0" iyz="0"/></inertial></link>'
@@ -297,8 +298,8 @@ def test_locked_joint_is_as_if_fixed(tmp_path, reference):
     )
     (tmp_path / "w.urdf").write_text(URDF_TEXT.replace("</robot>", wrist + "</robot>"))
     table = {**FB_URDF, "model": "w.urdf", "locked": ["wrist"]}
-    with pytest.raises(ModelError, match=r"closure rows .* nv = 5"):
-        loaders.load_robot({**table, "locked": []}, tmp_path)
+    free = build({**table, "locked": []}, tmp_path)  # unlocked: an idle motion
+    assert free.n_idle == 1 and free.idle.joints == ("wrist",)
     m = build({**table, "reference": {**REF, "wrist": 0.7}}, tmp_path)
     assert "wrist" not in list(m.model.names) and m.model.nv == 4
     # efforts differ from the reference by the tool's mass only: check the kinematics
@@ -757,3 +758,21 @@ def test_orientations_place_frames_and_inertias_as_mujoco(tmp_path, angle, seq, 
     Y = data.oMi[model.getJointId("j")]
     Iw_pin = Y.rotation @ model.inertias[model.getJointId("j")].inertia @ Y.rotation.T
     np.testing.assert_allclose(Iw_pin, Iw_mj, atol=1e-12)  # the inertia, in world axes
+
+
+def test_assembly_from_the_start_and_its_refusal(tmp_path):
+    """An unassembled reference is assembled (every joint moved, reported); closure sites
+    that no configuration brings together are refused naming the start."""
+    m = build({"model": "five_bar.xml", "task": XY, "reference": {"q1": np.pi, "q2": 0.0}}, MODELS)
+    assert m.assembly.moved == "all" and m.assembly.residual < 1e-9
+    assert np.max(np.abs(m.evaluate(m.seed).closure)) < 1e-9
+    far = MJCF_TEXT.replace(
+        '<site name="C_right" pos="0.25 0 0"/>', '<site name="C_right" pos="3 0 0"/>'
+    )  # noqa: E501
+    far = far.replace(
+        '<connect name="C" body1="link2" body2="link3" anchor="0.25 0 0"/>',
+        '<connect name="C" site1="C_left" site2="C_right"/>',
+    )
+    (tmp_path / "far.xml").write_text(far)
+    with pytest.raises(ModelError, match=r"does not assemble.*best residual.*\(start: the file's"):
+        loaders.load_robot({"model": "far.xml", "task": XY}, tmp_path)

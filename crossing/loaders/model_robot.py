@@ -12,22 +12,23 @@ The table (keys of a problem's ``[robot]`` section)::
     locked = ["wrist"]                  # joints held still at their reference values
     body = { link1 = { mass = 1.2, com = [...], inertia = [...] } }   # overrides
 
-Closure rows that are redundant at the seed (the z row of a planar ``connect``) are
-dropped by rank; then ``closure rows + actuated = nv = closure rows + task`` must hold.
-The seed is the closure solved from ``reference`` (set on the MJCF keyframe, else on the
-file's qpos0) with the actuated joints held; with no ``reference``, a start that does not
-assemble is solved over every joint (minimum-norm Gauss-Newton). The start is kept as
-``mech.assembly_start`` (nq,) for the mechanism's own assembly. The seed picks
+Every declared closure row goes to the mechanism, which keeps the rows independent at
+the seed by rank (the z row of a planar ``connect``, the redundant rows of a 6-D closure)
+and finds the idle motions there (rod spins, free rotations); the count rule is the
+mobility's (:class:`~crossing.mechanism.ClosedLoopMechanism`). The seed is assembled by
+:func:`crossing.assembly.assemble` from the start: ``reference`` set on the MJCF
+keyframe, else on the file's qpos0 (MJCF ``ref``, URDF neutral); the passive joints
+move first, then all, and a singular result is moved off. The start is kept as
+``mech.assembly_start`` (nq,), the report as ``mech.assembly``. The seed picks
 the assembly and working modes, which the mechanism then keeps: its ``ik_guess`` carries
 the seed's pose to any pose by continuation (:func:`crossing.continuation.continue_to`)
 and its ``workspace_check`` refuses joint-limit violations and working-mode changes; the
 finite joint ranges of the file are its ``linear_limits`` (what the free-path NLP keeps).
 
 The modules: :mod:`crossing.loaders.model_table` reads and checks the table into typed
-pieces (tasks, declared closures, actuated joints, reference), and
-:mod:`crossing.loaders.model_closures` assembles the closure at the seed and keeps its
-independent rows; this module builds the mechanism from them (:func:`_build`, with the
-seed's checks and callbacks) and is the public entry (:func:`load_robot`).
+pieces (tasks, declared closures, locked and actuated joints, reference); this module
+builds the mechanism from them (:func:`_build`, with the seed's checks and callbacks)
+and is the public entry (:func:`load_robot`).
 """
 
 from __future__ import annotations
@@ -42,10 +43,10 @@ import numpy as np
 
 from crossing import _pin
 from crossing._poses import kinematic_key
+from crossing.assembly import assemble
 from crossing.continuation import continue_to, leg_groups, leg_indicators, limit_violation
-from crossing.errors import ModelError
+from crossing.errors import AssemblyError, ModelError
 from crossing.loaders.files import WRAPPER, read_model_file
-from crossing.loaders.model_closures import _assemble, _independent_rows, _Probe, _reduce
 from crossing.loaders.model_table import (
     RESERVED_COLUMNS,
     TABLE_KEYS,
@@ -60,7 +61,6 @@ from crossing.loaders.model_table import (
 )
 from crossing.mechanism import ClosedLoopMechanism, LinearLimit
 from crossing.path import LinePath
-from crossing.singularity import type1_indicator, type2_indicator
 from robots.base import RobotSpec
 
 __all__ = ["load_robot", "TABLE_KEYS", "RESERVED_COLUMNS"]
@@ -75,10 +75,13 @@ def _build(
     """The mechanism of the model file ``path`` for the structural ``table`` and ``params``.
 
     Reads the file with the ``body.<b>.*`` params applied, checks the table
-    (:mod:`~crossing.loaders.model_table`), assembles the seed and keeps the closure's
-    independent rows (:mod:`~crossing.loaders.model_closures`), refuses a row count that
-    does not match, a singular seed or one outside the joint ranges, then gives the
-    mechanism the seed-keeping callbacks (:func:`_keep_seed`).
+    (:mod:`~crossing.loaders.model_table`), locks the ``robot.locked`` joints, builds the
+    mechanism on every declared closure row and assembles it from the start
+    (:func:`crossing.assembly.assemble`: passive joints first, then all, moved off a
+    singular result), whose rank decisions (rows kept, idle motions, the count rule)
+    :meth:`~crossing.mechanism.ClosedLoopMechanism.set_seed` redoes at the seed; refuses
+    a seed outside the joint ranges, then gives the mechanism the seed-keeping callbacks
+    (:func:`_keep_seed`).
     """
     overrides = {}
     for k, v in params.items():
@@ -104,60 +107,30 @@ def _build(
     tasks = _tasks(table, frames)
     actuated = _actuated(table, mf, joints, yaml_actuated)
     _check_columns([t.name for t in tasks], list(actuated))
-    act_idx = [model.joints[_pin.joint_id(model, j)].idx_v for j in actuated]
-    passive = [i for i in range(model.nv) if i not in act_idx]
-    probe = _Probe(model, closures)
-    q_seed, res = _assemble(probe, q0, passive)
-    if res > 1e-9 and not table.get("reference"):  # the file's own start: move every joint
-        q_seed, res = _assemble(probe, q0, list(range(model.nv)))  # (min-norm steps)
-    if res > 1e-9:
+    mech = ClosedLoopMechanism(
+        name=path.stem,
+        model=model,
+        closures=closures,  # every declared row: the mechanism keeps them by rank
+        actuated=list(actuated),
+        tasks=tasks,
+        params=dict(params),
+        param_units=dict(units or {}),
+    )
+    try:
+        q_seed, report = assemble(mech, q0)
+    except AssemblyError as e:
         start = (
             "robot.reference"
             if table.get("reference")
             else f"the keyframe {mf.keyframe_name!r}"
             if mf.keyframe is not None
-            else "the file's reference configuration (q = ref, 0)"
+            else "the file's reference configuration (MJCF ref, URDF q = 0)"
         )
-        raise ModelError(
-            f"robot.reference: the closure does not assemble from {start} (residual "
-            f"{res:.3g} m); give robot.reference joint values near an assembled configuration",
-            key="robot.reference",
-            residual=res,
-        )
-    nrows = sum(c.n_rows for c in closures)
-    keep = _independent_rows(probe(q_seed)[1])
-    nc = len(keep)
-    if nc + len(actuated) != model.nv or nc + len(tasks) != model.nv:
-        raise ModelError(
-            f"robot: {nc} independent closure rows (of {nrows}) + {len(actuated)} actuated "
-            f"joints and {nc} + {len(tasks)} task coordinates must both equal nv = {model.nv}; "
-            "fix robot.actuated, [robot.task] or the closures",
-            key="robot.actuated",
-            closure_rows=nc,
-            actuated=len(actuated),
-            tasks=len(tasks),
-            nv=model.nv,
-        )
-    mech = ClosedLoopMechanism(
-        name=path.stem,
-        model=model,
-        closures=_reduce(closures, keep),
-        actuated=list(actuated),
-        tasks=tasks,
-        params=dict(params),
-        param_units=dict(units or {}),
-        seed=q_seed,
-    )
+        raise AssemblyError(f"robot.reference: {e} (start: {start})", **e.data) from None
+    mech.set_seed(q_seed)
+    mech.assembly = report  # residual, joints moved, working and assembly modes, idle
     mech.assembly_start = q0  # (nq,) where the assembly started: keyframe, qpos0, reference
     kin = mech.evaluate(q_seed)
-    t1, t2 = type1_indicator(mech, kin), type2_indicator(mech, kin)
-    if abs(t1) < 1e-8 or abs(t2) < 1e-8:
-        which = "Type 1" if abs(t1) < 1e-8 else "Type 2"
-        raise ModelError(
-            f"robot.reference: the seed sits on a {which} singularity (indicators {t1:.2g}, "
-            f"{t2:.2g}); move robot.reference off it",
-            key="robot.reference",
-        )
     lim = limit_violation(mech, q_seed)
     if lim:
         raise ModelError(

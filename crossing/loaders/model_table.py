@@ -7,7 +7,8 @@ declared loop closures (an MJCF file's ``<connect>``/``<weld>`` as frames added 
 model, a URDF's ``[[robot.closures]]`` or Gepetto ``robot.yaml``), the joints held still
 (``robot.locked``), the actuated joints, the seed's reference
 configuration and the CSV columns they make. The numeric side of the closures (assembly
-at the seed, dropping redundant rows) is :mod:`crossing.loaders.model_closures`.
+at the seed, dropping redundant rows, idle motions) is the mechanism's
+(:mod:`crossing.assembly`, :class:`crossing.mechanism.ClosedLoopMechanism`).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from crossing import _pin
+from crossing import _pin, task_kinds
 from crossing.errors import ModelError
 from crossing.loaders.closure_yaml import read_closure_yaml
 from crossing.mechanism import _AXES, Closure, TaskCoordinate
@@ -71,7 +72,7 @@ def _tasks(table: Mapping[str, Any], frames: list[str]) -> list[TaskCoordinate]:
     if not isinstance(task, Mapping) or not task:
         raise ModelError(
             "robot.task: missing; add [robot.task] with name = { frame = ..., kind = "
-            '"x"|"y"|"z"|"rz" } per task coordinate',
+            '"x"|"y"|"z"|"rx"|"ry"|"rz" } per task coordinate',
             key="robot.task",
         )
     out = []
@@ -79,8 +80,11 @@ def _tasks(table: Mapping[str, Any], frames: list[str]) -> list[TaskCoordinate]:
         key = f"robot.task.{name}"
         if not isinstance(spec, Mapping) or set(spec) != {"frame", "kind"}:
             raise ModelError(f'{key} must be {{ frame = "<frame>", kind = "x" }}', key=key)
-        if spec["kind"] not in ("x", "y", "z", "rz"):
-            raise ModelError(f"{key}.kind must be x, y, z or rz, got {spec['kind']!r}", key=key)
+        if spec["kind"] not in task_kinds.KINDS:
+            raise ModelError(
+                f"{key}.kind must be one of {', '.join(task_kinds.KINDS)}, got {spec['kind']!r}",
+                key=key,
+            )
         if spec["frame"] not in frames:
             raise _names_error(f"{key}.frame", "frame", spec["frame"], frames)
         out.append(TaskCoordinate(str(name), str(spec["frame"]), str(spec["kind"])))
