@@ -211,10 +211,14 @@ def gepetto_five_bar(tmp_path, kind="3d"):
 
     3d: frames closedloop3D_1A/B at C (fixed joints), type 3d. 6d: a 3R spherical joint of
     two massless links (x, y, z revolutes) between link2 and the frame closedloop6D_1A,
-    whose frame must coincide with closedloop6D_1B on link3 (type 6d).
+    whose frame must coincide with closedloop6D_1B on link3 (type 6d). 6d_joints
+    (5bar_linkage's form): the closure frames are massless revolutes closedloop1_A/B at C,
+    about z, under a 6d closure (their common rotation is an idle motion).
     """
     text = _no_limits(URDF_TEXT)
-    if kind == "3d":
+    if kind == "6d_joints":
+        pass
+    elif kind == "3d":
         extra = (
             '<link name="closedloop3D_1A"/><joint name="closedloop3D_1A_frame" type="fixed">'
             '<parent link="link2"/><child link="closedloop3D_1A"/><origin xyz="0.25 0 0"/></joint>'
@@ -240,7 +244,19 @@ def gepetto_five_bar(tmp_path, kind="3d"):
             '<parent link="link3"/><child link="closedloop6D_1B"/><origin xyz="0.25 0 0"/></joint>'
         )
         pair = "['closedloop6D_1B', 'closedloop6D_1A']"
-    d = tmp_path / f"g{kind}"
+    if kind == "6d_joints":  # 5bar_linkage's form: the closure frames are revolute joints
+        zero = '<inertial><mass value="0"/><inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/></inertial>'  # noqa: E501
+        extra = ""
+        for side, par in (("A", "link2"), ("B", "link3")):
+            extra += (
+                f'<link name="c{side}">{zero}</link><joint name="closedloop1_{side}" '
+                f'type="revolute"><parent link="{par}"/><child link="c{side}"/><origin '
+                'xyz="0.25 0 0"/><axis xyz="0 0 1"/><limit effort="1" velocity="20"/></joint>'
+            )
+        pair, kind = "['closedloop1_A', 'closedloop1_B']", "6d"
+        d = tmp_path / "g6d_joints"
+    else:
+        d = tmp_path / f"g{kind}"
     d.mkdir()
     (d / "robot.urdf").write_text(text.replace("</robot>", extra + "</robot>"))
     (d / "robot.yaml").write_text(
@@ -249,7 +265,7 @@ def gepetto_five_bar(tmp_path, kind="3d"):
     return d
 
 
-@pytest.mark.parametrize("kind", ["3d", "6d"])
+@pytest.mark.parametrize("kind", ["3d", "6d", "6d_joints"])
 def test_gepetto_robot_yaml(tmp_path, reference, kind):
     d = gepetto_five_bar(tmp_path, kind)
     (tmp_path / "p").mkdir()
@@ -263,7 +279,15 @@ def test_gepetto_robot_yaml(tmp_path, reference, kind):
     assert spec.actuator_names == ("q1", "q2")  # name_mot
     m = spec.build(spec.defaults)
     rows = [(c.axes, c.rot_axes) for c in m.closures]
-    assert rows == ([(("x", "y"), ())] if kind == "3d" else [(("x", "y"), ("x", "y", "z"))])
+    assert (
+        rows
+        == {
+            "3d": [(("x", "y"), ())],
+            "6d": [(("x", "y"), ("x", "y", "z"))],
+            "6d_joints": [(("x", "y"), ("z",))],  # the closing pair's free rotation: idle
+        }[kind]
+    )
+    assert m.n_idle == (1 if kind == "6d_joints" else 0)
     same_robot(m, reference)
     assert d.exists()
 
