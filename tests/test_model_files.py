@@ -592,7 +592,8 @@ def test_cli_refuses_impossible_inertia_and_checks_the_end_as_plan(tmp_path, cap
     assert (
         main(["check", str(p), "--set", "robot.body.link1.inertia=[2e-8,0.02,0.02,-1e-9,0,0]"]) == 0
     )  # noqa: E501
-    capsys.readouterr()
+    out = capsys.readouterr().out
+    assert re.search(r"^assembly +assembled \(residual .*; assembly mode: Type 2", out, re.M), out
     # an end that plan refuses from the seed: check refuses it with plan's message
     assert main(["check", str(p), "--set", "path.end=[0.0,0.6]"]) == 2
     err_check = capsys.readouterr().err.strip()

@@ -39,6 +39,8 @@ def cmd_check(args) -> int:
         f"closure rows of {sum(c.n_rows for c in mech.declared_closures)})"
     )
     print(f"idle motions   {mech.idle.describe()}")
+    if getattr(mech, "assembly", None) is not None:  # a model file's seed, assembled
+        print(f"assembly       {mech.assembly.describe()}")
     print(f"crossing at    s* = {ana.s_star:.10g} (path parameter), t = {problem.crossing_time}")
     print(
         "point          "
