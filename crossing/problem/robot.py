@@ -173,8 +173,9 @@ def robot_section(
         notes = {
             "model": "MJCF or URDF file, relative to the problem file",
             "actuated": "actuated joint names (MJCF default: its <actuator>s)",
-            "reference": "{ joint = value } seed configuration [rad, m]",
-            "task": "{ name = { frame = ..., kind = x|y|z|rz } }, in order",
+            "reference": "{ joint = value } start of the assembly [rad, m] (default: the "
+            "MJCF keyframe, else the file's ref / q = 0)",
+            "task": "{ name = { frame = ..., kind = x|y|z|rx|ry|rz } }, in order",
             "closures": "URDF: [[robot.closures]] frame_a, frame_b, axes, rot_axes; or "
             '"robot.yaml" (Gepetto closed_loop file, relative to the problem file)',
             "locked": "[joint, ...] held still at their reference values",
