@@ -505,6 +505,12 @@ def test_special_and_huge_files_are_refused_before_reading(tmp_path):
             loaders.load_robot({"model": name, "task": XY}, tmp_path)
     with pytest.raises(ModelError, match=r"use an MJCF"):
         loaders.load_robot({"model": "/dev/zero", "task": XY}, tmp_path)
+    n = 200_000  # nesting that would overflow the recursion of any tree walk
+    (tmp_path / "deep.xml").write_text(
+        "<mujoco><worldbody>" + "<body>" * n + "</body>" * n + "</worldbody></mujoco>"
+    )  # noqa: E501
+    with pytest.raises(ModelError, match=r"deep.xml nests elements deeper than 500 levels"):
+        loaders.load_robot({"model": "deep.xml", "task": XY}, tmp_path)
     (tmp_path / "robot.yaml").symlink_to("/dev/zero")
     with pytest.raises(ModelError, match=r"robot.closures: .* is a device"):
         loaders.load_robot(

@@ -162,15 +162,44 @@ def _rpy_R(r: np.ndarray) -> np.ndarray:
     return Rz @ Ry @ Rx
 
 
+MAX_DEPTH = 500
+"""Deepest element nesting of a model file read (a robot's tree is tens of levels)."""
+
+
 def _parse(path: Path, data: bytes) -> ET.Element:
+    """The XML tree of ``data``, nesting at most :data:`MAX_DEPTH` (counted while parsing)."""
+    parser = ET.XMLPullParser(events=("start", "end"))
+    depth, root = 0, None
     try:
-        return ET.fromstring(data)
+        for k in range(0, len(data), 1 << 16):
+            parser.feed(data[k : k + (1 << 16)])
+            for event, el in parser.read_events():
+                if event == "start":
+                    depth += 1
+                    root = el if root is None else root
+                    if depth > MAX_DEPTH:
+                        raise ModelError(
+                            f"robot.model: {path.name} nests elements deeper than {MAX_DEPTH} "
+                            "levels; a robot model is tens of levels deep: fix the file",
+                            key="robot.model",
+                            value=str(path),
+                        )
+                else:
+                    depth -= 1
+        parser.close()
     except ET.ParseError as e:
         raise ModelError(
             f"robot.model: {path.name} is not valid XML ({e}); fix the file",
             key="robot.model",
             value=str(path),
         ) from None
+    if root is None:
+        raise ModelError(
+            f"robot.model: {path.name} is empty; name an MJCF or URDF file",
+            key="robot.model",
+            value=str(path),
+        )
+    return root
 
 
 def _check_overrides(overrides: Mapping[str, Any], bodies: Mapping[str, Any]) -> None:
