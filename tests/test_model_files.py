@@ -301,6 +301,7 @@ def test_robot_yaml_misuse(tmp_path):
         ("closed_loop: [['closedloop3D_1B', 'closedloop3D_1A']]\ntype: ['2d']\n", r"'2d'.*not 3d or 6d"),  # noqa: E501
         ("closed_loop: [['a', 'b']]\njoint_name: ['x']\njoint_type: ['SPHERICAL']\n", r"joint_name.*robot.locked"),  # noqa: E501
         ("closed_loop: [[\n", r"robot.yaml is not a YAML file"),
+        ("closed_loop: " + "[" * 100_000 + "]" * 100_000, r"not a YAML file \(nested too deep"),
     ]:  # fmt: skip
         (d / "robot.yaml").write_text(text)
         with pytest.raises(ModelError, match=match):

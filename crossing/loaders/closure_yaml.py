@@ -65,8 +65,14 @@ def read_closure_yaml(path: Path) -> ClosureFile:
     data = read_model_bytes(path, KEY)
     try:
         doc = yaml.safe_load(data.decode("utf-8"))
-    except (yaml.YAMLError, UnicodeDecodeError) as e:
-        first = str(e).splitlines()[0] if str(e) else type(e).__name__
+    except (yaml.YAMLError, UnicodeDecodeError, RecursionError) as e:
+        first = (
+            "nested too deep"
+            if isinstance(e, RecursionError)
+            else str(e).splitlines()[0]
+            if str(e)
+            else type(e).__name__
+        )
         raise ModelError(
             f"{KEY}: {path.name} is not a YAML file ({first}); fix it", key=KEY, value=str(path)
         ) from None
