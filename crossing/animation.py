@@ -815,6 +815,9 @@ def _draw_static(ax, axb, axt, mech, scene, motion, ghost, cloud, project, plane
     axt.grid(True, alpha=0.25)
     if ghost is not None:
         axt.legend(fontsize=6, loc="best")
+    if ghost is not None:  # the planned path of the platform, still
+        planned = project(np.array([_platform_position(mech, q) for q in ghost.q]))
+        ax.plot(*planned.T, color="0.6", lw=1.0, ls="--", label="plan (ghost)")
     lines["trail_pts"] = project(
         np.array([_platform_position(mech, data_q) for data_q in motion.q])
     )

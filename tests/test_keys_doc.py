@@ -33,3 +33,12 @@ def test_main_writes_atomically(tmp_path, capsys):
     assert out.read_text(encoding="utf-8") == markdown()
     assert main([]) == 0
     assert capsys.readouterr().out.endswith(markdown())
+
+
+def test_index_lists_every_page_once():
+    docs = DOC.parent
+    text = (docs / "index.md").read_text(encoding="utf-8")
+    links = re.findall(r"^- \[([^\]]+)\]\(([^)]+)\):", text, re.M)
+    pages = sorted(p.name for p in docs.glob("*.md") if p.name != "index.md")
+    assert sorted(target for _, target in links) == pages
+    assert all(name == target for name, target in links)
