@@ -638,7 +638,9 @@ def _render(
             writer = _blit_writer(mpl_animation.FFMpegWriter)(fps=fps)
         segments = []
         dynamic = _dynamic(lines)
-        with writer.saving(fig, str(target), dpi):  # may round the size for the codec
+        writer.setup(fig, str(target), dpi)  # may round the size for the codec
+        done = False
+        try:
             background = _background(fig, dynamic)
             for f, i in enumerate(idx):
                 segments.append(
@@ -653,6 +655,12 @@ def _render(
                 writer.grab_frame()
                 if progress is not None:
                     progress(f + 1, len(idx))
+            done = True
+        finally:
+            if done:
+                writer.finish()
+            else:  # interrupted or failed: no encoding, no ffmpeg left running
+                writer.abort()
         return _Drawn(plane=plane, segments=segments)
     finally:
         plt.close(fig)
@@ -680,6 +688,14 @@ def _blit_writer(base: type) -> type:
                 self._frames.append(Image.frombytes("RGB", (w, h), rgba, "raw", "RGBX"))
             else:  # FFMpegWriter: raw RGBA frames on ffmpeg's standard input
                 self._proc.stdin.write(rgba)
+
+        def abort(self) -> None:
+            """Drop the frames; stop ffmpeg if it runs (nothing is encoded)."""
+            self._frames = []
+            proc = getattr(self, "_proc", None)
+            if proc is not None:
+                proc.kill()
+                proc.communicate()
 
         def finish(self) -> None:
             frames = getattr(self, "_frames", None)
@@ -765,7 +781,7 @@ def _draw_static(ax, axb, axt, mech, scene, motion, ghost, cloud, project, plane
         ax.set_xlabel(_axis_label(plane[:, 0]), fontsize=8)
         ax.set_ylabel(_axis_label(plane[:, 1]), fontsize=8)
     lines["text"] = (
-        ax.text2D(0.02, 0.02, "", transform=ax.transAxes, fontsize=8)
+        ax.text2D(0.0, 1.0, "", transform=ax.transAxes, fontsize=8)
         if three_d
         else (ax.text(0.02, 0.02, "", transform=ax.transAxes, fontsize=8, va="bottom"))
     )
