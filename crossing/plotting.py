@@ -4,7 +4,9 @@
 y axis per unit), the Type 2 indicator against the path parameter ``s`` with the crossing
 marked, and the path over the Type 2 locus in the plane of the first two task
 coordinates, the other task coordinates held at the crossing pose (the slice through
-the crossing). The locus is traced as a curve from the crossing point (predictor along
+the crossing); when that slice touches the locus in a point only (the 3-RRR's line,
+which moves mostly in ``phi``), the first pair of task coordinates whose slice cuts it
+along a curve. The locus is traced as a curve from the crossing point (predictor along
 the secant, corrector along the normal, every pose solve warm-started from the previous
 point), a few hundred pose solves at most instead of a grid.
 """
@@ -29,10 +31,12 @@ def locus_curve(
     *,
     steps: int = 45,
     budget_s: float = 0.6,
+    axes: tuple[int, int] = (0, 1),
 ) -> np.ndarray:
-    """The Type 2 locus through ``point`` in the plane of the first two task coordinates.
+    """The Type 2 locus through ``point`` in the plane of two task coordinates.
 
-    The other task coordinates are held at ``point[2:]``. Traced in both directions from
+    The plane of task coordinates ``axes`` (default: the first two); the other task
+    coordinates are held at their values in ``point``. Traced in both directions from
     ``point`` until it leaves the window, closes on itself, meets an unreachable pose, or
     the time budget runs out.
 
@@ -40,19 +44,22 @@ def locus_curve(
         mech: the mechanism.
         point: (nt,) a pose on (or within round-off of) the locus [m, rad].
         q_seed: (nq,) joint positions at ``point`` (the warm start).
-        xlim: the window in the first task coordinate (low, high) [m or rad].
-        ylim: the window in the second task coordinate (low, high) [m or rad].
+        xlim: the window in task coordinate ``axes[0]`` (low, high) [m or rad].
+        ylim: the window in task coordinate ``axes[1]`` (low, high) [m or rad].
         steps: points per window diagonal (step length = diagonal / steps).
         budget_s: wall-time budget [s] over both directions.
+        axes: the indices of the two task coordinates of the plane.
 
     Returns:
-        (M, 2) points of the curve in order (may be empty if ``point`` is not on the locus).
+        (M, 2) points of the curve in order, M >= 2; empty (0, 2) if there is no curve
+        (``point`` is not on the locus, or the plane touches the locus in a point).
     """
     from crossing.errors import CrossingError
     from crossing.kinematics import solve_pose
     from crossing.singularity import type2_indicator
 
     base = np.asarray(point, float).copy()
+    ij = list(axes)
     span = np.array([xlim[1] - xlim[0], ylim[1] - ylim[0]], float)
     span[span <= 0] = 1.0  # work in coordinates normalised by the window: u in [0, 1]^2
     ds = 1.0 / steps
@@ -63,7 +70,7 @@ def locus_curve(
 
     def f(u, q):
         pose = base.copy()
-        pose[:2] = to_xy(u)
+        pose[ij] = to_xy(u)
         kin = solve_pose(mech, pose, q, tol=1e-10)
         return type2_indicator(mech, kin), kin.q
 
@@ -91,7 +98,7 @@ def locus_curve(
             a0, f0, q0, a1 = a1, f1, q1, a1 - f1 / slope
         return None
 
-    u0 = (base[:2] - np.array([xlim[0], ylim[0]])) / span
+    u0 = (base[ij] - np.array([xlim[0], ylim[0]])) / span
     # the gradient at the seed (two warm pose solves)
     try:
         g0, q0 = f(u0, q_seed)
@@ -134,7 +141,39 @@ def locus_curve(
             break
     back = branches[1][::-1] if len(branches) > 1 else []
     uv = np.array(back[:-1] + branches[0]) if back else np.array(branches[0])
+    if len(uv) < 2:  # the plane touches the locus in a point: no curve to draw
+        return np.zeros((0, 2))
     return np.array([to_xy(u) for u in uv])
+
+
+def _window(v: np.ndarray, pad_min: float = 0.05) -> tuple[float, float]:
+    pad = 0.6 * max(float(np.ptp(v)), pad_min)
+    return float(v.min() - pad), float(v.max() + pad)
+
+
+def _locus_plane(traj, mech, point, q):
+    """The plane of the path panel: ``(axes, curve, xlim, ylim)``.
+
+    The first two task coordinates if the locus crosses their slice at the crossing pose
+    as a curve; else the first pair of task coordinates (in order) whose slice does (the
+    3-RRR's line moves mostly in ``phi``: its (x, y) slice at the crossing orientation
+    touches the locus in a point, its (x, phi) slice cuts it along a curve); else the
+    first two with no curve.
+    """
+    import itertools
+
+    nt = traj.x.shape[1]
+    first = None
+    for ij in itertools.combinations(range(nt), 2):
+        xlim, ylim = _window(traj.x[:, ij[0]]), _window(traj.x[:, ij[1]])
+        curve = (
+            np.zeros((0, 2)) if point is None else locus_curve(mech, point, q, xlim, ylim, axes=ij)
+        )
+        if first is None:
+            first = (ij, curve, xlim, ylim)
+        if len(curve) or point is None:
+            return ij, curve, xlim, ylim
+    return first
 
 
 def _locus_seed(sol, mech):
@@ -179,7 +218,7 @@ def render_solution(
     """The plan's figure: efforts, Type 2 indicator against s, path over the locus slice.
 
     Args:
-        sol: a :class:`crossing.planning.Solution` with a trajectory.
+        sol: a :class:`crossing.solution.Solution` with a trajectory.
         mech: the mechanism (for the locus).
         fmt: image format (png, pdf, svg, jpg).
         title: figure title.
@@ -207,13 +246,14 @@ def render_solution(
 
 
 def _render(sol, mech, fmt: str, title: str | None) -> bytes:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    # a bare Figure on an Agg canvas: no pyplot import (docs/planning.md, the plot's cost)
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
     traj = sol.trajectory
-    fig, (ax1, ax2, ax3) = plt.subplots(1, 3, figsize=(16, 4.8))
+    fig = Figure(figsize=(16, 4.8))
+    FigureCanvasAgg(fig)
+    ax1, ax2, ax3 = fig.subplots(1, 3)
 
     # 1. efforts per actuator, one y axis per unit
     units = list(dict.fromkeys(traj.effort_units))
@@ -243,7 +283,7 @@ def _render(sol, mech, fmt: str, title: str | None) -> bytes:
         )
     ax1.set_xlabel("t [s]")
     ax1.set_ylabel(f"effort [{units[0]}]")
-    ax1.set_title(f"efforts ({sol.method}: {sol.status})")
+    ax1.set_title(f"efforts ({sol.method}: {sol.status})", y=1.0)
     ax1.grid(True, alpha=0.3)
     handles = [h for a in axes.values() for h in a.get_legend_handles_labels()[0]]
     ax1.legend(handles, [h.get_label() for h in handles], fontsize=8)
@@ -261,28 +301,24 @@ def _render(sol, mech, fmt: str, title: str | None) -> bytes:
     free = (sol.extra or {}).get("path") == "free"
     ax2.set_xlabel("s = t/tf (free path) [-]" if free else "s (path parameter) [-]")
     ax2.set_ylabel("signed Type 2 indicator [-]")
-    ax2.set_title("distance to the Type 2 locus along the path")
+    ax2.set_title("distance to the Type 2 locus along the path", y=1.0)
     ax2.grid(True, alpha=0.3)
     ax2.legend(fontsize=8)
 
     # 3. path over the locus, in the slice through the crossing
-    x, y = traj.x[:, 0], traj.x[:, 1]
-    pad = 0.6 * max(np.ptp(x), np.ptp(y), 0.05)
-    xlim = (x.min() - pad, x.max() + pad)
-    ylim = (y.min() - pad, y.max() + pad)
     seed = _locus_seed(sol, mech)
+    point, q = seed if seed is not None else (None, None)
+    (i, j), curve, xlim, ylim = _locus_plane(traj, mech, point, q)
+    x, y = traj.x[:, i], traj.x[:, j]
     names = traj.task_names
     slice_text = ""
-    if seed is not None:
-        point, q = seed
-        curve = locus_curve(mech, point, q, xlim, ylim)
-        if len(curve):
+    if point is not None:
+        if len(curve):  # never a legend entry for a curve that is not drawn
             ax3.plot(curve[:, 0], curve[:, 1], "r-", lw=1.2, label="Type 2 locus")
-        ax3.plot(point[0], point[1], "ko", label="crossing point")
-        if len(names) > 2:
-            slice_text = ", ".join(
-                f"{n} = {v:.4g} {_task_unit(n)}" for n, v in zip(names[2:], point[2:], strict=True)
-            )
+        ax3.plot(point[i], point[j], "ko", label="crossing point")
+        slice_text = ", ".join(
+            f"{n} = {point[k]:.4g} {_task_unit(n)}" for k, n in enumerate(names) if k not in (i, j)
+        )
     sign = np.sign(traj.type2)
     for sg, color, label in ((1, "C0", "path, type2 > 0"), (-1, "C2", "path, type2 < 0")):
         m = np.where(sign == sg, 1.0, np.nan)
@@ -290,19 +326,21 @@ def _render(sol, mech, fmt: str, title: str | None) -> bytes:
             ax3.plot(x * m, y * m, color=color, lw=2, label=label)
     ax3.set_xlim(*xlim)
     ax3.set_ylim(*ylim)
-    ax3.set_aspect("equal")
-    ax3.set_xlabel(f"{names[0]} [{_task_unit(names[0])}]")
-    ax3.set_ylabel(f"{names[1]} [{_task_unit(names[1])}]")
+    if _task_unit(names[i]) == _task_unit(names[j]):
+        ax3.set_aspect("equal")
+    ax3.set_xlabel(f"{names[i]} [{_task_unit(names[i])}]")
+    ax3.set_ylabel(f"{names[j]} [{_task_unit(names[j])}]")
     ax3.set_title(
         "path over the Type 2 locus"
         + (f"\n(slice at the crossing: {slice_text})" if slice_text else ""),
         fontsize=10,
+        y=1.0,
     )
     ax3.grid(True, alpha=0.3)
     ax3.legend(fontsize=8)
     if title:
         fig.suptitle(title)
-    # fixed margins: tight_layout measured every label (a quarter of the render time)
+    # fixed margins: tight_layout measures every label (docs/planning.md, the plot's cost)
     fig.subplots_adjust(left=0.05, right=0.95, bottom=0.11, top=0.86, wspace=0.45)
     return figure_bytes(fig, fmt)
 
@@ -311,11 +349,11 @@ def figure_bytes(fig, fmt: str, dpi: int = 110) -> bytes:
     """The image file of a matplotlib figure in format ``fmt`` (the figure is closed)."""
     import io
 
-    import matplotlib.pyplot as plt
-
     buf = io.BytesIO()
     try:
         fig.savefig(buf, format=fmt, dpi=dpi)
     finally:
-        plt.close(fig)
+        plt = sys.modules.get("matplotlib.pyplot")  # a pyplot figure is released there
+        if plt is not None and getattr(fig.canvas, "manager", None) is not None:
+            plt.close(fig)
     return buf.getvalue()
