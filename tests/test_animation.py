@@ -20,6 +20,7 @@ import pytest
 from PIL import Image
 
 import crossing
+from crossing import task_kinds
 from crossing.animation import animate
 from crossing.errors import CrossingError, TrajectoryFileError
 from problems import REGISTRY
@@ -69,13 +70,13 @@ def _check_drawn(mech, anim, cols, k):
     i = anim.indices[k]
     for task in mech.tasks:
         fid = model.getFrameId(task.frame)
-        if task.kind == "rz":
-            got = np.arctan2(rots[fid][1, 0], rots[fid][0, 0])
-            want = cols[task.name][i]
+        want = cols[task.name][i]
+        if task_kinds.is_rotation(task.kind):
+            got = task_kinds.rpy_angle(rots[fid], task_kinds.index(task.kind), np.arctan2, np.sqrt)
             assert abs((got - want + np.pi) % (2 * np.pi) - np.pi) < 1e-7, task.name
         else:
-            got = frames[fid]["xyz".index(task.kind)]
-            assert abs(got - cols[task.name][i]) < 1e-7, task.name
+            got = frames[fid][task_kinds.index(task.kind)]
+            assert abs(got - want) < 1e-7, task.name
     for c in mech.closures:
         a, b = model.getFrameId(c.frame_a), model.getFrameId(c.frame_b)
         for axis in c.axes:
