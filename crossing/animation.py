@@ -5,7 +5,8 @@ when ffmpeg is installed) of a trajectory CSV:
 
 - the mechanism at each frame, drawn from the model and nothing robot-specific: every
   body is a set of segments from its joint's origin to the origins of its child joints
-  and of its operational frames (closure ends, task frames), placed by numeric
+  and of its frames (closure ends, task frames, a URDF's links under fixed joints, each
+  from the frame it hangs from on the same body), placed by numeric
   Pinocchio forward kinematics at the joint positions solved on the closure at the
   CSV's task poses (:func:`crossing._poses.path_poses`); bodies of zero mass hanging
   from the world through massless bodies only (the coordinates of a floating
@@ -190,8 +191,18 @@ def scene_of(mech) -> Scene:
                 segments.append((("joint", j), ("joint", c)))
                 bodies.append(j)
         for fid, frame in enumerate(m.frames):
-            if frame.parentJoint == j and str(frame.type).endswith("OP_FRAME"):
-                segments.append((("joint", j), ("frame", fid)))
+            if frame.parentJoint != j or str(frame.type).endswith(".JOINT"):
+                continue
+            # from the frame it hangs from on the same body (a URDF link under its fixed
+            # joint), else from the joint's origin; no segment of zero length
+            start, origin = ("joint", j), np.zeros(3)
+            up = frame.parentFrame
+            if 0 < up < len(m.frames) and up != fid:
+                parent = m.frames[up]
+                if parent.parentJoint == j and not str(parent.type).endswith(".JOINT"):
+                    start, origin = ("frame", up), np.asarray(parent.placement.translation)
+            if np.linalg.norm(np.asarray(frame.placement.translation) - origin) > 1e-12:
+                segments.append((start, ("frame", fid)))
                 bodies.append(j)
     base = tuple(j for j in range(1, m.njoints) if parents[j] == 0 and j not in virtual)
     closures = tuple(

@@ -103,8 +103,14 @@ def _check_drawn(mech, anim, cols, k):
             ends.append(points[j])
         # the drawn length is that of the 3-D segment between the two placements
         assert abs(np.linalg.norm(seg[1] - seg[0]) - np.linalg.norm(ends[1] - ends[0])) < 1e-9
-    # every joint of a body with mass is an end of some segment
     drawn_pts = drawn.reshape(-1, drawn.shape[-1])
+    # the bodies reach the closures and the platform: their frames end segments
+    ends = [model.getFrameId(t.frame) for t in mech.tasks]
+    ends += [model.getFrameId(f) for c in mech.closures for f in (c.frame_a, c.frame_b)]
+    for fid in ends:
+        p = frames[fid] @ anim.plane if anim.plane is not None else frames[fid]
+        assert np.min(np.linalg.norm(drawn_pts - p, axis=1)) < 1e-9, model.frames[fid].name
+    # every joint of a body with mass is an end of some segment
     for j in range(1, model.njoints):
         if model.inertias[j].mass > 0 and any(
             model.parents[c] == j for c in range(1, model.njoints)
