@@ -421,8 +421,9 @@ def animate(
     """Write an animation of ``trajectory`` on ``problem``'s robot to ``out``.
 
     Args:
-        problem: a :class:`crossing.problem.Problem`, or a registered name or TOML file
-            (loaded with the overrides of the CSV's record, when it has one).
+        problem: a :class:`crossing.problem.Problem`, a registered name or TOML file
+            (loaded with the overrides of the CSV's record, when it has one), or a
+            :class:`crossing.mechanism.ClosedLoopMechanism` built in Python.
         trajectory: a trajectory CSV (``crossing plan`` or ``crossing simulate``), its
             columns, or a :class:`crossing.trajectory.Trajectory`.
         out: the file to write, ``.gif`` or ``.mp4`` (written atomically, all or
@@ -454,9 +455,14 @@ def animate(
     frames = _check_count("frames", frames, int, 2)
     fps = _check_count("fps", fps, float, 1e-3)
     dpi = _check_count("dpi", dpi, int, 10)
-    if isinstance(problem, str | os.PathLike):
-        problem = _problem_of(problem, trajectory, overrides)
-    mech = build_mechanism(problem)
+    from crossing.mechanism import ClosedLoopMechanism
+
+    if isinstance(problem, ClosedLoopMechanism):
+        mech, title = problem, problem.name
+    else:
+        if isinstance(problem, str | os.PathLike):
+            problem = _problem_of(problem, trajectory, overrides)
+        mech, title = build_mechanism(problem), problem.name
     motion = _motion(mech, trajectory)
     ghost = _motion(mech, plan) if plan is not None else None
     warnings = []
@@ -503,7 +509,7 @@ def animate(
         drawn = _render(
             mech,
             scene,
-            problem.name,
+            title,
             motion,
             idx,
             ghost,

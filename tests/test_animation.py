@@ -290,3 +290,24 @@ def test_other_verbs_do_not_import_matplotlib():
         [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=60
     )
     assert "MPL False" in r.stdout, r.stdout + r.stderr
+
+
+def test_spatial_mechanism_with_a_ball_joint(tmp_path):
+    """A hand-built RSSR (ball joints: nq != nv, one roll task): 3-D view, segments from
+    numeric Pinocchio, no locus or crossing (one task coordinate, no sign change)."""
+    from mechanism_models import rssr
+
+    from crossing.trajectory import csv_columns
+
+    mech, q0 = rssr()
+    t = np.linspace(0.0, 1.0, 21)
+    roll0 = float(mech.evaluate(q0).task[0])
+    cols = {c: np.zeros_like(t) for c in csv_columns(mech.task_names, mech.actuator_names)}
+    cols["t"] = t
+    cols["roll"] = roll0 + 0.2 * t
+    cols["type2"] = np.ones_like(t)
+    anim = animate(mech, cols, tmp_path / "r.gif", frames=FRAMES, dpi=DPI)
+    assert _gif_frames(tmp_path / "r.gif") == FRAMES
+    assert anim.plane is None and anim.crossing_time is None and len(anim.locus) == 0
+    for k in (0, FRAMES - 1):
+        _check_drawn(mech, anim, cols, k)
