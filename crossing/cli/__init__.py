@@ -1,4 +1,4 @@
-"""Command line: ``crossing plan|check|simulate|bench|problems|design|sweep ...``.
+"""Command line: ``crossing plan|check|simulate|bench|problems|design|sweep|animate ...``.
 
 Thin: parse, call the API, report. Where things are:
 
@@ -8,7 +8,8 @@ Thin: parse, call the API, report. Where things are:
 - :mod:`crossing.cli.outputs`: the output files of each verb (``OUTPUT_FILES``),
   checked before any work, and written all or none.
 - One module per verb with a body here: :mod:`~crossing.cli.plan`,
-  :mod:`~crossing.cli.check`, :mod:`~crossing.cli.simulate`, :mod:`~crossing.cli.design`;
+  :mod:`~crossing.cli.check`, :mod:`~crossing.cli.simulate`, :mod:`~crossing.cli.design`,
+  :mod:`~crossing.cli.animate`;
   :mod:`~crossing.cli.delegates` holds ``bench``, ``problems`` and ``sweep``, whose work
   lives elsewhere (``benchmarks.suite``, the ``problems`` registry,
   :mod:`crossing.sweep.command`).
