@@ -413,7 +413,7 @@ def animate(
     *,
     plan=None,
     overrides: Sequence[str] = (),
-    frames: int = DEFAULT_FRAMES,
+    frames: int | None = None,
     fps: float = DEFAULT_FPS,
     dpi: int = DEFAULT_DPI,
     progress: Callable[[int, int], None] | None = None,
@@ -431,7 +431,8 @@ def animate(
         plan: the plan of a simulated ``trajectory`` (same forms), drawn as a ghost.
         overrides: ``KEY=VALUE`` strings applied to a ``problem`` given by name, after
             the record's.
-        frames: number of frames (at most the CSV's samples) [-].
+        frames: number of frames (at most the CSV's samples; None: :data:`DEFAULT_FRAMES`
+            or every sample of a shorter CSV) [-].
         fps: frames per second [1/s].
         dpi: resolution of the frames [dots per inch].
         progress: ``progress(done, total)`` after each frame (e.g. a line on stderr).
@@ -452,7 +453,8 @@ def animate(
     inputs = [p for p in (trajectory, plan) if isinstance(p, str | os.PathLike)]
     files.check_target(out, inputs)
     fmt = animation_format(out)
-    frames = _check_count("frames", frames, int, 2)
+    if frames is not None:
+        frames = _check_count("frames", frames, int, 2)
     fps = _check_count("fps", fps, float, 1e-3)
     dpi = _check_count("dpi", dpi, int, 10)
     from crossing.mechanism import ClosedLoopMechanism
@@ -472,6 +474,8 @@ def animate(
             "(--plan) to see the plan as a ghost"
         )
     n = len(motion.t)
+    if frames is None:
+        frames = min(DEFAULT_FRAMES, n)
     if frames > n:
         raise CrossingError(
             f"frames {frames}: {motion.source} has {n} samples; give at most {n} frames",
@@ -849,20 +853,23 @@ def _draw_static(ax, axb, axt, mech, scene, motion, ghost, cloud, project, plane
     if ghost is not None:
         axt.legend(fontsize=6, loc="best")
     if ghost is not None:  # the planned path of the platform, still
-        planned = project(np.array([_platform_position(mech, q) for q in ghost.q]))
+        planned = project(_platform_positions(mech, ghost.q))
         ax.plot(*planned.T, color="0.6", lw=1.0, ls="--", label="plan (ghost)")
-    lines["trail_pts"] = project(
-        np.array([_platform_position(mech, data_q) for data_q in motion.q])
-    )
+    lines["trail_pts"] = project(_platform_positions(mech, motion.q))
     return lines
 
 
-def _platform_position(mech, q: np.ndarray) -> np.ndarray:
+def _platform_positions(mech, qs: np.ndarray) -> np.ndarray:
+    """(N, 3) world origin of the first task frame at each of the (N, nq) ``qs`` [m]."""
     from crossing import _pin
 
-    data = mech.data
-    _pin.kinematics(mech.model, data, q)
-    return _pin.frame_pose(data, _pin.frame_id(mech.model, mech.tasks[0].frame))[0]
+    data = mech.model.createData()
+    fid = _pin.frame_id(mech.model, mech.tasks[0].frame)
+    out = []
+    for q in qs:
+        _pin.kinematics(mech.model, data, q)
+        out.append(_pin.frame_pose(data, fid)[0])
+    return np.array(out)
 
 
 def _axis_label(v: np.ndarray) -> str:

@@ -224,6 +224,9 @@ def test_misuse(plans, tmp_path):
         animate(problem, csv, tmp_path / "d.gif")
     with pytest.raises(CrossingError, match="has 41 samples; give at most 41"):
         animate(problem, csv, tmp_path / "a.gif", frames=42)
+    short = animate(problem, csv, tmp_path / "all.gif", dpi=DPI)  # default: every sample
+    assert short.frames == 41 == _gif_frames(tmp_path / "all.gif")
+    (tmp_path / "all.gif").unlink()
     with pytest.raises(CrossingError, match="frames 1"):
         animate(problem, csv, tmp_path / "a.gif", frames=1)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["d.gif"]  # nothing written
