@@ -5,7 +5,8 @@ when ffmpeg is installed) of a trajectory CSV:
 
 - the mechanism at each frame, drawn from the model and nothing robot-specific: every
   body is a set of segments from its joint's origin to the origins of its child joints
-  and of its operational frames (closure ends, task frames), placed by numeric
+  and of its frames (closure ends, task frames, a URDF's links under fixed joints, each
+  from the frame it hangs from on the same body), placed by numeric
   Pinocchio forward kinematics at the joint positions solved on the closure at the
   CSV's task poses (:func:`crossing._poses.path_poses`); bodies of zero mass hanging
   from the world through massless bodies only (the coordinates of a floating
@@ -190,8 +191,18 @@ def scene_of(mech) -> Scene:
                 segments.append((("joint", j), ("joint", c)))
                 bodies.append(j)
         for fid, frame in enumerate(m.frames):
-            if frame.parentJoint == j and str(frame.type).endswith("OP_FRAME"):
-                segments.append((("joint", j), ("frame", fid)))
+            if frame.parentJoint != j or str(frame.type).endswith(".JOINT"):
+                continue
+            # from the frame it hangs from on the same body (a URDF link under its fixed
+            # joint), else from the joint's origin; no segment of zero length
+            start, origin = ("joint", j), np.zeros(3)
+            up = frame.parentFrame
+            if 0 < up < len(m.frames) and up != fid:
+                parent = m.frames[up]
+                if parent.parentJoint == j and not str(parent.type).endswith(".JOINT"):
+                    start, origin = ("frame", up), np.asarray(parent.placement.translation)
+            if np.linalg.norm(np.asarray(frame.placement.translation) - origin) > 1e-12:
+                segments.append((start, ("frame", fid)))
                 bodies.append(j)
     base = tuple(j for j in range(1, m.njoints) if parents[j] == 0 and j not in virtual)
     closures = tuple(
@@ -402,7 +413,7 @@ def animate(
     *,
     plan=None,
     overrides: Sequence[str] = (),
-    frames: int = DEFAULT_FRAMES,
+    frames: int | None = None,
     fps: float = DEFAULT_FPS,
     dpi: int = DEFAULT_DPI,
     progress: Callable[[int, int], None] | None = None,
@@ -410,8 +421,9 @@ def animate(
     """Write an animation of ``trajectory`` on ``problem``'s robot to ``out``.
 
     Args:
-        problem: a :class:`crossing.problem.Problem`, or a registered name or TOML file
-            (loaded with the overrides of the CSV's record, when it has one).
+        problem: a :class:`crossing.problem.Problem`, a registered name or TOML file
+            (loaded with the overrides of the CSV's record, when it has one), or a
+            :class:`crossing.mechanism.ClosedLoopMechanism` built in Python.
         trajectory: a trajectory CSV (``crossing plan`` or ``crossing simulate``), its
             columns, or a :class:`crossing.trajectory.Trajectory`.
         out: the file to write, ``.gif`` or ``.mp4`` (written atomically, all or
@@ -419,7 +431,8 @@ def animate(
         plan: the plan of a simulated ``trajectory`` (same forms), drawn as a ghost.
         overrides: ``KEY=VALUE`` strings applied to a ``problem`` given by name, after
             the record's.
-        frames: number of frames (at most the CSV's samples) [-].
+        frames: number of frames (at most the CSV's samples; None: :data:`DEFAULT_FRAMES`
+            or every sample of a shorter CSV) [-].
         fps: frames per second [1/s].
         dpi: resolution of the frames [dots per inch].
         progress: ``progress(done, total)`` after each frame (e.g. a line on stderr).
@@ -440,12 +453,18 @@ def animate(
     inputs = [p for p in (trajectory, plan) if isinstance(p, str | os.PathLike)]
     files.check_target(out, inputs)
     fmt = animation_format(out)
-    frames = _check_count("frames", frames, int, 2)
+    if frames is not None:
+        frames = _check_count("frames", frames, int, 2)
     fps = _check_count("fps", fps, float, 1e-3)
     dpi = _check_count("dpi", dpi, int, 10)
-    if isinstance(problem, str | os.PathLike):
-        problem = _problem_of(problem, trajectory, overrides)
-    mech = build_mechanism(problem)
+    from crossing.mechanism import ClosedLoopMechanism
+
+    if isinstance(problem, ClosedLoopMechanism):
+        mech, title = problem, problem.name
+    else:
+        if isinstance(problem, str | os.PathLike):
+            problem = _problem_of(problem, trajectory, overrides)
+        mech, title = build_mechanism(problem), problem.name
     motion = _motion(mech, trajectory)
     ghost = _motion(mech, plan) if plan is not None else None
     warnings = []
@@ -455,6 +474,8 @@ def animate(
             "(--plan) to see the plan as a ghost"
         )
     n = len(motion.t)
+    if frames is None:
+        frames = min(DEFAULT_FRAMES, n)
     if frames > n:
         raise CrossingError(
             f"frames {frames}: {motion.source} has {n} samples; give at most {n} frames",
@@ -492,7 +513,7 @@ def animate(
         drawn = _render(
             mech,
             scene,
-            problem.name,
+            title,
             motion,
             idx,
             ghost,
@@ -638,7 +659,9 @@ def _render(
             writer = _blit_writer(mpl_animation.FFMpegWriter)(fps=fps)
         segments = []
         dynamic = _dynamic(lines)
-        with writer.saving(fig, str(target), dpi):  # may round the size for the codec
+        writer.setup(fig, str(target), dpi)  # may round the size for the codec
+        done = False
+        try:
             background = _background(fig, dynamic)
             for f, i in enumerate(idx):
                 segments.append(
@@ -653,6 +676,12 @@ def _render(
                 writer.grab_frame()
                 if progress is not None:
                     progress(f + 1, len(idx))
+            done = True
+        finally:
+            if done:
+                writer.finish()
+            else:  # interrupted or failed: no encoding, no ffmpeg left running
+                writer.abort()
         return _Drawn(plane=plane, segments=segments)
     finally:
         plt.close(fig)
@@ -680,6 +709,14 @@ def _blit_writer(base: type) -> type:
                 self._frames.append(Image.frombytes("RGB", (w, h), rgba, "raw", "RGBX"))
             else:  # FFMpegWriter: raw RGBA frames on ffmpeg's standard input
                 self._proc.stdin.write(rgba)
+
+        def abort(self) -> None:
+            """Drop the frames; stop ffmpeg if it runs (nothing is encoded)."""
+            self._frames = []
+            proc = getattr(self, "_proc", None)
+            if proc is not None:
+                proc.kill()
+                proc.communicate()
 
         def finish(self) -> None:
             frames = getattr(self, "_frames", None)
@@ -765,7 +802,7 @@ def _draw_static(ax, axb, axt, mech, scene, motion, ghost, cloud, project, plane
         ax.set_xlabel(_axis_label(plane[:, 0]), fontsize=8)
         ax.set_ylabel(_axis_label(plane[:, 1]), fontsize=8)
     lines["text"] = (
-        ax.text2D(0.02, 0.02, "", transform=ax.transAxes, fontsize=8)
+        ax.text2D(0.0, 1.0, "", transform=ax.transAxes, fontsize=8)
         if three_d
         else (ax.text(0.02, 0.02, "", transform=ax.transAxes, fontsize=8, va="bottom"))
     )
@@ -815,18 +852,24 @@ def _draw_static(ax, axb, axt, mech, scene, motion, ghost, cloud, project, plane
     axt.grid(True, alpha=0.25)
     if ghost is not None:
         axt.legend(fontsize=6, loc="best")
-    lines["trail_pts"] = project(
-        np.array([_platform_position(mech, data_q) for data_q in motion.q])
-    )
+    if ghost is not None:  # the planned path of the platform, still
+        planned = project(_platform_positions(mech, ghost.q))
+        ax.plot(*planned.T, color="0.6", lw=1.0, ls="--", label="plan (ghost)")
+    lines["trail_pts"] = project(_platform_positions(mech, motion.q))
     return lines
 
 
-def _platform_position(mech, q: np.ndarray) -> np.ndarray:
+def _platform_positions(mech, qs: np.ndarray) -> np.ndarray:
+    """(N, 3) world origin of the first task frame at each of the (N, nq) ``qs`` [m]."""
     from crossing import _pin
 
-    data = mech.data
-    _pin.kinematics(mech.model, data, q)
-    return _pin.frame_pose(data, _pin.frame_id(mech.model, mech.tasks[0].frame))[0]
+    data = mech.model.createData()
+    fid = _pin.frame_id(mech.model, mech.tasks[0].frame)
+    out = []
+    for q in qs:
+        _pin.kinematics(mech.model, data, q)
+        out.append(_pin.frame_pose(data, fid)[0])
+    return np.array(out)
 
 
 def _axis_label(v: np.ndarray) -> str:
