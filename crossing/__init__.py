@@ -34,6 +34,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from crossing.problem import Problem, load_problem
     from crossing.solution import Solution
     from crossing.trajectory import Trajectory, read_csv, write_csv
+    from crossing.workspace_map import workspace_map as map  # noqa: A004
 
 __all__ = [
     "BoundaryConditionError",
@@ -50,6 +51,7 @@ __all__ = [
     "UnreachablePoseError",
     "build_mechanism",
     "load_problem",
+    "map",
     "plan",
     "read_csv",
     "write_csv",
@@ -65,7 +67,9 @@ _LAZY = {
     "Trajectory": "crossing.trajectory",
     "read_csv": "crossing.trajectory",
     "write_csv": "crossing.trajectory",
+    "map": "crossing.workspace_map:workspace_map",
 }
+"""Public name -> module (``module:attribute`` when the attribute is named otherwise)."""
 
 _SUBMODULES = (
     "design",
@@ -90,7 +94,8 @@ def __getattr__(name: str) -> Any:
     module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module 'crossing' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
+    module, _, attr = module.partition(":")
+    value = getattr(importlib.import_module(module), attr or name)
     globals()[name] = value
     return value
 

@@ -20,6 +20,7 @@ OUTPUT_FILES = {
     "simulate": ("out", "plot"),
     "design": ("out", "plot", "csv"),
     "sweep": ("out", "plot"),
+    "map": ("out", "plot"),
 }
 """Per verb, the flags that name output FILES (checked before any work; a new verb that
 writes files adds its entry; folders such as ``bench --out`` are not listed)."""

@@ -105,6 +105,34 @@ def build_parser() -> argparse.ArgumentParser:
 
     sub.add_parser("problems", help="list the registered problems")
 
+    mp = sub.add_parser(
+        "map",
+        help="workspace map: reachable region, Type 1/2 loci, transmission, crossability",
+    )
+    common(mp)
+    mp.add_argument(
+        "--over",
+        action="append",
+        default=[],
+        required=True,
+        metavar="KEY=LO:HI:N",
+        help="a swept task coordinate; give two (a third: slices); the others held at path.start",
+    )
+    mp.add_argument(
+        "--direction",
+        metavar="D1,D2,...",
+        help="crossing direction in task space (default: path.end - path.start)",
+    )
+    mp.add_argument(
+        "--at",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="hold a task coordinate not swept at VALUE (default: its path.start value)",
+    )
+    mp.add_argument("--out", metavar="MAP.csv", help="map CSV to write (its record beside it)")
+    mp.add_argument("--plot", metavar="MAP.png", help="figure to write")
+
     dg = sub.add_parser("design", help="robot masses that let the crossing exist, optimised")
     common(dg)
     dg.add_argument(

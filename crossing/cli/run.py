@@ -30,6 +30,7 @@ VERBS = {
     "problems": ("crossing.cli.delegates", "cmd_problems"),
     "design": ("crossing.cli.design", "cmd_design"),
     "sweep": ("crossing.cli.delegates", "cmd_sweep"),
+    "map": ("crossing.cli.map", "cmd_map"),
 }
 """Per verb, the module and the function ``(args) -> exit code`` that runs it. The
 module is imported when its verb runs, so that a verb never pays another's imports."""
