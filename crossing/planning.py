@@ -102,6 +102,17 @@ def plan(problem, method: str | None = None) -> Solution:
             key="path.kind",
             value="free",
         )
+    if "auto" in (problem.crossing_time, problem.crossing_speed) and method not in (
+        "polynomial",
+        "piecewise",
+    ):
+        key = "timing.crossing_time" if problem.crossing_time == "auto" else "timing.crossing_speed"
+        raise ProblemError(
+            f'{key} = "auto" is searched by plan.method = polynomial or piecewise (got '
+            f"{method}); give a number, or none for the nlp method's free timing",
+            key=key,
+            value="auto",
+        )
     t0 = time.perf_counter()
     mech = build_mechanism(problem)
     path = LinePath(np.asarray(problem.path_start, float), np.asarray(problem.path_end, float))

@@ -479,7 +479,8 @@ def test_valid_keys_five_bar():
         "nlp.nodes", "nlp.enforce_crossing", "nlp.crossing_point", "limits.effort",
         "limits.velocity",
     } <= set(keys)  # fmt: skip
-    assert len(keys) == 2 + 1 + len(DEFAULTS) + 3 + 3 + 3 + 5 + 2
+    assert "timing.auto_objective" in keys
+    assert len(keys) == 2 + 1 + len(DEFAULTS) + 3 + 4 + 3 + 5 + 2
     by_key = dict(line.split(": ", 1) for line in lines)
     assert "[s]" in by_key["timing.duration"] and "required" in by_key["timing.duration"]
     assert "[kg]" in by_key["robot.m1"] and "2.81" in by_key["robot.m1"]

@@ -136,6 +136,8 @@ class Key:
         names: element names of a vector or limit, e.g. ``("x", "y")``.
         note: meaning or extra constraint, for ``valid_keys``.
         default_text: how to show the default in ``valid_keys``, if not its value.
+        words: strings accepted besides the kind's values, kept as given in lower case
+            (``("auto",)``: the value is chosen by the planner).
     """
 
     kind: str
@@ -150,6 +152,7 @@ class Key:
     names: tuple[str, ...] = ()
     note: str = ""
     default_text: str = ""
+    words: tuple[str, ...] = ()
 
     def type_text(self) -> str:
         """What a value must be, e.g. ``"a number [s]"`` (without range constraints)."""
@@ -172,6 +175,8 @@ class Key:
             text = self.note or "a value checked by the model-file loader"
         else:  # pragma: no cover - schema bug
             raise AssertionError(self.kind)
+        if self.words:
+            text += "".join(f', or "{w}"' for w in self.words)
         if self.nullable:
             text += ", or none"
         return text
@@ -261,6 +266,8 @@ class Key:
             value is None or (isinstance(value, str) and value.strip().lower() in NONE_WORDS)
         ):
             return None
+        if self.words and isinstance(value, str) and value.strip().lower() in self.words:
+            return value.strip().lower()
         if self.kind == "str":
             if not isinstance(value, str):
                 raise wrong_type()

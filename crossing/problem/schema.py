@@ -26,6 +26,7 @@ from crossing.problem.keys import (
 )
 
 __all__ = [
+    "AUTO_OBJECTIVES",
     "CROSSING_MARGIN",
     "CROSSING_SPEED_BOUNDS",
     "DURATION_BOUNDS",
@@ -99,6 +100,8 @@ VELOCITY_BOUNDS: tuple[float, float] = (1e-6, 1e4)
 PAYLOAD_BOUNDS: tuple[float, float] = (0.0, 1e4)
 """Each end of ``plan.payload`` [kg]."""
 
+AUTO_OBJECTIVES: tuple[str, ...] = ("peak", "duration")
+"""What automatic timing (``timing.crossing_time = "auto"``) minimises."""
 SECTIONS: tuple[str, ...] = ("robot", "path", "timing", "plan", "nlp", "limits")
 """The sections of a problem, in file order."""
 TOP_KEYS: tuple[str, ...] = ("name", "description")
@@ -148,7 +151,9 @@ def sections(
                 f"least {CROSSING_MARGIN:g} timing.duration from both ends; none: the instant "
                 'is not fixed: plan.method = "nlp" chooses it (a decision variable), '
                 '"polynomial" and "piecewise" refuse to plan, "quintic" does not use it '
-                '(with nlp.objective = "time" a given ts is only the initial guess)',
+                '(with nlp.objective = "time" a given ts is only the initial guess); '
+                '"auto": "polynomial" and "piecewise" search it (timing.auto_objective)',
+                words=("auto",),
             ),
             "crossing_speed": Key(
                 "number",
@@ -159,7 +164,18 @@ def sections(
                 bounds=CROSSING_SPEED_BOUNDS,
                 note="s_d(ts) of the path parameter s in [0, 1], > 0: at rest on the locus "
                 "the efforts are unbounded, backwards the motion meets it again; needs "
-                "timing.crossing_time; none: not fixed, as timing.crossing_time",
+                "timing.crossing_time; none: not fixed, as timing.crossing_time; "
+                '"auto": "polynomial" and "piecewise" search it (timing.auto_objective)',
+                words=("auto",),
+            ),
+            "auto_objective": Key(
+                "choice",
+                choices=AUTO_OBJECTIVES,
+                default="peak",
+                note='what timing.crossing_time / crossing_speed = "auto" minimise: the peak '
+                "effort (max |tau| / limits.effort, or max |tau|) or timing.duration (the "
+                "least duration with a valid law within limits.effort, which it needs; "
+                "timing.duration is the search's upper end)",
             ),
         },
         "plan": {

@@ -177,7 +177,7 @@ def check_relations(data: Mapping[str, Any]) -> None:
         )
     tf, ts = timing["duration"], timing["crossing_time"]
     margin = CROSSING_MARGIN * tf
-    if ts is not None and not margin <= ts <= tf - margin:
+    if isinstance(ts, float | int) and not margin <= ts <= tf - margin:
         raise fail(
             f"timing.crossing_time must be in (0, timing.duration) = (0, {tf!r}) [s], at least "
             f"{CROSSING_MARGIN:g} timing.duration = {margin:.3g} s from both ends, got {ts!r}",
