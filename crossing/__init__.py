@@ -49,6 +49,7 @@ __all__ = [
     "Trajectory",
     "TrajectoryFileError",
     "UnreachablePoseError",
+    "animate",
     "build_mechanism",
     "load_problem",
     "map",
@@ -59,6 +60,7 @@ __all__ = [
 
 _LAZY = {
     "METHODS": "crossing.planning",
+    "animate": "crossing.animation",
     "build_mechanism": "crossing.planning",
     "plan": "crossing.api",
     "Problem": "crossing.problem",
@@ -72,6 +74,7 @@ _LAZY = {
 """Public name -> module (``module:attribute`` when the attribute is named otherwise)."""
 
 _SUBMODULES = (
+    "animation",
     "design",
     "errors",
     "files",

@@ -21,6 +21,7 @@ OUTPUT_FILES = {
     "design": ("out", "plot", "csv"),
     "sweep": ("out", "plot"),
     "map": ("out", "plot"),
+    "animate": ("out",),
 }
 """Per verb, the flags that name output FILES (checked before any work; a new verb that
 writes files adds its entry; folders such as ``bench --out`` are not listed)."""
