@@ -53,6 +53,7 @@ __all__ = [
     "crossability",
     "workspace_map",
     "map_mechanism",
+    "nearest_locus",
 ]
 
 STATUSES = ("ok", "type1", "unreachable", "joint_range", "workspace")
@@ -864,6 +865,46 @@ def workspace_map(
         effort_limit=problem.effort_limit,
         speed=speed if isinstance(speed, float) else None,
         progress=progress,
+    )
+
+
+def nearest_locus(problem, points: int = 41, spans: Sequence[float] = (1.5, 4.0, 10.0)) -> str:
+    """Where the Type 2 locus of the reachable region is nearest to the problem's path.
+
+    Maps of the first two task coordinates over squares centred on the path's middle,
+    of half-width each of ``spans`` times the path's largest extent in them (``points``
+    per side; the others held at ``path.start``), until one meets the locus. Returns one
+    sentence for a message.
+    """
+    from crossing.planning import build_mechanism
+
+    names = build_mechanism(problem).task_names
+    start = np.asarray(problem.path_start, float)
+    end = np.asarray(problem.path_end, float)
+    mid, ext = 0.5 * (start + end), np.abs(end - start)[:2]
+    a, b = start[:2], end[:2]
+
+    def dist(p):
+        t = np.clip(np.dot(p[:2] - a, b - a) / max(np.dot(b - a, b - a), 1e-300), 0.0, 1.0)
+        return float(np.linalg.norm(p[:2] - (a + t * (b - a))))
+
+    box = ""
+    for span in spans:
+        h = span * max(float(np.max(ext)), 1e-3)
+        lo, hi = mid[:2] - h, mid[:2] + h
+        box = f"{names[0]} in [{lo[0]:.4g}, {hi[0]:.4g}], {names[1]} in [{lo[1]:.4g}, {hi[1]:.4g}]"
+        wm = workspace_map(problem, [f"{names[k]}={lo[k]}:{hi[k]}:{points}" for k in (0, 1)])
+        if wm.crossings:
+            best = min(wm.crossings.values(), key=lambda c: dist(c.point))
+            where = ", ".join(f"{n} = {v:.6g}" for n, v in zip(names, best.point, strict=True))
+            return (
+                f"the nearest Type 2 locus point of the reachable region (map of {box}, the "
+                f"other coordinates held at path.start) is ({where}), {dist(best.point):.4g} "
+                "from the path"
+            )
+    return (
+        f"the region reached from path.start in the map of {box} (the other coordinates "
+        "held at path.start) never meets the Type 2 locus either"
     )
 
 

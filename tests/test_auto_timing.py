@@ -104,3 +104,14 @@ def test_auto_is_misuse_for_other_methods_and_duration_needs_a_limit():
         crossing.plan(dur)
     with pytest.raises(crossing.ProblemError, match='or "auto"'):
         crossing.load_problem("five_bar_thesis", ["timing.crossing_time=fast"])
+
+
+def test_check_timing_prints_and_draws_the_plane(tmp_path, capsys):
+    from crossing.cli.run import main
+
+    png = tmp_path / "plane.png"
+    assert main(["check", "five_bar_thesis", "--timing", "--plot", str(png)]) == 0
+    out = capsys.readouterr().out
+    assert "searched 49 crossing times" in out and "runs backwards" in out
+    assert "best         timing.crossing_time = 0.96 s" in out
+    assert png.read_bytes()[:4] == b"\x89PNG"

@@ -156,3 +156,20 @@ def test_cli_map_writes_csv_record_and_figure(tmp_path, capsys):
     assert png.read_bytes()[:4] == b"\x89PNG"
     assert main(["map", "five_bar_thesis", "--over", "x=0:1:3"]) == 2  # one axis only
     capsys.readouterr()
+
+
+def test_check_names_the_nearest_locus_point_when_the_path_misses_it(capsys):
+    from crossing.cli.run import main
+
+    assert main(["check", "five_bar_thesis", "--set", "path.end=[0.05,0.3]"]) == 2
+    err = capsys.readouterr().err
+    assert "never meets the Type 2 locus" in err
+    assert "the nearest Type 2 locus point of the reachable region" in err
+    # the point named is on the locus: y on the thesis locus for its x (sqrt(0.06) at 0)
+    import re
+
+    x, y = (float(v) for v in re.search(r"is \(x = (\S+), y = (\S+)\)", err).groups())
+    five_bar = crossing.build_mechanism(crossing.load_problem("five_bar_thesis"))
+    seed = solve_pose(five_bar, np.array([0.1, 0.345]))
+    kin = continue_to(five_bar, np.array([x, y]), seed.q)
+    assert abs(type2_indicator(five_bar, kin)) < 1e-5  # 6 digits printed

@@ -21,6 +21,7 @@ def _fmt_vec(v) -> str:
 def cmd_check(args) -> int:
     """Run ``crossing check`` from its parsed arguments; returns the exit code."""
     from crossing.analysis import analyse_crossing
+    from crossing.errors import NotSingularError
     from crossing.path import LinePath
     from crossing.planning import _check_end_poses, build_mechanism
     from crossing.problem import load_problem
@@ -31,7 +32,16 @@ def cmd_check(args) -> int:
 
     path = LinePath(np.asarray(problem.path_start, float), np.asarray(problem.path_end, float))
     _check_end_poses(mech, path)  # what plan checks first (path.start, path.end)
-    ana = analyse_crossing(mech, path, problem.crossing_speed)
+    if "auto" in (problem.crossing_time, problem.crossing_speed):  # searched by plan
+        problem = problem.with_overrides({"timing.crossing_speed": None})
+    try:
+        ana = analyse_crossing(mech, path, problem.crossing_speed)
+    except NotSingularError as e:
+        if "crossings" in e.data:  # meets it more than once
+            raise
+        from crossing.workspace_map import nearest_locus
+
+        raise NotSingularError(f"{e}; {nearest_locus(problem)}", **e.data) from None
     names = mech.task_names
     print(f"problem        {problem.name} (robot {mech.name})")
     print(
@@ -76,4 +86,8 @@ def cmd_check(args) -> int:
 
     for line in sensitivity_lines(problem):
         print(line)
+    if getattr(args, "timing", False):
+        from crossing.cli.timing_check import print_timing_map
+
+        return print_timing_map(problem, mech, path, ana, getattr(args, "plot", None))
     return 0

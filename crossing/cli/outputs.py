@@ -21,6 +21,7 @@ OUTPUT_FILES = {
     "design": ("out", "plot", "csv"),
     "sweep": ("out", "plot"),
     "map": ("out", "plot"),
+    "check": ("plot",),
     "animate": ("out",),
 }
 """Per verb, the flags that name output FILES (checked before any work; a new verb that

@@ -39,6 +39,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     ck = sub.add_parser("check", help="print the crossing analysis of a problem")
     common(ck)
+    ck.add_argument(
+        "--timing",
+        action="store_true",
+        help="also search the (ts, s_d) plane of the problem's crossing law (automatic timing)",
+    )
+    ck.add_argument("--plot", metavar="FILE.png", help="with --timing: the (ts, s_d) validity map")
 
     sm = sub.add_parser(
         "simulate",
