@@ -173,3 +173,14 @@ def test_check_names_the_nearest_locus_point_when_the_path_misses_it(capsys):
     seed = solve_pose(five_bar, np.array([0.1, 0.345]))
     kin = continue_to(five_bar, np.array([x, y]), seed.q)
     assert abs(type2_indicator(five_bar, kin)) < 1e-5  # 6 digits printed
+
+
+def test_paminsa_xy_locus_at_a_yaw_is_thesis_eq_3_12():
+    """x^2 + y^2 = Rb^2 + Rpl^2 - 2 Rpl Rb cos(phi) at any altitude (thesis eq. 3.12)."""
+    problem = crossing.load_problem("paminsa_thesis")
+    phi = 0.4
+    wm = crossing.map(problem, ["x=-0.33:0.33:7", "y=-0.33:0.33:7"], at={"phi": phi})
+    rb, rpl = problem.robot_params["Rb"], problem.robot_params["Rpl"]
+    r = np.sqrt(rb**2 + rpl**2 - 2 * rb * rpl * np.cos(phi))
+    radii = [np.hypot(cr.point[0], cr.point[1]) for cr in wm.crossings.values()]
+    assert len(radii) >= 8 and np.allclose(radii, r, atol=1e-7)
