@@ -53,6 +53,8 @@ def render_map(wm, fmt: str = "png", title: str | None = None, path=None) -> byt
     crossability = wm.peak_at_speed if wm.speed is not None else wm.least_peak
     finite = crossability[np.isfinite(crossability) & wm.locus]
     vmax = float(np.percentile(finite, 95)) if finite.size else 1.0
+    vmin = float(np.percentile(finite, 5)) if finite.size else 0.0
+    vmin = vmin if vmin < vmax else 0.0
     sc = None
     for k in range(nrow * ncol):
         ax = axs[k // ncol][k % ncol]
@@ -93,7 +95,7 @@ def render_map(wm, fmt: str = "png", title: str | None = None, path=None) -> byt
             ok = np.isfinite(val)
             xs, ys = v0[cells[:, 0]], v1[cells[:, 1]]
             sc = ax.scatter(
-                xs[ok], ys[ok], c=val[ok], cmap="autumn_r", vmin=0.0, vmax=vmax, s=14, zorder=3
+                xs[ok], ys[ok], c=val[ok], cmap="autumn_r", vmin=vmin, vmax=vmax, s=14, zorder=3
             )
             if wm.effort_limit is not None:
                 bad = ~np.isfinite(wm.speed_min[k][wm.locus[k]])

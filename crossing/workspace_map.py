@@ -431,9 +431,9 @@ def _step(mech, kin: KinematicState, x: np.ndarray, max_step: float) -> Kinemati
         return continue_to(mech, x, kin.q, check_limits=False)
     move = float(np.max(np.abs(dq))) if dq.size else 0.0
     if move <= max_step:
-        pred = kin.q + dq
+        pred = mech.integrate(kin.q, dq)
         new = solve_pose(mech, x, pred, max_iter=5, check_workspace=False)  # raises: no assembly
-        if float(np.max(np.abs(new.q - pred))) <= 0.5 * move + 1e-9:
+        if float(np.max(np.abs(mech.difference(pred, new.q)))) <= 0.5 * move + 1e-9:
             return new
     return continue_to(mech, x, kin.q, check_limits=False)
 
@@ -470,9 +470,13 @@ class _Classifier:
         beyond = np.any((Q < self.lo) | (Q > self.up), axis=1)
         out[(out == _OK) & beyond] = _JOINT
         if self.mech.workspace_check is not None:
-            for n in np.flatnonzero(out == _OK):
-                if self.mech.check_workspace(kins[n].q, X[n]):
-                    out[n] = _WORKSPACE
+            idx = np.flatnonzero(out == _OK)
+            batch = getattr(self.mech, "workspace_check_states", None)  # the same decisions
+            if batch is not None:
+                msgs = list(batch([kins[n] for n in idx], X[idx]))
+            else:
+                msgs = [self.mech.check_workspace(kins[n].q, X[n]) for n in idx]
+            out[idx[[bool(m) for m in msgs]]] = _WORKSPACE
         return out
 
 
@@ -589,13 +593,13 @@ def _indicators(mech, kins: dict, shape):
 
 def _locus_point(mech, ka: KinematicState, kb: KinematicState, xa, xb) -> KinematicState:
     """The Type 2 locus pose on the segment between two neighbours of opposite sign."""
-    qa, qb = ka.q, kb.q
+    qa, dqab = ka.q, mech.difference(ka.q, kb.q)
     memo: dict[float, KinematicState] = {}
 
     def solve(lam: float) -> KinematicState:
         if lam not in memo:
             memo[lam] = solve_pose(
-                mech, xa + lam * (xb - xa), qa + lam * (qb - qa), check_workspace=False
+                mech, xa + lam * (xb - xa), mech.integrate(qa, lam * dqab), check_workspace=False
             )
         return memo[lam]
 
@@ -612,7 +616,7 @@ def _locus_point(mech, ka: KinematicState, kb: KinematicState, xa, xb) -> Kinema
     return solve_pose(
         mech,
         xa + lam * (xb - xa),
-        qa + lam * (qb - qa),
+        mech.integrate(qa, lam * dqab),
         tol=1e-15,
         max_iter=10,
         check_workspace=False,
