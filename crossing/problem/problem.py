@@ -19,6 +19,7 @@ A problem file has these sections (every key is also a ``--set`` dot key; see
     duration = 2.0                    # tf [s], in [1e-3, 1e4]
     crossing_time = 1.0               # ts [s], 1e-6 tf <= ts <= (1 - 1e-6) tf; none: not fixed
     crossing_speed = 1.0              # s_d(ts) [1/s], in [1e-6, 1e3]; none: not fixed
+    auto_objective = "peak"           # peak | duration: what "auto" timing minimises
 
     [plan]
     method = "polynomial"             # polynomial | piecewise | quintic | nlp
@@ -54,6 +55,8 @@ not fixed. ``plan.method = "nlp"`` then chooses it (a decision variable);
 ``"polynomial"`` and ``"piecewise"`` need it and refuse to plan; ``"quintic"`` does not
 use it. With ``nlp.objective = "time"`` a given ``ts`` is only the initial guess.
 ``timing.crossing_speed = none`` likewise, and it needs ``timing.crossing_time``.
+``"auto"`` for either (``polynomial`` and ``piecewise`` only) asks the planner to search
+it (:mod:`crossing.auto_timing`, minimising ``timing.auto_objective``).
 
 ``--set`` semantics (:func:`parse_override`): ``KEY`` is a dot path into the file
 (``timing.duration``, ``robot.m1``, ``name``); ``VALUE`` is read as a TOML value
@@ -155,10 +158,11 @@ class Problem:
         path_start: start pose, shape ``(n_task,)`` [m or rad]; read-only.
         path_end: end pose, shape ``(n_task,)`` [m or rad]; read-only.
         duration: tf [s], in [1e-3, 1e4].
-        crossing_time: ts [s], at least 1e-6 tf from 0 and tf, or None (not fixed: the
-            ``nlp`` method chooses it, the polynomial laws refuse to plan).
+        crossing_time: ts [s], at least 1e-6 tf from 0 and tf, ``"auto"`` (searched by
+            the polynomial laws), or None (not fixed: the ``nlp`` method chooses it, the
+            polynomial laws refuse to plan).
         crossing_speed: s_d(ts) [1/s] of the normalised path parameter, in [1e-6, 1e3],
-            or None (not fixed).
+            ``"auto"``, or None (not fixed).
         method: ``"polynomial"``, ``"piecewise"``, ``"quintic"`` or ``"nlp"``.
         samples: number of time samples of the planned law, in [11, 100000].
         nlp_objective: ``"effort"``, ``"peak"`` or ``"time"``.
@@ -184,8 +188,8 @@ class Problem:
     path_start: np.ndarray
     path_end: np.ndarray
     duration: float
-    crossing_time: float | None
-    crossing_speed: float | None
+    crossing_time: float | str | None
+    crossing_speed: float | str | None
     method: str
     samples: int
     nlp_objective: str
