@@ -63,6 +63,10 @@ outside a workspace limit of the robot."""
 _OK, _TYPE1, _UNREACHABLE, _JOINT, _WORKSPACE = range(5)
 MAX_AXIS_POINTS = 2000
 """Most points of one map axis (the map's cost grows with their product)."""
+MAP_TOL = 1e-10
+"""Closure tolerance of the grid poses (relative, as ``solve_pose``'s ``tol``): one
+Newton step fewer than round-off from the tangent prediction; the locus points are
+solved to round-off."""
 LOCUS_TOL = 1e-8
 """Largest ``|type2|`` of a refined locus point (a sign change between neighbours that
 does not refine to a zero is not counted as the locus)."""
@@ -432,7 +436,8 @@ def _step(mech, kin: KinematicState, x: np.ndarray, max_step: float) -> Kinemati
     move = float(np.max(np.abs(dq))) if dq.size else 0.0
     if move <= max_step:
         pred = mech.integrate(kin.q, dq)
-        new = solve_pose(mech, x, pred, max_iter=5, check_workspace=False)  # raises: no assembly
+        # raises when there is no assembly
+        new = solve_pose(mech, x, pred, tol=MAP_TOL, max_iter=5, check_workspace=False)
         if float(np.max(np.abs(mech.difference(pred, new.q)))) <= 0.5 * move + 1e-9:
             return new
     return continue_to(mech, x, kin.q, check_limits=False)
