@@ -55,6 +55,10 @@ def render_map(wm, fmt: str = "png", title: str | None = None, path=None) -> byt
     vmax = float(np.percentile(finite, 95)) if finite.size else 1.0
     vmin = float(np.percentile(finite, 5)) if finite.size else 0.0
     vmin = vmin if vmin < vmax else 0.0
+    from matplotlib.colors import LogNorm, Normalize
+
+    log = finite.size and vmin > 0 and vmax > 10 * vmin  # a wide range: log colours
+    norm = LogNorm(vmin, vmax) if log else Normalize(vmin, vmax)
     sc = None
     for k in range(nrow * ncol):
         ax = axs[k // ncol][k % ncol]
@@ -94,9 +98,7 @@ def render_map(wm, fmt: str = "png", title: str | None = None, path=None) -> byt
             val = crossability[k][wm.locus[k]]
             ok = np.isfinite(val)
             xs, ys = v0[cells[:, 0]], v1[cells[:, 1]]
-            sc = ax.scatter(
-                xs[ok], ys[ok], c=val[ok], cmap="autumn_r", vmin=vmin, vmax=vmax, s=14, zorder=3
-            )
+            sc = ax.scatter(xs[ok], ys[ok], c=val[ok], cmap="autumn_r", norm=norm, s=14, zorder=3)
             if wm.effort_limit is not None:
                 bad = ~np.isfinite(wm.speed_min[k][wm.locus[k]])
                 ax.scatter(xs[bad], ys[bad], marker="x", color="k", s=14, zorder=4)

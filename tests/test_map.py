@@ -184,3 +184,14 @@ def test_paminsa_xy_locus_at_a_yaw_is_thesis_eq_3_12():
     r = np.sqrt(rb**2 + rpl**2 - 2 * rb * rpl * np.cos(phi))
     radii = [np.hypot(cr.point[0], cr.point[1]) for cr in wm.crossings.values()]
     assert len(radii) >= 8 and np.allclose(radii, r, atol=1e-7)
+
+
+def test_a_third_axis_gives_slices():
+    problem = crossing.load_problem("three_rrr_line")
+    wm = crossing.map(problem, ["x=-0.02:0.02:4", "phi=-0.9:-0.6:5", "y=-0.01:0.01:2"])
+    assert wm.status.shape == (2, 4, 5) and wm.slices.name == "y"
+    assert wm.meets_locus and all(k[0] in (0, 1) for k in wm.crossings)
+    head, *rows = wm.csv_bytes().decode().splitlines()
+    assert head.split(",")[:4] == ["x", "phi", "y", "reachable"] and len(rows) == 40
+    for (k, _, _), cr in wm.crossings.items():  # each slice's locus points lie in it
+        assert cr.point[1] == pytest.approx(wm.slices.values[k], abs=1e-12)
