@@ -291,6 +291,14 @@ def design(
         )
     vary = {k: (float(lo), float(hi)) for k, (lo, hi) in vary.items()}
     check_vary(problem, vary)
+    for key in ("crossing_time", "crossing_speed"):
+        if getattr(problem, key, None) == "auto":  # the design predicts s_dd from a speed
+            raise ProblemError(
+                f'timing.{key} = "auto" is for crossing plan; a design plans with a given '
+                f"timing: set timing.{key} to a number (crossing plan prints the chosen one)",
+                key=f"timing.{key}",
+                value="auto",
+            )
     method = method or problem.method
     require_weights(problem, objective, actuators)
     ev = _Evaluator(problem, vary, objective, method, actuators, progress)
