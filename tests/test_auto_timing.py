@@ -115,3 +115,14 @@ def test_check_timing_prints_and_draws_the_plane(tmp_path, capsys):
     assert "searched 49 crossing times" in out and "runs backwards" in out
     assert "best         timing.crossing_time = 0.96 s" in out
     assert png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_design_with_auto_timing_is_misuse(capsys):
+    from crossing.cli.run import main
+
+    code = main(
+        ["design", "five_bar_thesis", "--vary", "robot.m1=1:3", "--set",
+         "timing.crossing_speed=auto"]
+    )  # fmt: skip
+    assert code == 2
+    assert 'timing.crossing_speed = "auto" is for crossing plan' in capsys.readouterr().err
