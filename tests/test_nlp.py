@@ -9,6 +9,7 @@ from crossing.analysis import analyse_crossing
 from crossing.dynamics import efforts
 from crossing.errors import ProblemError
 from crossing.kinematics import motion_state
+from crossing.nlp.effort_weights import weighted_effort_integral
 from crossing.path import LinePath
 from crossing.planning import build_mechanism, plan
 from crossing.problem import load_problem
@@ -24,6 +25,11 @@ def poly():
 @pytest.fixture(scope="module")
 def effort_sol():
     return plan(load_problem(PB), "nlp")
+
+
+def _obj(sol, weights) -> float:
+    """The weighted effort objective of a plan's samples (integral of sum w tau^2)."""
+    return weighted_effort_integral(sol.trajectory.t, sol.trajectory.tau, weights)
 
 
 def _recompute(mech, traj):
@@ -62,7 +68,8 @@ def test_min_effort_beats_eighth_order(poly, effort_sol):
     assert sol.found and sol.status == "ok", sol.message
     assert sol.method == "nlp"
     tr = sol.trajectory
-    assert tr.effort_integral <= poly.trajectory.effort_integral
+    w = sol.extra["effort_weights"]
+    assert _obj(sol, w) <= _obj(poly, w)
     assert np.all(np.isfinite(tr.peak_effort)) and np.max(tr.peak_effort) < 1.0
     assert sol.crossing_time == pytest.approx(1.0)
     assert sol.extra["crossing_speed"] == pytest.approx(1.0, abs=1e-8)
@@ -297,14 +304,58 @@ def pam_piecewise():
     return plan(load_problem(PM), "piecewise")
 
 
-def test_paminsa_min_effort_beats_piecewise(pam_piecewise):
-    sol = plan(load_problem(PM), "nlp")
+@pytest.fixture(scope="module")
+def pam_effort():
+    return plan(load_problem(PM), "nlp")
+
+
+def test_paminsa_min_effort_beats_piecewise(pam_piecewise, pam_effort):
+    sol = pam_effort
     assert sol.found and sol.status == "ok", sol.message
     assert sol.extra["warm_start"].startswith("piecewise")
-    assert sol.trajectory.effort_integral < pam_piecewise.trajectory.effort_integral
+    w = sol.extra["effort_weights"]
+    assert _obj(sol, w) < _obj(pam_piecewise, w)
     assert abs(sol.crossing_residual) < 1e-8
     assert sol.extra["model_error_rel"] < 1e-5
     assert sol.crossing_time == pytest.approx(2.0)
+
+
+def test_paminsa_effort_weights_normalise_each_actuator(pam_piecewise, pam_effort):
+    """Issue 22: N m and N are not summed as they come. By default each actuator is
+    weighted by 1/peak^2 of the NLP's warm law, the thesis's piecewise law (eqs
+    5.59-5.60), whose peaks the piecewise plan samples independently; the optimum then
+    keeps every rotary peak near the thesis law's (the plain sum, nlp.effort_weights =
+    1, lets the slider's ~315 N dominate: rotary peaks about 60 / 29 / 60 N m against
+    16 / 3 / 13), and the solution says which weights it used."""
+    sol = pam_effort
+    ref = pam_piecewise.trajectory.peak_effort
+    w = np.array(sol.extra["effort_weights"])
+    assert sol.extra["effort_weights_from"] == "warm-start peaks"
+    assert np.allclose(w * ref**2, 1.0, rtol=0.1)  # the NLP's grid peaks vs the samples
+    assert np.all(sol.trajectory.peak_effort[:3] < 1.5 * ref[:3])
+    assert "from warm-start peaks" in sol.message
+    assert sol.extra["effort_objective"] == pytest.approx(_obj(sol, w), rel=1e-12)
+    plain = plan(load_problem(PM, ["nlp.effort_weights=1"]), "nlp")
+    assert plain.found and plain.status == "ok", plain.message
+    assert plain.extra["effort_weights"] == [1.0] * 4
+    assert plain.extra["effort_weights_from"] == "nlp.effort_weights"
+    # each is the optimum of its own objective (both motions are admissible in both NLPs)
+    assert _obj(plain, None) < _obj(sol, None)
+    assert _obj(sol, w) < _obj(plain, w)
+    assert np.all(plain.trajectory.peak_effort[:3] > 1.8 * ref[:3])
+
+
+def test_effort_weights_from_limits_and_refused_values():
+    """With limits.effort the weights are 1/limit^2 (efforts as fractions of what each
+    actuator gives); a weight that is not positive, or a list of the wrong length, is
+    refused naming nlp.effort_weights."""
+    sol = plan(load_problem("five_bar_thesis", ["limits.effort=[0.5, 0.4]"]), "nlp")
+    assert sol.found and sol.status == "ok", sol.message
+    assert sol.extra["effort_weights_from"] == "limits.effort"
+    assert np.allclose(sol.extra["effort_weights"], [1 / 0.5**2, 1 / 0.4**2], rtol=1e-12)
+    for bad in ("-1", "0", "[1, 2, 3]"):
+        with pytest.raises(ProblemError, match="nlp.effort_weights"):
+            load_problem(PM, [f"nlp.effort_weights={bad}"])
 
 
 def test_paminsa_min_peak_converges(pam_piecewise):

@@ -8,6 +8,7 @@ import pytest
 from crossing.cli import main
 from crossing.dynamics import efforts
 from crossing.kinematics import motion_state
+from crossing.nlp.effort_weights import weighted_effort_integral
 from crossing.planning import build_mechanism, plan
 from crossing.problem import load_problem
 from crossing.trajectory import read_csv
@@ -39,6 +40,18 @@ def _geometric_type2_gap(p, q_act, x):
     return abs(u[0] * w[1] - u[1] * w[0]) / (np.linalg.norm(u) * np.linalg.norm(w))
 
 
+def _obj(sol, weights) -> float:
+    """The weighted effort objective of a plan's samples (integral of sum w tau^2)."""
+    return weighted_effort_integral(sol.trajectory.t, sol.trajectory.tau, weights)
+
+
+def _beats(sol, other, rel=0.0) -> bool:
+    """``sol``'s effort objective <= ``other``'s, both under ``sol``'s weights (the
+    ``other`` motion is admissible in ``sol``'s NLP: its optimum can only be lower)."""
+    w = sol.extra["effort_weights"]
+    return _obj(sol, w) <= _obj(other, w) * (1 + rel)
+
+
 def _check_reverified(sol, problem):
     """Efforts recomputed from the CSV motion agree; residual tiny; no NaN."""
     mech = build_mechanism(problem)
@@ -59,7 +72,7 @@ def test_free_path_min_effort_beats_fixed_path(fixed_effort, free_effort):
     p = load_problem(PB, FREE)
     tr = sol.trajectory
     # the line is one of the admissible free motions: the optimum can only be lower
-    assert tr.effort_integral <= fixed_effort.trajectory.effort_integral
+    assert _beats(sol, fixed_effort)
     assert sol.extra["path"] == "free" and sol.extra["max_path_deviation"] > 1e-4
     # rest to rest between the problem's poses, crossing where the problem says
     assert np.allclose(tr.x[0], p.path_start, atol=1e-9)
@@ -91,7 +104,7 @@ def test_free_crossing_time_and_speed(free_effort):
     p = load_problem(PB, FREE + ["timing.crossing_time=none", "timing.crossing_speed=none"])
     sol = plan(p, "nlp")
     assert sol.found and sol.status == "ok", sol.message
-    assert sol.trajectory.effort_integral <= free_effort.trajectory.effort_integral * (1 + 1e-6)
+    assert _beats(sol, free_effort, rel=1e-6)
     assert 0.0 < sol.crossing_time < p.duration
     _check_reverified(sol, p)
 
@@ -201,7 +214,7 @@ def test_three_rrr_free_path_converges_and_keeps_its_limits(rrr_small):
     assert sol.found and sol.status == "ok", sol.message
     # converged on its own: the free motion, not the give-way to the line
     assert sol.extra["path"] == "free" and sol.extra["ipopt_status"] == "Solve_Succeeded"
-    assert sol.trajectory.effort_integral < fixed.trajectory.effort_integral
+    assert _beats(sol, fixed)
     p = load_problem(RRR, SMALL + FREE)
     mech = build_mechanism(p)
     tr = sol.trajectory
@@ -585,11 +598,40 @@ def test_paminsa_free_path_converges_small_and_beats_its_line():
     assert fixed.found and fixed.status == "ok", fixed.message
     assert sol.found and sol.status == "ok", sol.message
     assert sol.extra["path"] == "free" and sol.extra["ipopt_status"] == "Solve_Succeeded"
-    assert sol.trajectory.effort_integral < fixed.trajectory.effort_integral
+    assert _beats(sol, fixed)
     mech = build_mechanism(p)
     tr = sol.trajectory
     for q, x in zip(tr.q_full, tr.x, strict=True):
         assert mech.check_workspace(q, x) is None
     assert len(sol.locus_times) == 1
+    assert np.allclose(tr.x[[0, -1]], [p.path_start, p.path_end], atol=1e-9)
+    _check_reverified(sol, p)
+
+
+@pytest.fixture(scope="module")
+def paminsa_free():
+    """The PAMINSA free path at the default 40 intervals (the one slow solve here), with
+    m_cw moved by 1e-13 relative: the round-off of another machine. Before the effort
+    weights (issue 22) this very problem, like the thesis one on a fresh clone, ended in
+    a local optimum worse than its warm start (integral tau^2 227591 against 226293)
+    and returned the line."""
+    p = load_problem("paminsa_thesis", FREE + ["robot.m_cw=2.7999999999999"])
+    return p, plan(p, "nlp")
+
+
+def test_paminsa_free_path_converges_at_40_intervals(paminsa_free):
+    """The free motion itself (not the line kept), crossing once at ts, in the
+    workspace at every sample, efforts re-verified, and clearly better than the line's
+    own optimum under the same weights (measured 0.90: docs/free_path.md)."""
+    p, sol = paminsa_free
+    assert sol.found and sol.status == "ok", sol.message
+    assert sol.extra["path"] == "free", sol.message
+    assert sol.extra["ipopt_status"] == "Solve_Succeeded"
+    assert sol.extra["effort_weights_from"] == "warm-start peaks"
+    assert sol.extra["effort_objective"] < 0.97 * sol.extra["fixed_objective"]
+    assert len(sol.locus_times) == 1 and abs(sol.locus_times[0] - 2.0) < 1e-6
+    mech = build_mechanism(p)
+    tr = sol.trajectory
+    assert all(mech.check_workspace(q, x) is None for q, x in zip(tr.q_full, tr.x, strict=True))
     assert np.allclose(tr.x[[0, -1]], [p.path_start, p.path_end], atol=1e-9)
     _check_reverified(sol, p)

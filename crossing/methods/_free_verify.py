@@ -13,6 +13,7 @@ import numpy as np
 
 from crossing.analysis import analyse_crossing
 from crossing.errors import CrossingError
+from crossing.nlp.effort_weights import weighted_effort_integral
 from crossing.nlp.result import failure_hint
 from crossing.nlp.verification import verify_sampled
 from crossing.path import LinePath, TimedPath
@@ -64,7 +65,7 @@ def verified_solution(problem, mech, out, warm, extra: dict, timings: dict, wall
         timings: the Solution's ``timings`` [s], filled in place.
         wall_time: IPOPT's wall-time guard [s] (named when it stopped the solve).
     """
-    from crossing.methods._nlp_fixed import freed_timing_warning
+    from crossing.methods._nlp_fixed import effort_weights_text, freed_timing_warning
 
     res, traj, obj = out.res, out.traj, problem.nlp_objective
     lim, vlim = problem.effort_limit, problem.velocity_limit
@@ -142,12 +143,14 @@ def verified_solution(problem, mech, out, warm, extra: dict, timings: dict, wall
         max_path_deviation=float(np.max(dev)),
         warm_objective=float(warm.solution.extra.get("objective_value", np.nan)),
     )
+    weights_text = effort_weights_text(extra, traj)
     pk = ", ".join(f"{p:.4g}" for p in traj.peak_effort)
     message = (
         f"{head}; crosses the Type 2 locus at t = {ts:.6g} s at x = "
         + np.array2string(motion(ts, 0), precision=5)
         + f" (chord rate {extra['crossing_speed']:.4g} 1/s), tf = {tf:.6g} s, peak |tau| = "
-        f"{pk}, integral tau^2 = {traj.effort_integral:.6g}, largest distance from the line "
+        f"{pk}, integral tau^2 = {traj.effort_integral:.6g}{weights_text}, largest distance "
+        "from the line "
         f"{extra['max_path_deviation']:.3g} m, re-verified max violation = {v.violation:.3g}, "
         f"residual = {v.residual:.2e}"
     )
@@ -167,14 +170,20 @@ def verified_solution(problem, mech, out, warm, extra: dict, timings: dict, wall
     )
 
 
-def objective_value(sol, objective: str) -> float:
-    """The objective of a verified solution, recomputed on its samples."""
+def objective_value(sol, objective: str, weights=None) -> float:
+    """The objective of a verified solution, recomputed on its samples.
+
+    ``weights``: (na,) weights of ``"effort"`` (None: the solution's own
+    ``extra["effort_weights"]``, else all 1).
+    """
     tr = sol.trajectory
     if objective == "time":
         return float(tr.t[-1])
     if objective == "peak":
         return float(np.max(tr.peak_effort))
-    return float(tr.effort_integral)
+    if weights is None:
+        weights = (sol.extra or {}).get("effort_weights")
+    return weighted_effort_integral(tr.t, tr.tau, weights)
 
 
 def no_worse_than(sol, best, problem):
@@ -194,7 +203,8 @@ def no_worse_than(sol, best, problem):
     ):
         return sol
     obj = problem.nlp_objective
-    free_v, fixed_v = objective_value(sol, obj), objective_value(best, obj)
+    w = sol.extra.get("effort_weights")  # both on the free path's weights
+    free_v, fixed_v = objective_value(sol, obj, w), objective_value(best, obj, w)
     sol.extra["fixed_objective"] = fixed_v
     if free_v <= fixed_v * (1 + 1e-6):
         return sol

@@ -12,6 +12,7 @@ import numpy as np
 
 from crossing.analysis import analyse_crossing
 from crossing.errors import ProblemError, UnreachablePoseError
+from crossing.nlp.effort_weights import weighted_effort_integral
 from crossing.nlp.fixed import FixedPathSetup, FixedPathSolver
 from crossing.nlp.limits import joint_limit_violation, path_joint_limits
 from crossing.nlp.path_model import cached_path_dynamics, model_efforts
@@ -197,6 +198,7 @@ def plan_fixed(problem, mech, path, *, time_optimal: bool = True) -> Solution:
         n_intervals=o.nodes,
         enforce_crossing=enforce,
         warm=warm,
+        effort_weights=problem.data["nlp"].get("effort_weights"),
     )
     solver = FixedPathSolver(setup)
     res, traj, bad, refinements, t_ver = refine_limits(
@@ -227,6 +229,8 @@ def plan_fixed(problem, mech, path, *, time_optimal: bool = True) -> Solution:
         "model_degree": int(model.coef.shape[0] - 1),
         "model_block_sizes": list(model.block_sizes),
         "peak_scale": res.details.get("peak_scale"),
+        "effort_weights": res.details.get("effort_weights"),
+        "effort_weights_from": res.details.get("effort_weights_from"),
         "enforce_crossing": enforce,
         "ts": res.ts,
         "tf": res.tf,
@@ -254,6 +258,22 @@ def plan_fixed(problem, mech, path, *, time_optimal: bool = True) -> Solution:
         return refused("nlp", INVALID_MOTION, f"{head}; law refused: {refusal}", **kw)
     timings["verify"] = t_ver + time.perf_counter() - t1
     return _verified(problem, mech, path, ana, model, traj, notes, head, kw)
+
+
+def effort_weights_text(extra: dict, traj) -> str:
+    """``", weighted ... (weights from ...)"`` for an ``"effort"`` plan's message, else "".
+
+    Also sets ``extra["effort_objective"]``: the weighted integral on the samples.
+    """
+    w = extra.get("effort_weights")
+    if extra.get("objective") != "effort" or w is None:
+        return ""
+    extra["effort_objective"] = weighted_effort_integral(traj.t, traj.tau, w)
+    ws = ", ".join(f"{v:.3g}" for v in w)
+    return (
+        f", objective integral sum w tau^2 = {extra['effort_objective']:.6g} (weights w = "
+        f"{ws} from {extra['effort_weights_from']})"
+    )
 
 
 def _time_optimal(problem, mech, path, timings) -> Solution:
@@ -292,6 +312,7 @@ def _verified(problem, mech, path, ana, model, traj, notes, head, kw) -> Solutio
         crossing_speed=float(law(ts, 1)),
         crossing_acceleration=float(law(ts, 2)),
     )
+    weights_text = effort_weights_text(extra, traj)
     timings["verify"] = timings.get("verify", 0.0) + time.perf_counter() - t1
     peak = ", ".join(f"{p:.4g}" for p in traj.peak_effort)
     if not enforce:
@@ -304,7 +325,8 @@ def _verified(problem, mech, path, ana, model, traj, notes, head, kw) -> Solutio
         msg = (
             f"{head}; crosses the Type 2 locus at t = {ts:.6g} s (s* = {ana.s_star:.9g}, "
             f"s_d = {extra['crossing_speed']:.6g} 1/s), tf = {tf:.6g} s, peak |tau| = {peak}, "
-            f"integral tau^2 = {traj.effort_integral:.6g}, re-verified max violation = "
+            f"integral tau^2 = {traj.effort_integral:.6g}{weights_text}, re-verified max "
+            "violation = "
             f"{v.violation:.3g}, residual = {v.residual:.2e}"
         )
         status = OK

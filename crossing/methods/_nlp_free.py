@@ -39,6 +39,7 @@ from crossing.methods._free_verify import (
     verified_solution,
 )
 from crossing.methods._free_warm import _checked_crossing_point, _checked_end, warm_start
+from crossing.nlp.effort_weights import effort_weights
 from crossing.nlp.free import EXPAND_MAX_NV, FreePathSetup
 from crossing.nlp.free_nodes import _fingerprint
 from crossing.nlp.symbolic import SymbolicMechanism
@@ -117,12 +118,30 @@ def _checked(problem, mech):
     return point
 
 
+def _effort_weights(problem, warm) -> tuple[np.ndarray | None, str | None]:
+    """The ``"effort"`` objective's (na,) weights and their source (else None, None).
+
+    ``nlp.effort_weights`` or ``limits.effort`` when given; else those the fixed-path
+    warm start decided from its own warm law's peaks (the same objective on the line and
+    off it), or, when the warm start had none, the warm trajectory's peaks.
+    """
+    if problem.nlp_objective != "effort":
+        return None, None
+    given = problem.data["nlp"].get("effort_weights")
+    ex = warm.solution.extra or {}
+    peaks = warm.solution.trajectory.peak_effort
+    if given is None and problem.effort_limit is None and ex.get("effort_weights") is not None:
+        return np.asarray(ex["effort_weights"], float), str(ex["effort_weights_from"])
+    return effort_weights(given, problem.effort_limit, peaks)
+
+
 def _setup(problem, sm, warm, point) -> FreePathSetup:
     """The first solve's FreePathSetup from the problem and the warm start."""
     obj = problem.nlp_objective
     fixed_ts = obj != "time" and problem.crossing_time is not None
     n_total = int(problem.nlp_nodes)
     big = sm.nv > EXPAND_MAX_NV
+    weights, _ = _effort_weights(problem, warm)
     return FreePathSetup(
         sm=sm,
         start=np.asarray(problem.path_start, float),
@@ -141,6 +160,7 @@ def _setup(problem, sm, warm, point) -> FreePathSetup:
         max_wall_time=WALL_TIME,
         q_start=warm.q_start,
         q_end=warm.q_end,
+        effort_weights=weights,
     )
 
 
@@ -188,6 +208,9 @@ def plan_free(problem, mech, path):
     sm, fingerprint = _symbolic(mech, problem)
     timings["symbolic"] = time.perf_counter() - t0
     setup = _setup(problem, sm, warm, point)
+    if setup.effort_weights is not None:
+        extra["effort_weights"] = setup.effort_weights.tolist()
+        extra["effort_weights_from"] = _effort_weights(problem, warm)[1]
     q_ref = warm.q_start
     out = solve_and_refine(problem, mech, setup, q_ref, fingerprint)  # steps 2 and 3
     sol = verified_solution(problem, mech, out, warm, extra, timings, WALL_TIME)  # step 4

@@ -25,8 +25,10 @@ exist) is built once and kept in :data:`SOLVER_CACHE` for the process, so only t
 plan of a structure pays for building it.
 
 Scaling: effort rows are divided per actuator by a reference (the limit for limit rows,
-the warm start's peak for the ``"peak"`` epigraph rows), the ``"effort"`` objective by
-its value at the warm start and ``"time"`` by the initial duration. The ``"peak"``
+the warm start's peak for the ``"peak"`` epigraph rows), the ``"effort"`` objective
+``integral sum_i w_i tau_i^2`` (per-actuator weights ``w_i`` from ``nlp.effort_weights``,
+``limits.effort`` or the warm law's peaks: :mod:`crossing.nlp.effort_weights`) by its
+value at the warm start and ``"time"`` by the initial duration. The ``"peak"``
 objective stays the plain ``max_i max_t |tau_i|`` over all actuators (scaling the rows
 does not change it): with mixed units (PAMINSA: about 310 N on ``qv``, tens of N m on
 the others) it is the peak of the largest actuator, and the others are only bounded by
@@ -41,6 +43,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from crossing.nlp.effort_weights import effort_weights
 from crossing.nlp.fixed_graph import IPOPT_OPTIONS, _build, _Built
 from crossing.nlp.path_model import PathDynamics
 from crossing.nlp.result import NlpResult
@@ -81,6 +84,9 @@ class FixedPathSetup:
         n_gauss: quadrature / constraint points per interval.
         tol, max_iter: IPOPT tolerance and iteration limit.
         hessian: "exact" or "limited-memory".
+        effort_weights: ``nlp.effort_weights`` (None, a number or (na,) numbers
+            [1/(N m)^2 or 1/N^2]): the ``"effort"`` objective's weights; None: decided
+            from the limits or the warm law (:func:`crossing.nlp.effort_weights.effort_weights`).
     """
 
     model: PathDynamics
@@ -101,6 +107,7 @@ class FixedPathSetup:
     tol: float = 1e-8
     max_iter: int = 500
     hessian: str = "exact"
+    effort_weights: object = None
 
 
 def _split(setup: FixedPathSetup) -> tuple[int, int]:
@@ -179,6 +186,7 @@ def _parameters(setup: FixedPathSetup, bt: _Built, key: tuple) -> np.ndarray:
     pv[lay["tau_ref"]] = 1.0
     pv[lay["tau_lim"]] = setup.effort_limit if setup.effort_limit is not None else 1.0
     pv[lay["vel_lim"]] = setup.velocity_limit if setup.velocity_limit is not None else 1.0
+    pv[lay["tau_w"]] = 1.0
     pv[lay["f_scale"]] = 1.0
     return pv
 
@@ -248,7 +256,9 @@ class FixedPathSolver:
         self.built = bt
         self.p = _parameters(setup, bt, key)
         self.x0 = _initial_guess(setup, bt, key)
-        self.peak_scale = _scale_objective(setup, bt, self.p, self.x0)
+        self.peak_scale, self.effort_weights, self.effort_weights_from = _scale_objective(
+            setup, bt, self.p, self.x0
+        )
 
     def solve(self) -> NlpResult:
         """Solve from the warm start with the setup's limits."""
@@ -287,35 +297,48 @@ class FixedPathSolver:
             intervals=(bt.n1, bt.n2),
             effort_limit=effort_limit,
             velocity_limit=velocity_limit,
-            details={"peak_scale": None if self.peak_scale is None else self.peak_scale.tolist()},
+            details={
+                "peak_scale": None if self.peak_scale is None else self.peak_scale.tolist(),
+                "effort_weights": (
+                    None if self.effort_weights is None else self.effort_weights.tolist()
+                ),
+                "effort_weights_from": self.effort_weights_from,
+            },
         )
 
 
 def _scale_objective(setup: FixedPathSetup, bt: _Built, pv: np.ndarray, x0: np.ndarray):
     """Set the objective and epigraph scales in ``pv`` (and ``z`` in ``x0``) in place.
 
-    Returns the epigraph rows' (na,) scale for ``"peak"`` (else None).
+    Returns the epigraph rows' (na,) scale for ``"peak"`` (else None), and for
+    ``"effort"`` the objective's (na,) weights and their source
+    (:func:`crossing.nlp.effort_weights.effort_weights`; else None, None).
     """
     lay = bt.p_layout
     tau0, f0 = (np.array(v) for v in bt.probe(x0, pv))
     peak0 = np.max(np.abs(tau0), axis=1)  # (na,) warm start's grid peaks
-    peak_scale = None
+    peak_scale, weights, source = None, None, None
+    # the warm law's peaks away from s* (a warm start that violates the crossing
+    # condition has a pole there)
+    ix = bt.tau_s_index
+    s_grid = np.where(ix >= 0, x0[np.maximum(ix, 0)], setup.s_star)
+    far = np.abs(s_grid - setup.s_star) > 0.02
+    ref = np.max(np.abs(tau0[:, far]), axis=1) if np.any(far) else peak0
     if setup.objective == "peak":
-        # row scales away from s* (a warm start that violates the crossing condition has
-        # a pole there), the bound z starts above every grid effort (feasible epigraph)
-        ix = bt.tau_s_index
-        s_grid = np.where(ix >= 0, x0[np.maximum(ix, 0)], setup.s_star)
-        far = np.abs(s_grid - setup.s_star) > 0.02
-        ref = np.max(np.abs(tau0[:, far]), axis=1) if np.any(far) else peak0
+        # row scales from those peaks, the bound z starts above every grid effort
+        # (feasible epigraph)
         peak_scale = np.maximum(ref, 1e-9 * max(float(np.max(ref)), 1e-300))
         pv[lay["tau_ref"]] = peak_scale
         x0[bt.nb1 + bt.nb2 + bt.n_dur] = 1.05 * float(np.max(peak0))
         pv[lay["f_scale"]] = 1.0 / float(np.max(peak_scale))
     elif setup.objective == "effort":
+        weights, source = effort_weights(setup.effort_weights, setup.effort_limit, ref)
+        pv[lay["tau_w"]] = weights
+        f0 = np.array(bt.probe(x0, pv)[1])
         pv[lay["f_scale"]] = 1.0 / max(float(f0.ravel()[0]), 1e-300)
     else:
         pv[lay["f_scale"]] = 1.0 / setup.tf
-    return peak_scale
+    return peak_scale, weights, source
 
 
 def solve_fixed_path(setup: FixedPathSetup) -> NlpResult:

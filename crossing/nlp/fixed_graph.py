@@ -119,6 +119,7 @@ def _symbolic_parameters(na: int, blocks: tuple[int, ...]) -> SimpleNamespace:
         tau_ref=par("tau_ref", na),  # epigraph row scale
         tau_lim=par("tau_lim", na),  # effort limits (rows are tau / limit in [-1, 1])
         vel_lim=par("vel_lim", na),
+        tau_w=par("tau_w", na),  # weights of the effort objective (crossing.nlp.effort_weights)
         f_scale=par("f_scale", 1),
         parts=parts,
         layout=layout,
@@ -237,7 +238,8 @@ def _grid_efforts(setup: FixedPathSetup, P, V, rows: _Rows) -> SimpleNamespace:
         if VQ is not None:
             out.qds.append((VQ * ca.mtimes(vu, rep)).T)
         if setup.objective == "effort":
-            out.obj_terms.append(T * ca.dot(ca.DM(ww[idx]), ca.sum2(tau**2)))
+            w_tau = ca.sum2(tau**2 * ca.repmat(P.tau_w.T, k, 1))
+            out.obj_terms.append(T * ca.dot(ca.DM(ww[idx]), w_tau))
     return out
 
 

@@ -150,6 +150,9 @@ class FreePathSetup:
     """Unknowns scaled to order one and balance rows to the warm start's RNEA."""
     max_wall_time: float | None = None
     """IPOPT wall-time guard [s] (None: none): past it the solve stops as solver_failed."""
+    effort_weights: np.ndarray | None = None
+    """(na,) weights w_i of the ``"effort"`` objective, the integral of sum w_i tau_i^2
+    [1/(N m)^2 or 1/N^2] (:mod:`crossing.nlp.effort_weights`); None: all 1."""
 
 
 def solve_free_path(setup: FreePathSetup) -> NlpResult:

@@ -14,7 +14,8 @@ and parameters is part of the built solver's structure):
   its side of the Type 2 locus);
 * :func:`continuity_rows`: consecutive node states on one assembly and working mode;
 * :func:`workspace_rows`: the robot's linear workspace limits;
-* :func:`objective`: effort, peak or time, scaled at the warm start, plus the jerk term.
+* :func:`objective`: effort (weighted per actuator), peak or time, scaled at the warm
+  start, plus the jerk term.
 
 The finished draft goes to :func:`crossing.nlp.free_solver.build_solver`.
 """
@@ -206,8 +207,10 @@ def objective(draft: _Draft) -> None:
     TAUm = ca.reshape(draft.TAU, na, N)
     if setup.objective == "effort":
         k1 = len(w1)
-        f1 = ca.mtimes(ca.sum1(TAUm[:, :k1] ** 2), ca.DM(w1)) * T1
-        f2 = ca.mtimes(ca.sum1(TAUm[:, k1:] ** 2), ca.DM(w2)) * T2
+        we = np.ones(na) if setup.effort_weights is None else setup.effort_weights
+        W = ca.repmat(draft.par("effort_weights", we), 1, N)
+        f1 = ca.mtimes(ca.sum1(W[:, :k1] * TAUm[:, :k1] ** 2), ca.DM(w1)) * T1
+        f2 = ca.mtimes(ca.sum1(W[:, k1:] * TAUm[:, k1:] ** 2), ca.DM(w2)) * T2
         f = f1 + f2
     elif setup.objective == "peak":
         ip = draft.par("inv_peak", 1.0 / draft.peak0)

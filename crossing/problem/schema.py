@@ -205,6 +205,18 @@ def sections(
                 note='nlp.path = "free": the point of the Type 2 locus to cross (to 1e-6); '
                 "none: a decision variable",
             ),
+            "effort_weights": Key(
+                "limit",
+                unit="1/(N m)^2 or 1/N^2",
+                default=None,
+                nullable=True,
+                positive=True,
+                bounds=(0.0, 1e12),
+                names=acts,
+                note='w_i of nlp.objective = "effort", the integral of sum w_i tau_i^2; '
+                "none: 1/limits.effort^2 when given, else 1/peak^2 of the warm-start law "
+                "per actuator; 1: the plain sum (mixes N m and N)",
+            ),
         },
         "limits": {
             "effort": Key(
