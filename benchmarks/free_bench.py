@@ -5,7 +5,7 @@ free motion itself rather than the give-way to the line), IPOPT status and itera
 IPOPT seconds, the whole warm plan (second call, the built solver cached), the first
 call's build, the objective against the fixed path's own optimum of the same objective,
 and whether every limit holds on the verification grid (joint ranges and the robot's
-LinearLimits by :func:`crossing.nlp.free_checks.grid_limit_violation`, the robot's own
+LinearLimits by :func:`crossing.free_path.grid_checks.grid_limit_violation`, the robot's own
 workspace check at every sample, limits.effort and limits.velocity re-verified). Then
 IPOPT time and iterations against the number of intervals (five-bar, min effort), and
 the five-bar's free minimum time under 0.3435 N m against the fixed path's true
@@ -16,7 +16,7 @@ with the 1-minute load average beside them; compare them as ratios in one run. T
 plan is the second call of the same problem (the best of the second to fourth when they
 take under QUICK_REPEAT_S): the built solver is cached, and the first
 solve of each level of intervals starts from the effort bounds the first call's
-refinement ended with (same optimum, see crossing/methods/_free_solve.py).
+refinement ended with (same optimum, see crossing/free_path/solve.py).
 """
 
 from __future__ import annotations
@@ -82,7 +82,7 @@ def _sets(name: str, objective: str, extra: list[str]) -> list[str]:
 
 def _limits_hold(sol, problem) -> bool:
     import crossing
-    from crossing.nlp.free_checks import grid_limit_violation
+    from crossing.free_path.grid_checks import grid_limit_violation
     from crossing.nlp.limits import limit_violations
 
     if sol.trajectory is None:
@@ -115,7 +115,7 @@ def _target(name: str) -> float | None:
 
 def _case(name: str, objective: str, extra: list[str]) -> dict:
     import crossing
-    from crossing.methods._nlp_free import objective_value
+    from crossing.free_path.verify import objective_value
 
     sets = _sets(name, objective, extra)
     fixed = crossing.plan(crossing.load_problem(name, sets), "nlp")
@@ -129,8 +129,9 @@ def _case(name: str, objective: str, extra: list[str]) -> dict:
         if w < warm_s:
             sol, warm_s, warm_cpu = again, w, c
     ex, tm = sol.extra, sol.timings or {}
-    free_v = objective_value(sol, objective) if sol.trajectory is not None else float("nan")
-    fixed_v = objective_value(fixed, objective) if fixed.trajectory is not None else float("nan")
+    w = ex.get("effort_weights")  # "effort": both under the free plan's weights
+    free_v = objective_value(sol, objective, w) if sol.trajectory is not None else float("nan")
+    fixed_v = objective_value(fixed, objective, w) if fixed.trajectory is not None else float("nan")
     target = _target(name)
     ratio = free_v / fixed_v if fixed_v == fixed_v and fixed_v else None
     return {
@@ -150,6 +151,7 @@ def _case(name: str, objective: str, extra: list[str]) -> dict:
         "target_met": None if target is None else bool(warm_s <= target or warm_cpu <= target),
         "first_plan_s": round(first_s, 3),
         "first_build_s": round(float((first.timings or {}).get("nlp_first_build", 0.0)), 3),
+        "effort_weights_from": ex.get("effort_weights_from"),
         "objective_free": free_v,
         "objective_fixed": fixed_v,
         "fixed_by": "TOPP-RA" if objective == "time" else "fixed-path NLP",

@@ -67,7 +67,7 @@ def run(quick: bool = True) -> dict:
         cases = {"effort": [], "peak": ["nlp.objective=peak"]}
         if ppeaks is not None:
             cases["time"] = ["nlp.objective=time", f"limits.effort={_limit_text(ppeaks)}"]
-        from crossing.nlp.free import EXPAND_MAX_NV
+        from crossing.free_path.nodes import EXPAND_MAX_NV
         from crossing.planning import build_mechanism
 
         if build_mechanism(base).nv <= EXPAND_MAX_NV:  # the PAMINSA's free path: see README

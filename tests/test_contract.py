@@ -147,6 +147,8 @@ def test_no_import_cycle_and_no_back_edge():
             assert not {d for d in deps if d.startswith(("crossing.methods", "crossing.planning"))}
         if m.startswith("crossing.methods"):
             assert "crossing.planning" not in deps, m
+        if m.startswith("crossing.free_path"):  # the nlp method hands it the fixed planner
+            assert not {d for d in deps if d.startswith(("crossing.methods", "crossing.planning"))}
 
 
 def test_lower_layers_never_import_higher_ones():
@@ -161,7 +163,9 @@ def test_lower_layers_never_import_higher_ones():
     for m, deps in graph.items():
         if m == "crossing.planning":
             assert not above(deps, *upper), m
-        if m.startswith(("crossing.methods", "crossing.nlp", "crossing.time_optimal")):
+        if m.startswith(
+            ("crossing.methods", "crossing.nlp", "crossing.free_path", "crossing.time_optimal")
+        ):
             assert not above(deps, "crossing.planning", *upper), m
         if m.startswith("crossing.design"):
             assert not above(deps, "crossing.api", "crossing.sweep", "crossing.cli"), m

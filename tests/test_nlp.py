@@ -134,13 +134,13 @@ def test_path_model_matches_core():
     path = LinePath(np.asarray(p.path_start, float), np.asarray(p.path_end, float))
     ana = analyse_crossing(mech, path, 1.0)
     model = fit_path_dynamics(mech, path, ana.s_star)
-    from crossing.nlp import _model_efforts
+    from crossing.nlp import model_efforts
 
     rng = np.random.default_rng(0)
     s = rng.uniform(0, 1, 20)
     s = s[np.abs(s - ana.s_star) > 0.02]
     sd, sdd = rng.uniform(0.2, 1.5, len(s)), rng.uniform(-1, 1, len(s))
-    tm = _model_efforts(model, s, sd, sdd)
+    tm = model_efforts(model, s, sd, sdd)
     for i in range(len(s)):
         x, xd, xdd = path.motion(s[i], sd[i], sdd[i])
         tc = efforts(mech, motion_state(mech, x, xd, xdd)).tau

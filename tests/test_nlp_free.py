@@ -227,7 +227,7 @@ def test_three_rrr_free_path_converges_and_keeps_its_limits(rrr_small):
 
 
 def test_grid_limit_violation_names_the_joint_and_the_instant(rrr_small):
-    from crossing.nlp.free_checks import grid_limit_violation
+    from crossing.free_path.grid_checks import grid_limit_violation
 
     fixed, _ = rrr_small
     mech = build_mechanism(load_problem(RRR))
@@ -246,9 +246,9 @@ def test_grid_limit_violation_names_the_joint_and_the_instant(rrr_small):
 def test_a_limit_broken_between_nodes_refines_that_segment(monkeypatch):
     """Every 4+4-interval motion is reported broken before ts: the planner doubles the
     first segment's intervals, re-solves from it, and verifies again (for real)."""
-    import crossing.methods._free_grid_checks as checks
-    import crossing.methods._free_solve as nf
-    from crossing.nlp.free_checks import GridViolation
+    import crossing.free_path.grid_checks as checks
+    import crossing.free_path.solve as nf
+    from crossing.free_path.grid_checks import GridViolation
 
     real = checks.grid_break
 
@@ -297,7 +297,7 @@ def test_unreachable_rest_pose_is_refused_in_one_line(capsys):
 
 
 def test_wall_time_guard_ends_with_a_clear_status(monkeypatch):
-    import crossing.methods._nlp_free as nf
+    import crossing.free_path.pipeline as nf
 
     monkeypatch.setattr(nf, "WALL_TIME", 1e-4)
     sol = plan(load_problem(PB, FREE + ["nlp.nodes=8"]), "nlp")
@@ -508,8 +508,8 @@ RRR_FREE_KIND = [
 
 
 def test_three_rrr_free_kind_changes_assembly_mode_once():
+    from crossing.free_path.grid_checks import grid_limit_violation
     from crossing.kinematics import solve_pose
-    from crossing.nlp.free_checks import grid_limit_violation
     from crossing.singularity import type2_indicator
 
     p = load_problem(RRR, RRR_FREE_KIND)

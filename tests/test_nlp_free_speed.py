@@ -1,4 +1,4 @@
-"""Node-row derivatives from SX (crossing.nlp.free_derivatives) against CasADi's own AD.
+"""Node-row derivatives from SX (crossing.free_path.derivatives) against CasADi's own AD.
 
 The free-path NLP of a big tree takes its constraint Jacobian and Hessian of the
 Lagrangian from SX functions of one node, placed in the NLP's matrices. Here the same
@@ -15,9 +15,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
-import crossing.nlp.free_draft as free_draft
-from crossing.nlp.free import draft_free_path
-from crossing.nlp.free_derivatives import derivative_functions, mapped_triplets, place
+import crossing.free_path.draft as free_draft
+from crossing.free_path.derivatives import derivative_functions, mapped_triplets, place
+from crossing.free_path.transcription import draft_free_path
 from crossing.planning import plan
 from crossing.problem import load_problem
 

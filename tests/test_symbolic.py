@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from crossing.dynamics import efforts, efforts_limit
+from crossing.free_path.nodes import node_functions
 from crossing.kinematics import joint_velocity, motion_state, solve_pose
-from crossing.nlp.free import node_functions
 from crossing.nlp.symbolic import SymbolicMechanism, time_derivative
 from crossing.planning import build_mechanism, plan
 from crossing.problem import load_problem

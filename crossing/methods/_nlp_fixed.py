@@ -12,11 +12,12 @@ import numpy as np
 
 from crossing.analysis import analyse_crossing
 from crossing.errors import ProblemError, UnreachablePoseError
-from crossing.nlp.effort_weights import weighted_effort_integral
-from crossing.nlp.fixed import FixedPathSetup, FixedPathSolver
+from crossing.nlp.effort_weights import effort_weights_text
+from crossing.nlp.fixed import FixedPathSolver
+from crossing.nlp.fixed_setup import FixedPathSetup
 from crossing.nlp.limits import joint_limit_violation, path_joint_limits
 from crossing.nlp.path_model import cached_path_dynamics, model_efforts
-from crossing.nlp.result import failure_hint, refine_limits
+from crossing.nlp.result import failure_hint, freed_timing_warning, refine_limits
 from crossing.nlp.verification import verify_sampled
 from crossing.sampling import law_remarks, sample_law, sample_times
 from crossing.solution import (
@@ -29,7 +30,7 @@ from crossing.solution import (
 )
 from crossing.timing import eighth_order_crossing_law, piecewise_crossing_law, rest_to_rest_quintic
 
-__all__ = ["NlpOptions", "options", "freed_timing_warning", "plan_fixed"]
+__all__ = ["NlpOptions", "options", "plan_fixed"]
 
 
 @dataclass(frozen=True)
@@ -66,24 +67,6 @@ def options(problem) -> NlpOptions:
             key="limits.effort",
         )
     return o
-
-
-def freed_timing_warning(problem) -> list[str]:
-    """The warning that ``nlp.objective = "time"`` frees the given timing.crossing_* keys."""
-    given = [
-        k
-        for k, v in (
-            ("timing.crossing_time", problem.crossing_time),
-            ("timing.crossing_speed", problem.crossing_speed),
-        )
-        if v is not None
-    ]
-    if problem.nlp_objective != "time" or not given:
-        return []
-    return [
-        f'nlp.objective = "time" frees {" and ".join(given)} (decision variables; the '
-        "given values are only the initial guess of the crossing instant)"
-    ]
 
 
 def _warm_law(mech, path, ana, tf, ts, sd):
@@ -258,22 +241,6 @@ def plan_fixed(problem, mech, path, *, time_optimal: bool = True) -> Solution:
         return refused("nlp", INVALID_MOTION, f"{head}; law refused: {refusal}", **kw)
     timings["verify"] = t_ver + time.perf_counter() - t1
     return _verified(problem, mech, path, ana, model, traj, notes, head, kw)
-
-
-def effort_weights_text(extra: dict, traj) -> str:
-    """``", weighted ... (weights from ...)"`` for an ``"effort"`` plan's message, else "".
-
-    Also sets ``extra["effort_objective"]``: the weighted integral on the samples.
-    """
-    w = extra.get("effort_weights")
-    if extra.get("objective") != "effort" or w is None:
-        return ""
-    extra["effort_objective"] = weighted_effort_integral(traj.t, traj.tau, w)
-    ws = ", ".join(f"{v:.3g}" for v in w)
-    return (
-        f", objective integral sum w tau^2 = {extra['effort_objective']:.6g} (weights w = "
-        f"{ws} from {extra['effort_weights_from']})"
-    )
 
 
 def _time_optimal(problem, mech, path, timings) -> Solution:

@@ -9,8 +9,9 @@ over actuators and time, epigraph), ``"time"`` (min tf under ``limits.effort``;
 says in a warning). For ``"effort"`` and ``"peak"``, ``timing.crossing_time`` and
 ``timing.crossing_speed`` are kept when given and are decision variables when unset.
 
-Level (b), ``nlp.path = "free"`` (:mod:`crossing.methods._nlp_free`): the task motion
-itself is optimised (:mod:`crossing.nlp.free`), warm-started from level (a).
+Level (b), ``nlp.path = "free"``: the task motion itself is optimised by the free-path
+pipeline (:mod:`crossing.free_path`: warm start, transcription, solve and refine,
+verify), warm-started from level (a), which this adapter hands it.
 
 Joint positions along a fixed path do not depend on the timing: a path that leaves the
 finite joint limits of the Pinocchio model is refused before any NLP is built. Every
@@ -21,20 +22,21 @@ from the NLP.
 
 from __future__ import annotations
 
-from crossing.methods._nlp_fixed import NlpOptions, freed_timing_warning, options, plan_fixed
+from crossing.methods._nlp_fixed import NlpOptions, options, plan_fixed
 from crossing.methods.base import Method
 from crossing.solution import Solution
 
-__all__ = ["METHOD", "NlpOptions", "options", "plan", "plan_fixed", "freed_timing_warning"]
+__all__ = ["METHOD", "NlpOptions", "options", "plan"]
 
 
 def plan(problem, mech, path) -> Solution:
     """The ``nlp`` method: the fixed path, or the free path when ``nlp.path = "free"``."""
     o = options(problem)
     if o.path == "free":
-        from crossing.methods._nlp_free import plan_free  # CasADi's SX twin of the robot
+        from crossing.free_path.pipeline import plan_free  # CasADi's SX twin of the robot
 
-        return plan_free(problem, mech, path)
+        # the fixed-path planner is the free path's warm start and its give-way reference
+        return plan_free(problem, mech, path, plan_fixed)
     return plan_fixed(problem, mech, path)
 
 

@@ -2,9 +2,11 @@
 
 * :mod:`crossing.nlp.fixed`: the timing ``s(t)`` along a fixed path, with the path
   dynamics ``tau = A(s) s_dd + B(s) s_d^2 + C(s)`` and the crossing pole factored out
-  (:mod:`crossing.nlp.path_model`);
-* :mod:`crossing.nlp.free`: the task motion itself, with the closed-loop model at the
-  nodes from the symbolic twin (:mod:`crossing.nlp.symbolic`);
+  (:mod:`crossing.nlp.path_model`; its statement :mod:`crossing.nlp.fixed_setup`, its
+  graph :mod:`crossing.nlp.fixed_graph`);
+* :mod:`crossing.nlp.symbolic`: the robot's CasADi twin, which the free path
+  (:mod:`crossing.free_path`, the task motion itself) holds at its nodes;
+* :mod:`crossing.nlp.effort_weights`: the per-actuator weights of the effort objective;
 * :mod:`crossing.nlp.spline` (two-segment B-splines, Gauss nodes),
   :mod:`crossing.nlp.result` (typed IPOPT results, statuses, the limit refinement),
   :mod:`crossing.nlp.verification` (the re-verification by the core),
@@ -39,5 +41,3 @@ __all__ = [
     "path_joint_limits",
     "MODEL_CACHE",
 ]
-
-_model_efforts = model_efforts  # the former private name

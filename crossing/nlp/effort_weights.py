@@ -21,7 +21,13 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["PEAK_FLOOR", "SOURCES", "effort_weights", "weighted_effort_integral"]
+__all__ = [
+    "PEAK_FLOOR",
+    "SOURCES",
+    "effort_weights",
+    "effort_weights_text",
+    "weighted_effort_integral",
+]
 
 PEAK_FLOOR = 1e-3
 """Smallest peak scale of an actuator, as a fraction of the largest actuator's peak (an
@@ -69,3 +75,19 @@ def weighted_effort_integral(t: np.ndarray, tau: np.ndarray, weights) -> float:
     tau = np.asarray(tau, float)
     w = np.ones(tau.shape[1]) if weights is None else np.asarray(weights, float)
     return float(np.trapezoid((tau**2) @ w, np.asarray(t, float)))
+
+
+def effort_weights_text(extra: dict, traj) -> str:
+    """``", weighted ... (weights from ...)"`` for an ``"effort"`` plan's message, else "".
+
+    Also sets ``extra["effort_objective"]``: the weighted integral on the samples.
+    """
+    w = extra.get("effort_weights")
+    if extra.get("objective") != "effort" or w is None:
+        return ""
+    extra["effort_objective"] = weighted_effort_integral(traj.t, traj.tau, w)
+    ws = ", ".join(f"{v:.3g}" for v in w)
+    return (
+        f", objective integral sum w tau^2 = {extra['effort_objective']:.6g} (weights w = "
+        f"{ws} from {extra['effort_weights_from']})"
+    )

@@ -11,17 +11,14 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 from types import SimpleNamespace
-from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 
 from crossing.interrupt import native_section
+from crossing.nlp.fixed_setup import FixedPathSetup, StructureKey
 from crossing.nlp.spline import basis, gauss_nodes
 from crossing.nlp.threads import single_threaded_blas
-
-if TYPE_CHECKING:
-    from crossing.nlp.fixed import FixedPathSetup, StructureKey
 
 __all__ = ["IPOPT_OPTIONS"]
 
@@ -44,7 +41,7 @@ class _Built:
     """A built NLP and the layout of its variables, parameters and rows."""
 
     solver: ca.Function
-    probe: ca.Function  # (x, p) -> (tau_all (na, N), f_raw)
+    probe: ca.Function  # (x, p) -> (tau_all (na, N), per-actuator integrals of tau^2 (1, na))
     lbg: np.ndarray
     ubg: np.ndarray
     lbx: np.ndarray
@@ -238,8 +235,8 @@ def _grid_efforts(setup: FixedPathSetup, P, V, rows: _Rows) -> SimpleNamespace:
         if VQ is not None:
             out.qds.append((VQ * ca.mtimes(vu, rep)).T)
         if setup.objective == "effort":
-            w_tau = ca.sum2(tau**2 * ca.repmat(P.tau_w.T, k, 1))
-            out.obj_terms.append(T * ca.dot(ca.DM(ww[idx]), w_tau))
+            # (1, na): each actuator's integral of tau^2 (weighted in the objective)
+            out.obj_terms.append(T * ca.mtimes(ca.DM(ww[idx]).T, tau**2))
     return out
 
 
@@ -253,7 +250,11 @@ def _crossing_limit(na: int, P, sd_x, sdd_x, sddd_x):
 
 
 def _limits_and_objective(setup: FixedPathSetup, P, V, G, rows: _Rows):
-    """Effort / velocity limit rows, the epigraph rows; returns (tau_all, raw objective)."""
+    """Effort / velocity limit rows, the epigraph rows.
+
+    Returns ``(tau_all (na, N), raw objective, (1, na) integrals of tau_i^2)``; the
+    ``"effort"`` objective is their sum weighted by the ``tau_w`` parameter.
+    """
     tau_all = ca.horzcat(*G.taus)  # (na, N)
     n_tau = tau_all.shape[1]
     if setup.effort_limit is not None:
@@ -266,11 +267,13 @@ def _limits_and_objective(setup: FixedPathSetup, P, V, G, rows: _Rows):
         rows.add(ca.vec((tau_all - V.z) / ref), -ca.inf, 0.0)
         rows.add(ca.vec((tau_all + V.z) / ref), 0.0, ca.inf)
         f_raw = V.z
-    elif setup.objective == "effort":
-        f_raw = ca.sum1(ca.vertcat(*G.obj_terms))
-    else:
+    f_act = ca.SX.zeros(1, tau_all.shape[0])
+    if setup.objective == "effort":
+        f_act = ca.sum1(ca.vertcat(*G.obj_terms))
+        f_raw = ca.mtimes(f_act, P.tau_w)
+    elif setup.objective != "peak":
         f_raw = V.T1 + V.T2
-    return tau_all, f_raw
+    return tau_all, f_raw, f_act
 
 
 def _build(setup: FixedPathSetup, key: StructureKey) -> _Built:
@@ -285,7 +288,7 @@ def _build(setup: FixedPathSetup, key: StructureKey) -> _Built:
     if setup.enforce_crossing:
         G.taus.append(_crossing_limit(na, P, sd_x, sdd_x, sddd_x))
         G.tau_s_index.append(-1)
-    tau_all, f_raw = _limits_and_objective(setup, P, V, G, rows)
+    tau_all, f_raw, f_act = _limits_and_objective(setup, P, V, G, rows)
     x = ca.vertcat(*V.xs, *G.lift_vars)
     pv = ca.vertcat(*[ca.vec(q) for q in P.parts])
     gg = ca.vertcat(*rows.g)
@@ -303,7 +306,7 @@ def _build(setup: FixedPathSetup, key: StructureKey) -> _Built:
     single_threaded_blas()  # IPOPT's MUMPS gains nothing from more (crossing.nlp.threads)
     with native_section():  # seconds of C++: Ctrl-C must not wait for it
         solver = ca.nlpsol("crossing_fixed", "ipopt", nlp, opts)
-    probe = ca.Function("probe", [x, pv], [tau_all, f_raw])
+    probe = ca.Function("probe", [x, pv], [tau_all, f_act])
     return _Built(
         solver=solver,
         probe=probe,

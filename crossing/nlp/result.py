@@ -22,6 +22,7 @@ __all__ = [
     "solution_status",
     "NlpResult",
     "failure_hint",
+    "freed_timing_warning",
     "refine_limits",
     "REFINE_MAX",
     "REFINE_RTOL",
@@ -179,3 +180,21 @@ def refine_limits(
             solve_time=nxt.solve_time + res.solve_time,
         )
     return res, traj, bad, n, t_samp
+
+
+def freed_timing_warning(problem) -> list[str]:
+    """The warning that ``nlp.objective = "time"`` frees the given timing.crossing_* keys."""
+    given = [
+        k
+        for k, v in (
+            ("timing.crossing_time", problem.crossing_time),
+            ("timing.crossing_speed", problem.crossing_speed),
+        )
+        if v is not None
+    ]
+    if problem.nlp_objective != "time" or not given:
+        return []
+    return [
+        f'nlp.objective = "time" frees {" and ".join(given)} (decision variables; the '
+        "given values are only the initial guess of the crossing instant)"
+    ]

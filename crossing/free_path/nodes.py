@@ -9,14 +9,14 @@ What is here:
 * :func:`locus_function`: ``det [Jc; S]``, whose sign tells the side of the Type 2 locus;
 * the per-process cache of both, keyed by :func:`_fingerprint` (a digest of the model),
   and of their SX derivatives (:func:`_cached_node_calls`, through
-  :mod:`crossing.nlp.free_derivatives`).
+  :mod:`crossing.free_path.derivatives`).
 
 How the pieces of the free-path NLP connect (each module imports only those before it):
-this module (node functions) -> :mod:`crossing.nlp.free_draft` (the unknowns, their
-bounds, guess and scales) -> :mod:`crossing.nlp.free_rows` (the constraint rows and the
+this module (node functions) -> :mod:`crossing.free_path.draft` (the unknowns, their
+bounds, guess and scales) -> :mod:`crossing.free_path.rows` (the constraint rows and the
 objective, which map these node functions over the nodes) ->
-:mod:`crossing.nlp.free_solver` (IPOPT on the finished draft, its runner and cache);
-:mod:`crossing.nlp.free` runs the steps in order.
+:mod:`crossing.free_path.solver` (IPOPT on the finished draft, its runner and cache);
+:mod:`crossing.free_path.transcription` runs the steps in order.
 """
 
 from __future__ import annotations
@@ -27,16 +27,16 @@ from collections import OrderedDict
 import casadi as ca
 import numpy as np
 
-from crossing.nlp.free_derivatives import node_call
+from crossing.free_path.derivatives import node_call
 from crossing.nlp.symbolic import SymbolicMechanism, time_derivative
 
 EXPAND_MAX_NV = 10
 """Largest tree (nv) planned as a small one: the locus-side rows (the determinant of an
 nv x nv stack, in SX) and one stage at nlp.nodes; bigger trees (the PAMINSA, nv = 31)
-start at 8 intervals (:mod:`crossing.methods._nlp_free`). Which graph is expanded to SX
-is :data:`crossing.nlp.free_draft.WHOLE_SX_MAX_NV`."""
+start at 8 intervals (:mod:`crossing.free_path.pipeline`). Which graph is expanded to SX
+is :data:`crossing.free_path.draft.WHOLE_SX_MAX_NV`."""
 CACHE_SIZE = 8
-"""Built free-path solvers (:mod:`crossing.nlp.free_solver`) and node functions (here)
+"""Built free-path solvers (:mod:`crossing.free_path.solver`) and node functions (here)
 kept per process, by structure."""
 _NODE_FUNCTIONS: OrderedDict = OrderedDict()
 

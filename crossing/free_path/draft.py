@@ -12,13 +12,13 @@ What is here:
   the warm motion) and :func:`_block_scale` (the typical magnitudes that make every
   block of unknowns order one).
 
-How the pieces connect: :mod:`crossing.nlp.free` makes a draft of a
-:class:`~crossing.nlp.free.FreePathSetup`, runs the two steps here, then the row steps
-of :mod:`crossing.nlp.free_rows` (which add rows and the objective through
+How the pieces connect: :mod:`crossing.free_path.transcription` makes a draft of a
+:class:`~crossing.free_path.statement.FreePathSetup`, runs the two steps here, then the row steps
+of :mod:`crossing.free_path.rows` (which add rows and the objective through
 :meth:`_Draft.eq`, :meth:`_Draft.ineq` and :meth:`_Draft.par`, and the node rows from
-:mod:`crossing.nlp.free_nodes`), and hands the finished draft to
-:func:`crossing.nlp.free_solver.build_solver`. The orchestration (warm start, trust
-boxes, refinement, verification) is in :mod:`crossing.methods._nlp_free`.
+:mod:`crossing.free_path.nodes`), and hands the finished draft to
+:func:`crossing.free_path.solver.build_solver`. The orchestration (warm start, trust
+boxes, refinement, verification) is in :mod:`crossing.free_path.pipeline`.
 """
 
 from __future__ import annotations
@@ -34,13 +34,13 @@ from crossing.nlp.spline import basis, gauss_nodes
 from crossing.singularity import uncontrollable_motion
 
 if TYPE_CHECKING:
-    from crossing.nlp.free import FreePathSetup
+    from crossing.free_path.statement import FreePathSetup
 
 WHOLE_SX_MAX_NV = 4
 """Largest tree (nv) whose whole free-path NLP is expanded to SX by default (the
 five-bar, nv = 4: 0.8 s to build, the fastest per iteration). Above, the MX graph of
 mapped node functions keeps, with the derivatives of the node rows from SX functions of
-one node (:mod:`crossing.nlp.free_derivatives`). Measured: expanding the PAMINSA's NLP
+one node (:mod:`crossing.free_path.derivatives`). Measured: expanding the PAMINSA's NLP
 does not finish in 8 min; the 3-RRR (nv = 9) builds in 0.4 s instead of 4.5 s and its
 warm plans take 1.0 / 2.4 / 4.4 s instead of 1.5 / 2.7 / 5.6 s (effort / peak / time)."""
 
@@ -83,19 +83,20 @@ def _block_scale(values: np.ndarray, floor: float = 1e-3) -> np.ndarray:
 class _Draft:
     """The free-path NLP while it is assembled: variables, rows, bounds, parameters, guess.
 
-    :func:`crossing.nlp.free.draft_free_path` runs the steps in order: :meth:`segments`,
-    :meth:`variables`, then (:mod:`crossing.nlp.free_rows`)
-    :func:`~crossing.nlp.free_rows.ends_and_junction`,
-    :func:`~crossing.nlp.free_rows.node_rows`,
-    :func:`~crossing.nlp.free_rows.continuity_rows`,
-    :func:`~crossing.nlp.free_rows.workspace_rows`,
-    :func:`~crossing.nlp.free_rows.objective`; :func:`crossing.nlp.free.build_free_path`
-    then builds the solver (:func:`crossing.nlp.free_solver.build_solver`). Every number
-    that differs between problems of one structure (poses, durations, limits, scales) is
-    a bound or a parameter, so that one built IPOPT solver serves them all.
+    :func:`~crossing.free_path.transcription.draft_free_path` runs the steps in order:
+    :meth:`segments`, :meth:`variables`, then (:mod:`crossing.free_path.rows`)
+    :func:`~crossing.free_path.rows.ends_and_junction`,
+    :func:`~crossing.free_path.rows.node_rows`,
+    :func:`~crossing.free_path.rows.continuity_rows`,
+    :func:`~crossing.free_path.rows.workspace_rows`,
+    :func:`~crossing.free_path.rows.objective`;
+    :func:`~crossing.free_path.transcription.build_free_path` then builds the solver
+    (:func:`crossing.free_path.solver.build_solver`). Every number that differs between
+    problems of one structure (poses, durations, limits, scales) is a bound or a
+    parameter, so that one built IPOPT solver serves them all.
 
     Attributes (filled by the steps, read by the later ones and by
-    :mod:`crossing.nlp.free_derivatives`): ``sym`` the MX unknown blocks, ``blocks``
+    :mod:`crossing.free_path.derivatives`): ``sym`` the MX unknown blocks, ``blocks``
     name -> (first index, size) in IPOPT's unknowns, ``scales`` / ``scale_sym`` their
     (n,) scales (numeric / as parameters), ``lbx``, ``ubx``, ``x0`` bounds and guess of
     the scaled unknowns, ``g``, ``lbg``, ``ubg`` the row blocks and their bounds,

@@ -1,6 +1,6 @@
 """Steps 2-3 of the free-path plan: solve with the deviation homotopy, then refine.
 
-:func:`solve_and_refine` runs the loop of :func:`crossing.methods._nlp_free.plan_free`:
+:func:`solve_and_refine` runs the loop of :func:`crossing.free_path.pipeline.plan_free`:
 
 1. build (or reuse) the NLP of the current intervals and solve it inside a box around
    the warm path (:func:`solve_homotopy`);
@@ -9,7 +9,7 @@
    bounds tightened by the measured ratio (:func:`crossing.nlp.result.refine_limits`);
 3. where they are exceeded by more (or still, after those re-solves), or a joint limit,
    a ``LinearLimit`` or the Type 2 locus is met between the nodes
-   (:func:`crossing.methods._free_grid_checks.check_motion`), double the intervals of
+   (:func:`crossing.free_path.grid_checks.check_motion`), double the intervals of
    the segment where it happened and solve from there (up to
    :data:`GRID_REFINEMENTS` times); on trees too big to expand (no locus-side rows) a
    motion meeting the locus besides ts is first solved again in the narrower boxes of
@@ -18,7 +18,7 @@
 
 What a solved motion is checked for on the grid (the samples, the locus met besides ts,
 the joint and linear limits, the overshoot of ``limits.*``) is
-:mod:`crossing.methods._free_grid_checks`; this module decides what to solve next from
+:mod:`crossing.free_path.grid_checks`; this module decides what to solve next from
 its answers (the homotopy's boxes, the tightenings, the doublings, the memo).
 
 A re-plan of the same problem starts each solve from the effort bounds its last
@@ -39,8 +39,9 @@ from typing import Any
 import numpy as np
 
 from crossing.errors import UnreachablePoseError
-from crossing.methods._free_grid_checks import check_motion, grid_sampler, other_crossings
-from crossing.nlp.free import build_free_path, warm_states_from
+from crossing.free_path.grid_checks import check_motion, grid_sampler, other_crossings
+from crossing.free_path.transcription import build_free_path
+from crossing.free_path.warm import warm_states_from
 from crossing.nlp.result import REFINE_MAX, refine_limits
 from crossing.path import TimedPath
 
@@ -59,7 +60,7 @@ __all__ = [
 TRUST_SMALL_TREE: tuple[float | None, ...] = (1.0,)
 """The deviation homotopy on trees with the locus-side rows (nv <= EXPAND_MAX_NV): the
 control points stay within these fractions of the chord of the warm start's (None: the
-loose box of :mod:`crossing.nlp.free`); the next box is tried, warm, only while the
+loose box of :mod:`crossing.free_path.transcription`); the next box is tried, warm, only while the
 solution touches the current one. Measured (8 intervals on the 3-RRR, 40 on the
 five-bar): starting at 1 chord gives the optimum a 0.25-chord box then 1 chord gave, to
 1e-9, in 16-24 iterations instead of 26-47."""
@@ -130,7 +131,7 @@ def solve_homotopy(solver, steps) -> list:
     """Solve inside a box around the warm path, widened while the solution touches it.
 
     Args:
-        solver: a built :class:`crossing.nlp.free.FreePathSolver`.
+        solver: a built :class:`crossing.free_path.solver.FreePathSolver`.
         steps: the boxes (fractions of the chord, None: loose), narrowest first.
 
     Returns:
@@ -182,7 +183,7 @@ def solve_and_refine(problem, mech, setup, q_ref, fingerprint: str) -> Outcome:
     Args:
         problem: the problem (``nlp.nodes``, ``limits.*``, ``plan.samples``).
         mech: its mechanism.
-        setup: the first solve's :class:`crossing.nlp.free.FreePathSetup`.
+        setup: the first solve's :class:`crossing.free_path.statement.FreePathSetup`.
         q_ref: (nq,) reference configuration of the grid checks (None: the first sample).
         fingerprint: digest of the robot model (keys the remembered bounds).
 

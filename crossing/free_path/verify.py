@@ -13,8 +13,8 @@ import numpy as np
 
 from crossing.analysis import analyse_crossing
 from crossing.errors import CrossingError
-from crossing.nlp.effort_weights import weighted_effort_integral
-from crossing.nlp.result import failure_hint
+from crossing.nlp.effort_weights import effort_weights_text, weighted_effort_integral
+from crossing.nlp.result import failure_hint, freed_timing_warning
 from crossing.nlp.verification import verify_sampled
 from crossing.path import LinePath, TimedPath
 from crossing.solution import INVALID_MOTION, refused, sampled_solution
@@ -54,19 +54,17 @@ def _scan_points(s_cross: float, n: int = 201) -> int:
 
 
 def verified_solution(problem, mech, out, warm, extra: dict, timings: dict, wall_time: float):
-    """The Solution of a refined free-path result (:class:`~._free_solve.Outcome`).
+    """The Solution of a refined free-path result (:class:`~crossing.free_path.solve.Outcome`).
 
     Args:
         problem: the problem.
         mech: its mechanism.
         out: the solve-and-refine outcome.
-        warm: the :class:`~._free_warm.WarmStart` (its analysis reported on failure).
+        warm: the :class:`~crossing.free_path.warm.WarmStart` (its analysis reported on failure).
         extra: the Solution's ``extra``, filled in place.
         timings: the Solution's ``timings`` [s], filled in place.
         wall_time: IPOPT's wall-time guard [s] (named when it stopped the solve).
     """
-    from crossing.methods._nlp_fixed import effort_weights_text, freed_timing_warning
-
     res, traj, obj = out.res, out.traj, problem.nlp_objective
     lim, vlim = problem.effort_limit, problem.velocity_limit
     head = (

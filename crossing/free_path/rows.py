@@ -1,23 +1,23 @@
 """The free-path NLP's constraint rows and objective, added to a :class:`_Draft` in steps.
 
-Each step is a function of the draft (as :func:`crossing.nlp.free_derivatives.node_rows_sx`
+Each step is a function of the draft (as :func:`crossing.free_path.derivatives.node_rows_sx`
 is) that reads the unknowns :meth:`_Draft.variables` made and adds rows through
 :meth:`_Draft.eq` / :meth:`_Draft.ineq` and parameters through :meth:`_Draft.par`;
-:func:`crossing.nlp.free.draft_free_path` runs them in this order (the order of the rows
-and parameters is part of the built solver's structure):
+:func:`crossing.free_path.transcription.draft_free_path` runs them in this order (the
+order of the rows and parameters is part of the built solver's structure):
 
 * :func:`ends_and_junction`: rest at both ends, the C3 junction at ``ts``, the crossing
   point and the chord rate there;
 * :func:`node_rows`: the closed-loop model at every node and at the crossing node, from
-  the node functions of :mod:`crossing.nlp.free_nodes` (mapped MX, or SX derivatives
-  placed by :mod:`crossing.nlp.free_derivatives`), then :func:`side_rows` (each node on
+  the node functions of :mod:`crossing.free_path.nodes` (mapped MX, or SX derivatives
+  placed by :mod:`crossing.free_path.derivatives`), then :func:`side_rows` (each node on
   its side of the Type 2 locus);
 * :func:`continuity_rows`: consecutive node states on one assembly and working mode;
 * :func:`workspace_rows`: the robot's linear workspace limits;
 * :func:`objective`: effort (weighted per actuator), peak or time, scaled at the warm
   start, plus the jerk term.
 
-The finished draft goes to :func:`crossing.nlp.free_solver.build_solver`.
+The finished draft goes to :func:`crossing.free_path.solver.build_solver`.
 """
 
 from __future__ import annotations
@@ -27,15 +27,16 @@ from typing import TYPE_CHECKING
 import casadi as ca
 import numpy as np
 
-from crossing.nlp.free_derivatives import node_rows_sx
-from crossing.nlp.free_nodes import _cached_node_calls, _cached_node_functions
+from crossing.free_path.derivatives import node_rows_sx
+from crossing.free_path.nodes import _cached_node_calls, _cached_node_functions
 from crossing.nlp.spline import basis
 
 if TYPE_CHECKING:
-    from crossing.nlp.free_draft import _Draft
+    from crossing.free_path.draft import _Draft
 
 SMOOTHING = 0.01
-"""Default weight of the jerk regularisation (see :class:`~crossing.nlp.free.FreePathSetup`)."""
+"""Default weight of the jerk regularisation (see
+:class:`~crossing.free_path.statement.FreePathSetup`)."""
 CROSSING_POINT_TOL = 1e-6
 """Box around ``nlp.crossing_point`` the crossing must hit [m or rad]: a point given to a
 few digits is then reachable exactly on the locus."""
@@ -78,7 +79,7 @@ def ends_and_junction(draft: _Draft) -> None:
 def node_rows(draft: _Draft, key: str) -> None:
     """The closed-loop model at every node and at the crossing node (rows scaled).
 
-    ``key``: the model's fingerprint (:func:`crossing.nlp.free_nodes._fingerprint`), under
+    ``key``: the model's fingerprint (:func:`crossing.free_path.nodes._fingerprint`), under
     which its node functions are cached. Then :func:`side_rows`.
     """
     sm, p, N = draft.setup.sm, draft.setup.degree, draft.N

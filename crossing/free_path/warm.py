@@ -1,6 +1,6 @@
 """The free path's warm start: a fixed-path optimum, along the line or a via path.
 
-Step 1 of :func:`crossing.methods._nlp_free.plan_free` (:func:`warm_start`): the
+Step 1 of :func:`crossing.free_path.pipeline.plan_free` (:func:`warm_start`): the
 fixed-path NLP's optimum of the same objective (its own B-spline law, which the free
 transcription represents: the free NLP starts from a motion it can hold), as the task
 motion ``x(t)`` and the joint states at any instant.
@@ -20,11 +20,8 @@ from typing import Any
 import numpy as np
 
 from crossing.errors import CrossingError, NotSingularError, ProblemError, UnreachablePoseError
-from crossing.kinematics import solve_pose
-from crossing.nlp.free import (
-    CROSSING_POINT_SINGULAR,
-    warm_states_from,
-)
+from crossing.free_path.rows import CROSSING_POINT_SINGULAR
+from crossing.kinematics import motion_state, solve_pose
 from crossing.path import LinePath, ViaPath
 from crossing.singularity import type2_indicator
 
@@ -155,7 +152,7 @@ VIA_TRIES = 3
 """Paths through locus points tried for the warm start (``path.kind = "free"``)."""
 
 
-def _free_kind_warm(problem, mech, chord, point):
+def _free_kind_warm(problem, mech, chord, point, plan_fixed):
     """``(path, warm, name)``: the warm start of ``path.kind = "free"``.
 
     The straight line when it stays reachable, meets the locus once and its fixed-path
@@ -168,7 +165,7 @@ def _free_kind_warm(problem, mech, chord, point):
     """
     last = None
     if _crosses_once(mech, chord):
-        last = (chord, *_warm_fixed(problem, mech, chord))
+        last = (chord, *_warm_fixed(problem, mech, chord, plan_fixed))
         if last[2] is not None:
             return last
     start, end = chord.start, chord.end
@@ -176,7 +173,7 @@ def _free_kind_warm(problem, mech, chord, point):
         if k >= VIA_TRIES:
             break
         try:
-            last = (via, *_warm_fixed(problem, mech, via))
+            last = (via, *_warm_fixed(problem, mech, via, plan_fixed))
         except CrossingError:
             continue
         if last[2] is not None:
@@ -191,16 +188,14 @@ def _free_kind_warm(problem, mech, chord, point):
     return last
 
 
-def _warm_fixed(problem, mech, path):
+def _warm_fixed(problem, mech, path, plan_fixed):
     """Fixed-path NLP solution for the warm start (same objective, then plain effort).
 
     Its own B-spline law even for ``time`` (``time_optimal=False``): measured on the
     five-bar under 0.3435 N m, the free NLP started from the TOPP-RA law of the line
     (bang-bang, which the free path's C3 spline cannot hold) stops at 1.5865 s, from the
-    B-spline law at 1.5341 s.
+    B-spline law at 1.5341 s. ``plan_fixed``: see :func:`warm_start`.
     """
-    from crossing.methods._nlp_fixed import plan_fixed
-
     fixed_pb = problem.with_overrides({"nlp.path": "fixed"})
     sol = plan_fixed(fixed_pb, mech, path, time_optimal=False)  # the NLP's own spline law
     if sol.found and sol.status == "ok":
@@ -281,7 +276,7 @@ class WarmStart:
     q_end: np.ndarray | None = None
 
 
-def warm_start(problem, mech, line, point) -> WarmStart:
+def warm_start(problem, mech, line, point, plan_fixed) -> WarmStart:
     """The free NLP's warm start (see the module docstring).
 
     Args:
@@ -290,13 +285,16 @@ def warm_start(problem, mech, line, point) -> WarmStart:
         mech: its mechanism.
         line: the problem's path (used unless ``path.kind = "free"`` finds another).
         point: (nt,) the checked ``nlp.crossing_point`` or None (picks the via path).
+        plan_fixed: the fixed-path planner, ``plan_fixed(problem, mech, path, *,
+            time_optimal)`` -> Solution (:func:`crossing.methods._nlp_fixed.plan_fixed`,
+            handed down by the ``nlp`` method: this package sits below the methods).
     """
     warm_pb = problem.with_overrides({"nlp.crossing_point": None})
     if problem.path_kind == "free":
         start, end = np.asarray(problem.path_start, float), np.asarray(problem.path_end, float)
-        line, sol, name = _free_kind_warm(warm_pb, mech, LinePath(start, end), point)
+        line, sol, name = _free_kind_warm(warm_pb, mech, LinePath(start, end), point, plan_fixed)
     else:
-        sol, name = _warm_fixed(warm_pb, mech, line)
+        sol, name = _warm_fixed(warm_pb, mech, line, plan_fixed)
     if name is None:
         return WarmStart(line, sol, None)
     tr = sol.trajectory
@@ -314,3 +312,28 @@ def warm_start(problem, mech, line, point) -> WarmStart:
         q_start=None if tr is None else tr.q_full[0],
         q_end=None if tr is None else tr.q_full[-1],
     )
+
+
+def warm_states_from(mech, path, law, guide=None):
+    """``state_at(t)`` of a law along a path (core motion states).
+
+    Args:
+        mech: the mechanism.
+        path: ``x(s)`` (a line or a :class:`~crossing.path.TimedPath`).
+        law: ``law(t, order)``: ``s(t)`` and its derivatives.
+        guide: ``(t (N,), q (N, nq))`` a sampled motion in the wanted assembly and working
+            mode (e.g. the verified warm start): each solve starts from its nearest
+            sample. Without it, from the previous call's solution (continuation: fine for
+            small steps only, a large one may land in another mode).
+    """
+    cache = {"q": None}
+    gt, gq = (None, None) if guide is None else (np.asarray(guide[0]), np.asarray(guide[1]))
+
+    def state_at(t: float):
+        x, xd, xdd = path.motion(float(law(t, 0)), float(law(t, 1)), float(law(t, 2)))
+        q0 = cache["q"] if gt is None else gq[int(np.argmin(np.abs(gt - t)))]
+        st = motion_state(mech, x, xd, xdd, q0, check_workspace=False)
+        cache["q"] = st.q
+        return st
+
+    return state_at

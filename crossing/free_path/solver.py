@@ -5,7 +5,7 @@ What is here:
 * :func:`solver_key`: what a built solver depends on (the model's fingerprint and the
   draft's structure, not its numbers);
 * :func:`build_solver`: IPOPT on the draft's graph (or the one already built for its
-  key, from a per-process cache of :data:`~crossing.nlp.free_nodes.CACHE_SIZE`
+  key, from a per-process cache of :data:`~crossing.free_path.nodes.CACHE_SIZE`
   structures), with the options measured for these NLPs, and a runner that applies the
   effort bounds and trust box of each solve and turns IPOPT's output into an
   :class:`~crossing.nlp.result.NlpResult` (task motion, node states, crossing node);
@@ -13,10 +13,10 @@ What is here:
   :meth:`~FreePathSolver.resolve` warm);
 * :func:`clear_cache`: forget every built solver and node function.
 
-How the pieces connect: :func:`crossing.nlp.free.build_free_path` drafts the NLP
-(:mod:`crossing.nlp.free_draft`, :mod:`crossing.nlp.free_rows`) and calls
+How the pieces connect: :func:`crossing.free_path.transcription.build_free_path` drafts the NLP
+(:mod:`crossing.free_path.draft`, :mod:`crossing.free_path.rows`) and calls
 :func:`build_solver` with :func:`solver_key`; the orchestration (warm start, trust boxes,
-refinement, verification) in :mod:`crossing.methods._nlp_free` calls the solver.
+refinement, verification) in :mod:`crossing.free_path.pipeline` calls the solver.
 """
 
 from __future__ import annotations
@@ -29,15 +29,15 @@ from typing import TYPE_CHECKING
 import casadi as ca
 import numpy as np
 
+from crossing.free_path.derivatives import derivative_functions
+from crossing.free_path.nodes import CACHE_SIZE, EXPAND_MAX_NV, clear_node_cache
 from crossing.interrupt import native_section
-from crossing.nlp.free_derivatives import derivative_functions
-from crossing.nlp.free_nodes import CACHE_SIZE, EXPAND_MAX_NV, clear_node_cache
 from crossing.nlp.result import NlpResult
 from crossing.nlp.spline import TwoSegmentMotion
 from crossing.nlp.threads import single_threaded_blas
 
 if TYPE_CHECKING:
-    from crossing.nlp.free_draft import _Draft
+    from crossing.free_path.draft import _Draft
 
 MUMPS_PIVOT_ORDER = 4
 """MUMPS ordering of the KKT systems (4: PORD; IPOPT's default, 7, lets MUMPS choose)."""
@@ -50,7 +50,7 @@ class FreePathSolver:
     """A built free-path NLP: :meth:`solve` from the warm start, :meth:`resolve` warm.
 
     ``draft``: the :class:`_Draft` it was built from (e.g. ``n_side``, the nodes held on
-    their side of the locus, which :mod:`crossing.methods._free_solve` reads).
+    their side of the locus, which :mod:`crossing.free_path.solve` reads).
     """
 
     def __init__(self, run, x0: np.ndarray, effort_limit, draft=None):
@@ -89,7 +89,7 @@ def clear_cache() -> None:
 def solver_key(draft: _Draft, fp: str) -> tuple:
     """What a built solver depends on: the model and the structure, not the numbers.
 
-    ``fp``: the model's fingerprint (:func:`crossing.nlp.free_nodes._fingerprint`).
+    ``fp``: the model's fingerprint (:func:`crossing.free_path.nodes._fingerprint`).
     """
     setup = draft.setup
     return (
@@ -105,8 +105,8 @@ def build_solver(draft: _Draft, t_build: float, key: tuple) -> FreePathSolver:
     """IPOPT on the assembled NLP (cached per structure), and its runner.
 
     Args:
-        draft: the finished draft (every step of :func:`crossing.nlp.free.draft_free_path`
-            run).
+        draft: the finished draft (every step of
+            :func:`crossing.free_path.transcription.draft_free_path` run).
         t_build: :func:`time.perf_counter` when the build began (for ``build_time`` and
             ``draft_time``) [s].
         key: :func:`solver_key` of the draft: a solver built for the same key is reused
@@ -141,7 +141,7 @@ def build_solver(draft: _Draft, t_build: float, key: tuple) -> FreePathSolver:
             "ipopt.mumps_pivot_order": MUMPS_PIVOT_ORDER,
             "expand": draft.expand,
         }
-        if draft.node_blocks:  # derivatives of the node rows from SX (free_derivatives)
+        if draft.node_blocks:  # derivatives of the node rows from SX (derivatives.py)
             opts["jac_g"], opts["hess_lag"] = derivative_functions(draft, xv, pp, draft.f, g)
         if not draft.expand:
             opts["ipopt.mu_strategy"] = MX_GRAPH_MU_STRATEGY

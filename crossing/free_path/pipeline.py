@@ -1,17 +1,18 @@
-"""``nlp`` with ``nlp.path = "free"``: the task motion itself is optimised (orchestration).
+"""The free-path pipeline: :func:`plan_free`, top to bottom (``nlp.path = "free"``).
 
 :func:`plan_free` runs five named steps, one module each:
 
-1. warm start (:mod:`crossing.methods._free_warm`): the fixed-path optimum of the same
+1. warm start (:mod:`crossing.free_path.warm`): the fixed-path optimum of the same
    objective along the problem's line (or, ``path.kind = "free"``, a path through a
    locus point), as a task motion and joint states;
-2. solve (:mod:`crossing.methods._free_solve`): the transcription of
-   :mod:`crossing.nlp.free`, inside a box around the warm path (deviation homotopy);
+2. solve (:mod:`crossing.free_path.solve`): the transcription of
+   :mod:`crossing.free_path.transcription`, inside a box around the warm path
+   (deviation homotopy);
 3. refine (same module, with the grid checks of
-   :mod:`crossing.methods._free_grid_checks`): effort bounds tightened where the core's
+   :mod:`crossing.free_path.grid_checks`): effort bounds tightened where the core's
    samples exceed ``limits.*`` a little, intervals doubled where a limit or the locus is
    met between the nodes;
-4. verify (:mod:`crossing.methods._free_verify`): the Solution from the numeric core's
+4. verify (:mod:`crossing.free_path.verify`): the Solution from the numeric core's
    samples, never from the NLP;
 5. give way (same module): the line's own optimum is returned, with a warning, if it
    scores better (a safety net: the free NLP starts from it).
@@ -25,35 +26,16 @@ from collections import OrderedDict
 import numpy as np
 
 from crossing.errors import ProblemError
-from crossing.methods._free_solve import (
-    BIG_TREE_INTERVALS,
-    GRID_REFINEMENTS,
-    TRUST_BIG_TREE,
-    TRUST_SMALL_TREE,
-    solve_and_refine,
-)
-from crossing.methods._free_verify import (
-    fail,
-    no_worse_than,
-    objective_value,
-    verified_solution,
-)
-from crossing.methods._free_warm import _checked_crossing_point, _checked_end, warm_start
+from crossing.free_path.nodes import EXPAND_MAX_NV, _fingerprint
+from crossing.free_path.solve import BIG_TREE_INTERVALS, solve_and_refine
+from crossing.free_path.statement import FreePathSetup
+from crossing.free_path.verify import fail, no_worse_than, verified_solution
+from crossing.free_path.warm import _checked_crossing_point, _checked_end, warm_start
 from crossing.nlp.effort_weights import effort_weights
-from crossing.nlp.free import EXPAND_MAX_NV, FreePathSetup
-from crossing.nlp.free_nodes import _fingerprint
 from crossing.nlp.symbolic import SymbolicMechanism
 from crossing.path import ViaPath
 
-__all__ = [
-    "BIG_TREE_INTERVALS",
-    "GRID_REFINEMENTS",
-    "TRUST_BIG_TREE",
-    "TRUST_SMALL_TREE",
-    "WALL_TIME",
-    "objective_value",
-    "plan_free",
-]
+__all__ = ["WALL_TIME", "plan_free"]
 
 WALL_TIME = 600.0
 """IPOPT wall-time guard per solve [s]: past it the plan ends solver_failed and says so."""
@@ -164,7 +146,7 @@ def _setup(problem, sm, warm, point) -> FreePathSetup:
     )
 
 
-def _line_optimum(problem, mech, warm, coarse=False):
+def _line_optimum(problem, mech, warm, plan_fixed, coarse=False):
     """The line's own optimum of the objective, for the give-way rule.
 
     For ``time`` the true minimum time of the line (TOPP-RA), not the warm start's
@@ -172,14 +154,20 @@ def _line_optimum(problem, mech, warm, coarse=False):
     """
     if problem.nlp_objective != "time" and not coarse:
         return warm.solution
-    from crossing.methods._nlp_fixed import plan_fixed
-
     best = plan_fixed(problem.with_overrides({"nlp.path": "fixed"}), mech, warm.path)
     return best if best.found and best.status == "ok" else warm.solution
 
 
-def plan_free(problem, mech, path):
-    """The ``nlp`` method with ``nlp.path = "free"`` (see the module docstring)."""
+def plan_free(problem, mech, path, plan_fixed):
+    """The ``nlp`` method with ``nlp.path = "free"`` (see the module docstring).
+
+    Args:
+        problem: the problem (``nlp.*``, ``limits.*``, ``timing.*``, ``path.*``).
+        mech: its mechanism.
+        path: the problem's path x(s) (the line).
+        plan_fixed: the fixed-path planner (``plan_fixed(problem, mech, path, *,
+            time_optimal=True)`` -> Solution): the warm start and the give-way reference.
+    """
     point = _checked(problem, mech)
     obj = problem.nlp_objective
     timings: dict[str, float] = {}
@@ -189,7 +177,7 @@ def plan_free(problem, mech, path):
     # 892 iterations and refused; from the 8-node law 20 + 25 iterations, converged)
     coarse = mech.nv > EXPAND_MAX_NV and int(problem.nlp_nodes) > BIG_TREE_INTERVALS
     warm_pb = problem.with_overrides({"nlp.nodes": BIG_TREE_INTERVALS}) if coarse else problem
-    warm = warm_start(warm_pb, mech, path, point)  # step 1
+    warm = warm_start(warm_pb, mech, path, point, plan_fixed)  # step 1
     timings["warm_start"] = time.perf_counter() - t0
     extra: dict = {"objective": obj, "path": "free", "warm_start": warm.name}
     if isinstance(warm.path, ViaPath):
@@ -217,6 +205,6 @@ def plan_free(problem, mech, path):
     if not sol.found:
         return sol
     t0 = time.perf_counter()
-    best = _line_optimum(problem, mech, warm, coarse)
+    best = _line_optimum(problem, mech, warm, plan_fixed, coarse)
     timings["line_optimum"] = time.perf_counter() - t0
     return no_worse_than(sol, best, problem)  # step 5

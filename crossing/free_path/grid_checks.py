@@ -1,36 +1,123 @@
 """What a solved free-path motion is checked for on the verification grid (step 3).
 
-The refinement loop of :mod:`crossing.methods._free_solve` samples every solved motion
+The refinement loop of :mod:`crossing.free_path.solve` samples every solved motion
 with the numeric core (:func:`grid_sampler`) and asks of the samples, between the NLP's
 nodes (:func:`check_motion`):
 
 * does it meet the Type 2 locus besides the planned crossing (:func:`other_crossings`)?
-* does it break a joint range or a ``LinearLimit`` (:func:`grid_break`, on top of
-  :func:`crossing.nlp.free_checks.grid_limit_violation`)?
+* does it break a joint range or a ``LinearLimit`` (:func:`grid_break`, on the limit
+  arithmetic of :func:`grid_limit_violation`: the exact limits, no margin, on given
+  joint samples, and the worst excess as a :class:`GridViolation`)?
 * does an effort or velocity peak still exceed ``limits.*`` after the bound tightenings
   (:func:`_overshoot`)?
 
 and on which side of ts, so that the loop knows which segment's intervals to double.
-
-Not to be confused with :mod:`crossing.nlp.free_checks`: that module, in the NLP layer,
-holds only the limit arithmetic on given joint samples (:class:`GridViolation`,
-:func:`grid_limit_violation`); this one, in the methods layer, turns a solved NLP result
-into samples (re-solving the poses when the core refused one) and runs every check of
-the refinement on them.
+The NLP bounds the joint positions and the linear limits at its nodes only; between
+nodes the motion may break them, which these checks find on the samples.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
 from crossing.errors import UnreachablePoseError
 from crossing.kinematics import solve_pose
-from crossing.nlp.free_checks import GridViolation, grid_limit_violation
+from crossing.nlp.limits import joint_position_bounds
 from crossing.nlp.result import REFINE_RTOL
 from crossing.path import TimedPath
 from crossing.sampling import sample_law, sample_times
 
-__all__ = ["check_motion", "grid_break", "grid_sampler", "other_crossings"]
+__all__ = [
+    "GRID_TOL",
+    "GridViolation",
+    "check_motion",
+    "grid_break",
+    "grid_limit_violation",
+    "grid_sampler",
+    "other_crossings",
+]
+
+
+GRID_TOL = 1e-9
+"""Accepted excess over a joint or linear limit on the grid [rad or m]."""
+
+
+@dataclass(frozen=True)
+class GridViolation:
+    """The worst broken joint or linear limit of a sampled motion.
+
+    Attributes:
+        message: one line naming the limit, the value, the bounds and the instant.
+        t: instant of the worst excess [s]; excess: by how much [rad or m].
+        name: the joint or the linear limit.
+    """
+
+    message: str
+    t: float
+    excess: float
+    name: str
+
+
+def _joint_names(mech) -> list[str]:
+    m = mech.model
+    names = [f"q[{i}]" for i in range(m.nq)]
+    for j in range(1, m.njoints):
+        for k in range(m.nqs[j]):
+            names[m.idx_qs[j] + k] = str(m.names[j])
+    return names
+
+
+def grid_limit_violation(mech, t, q, q_ref=None, tol: float = GRID_TOL) -> GridViolation | None:
+    """The worst excess of a sampled joint motion over the joint and linear limits.
+
+    The model's finite joint limits and the robot's
+    :class:`~crossing.mechanism.LinearLimit` s, exact (no margin); None when every sample
+    holds.
+
+    Args:
+        mech: the mechanism (``model`` joint limits, ``linear_limits``).
+        t: (N,) sample instants [s].
+        q: (N, nq) joint positions [rad, m].
+        q_ref: (nq,) configuration picking the angle branch of the linear limits
+            (default: the first sample).
+        tol: accepted excess [rad or m].
+    """
+    t = np.asarray(t, float)
+    q = np.atleast_2d(np.asarray(q, float))
+    worst: GridViolation | None = None
+    lo, hi = joint_position_bounds(mech)
+    ex = np.maximum(lo - q, q - hi)  # (N, nq), -inf where unbounded
+    ex[~np.isfinite(ex)] = -np.inf
+    if ex.size and np.max(ex) > tol:
+        k, i = np.unravel_index(int(np.argmax(ex)), ex.shape)
+        name = _joint_names(mech)[i]
+        worst = GridViolation(
+            f"joint {name} reaches {q[k, i]:.6g} at t = {t[k]:.6g} s, outside its limits "
+            f"[{lo[i]:.6g}, {hi[i]:.6g}] of the model",
+            float(t[k]),
+            float(ex[k, i]),
+            name,
+        )
+    if mech.linear_limits is not None:
+        lin = list(mech.linear_limits(q[0] if q_ref is None else q_ref))
+        if lin:
+            A = np.array([lim.row for lim in lin])
+            lo_l = np.array([lim.lower for lim in lin])
+            hi_l = np.array([lim.upper for lim in lin])
+            v = q @ A.T
+            exl = np.maximum(lo_l - v, v - hi_l)
+            if np.max(exl) > tol and (worst is None or np.max(exl) > worst.excess):
+                k, i = np.unravel_index(int(np.argmax(exl)), exl.shape)
+                worst = GridViolation(
+                    f"{lin[i].name} reaches {v[k, i]:.6g} at t = {t[k]:.6g} s, outside "
+                    f"[{lo_l[i]:.6g}, {hi_l[i]:.6g}]",
+                    float(t[k]),
+                    float(exl[k, i]),
+                    lin[i].name,
+                )
+    return worst
 
 
 def other_crossings(traj) -> list[float]:
