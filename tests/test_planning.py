@@ -124,7 +124,7 @@ def test_reverification_of_the_thesis_plan(thesis_solution, five_bar):
 
 def test_public_law_checks(thesis_solution, five_bar, five_bar_problem):
     from crossing.path import LinePath
-    from crossing.planning import law_remarks, locus_times
+    from crossing.sampling import law_remarks, locus_times
 
     sol = thesis_solution
     path = LinePath(five_bar_problem.path_start, five_bar_problem.path_end)
@@ -136,7 +136,7 @@ def test_public_law_checks(thesis_solution, five_bar, five_bar_problem):
 
 
 def test_sampled_solution_refuses_a_second_crossing(thesis_solution):
-    from crossing.planning import refused, sampled_solution
+    from crossing.solution import refused, sampled_solution
 
     sol = thesis_solution
     kw = dict(law=sol.law, analysis=sol.analysis, crossing_time=sol.crossing_time)
@@ -303,3 +303,37 @@ def test_plan_method_choices_are_the_registry():
     with pytest.raises(ProblemError, match="plan.method must be one of") as e:
         crossing.load_problem("five_bar_thesis", ["plan.method=nope"])
     assert all(n in str(e.value) for n in methods.NAMES)
+
+
+def test_no_plan_is_ok_beyond_the_tolerance_on_limits(thesis_solution, five_bar_problem):
+    """One tolerance on limits (crossing.verify.LIMIT_RTOL): a method that plans against
+    the limits and exceeds one by more than it is not ok (evidence kept, the excess
+    named); within it, ok, and the message names the excess and the tolerance."""
+    import copy
+    import dataclasses
+
+    from crossing.planning import _check_limits
+    from crossing.time_optimal import REFINE_RTOL
+    from crossing.verify import LIMIT_RTOL
+
+    assert LIMIT_RTOL == REFINE_RTOL == 1e-4  # the time optimum refines to this tolerance
+    peak = np.max(np.abs(thesis_solution.trajectory.tau), axis=0)
+
+    def checked(factor, plans_limits=True):
+        p = dataclasses.replace(five_bar_problem, effort_limit=peak / factor)
+        sol = copy.copy(thesis_solution)
+        sol.warnings = []
+        _check_limits(p, sol, plans_limits)
+        return sol
+
+    beyond = checked(1 + 3 * LIMIT_RTOL)
+    assert beyond.status == "solver_failed" and beyond.trajectory is not None
+    assert "NOT ok: beyond the tolerance 0.0001 on limits (limits.effort: q1" in beyond.message
+    within = checked(1 + 0.5 * LIMIT_RTOL)
+    assert within.status == "ok" and "limits met within the tolerance 0.0001" in within.message
+    assert "relative 5e-05" in within.message
+    clean = checked(0.5)
+    assert clean.status == "ok" and clean.message == thesis_solution.message
+    law = checked(1 + 3 * LIMIT_RTOL, plans_limits=False)
+    assert law.status == "ok" and "tolerance 0.0001" in law.warnings[0]
+    assert checked(1 + 0.5 * LIMIT_RTOL, plans_limits=False).warnings == []

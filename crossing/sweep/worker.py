@@ -4,7 +4,7 @@ The functions here are imported once per worker process (Dask pickles them by
 reference), so the caches of the planning code (robot models, fitted path dynamics,
 built NLP solvers) live as long as the worker and serve every later case.
 
-Statuses of a row: the :class:`~crossing.planning.Solution` status (``ok``,
+Statuses of a row: the :class:`~crossing.solution.Solution` status (``ok``,
 ``crossing_violated``, ``invalid_motion``, ``infeasible``, ``solver_failed``, ...), or
 ``unreachable_pose`` / ``not_singular`` / ``refused`` (``plan`` raised a
 ``CrossingError`` for this case), ``nonfinite`` (a non-finite sample: never written),
@@ -156,7 +156,7 @@ def run_packed(
     """:func:`run_batch` on pickled cases, its rows pickled: what a Dask task runs.
 
     Opaque to Dask both ways: the scheduler does not walk the cases of a task looking for
-    dependencies, nor the worker the rows measuring their size (together ~10 ms of CPU
-    per 200-case sweep on each side, measured on the benchmark's sweep).
+    dependencies, nor the worker the rows measuring their size (what that saves:
+    docs/sweep.md, "Settings of the local cluster").
     """
     return pickle.dumps(run_batch(base, pickle.loads(packed), plan_fn), pickle.HIGHEST_PROTOCOL)
