@@ -8,6 +8,8 @@ crossing time and minimum time). Derivatives in time: ``d^k s / dt^k = s^(k)(tau
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from scipy.interpolate import BSpline
 
@@ -28,13 +30,30 @@ def clamped_knots(n_intervals: int, degree: int) -> np.ndarray:
 
 
 def basis(n_intervals: int, degree: int, tau: np.ndarray, order: int) -> np.ndarray:
-    """(len(tau), n_intervals + degree) matrix of ``order``-th tau-derivatives of the basis."""
-    k = clamped_knots(n_intervals, degree)
+    """(len(tau), n_intervals + degree) matrix of ``order``-th tau-derivatives of the basis.
+
+    Read-only: the matrices depend on the structure only (intervals, degree, the
+    normalised times), so they are computed once per process and shared
+    (:data:`BASIS_CACHE_SIZE` of them), e.g. by every warm re-plan of one structure.
+    """
+    t = np.clip(np.asarray(tau, float), 0.0, 1.0)
+    return _basis(int(n_intervals), int(degree), int(order), t.shape, t.tobytes())
+
+
+BASIS_CACHE_SIZE = 512
+"""Basis matrices kept per process by :func:`basis` (the least recently used dropped)."""
+
+
+@functools.lru_cache(maxsize=BASIS_CACHE_SIZE)
+def _basis(n_intervals: int, degree: int, order: int, shape: tuple, data: bytes) -> np.ndarray:
+    t = np.frombuffer(data, float).reshape(shape)
     nb = n_intervals + degree
-    spl = BSpline(k, np.eye(nb), degree, extrapolate=True)
+    spl = BSpline(clamped_knots(n_intervals, degree), np.eye(nb), degree, extrapolate=True)
     if order:
         spl = spl.derivative(order)
-    return np.atleast_2d(spl(np.clip(np.asarray(tau, float), 0.0, 1.0)))
+    out = np.atleast_2d(spl(t))
+    out.setflags(write=False)
+    return out
 
 
 def gauss_nodes(n_intervals: int, m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -64,11 +83,10 @@ def _piece_table(c: np.ndarray, n: int, degree: int) -> list[np.ndarray]:
         0..3) in powers of ``u - mid_j``, lowest first. Exact: each piece is a polynomial
         of ``degree``, expanded about a point inside it.
     """
-    spl = BSpline(clamped_knots(n, degree), c, degree)
     mid = (np.arange(n) + 0.5) / n
     taylor = np.stack(
-        [spl.derivative(m)(mid) if m else spl(mid) for m in range(degree + 1)], axis=1
-    )  # (n, degree + 1, ...) derivatives at the midpoints
+        [np.tensordot(basis(n, degree, mid, m), c, axes=1) for m in range(degree + 1)], axis=1
+    )  # (n, degree + 1, ...) derivatives at the midpoints (linear in c: cached bases)
     fact = np.array([float(np.prod(np.arange(1, m + 1))) for m in range(degree + 1)])
     shape = (1, degree + 1) + (1,) * (taylor.ndim - 2)
     coef = taylor / fact.reshape(shape)  # (n, degree + 1, ...) Taylor coefficients
