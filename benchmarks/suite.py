@@ -3,11 +3,11 @@
 The thesis table lives in :mod:`benchmarks.thesis`, the NLP solve time against the number
 of nodes in :mod:`benchmarks.scaling` (``nlp_scaling.png``), the extra sections in
 :mod:`benchmarks.sections`; :mod:`benchmarks.report` renders the results (``report.md``,
-the README block) and :mod:`benchmarks.plots` draws them.
+the block of docs/benchmarks.md) and :mod:`benchmarks.plots` draws them.
 
 ``crossing bench [--quick] [--out DIR] [--readme]`` writes ``DIR/report.md``,
 ``DIR/results.json`` (every figure of the report) and plots; ``--readme`` replaces the
-block between the ``bench:start``/``bench:end`` markers of README.md with the headline
+block between the ``bench:start``/``bench:end`` markers of docs/benchmarks.md with the headline
 numbers (never typed by hand). Timings are ratios to one Pinocchio RNEA call measured
 in the same run, so they compare across machines.
 """
@@ -335,7 +335,7 @@ def run(quick: bool, out: Path, update_readme: bool = False) -> dict:
         out / "report.md": report(results, EXTRA_SECTIONS),
     }
     if update_readme:
-        readme = Path(__file__).resolve().parent.parent / "README.md"
+        readme = Path(__file__).resolve().parent.parent / "docs" / "benchmarks.md"
         text = readme.read_text()
         if README_START in text and README_END in text:
             a = text.index(README_START)
@@ -351,7 +351,8 @@ def cli_run(quick: bool = False, out: str | os.PathLike = "bench-out", readme: b
     Args:
         quick: the short run (fewer problems' variants, fewer repeats).
         out: output folder (created if missing).
-        readme: also rewrite the README's benchmark block.
+        readme: also rewrite the benchmark block of docs/benchmarks.md (the README's
+            headline table links to it).
     """
     if not str(out).strip():
         raise CrossingError("empty bench output folder; give a folder name", path=str(out))

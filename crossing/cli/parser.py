@@ -154,7 +154,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--quick", action="store_true", help="short run (a few minutes; the full run is longer)"
     )
     bn.add_argument("--out", default="bench-out", metavar="DIR", help="output folder")
-    bn.add_argument("--readme", action="store_true", help="rewrite the README's benchmark block")
+    bn.add_argument(
+        "--readme", action="store_true", help="rewrite the benchmark block of docs/benchmarks.md"
+    )
 
     sub.add_parser("problems", help="list the registered problems")
 
