@@ -5,6 +5,7 @@ resume, failing cases, bad input. Cases: the five-bar polynomial law on 41 sampl
 import csv
 import functools
 import json
+import math
 import os
 import subprocess
 import sys
@@ -669,7 +670,7 @@ def test_feeder_with_a_known_case_time_skips_the_probes(client):
     """A sweep remembers its time per case for the same problem and methods: run again,
     its first tasks are full size (fewer tasks), with the same rows."""
     import crossing.sweep.runner as runner
-    from crossing.sweep.schedule import MIN_BATCH, Feeder
+    from crossing.sweep.schedule import MIN_BATCH, TASK_S, Feeder
 
     grid = {"timing.crossing_speed": [0.6 + 0.02 * k for k in range(24)]}
     runner.CASE_TIMES.clear()
@@ -683,8 +684,12 @@ def test_feeder_with_a_known_case_time_skips_the_probes(client):
         "five_bar_thesis", grid, "polynomial", client=client, overrides=SETS, progress=False
     )
     assert first.drop(columns=["solve_time"]).equals(again.drop(columns=["solve_time"]))
+    # the remembered time sizes the first task (no probe of MIN_BATCH cases): half of the
+    # 12 a slot holds, unless a loaded machine made a case so slow that TASK_S caps it
     feeder = Feeder(_grid_cases(grid), 2, case_s)
-    assert len(feeder.next(0)) == 6 > MIN_BATCH  # half of the 12 a slot holds
+    assert len(feeder.next(0)) == min(6, max(1, math.floor(TASK_S / case_s)))
+    assert len(Feeder(_grid_cases(grid), 2, 1e-3).next(0)) == 6 > MIN_BATCH
+    assert len(Feeder(_grid_cases(grid), 2).next(0)) == MIN_BATCH  # unknown: a probe
 
 
 def test_chunks_for_any_worker():
