@@ -27,22 +27,29 @@ def _printer(progress: bool):
 
 
 def _cli_default_row() -> dict:
-    """``crossing design paminsa_thesis --vary robot.m_cw=0:10``, run through the CLI."""
-    import contextlib
-    import io
+    """``crossing design paminsa_thesis --vary robot.m_cw=0:10``, run as the user runs it.
+
+    A process of its own (``python -m crossing``): the benchmarks sit above the CLI and
+    never import it (the ``bench`` verb imports them).
+    """
     import json
+    import subprocess
+    import sys
     import tempfile
     from pathlib import Path
 
-    from crossing.cli import main
-
     with tempfile.TemporaryDirectory() as d:
         out = Path(d) / "design.json"
-        buf = io.StringIO()
-        with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(io.StringIO()):
-            rc = main(["design", "paminsa_thesis", "--vary", "robot.m_cw=0:10", "--out", str(out)])
+        args = ["design", "paminsa_thesis", "--vary", "robot.m_cw=0:10", "--out", str(out)]
+        run = subprocess.run(
+            [sys.executable, "-m", "crossing", *args], capture_output=True, text=True
+        )
+        rc = run.returncode
+        if rc != 0 or not out.exists():
+            raise RuntimeError(f"crossing design exited {rc}: {run.stderr.strip()[-300:]}")
         data = json.loads(out.read_text())
-    first = buf.getvalue().splitlines()[0]
+    buf = run.stdout
+    first = buf.splitlines()[0]
     return row(
         "CLI default design: smallest m_cw with a valid piecewise crossing [kg]",
         None,
