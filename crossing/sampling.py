@@ -40,6 +40,7 @@ from crossing.singularity import (
 from crossing.trajectory import Trajectory
 
 __all__ = [
+    "SEGMENT_TOL",
     "SampledTrajectory",
     "type2_signs",
     "sample_times",
@@ -49,6 +50,13 @@ __all__ = [
     "residual_of_law",
     "residual_at",
 ]
+
+SEGMENT_TOL = 1e-4
+"""The tolerance on the path segment, in its parameter ``s`` (1e-4 of the line: 28 um on
+the five-bar thesis line): a timing law that leaves [0, 1] by at most this much, or runs
+backwards over at most this much of ``s``, draws no warning from :func:`law_remarks`
+(the eighth-order thesis law dips below s = 0 by about a tenth of it just after the
+start; docs/planning.md, "The tolerance on the segment")."""
 
 
 class _DeferredIndicator:
@@ -313,16 +321,17 @@ def law_remarks(
     """(warnings, refusal) for a timing law ``s(t)`` on ``[t0, tf]`` [s].
 
     ``law(t, order)`` gives ``d^order s / dt^order`` [1/s^order] at the (n,) times ``t``;
-    it is checked on ``n`` uniform times. Leaving [0, 1] or going backwards is a warning
-    (a string of the list) while the poses stay reachable (a line extends beyond its
-    ends); an unreachable extreme pose is a refusal (the second item, else None).
+    it is checked on ``n`` uniform times. Leaving [0, 1] by more than :data:`SEGMENT_TOL`,
+    or going backwards over more than :data:`SEGMENT_TOL` of ``s``, is a warning (a string
+    of the list) while the poses stay reachable (a line extends beyond its ends); an
+    unreachable extreme pose is a refusal (the second item, else None).
     ``s_star``: the crossing's path parameter; the "runs backwards" warning then names
     the ``timing.crossing_time`` of a uniform pace through it (``s* tf``).
     """
     tt = np.linspace(t0, tf, n)
     s, sd = law(tt, 0), law(tt, 1)
     notes: list[str] = []
-    tol = 1e-9
+    tol = SEGMENT_TOL
     for k in (int(np.argmin(s)), int(np.argmax(s))):
         try:
             solve_pose(mech, path(s[k]))
@@ -332,11 +341,15 @@ def law_remarks(
         k = int(np.argmin(s)) if np.min(s) < -tol else int(np.argmax(s))
         notes.append(
             f"the law leaves the segment [0, 1] of the path: s = {s[k]:.4g} at t = {tt[k]:.4g} s"
-            " (the poses stay reachable)"
+            f" (the poses stay reachable; tolerance {tol:g})"
         )
-    if np.min(sd) < -tol * max(1.0, np.max(np.abs(sd))):
+    back = float(np.max(np.maximum.accumulate(s) - s))  # largest stretch of s run backwards
+    if back > tol and np.min(sd) < 0:
         k = int(np.argmin(sd))
-        msg = f"the law runs backwards: s_d = {sd[k]:.4g} 1/s at t = {tt[k]:.4g} s"
+        msg = (
+            f"the law runs backwards: s_d = {sd[k]:.4g} 1/s at t = {tt[k]:.4g} s (over "
+            f"{back:.3g} of s; tolerance {tol:g})"
+        )
         if s_star is not None:
             msg += (
                 f"; a timing.crossing_time near s* tf = {s_star * (tf - t0) + t0:.4g} s "

@@ -337,3 +337,47 @@ def test_no_plan_is_ok_beyond_the_tolerance_on_limits(thesis_solution, five_bar_
     law = checked(1 + 3 * LIMIT_RTOL, plans_limits=False)
     assert law.status == "ok" and "tolerance 0.0001" in law.warnings[0]
     assert checked(1 + 0.5 * LIMIT_RTOL, plans_limits=False).warnings == []
+
+
+def test_the_readme_first_command_prints_no_warning(tmp_path, capsys):
+    """The thesis law dips below s = 0 by ~1.1e-5 just after the start (within the
+    documented tolerance on the segment, crossing.sampling.SEGMENT_TOL): no warning; the
+    thesis peaks are unchanged."""
+    from crossing.cli import main
+    from crossing.sampling import SEGMENT_TOL
+
+    assert main(["plan", "five_bar_thesis", "--out", str(tmp_path / "five_bar.csv")]) == 0
+    cap = capsys.readouterr()
+    assert cap.err == "" and "peak |tau| = 0.3435, 0.3051" in cap.out
+    s = crossing.read_csv(tmp_path / "five_bar.csv")["s"]
+    assert -SEGMENT_TOL < s.min() < -1e-6  # the dip is there, within the tolerance
+    assert SEGMENT_TOL == 1e-4
+
+
+def test_law_remarks_tolerance_on_the_segment(five_bar, five_bar_problem):
+    """A law leaving [0, 1] (or running back) by less than SEGMENT_TOL: no remark; by more:
+    both remarks, naming the tolerance (an independent law, not a planned one)."""
+    from crossing.path import LinePath
+    from crossing.sampling import SEGMENT_TOL, law_remarks
+
+    path = LinePath(five_bar_problem.path_start, five_bar_problem.path_end)
+
+    def dip(m):
+        # s(t) = t^2 (3 - 2t) - d sin(pi t) on [0, 1]: starts backwards, its minimum near
+        # t = 0 is about -(d pi)^2 / 12 = -m
+        depth = np.sqrt(12 * m) / np.pi
+
+        def law(t, order):
+            t = np.asarray(t, float)
+            if order == 0:
+                return t**2 * (3 - 2 * t) - depth * np.sin(np.pi * t)
+            return 6 * t * (1 - t) - depth * np.pi * np.cos(np.pi * t)
+
+        return law
+
+    notes, bad = law_remarks(five_bar, path, dip(0.3 * SEGMENT_TOL), 0.0, 1.0)
+    assert bad is None and notes == []
+    notes, bad = law_remarks(five_bar, path, dip(3 * SEGMENT_TOL), 0.0, 1.0)
+    assert bad is None and len(notes) == 2
+    assert "leaves the segment" in notes[0] and "tolerance 0.0001" in notes[0]
+    assert notes[1].startswith("the law runs backwards") and "tolerance 0.0001" in notes[1]
