@@ -43,13 +43,15 @@ def _cli_default_row() -> dict:
             rc = main(["design", "paminsa_thesis", "--vary", "robot.m_cw=0:10", "--out", str(out)])
         data = json.loads(out.read_text())
     first = buf.getvalue().splitlines()[0]
+    window = (data.get("window") or {}).get("robot.m_cw")
+    where = f"window of clean laws [{window[0]:.4g}, {window[1]:.4g}] kg" if window else "no window"
     return row(
-        "CLI default design: smallest m_cw with a valid piecewise crossing [kg]",
+        "CLI default design: m_cw farthest from the edges of the window of clean laws [kg]",
         None,
         data["optimum"]["robot.m_cw"] if data["found"] else None,
         f"`crossing design paminsa_thesis --vary robot.m_cw=0:10` (exit {rc}, objective "
-        f"{data['objective']['name']}, {data['evaluations']} plans): '{first[:60]}...'; the "
-        "lower edge of the valid window",
+        f"{data['objective']['name']}, {data['evaluations']} plans): '{first[:60]}...'; "
+        f"the centre of the {where}",
     )
 
 

@@ -314,28 +314,59 @@ def test_residual_sensitivity_against_the_replanned_motion(paminsa):
 
 
 def test_cli_design_default_objective_on_mixed_units(tmp_path, capsys):
-    # the issue's "done when" with no flag but --vary: the PAMINSA's efforts mix N m and N
-    # and the problem has no limits.effort, so the default is added_mass, said in one line
-    # (the full 0:10 search, 16 plans, is the benchmark's "CLI default design" row; here
-    # one value, to keep the suite short)
+    # one varied key: the default is margin, said in one line (one value here, to keep
+    # the suite short: its window is that value, its margin 0); several keys on the
+    # PAMINSA's mixed N m and N without limits.effort: added_mass
     out = tmp_path / "design.json"
     rc = main(["design", "paminsa_thesis", "--vary", "robot.m_cw=2.75:2.75", "--out", str(out)])
     assert rc == 0
     std = capsys.readouterr().out
-    lines = [ln for ln in std.splitlines() if ln.startswith("objective      added_mass")]
+    lines = [ln for ln in std.splitlines() if ln.startswith("objective      margin")]
     assert len(lines) == 2  # the default, then before/after
-    assert "default" in lines[0] and "limits.effort" in lines[0] and "--actuators" in lines[0]
+    assert "default: one varied key" in lines[0]
+    assert "window         robot.m_cw in [2.75, 2.75]" in std
     data = json.loads(out.read_text())
-    assert data["found"] is True and data["objective"]["name"] == "added_mass"
-    assert data["optimum"] == {"robot.m_cw": 2.75}
-    # added mass measured from the lower bound: 0 here; before: three counterweights of
-    # 2.8 - 2.75 kg more (the problem's own 2.8 kg)
+    assert data["found"] is True and data["objective"]["name"] == "margin"
+    assert data["optimum"] == {"robot.m_cw": 2.75} and data["window"] == {
+        "robot.m_cw": [2.75, 2.75]
+    }
     assert data["objective"]["after"] == pytest.approx(0.0, abs=1e-12)
-    assert data["objective"]["before"] == pytest.approx(3 * 0.05, rel=1e-9)
+    assert data["objective"]["before"] is None  # the problem's 2.8 kg is outside [2.75, 2.75]
     # an explicit peak keeps the rule: limits.effort is required
     argv = ["design", "paminsa_thesis", "--vary", "robot.m_cw=2.75:2.75", "--objective", "peak"]
     assert main(argv) == 2
     assert "limits.effort is required" in capsys.readouterr().err
+
+
+def test_margin_design_keeps_away_from_the_window_edges(paminsa):
+    """The margin objective: the window of clean laws (ok, forward, on the segment) is
+    bracketed by its edges (checked by independent plans just inside and outside), the
+    optimum is its centre, and its law is clean with lower peaks than at an edge."""
+    res = dz.design(paminsa, {"robot.m_cw": (2.6, 2.9)}, "margin")
+    assert res.found and res.status == "ok" and res.objective == "margin"
+    lo, hi = res.window["robot.m_cw"]
+    assert 2.70 < lo < 2.76 < 2.79 < hi < 2.85
+    assert res.optimum["robot.m_cw"] == pytest.approx(0.5 * (lo + hi), abs=1e-9)
+    assert res.after == pytest.approx(0.5 * (hi - lo), rel=1e-9)
+    assert res.to_json()["window"] == {"robot.m_cw": [lo, hi]}
+
+    def law(m):
+        sol = crossing.plan(paminsa.with_overrides({"robot.m_cw": m}))
+        return sol, [w for w in sol.warnings if w.startswith(dz.LAW_WARNINGS)]
+
+    step = 1e-3 * (2.9 - 2.6)
+    for inside, outside in ((lo + step, lo - step), (hi - step, hi + step)):
+        assert law(inside)[0].status == "ok" and not law(inside)[1]
+        assert law(outside)[1] or law(outside)[0].status != "ok"
+    best = res.solution
+    assert not [w for w in best.warnings if w.startswith(dz.LAW_WARNINGS)]
+    assert np.all(best.trajectory.s_d >= -1e-9)
+    edge_peak = law(lo + step)[0].trajectory.peak_effort[0]
+    assert best.trajectory.peak_effort[0] < edge_peak * 1.5
+    with pytest.raises(crossing.ProblemError, match="margin needs one varied key"):
+        dz.design(paminsa, {"robot.m_cw": (2.6, 2.9), "robot.m_pl": (1, 3)}, "margin")
+    assert dz.default_objective(paminsa, None, 1)[0] == "margin"
+    assert dz.default_objective(paminsa, None, 2)[0] == "added_mass"
 
 
 def test_default_objective_is_peak_when_it_is_defined(paminsa, five_bar):
@@ -391,7 +422,10 @@ def test_cli_design_model_file_body_mass(tmp_path, capsys):
     assert main([*argv, "--csv", str(csv)]) == 0
     out = capsys.readouterr().out
     assert "optimum        robot.body.platform.mass = 1.2" in out
-    assert "objective      peak" in out and "default" not in out  # one unit: N m
+    assert "objective      margin (default: one varied key" in out  # one key: margin
+    argv_peak = [*argv, "--objective", "peak"]
+    assert main(argv_peak) == 0
+    assert "objective      peak" in capsys.readouterr().out  # one unit (N m): no weights
     rec = crossing.record.read_record(csv)
     assert rec["problem"]["robot"]["body.platform.mass"] == 1.2
     assert rec["design"]["optimum"] == {"robot.body.platform.mass": 1.2}

@@ -58,12 +58,15 @@ def cmd_design(args) -> int:
     try:
         objective = args.objective
         if objective is None:
-            objective, why = default_objective(problem, acts)
+            objective, why = default_objective(problem, acts, len(vary))
             if why:
-                print(
-                    f"objective      {objective} (default: {why}; for peak or effort set "
-                    "limits.effort, one value per actuator, or --actuators of one unit)"
+                hint = (
+                    "; for peak or effort set limits.effort, one value per actuator, or "
+                    "--actuators of one unit"
+                    if objective == "added_mass"
+                    else "; --objective peak|effort|added_mass for the others"
                 )
+                print(f"objective      {objective} (default: {why}{hint})")
         res = design(
             problem,
             vary,
@@ -111,6 +114,15 @@ def cmd_design(args) -> int:
     for k, v in res.optimum.items():
         lo, hi = res.varied[k]
         print(f"optimum        {k} = {v:.6g} (bounds {lo:g}:{hi:g})")
+    for k, (lo, hi) in (res.window or {}).items():
+        print(
+            f"window         {k} in [{lo:.6g}, {hi:.6g}]: "
+            + (
+                "clean laws (ok, forward, on the segment)"
+                if res.objective == "margin"
+                else "valid laws"
+            )
+        )
     print(f"objective      {res.objective}: before {fmt(res.before)}, after {fmt(res.after)}")
     print(f"plans          {res.evaluations}; re-planned: {res.solution.message}")
     for w in res.solution.warnings:

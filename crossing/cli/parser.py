@@ -165,8 +165,9 @@ def build_parser() -> argparse.ArgumentParser:
     dg.add_argument(
         "--objective",
         default=None,
-        help="peak | effort | added_mass (default: peak, or added_mass when the efforts mix "
-        "units and limits.effort is not set)",
+        help="margin | peak | effort | added_mass (default: margin with one --vary, the "
+        "value farthest from the edges of its window of clean laws; with several: peak, or "
+        "added_mass when the efforts mix units and limits.effort is not set)",
     )
     dg.add_argument("--method", help="planning method (default: the problem's)")
     dg.add_argument(

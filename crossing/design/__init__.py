@@ -9,7 +9,8 @@ Modules, one concept each:
 
 * :mod:`~crossing.design.parameters`: which keys a design may vary, and their bounds
   (built-in mass/inertia keys; ``robot.body.<b>.mass|com[i]|inertia[i]`` of model files);
-* :mod:`~crossing.design.objectives`: ``peak``, ``effort``, ``added_mass``, the default;
+* :mod:`~crossing.design.objectives`: ``margin``, ``peak``, ``effort``, ``added_mass``,
+  the default;
 * :mod:`~crossing.design.search`: :func:`design`, the search re-planning every candidate;
 * :mod:`~crossing.design.linear`: designs linear in ``pi`` (:func:`value_for_acceleration`,
   :func:`static_balance`, :func:`motion_independence`);
@@ -28,7 +29,7 @@ from crossing.design.linear import (
     static_balance,
     value_for_acceleration,
 )
-from crossing.design.objectives import OBJECTIVES, default_objective
+from crossing.design.objectives import LAW_WARNINGS, OBJECTIVES, clean_law, default_objective
 from crossing.design.parameters import check_vary, design_parameters
 from crossing.design.payload import plan_payload_robust
 from crossing.design.plot import render_design
@@ -37,10 +38,12 @@ from crossing.design.sensitivity import sensitivity_lines
 from crossing.design.window import law_acceleration_window
 
 __all__ = [
+    "LAW_WARNINGS",
     "OBJECTIVES",
     "DesignResult",
     "MotionIndependence",
     "check_vary",
+    "clean_law",
     "crossing_rows_of",
     "default_objective",
     "design",

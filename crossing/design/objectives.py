@@ -6,9 +6,16 @@
   required (the values become fractions of the limits).
 * ``added_mass``: the total mass of the bodies above its value at the lower bounds [kg],
   subject to a valid crossing under ``limits.*``.
+* ``margin`` (one varied key): the value farthest from both edges of the key's window of
+  clean laws (a plan ``ok``, within ``limits.*``, that neither runs backwards nor leaves
+  the path's segment beyond :data:`crossing.sampling.SEGMENT_TOL`): its value is that
+  distance [the key's unit], maximised. The other objectives' optima tend to sit on an
+  edge of the window (the PAMINSA's smallest m_cw, 2.7207 kg, is a law running
+  backwards with peaks 6x those at 2.8 kg), where the smallest change of the robot breaks
+  the crossing.
 
-:func:`default_objective` picks ``peak`` when it is defined without further input, and
-``added_mass`` otherwise.
+:func:`default_objective` picks ``margin`` when one key is varied; otherwise ``peak`` when
+it is defined without further input, and ``added_mass`` if not.
 """
 
 from __future__ import annotations
@@ -28,9 +35,19 @@ __all__ = [
     "objective_value",
     "default_objective",
     "require_weights",
+    "clean_law",
+    "LAW_WARNINGS",
 ]
 
-OBJECTIVES = ("peak", "effort", "added_mass")
+OBJECTIVES = ("peak", "effort", "added_mass", "margin")
+
+LAW_WARNINGS = ("the law runs backwards", "the law leaves the segment")
+"""Starts of the plan warnings that make a law not clean for ``margin``."""
+
+
+def clean_law(solution) -> bool:
+    """The plan neither runs backwards nor leaves its segment (beyond the tolerance)."""
+    return not any(str(w).startswith(LAW_WARNINGS) for w in solution.warnings)
 
 
 def _seen(names: Sequence[str], actuators: Sequence[str] | None) -> list[int]:
@@ -55,14 +72,22 @@ def _units(problem, actuators: Sequence[str] | None) -> list[str]:
     return sorted({mech.effort_units[i] for i in _seen(mech.actuator_names, actuators)})
 
 
-def default_objective(problem, actuators: Sequence[str] | None = None) -> tuple[str, str]:
+def default_objective(
+    problem, actuators: Sequence[str] | None = None, n_keys: int | None = None
+) -> tuple[str, str]:
     """(objective, why) when none is asked for.
 
-    ``peak`` when the efforts seen (``actuators``, default all) share one unit or
-    ``limits.effort`` weighs them; otherwise ``added_mass`` (peak and effort would need
-    ``limits.effort``), and ``why`` says so in one phrase.
+    ``margin`` when ``n_keys`` = 1 (one varied key: ``why`` says so). Otherwise ``peak``
+    when the efforts seen (``actuators``, default all) share one unit or ``limits.effort``
+    weighs them; else ``added_mass`` (peak and effort would need ``limits.effort``), and
+    ``why`` says so in one phrase.
     """
-    units = _units(problem, actuators)
+    units = _units(problem, actuators)  # unknown actuators refused whatever the objective
+    if n_keys == 1:
+        return "margin", (
+            "one varied key: the value farthest from the edges of its window of clean "
+            "laws (the other objectives' optima sit on an edge)"
+        )
     if len(units) <= 1 or problem.effort_limit is not None:
         return "peak", ""
     return "added_mass", (
@@ -77,7 +102,7 @@ def require_weights(problem, objective: str, actuators: Sequence[str] | None) ->
     Raises:
         ProblemError: key ``limits.effort``.
     """
-    if objective == "added_mass":
+    if objective in ("added_mass", "margin"):
         return
     units = _units(problem, actuators)
     if len(units) > 1 and problem.effort_limit is None:
@@ -143,6 +168,8 @@ def objective_value(
     """
     if objective == "added_mass":
         return total_mass(problem) - mass0
+    if objective == "margin":  # its value needs the window: set by the search
+        return 0.0
     traj = solution.trajectory
     idx, w = weights(problem, traj, actuators, objective)
     tau = traj.tau[:, idx] / w

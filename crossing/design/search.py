@@ -17,6 +17,7 @@ from crossing import regressor as rg
 from crossing.design.linear import crossing_rows_of, mech_of
 from crossing.design.objectives import (
     OBJECTIVES,
+    clean_law,
     limits_violation,
     objective_value,
     require_weights,
@@ -58,6 +59,9 @@ class DesignResult:
             motion there is not valid). Units: ``peak`` N m or N (or a fraction of
             ``limits.effort`` with mixed units), ``effort`` (N m)^2 s, ``added_mass`` kg.
         solution: the re-planned :class:`crossing.Solution` at the optimum.
+        window: key -> (lo, hi), the interval of the one varied key where its laws are
+            valid as the search found them (bisected edges, to 1e-4 of the bounds;
+            ``margin``: clean laws) (None: several keys, or no valid value).
         problem: the :class:`crossing.problem.Problem` at the optimum (its record's).
         evaluations: number of plans made.
         history: one dict per plan (values, objective, status).
@@ -75,6 +79,7 @@ class DesignResult:
     evaluations: int = 0
     history: list[dict[str, Any]] = field(default_factory=list)
     problem: Any = None
+    window: dict[str, tuple[float, float]] | None = None
 
     def to_json(self) -> dict[str, Any]:
         """The ``design.json`` content (other tools read it)."""
@@ -87,6 +92,9 @@ class DesignResult:
             "message": self.message,
             "evaluations": self.evaluations,
             "history": self.history,
+            "window": None
+            if self.window is None
+            else {k: [float(lo), float(hi)] for k, (lo, hi) in self.window.items()},
         }
 
 
@@ -96,6 +104,7 @@ class _Evaluator:
         self.method, self.actuators, self.progress = method, actuators, progress
         self.keys = list(vary)
         self.cache: dict[tuple, _Eval] = {}
+        self.window: tuple[float, float] | None = None
         self.mass0 = total_mass(rg.with_key_values(problem, {k: lo for k, (lo, _) in vary.items()}))
 
     def value_of(self, prob, sol) -> float:
@@ -116,6 +125,8 @@ class _Evaluator:
             bad = limits_violation(prob, sol.trajectory)
             if bad:
                 ev = _Eval(vals, None, "limits", bad, sol)
+            elif self.objective == "margin" and not clean_law(sol):
+                ev = _Eval(vals, None, "not_clean", "; ".join(sol.warnings), sol)
             else:
                 ev = _Eval(vals, self.value_of(prob, sol), "ok", sol.message, sol)
         self.cache[key] = ev
@@ -164,7 +175,8 @@ def _search_1d(
     from scipy.optimize import minimize_scalar
 
     if hi == lo:
-        ev([lo])
+        if ev([lo]).ok:
+            ev.window = (lo, lo)
         return
     key = ev.keys[0]
     fine = np.linspace(lo, hi, 101)
@@ -198,6 +210,10 @@ def _search_1d(
     if objective == "added_mass":
         return  # the total mass grows with the key: the lowest feasible value wins
     right = edge(feas, hi)
+    ev.window = (left, right)
+    if objective == "margin":  # the centre of the window, farthest from both edges
+        ev([0.5 * (left + right)])
+        return
     budget = max_plans - len(ev.cache)
     if right - left <= tol or budget < 1:
         return
@@ -293,11 +309,22 @@ def design(
     check_vary(problem, vary)
     method = method or problem.method
     require_weights(problem, objective, actuators)
+    if objective == "margin" and len(vary) != 1:
+        raise ProblemError(
+            "objective: margin needs one varied key (it is the distance to the edges of "
+            "that key's window); vary one key, or choose peak, effort or added_mass",
+            argument="objective",
+        )
     ev = _Evaluator(problem, vary, objective, method, actuators, progress)
     # before: the problem's own values (clipped into the bounds only for the search)
     sol0 = plan(problem, method)
     before = None
-    if sol0.found and sol0.status == "ok" and not limits_violation(problem, sol0.trajectory):
+    if (
+        sol0.found
+        and sol0.status == "ok"
+        and not limits_violation(problem, sol0.trajectory)
+        and (objective != "margin" or clean_law(sol0))
+    ):
         before = (
             total_mass(problem) - ev.mass0
             if objective == "added_mass"
@@ -309,6 +336,15 @@ def design(
     else:
         _search_nd(ev, list(vary.values()), max_plans)
     evs = list(ev.cache.values())
+    if objective == "margin":
+        key = ev.keys[0]
+        left, right = ev.window if ev.window is not None else (np.nan, np.nan)
+        for e in evs:  # the distance to the nearer edge, maximised (minus, minimised)
+            if e.ok:
+                e.objective = -min(e.values[key] - left, right - e.values[key])
+        if before is not None:
+            v0 = rg.key_value(problem, key)
+            before = min(v0 - left, right - v0) if left <= v0 <= right else None
     history = [{"values": e.values, "objective": e.objective, "status": e.status} for e in evs]
     okays = [e for e in evs if e.ok]
     if not okays:
@@ -342,12 +378,26 @@ def design(
     prob = rg.with_key_values(problem, best.values)
     sol = plan(prob, method)
     ok = sol.found and sol.status == "ok" and not limits_violation(prob, sol.trajectory)
-    after = ev.value_of(prob, sol) if ok else None
+    window = None if ev.window is None else {ev.keys[0]: ev.window}
+    if objective == "margin":
+        ok = ok and clean_law(sol)
+        after = -best.objective if ok else None
+    else:
+        after = ev.value_of(prob, sol) if ok else None
     shown = ", ".join(f"{k} = {v:.6g}" for k, v in best.values.items())
+    done = f"{objective} minimised at {shown}"
+    if objective == "margin" and window:
+        (lo_w, hi_w) = ev.window
+        done = (
+            f"margin maximised at {shown}: {after:.4g} from the edges of the window "
+            f"[{lo_w:.6g}, {hi_w:.6g}] of clean laws"
+            if ok
+            else done
+        )
     return DesignResult(
         found=bool(ok),
         status="ok" if ok else sol.status,
-        message=f"{objective} minimised at {shown}" if ok else sol.message,
+        message=done if ok else sol.message,
         objective=objective,
         varied=vary,
         optimum=best.values,
@@ -357,6 +407,7 @@ def design(
         evaluations=len(evs) + 2,
         history=history,
         problem=prob,
+        window=window,
     )
 
 
