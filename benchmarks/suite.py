@@ -35,8 +35,14 @@ class Progress:
 
     def __init__(self, total: int) -> None:
         self.total, self.done = total, 0
+        self.last = time.perf_counter()
+        self.times: dict[str, float] = {}
+        """Wall seconds of each step [s], by label (results.json ``step_s``)."""
 
     def step(self, label: str) -> None:
+        now = time.perf_counter()
+        self.times[label] = self.times.get(label, 0.0) + now - self.last
+        self.last = now
         self.done += 1
         n = 30 * self.done // self.total
         sys.stderr.write(f"\r[{'#' * n}{'.' * (30 - n)}] {self.done}/{self.total} {label:<40}")
@@ -330,6 +336,7 @@ def run(quick: bool, out: Path, update_readme: bool = False) -> dict:
     prog.step("report")
     results["plots"] = plot(results, out)
     results["elapsed_s"] = time.perf_counter() - t_start
+    results["step_s"] = dict(prog.times)
     outputs = {
         out / "results.json": json.dumps(results, indent=1, default=str),
         out / "report.md": report(results, EXTRA_SECTIONS),
