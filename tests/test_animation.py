@@ -20,6 +20,7 @@ import pytest
 from PIL import Image
 
 import crossing
+from crossing import task_kinds
 from crossing.animation import animate
 from crossing.errors import CrossingError, TrajectoryFileError
 from problems import REGISTRY
@@ -69,13 +70,13 @@ def _check_drawn(mech, anim, cols, k):
     i = anim.indices[k]
     for task in mech.tasks:
         fid = model.getFrameId(task.frame)
-        if task.kind == "rz":
-            got = np.arctan2(rots[fid][1, 0], rots[fid][0, 0])
-            want = cols[task.name][i]
+        want = cols[task.name][i]
+        if task_kinds.is_rotation(task.kind):
+            got = task_kinds.rpy_angle(rots[fid], task_kinds.index(task.kind), np.arctan2, np.sqrt)
             assert abs((got - want + np.pi) % (2 * np.pi) - np.pi) < 1e-7, task.name
         else:
-            got = frames[fid]["xyz".index(task.kind)]
-            assert abs(got - cols[task.name][i]) < 1e-7, task.name
+            got = frames[fid][task_kinds.index(task.kind)]
+            assert abs(got - want) < 1e-7, task.name
     for c in mech.closures:
         a, b = model.getFrameId(c.frame_a), model.getFrameId(c.frame_b)
         for axis in c.axes:
@@ -102,8 +103,14 @@ def _check_drawn(mech, anim, cols, k):
             ends.append(points[j])
         # the drawn length is that of the 3-D segment between the two placements
         assert abs(np.linalg.norm(seg[1] - seg[0]) - np.linalg.norm(ends[1] - ends[0])) < 1e-9
-    # every joint of a body with mass is an end of some segment
     drawn_pts = drawn.reshape(-1, drawn.shape[-1])
+    # the bodies reach the closures and the platform: their frames end segments
+    ends = [model.getFrameId(t.frame) for t in mech.tasks]
+    ends += [model.getFrameId(f) for c in mech.closures for f in (c.frame_a, c.frame_b)]
+    for fid in ends:
+        p = frames[fid] @ anim.plane if anim.plane is not None else frames[fid]
+        assert np.min(np.linalg.norm(drawn_pts - p, axis=1)) < 1e-9, model.frames[fid].name
+    # every joint of a body with mass is an end of some segment
     for j in range(1, model.njoints):
         if model.inertias[j].mass > 0 and any(
             model.parents[c] == j for c in range(1, model.njoints)
@@ -217,6 +224,9 @@ def test_misuse(plans, tmp_path):
         animate(problem, csv, tmp_path / "d.gif")
     with pytest.raises(CrossingError, match="has 41 samples; give at most 41"):
         animate(problem, csv, tmp_path / "a.gif", frames=42)
+    short = animate(problem, csv, tmp_path / "all.gif", dpi=DPI)  # default: every sample
+    assert short.frames == 41 == _gif_frames(tmp_path / "all.gif")
+    (tmp_path / "all.gif").unlink()
     with pytest.raises(CrossingError, match="frames 1"):
         animate(problem, csv, tmp_path / "a.gif", frames=1)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["d.gif"]  # nothing written
@@ -283,3 +293,24 @@ def test_other_verbs_do_not_import_matplotlib():
         [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=60
     )
     assert "MPL False" in r.stdout, r.stdout + r.stderr
+
+
+def test_spatial_mechanism_with_a_ball_joint(tmp_path):
+    """A hand-built RSSR (ball joints: nq != nv, one roll task): 3-D view, segments from
+    numeric Pinocchio, no locus or crossing (one task coordinate, no sign change)."""
+    from mechanism_models import rssr
+
+    from crossing.trajectory import csv_columns
+
+    mech, q0 = rssr()
+    t = np.linspace(0.0, 1.0, 21)
+    roll0 = float(mech.evaluate(q0).task[0])
+    cols = {c: np.zeros_like(t) for c in csv_columns(mech.task_names, mech.actuator_names)}
+    cols["t"] = t
+    cols["roll"] = roll0 + 0.2 * t
+    cols["type2"] = np.ones_like(t)
+    anim = animate(mech, cols, tmp_path / "r.gif", frames=FRAMES, dpi=DPI)
+    assert _gif_frames(tmp_path / "r.gif") == FRAMES
+    assert anim.plane is None and anim.crossing_time is None and len(anim.locus) == 0
+    for k in (0, FRAMES - 1):
+        _check_drawn(mech, anim, cols, k)

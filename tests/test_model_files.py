@@ -211,10 +211,14 @@ def gepetto_five_bar(tmp_path, kind="3d"):
 
     3d: frames closedloop3D_1A/B at C (fixed joints), type 3d. 6d: a 3R spherical joint of
     two massless links (x, y, z revolutes) between link2 and the frame closedloop6D_1A,
-    whose frame must coincide with closedloop6D_1B on link3 (type 6d).
+    whose frame must coincide with closedloop6D_1B on link3 (type 6d). 6d_joints
+    (5bar_linkage's form): the closure frames are massless revolutes closedloop1_A/B at C,
+    about z, under a 6d closure (their common rotation is an idle motion).
     """
     text = _no_limits(URDF_TEXT)
-    if kind == "3d":
+    if kind == "6d_joints":
+        pass
+    elif kind == "3d":
         extra = (
             '<link name="closedloop3D_1A"/><joint name="closedloop3D_1A_frame" type="fixed">'
             '<parent link="link2"/><child link="closedloop3D_1A"/><origin xyz="0.25 0 0"/></joint>'
@@ -240,7 +244,19 @@ def gepetto_five_bar(tmp_path, kind="3d"):
             '<parent link="link3"/><child link="closedloop6D_1B"/><origin xyz="0.25 0 0"/></joint>'
         )
         pair = "['closedloop6D_1B', 'closedloop6D_1A']"
-    d = tmp_path / f"g{kind}"
+    if kind == "6d_joints":  # 5bar_linkage's form: the closure frames are revolute joints
+        zero = '<inertial><mass value="0"/><inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/></inertial>'  # noqa: E501
+        extra = ""
+        for side, par in (("A", "link2"), ("B", "link3")):
+            extra += (
+                f'<link name="c{side}">{zero}</link><joint name="closedloop1_{side}" '
+                f'type="revolute"><parent link="{par}"/><child link="c{side}"/><origin '
+                'xyz="0.25 0 0"/><axis xyz="0 0 1"/><limit effort="1" velocity="20"/></joint>'
+            )
+        pair, kind = "['closedloop1_A', 'closedloop1_B']", "6d"
+        d = tmp_path / "g6d_joints"
+    else:
+        d = tmp_path / f"g{kind}"
     d.mkdir()
     (d / "robot.urdf").write_text(text.replace("</robot>", extra + "</robot>"))
     (d / "robot.yaml").write_text(
@@ -249,7 +265,7 @@ def gepetto_five_bar(tmp_path, kind="3d"):
     return d
 
 
-@pytest.mark.parametrize("kind", ["3d", "6d"])
+@pytest.mark.parametrize("kind", ["3d", "6d", "6d_joints"])
 def test_gepetto_robot_yaml(tmp_path, reference, kind):
     d = gepetto_five_bar(tmp_path, kind)
     (tmp_path / "p").mkdir()
@@ -263,7 +279,15 @@ def test_gepetto_robot_yaml(tmp_path, reference, kind):
     assert spec.actuator_names == ("q1", "q2")  # name_mot
     m = spec.build(spec.defaults)
     rows = [(c.axes, c.rot_axes) for c in m.closures]
-    assert rows == ([(("x", "y"), ())] if kind == "3d" else [(("x", "y"), ("x", "y", "z"))])
+    assert (
+        rows
+        == {
+            "3d": [(("x", "y"), ())],
+            "6d": [(("x", "y"), ("x", "y", "z"))],
+            "6d_joints": [(("x", "y"), ("z",))],  # the closing pair's free rotation: idle
+        }[kind]
+    )
+    assert m.n_idle == (1 if kind == "6d_joints" else 0)
     same_robot(m, reference)
     assert d.exists()
 
@@ -277,6 +301,7 @@ def test_robot_yaml_misuse(tmp_path):
         ("closed_loop: [['closedloop3D_1B', 'closedloop3D_1A']]\ntype: ['2d']\n", r"'2d'.*not 3d or 6d"),  # noqa: E501
         ("closed_loop: [['a', 'b']]\njoint_name: ['x']\njoint_type: ['SPHERICAL']\n", r"joint_name.*robot.locked"),  # noqa: E501
         ("closed_loop: [[\n", r"robot.yaml is not a YAML file"),
+        ("closed_loop: " + "[" * 100_000 + "]" * 100_000, r"not a YAML file \(nested too deep"),
     ]:  # fmt: skip
         (d / "robot.yaml").write_text(text)
         with pytest.raises(ModelError, match=match):
@@ -287,7 +312,8 @@ def test_robot_yaml_misuse(tmp_path):
 
 def test_locked_joint_is_as_if_fixed(tmp_path, reference):
     """A serial wrist on C_left: locked at its reference value, the task frame it carries
-    sits where the fixed joint would put it, and the robot is the five-bar."""
+    sits where the fixed joint would put it, and the robot is the five-bar (unlocked,
+    the wrist is the mechanism's one idle motion)."""
     wrist = (
         '<link name="tool"><inertial><mass value="0.2"/><inertia ixx="1e-4" iyy="1e-4" '
         'izz="1e-4" ixy="0" ixz="0" iyz="0"/></inertial></link>'
@@ -297,8 +323,8 @@ def test_locked_joint_is_as_if_fixed(tmp_path, reference):
     )
     (tmp_path / "w.urdf").write_text(URDF_TEXT.replace("</robot>", wrist + "</robot>"))
     table = {**FB_URDF, "model": "w.urdf", "locked": ["wrist"]}
-    with pytest.raises(ModelError, match=r"closure rows .* nv = 5"):
-        loaders.load_robot({**table, "locked": []}, tmp_path)
+    free = build({**table, "locked": []}, tmp_path)  # unlocked: an idle motion
+    assert free.n_idle == 1 and free.idle.joints == ("wrist",)
     m = build({**table, "reference": {**REF, "wrist": 0.7}}, tmp_path)
     assert "wrist" not in list(m.model.names) and m.model.nv == 4
     # efforts differ from the reference by the tool's mass only: check the kinematics
@@ -480,6 +506,12 @@ def test_special_and_huge_files_are_refused_before_reading(tmp_path):
             loaders.load_robot({"model": name, "task": XY}, tmp_path)
     with pytest.raises(ModelError, match=r"use an MJCF"):
         loaders.load_robot({"model": "/dev/zero", "task": XY}, tmp_path)
+    n = 200_000  # nesting that would overflow the recursion of any tree walk
+    (tmp_path / "deep.xml").write_text(
+        "<mujoco><worldbody>" + "<body>" * n + "</body>" * n + "</worldbody></mujoco>"
+    )  # noqa: E501
+    with pytest.raises(ModelError, match=r"deep.xml nests elements deeper than 500 levels"):
+        loaders.load_robot({"model": "deep.xml", "task": XY}, tmp_path)
     (tmp_path / "robot.yaml").symlink_to("/dev/zero")
     with pytest.raises(ModelError, match=r"robot.closures: .* is a device"):
         loaders.load_robot(
@@ -567,7 +599,8 @@ def test_cli_refuses_impossible_inertia_and_checks_the_end_as_plan(tmp_path, cap
     assert (
         main(["check", str(p), "--set", "robot.body.link1.inertia=[2e-8,0.02,0.02,-1e-9,0,0]"]) == 0
     )  # noqa: E501
-    capsys.readouterr()
+    out = capsys.readouterr().out
+    assert re.search(r"^assembly +assembled \(residual .*; assembly mode: Type 2", out, re.M), out
     # an end that plan refuses from the seed: check refuses it with plan's message
     assert main(["check", str(p), "--set", "path.end=[0.0,0.6]"]) == 2
     err_check = capsys.readouterr().err.strip()
@@ -601,3 +634,177 @@ def test_problem_with_robot_yaml_and_a_record_naming_a_special_file(tmp_path, mo
     data["robot"]["model"] = str(tmp_path / "fifo.urdf")
     with pytest.raises(ModelError, match=r"fifo.urdf' is a FIFO"):
         crossing.load_problem(data)
+
+
+def test_locked_mjcf_wrist_keeps_the_connect(tmp_path, reference):
+    """A massless wrist (mass 0, zero inertia) on link2 of the MJCF five-bar, locked: the
+    connect's frames survive the reduction and the robot is the five-bar."""
+    wrist = (
+        '<site name="C_left" pos="0.25 0 0"/><body name="tool" pos="0.25 0 0"><joint '
+        'name="wrist" type="hinge" axis="0 0 1"/><inertial pos="0.05 0 0" mass="0" '
+        'diaginertia="0 0 0"/><site name="tip" pos="0.05 0 0"/></body></body></body>'
+    )
+    old = '<site name="C_left" pos="0.25 0 0"/></body></body>'
+    assert old in MJCF_TEXT
+    (tmp_path / "w.xml").write_text(MJCF_TEXT.replace(old, wrist))
+    m = build({"model": "w.xml", "task": XY, "locked": ["wrist"]}, tmp_path)
+    assert m.model.nq == 4 and [c.name for c in m.closures] == ["C"]
+    same_robot(m, reference)
+
+
+def test_weld_relpose_is_body2_in_body1(tmp_path):
+    """relpose (1 0 0, turned -0.4 rad about z): b2 sits at a's x = 1 with j2 + j3 - j1 =
+    -0.4, so j1 = j2 and j3 = -0.4; MuJoCo's weld holds there and not elsewhere."""
+    qz = " ".join(repr(float(v)) for v in (np.cos(-0.2), 0, 0, np.sin(-0.2)))
+    text = WELD_SITES.format(qb="1 0 0 0").replace(
+        '<weld name="W" site1="sa" site2="sb"/>',
+        f'<weld name="W" body1="a" body2="b2" relpose="1 0 0 {qz}"/>',
+    )
+    (tmp_path / "r.xml").write_text(text)
+    m = build({"model": "r.xml", "task": {"th": {"frame": "sa", "kind": "rz"}}}, tmp_path)
+    q = m.seed
+    assert abs(q[2] + 0.4) < 1e-9 and abs(q[0] - q[1]) < 1e-9
+    mj = mujoco.MjModel.from_xml_path(str(tmp_path / "r.xml"))
+    d = mujoco.MjData(mj)
+    for qq, holds in ((q, True), (q + [0, 0, 0.1], False)):
+        d.qpos[:] = qq
+        mujoco.mj_forward(mj, d)
+        assert (np.max(np.abs(d.efc_pos[: d.nefc])) < 1e-9) == holds
+
+
+@pytest.mark.parametrize("name", ["five_bar.xml", "three_rrr.xml"])
+def test_shipped_mjcf_inertias_and_ranges_are_mujocos(name):
+    """What Pinocchio holds after crossing's read equals what MuJoCo compiles: each moving
+    body's mass, COM and principal moments, each joint's range and qpos0."""
+    mf = loaders.read_model_file(MODELS / name)
+    mj = mujoco.MjModel.from_xml_path(str(MODELS / name))
+    model = mf.model
+    for i in range(1, mj.nbody):
+        b = mujoco.mj_id2name(mj, mujoco.mjtObj.mjOBJ_BODY, i)
+        jid = model.frames[model.getFrameId(b)].parentJoint
+        inertia = model.inertias[jid]  # one body per joint in these files
+        assert inertia.mass == pytest.approx(mj.body_mass[i], rel=1e-12)
+        np.testing.assert_allclose(inertia.lever, mj.body_ipos[i], atol=1e-12)
+        np.testing.assert_allclose(
+            np.sort(np.linalg.eigvalsh(inertia.inertia)), np.sort(mj.body_inertia[i]), rtol=1e-9
+        )
+    for j in range(mj.njnt):
+        jn = mujoco.mj_id2name(mj, mujoco.mjtObj.mjOBJ_JOINT, j)
+        iq = model.joints[model.getJointId(jn)].idx_q
+        lo, up = mj.jnt_range[j] if mj.jnt_limited[j] else (-np.inf, np.inf)
+        assert model.lowerPositionLimit[iq] == pytest.approx(lo)
+        assert model.upperPositionLimit[iq] == pytest.approx(up)
+        assert mf.qpos0[iq] == pytest.approx(mj.qpos0[mj.jnt_qposadr[j]], abs=1e-14)
+
+
+def test_with_values_refuses_an_unreachable_start_as_load_problem():
+    """A sweep's fast path checks a model file's path.start from the seed too."""
+    import crossing
+
+    problem = crossing.load_problem("three_rrr_line")
+    bad = {"path.start": [0.0, 1.0, 0.0]}
+    with pytest.raises(ModelError) as slow:
+        crossing.load_problem(problem.data, bad)
+    with pytest.raises(ModelError) as fast:
+        problem.with_values(bad)
+    assert str(fast.value) == str(slow.value) and "not reachable from the seed" in str(fast.value)
+    assert problem.with_values({"path.start": [0.02, 0.01, -0.4]}).path_start[2] == -0.4
+
+
+@pytest.mark.parametrize(
+    ("sets", "match"),
+    [
+        (['robot.model="/dev/zero"'], r"robot.model: zero: use an MJCF"),
+        (['robot.model="zero.urdf"'], r"is a device; name a regular"),
+        (['robot.model="abc.urdf"'], r"value of the <mass> of link 'link1' is not a list"),
+        (
+            ["robot.reference={q1=nan,qB=-1.75,q2=1.37,qD=1.75}"],
+            r"robot.reference.q1 must be a finite number",
+        ),
+        (['robot.closures=[{frame_a="C_left",frame_b="C_right",axes=[]}]'], r"no row"),
+    ],
+)
+def test_cli_bad_model_input_is_one_line_exit_2(tmp_path, capfd, sets, match):
+    from crossing.cli import main
+
+    problems = Path(__file__).resolve().parents[1] / "problems"
+    text = (problems / "five_bar_urdf.toml").read_text()
+    (tmp_path / "p.toml").write_text(text.replace("../robots/models/", str(MODELS) + "/"))
+    (tmp_path / "zero.urdf").symlink_to("/dev/zero")
+    (tmp_path / "abc.urdf").write_text(
+        URDF_TEXT.replace('<mass value="2.81"/>', '<mass value="abc"/>', 1)
+    )  # noqa: E501
+    args = ["check", str(tmp_path / "p.toml")]
+    for s in sets:
+        args += ["--set", s]
+    assert main(args) == 2
+    err = capfd.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and re.search(match, err), err
+
+
+ORIENTED = """<mujoco><compiler angle="{angle}" {seq}/><worldbody>
+<body name="a" pos="0.1 0.2 0.3" {o}><joint name="j" axis="0 1 0"/>
+ <inertial pos="0.1 0 0" mass="1" diaginertia="0.1 0.2 0.25" {o}/>
+ <site name="s" pos="1 0.5 0.2" {o}/>
+ <body name="b" pos="0.3 0 0" {o}><joint name="j2" axis="1 0 0"/>
+  <inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/><site name="t" pos="0.2 0.1 0"/></body>
+</body></worldbody><equality><connect body1="b" body2="a" anchor="0 0 0"/></equality></mujoco>"""
+
+
+@pytest.mark.parametrize(
+    ("angle", "seq", "orient"),
+    [
+        ("radian", "", 'euler="0.3 -0.5 0.9"'),
+        ("degree", 'eulerseq="zyx"', 'euler="30 -50 90"'),
+        ("radian", 'eulerseq="XYZ"', 'euler="0.3 -0.5 0.9"'),  # fixed axes
+        ("degree", 'eulerseq="ZXZ"', 'euler="30 -50 90"'),
+        ("degree", 'eulerseq="xYz"', 'euler="30 -50 90"'),  # mixed
+        ("radian", "", 'axisangle="1 2 3 0.7"'),  # a non-unit axis
+        ("degree", "", 'axisangle="1 2 3 40"'),
+        ("radian", "", 'xyaxes="1 1 0 -1 1 0.5"'),
+        ("radian", "", 'zaxis="1 2 3"'),
+    ],
+)
+def test_orientations_place_frames_and_inertias_as_mujoco(tmp_path, angle, seq, orient):
+    import pinocchio as pin
+
+    o_inertial = orient if "euler" in orient or "axisangle" in orient else ""
+    text = ORIENTED.format(angle=angle, seq=seq, o=orient).replace(
+        f'diaginertia="0.1 0.2 0.25" {orient}', f'diaginertia="0.1 0.2 0.25" {o_inertial}'
+    )
+    (tmp_path / "o.xml").write_text(text)
+    mf = loaders.read_model_file(tmp_path / "o.xml")
+    mj = mujoco.MjModel.from_xml_path(str(tmp_path / "o.xml"))
+    q = np.array([0.4, -0.2])
+    model, data = mf.model, mf.model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    d = mujoco.MjData(mj)
+    d.qpos[:] = q
+    mujoco.mj_kinematics(mj, d)
+    for i, s in enumerate(("s", "t")):
+        pose = data.oMf[model.getFrameId(s)]
+        np.testing.assert_allclose(pose.translation, d.site_xpos[i], atol=1e-12)
+        np.testing.assert_allclose(pose.rotation, d.site_xmat[i].reshape(3, 3), atol=1e-12)
+    ia = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_BODY, "a")
+    Iw_mj = d.ximat[ia].reshape(3, 3) @ np.diag(mj.body_inertia[ia]) @ d.ximat[ia].reshape(3, 3).T
+    Y = data.oMi[model.getJointId("j")]
+    Iw_pin = Y.rotation @ model.inertias[model.getJointId("j")].inertia @ Y.rotation.T
+    np.testing.assert_allclose(Iw_pin, Iw_mj, atol=1e-12)  # the inertia, in world axes
+
+
+def test_assembly_from_the_start_and_its_refusal(tmp_path):
+    """An unassembled reference is assembled (every joint moved, reported); closure sites
+    that no configuration brings together are refused naming the start."""
+    m = build({"model": "five_bar.xml", "task": XY, "reference": {"q1": np.pi, "q2": 0.0}}, MODELS)
+    assert m.assembly.moved == "all" and m.assembly.residual < 1e-9
+    assert np.max(np.abs(m.evaluate(m.seed).closure)) < 1e-9
+    far = MJCF_TEXT.replace(
+        '<site name="C_right" pos="0.25 0 0"/>', '<site name="C_right" pos="3 0 0"/>'
+    )  # noqa: E501
+    far = far.replace(
+        '<connect name="C" body1="link2" body2="link3" anchor="0.25 0 0"/>',
+        '<connect name="C" site1="C_left" site2="C_right"/>',
+    )
+    (tmp_path / "far.xml").write_text(far)
+    with pytest.raises(ModelError, match=r"does not assemble.*best residual.*\(start: the file's"):
+        loaders.load_robot({"model": "far.xml", "task": XY}, tmp_path)

@@ -70,6 +70,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     ck = sub.add_parser("check", help="print the crossing analysis of a problem")
     common(ck)
+    ck.add_argument(
+        "--timing",
+        action="store_true",
+        help="also search the (ts, s_d) plane of the problem's crossing law (automatic timing)",
+    )
+    ck.add_argument("--plot", metavar="FILE.png", help="with --timing: the (ts, s_d) validity map")
 
     sm = sub.add_parser(
         "simulate",
@@ -151,6 +157,34 @@ def build_parser() -> argparse.ArgumentParser:
     bn.add_argument("--readme", action="store_true", help="rewrite the README's benchmark block")
 
     sub.add_parser("problems", help="list the registered problems")
+
+    mp = sub.add_parser(
+        "map",
+        help="workspace map: reachable region, Type 1/2 loci, transmission, crossability",
+    )
+    common(mp)
+    mp.add_argument(
+        "--over",
+        action="append",
+        default=[],
+        required=True,
+        metavar="KEY=LO:HI:N",
+        help="a swept task coordinate; give two (a third: slices); the others held at path.start",
+    )
+    mp.add_argument(
+        "--direction",
+        metavar="D1,D2,...",
+        help="crossing direction in task space (default: path.end - path.start)",
+    )
+    mp.add_argument(
+        "--at",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="hold a task coordinate not swept at VALUE (default: its path.start value)",
+    )
+    mp.add_argument("--out", metavar="MAP.csv", help="map CSV to write (its record beside it)")
+    mp.add_argument("--plot", metavar="MAP.png", help="figure to write")
 
     dg = sub.add_parser("design", help="robot masses that let the crossing exist, optimised")
     common(dg)

@@ -12,10 +12,12 @@ import numpy as np
 
 from crossing.analysis import analyse_crossing
 from crossing.errors import ProblemError, UnreachablePoseError
-from crossing.nlp.fixed import FixedPathSetup, FixedPathSolver
+from crossing.nlp.effort_weights import effort_weights_text
+from crossing.nlp.fixed import FixedPathSolver
+from crossing.nlp.fixed_setup import FixedPathSetup
 from crossing.nlp.limits import joint_limit_violation, path_joint_limits
 from crossing.nlp.path_model import cached_path_dynamics, model_efforts
-from crossing.nlp.result import failure_hint, refine_limits
+from crossing.nlp.result import failure_hint, freed_timing_warning, refine_limits
 from crossing.nlp.verification import verify_sampled
 from crossing.sampling import law_remarks, sample_law, sample_times
 from crossing.solution import (
@@ -28,7 +30,7 @@ from crossing.solution import (
 )
 from crossing.timing import eighth_order_crossing_law, piecewise_crossing_law, rest_to_rest_quintic
 
-__all__ = ["NlpOptions", "options", "freed_timing_warning", "plan_fixed"]
+__all__ = ["NlpOptions", "options", "plan_fixed"]
 
 
 @dataclass(frozen=True)
@@ -65,24 +67,6 @@ def options(problem) -> NlpOptions:
             key="limits.effort",
         )
     return o
-
-
-def freed_timing_warning(problem) -> list[str]:
-    """The warning that ``nlp.objective = "time"`` frees the given timing.crossing_* keys."""
-    given = [
-        k
-        for k, v in (
-            ("timing.crossing_time", problem.crossing_time),
-            ("timing.crossing_speed", problem.crossing_speed),
-        )
-        if v is not None
-    ]
-    if problem.nlp_objective != "time" or not given:
-        return []
-    return [
-        f'nlp.objective = "time" frees {" and ".join(given)} (decision variables; the '
-        "given values are only the initial guess of the crossing instant)"
-    ]
 
 
 def _warm_law(mech, path, ana, tf, ts, sd):
@@ -197,6 +181,7 @@ def plan_fixed(problem, mech, path, *, time_optimal: bool = True) -> Solution:
         n_intervals=o.nodes,
         enforce_crossing=enforce,
         warm=warm,
+        effort_weights=problem.data["nlp"].get("effort_weights"),
     )
     solver = FixedPathSolver(setup)
     res, traj, bad, refinements, t_ver = refine_limits(
@@ -227,6 +212,8 @@ def plan_fixed(problem, mech, path, *, time_optimal: bool = True) -> Solution:
         "model_degree": int(model.coef.shape[0] - 1),
         "model_block_sizes": list(model.block_sizes),
         "peak_scale": res.details.get("peak_scale"),
+        "effort_weights": res.details.get("effort_weights"),
+        "effort_weights_from": res.details.get("effort_weights_from"),
         "enforce_crossing": enforce,
         "ts": res.ts,
         "tf": res.tf,
@@ -292,6 +279,7 @@ def _verified(problem, mech, path, ana, model, traj, notes, head, kw) -> Solutio
         crossing_speed=float(law(ts, 1)),
         crossing_acceleration=float(law(ts, 2)),
     )
+    weights_text = effort_weights_text(extra, traj)
     timings["verify"] = timings.get("verify", 0.0) + time.perf_counter() - t1
     peak = ", ".join(f"{p:.4g}" for p in traj.peak_effort)
     if not enforce:
@@ -304,7 +292,8 @@ def _verified(problem, mech, path, ana, model, traj, notes, head, kw) -> Solutio
         msg = (
             f"{head}; crosses the Type 2 locus at t = {ts:.6g} s (s* = {ana.s_star:.9g}, "
             f"s_d = {extra['crossing_speed']:.6g} 1/s), tf = {tf:.6g} s, peak |tau| = {peak}, "
-            f"integral tau^2 = {traj.effort_integral:.6g}, re-verified max violation = "
+            f"integral tau^2 = {traj.effort_integral:.6g}{weights_text}, re-verified max "
+            "violation = "
             f"{v.violation:.3g}, residual = {v.residual:.2e}"
         )
         status = OK
