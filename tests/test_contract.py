@@ -193,3 +193,119 @@ def test_no_shim_modules_left():
         assert getattr(planning, name).__module__ == "crossing.planning", name
     for name in ("sample_law", "law_remarks", "locus_times", "residual_of_law", "refused"):
         assert name not in planning.__all__
+
+
+def _file_import_graph(root=None) -> dict[str, set[str]]:
+    """Every module of the project (crossing, robots, problems, benchmarks, tests) -> the
+    project modules it imports. Every import counts: top level, inside functions, under
+    ``TYPE_CHECKING`` (a circle hidden from the importer is still a circle), and the names
+    a lazy re-export (a module ``__getattr__``) or ``importlib.import_module`` loads."""
+    import ast
+    from pathlib import Path
+
+    root = Path(root or Path(crossing.__file__).resolve().parent.parent)
+    mods = {}
+    for top in ("crossing", "robots", "problems", "benchmarks", "tests"):
+        for f in (root / top).rglob("*.py"):
+            parts = list(f.relative_to(root).with_suffix("").parts)
+            if parts[-1] == "__init__":
+                parts = parts[:-1]
+            mods[".".join(parts)] = f
+    graph: dict[str, set[str]] = {m: set() for m in mods}
+    for m, f in mods.items():
+        tree = ast.parse(f.read_text())
+        pkg = m if f.name == "__init__.py" else m.rpartition(".")[0]
+        lazy = any(isinstance(d, ast.FunctionDef) and d.name == "__getattr__" for d in tree.body)
+        loaded = {
+            id(a)
+            for n in ast.walk(tree)
+            if isinstance(n, ast.Call) and ast.unparse(n.func).endswith("import_module")
+            for a in n.args
+        }
+        for node in ast.walk(tree):
+            names = []
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                base = node.module or ""
+                if node.level:
+                    up = pkg.split(".")[: len(pkg.split(".")) - node.level + 1]
+                    base = ".".join(up + ([base] if base else []))
+                names = [
+                    f"{base}.{a.name}" if f"{base}.{a.name}" in mods else base for a in node.names
+                ]
+            elif (
+                isinstance(node, ast.Constant)
+                and node.value in mods
+                and (lazy or id(node) in loaded)
+            ):
+                names = [node.value]
+            for n in names:
+                while n and n not in mods:
+                    n = n.rpartition(".")[0]
+                if n and n != m:
+                    graph[m].add(n)
+    return graph
+
+
+def _circles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of more than one module (Tarjan)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    out: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in sorted(graph[v]):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_no_import_circle_between_any_two_files():
+    """No circle in the file-level import graph of the project, tests included."""
+    assert _circles(_file_import_graph()) == []
+
+
+def test_the_circle_check_sees_hidden_circles(tmp_path):
+    """The check finds circles hidden behind TYPE_CHECKING and behind a lazy re-export
+    (the shapes of the former polynomial <-> piecewise_polynomial and benchmarks circles),
+    and none in a tree without one."""
+    pkg = tmp_path / "crossing"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "low.py").write_text(
+        "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from crossing.high import H\n"
+    )
+    (pkg / "high.py").write_text("from crossing.low import L\n")
+    (pkg / "lazy.py").write_text(
+        "import importlib\ndef __getattr__(name):\n"
+        "    return getattr(importlib.import_module('crossing.user'), name)\n"
+    )
+    (pkg / "user.py").write_text("from . import lazy\n")
+    (pkg / "leaf.py").write_text("import crossing.low\n")
+    assert _circles(_file_import_graph(tmp_path)) == [
+        ["crossing.high", "crossing.low"],
+        ["crossing.lazy", "crossing.user"],
+    ]
+    (pkg / "low.py").write_text("L = 1\n")
+    (pkg / "lazy.py").write_text("X = 1\n")
+    assert _circles(_file_import_graph(tmp_path)) == []
