@@ -27,29 +27,37 @@ def _printer(progress: bool):
 
 
 def _cli_default_row() -> dict:
-    """``crossing design paminsa_thesis --vary robot.m_cw=0:10``, run through the CLI."""
-    import contextlib
-    import io
+    """``crossing design paminsa_thesis --vary robot.m_cw=0:10``, run as the user runs it.
+
+    A process of its own (``python -m crossing``): the benchmarks sit above the CLI and
+    never import it (the ``bench`` verb imports them).
+    """
     import json
+    import subprocess
+    import sys
     import tempfile
     from pathlib import Path
 
-    from crossing.cli import main
-
     with tempfile.TemporaryDirectory() as d:
         out = Path(d) / "design.json"
-        buf = io.StringIO()
-        with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(io.StringIO()):
-            rc = main(["design", "paminsa_thesis", "--vary", "robot.m_cw=0:10", "--out", str(out)])
+        args = ["design", "paminsa_thesis", "--vary", "robot.m_cw=0:10", "--out", str(out)]
+        run = subprocess.run(
+            [sys.executable, "-m", "crossing", *args], capture_output=True, text=True
+        )
+        rc = run.returncode
+        if rc != 0 or not out.exists():
+            raise RuntimeError(f"crossing design exited {rc}: {run.stderr.strip()[-300:]}")
         data = json.loads(out.read_text())
-    first = buf.getvalue().splitlines()[0]
+    first = run.stdout.splitlines()[0]
+    window = (data.get("window") or {}).get("robot.m_cw")
+    where = f"window of clean laws [{window[0]:.4g}, {window[1]:.4g}] kg" if window else "no window"
     return row(
-        "CLI default design: smallest m_cw with a valid piecewise crossing [kg]",
+        "CLI default design: m_cw farthest from the edges of the window of clean laws [kg]",
         None,
         data["optimum"]["robot.m_cw"] if data["found"] else None,
         f"`crossing design paminsa_thesis --vary robot.m_cw=0:10` (exit {rc}, objective "
-        f"{data['objective']['name']}, {data['evaluations']} plans): '{first[:60]}...'; the "
-        "lower edge of the valid window",
+        f"{data['objective']['name']}, {data['evaluations']} plans): '{first[:60]}...'; "
+        f"the centre of the {where}",
     )
 
 

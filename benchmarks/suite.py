@@ -3,11 +3,11 @@
 The thesis table lives in :mod:`benchmarks.thesis`, the NLP solve time against the number
 of nodes in :mod:`benchmarks.scaling` (``nlp_scaling.png``), the extra sections in
 :mod:`benchmarks.sections`; :mod:`benchmarks.report` renders the results (``report.md``,
-the README block) and :mod:`benchmarks.plots` draws them.
+the block of docs/benchmarks.md) and :mod:`benchmarks.plots` draws them.
 
 ``crossing bench [--quick] [--out DIR] [--readme]`` writes ``DIR/report.md``,
 ``DIR/results.json`` (every figure of the report) and plots; ``--readme`` replaces the
-block between the ``bench:start``/``bench:end`` markers of README.md with the headline
+block between the ``bench:start``/``bench:end`` markers of docs/benchmarks.md with the headline
 numbers (never typed by hand). Timings are ratios to one Pinocchio RNEA call measured
 in the same run, so they compare across machines.
 """
@@ -18,8 +18,6 @@ import json
 import os
 import sys
 import time
-from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +25,7 @@ import numpy as np
 import crossing
 from benchmarks.plots import plot
 from benchmarks.report import README_END, README_START, readme_block, report
+from benchmarks.section import Section
 from crossing import files
 from crossing.errors import CrossingError
 
@@ -36,8 +35,14 @@ class Progress:
 
     def __init__(self, total: int) -> None:
         self.total, self.done = total, 0
+        self.last = time.perf_counter()
+        self.times: dict[str, float] = {}
+        """Wall seconds of each step [s], by label (results.json ``step_s``)."""
 
     def step(self, label: str) -> None:
+        now = time.perf_counter()
+        self.times[label] = self.times.get(label, 0.0) + now - self.last
+        self.last = now
         self.done += 1
         n = 30 * self.done // self.total
         sys.stderr.write(f"\r[{'#' * n}{'.' * (30 - n)}] {self.done}/{self.total} {label:<40}")
@@ -73,28 +78,6 @@ def thesis_paminsa() -> list[dict]:
     return thesis.thesis_paminsa()
 
 
-@dataclass(frozen=True)
-class Section:
-    """An extra section of the report, run after the built-in ones.
-
-    Attributes:
-        key: key under ``results["sections"]`` (and in results.json).
-        title: the report's heading.
-        run: ``run(quick) -> dict`` of JSON-able results (its own progress on stderr).
-        report: ``report(data) -> list[str]`` of Markdown lines (tables, notes).
-        readme: optional ``readme(data) -> list[str]`` of README bullet lines.
-        thesis_rows: ``data["rows"]`` are thesis-table rows (:func:`benchmarks.thesis.row`):
-            they are added to the thesis table (the design rows).
-    """
-
-    key: str
-    title: str
-    run: Callable[[bool], dict]
-    report: Callable[[dict], list[str]]
-    readme: Callable[[dict], list[str]] | None = None
-    thesis_rows: bool = False
-
-
 def _startup_section() -> Section:
     from benchmarks import startup
 
@@ -102,9 +85,9 @@ def _startup_section() -> Section:
 
 
 def _extra_sections() -> list[Section]:
-    from benchmarks import sections
+    from benchmarks import map_bench, sections
 
-    return [_startup_section(), *sections.all_sections()]
+    return [_startup_section(), *sections.all_sections(), map_bench.section()]
 
 
 EXTRA_SECTIONS: list[Section] = _extra_sections()
@@ -353,12 +336,13 @@ def run(quick: bool, out: Path, update_readme: bool = False) -> dict:
     prog.step("report")
     results["plots"] = plot(results, out)
     results["elapsed_s"] = time.perf_counter() - t_start
+    results["step_s"] = dict(prog.times)
     outputs = {
         out / "results.json": json.dumps(results, indent=1, default=str),
         out / "report.md": report(results, EXTRA_SECTIONS),
     }
     if update_readme:
-        readme = Path(__file__).resolve().parent.parent / "README.md"
+        readme = Path(__file__).resolve().parent.parent / "docs" / "benchmarks.md"
         text = readme.read_text()
         if README_START in text and README_END in text:
             a = text.index(README_START)
@@ -374,7 +358,8 @@ def cli_run(quick: bool = False, out: str | os.PathLike = "bench-out", readme: b
     Args:
         quick: the short run (fewer problems' variants, fewer repeats).
         out: output folder (created if missing).
-        readme: also rewrite the README's benchmark block.
+        readme: also rewrite the benchmark block of docs/benchmarks.md (the README's
+            headline table links to it).
     """
     if not str(out).strip():
         raise CrossingError("empty bench output folder; give a folder name", path=str(out))

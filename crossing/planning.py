@@ -4,7 +4,6 @@ The methods live in :mod:`crossing.methods` (one module each); the sampling of a
 :mod:`crossing.sampling`; the result type in :mod:`crossing.solution`. This module only
 builds the robot and the path of a problem, checks the end poses, runs the method and
 adds the checks every method gets (limits exceeded by a method that ignores them).
-The names below ``plan`` are re-exported for the code that imported them from here.
 """
 
 from __future__ import annotations
@@ -20,22 +19,10 @@ from crossing.errors import ProblemError, UnreachablePoseError
 from crossing.kinematics import solve_pose
 from crossing.mechanism import ClosedLoopMechanism
 from crossing.path import LinePath
-from crossing.sampling import law_remarks, locus_times, residual_of_law, sample_law
-from crossing.solution import Solution, refused, sampled_solution
-from crossing.trajectory import Trajectory
+from crossing.solution import OK, SOLVER_FAILED, Solution
+from crossing.verify import LIMIT_RTOL, limit_excesses
 
-__all__ = [
-    "Solution",
-    "plan",
-    "METHODS",
-    "sample_law",
-    "build_mechanism",
-    "law_remarks",
-    "locus_times",
-    "residual_of_law",
-    "refused",
-    "sampled_solution",
-]
+__all__ = ["plan", "METHODS", "build_mechanism"]
 
 
 class _Registry(Mapping):
@@ -102,6 +89,17 @@ def plan(problem, method: str | None = None) -> Solution:
             key="path.kind",
             value="free",
         )
+    if "auto" in (problem.crossing_time, problem.crossing_speed) and method not in (
+        "polynomial",
+        "piecewise",
+    ):
+        key = "timing.crossing_time" if problem.crossing_time == "auto" else "timing.crossing_speed"
+        raise ProblemError(
+            f'{key} = "auto" is searched by plan.method = polynomial or piecewise (got '
+            f"{method}); give a number, or none for the nlp method's free timing",
+            key=key,
+            value="auto",
+        )
     t0 = time.perf_counter()
     mech = build_mechanism(problem)
     path = LinePath(np.asarray(problem.path_start, float), np.asarray(problem.path_end, float))
@@ -110,33 +108,39 @@ def plan(problem, method: str | None = None) -> Solution:
         warnings.simplefilter("error", RuntimeWarning)
         sol = m.plan(problem, mech, path)
     sol.timings["total"] = time.perf_counter() - t0
-    if not m.plans_limits and sol.trajectory is not None:
-        sol.warnings += _limit_warnings(problem, sol.trajectory, method)
+    if sol.trajectory is not None:
+        _check_limits(problem, sol, m.plans_limits)
     return sol
 
 
-def _limit_warnings(problem, traj: Trajectory, method: str) -> list[str]:
-    """Warnings for limits.effort / limits.velocity exceeded by a law that ignores them.
+def _check_limits(problem, sol: Solution, plans_limits: bool) -> None:
+    """The limits on the re-sampled motion, against :data:`crossing.verify.LIMIT_RTOL`.
 
-    Only the ``nlp`` method plans against the limits; the polynomial laws are fixed by
-    their boundary conditions, so the limits are checked on their samples and reported.
+    A method that plans against the limits (``nlp``) and exceeds one beyond the
+    tolerance is not ``ok``: status ``solver_failed``, the trajectory kept as evidence,
+    the message naming the excess; within the tolerance its message names the largest
+    excess and the tolerance. The polynomial laws are fixed by their boundary
+    conditions: the limits are only checked on their samples and reported (a warning).
     """
-    out = []
-    for key, lim, val, unit in (
-        ("limits.effort", problem.effort_limit, traj.tau, "N m or N"),
-        ("limits.velocity", problem.velocity_limit, traj.qd, "rad/s or m/s"),
-    ):
-        if lim is None:
-            continue
-        peak = np.max(np.abs(val), axis=0)
-        over = [
-            f"{n} {p:.4g} > {v:.4g}"
-            for n, p, v in zip(traj.actuator_names, peak, lim, strict=True)
-            if p > v * (1 + 1e-9)
-        ]
-        if over:
-            out.append(
-                f"{key} exceeded by the {method} law ({', '.join(over)} [{unit}]): only "
-                "plan.method = nlp plans against the limits"
+    excess = limit_excesses(sol.trajectory, problem.effort_limit, problem.velocity_limit)
+    beyond = [e for e in excess if e.relative > LIMIT_RTOL]
+    if not plans_limits:
+        for key in dict.fromkeys(e.key for e in beyond):
+            over = ", ".join(e.describe().split(": ", 1)[1] for e in beyond if e.key == key)
+            sol.warnings.append(
+                f"{key} exceeded by the {sol.method} law ({over}; tolerance {LIMIT_RTOL:g}): "
+                "only plan.method = nlp plans against the limits"
             )
-    return out
+        return
+    if beyond and sol.status == OK:
+        sol.status = SOLVER_FAILED
+        sol.message += (
+            f"; NOT ok: beyond the tolerance {LIMIT_RTOL:g} on limits ("
+            + "; ".join(e.describe() for e in beyond)
+            + "): raise the limit"
+        )
+    elif excess:
+        sol.message += (
+            f"; limits met within the tolerance {LIMIT_RTOL:g} (largest excess "
+            f"{excess[0].describe()})"
+        )

@@ -5,7 +5,11 @@ is rigid unless the square matrix ``A2 = [Jc; S]`` (nv x nv) is singular: that i
 Type 2 (parallel) singularity; its null vector ``n`` is the joint-space uncontrollable
 motion and ``t_s = Jt n`` the platform's uncontrollable twist (task coordinates).
 With the platform fixed (``Jt v = 0``), ``A1 = [Jc; Jt]`` singular is a Type 1 (serial)
-singularity.
+singularity. Idle motions (motions the closures allow with the actuators locked that move
+no task coordinate, e.g. a rod spinning between two ball joints) are not Type 2
+singularities: their rows ``E(q)`` are part of ``Jc`` (see
+:class:`crossing.mechanism.ClosedLoopMechanism`), so ``[Jc; S]`` stays regular and ``n``
+excludes them.
 
 The indicators are signed inverse condition numbers of those matrices with
 unit-normalised rows: ``sign(det A) * sigma_min(A) / sigma_max(A)``, dimensionless and in
@@ -18,12 +22,9 @@ matrix, the former scale, is the product of all nv singular values: on the PAMIN
 31x31 ``[Jc; S]`` it is about 1e-15 everywhere, so that absolute thresholds took it for
 zero; its inverse condition number is about 5e-3 away from the locus.)
 
-Measured along the planned laws: five_bar_thesis 0.153 at the start, -0.231 at the
-end, 2.0e-3 one sample (5 ms) either side of the crossing, 8e-16 at it;
-paminsa_thesis -5.2e-3 at the start, 1.2e-3 at the end (its 31-joint tree has several
-small singular values however far from the locus), 1.5e-5 at 10 ms from the crossing,
-1e-16 at it. Exactly on the locus the value is at the level of the SVD's rounding
-(``~ nv * eps``), so tests of "on the locus" use thresholds like 1e-12.
+Exactly on the locus the value is at the level of the SVD's rounding (``~ nv * eps``),
+so tests of "on the locus" use thresholds like 1e-12. Its values along the shipped
+problems' laws: docs/planning.md.
 """
 
 from __future__ import annotations

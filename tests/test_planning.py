@@ -124,7 +124,7 @@ def test_reverification_of_the_thesis_plan(thesis_solution, five_bar):
 
 def test_public_law_checks(thesis_solution, five_bar, five_bar_problem):
     from crossing.path import LinePath
-    from crossing.planning import law_remarks, locus_times
+    from crossing.sampling import law_remarks, locus_times
 
     sol = thesis_solution
     path = LinePath(five_bar_problem.path_start, five_bar_problem.path_end)
@@ -136,7 +136,7 @@ def test_public_law_checks(thesis_solution, five_bar, five_bar_problem):
 
 
 def test_sampled_solution_refuses_a_second_crossing(thesis_solution):
-    from crossing.planning import refused, sampled_solution
+    from crossing.solution import refused, sampled_solution
 
     sol = thesis_solution
     kw = dict(law=sol.law, analysis=sol.analysis, crossing_time=sol.crossing_time)
@@ -303,3 +303,81 @@ def test_plan_method_choices_are_the_registry():
     with pytest.raises(ProblemError, match="plan.method must be one of") as e:
         crossing.load_problem("five_bar_thesis", ["plan.method=nope"])
     assert all(n in str(e.value) for n in methods.NAMES)
+
+
+def test_no_plan_is_ok_beyond_the_tolerance_on_limits(thesis_solution, five_bar_problem):
+    """One tolerance on limits (crossing.verify.LIMIT_RTOL): a method that plans against
+    the limits and exceeds one by more than it is not ok (evidence kept, the excess
+    named); within it, ok, and the message names the excess and the tolerance."""
+    import copy
+    import dataclasses
+
+    from crossing.planning import _check_limits
+    from crossing.time_optimal import REFINE_RTOL
+    from crossing.verify import LIMIT_RTOL
+
+    assert LIMIT_RTOL == REFINE_RTOL == 1e-4  # the time optimum refines to this tolerance
+    peak = np.max(np.abs(thesis_solution.trajectory.tau), axis=0)
+
+    def checked(factor, plans_limits=True):
+        p = dataclasses.replace(five_bar_problem, effort_limit=peak / factor)
+        sol = copy.copy(thesis_solution)
+        sol.warnings = []
+        _check_limits(p, sol, plans_limits)
+        return sol
+
+    beyond = checked(1 + 3 * LIMIT_RTOL)
+    assert beyond.status == "solver_failed" and beyond.trajectory is not None
+    assert "NOT ok: beyond the tolerance 0.0001 on limits (limits.effort: q1" in beyond.message
+    within = checked(1 + 0.5 * LIMIT_RTOL)
+    assert within.status == "ok" and "limits met within the tolerance 0.0001" in within.message
+    assert "relative 5e-05" in within.message
+    clean = checked(0.5)
+    assert clean.status == "ok" and clean.message == thesis_solution.message
+    law = checked(1 + 3 * LIMIT_RTOL, plans_limits=False)
+    assert law.status == "ok" and "tolerance 0.0001" in law.warnings[0]
+    assert checked(1 + 0.5 * LIMIT_RTOL, plans_limits=False).warnings == []
+
+
+def test_the_readme_first_command_prints_no_warning(tmp_path, capsys):
+    """The thesis law dips below s = 0 by ~1.1e-5 just after the start (within the
+    documented tolerance on the segment, crossing.sampling.SEGMENT_TOL): no warning; the
+    thesis peaks are unchanged."""
+    from crossing.cli import main
+    from crossing.sampling import SEGMENT_TOL
+
+    assert main(["plan", "five_bar_thesis", "--out", str(tmp_path / "five_bar.csv")]) == 0
+    cap = capsys.readouterr()
+    assert cap.err == "" and "peak |tau| = 0.3435, 0.3051" in cap.out
+    s = crossing.read_csv(tmp_path / "five_bar.csv")["s"]
+    assert -SEGMENT_TOL < s.min() < -1e-6  # the dip is there, within the tolerance
+    assert SEGMENT_TOL == 1e-4
+
+
+def test_law_remarks_tolerance_on_the_segment(five_bar, five_bar_problem):
+    """A law leaving [0, 1] (or running back) by less than SEGMENT_TOL: no remark; by more:
+    both remarks, naming the tolerance (an independent law, not a planned one)."""
+    from crossing.path import LinePath
+    from crossing.sampling import SEGMENT_TOL, law_remarks
+
+    path = LinePath(five_bar_problem.path_start, five_bar_problem.path_end)
+
+    def dip(m):
+        # s(t) = t^2 (3 - 2t) - d sin(pi t) on [0, 1]: starts backwards, its minimum near
+        # t = 0 is about -(d pi)^2 / 12 = -m
+        depth = np.sqrt(12 * m) / np.pi
+
+        def law(t, order):
+            t = np.asarray(t, float)
+            if order == 0:
+                return t**2 * (3 - 2 * t) - depth * np.sin(np.pi * t)
+            return 6 * t * (1 - t) - depth * np.pi * np.cos(np.pi * t)
+
+        return law
+
+    notes, bad = law_remarks(five_bar, path, dip(0.3 * SEGMENT_TOL), 0.0, 1.0)
+    assert bad is None and notes == []
+    notes, bad = law_remarks(five_bar, path, dip(3 * SEGMENT_TOL), 0.0, 1.0)
+    assert bad is None and len(notes) == 2
+    assert "leaves the segment" in notes[0] and "tolerance 0.0001" in notes[0]
+    assert notes[1].startswith("the law runs backwards") and "tolerance 0.0001" in notes[1]

@@ -5,6 +5,7 @@ resume, failing cases, bad input. Cases: the five-bar polynomial law on 41 sampl
 import csv
 import functools
 import json
+import math
 import os
 import subprocess
 import sys
@@ -669,7 +670,7 @@ def test_feeder_with_a_known_case_time_skips_the_probes(client):
     """A sweep remembers its time per case for the same problem and methods: run again,
     its first tasks are full size (fewer tasks), with the same rows."""
     import crossing.sweep.runner as runner
-    from crossing.sweep.schedule import MIN_BATCH, Feeder
+    from crossing.sweep.schedule import MIN_BATCH, TASK_S, Feeder
 
     grid = {"timing.crossing_speed": [0.6 + 0.02 * k for k in range(24)]}
     runner.CASE_TIMES.clear()
@@ -683,8 +684,12 @@ def test_feeder_with_a_known_case_time_skips_the_probes(client):
         "five_bar_thesis", grid, "polynomial", client=client, overrides=SETS, progress=False
     )
     assert first.drop(columns=["solve_time"]).equals(again.drop(columns=["solve_time"]))
+    # the remembered time sizes the first task (no probe of MIN_BATCH cases): half of the
+    # 12 a slot holds, unless a loaded machine made a case so slow that TASK_S caps it
     feeder = Feeder(_grid_cases(grid), 2, case_s)
-    assert len(feeder.next(0)) == 6 > MIN_BATCH  # half of the 12 a slot holds
+    assert len(feeder.next(0)) == min(6, max(1, math.floor(TASK_S / case_s)))
+    assert len(Feeder(_grid_cases(grid), 2, 1e-3).next(0)) == 6 > MIN_BATCH
+    assert len(Feeder(_grid_cases(grid), 2).next(0)) == MIN_BATCH  # unknown: a probe
 
 
 def test_chunks_for_any_worker():
@@ -892,3 +897,40 @@ def test_plots_without_any_trajectory_draw_no_effort_scale():
     assert any("no case with a trajectory" in t.get_text() for t in two.axes[1].texts)
     plt.close(one)
     plt.close(two)
+
+
+def test_a_plain_script_without_main_guard_sweeps(tmp_path):
+    """A script calling ``crossing.sweep`` at top level (no ``if __name__ == "__main__":``)
+    runs once: the workers do not run it again; a planner defined in the script reaches
+    them; ``__file__`` is the script's again after the sweep."""
+    script = tmp_path / "plain_sweep.py"
+    script.write_text(
+        "import os\n"
+        "import crossing\n"
+        "print('script body ran', os.getpid())\n"
+        "def tagged(problem, method):\n"
+        "    sol = crossing.plan(problem, method)\n"
+        "    sol.message = f'planned by {os.getpid()}'\n"
+        "    return sol\n"
+        "t = crossing.sweep('five_bar_thesis', {'timing.crossing_speed': '0.8,1.2'},\n"
+        "                   'polynomial', overrides=['plan.samples=41'], workers=2,\n"
+        "                   progress=False, plan_fn=tagged)\n"
+        "print('statuses', ' '.join(t['status']))\n"
+        "print('messages', ' '.join(m.split(';')[0] for m in t['message']))\n"
+        "print('file', __file__)\n"
+    )
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    run = subprocess.run(
+        [sys.executable, str(script)], capture_output=True, text=True, env=env, timeout=120
+    )
+    assert run.returncode == 0, run.stderr[-2000:]
+    lines = run.stdout.splitlines()
+    assert [line.split()[:3] for line in lines if line.startswith("script")] == [
+        ["script", "body", "ran"]
+    ], run.stdout
+    assert "statuses ok ok" in lines
+    parent = lines[0].split()[-1]
+    workers = next(x for x in lines if x.startswith("messages")).split()[1:]
+    assert workers.count("planned") == 2 and parent not in workers
+    assert f"file {script}" in lines
+    assert "Nanny failed" not in run.stderr

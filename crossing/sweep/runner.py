@@ -47,8 +47,8 @@ CASE_TIMES_SIZE = 32
 """Most entries kept in :data:`CASE_TIMES` (the oldest is dropped)."""
 RELEASE_EVERY = 64
 """Finished tasks whose results the workers keep until they are released together (each
-release is a message from the client to the scheduler and on to a worker: ~1 ms of the
-parent's CPU per task when released one by one)."""
+release is a message from the client to the scheduler and on to a worker: a cost in the
+parent's CPU per task when released one by one; docs/sweep.md)."""
 PROTOCOL = pickle.HIGHEST_PROTOCOL
 """Pickle protocol of the cases a task carries (the workers run the same Python)."""
 LOST_RETRIES = 1
@@ -161,9 +161,8 @@ QUIET = {
 }
 """Dask settings of the local clusters a sweep starts: no statistical profiler in the
 workers (a thread sampling the planning thread every 10 ms), and the system and memory
-monitors and the event-loop health check at a slower pace. Measured on the benchmark's
-2-worker cluster at rest: 0.09 CPU s per s with Dask's defaults, 0.03 with these (the
-rest of the machine gets the difference)."""
+monitors and the event-loop health check at a slower pace (what that saves: docs/sweep.md,
+"Settings of the local cluster")."""
 
 
 @contextmanager
@@ -182,7 +181,7 @@ def local_cluster(n_workers: int) -> Iterator[Any]:
     import dask
     import distributed
 
-    with dask.config.set(QUIET):  # read by the scheduler, the nannies and the client
+    with _main_not_rerun(), dask.config.set(QUIET):  # read by the scheduler, nannies, client
         cluster = distributed.LocalCluster(
             n_workers=n_workers,
             threads_per_worker=1,
@@ -195,13 +194,41 @@ def local_cluster(n_workers: int) -> Iterator[Any]:
         except BaseException:
             cluster.close()
             raise
-    try:
         try:
-            yield own
+            try:
+                yield own
+            finally:
+                own.close()
         finally:
-            own.close()
+            cluster.close()
+
+
+@contextmanager
+def _main_not_rerun() -> Iterator[None]:
+    """While the local cluster lives, its worker processes do not run the user's script.
+
+    Dask starts (and restarts) each worker with multiprocessing's ``spawn``, which runs
+    the parent's main module again in the child (as ``__mp_main__``) when the parent's
+    ``__main__`` has a ``__file__`` or a ``__spec__``: a plain script calling
+    ``crossing.sweep(...)`` without an ``if __name__ == "__main__":`` guard would then print
+    everything again in each worker and start a cluster of its own there ("Nanny failed
+    to start"). The workers need nothing from the script (a ``plan_fn`` defined there
+    travels by value, pickled by cloudpickle), so the two attributes are hidden from
+    multiprocessing while the cluster lives (its nannies restart dead workers) and put
+    back on exit.
+    """
+    main = sys.modules.get("__main__")
+    saved = {k: main.__dict__[k] for k in ("__file__", "__spec__") if main and k in main.__dict__}
+    for k in saved:
+        if k == "__file__":
+            del main.__dict__[k]
+        else:
+            main.__dict__[k] = None
+    try:
+        yield
     finally:
-        cluster.close()
+        if main is not None:
+            main.__dict__.update(saved)
 
 
 def _check_workers(client: Any, what: str) -> None:
