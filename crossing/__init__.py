@@ -14,10 +14,14 @@ SciPy optimiser, no CasADi).
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from crossing.command_start import guard_the_command
 
-from crossing.errors import (
+guard_the_command()  # first: a Ctrl-C while the command starts up prints one line
+
+import importlib  # noqa: E402 - after the guard
+from typing import TYPE_CHECKING, Any  # noqa: E402
+
+from crossing.errors import (  # noqa: E402
     BoundaryConditionError,
     CrossingError,
     InvalidMotionError,

@@ -345,3 +345,65 @@ def test_design_refuses_bad_outputs_and_actuators_before_planning(
         capsys, ["design", "five_bar_thesis", "--vary", "robot.m_cw=0:10", *argv], *words
     )
     assert os.listdir(tmp_path) == []
+
+
+# --- Ctrl-C while the command starts up -----------------------------------------------
+
+CTRL_C_AT = """
+import os, signal, sys
+
+class CtrlC:  # a real SIGINT, sent when the module named below is first looked up
+    def find_spec(self, name, path=None, target=None):
+        if name == os.environ["CTRL_C_AT"]:
+            sys.meta_path.remove(self)
+            os.kill(os.getpid(), signal.SIGINT)
+        return None
+
+sys.meta_path.insert(0, CtrlC())
+"""
+
+PIP_SCRIPT = """import re
+import sys
+from crossing.cli import main
+if __name__ == '__main__':
+    sys.argv[0] = re.sub(r'(-script\\.pyw|\\.exe)?$', '', sys.argv[0])
+    sys.exit(main())
+"""
+
+
+@pytest.mark.parametrize("form", ["python -m crossing", "console script"])
+@pytest.mark.parametrize("at", ["crossing.errors", "crossing.cli.run", "argparse"])
+def test_ctrl_c_while_the_command_starts_prints_one_line(tmp_path, form, at):
+    import subprocess
+    import sys
+
+    (tmp_path / "sitecustomize.py").write_text(CTRL_C_AT)
+    (tmp_path / "bin").mkdir()
+    (tmp_path / "bin" / "crossing").write_text(PIP_SCRIPT)
+    path = os.pathsep.join([str(tmp_path), str(ROOT), os.environ.get("PYTHONPATH", "")])
+    env = dict(os.environ, PYTHONPATH=path, CTRL_C_AT=at)
+    cmd = ["-m", "crossing"] if form.startswith("python") else [str(tmp_path / "bin" / "crossing")]
+    p = subprocess.run(
+        [sys.executable, *cmd, "problems"], env=env, capture_output=True, text=True, timeout=120
+    )
+    assert p.stderr.strip() == "crossing: interrupted", p.stderr
+    assert p.returncode in (130, -2) and p.stdout == ""
+
+
+def test_a_program_importing_crossing_keeps_its_own_ctrl_c():
+    import subprocess
+    import sys
+
+    from crossing.command_start import is_the_command
+
+    code = "import sys, crossing; print(sys.excepthook is sys.__excepthook__)"
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    out = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
+    ).stdout
+    assert out.strip() == "True"
+    assert is_the_command(["python", "-X", "importtime", "-m", "crossing", "plan"])
+    assert is_the_command(["python", "-mcrossing.cli"])
+    assert not is_the_command(["python", "-m", "pytest", "-m", "crossing"])
+    assert not is_the_command(["python", "script.py", "-m", "crossing"])
+    assert not is_the_command(["python", "-c", "import crossing", "-m", "crossing"])
