@@ -147,6 +147,17 @@ def write_outputs(
             ``data["reason"]``). Nothing is replaced then.
         Exception: whatever a content function raises (nothing is replaced then either).
     """
+    if not isinstance(outputs, Mapping):
+        raise CrossingError(
+            f"write_outputs: give a mapping path -> content (bytes, str or f(binary_file)), "
+            f"not {type(outputs).__name__}",
+            argument="outputs",
+        )
+    if isinstance(inputs, str | bytes | os.PathLike) or not isinstance(inputs, Iterable):
+        raise CrossingError(
+            f"write_outputs: inputs must be a list of paths, not {type(inputs).__name__}",
+            argument="inputs",
+        )
     inputs = list(inputs)
     targets: list[tuple[Path, Content]] = []
     seen: set[str] = set()

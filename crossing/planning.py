@@ -45,7 +45,17 @@ METHODS: Mapping = _Registry()
 
 
 def build_mechanism(problem) -> ClosedLoopMechanism:
-    """The robot model of ``problem`` (robot registry + robot parameters)."""
+    """The robot model of ``problem`` (robot registry + robot parameters).
+
+    Raises:
+        ProblemError: ``problem`` is not a :class:`~crossing.problem.Problem`.
+    """
+    if not hasattr(problem, "robot_spec"):
+        raise ProblemError(
+            f"build_mechanism() needs a Problem (crossing.load_problem), got "
+            f"{type(problem).__name__}",
+            argument="problem",
+        )
     return problem.robot_spec().build(problem.robot_params)
 
 

@@ -10,6 +10,7 @@ import json
 import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import crossing
@@ -407,3 +408,90 @@ def test_a_program_importing_crossing_keeps_its_own_ctrl_c():
     assert not is_the_command(["python", "-m", "pytest", "-m", "crossing"])
     assert not is_the_command(["python", "script.py", "-m", "crossing"])
     assert not is_the_command(["python", "-c", "import crossing", "-m", "crossing"])
+
+
+# --- the Python API: misuse raises a CrossingError naming the fix ---------------------
+
+
+@pytest.fixture(scope="module")
+def api():
+    """The problem, and a trajectory read back from the planned CSV."""
+    from crossing.trajectory import Trajectory
+
+    p = crossing.load_problem("five_bar_thesis", SETS)
+    sol = crossing.plan(p)
+    assert isinstance(sol.trajectory, Trajectory)
+    return p, sol.trajectory
+
+
+def _replace(p, **change):
+    import dataclasses
+
+    return crossing.plan(dataclasses.replace(p, **change))
+
+
+M2 = {"robot.m2": (0.5, 2.0)}
+MISUSE = {
+    "sweep(P, None)": (lambda p, t: crossing.sweep(p, None, progress=False), "grid"),
+    "sweep grid 0.5:1:inf": (
+        lambda p, t: crossing.sweep(p, {"timing.crossing_speed": "0.5:1:inf"}, progress=False),
+        "integer >= 1",
+    ),
+    "sweep(None, grid)": (
+        lambda p, t: crossing.sweep(None, ["robot.m2=1,2"], progress=False),
+        "problem",
+    ),
+    "sweep workers 1.5": (
+        lambda p, t: crossing.sweep(p, ["robot.m2=1,2"], workers=1.5, progress=False),
+        "workers",
+    ),
+    "design(None, ...)": (lambda p, t: crossing.design.design(None, M2), "needs a Problem"),
+    "design vary None": (lambda p, t: crossing.design.design(p, None), "mapping"),
+    "design vary 10**400": (
+        lambda p, t: crossing.design.design(p, {"robot.m2": (0, 10**400)}),
+        "not a finite number",
+    ),
+    "design vary 'x'": (lambda p, t: crossing.design.design(p, {"robot.m2": "x"}), "pair"),
+    "design vary (1,)": (lambda p, t: crossing.design.design(p, {"robot.m2": (1,)}), "pair"),
+    "design actuators 5": (
+        lambda p, t: crossing.design.design(p, M2, actuators=5),
+        "actuator names",
+    ),
+    "design actuators []": (
+        lambda p, t: crossing.design.design(p, M2, actuators=[]),
+        "non-empty",
+    ),
+    "design n_grid 10**9": (lambda p, t: crossing.design.design(p, M2, n_grid=10**9), "n_grid"),
+    "design n_grid 0": (lambda p, t: crossing.design.design(p, M2, n_grid=0), "n_grid"),
+    "design max_plans 'x'": (
+        lambda p, t: crossing.design.design(p, M2, max_plans="x"),
+        "max_plans",
+    ),
+    "design progress 5": (lambda p, t: crossing.design.design(p, M2, progress=5), "progress"),
+    "read_record(None)": (lambda p, t: crossing.record.read_record(None), "path"),
+    "write_outputs(None)": (lambda p, t: crossing.files.write_outputs(None), "mapping"),
+    "write_outputs inputs 5": (
+        lambda p, t: crossing.files.write_outputs({"o.txt": b""}, inputs=5),
+        "inputs",
+    ),
+    "replace(P, samples=0)": (lambda p, t: _replace(p, samples=0), "with_overrides"),
+    "replace(P, duration=-1)": (lambda p, t: _replace(p, duration=-1.0), "timing.duration"),
+    "replace(P, path_start)": (lambda p, t: _replace(p, path_start=np.zeros(1)), "path.start"),
+    "replace(P, robot_params)": (
+        lambda p, t: _replace(p, robot_params={**p.robot_params, "m2": -1.0}),
+        "robot.m2",
+    ),
+    "build_mechanism(None)": (lambda p, t: crossing.build_mechanism(None), "needs a Problem"),
+    "write_csv record 'x'": (lambda p, t: crossing.write_csv(t, "w.csv", record="x"), "record"),
+}
+
+
+@pytest.mark.parametrize("name", list(MISUSE))
+def test_api_misuse_raises_a_library_error_naming_the_fix(
+    api, tmp_path, monkeypatch, no_cluster, name
+):
+    call, words = MISUSE[name]
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(CrossingError, match=words):
+        call(*api)
+    assert os.listdir(tmp_path) == []  # nothing written

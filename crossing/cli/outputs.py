@@ -165,6 +165,13 @@ def check_outputs(args) -> None:
                 )
         for other_path, other_flag in seen:
             if _same(path, other_path) or os.path.abspath(path) == os.path.abspath(other_path):
+                record, named = (flag, other_flag) if "(its" in flag else (other_flag, flag)
+                if "(its" in record:  # a flag's file is the record beside another's CSV
+                    raise CrossingError(
+                        f"{named} {path}: is the record of {record.split(' (')[0]} (written "
+                        f"beside its CSV); give {named} another name",
+                        path=path,
+                    )
                 raise CrossingError(
                     f"{flag} {path}: the same file as {other_flag}; use distinct files",
                     path=path,

@@ -12,14 +12,15 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
 from crossing import regressor as rg
 from crossing.errors import ProblemError
 
-__all__ = ["BODY_FIELDS", "design_parameters", "check_vary", "body_names"]
+__all__ = ["BODY_FIELDS", "design_parameters", "check_vary", "body_names", "vary_bounds"]
 
 BODY_FIELDS = {"mass": 0, "com": 3, "inertia": 6}
 """The inertial fields of a model-file body and their number of components (0: scalar)."""
@@ -169,6 +170,63 @@ def _check_body_inertias(problem, vary: Mapping[str, tuple[float, float]]) -> No
                     key=keys[0],
                     value=vary[keys[0]],
                 )
+
+
+def vary_bounds(vary: Any) -> dict[str, tuple[float, float]]:
+    """``vary`` as given to :func:`crossing.design.design`, as key -> (lo, hi) floats.
+
+    Args:
+        vary: a mapping dot key -> ``(lo, hi)``, two real numbers in the key's unit.
+
+    Raises:
+        ProblemError: not a mapping, a key that is not a string, a value that is not a
+            pair of numbers, or a bound that is not a finite float (``10**400``, NaN).
+    """
+    if not isinstance(vary, Mapping):
+        raise ProblemError(
+            f"vary: give a mapping key -> (lo, hi), e.g. {{'robot.m_cw': (0.0, 10.0)}}, not "
+            f"{type(vary).__name__}",
+            argument="vary",
+        )
+    out: dict[str, tuple[float, float]] = {}
+    for key, bounds in vary.items():
+        if not isinstance(key, str) or not key:
+            raise ProblemError(
+                f"vary: the key {key!r} is not a problem dot key (e.g. 'robot.m_cw')",
+                argument="vary",
+            )
+        pair = (
+            list(bounds) if isinstance(bounds, Sequence) and not isinstance(bounds, str) else None
+        )
+        if pair is None or len(pair) != 2:
+            raise ProblemError(
+                f"vary: {key} -> {_text(bounds)}; give its bounds as a pair (lo, hi)",
+                key=key,
+                argument="vary",
+            )
+        vals = []
+        for b in pair:
+            try:
+                if isinstance(b, bool) or not isinstance(b, int | float | np.integer | np.floating):
+                    raise TypeError
+                v = float(b)
+            except (TypeError, ValueError, OverflowError):
+                v = None
+            if v is None or not math.isfinite(v):
+                raise ProblemError(
+                    f"vary: {key} bound {_text(b)} is not a finite number; give (lo, hi) as "
+                    "numbers in the key's unit",
+                    key=key,
+                    argument="vary",
+                )
+            vals.append(v)
+        out[key] = (vals[0], vals[1])
+    return out
+
+
+def _text(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
 
 
 def check_vary(problem, vary: Mapping[str, tuple[float, float]]) -> None:

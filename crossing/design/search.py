@@ -23,8 +23,9 @@ from crossing.design.objectives import (
     require_weights,
     total_mass,
 )
-from crossing.design.parameters import check_vary
+from crossing.design.parameters import check_vary, vary_bounds
 from crossing.errors import ProblemError
+from crossing.problem.keys import short
 
 __all__ = ["DesignResult", "design"]
 
@@ -262,6 +263,46 @@ def _search_nd(ev: _Evaluator, bounds, max_plans: int) -> None:
         )
 
 
+MAX_GRID = 1000
+"""Largest ``n_grid`` of :func:`design` (each point is one plan)."""
+MAX_PLANS = 10_000
+"""Largest ``max_plans`` of :func:`design`."""
+
+
+def _check_options(actuators, n_grid, max_plans, progress) -> None:
+    """Refuse :func:`design` options of the wrong type or beyond their bounds."""
+    if actuators is not None and (
+        isinstance(actuators, str)
+        or not isinstance(actuators, Sequence)
+        or not actuators
+        or not all(isinstance(a, str) and a for a in actuators)
+    ):
+        raise ProblemError(
+            f"actuators: give a non-empty list of actuator names (e.g. ['q1', 'q2']) or None "
+            f"for all of them, not {short(actuators)}",
+            argument="actuators",
+        )
+    for name, value, lo, hi in (
+        ("n_grid", n_grid, 2, MAX_GRID),
+        ("max_plans", max_plans, 1, MAX_PLANS),
+    ):
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, int | np.integer)
+            or not lo <= value <= hi
+        ):
+            raise ProblemError(
+                f"{name}: give an integer from {lo} to {hi:,} (one plan each), not {short(value)}",
+                argument=name,
+            )
+    if progress not in (None, False) and not callable(progress):
+        raise ProblemError(
+            f"progress: give a function of one line of text (e.g. print) or None (quiet), not "
+            f"{short(progress)}",
+            argument="progress",
+        )
+
+
 def design(
     problem,
     vary: Mapping[str, tuple[float, float]],
@@ -293,11 +334,18 @@ def design(
         bounds gives a valid crossing, with the least infeasible values and their reason.
 
     Raises:
-        ProblemError: unknown objective, a key that is not a design parameter, reversed or
-            unphysical bounds, ``limits.effort`` missing with mixed effort units.
+        ProblemError: not a Problem, ``vary`` not a mapping of (lo, hi) number pairs, an
+            option of the wrong type or beyond its bound (:data:`MAX_GRID`,
+            :data:`MAX_PLANS`), an unknown objective, a key that is not a design parameter,
+            reversed or unphysical bounds, ``limits.effort`` missing with mixed effort units.
     """
     from crossing.planning import plan
 
+    if not hasattr(problem, "robot_spec"):
+        raise ProblemError(
+            f"design() needs a Problem (crossing.load_problem), got {type(problem).__name__}",
+            argument="problem",
+        )
     if objective not in OBJECTIVES:
         raise ProblemError(
             f"objective: unknown design objective {objective!r}; choose one of: "
@@ -305,7 +353,8 @@ def design(
             argument="objective",
             objective=objective,
         )
-    vary = {k: (float(lo), float(hi)) for k, (lo, hi) in vary.items()}
+    vary = vary_bounds(vary)
+    _check_options(actuators, n_grid, max_plans, progress)
     check_vary(problem, vary)
     for key in ("crossing_time", "crossing_speed"):
         if getattr(problem, key, None) == "auto":  # the design predicts s_dd from a speed

@@ -86,6 +86,7 @@ from typing import Any
 import numpy as np
 
 from crossing.errors import ProblemError
+from crossing.problem.keys import short
 from crossing.problem.overrides import apply_overrides, override_items
 from crossing.problem.robot import get_robot, robot_keys, robot_section
 from crossing.problem.schema import SECTIONS, dot, sections
@@ -137,6 +138,107 @@ def _limit(value: float | tuple[float, ...] | None, n: int) -> np.ndarray | None
     if value is None:
         return None
     return _readonly(np.broadcast_to(np.asarray(value, dtype=float), (n,)))
+
+
+_FIELD_KEYS = {
+    "name": ("name",),
+    "description": ("description",),
+    "path_kind": ("path", "kind"),
+    "path_start": ("path", "start"),
+    "path_end": ("path", "end"),
+    "duration": ("timing", "duration"),
+    "crossing_time": ("timing", "crossing_time"),
+    "crossing_speed": ("timing", "crossing_speed"),
+    "method": ("plan", "method"),
+    "samples": ("plan", "samples"),
+    "nlp_objective": ("nlp", "objective"),
+    "nlp_path": ("nlp", "path"),
+    "nlp_nodes": ("nlp", "nodes"),
+    "nlp_enforce_crossing": ("nlp", "enforce_crossing"),
+    "nlp_crossing_point": ("nlp", "crossing_point"),
+    "effort_limit": ("limits", "effort"),
+    "velocity_limit": ("limits", "velocity"),
+}
+"""Each field of :class:`Problem` read from :attr:`Problem.data`: its place there."""
+
+
+def _same(field_value: Any, data_value: Any) -> bool:
+    """A field holds what its data says (arrays by value; a scalar limit broadcast)."""
+    if field_value is data_value:
+        return True
+    if field_value is None or data_value is None:
+        return False
+    if isinstance(field_value, np.ndarray) or isinstance(data_value, tuple | list):
+        try:
+            a = np.asarray(field_value, dtype=float)
+            b = np.asarray(data_value, dtype=float)
+        except (TypeError, ValueError):
+            return False
+        if b.ndim == 0 and a.ndim == 1:
+            b = np.broadcast_to(b, a.shape)
+        return a.shape == b.shape and bool(np.array_equal(a, b, equal_nan=True))
+    if type(field_value) is not type(data_value) and not (
+        isinstance(field_value, int | float)
+        and isinstance(data_value, int | float)
+        and not isinstance(field_value, bool)
+        and not isinstance(data_value, bool)
+    ):
+        return False
+    try:
+        return bool(field_value == data_value)
+    except (TypeError, ValueError):
+        return False
+
+
+def _check_fields(problem: Problem) -> None:
+    """Refuse a :class:`Problem` whose fields are not those of its validated data.
+
+    Every field is read from :attr:`Problem.data` by :func:`load_problem`; a Problem
+    made otherwise (``dataclasses.replace(problem, samples=0)``) skipped the validation
+    and would fail deep inside a planner.
+
+    Raises:
+        ProblemError: naming the field, its data key and value, and the way to change it.
+    """
+    data = problem.data
+    how = (
+        "a Problem is made by crossing.load_problem and changed with "
+        "problem.with_overrides({{'{key}': ...}}) (dataclasses.replace skips its checks)"
+    )
+    if not isinstance(data, Mapping) or not all(
+        isinstance(data.get(s), Mapping) for s in ("robot", "path", "timing", "plan", "nlp")
+    ):
+        raise ProblemError(
+            f"Problem.data is not a validated problem ({type(data).__name__}): a Problem is "
+            "made by crossing.load_problem (dataclasses.replace skips its checks)",
+            argument="data",
+        )
+    for name, place in _FIELD_KEYS.items():
+        value = data.get(place[0]) if len(place) == 1 else data[place[0]].get(place[1])
+        if not _same(getattr(problem, name), value):
+            key = ".".join(place)
+            raise ProblemError(
+                f"Problem.{name} = {short(getattr(problem, name))} is not its data's {key} = "
+                f"{short(value)}: " + how.format(key=key),
+                key=key,
+                argument=name,
+            )
+    robot = data["robot"]
+    for k, v in problem.robot_params.items():
+        if k not in robot or not _same(v, robot[k]):
+            raise ProblemError(
+                f"Problem.robot_params[{k!r}] = {short(v)} is not its data's robot.{k} = "
+                f"{short(robot.get(k))}: " + how.format(key=f"robot.{k}"),
+                key=f"robot.{k}",
+                argument="robot_params",
+            )
+    if problem._spec is not None and problem.robot != problem._spec.name:
+        raise ProblemError(
+            f"Problem.robot = {short(problem.robot)} is not the robot it was built for "
+            f"({problem._spec.name!r}): " + how.format(key="robot.name"),
+            key="robot.name",
+            argument="robot",
+        )
 
 
 # -------------------------------------------------------------------------- Problem
@@ -202,6 +304,9 @@ class Problem:
     data: Mapping[str, Any]
     _given: Mapping[str, Any] = field(default_factory=dict, repr=False)
     _spec: RobotSpec | None = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        _check_fields(self)
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Problem):
