@@ -293,6 +293,10 @@ def inputs(tmp_path, planned):
     (tmp_path / "t.csv").write_bytes(planned[0])
     (tmp_path / "t.json").write_bytes(planned[1])
     os.link(tmp_path / "p.toml", tmp_path / "hard.csv")  # another name of p.toml
+    rec = json.loads(planned[1])
+    rec["problem"]["robot"]["model"] = str(model)  # a record naming a model file
+    (tmp_path / "r.csv").write_bytes(planned[0])
+    (tmp_path / "r.json").write_text(json.dumps(rec))
     return tmp_path
 
 
@@ -311,6 +315,9 @@ def inputs(tmp_path, planned):
         (["design", "q.json", "--vary", "robot.m2=1:2", "--out", "q.json"], "q.json"),
         (["design", "q.json", "--vary", "robot.m2=1:2", "--csv", "q.csv"], "q.json"),
         (["sweep", "q.json", "--grid", "robot.m2=1,2", "--out", "q.csv"], "q.json"),
+        (["map", "q.json", "--over", "robot.m2=1:2:3", "--out", "q.csv"], "q.json"),
+        (["animate", "p.toml", "t.csv", "--out", "t.csv"], "t.csv"),
+        (["simulate", "r.csv", "--out", "m.xml"], "m.xml"),  # the model its record names
     ],
 )
 def test_no_verb_writes_over_one_of_its_inputs(
@@ -495,3 +502,87 @@ def test_api_misuse_raises_a_library_error_naming_the_fix(
     with pytest.raises(CrossingError, match=words):
         call(*api)
     assert os.listdir(tmp_path) == []  # nothing written
+
+
+# --- model files: bounded for every verb, read from a record too; no stray lines ------
+
+DRIVER = """
+import io, json, resource, sys
+resource.setrlimit(resource.RLIMIT_AS, (4 << 30, 4 << 30))  # a model read whole: MemoryError
+from crossing.cli import main
+out = []
+for argv in json.loads(sys.argv[1]):
+    sys.stderr = io.StringIO()
+    code = main(argv)
+    out.append([code, sys.stderr.getvalue()])
+sys.stderr = sys.__stderr__
+print(json.dumps(out))
+"""
+
+
+def _run_capped(argv_list, cwd):
+    """``main(argv)`` for each argv in one subprocess capped at 4 GiB: [(code, stderr)]."""
+    import subprocess
+    import sys
+
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    p = subprocess.run(
+        [sys.executable, "-c", DRIVER, json.dumps(argv_list)],
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,  # a FIFO read would block: the test fails instead of hanging
+    )
+    assert p.returncode == 0, p.stderr[-2000:]
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def test_model_files_are_bounded_for_every_verb_and_for_a_record(tmp_path, planned):
+    os.mkfifo(tmp_path / "fifo.xml")
+    (tmp_path / "rnd.xml").symlink_to("/dev/urandom")
+    with open(tmp_path / "huge.xml", "wb") as fh:  # sparse: no disk used
+        fh.truncate(60 * 2**20)
+    three = (ROOT / "problems" / "three_rrr_line.toml").read_text()
+    (tmp_path / "p.toml").write_text(three.replace("../robots/models/three_rrr.xml", "x.xml"))
+    cases = []
+    for verb, target in [
+        (["plan", "p.toml"], "/dev/zero"),
+        (["check", "p.toml"], "fifo.xml"),
+        (
+            ["sweep", "p.toml", "--grid", "timing.crossing_speed=0.4,0.5", "--out", "s.csv"],
+            "rnd.xml",
+        ),
+        (["design", "p.toml", "--vary", "robot.body.platform.mass=1:2"], "huge.xml"),
+        (["map", "p.toml", "--over", "timing.crossing_speed=0.4:0.5:2"], "fifo.xml"),
+    ]:
+        cases.append(verb + ["--set", f'robot.model="{target}"'])
+    for i, target in enumerate(["fifo.xml", "rnd.xml", "huge.xml"]):  # named by a record
+        rec = json.loads(planned[1])
+        rec["problem"]["robot"] = {"model": str(tmp_path / target)}
+        (tmp_path / f"r{i}.csv").write_bytes(planned[0])
+        (tmp_path / f"r{i}.json").write_text(json.dumps(rec))
+        cases.append(["simulate", f"r{i}.csv"])
+    before = sorted(os.listdir(tmp_path))
+    results = _run_capped(cases, tmp_path)
+    for argv, (code, err) in zip(cases, results, strict=True):
+        assert code == 2 and len(err.strip().splitlines()) == 1, (argv, err)
+        assert "robot.model" in err and "Traceback" not in err, (argv, err)
+        assert any(w in err for w in ("a FIFO", "a device", "50 MiB", "zero")), (argv, err)
+    assert sorted(os.listdir(tmp_path)) == before  # nothing created (no s.csv, no s.json)
+
+
+def test_no_warning_line_before_the_one_line_error(tmp_path):
+    three = (ROOT / "robots" / "models" / "three_rrr.xml").read_text()
+    (tmp_path / "pos.xml").write_text(three.replace('pos="0.35 0.0 0"', 'pos="1e300 0.0 0"', 1))
+    (tmp_path / "mass.xml").write_text(three.replace('mass="1.0"', 'mass="1e300"', 1))
+    prob = (ROOT / "problems" / "three_rrr_line.toml").read_text()
+    cases = []
+    for name in ("pos", "mass"):  # numpy's overflow RuntimeWarnings; a ModelWarning
+        (tmp_path / f"{name}.toml").write_text(
+            prob.replace("../robots/models/three_rrr.xml", f"{name}.xml")
+        )
+        cases.append(["check", f"{name}.toml"])
+    for argv, (code, err) in zip(cases, _run_capped(cases, tmp_path), strict=True):
+        assert code == 2, (argv, err)
+        assert len(err.strip().splitlines()) == 1 and "Warning" not in err, (argv, err)

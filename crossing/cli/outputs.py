@@ -42,11 +42,23 @@ def write(outputs: dict) -> None:
         files.write_outputs(outputs)
 
 
-RECORD_BESIDE = {"plan": "out", "simulate": "out", "design": "csv", "sweep": "out"}
+RECORD_BESIDE = {"plan": "out", "simulate": "out", "design": "csv", "sweep": "out", "map": "out"}
 """Per verb, the flag whose CSV gets a JSON record beside it (same stem, ``.json``)."""
 
 EXTENSIONS = {("design", "out"): ".json"}
 """Flags whose file must have this extension (what is written into it)."""
+
+
+MODEL_KEYS = ("robot.model", "robot.closures")
+"""Problem keys that name a file the robot is read from (a model, a Gepetto robot.yaml)."""
+
+
+def _model_files(robot, folder: str) -> list[str]:
+    """The files a problem's ``[robot]`` table names (relative to ``folder``)."""
+    if not isinstance(robot, dict):
+        return []
+    names = [robot.get(k.split(".")[1]) for k in MODEL_KEYS]
+    return [os.path.join(folder, os.path.expanduser(n)) for n in names if isinstance(n, str)]
 
 
 def _problem_files(args) -> list[str]:
@@ -69,15 +81,12 @@ def _problem_files(args) -> list[str]:
             folder = os.path.dirname(os.path.abspath(path))
             from crossing.problem.source import read_toml
 
-            robot = read_toml(Path(path)).get("robot")
-            model = robot.get("model") if isinstance(robot, dict) else None
-            if isinstance(model, str):
-                out.append(os.path.join(folder, os.path.expanduser(model)))
+            out += _model_files(read_toml(Path(path)).get("robot"), folder)
     except (CrossingError, OSError, ValueError, ImportError):
         pass
     for item in getattr(args, "overrides", None) or ():
         key, sep, value = str(item).partition("=")
-        if sep and key.strip() == "robot.model":
+        if sep and key.strip() in MODEL_KEYS:
             text = value.strip().strip("\"'")
             out.append(os.path.expanduser(text))
             if folder:
@@ -86,13 +95,25 @@ def _problem_files(args) -> list[str]:
 
 
 def verb_inputs(args) -> list[str]:
-    """Every file the verb of ``args`` reads: problem, model, trajectory and its record."""
+    """Every file the verb of ``args`` reads: problem, model, trajectory and its record.
+
+    The model files (``robot.model``, a ``robot.closures`` robot.yaml) named by the
+    problem file, by a ``--set`` and by the trajectory's record are inputs too.
+    """
     inputs = _problem_files(args)
     traj = getattr(args, "trajectory", None)
     if isinstance(traj, str) and traj:
         from crossing.record import record_path
 
         inputs += [traj, str(record_path(traj))]
+        try:  # the record's problem names its model file (absolute): read for simulate
+            from crossing.record import read_record
+
+            data = (read_record(traj) or {}).get("problem")
+            robot = data.get("robot") if isinstance(data, dict) else None
+            inputs += _model_files(robot, os.path.dirname(os.path.abspath(traj)))
+        except (CrossingError, OSError, ValueError):
+            pass
     return inputs
 
 

@@ -6,6 +6,11 @@ up in :data:`VERBS` and imported only then), and :func:`main` maps what escapes 
 exit code with one line on stderr: :class:`~crossing.errors.CrossingError` 2 (plus the
 ``--set`` flag that sets the key it names), ``OSError`` 2, SIGTERM 143, Ctrl-C 130, any
 other exception 3 (a bug; ``CROSSING_DEBUG=1`` shows the traceback). Never a traceback.
+
+Python warnings raised while a verb runs (numpy's ``RuntimeWarning: overflow``, a
+:class:`~crossing.loaders.inertia.ModelWarning` ...) are held back: printed after the verb when
+it runs to its end (exit 0 or 1), dropped when it is refused or fails (exit 2, 3, 130,
+143), so that the one-line error is the only line.
 """
 
 from __future__ import annotations
@@ -13,6 +18,7 @@ from __future__ import annotations
 import os
 import signal
 import sys
+import warnings
 from collections.abc import Sequence
 
 from crossing.cli.outputs import check_outputs
@@ -79,6 +85,12 @@ def _internal_error(e: BaseException) -> int:
     return 3
 
 
+def _show(caught: list[warnings.WarningMessage]) -> None:
+    """Print the warnings a verb raised, as Python would have, once it has run."""
+    for w in caught:
+        warnings.showwarning(w.message, w.category, w.filename, w.lineno, w.file, w.line)
+
+
 def run_verb(args) -> int:
     """Check the outputs of the parsed ``args``, then run their verb; the exit code."""
     check_outputs(args)
@@ -96,7 +108,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = None
     try:
         args = build_parser().parse_args(argv)
-        return run_verb(args)
+        with warnings.catch_warnings(record=True) as caught:
+            code = run_verb(args)
+        _show(caught)  # the verb ran: its warnings follow its output
+        return code
     except CrossingError as e:
         given = getattr(args, "overrides", None) or ()
         print(f"crossing: error: {_with_flag(e, given)}", file=sys.stderr)
