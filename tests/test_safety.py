@@ -261,6 +261,7 @@ def test_a_record_never_names_the_code_simulate_runs(tmp_path, capsys, planned, 
         tmp_path, planned, lambda d: d["problem"].update(robot={"module": "os:system"})
     )
     _one_line_exit_2(capsys, argv, "robot.module", "'os:system'", "trust")
+    _one_line_exit_2(capsys, ["simulate", argv[-1]], "robot.module")  # the record alone
     # a record's --set of robot.module applies only where the problem names that module
     thesis = (ROOT / "problems" / "five_bar_thesis.toml").read_text()
     mod = tmp_path / "mod.toml"
