@@ -271,7 +271,23 @@ def solution_record(
 
     Returns:
         A dict of JSON types only.
+
+    Raises:
+        TrajectoryFileError: ``problem`` is not a Problem, ``solution`` not a Solution.
     """
+    if not hasattr(problem, "robot_spec") or not isinstance(
+        getattr(problem, "data", None), Mapping
+    ):
+        raise TrajectoryFileError(
+            f"solution_record: give the Problem that was planned (crossing.load_problem), "
+            f"not {_short(problem)}",
+            argument="problem",
+        )
+    if not hasattr(solution, "found"):
+        raise TrajectoryFileError(
+            f"solution_record: give the Solution of crossing.plan, not {_short(solution)}",
+            argument="solution",
+        )
     traj = getattr(solution, "trajectory", None)
     columns: list[str] = []
     samples = 0

@@ -837,6 +837,12 @@ def workspace_map(
 
     mech = build_mechanism(problem)
     names = mech.task_names
+    if isinstance(over, str | MapAxis) or not isinstance(over, Sequence) or not over:
+        raise ProblemError(
+            f"over: give a list of axes 'COORD=LO:HI:N' (COORD one of "
+            f"{', '.join(names)}), e.g. ['x=-0.2:0.2:101'], not {type(over).__name__}",
+            argument="over",
+        )
     axes = [a if isinstance(a, MapAxis) else parse_axis(a, names) for a in over]
     start = np.asarray(problem.path_start, float)
     if direction is None:

@@ -491,6 +491,11 @@ MISUSE = {
     ),
     "build_mechanism(None)": (lambda p, t: crossing.build_mechanism(None), "needs a Problem"),
     "write_csv record 'x'": (lambda p, t: crossing.write_csv(t, "w.csv", record="x"), "record"),
+    "solution_record(None, None)": (
+        lambda p, t: crossing.record.solution_record(None, None),
+        "the Problem that was planned",
+    ),
+    "map(P, None)": (lambda p, t: crossing.map(p, None), "list of axes"),
 }
 
 
