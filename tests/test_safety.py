@@ -171,6 +171,7 @@ def test_a_sweep_that_cannot_start_creates_nothing(tmp_path, capsys, monkeypatch
         ("timing.crossing_speed=0:1e400:3", ["finite"]),
         ("timing.crossing_speed=" + ",".join(["0.5"] * 20_000), ["0.5", "20000 times"]),
         ("timing.crossing_speed=0.5:0.5:3", ["0.5", "3 times"]),
+        ("timing.crossing_speed=1,1.0,1e0", ["1.0", "3 times"]),  # one value, three spellings
     ],
 )
 def test_bad_grid_ranges_exit_2_before_any_case(tmp_path, capsys, no_cluster, grid, words):

@@ -252,7 +252,7 @@ def parse_grid(specs: Sequence[str] | Mapping[str, Any]) -> dict[str, list[Any]]
         vals = list(vals)
         seen: dict[str, int] = {}
         for v in vals:
-            text = _safe_text(key, v)
+            text = _safe_text(key, _as_number(v))  # 1 and 1.0 are one case
             seen[text] = seen.get(text, 0) + 1
         twice = [t for t, n in seen.items() if n > 1]
         if twice:
@@ -270,6 +270,18 @@ def parse_grid(specs: Sequence[str] | Mapping[str, Any]) -> dict[str, list[Any]]
         )
     check_size(grid, 1)
     return grid
+
+
+def _as_number(value: Any) -> Any:
+    """A number as a float (a list's numbers too), to compare grid values by value."""
+    if isinstance(value, list | tuple):
+        return [_as_number(x) for x in value]
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        try:
+            return float(value)
+        except OverflowError:  # a huge integer: refused later by its key's range
+            return value
+    return value
 
 
 def _check_count(key: str, values: Any) -> None:
