@@ -119,20 +119,7 @@ def _build(
             key="robot.reference",
             residual=res,
         )
-    nrows = sum(c.n_rows for c in closures)
-    keep = _independent_rows(probe(q_seed)[1])
-    nc = len(keep)
-    if nc + len(actuated) != model.nv or nc + len(tasks) != model.nv:
-        raise ModelError(
-            f"robot: {nc} independent closure rows (of {nrows}) + {len(actuated)} actuated "
-            f"joints and {nc} + {len(tasks)} task coordinates must both equal nv = {model.nv}; "
-            "fix robot.actuated, [robot.task] or the closures",
-            key="robot.actuated",
-            closure_rows=nc,
-            actuated=len(actuated),
-            tasks=len(tasks),
-            nv=model.nv,
-        )
+    keep = _independent_rows(probe(q_seed)[1])  # the mechanism redoes it with idle motions
     mech = ClosedLoopMechanism(
         name=path.stem,
         model=model,
