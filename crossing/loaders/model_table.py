@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from crossing import _pin
+from crossing import _pin, task_kinds
 from crossing.errors import ModelError
 from crossing.loaders.closure_yaml import read_closure_yaml
 from crossing.mechanism import _AXES, Closure, TaskCoordinate
@@ -79,8 +79,10 @@ def _tasks(table: Mapping[str, Any], frames: list[str]) -> list[TaskCoordinate]:
         key = f"robot.task.{name}"
         if not isinstance(spec, Mapping) or set(spec) != {"frame", "kind"}:
             raise ModelError(f'{key} must be {{ frame = "<frame>", kind = "x" }}', key=key)
-        if spec["kind"] not in ("x", "y", "z", "rz"):
-            raise ModelError(f"{key}.kind must be x, y, z or rz, got {spec['kind']!r}", key=key)
+        if spec["kind"] not in task_kinds.KINDS:
+            raise ModelError(
+                f"{key}.kind must be {', '.join(task_kinds.KINDS)}, got {spec['kind']!r}", key=key
+            )
         if spec["frame"] not in frames:
             raise _names_error(f"{key}.frame", "frame", spec["frame"], frames)
         out.append(TaskCoordinate(str(name), str(spec["frame"]), str(spec["kind"])))
