@@ -16,11 +16,15 @@
      tilt, the closure rows lose rank), on the side of it where the Type 2 surface
      det[u_1 u_2 u_3] = 0 lies near the all-flat pose (docs/robots.md). The hinge ranges
      keep the elbows outward. Every body has its
-     own <inertial>; the geoms are visual only (no contact). -->
+     own <inertial>; the geoms are visual only (no contact). The equality defaults make
+     MuJoCo's closures nearly rigid (time constant 2 steps, impedance 0.9999).   -->
 <mujoco model="delta">
 <compiler angle="radian" autolimits="true"/>
 <option gravity="0 0 -9.81" timestep="0.0002" integrator="RK4"/>
-<default><geom contype="0" conaffinity="0" density="0"/></default>
+<default>
+  <geom contype="0" conaffinity="0" density="0"/>
+  <equality solref="0.0004 1" solimp="0.9999 0.9999 0.001"/>
+</default>
 <worldbody>
 <body name="arm1" pos="1.22464679914735e-17 0.2 0" quat="0.643894235497979 -0.292233149201923 0.292233149201923 0.643894235497979">
   <joint name="a1" type="hinge" axis="0 1 0" ref="0.852106452923318" range="-0.6 1.6"/>

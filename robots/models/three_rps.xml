@@ -9,11 +9,15 @@
      9 joint velocities, 6 closure rows, 3 actuators; the platform's x, y and yaw follow its
      height, roll and pitch (the parasitic motion of a 3-RPS). Written assembled at the
      home pose: platform level at z = 0.4 m, every leg 0.427200 m long, every ball at its
-     identity. Every body has its own <inertial>; geoms are visual only. -->
+     identity. Every body has its own <inertial>; geoms are visual only; the
+     equality defaults make MuJoCo's closures nearly rigid (time constant 2 steps). -->
 <mujoco model="three_rps">
 <compiler angle="radian" autolimits="true"/>
 <option gravity="0 0 -9.81" timestep="0.0002" integrator="RK4"/>
-<default><geom contype="0" conaffinity="0" density="0"/></default>
+<default>
+  <geom contype="0" conaffinity="0" density="0"/>
+  <equality solref="0.0004 1" solimp="0.9999 0.9999 0.001"/>
+</default>
 <worldbody>
 <body name="leg1" pos="1.83697019872103e-17 0.3 0" quat="3.01248891414597e-17 -5.46268417340984e-18 -0.178424805493737 0.98395355011531">
   <joint name="r1" type="hinge" axis="1 0 0"/>
