@@ -236,7 +236,7 @@ def check_bodies(
             raise ModelError(
                 f"robot.body.{b}.inertia {err} ({src})", key=f"robot.body.{b}.inertia", body=b
             )
-        odd = implausible(vals["mass"], vals["inertia"])
+        odd = implausible(vals["mass"], vals["inertia"], b)
         if odd:
             notes.append(f"body {b!r}{'' if b in overridden else f' of {where}'}: {odd}")
     return notes
@@ -253,8 +253,9 @@ def _with_tempfile(root: ET.Element, suffix: str, reader, path: Path):
                 return reader(name)
             except (RuntimeError, ValueError, IndexError, KeyError) as e:
                 err = e
-        said = "; ".join(lines[:3])
+        said = "; ".join(lines[:3]).replace(name, path.name)
         first = (str(err).strip().splitlines() or [type(err).__name__])[-1].strip()
+        first = first.replace(name, path.name)
         raise ModelError(
             f"robot.model: Pinocchio cannot read {path.name}: {first}"
             + (f" (parser: {said})" if said else "")
@@ -317,13 +318,28 @@ def _apply_mjcf_overrides(root: ET.Element, overrides: Mapping[str, Mapping[str,
             inn.set("fullinertia", " ".join(repr(float(c)) for c in vals["inertia"]))
 
 
+_NUMERIC = ("pos", "quat", "euler", "axis", "axisangle", "xyaxes", "zaxis", "ref", "range")
+
+
+def _check_numbers(wb: ET.Element, path: Path) -> None:
+    """Refuse a placement or joint attribute of the worldbody that is not finite numbers."""
+    for el in wb.iter():
+        for a in _NUMERIC:
+            if el.get(a) is not None:
+                label = f"<{el.tag} {el.get('name')!r}>" if el.get("name") else f"a <{el.tag}>"
+                _floats(el.get(a), None, f"{a} of {label} in {path.name}")
+
+
 def _fixed_bodies(model, names) -> frozenset:
     parents = _pin.frame_parent_joints(model)
     return frozenset(b for b in names if parents.get(b, 0) == 0)
 
 
-def _mjcf_equalities(root, wb, path: Path) -> list[tuple[str, str, tuple[str, str] | None]]:
-    """(name, kind, (site1, site2) or None) of each equality; body-form names rewritten.
+def _mjcf_equalities(root, wb, path: Path) -> list[tuple]:
+    """(name, kind, (site1, site2) or None, weld relpose or None) of each equality.
+
+    Body-form names are rewritten (``world`` or no ``body2``: the wrapper body); a weld's
+    ``relpose`` with a non-zero quaternion is ``(body1, body2, pos, R)``.
 
     A site-form constraint is given to Pinocchio as the body form on the sites' bodies
     (so it reads one constraint there); its anchors are the sites (set after the read).
@@ -391,7 +407,12 @@ def _mjcf_equalities(root, wb, path: Path) -> list[tuple[str, str, tuple[str, st
                 )
         if e.tag == "connect" and sites is None:
             _floats(e.get("anchor"), 3, f"anchor of {label}")
-        eq.append((e.get("name") or f"{e.tag}{i + 1}", e.tag, sites))
+        rel = None
+        if e.tag == "weld" and sites is None and e.get("relpose") is not None:
+            rp = _floats(e.get("relpose"), 7, f"relpose of {label} in {path.name}")
+            if np.any(rp[3:] != 0):  # MuJoCo: a zero quaternion means "as at qpos0"
+                rel = (e.get("body1"), e.get("body2"), rp[:3], _quat_R(rp[3:]))
+        eq.append((e.get("name") or f"{e.tag}{i + 1}", e.tag, sites, rel))
     return eq
 
 
@@ -418,6 +439,7 @@ def _read_mjcf(path: Path, data: bytes, overrides: Mapping[str, Mapping[str, Any
                 "from geoms)",
                 key="robot.model",
             )
+    _check_numbers(wb, path)
     bodies = _mjcf_bodies(root)
     _check_overrides(overrides, bodies)
     _apply_mjcf_overrides(root, overrides)
@@ -488,11 +510,15 @@ def _read_mjcf(path: Path, data: bytes, overrides: Mapping[str, Mapping[str, Any
     _pin.set_position_limits(model, lo, up)  # Pinocchio shifts ranges by the joint's ref
     oM = _pin.joint_placements(model, model.createData(), q0)
     closures = []
-    for (name, kind, sites), (k2, j1, M1, j2, _M2) in zip(order, cons, strict=True):
+    for (name, kind, sites, rel), (k2, j1, M1, j2, _M2) in zip(order, cons, strict=True):
         assert kind == k2
         if sites is not None:  # the two sites coincide (MuJoCo's site form)
             j1, M1 = _pin.frame_in_joint(model, sites[0])
             j2, M2 = _pin.frame_in_joint(model, sites[1])
+        elif rel is not None:  # body2's pose in body1's frame is relpose
+            j1, M1 = _pin.frame_in_joint(model, rel[0])
+            j2, P2 = _pin.frame_in_joint(model, rel[1])
+            M2 = P2 * _pin.se3(rel[3], rel[2]).inverse()
         else:
             M2 = oM[j2].inverse() * oM[j1] * M1  # second anchor where the first is, at qpos0
         closures.append((name, kind, j1, M1, j2, M2))
@@ -620,6 +646,9 @@ def _read_urdf(path: Path, data: bytes, overrides: Mapping[str, Mapping[str, Any
         raise ModelError(f"robot.model: {path.name} is not a URDF file (root <{root.tag}>)")
     bodies = _urdf_bodies(root)
     ranges = _urdf_ranges(root)
+    for j in root.iter("joint"):  # urdfdom refuses a revolute without <limit>: unlimited
+        if j.get("type") in ("revolute", "prismatic") and j.find("limit") is None:
+            ET.SubElement(j, "limit", {"effort": "0", "velocity": "0"})
     _check_overrides(overrides, bodies)
     _apply_urdf_overrides(root, overrides)
     model = _with_tempfile(root, ".urdf", _pin.build_urdf, path)
