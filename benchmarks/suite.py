@@ -79,9 +79,9 @@ def _startup_section() -> Section:
 
 
 def _extra_sections() -> list[Section]:
-    from benchmarks import sections
+    from benchmarks import delta_bench, sections
 
-    return [_startup_section(), *sections.all_sections()]
+    return [_startup_section(), *sections.all_sections(), delta_bench.section()]
 
 
 EXTRA_SECTIONS: list[Section] = _extra_sections()
