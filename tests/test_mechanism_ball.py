@@ -136,3 +136,75 @@ def test_task_coordinate_that_cannot_move(rig):
             tasks=[TaskCoordinate("x", "rocker_tip", "x")],
             seed=q0,
         )
+
+
+def test_sampled_trajectory_writes_ball_joints_as_quaternion_columns(rig, tmp_path):
+    from crossing.path import LinePath
+    from crossing.sampling import sample_law
+    from crossing.trajectory import ball_joint_columns, csv_columns, read_csv, write_csv
+
+    mech, _ = rig
+
+    def law(t, k):
+        t = np.asarray(t, float)
+        return [3 * t**2 - 2 * t**3, 6 * t - 6 * t**2, 6 - 12 * t][k]
+
+    traj = sample_law(mech, LinePath(np.array([0.6]), np.array([0.8])), law, np.linspace(0, 1, 21))
+    assert traj.ball_joints == (("ball", 1),)
+    path = tmp_path / "rssr.csv"
+    write_csv(traj, path)
+    cols = read_csv(path)
+    assert list(cols) == csv_columns(("roll",), ("crank",), ["ball"])
+    assert list(cols)[-4:] == ["q_ball_qx", "q_ball_qy", "q_ball_qz", "q_ball_qw"]
+    back = ball_joint_columns(cols)["ball"]
+    np.testing.assert_allclose(back, traj.q_full[:, 1:5], atol=1e-11)
+    # the crank column is the crank joint's q entry (idx_q 0), the roll the rocker's angle
+    np.testing.assert_allclose(cols["crank"], traj.q_full[:, 0], atol=1e-11)
+    np.testing.assert_allclose(cols["roll"], traj.q_full[:, 5], atol=1e-11)
+
+
+def test_continuous_actuated_crank():
+    """The crank as a continuous joint (nq = 2): same poses as the revolute crank."""
+    cont, qc = rssr(continuous=True)
+    plain, qp = rssr()
+    assert (cont.nq, cont.nv) == (7, 5) and cont.idle.count == 1
+    for roll in (0.62, 0.7, 0.78):
+        kc = solve_pose(cont, np.array([roll]), qc)
+        kp = solve_pose(plain, np.array([roll]), qp)
+        qc, qp = kc.q, kp.q
+        np.testing.assert_allclose(cont.actuated_positions(kc.q), kp.q[:1], atol=1e-12)
+        np.testing.assert_allclose(kc.q[2:], kp.q[1:], atol=1e-12)
+        assert abs(np.hypot(*kc.q[:2]) - 1) < 1e-14
+
+
+def test_batched_evaluation_with_idle_rows_and_rpy_tasks_bit_for_bit(rig):
+    mech, q0 = rig
+    rng = np.random.default_rng(12)
+    Q = np.array(
+        [pin.integrate(mech.model, q0, 0.05 * rng.normal(size=mech.nv)) for _ in range(40)]
+    )
+    states, vals, jacs = mech.evaluate_many(Q, stacks=True)
+    for q, k, v, j in zip(Q, states, vals, jacs, strict=True):
+        one = mech.evaluate(q)
+        assert np.array_equal(one.values, v) and np.array_equal(one.jacobian, j)
+        assert np.array_equal(one.closure, k.closure) and np.array_equal(
+            one.task_jacobian, k.task_jacobian
+        )
+
+
+def test_free_motion_integrates_on_the_manifold_and_keeps_energy(rig):
+    """Unactuated RSSR under gravity, the rod spinning: RK4 on the Lie group keeps unit
+    quaternions, the closure (Baumgarte) and the energy (no friction: a physics check)."""
+    from crossing.sim.dynamics import ClosedLoopDynamics
+    from crossing.sim.integration import integrate
+
+    mech, q0 = rig
+    dyn = ClosedLoopDynamics(mech, friction=0.0, baumgarte=(20.0, 1.0))
+    v0 = joint_velocity(mech.evaluate(q0), np.array([0.5])) + 2.0 * mech.idle.basis[:, 0]
+    run = integrate(dyn, q0, v0, np.linspace(0.0, 0.3, 31), lambda t, q, v: np.zeros(1), step=5e-4)
+    assert run.completed and run.q.shape == (31, 6)
+    assert np.max(np.abs(np.linalg.norm(run.q[:, 1:5], axis=1) - 1)) < 1e-12
+    gaps = [np.max(np.abs(_pin_closure_task(mech, q)[0])) for q in run.q]
+    assert max(gaps) < 1e-6
+    energy = np.array([dyn.energy(q, v) for q, v in zip(run.q, run.v, strict=True)])
+    assert np.ptp(energy) < 1e-5 * max(1.0, abs(energy[0]))
