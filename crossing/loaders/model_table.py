@@ -7,7 +7,8 @@ declared loop closures (an MJCF file's ``<connect>``/``<weld>`` as frames added 
 model, a URDF's ``[[robot.closures]]`` or Gepetto ``robot.yaml``), the joints held still
 (``robot.locked``), the actuated joints, the seed's reference
 configuration and the CSV columns they make. The numeric side of the closures (assembly
-at the seed, dropping redundant rows) is :mod:`crossing.loaders.model_closures`.
+at the seed, dropping redundant rows, idle motions) is the mechanism's
+(:mod:`crossing.assembly`, :class:`crossing.mechanism.ClosedLoopMechanism`).
 """
 
 from __future__ import annotations
@@ -71,7 +72,7 @@ def _tasks(table: Mapping[str, Any], frames: list[str]) -> list[TaskCoordinate]:
     if not isinstance(task, Mapping) or not task:
         raise ModelError(
             "robot.task: missing; add [robot.task] with name = { frame = ..., kind = "
-            '"x"|"y"|"z"|"rz" } per task coordinate',
+            '"x"|"y"|"z"|"rx"|"ry"|"rz" } per task coordinate',
             key="robot.task",
         )
     out = []
@@ -81,7 +82,8 @@ def _tasks(table: Mapping[str, Any], frames: list[str]) -> list[TaskCoordinate]:
             raise ModelError(f'{key} must be {{ frame = "<frame>", kind = "x" }}', key=key)
         if spec["kind"] not in task_kinds.KINDS:
             raise ModelError(
-                f"{key}.kind must be {', '.join(task_kinds.KINDS)}, got {spec['kind']!r}", key=key
+                f"{key}.kind must be one of {', '.join(task_kinds.KINDS)}, got {spec['kind']!r}",
+                key=key,
             )
         if spec["frame"] not in frames:
             raise _names_error(f"{key}.frame", "frame", spec["frame"], frames)
@@ -226,7 +228,7 @@ def _reference(table: Mapping[str, Any], mf, joints: list[str]) -> np.ndarray:
             raise ModelError(
                 f"robot.reference.{j}: joint {j} has {jm.nq} position coordinates; give "
                 "a value for 1-dof joints only (the assembly finds the others)",
-                key=f"robot.reference.{j}",
+                key="robot.reference",
             )
         try:
             x = float(v)
@@ -235,7 +237,7 @@ def _reference(table: Mapping[str, Any], mf, joints: list[str]) -> np.ndarray:
         if not np.isfinite(x):
             raise ModelError(
                 f"robot.reference.{j} must be a finite number [rad or m], got {v!r}",
-                key=f"robot.reference.{j}",
+                key="robot.reference",
                 value=v,
             )
         q0[jm.idx_q] = x
