@@ -113,7 +113,8 @@ class PlannedMotion:
                 missing=missing,
             )
         # columns of another robot (a PAMINSA plan has the five-bar's x, y, q1, q2 too)
-        foreign = [c for c in cols if c not in need and c != "err_task"]
+        quats = set(csv_columns((), (), [b for b, _ in mech.ball_joints])) - set(need)
+        foreign = [c for c in cols if c not in need and c not in quats and c != "err_task"]
         if foreign:
             raise TrajectoryFileError(
                 f"{source}: columns {', '.join(foreign)} are not those of robot {mech.name} "
