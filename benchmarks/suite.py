@@ -79,9 +79,14 @@ def _startup_section() -> Section:
 
 
 def _extra_sections() -> list[Section]:
-    from benchmarks import delta_bench, sections
+    from benchmarks import delta_bench, map_bench, sections
 
-    return [_startup_section(), *sections.all_sections(), delta_bench.section()]
+    return [
+        _startup_section(),
+        *sections.all_sections(),
+        map_bench.section(),
+        delta_bench.section(),
+    ]
 
 
 EXTRA_SECTIONS: list[Section] = _extra_sections()

@@ -301,6 +301,7 @@ def test_robot_yaml_misuse(tmp_path):
         ("closed_loop: [['closedloop3D_1B', 'closedloop3D_1A']]\ntype: ['2d']\n", r"'2d'.*not 3d or 6d"),  # noqa: E501
         ("closed_loop: [['a', 'b']]\njoint_name: ['x']\njoint_type: ['SPHERICAL']\n", r"joint_name.*robot.locked"),  # noqa: E501
         ("closed_loop: [[\n", r"robot.yaml is not a YAML file"),
+        ("closed_loop: " + "[" * 100_000 + "]" * 100_000, r"not a YAML file \(nested too deep"),
     ]:  # fmt: skip
         (d / "robot.yaml").write_text(text)
         with pytest.raises(ModelError, match=match):
@@ -505,6 +506,12 @@ def test_special_and_huge_files_are_refused_before_reading(tmp_path):
             loaders.load_robot({"model": name, "task": XY}, tmp_path)
     with pytest.raises(ModelError, match=r"use an MJCF"):
         loaders.load_robot({"model": "/dev/zero", "task": XY}, tmp_path)
+    n = 200_000  # nesting that would overflow the recursion of any tree walk
+    (tmp_path / "deep.xml").write_text(
+        "<mujoco><worldbody>" + "<body>" * n + "</body>" * n + "</worldbody></mujoco>"
+    )  # noqa: E501
+    with pytest.raises(ModelError, match=r"deep.xml nests elements deeper than 500 levels"):
+        loaders.load_robot({"model": "deep.xml", "task": XY}, tmp_path)
     (tmp_path / "robot.yaml").symlink_to("/dev/zero")
     with pytest.raises(ModelError, match=r"robot.closures: .* is a device"):
         loaders.load_robot(

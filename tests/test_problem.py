@@ -357,7 +357,8 @@ ERRORS = [
     (["timing.crossing_time=2"], "timing.crossing_time must be in (0, timing.duration)"),
     (["timing.crossing_time=-1"], "timing.crossing_time"),
     (["timing.duration=0.5"], "timing.crossing_time must be in (0, timing.duration) = (0, 0.5)"),
-    (["timing.crossing_time=none"], "timing.crossing_speed is set but timing.crossing_time"),
+    (["timing.crossing_time=none"], "timing.crossing_time = none, but timing.crossing_speed"),
+    (["timing.crossing_time=none"], "polynomial, piecewise and the fixed-time NLP need timing"),
     (["plan.samples=10"], "plan.samples must be >= 11, got 10"),
     (["nlp.nodes=3"], "nlp.nodes must be >= 4, got 3"),
     (["limits.effort=0"], "limits.effort must be > 0"),
@@ -476,10 +477,12 @@ def test_valid_keys_five_bar():
         "path.kind", "path.start", "path.end", "timing.duration", "timing.crossing_time",
         "timing.crossing_speed", "plan.method", "plan.samples", "plan.payload", "nlp.objective",
         "nlp.path",
-        "nlp.nodes", "nlp.enforce_crossing", "nlp.crossing_point", "limits.effort",
+        "nlp.nodes", "nlp.enforce_crossing", "nlp.crossing_point", "nlp.effort_weights",
+        "limits.effort",
         "limits.velocity",
     } <= set(keys)  # fmt: skip
-    assert len(keys) == 2 + 1 + len(DEFAULTS) + 3 + 3 + 3 + 5 + 2
+    assert "timing.auto_objective" in keys
+    assert len(keys) == 2 + 1 + len(DEFAULTS) + 3 + 4 + 3 + 6 + 2
     by_key = dict(line.split(": ", 1) for line in lines)
     assert "[s]" in by_key["timing.duration"] and "required" in by_key["timing.duration"]
     assert "[kg]" in by_key["robot.m1"] and "2.81" in by_key["robot.m1"]
@@ -586,7 +589,7 @@ BOUND_CASES = [
     (THESIS, "robot.r1=1e300", "in [-1000, 1000]", "-"),
     ("paminsa_thesis", "robot.L_B2=1e300", "in [-100, 100]", "m"),
     ("paminsa_thesis", "robot.L_B10=1e300", "in [-100, 100]", "m"),
-    ("paminsa_thesis", "robot.fold_max=1e300", "in [-360, 360]", "deg"),
+    ("paminsa_thesis", "robot.fold_max=1e300", "in [-6.28319, 6.28319]", "rad"),
     ("paminsa_thesis", "robot.m_cw=1e300", "in [0, 10000]", "kg"),
     (THESIS, "path.start=[1e300, 0]", "in [-1000, 1000]", "m or rad"),
     (THESIS, "nlp.crossing_point=[0, -1e300]", "in [-1000, 1000]", "m or rad"),
