@@ -302,7 +302,9 @@ def _columns(mech, trajectory) -> tuple[dict[str, np.ndarray], str]:
         )
     need = csv_columns(mech.task_names, mech.actuator_names)
     missing = [c for c in need if c not in cols]
-    foreign = [c for c in cols if c not in need and c != "err_task"]
+    # ball joints' quaternion columns (written by plan and simulate, read back here)
+    quats = set(csv_columns((), (), [b for b, _ in mech.ball_joints])) - set(need)
+    foreign = [c for c in cols if c not in need and c not in quats and c != "err_task"]
     if missing or foreign:
         what = f"columns {', '.join(missing)} missing" if missing else ""
         if foreign:
