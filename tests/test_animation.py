@@ -119,6 +119,9 @@ def _check_drawn(mech, anim, cols, k):
             assert np.min(np.linalg.norm(drawn_pts - p, axis=1)) < 1e-9, model.names[j]
 
 
+SPATIAL = ("paminsa", "delta", "three_rps")  # problem-name prefixes of the spatial robots
+
+
 @pytest.mark.parametrize("name", sorted(REGISTRY))
 def test_every_problem_animates_from_the_model(plans, tmp_path, name):
     problem, mech, csv, cols = plans[name]
@@ -133,9 +136,9 @@ def test_every_problem_animates_from_the_model(plans, tmp_path, name):
     assert np.all(np.diff(anim.indices) > 0)
     for k in (0, FRAMES // 2, FRAMES - 1):
         _check_drawn(mech, anim, cols, k)
-    # planar robots in their plane, the PAMINSA (spatial) in 3-D
+    # planar robots in their plane, the spatial ones (PAMINSA, Delta, 3-RPS) in 3-D
     assert (anim.plane is not None) == _planar(mech, anim)
-    assert (anim.plane is None) == (name == "paminsa_thesis")
+    assert (anim.plane is None) == name.startswith(SPATIAL)
 
 
 def _planar(mech, anim) -> bool:

@@ -57,8 +57,13 @@ def test_shipped_problem_plans_and_reverifies(name, planned, tmp_path):
     out = tmp_path / f"{name}.csv"
     crossing.write_csv(tr, out)
     back = crossing.read_csv(out)
-    assert list(back) == csv_columns(tr.task_names, tr.actuator_names)
-    assert list(back)[:1] == ["t"] and list(back)[-4:] == ["type2", "s", "s_d", "s_dd"]
+    m = mech.model  # ball joints from the Pinocchio model: their quaternions come last
+    balls = [m.names[j] for j in range(1, m.njoints) if m.joints[j].nq == 4 and m.joints[j].nv == 3]
+    quats = [f"q_{b}_{c}" for b in balls for c in ("qx", "qy", "qz", "qw")]
+    assert list(back) == csv_columns(tr.task_names, tr.actuator_names, balls)
+    assert list(back)[len(list(back)) - len(quats) :] == quats
+    assert list(back)[:1] == ["t"]
+    assert list(back)[len(list(back)) - len(quats) - 4 :][:4] == ["type2", "s", "s_d", "s_dd"]
     assert len(back["t"]) == len(tr.t) and np.all(np.diff(back["t"]) > 0)
     for j, a in enumerate(tr.actuator_names):
         assert np.allclose(back[f"tau_{a}"], tr.tau[:, j], rtol=1e-10, atol=1e-12 * scale)

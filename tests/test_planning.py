@@ -310,7 +310,6 @@ def test_no_plan_is_ok_beyond_the_tolerance_on_limits(thesis_solution, five_bar_
     the limits and exceeds one by more than it is not ok (evidence kept, the excess
     named); within it, ok, and the message names the excess and the tolerance."""
     import copy
-    import dataclasses
 
     from crossing.planning import _check_limits
     from crossing.time_optimal import REFINE_RTOL
@@ -320,7 +319,7 @@ def test_no_plan_is_ok_beyond_the_tolerance_on_limits(thesis_solution, five_bar_
     peak = np.max(np.abs(thesis_solution.trajectory.tau), axis=0)
 
     def checked(factor, plans_limits=True):
-        p = dataclasses.replace(five_bar_problem, effort_limit=peak / factor)
+        p = five_bar_problem.with_overrides({"limits.effort": (peak / factor).tolist()})
         sol = copy.copy(thesis_solution)
         sol.warnings = []
         _check_limits(p, sol, plans_limits)
