@@ -319,7 +319,7 @@ def test_no_plan_is_ok_beyond_the_tolerance_on_limits(thesis_solution, five_bar_
     peak = np.max(np.abs(thesis_solution.trajectory.tau), axis=0)
 
     def checked(factor, plans_limits=True):
-        p = five_bar_problem.with_overrides({"limits.effort": [float(v) for v in peak / factor]})
+        p = five_bar_problem.with_overrides({"limits.effort": (peak / factor).tolist()})
         sol = copy.copy(thesis_solution)
         sol.warnings = []
         _check_limits(p, sol, plans_limits)
