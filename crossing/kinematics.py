@@ -21,7 +21,22 @@ from crossing import _pin
 from crossing.errors import CrossingError, UnreachablePoseError
 from crossing.mechanism import ClosedLoopMechanism, KinematicState
 
-__all__ = ["MotionState", "solve_pose", "joint_velocity", "joint_acceleration", "motion_state"]
+__all__ = [
+    "MotionState",
+    "solve_pose",
+    "solve_poses",
+    "joint_velocity",
+    "joint_acceleration",
+    "motion_state",
+]
+
+ROUNDOFF = 1e-12
+"""Relative residual at which a Newton step is taken only if the full or the half step
+lowers it (round-off: :func:`solve_pose`'s default tolerance)."""
+LINE_SEARCH = 20
+"""Most step halvings of one Newton step."""
+ACCEPT = 1e-9
+"""Relative residual above which a pose has no assembly (the solve did not converge)."""
 
 
 @dataclass(frozen=True)
@@ -95,12 +110,7 @@ def solve_pose(
             f"pose must be {mech.n_task} finite numbers ({', '.join(mech.task_names)}), got {x}",
             x=x,
         )
-    if mech.analysed is None:
-        raise CrossingError(
-            f"{mech.name}: its closure rows are redundant or it has idle motions, decided at an "
-            "assembled configuration: give the mechanism a seed (crossing.assembly.assemble, "
-            "then mech.set_seed)"
-        )
+    _require_analysed(mech)
     if q_guess is None:
         if mech.ik_guess is None:
             q = _pin.neutral(mech.model) if mech.nq != mech.nv else np.zeros(mech.nq)
@@ -125,9 +135,9 @@ def solve_pose(
         # backtracking line search on |F|; at round-off (a residual solve_pose's default
         # already accepts, asked for more) the full and the half step only, and none
         # that lowers |F| ends the solve where it is
-        at_roundoff = err <= 1e-12 * scale
+        at_roundoff = err <= ROUNDOFF * scale
         step = 1.0
-        for _ls in range(2 if at_roundoff else 20):
+        for _ls in range(2 if at_roundoff else LINE_SEARCH):
             kin_new = mech.evaluate(mech.integrate(q, step * dq))
             err_n = residual_norm(kin_new, x)
             if err_n < err:  # False for NaN
@@ -138,7 +148,7 @@ def solve_pose(
                 break
         q = mech.integrate(q, step * dq)
         kin, err = kin_new, err_n
-    if not err <= 1e-9 * scale:  # NaN fails too
+    if not err <= ACCEPT * scale:  # NaN fails too
         raise UnreachablePoseError(
             f"{mech.name}: pose {_fmt(mech, x)} is not reachable (closure residual "
             f"{err:.2e}); move it inside the workspace",
@@ -151,6 +161,133 @@ def solve_pose(
                 f"{mech.name}: pose {_fmt(mech, x)} violates {msg}", x=x, limit=msg
             )
     return kin
+
+
+def _require_analysed(mech: ClosedLoopMechanism) -> None:
+    if mech.analysed is None:
+        raise CrossingError(
+            f"{mech.name}: its closure rows are redundant or it has idle motions, decided at an "
+            "assembled configuration: give the mechanism a seed (crossing.assembly.assemble, "
+            "then mech.set_seed)"
+        )
+
+
+def solve_poses(
+    mech: ClosedLoopMechanism,
+    X: np.ndarray,
+    Q_guess: np.ndarray,
+    *,
+    tol: float = 1e-12,
+    max_iter: int = 50,
+) -> tuple[list[KinematicState], np.ndarray]:
+    """:func:`solve_pose`'s Newton iteration on N poses at once, from given guesses.
+
+    The same iteration row by row (the residual ``[closure; task - x]``, the tolerance
+    ``tol (1 + max|x|)``, the minimum-norm step of ``[Jc; Jt]``, the backtracking line
+    search and its round-off rule, ``mech.integrate`` on the configuration manifold),
+    with the model evaluated by :meth:`ClosedLoopMechanism.stacks_many` and the steps by
+    one stacked ``np.linalg.solve``; each iteration works on the rows not yet finished.
+    No workspace check and no error: a row that does not converge is reported in the
+    mask (:func:`solve_pose` from the same guess words why).
+
+    Args:
+        mech: the mechanism.
+        X: (N, nt) task poses [m, rad].
+        Q_guess: (N, nq) starting configurations.
+        tol: relative closure tolerance (as :func:`solve_pose`'s).
+        max_iter: Newton iterations at most.
+
+    Returns:
+        ``(states, converged)``: the N final :class:`KinematicState` and an (N,) bool
+        mask, True where the residual is at most ``1e-9 (1 + max|x|)`` (where
+        :func:`solve_pose` returns instead of raising).
+    """
+    _require_analysed(mech)
+    nt, nv = mech.n_task, mech.nv
+    X = np.asarray(X, dtype=float).reshape(-1, nt)
+    n = len(X)
+    Q = np.array(Q_guess, dtype=float).reshape(n, mech.nq)
+    if n == 0:
+        return [], np.zeros(0, bool)
+    manifold = mech.nq != nv
+    if manifold:
+        Q = np.array([mech.normalize(q) for q in Q])
+    Xp = np.zeros((n, nv))  # the poses padded to [0; x]
+    Xp[:, nv - nt :] = X
+    finite = np.isfinite(X).all(axis=1)
+    scale = 1.0 + np.abs(X).max(axis=1)
+    val, jac = mech.stacks_many(Q)
+    Qk = Q.copy()  # the configurations the states (val, jac) are at
+    err = _errors(val, Xp)
+    err[~finite] = np.nan
+    live = np.flatnonzero(finite)
+    for _ in range(max_iter):
+        e = err[live]
+        live = live[~(e <= tol * scale[live]) & (e == e)]  # not converged, not NaN
+        if not live.size:
+            break
+        el, sl = err[live], scale[live]
+        dq = _steps(jac[live], Xp[live] - val[live])
+        at_roundoff = el <= ROUNDOFF * sl
+        tries = np.where(at_roundoff, 2, LINE_SEARCH)
+        step = np.ones(len(live))
+        accepted = np.zeros(len(live), bool)
+        q_try = np.empty((len(live), mech.nq))
+        v_try, j_try, e_try = np.empty((len(live), nv)), np.empty((len(live), nv, nv)), el.copy()
+        search = np.arange(len(live))
+        for ls in range(LINE_SEARCH):
+            search = search[tries[search] > ls]
+            if not search.size:
+                break
+            qt = _integrate(mech, Q[live[search]], step[search, None] * dq[search])
+            vt, jt = mech.stacks_many(qt)
+            et = _errors(vt, Xp[live[search]])
+            q_try[search], v_try[search], j_try[search], e_try[search] = qt, vt, jt, et
+            good = et < el[search]  # False for NaN
+            accepted[search[good]] = True
+            search = search[~good]
+            step[search] *= 0.5
+        # rows at round-off that no step improves end where they are
+        done = ~accepted & at_roundoff
+        go = np.flatnonzero(~done)
+        rows = live[go]
+        # as solve_pose: q moves by the last step (halved once more when none improved)
+        Q[rows] = np.where(
+            accepted[go, None], q_try[go], _integrate(mech, Q[rows], step[go, None] * dq[go])
+        )
+        Qk[rows], val[rows], jac[rows], err[rows] = q_try[go], v_try[go], j_try[go], e_try[go]
+        live = rows
+    converged = err <= ACCEPT * scale  # NaN fails too
+    return mech.states_of(Qk, val, jac), converged
+
+
+def _errors(val: np.ndarray, Xp: np.ndarray) -> np.ndarray:
+    """(N,) :func:`residual_norm` of stacked ``[closure; task]`` (N, nv) at ``[0; x]``."""
+    F = val - Xp
+    e = np.abs(F).max(axis=1) if F.shape[1] else np.zeros(len(F))
+    e[~np.isfinite(val).all(axis=1)] = np.nan
+    return e
+
+
+def _steps(J: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """(N, nv) Newton steps ``J^-1 rhs`` of a stack; least squares where J is singular."""
+    try:
+        return np.linalg.solve(J, rhs[:, :, None])[:, :, 0]
+    except np.linalg.LinAlgError:
+        out = np.empty_like(rhs)
+        for k in range(len(J)):
+            try:
+                out[k] = np.linalg.solve(J[k], rhs[k])
+            except np.linalg.LinAlgError:
+                out[k] = np.linalg.lstsq(J[k], rhs[k], rcond=None)[0]
+        return out
+
+
+def _integrate(mech: ClosedLoopMechanism, Q: np.ndarray, V: np.ndarray) -> np.ndarray:
+    """(N, nq) ``mech.integrate`` of each row of ``Q`` (N, nq) by ``V`` (N, nv)."""
+    if mech.nq == mech.nv:
+        return Q + V
+    return np.array([mech.integrate(q, v) for q, v in zip(Q, V, strict=True)]).reshape(Q.shape)
 
 
 def _fmt(mech: ClosedLoopMechanism, x: np.ndarray) -> str:

@@ -663,12 +663,36 @@ class ClosedLoopMechanism:
         With ``stacks``: ``(states, values (N, nv), jacobians (N, nv, nv))``, the stacks the
         states view.
         """
+        Q = np.array(Q, dtype=float).reshape(-1, self.model.nq)
+        val, jac = self.stacks_many(Q)
+        states = self.states_of(Q, val, jac)
+        return (states, val, jac) if stacks else states
+
+    def states_of(self, Q: np.ndarray, val: np.ndarray, jac: np.ndarray) -> list:
+        """The :class:`KinematicState` of each row of :meth:`stacks_many`'s stacks.
+
+        ``Q`` (N, nq), ``val`` (N, nv) ``[closure; task]``, ``jac`` (N, nv, nv) ``[Jc; Jt]``:
+        the states' arrays are views of them (no copy).
+        """
+        nc = self._nc + (0 if self._idle_basis is None else self._idle_basis.shape[1])
+        of = KinematicState._of
+        return [
+            of(Q[i], val[i, :nc], jac[i, :nc], val[i, nc:], jac[i, nc:], val[i], jac[i])
+            for i in range(len(Q))
+        ]
+
+    def stacks_many(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(values (N, nv), jacobians (N, nv, nv))``: ``[closure; task]`` and ``[Jc; Jt]``.
+
+        :meth:`evaluate_many`'s stacks at each row of ``Q`` (N, nq), without the states
+        (for solvers that iterate on the stacks: :func:`crossing.kinematics.solve_poses`).
+        """
         m, d = self.model, self.data
-        Q = np.array(Q, dtype=float).reshape(-1, m.nq)
+        Q = np.asarray(Q, dtype=float).reshape(-1, m.nq)
         nv = m.nv
         n, nb, nc = len(Q), len(self._ka), self._nc
         if n == 0:
-            return ([], np.zeros((0, nv)), np.zeros((0, nv, nv))) if stacks else []
+            return np.zeros((0, nv)), np.zeros((0, nv, nv))
         fr, nf = self._frames, len(self._frames)
         kin, fj, lwa = _pin.kinematics, _pin.pin.getFrameJacobian, _pin.LWA
         r = nb
@@ -710,13 +734,7 @@ class ClosedLoopMechanism:
                 val[:, r] = val_rpy[:, r]
         if self._idle_basis is not None:
             val, jac = self._idle_stack(val, jac)
-            nc += self._idle_basis.shape[1]
-        of = KinematicState._of
-        states = [
-            of(Q[i], val[i, :nc], jac[i, :nc], val[i, nc:], jac[i, nc:], val[i], jac[i])
-            for i in range(n)
-        ]
-        return (states, val, jac) if stacks else states
+        return val, jac
 
     def _frame_accelerations(self, q, v) -> np.ndarray:
         """(6 nf + 6,) classical frame accelerations at (q, v, qdd = 0), then zeros.
