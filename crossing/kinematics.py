@@ -35,6 +35,9 @@ ROUNDOFF = 1e-12
 lowers it (round-off: :func:`solve_pose`'s default tolerance)."""
 LINE_SEARCH = 20
 """Most step halvings of one Newton step."""
+_TRIALS = ((0, 1), (1, 3), (3, 7), (7, LINE_SEARCH))
+"""Line-search trials of :func:`solve_poses` evaluated together (step 1, then 1/2 and
+1/4, ...): a row searching long costs four batched evaluations, not twenty."""
 ACCEPT = 1e-9
 """Relative residual above which a pose has no assembly (the solve did not converge)."""
 
@@ -230,31 +233,45 @@ def solve_poses(
         dq = _steps(jac[live], Xp[live] - val[live])
         at_roundoff = el <= ROUNDOFF * sl
         tries = np.where(at_roundoff, 2, LINE_SEARCH)
-        step = np.ones(len(live))
-        accepted = np.zeros(len(live), bool)
-        q_try = np.empty((len(live), mech.nq))
-        v_try, j_try, e_try = np.empty((len(live), nv)), np.empty((len(live), nv, nv)), el.copy()
-        search = np.arange(len(live))
-        for ls in range(LINE_SEARCH):
-            search = search[tries[search] > ls]
+        n_l = len(live)
+        step = np.ones(n_l)  # the step q moves by: the accepted one, or halved past the last
+        accepted = np.zeros(n_l, bool)
+        q_try = np.empty((n_l, mech.nq))
+        v_try, j_try, e_try = np.empty((n_l, nv)), np.empty((n_l, nv, nv)), el.copy()
+        search = np.arange(n_l)
+        for lo, hi in _TRIALS:  # trials lo..hi-1 of the rows still searching, at once
+            search = search[tries[search] > lo]
             if not search.size:
                 break
-            qt = _integrate(mech, Q[live[search]], step[search, None] * dq[search])
+            cnt = np.minimum(hi, tries[search]) - lo
+            pos = np.repeat(np.arange(len(search)), cnt)  # index into search of each trial
+            ls = lo + np.arange(len(pos)) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+            r = search[pos]
+            qt = mech.integrate_many(Q[live[r]], (0.5**ls)[:, None] * dq[r])
             vt, jt = mech.stacks_many(qt)
-            et = _errors(vt, Xp[live[search]])
-            q_try[search], v_try[search], j_try[search], e_try[search] = qt, vt, jt, et
-            good = et < el[search]  # False for NaN
-            accepted[search[good]] = True
-            search = search[~good]
-            step[search] *= 0.5
+            et = _errors(vt, Xp[live[r]])
+            good = et < el[r]  # False for NaN
+            first = np.full(len(search), -1)
+            gi = np.flatnonzero(good)
+            upos, at = np.unique(pos[gi], return_index=True)  # each row's first improving trial
+            first[upos] = gi[at]
+            exhausted = (first < 0) & (tries[search] <= hi)
+            pick = np.where(first >= 0, first, np.cumsum(cnt) - 1)  # else its last trial
+            take = (first >= 0) | exhausted
+            sel, k = search[take], pick[take]
+            q_try[sel], v_try[sel], j_try[sel], e_try[sel] = qt[k], vt[k], jt[k], et[k]
+            step[sel] = 0.5 ** (ls[k] + np.where(first[take] >= 0, 0, 1))
+            accepted[search[first >= 0]] = True
+            search = search[~take]
         # rows at round-off that no step improves end where they are
         done = ~accepted & at_roundoff
         go = np.flatnonzero(~done)
         rows = live[go]
-        # as solve_pose: q moves by the last step (halved once more when none improved)
-        Q[rows] = np.where(
-            accepted[go, None], q_try[go], _integrate(mech, Q[rows], step[go, None] * dq[go])
-        )
+        Q[live[accepted]] = q_try[accepted]
+        # as solve_pose: q moves by the last step, halved once more, when none improved
+        miss = np.flatnonzero(~accepted & ~at_roundoff)
+        if miss.size:
+            Q[live[miss]] = mech.integrate_many(Q[live[miss]], step[miss, None] * dq[miss])
         Qk[rows], val[rows], jac[rows], err[rows] = q_try[go], v_try[go], j_try[go], e_try[go]
         live = rows
     converged = err <= ACCEPT * scale  # NaN fails too
@@ -281,13 +298,6 @@ def _steps(J: np.ndarray, rhs: np.ndarray) -> np.ndarray:
             except np.linalg.LinAlgError:
                 out[k] = np.linalg.lstsq(J[k], rhs[k], rcond=None)[0]
         return out
-
-
-def _integrate(mech: ClosedLoopMechanism, Q: np.ndarray, V: np.ndarray) -> np.ndarray:
-    """(N, nq) ``mech.integrate`` of each row of ``Q`` (N, nq) by ``V`` (N, nv)."""
-    if mech.nq == mech.nv:
-        return Q + V
-    return np.array([mech.integrate(q, v) for q, v in zip(Q, V, strict=True)]).reshape(Q.shape)
 
 
 def _fmt(mech: ClosedLoopMechanism, x: np.ndarray) -> str:

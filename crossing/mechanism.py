@@ -434,6 +434,20 @@ class ClosedLoopMechanism:
             return q1 - q0
         return _pin.difference(self.model, q0, q1)
 
+    def integrate_many(self, Q: np.ndarray, V: np.ndarray) -> np.ndarray:
+        """(N, nq) :meth:`integrate` of each row of ``Q`` (N, nq) by ``V`` (N, nv)."""
+        if self.model.nq == self.model.nv:
+            return Q + V
+        out = [self.integrate(q, v) for q, v in zip(Q, V, strict=True)]
+        return np.array(out).reshape(np.shape(Q))
+
+    def difference_many(self, Q0: np.ndarray, Q1: np.ndarray) -> np.ndarray:
+        """(N, nv) :meth:`difference` of each row pair of ``Q0``, ``Q1`` (N, nq)."""
+        if self.model.nq == self.model.nv:
+            return Q1 - Q0
+        out = [self.difference(a, b) for a, b in zip(Q0, Q1, strict=True)]
+        return np.array(out).reshape(len(Q0), self.model.nv)
+
     def normalize(self, q: np.ndarray) -> np.ndarray:
         """(nq,) ``q`` back on the manifold (unit quaternions); a copy."""
         if self.model.nq == self.model.nv:

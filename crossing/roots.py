@@ -13,9 +13,9 @@ root finder moves the PAMINSA's s* by 1.6e-14 and the free path still converges
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Generator, Sequence
 
-__all__ = ["brentq"]
+__all__ = ["brentq", "brentq_many", "brent_steps"]
 
 EPS = 2.220446049250313e-16
 
@@ -45,8 +45,62 @@ def brentq(
     Raises:
         ValueError: ``f(a)`` and ``f(b)`` have the same sign (not a bracket).
     """
+    steps = brent_steps(a, b, xtol, rtol, maxiter)
+    try:
+        x = next(steps)
+        while True:
+            x = steps.send(float(f(x)))
+    except StopIteration as done:
+        return done.value
+
+
+def brentq_many(
+    f: Callable[[list[int], list[float]], Sequence[float | Exception]],
+    brackets: Sequence[tuple[float, float]],
+    xtol: float = 2e-12,
+    rtol: float = 4 * EPS,
+    maxiter: int = 100,
+) -> list[float | Exception]:
+    """:func:`brentq` on N functions at once, their evaluations batched.
+
+    ``f(indices, xs)`` returns the values of the functions ``indices`` at the abscissae
+    ``xs`` (one each), or for a function that cannot be evaluated there an exception
+    (its search ends with it); each function's iterates are exactly :func:`brentq`'s.
+    Returns per bracket its root, the ValueError :func:`brentq` raises on it, or the
+    exception ``f`` gave.
+    """
+    gens = {k: brent_steps(a, b, xtol, rtol, maxiter) for k, (a, b) in enumerate(brackets)}
+    out: list = [None] * len(brackets)
+    want = {k: next(g) for k, g in gens.items()}
+    while want:
+        keys = list(want)
+        vals = f(keys, [want[k] for k in keys])
+        want = {}
+        for k, v in zip(keys, vals, strict=True):
+            if isinstance(v, Exception):
+                gens[k].close()
+                out[k] = v
+                continue
+            try:
+                want[k] = gens[k].send(float(v))
+            except StopIteration as done:
+                out[k] = done.value
+            except ValueError as e:
+                out[k] = e
+    return out
+
+
+def brent_steps(
+    a: float, b: float, xtol: float = 2e-12, rtol: float = 4 * EPS, maxiter: int = 100
+) -> Generator[float, float, float]:
+    """:func:`brentq`'s iteration as a generator: yields an abscissa, is sent ``f`` there.
+
+    Returns (``StopIteration.value``) the root; raises ValueError when ``f(a)`` and
+    ``f(b)`` (the first two values sent) have the same sign.
+    """
     xpre, xcur = float(a), float(b)
-    fpre, fcur = float(f(xpre)), float(f(xcur))
+    fpre = float((yield xpre))
+    fcur = float((yield xcur))
     if fpre * fcur > 0:
         raise ValueError(
             f"f(a) and f(b) must have different signs: f({a}) = {fpre}, f({b}) = {fcur}"
@@ -85,5 +139,5 @@ def brentq(
             xcur += scur
         else:
             xcur += delta if sbis > 0 else -delta
-        fcur = float(f(xcur))
+        fcur = float((yield xcur))
     return xcur

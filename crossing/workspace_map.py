@@ -39,10 +39,15 @@ import numpy as np
 from crossing.continuation import continue_to, leg_groups, leg_indicators
 from crossing.dynamics import crossing_form, efforts_limit, path_condition
 from crossing.errors import CrossingError, ProblemError, UnreachablePoseError
-from crossing.kinematics import motion_state, solve_pose
+from crossing.kinematics import motion_state, solve_pose, solve_poses
 from crossing.mechanism import ClosedLoopMechanism, KinematicState
-from crossing.roots import brentq
-from crossing.singularity import signed_rcond_batch, type2_indicator, type2_matrix
+from crossing.roots import brentq_many
+from crossing.singularity import (
+    signed_rcond_batch,
+    type2_indicator,
+    type2_indicators,
+    type2_matrix,
+)
 
 __all__ = [
     "STATUSES",
@@ -409,38 +414,69 @@ def _num(v) -> str:
     return repr(v)
 
 
-def _step(mech, kin: KinematicState, x: np.ndarray, max_step: float) -> KinematicState:
-    """The pose at ``x`` from the neighbour ``kin``: tangent predictor, then the solver.
+def _steps(mech, parents: Sequence[KinematicState], X: np.ndarray, max_step: float) -> list:
+    """The poses at ``X`` (N, nt) from the neighbours ``parents``: predictor, then solver.
 
-    The prediction ``q + [Jc; Jt]^-1 [0; x - x_kin]`` is corrected by
-    :func:`crossing.kinematics.solve_pose`; a correction larger than half the predicted
-    motion (another branch), or a predicted motion above ``max_step``, goes through
-    :func:`crossing.continuation.continue_to` (step control) instead. A correction that
-    does not converge (five Newton steps) is no assembly: the flood tries the pose again
-    from another neighbour, and a pose of a coarse grid next to the workspace boundary
-    may stay ``unreachable`` where a finer grid reaches it.
+    Per pose, the prediction ``q + [Jc; Jt]^-1 [0; x - x_kin]`` from its neighbour is
+    corrected by :func:`crossing.kinematics.solve_poses` (``solve_pose``'s Newton
+    iteration on the whole wavefront, the same results bit for bit, its convergence
+    test the one where ``solve_pose`` raises); a correction larger
+    than half the predicted motion (another branch), or a predicted motion above
+    ``max_step``, goes through :func:`crossing.continuation.continue_to` (step control)
+    instead. A correction that does not converge (five Newton steps) is no assembly: the
+    flood tries the pose again from another neighbour, and a pose of a coarse grid next
+    to the workspace boundary may stay ``unreachable`` where a finer grid reaches it.
 
-    Raises:
-        UnreachablePoseError: no assembly by continuation.
+    Returns:
+        Per pose its :class:`KinematicState`, or the :class:`UnreachablePoseError` that
+        says there is no assembly by continuation.
     """
-    A = (
-        kin.jacobian
-        if kin.jacobian is not None
-        else np.vstack([kin.closure_jacobian, kin.task_jacobian])
-    )
-    rhs = np.concatenate([np.zeros(kin.closure.size), x - kin.task])
+    n = len(parents)
+    out: list = [None] * n
+    if not n:
+        return out
+    A = np.array([_stack_of(k) for k in parents])
+    nc = parents[0].closure.size
+    rhs = np.zeros((n, A.shape[1]))
+    rhs[:, nc:] = X - np.array([k.task for k in parents])
+    far = np.zeros(n, bool)  # through continue_to
     try:
-        dq = np.linalg.solve(A, rhs)
+        dq = np.linalg.solve(A, rhs[:, :, None])[:, :, 0]
     except np.linalg.LinAlgError:
-        return continue_to(mech, x, kin.q, check_limits=False)
-    move = float(np.max(np.abs(dq))) if dq.size else 0.0
-    if move <= max_step:
-        pred = mech.integrate(kin.q, dq)
-        # raises when there is no assembly
-        new = solve_pose(mech, x, pred, tol=MAP_TOL, max_iter=5, check_workspace=False)
-        if float(np.max(np.abs(mech.difference(pred, new.q)))) <= 0.5 * move + 1e-9:
-            return new
-    return continue_to(mech, x, kin.q, check_limits=False)
+        dq = np.zeros_like(rhs)
+        for k in range(n):
+            try:
+                dq[k] = np.linalg.solve(A[k], rhs[k])
+            except np.linalg.LinAlgError:
+                far[k] = True
+    move = np.max(np.abs(dq), axis=1) if dq.shape[1] else np.zeros(n)
+    near = np.flatnonzero(~far & (move <= max_step))
+    far[:] = True
+    if near.size:
+        Q0 = np.array([parents[k].q for k in near])
+        pred = mech.integrate_many(Q0, dq[near])
+        kins, ok = solve_poses(mech, X[near], pred, tol=MAP_TOL, max_iter=5)
+        for m in np.flatnonzero(~ok).tolist():  # where solve_pose raises (the same test)
+            out[near[m]] = UnreachablePoseError(
+                f"{mech.name}: pose {X[near[m]]} is not reachable from its neighbour "
+                f"(closure residual {_residual(kins[m], X[near[m]]):.2e})",
+                x=X[near[m]],
+            )
+            kins[m] = None
+        got = [m for m, k in enumerate(kins) if k is not None]
+        if got:
+            Qn = np.array([kins[m].q for m in got])
+            corr = np.max(np.abs(mech.difference_many(pred[got], Qn)), axis=1)
+            for m, c in zip(got, corr.tolist(), strict=True):
+                if c <= 0.5 * move[near[m]] + 1e-9:
+                    out[near[m]], far[near[m]] = kins[m], False
+        far[[near[m] for m, k in enumerate(kins) if k is None]] = False
+    for k in np.flatnonzero(far).tolist():
+        try:
+            out[k] = continue_to(mech, X[k], parents[k].q, check_limits=False)
+        except UnreachablePoseError as e:
+            out[k] = e
+    return out
 
 
 class _Classifier:
@@ -485,6 +521,12 @@ class _Classifier:
         return out
 
 
+def _residual(kin: KinematicState, x: np.ndarray) -> float:
+    """``max |[closure; task - x]|`` of a state (NaN if not finite)."""
+    r = np.concatenate([kin.closure, kin.task - x])
+    return float(np.max(np.abs(r))) if np.all(np.isfinite(r)) else float("nan")
+
+
 def _normdets(B: np.ndarray) -> np.ndarray:
     """(N,) ``det(B / row norms)`` of a stack (N, n, n) (zero rows left as they are)."""
     n = np.linalg.norm(B, axis=2)
@@ -502,7 +544,7 @@ def _flood(mech, X, start, kin0, classify, report, tries: int = 2):
     """Flood one slice from ``start`` (configuration ``kin0``), wavefront by wavefront.
 
     Each wavefront holds the poses next to the last one's reached poses; each is solved
-    from one reached neighbour (:func:`_step`), then the wavefront is classified at once.
+    from one reached neighbour (:func:`_steps`), then the wavefront is classified at once.
     Returns ``(status (n0, n1), reached, behind)``: the configurations of the reached
     poses and of the poses found in another working mode (behind a Type 1 locus: a
     second flood from the poses where the working mode changed marks that region).
@@ -523,15 +565,19 @@ def _flood(mech, X, start, kin0, classify, report, tries: int = 2):
                     continue
                 cand[(a, b)] = (i, j)
         cells, kins = [], []
-        for c, parent in cand.items():
+        todo = list(cand)
+        for c in todo:
             attempts[c] += 1
-            try:
-                kins.append(_step(mech, store[parent], X[c], MAX_STEP))
-                cells.append(c)
-            except UnreachablePoseError as e:
-                if "working-mode" in str(e) and not is_behind:
+        Xc = np.array([X[c] for c in todo]).reshape(len(todo), X.shape[-1])
+        results = _steps(mech, [store[cand[c]] for c in todo], Xc, MAX_STEP)
+        for c, res in zip(todo, results, strict=True):
+            if isinstance(res, UnreachablePoseError):
+                if "working-mode" in str(res) and not is_behind:
                     status[c] = _TYPE1
                     attempts[c] = tries
+            else:
+                kins.append(res)
+                cells.append(c)
         report()
         if is_behind:
             for c, k in zip(cells, kins, strict=True):
@@ -596,36 +642,61 @@ def _indicators(mech, kins: dict, shape):
     return t1, t2, tr
 
 
-def _locus_point(mech, ka: KinematicState, kb: KinematicState, xa, xb) -> KinematicState:
-    """The Type 2 locus pose on the segment between two neighbours of opposite sign."""
-    qa, dqab = ka.q, mech.difference(ka.q, kb.q)
-    memo: dict[float, KinematicState] = {}
+def _locus_points(mech, pairs: Sequence[tuple[KinematicState, KinematicState]]) -> list:
+    """The Type 2 locus pose on the segment between each pair of opposite-sign neighbours.
 
-    def solve(lam: float) -> KinematicState:
-        if lam not in memo:
-            memo[lam] = solve_pose(
-                mech, xa + lam * (xb - xa), mech.integrate(qa, lam * dqab), check_workspace=False
-            )
-        return memo[lam]
+    Per pair ``(ka, kb)``: Brent's method (:func:`crossing.roots.brentq_many`, the pairs'
+    iterations in lockstep) on the indicator along ``x = xa + lam (xb - xa)``, each
+    evaluation a closure solve from ``qa (+) lam (qb (-) qa)`` (the pairs' solves
+    batched by :func:`crossing.kinematics.solve_poses`), then the root solved to
+    round-off. Returns per pair its :class:`KinematicState`, or the
+    :class:`UnreachablePoseError` of a solve that found no assembly.
+    """
+    n = len(pairs)
+    if not n:
+        return []
+    QA = np.array([ka.q for ka, _ in pairs])
+    dQ = mech.difference_many(QA, np.array([kb.q for _, kb in pairs]))
+    XA = np.array([ka.task for ka, _ in pairs])
+    dX = np.array([kb.task for _, kb in pairs]) - XA
+    ends = type2_indicators(mech, [k for pair in pairs for k in pair]).reshape(n, 2)
 
-    fa, fb = type2_indicator(mech, ka), type2_indicator(mech, kb)
+    def solve(idx, lams, **kw) -> list:
+        idx, lam = np.asarray(idx, int), np.asarray(lams, float)[:, None]
+        Q0 = mech.integrate_many(QA[idx], lam * dQ[idx])
+        kins, ok = solve_poses(mech, XA[idx] + lam * dX[idx], Q0, **kw)
+        return [
+            k if good else UnreachablePoseError(f"{mech.name}: no assembly on the locus segment")
+            for k, good in zip(kins, ok.tolist(), strict=True)
+        ]
 
-    def f(lam: float) -> float:
-        if lam == 0.0:
-            return fa
-        if lam == 1.0:
-            return fb
-        return type2_indicator(mech, solve(lam))
+    def f(keys: list[int], lams: list[float]) -> list:
+        out: list = [None] * len(keys)
+        need = []
+        for m, (k, lam) in enumerate(zip(keys, lams, strict=True)):
+            if lam == 0.0 or lam == 1.0:
+                out[m] = float(ends[k, int(lam)])
+            else:
+                need.append(m)
+        if need:
+            kins = solve([keys[m] for m in need], [lams[m] for m in need])
+            good = [m for m, k in zip(need, kins, strict=True) if not isinstance(k, Exception)]
+            vals = type2_indicators(mech, [k for k in kins if not isinstance(k, Exception)])
+            for m, k in zip(need, kins, strict=True):
+                if isinstance(k, Exception):
+                    out[m] = k
+            for m, v in zip(good, vals.tolist(), strict=True):
+                out[m] = v
+        return out
 
-    lam = brentq(f, 0.0, 1.0, xtol=1e-10)
-    return solve_pose(
-        mech,
-        xa + lam * (xb - xa),
-        mech.integrate(qa, lam * dqab),
-        tol=1e-15,
-        max_iter=10,
-        check_workspace=False,
-    )
+    roots = brentq_many(f, [(0.0, 1.0)] * n, xtol=1e-10)
+    found = [k for k, r in enumerate(roots) if not isinstance(r, Exception)]
+    res: list = list(roots)
+    if found:
+        kins = solve(found, [roots[k] for k in found], tol=1e-15, max_iter=10)
+        for k, kin in zip(found, kins, strict=True):
+            res[k] = kin
+    return res
 
 
 def map_mechanism(
@@ -712,6 +783,7 @@ def map_mechanism(
     for k in range(ns):
         ok = status[k] == _OK
         sgn = np.sign(np.nan_to_num(t2[k]))
+        pairs = []  # (cell a, cell b, locus cell) of each sign change, in order
         for di, dj in ((1, 0), (0, 1)):
             A = ok[: n0 - di, : n1 - dj] & ok[di:, dj:]
             flip = A & (sgn[: n0 - di, : n1 - dj] * sgn[di:, dj:] < 0)
@@ -719,26 +791,27 @@ def map_mechanism(
                 i, j = int(i), int(j)
                 ca, cb = (i, j), (i + di, j + dj)
                 cell = ca if abs(t2[k][ca]) <= abs(t2[k][cb]) else cb
-                if locus[(k, *cell)]:
-                    continue
-                ka, kb = all_kins[k][ca], all_kins[k][cb]
-                try:
-                    kl = _locus_point(mech, ka, kb, ka.task, kb.task)
-                    if not abs(type2_indicator(mech, kl)) <= LOCUS_TOL:
-                        continue  # a sign change that is no zero (a jump between modes)
-                    cr = crossability(mech, kl, d, effort_limit)
-                except (CrossingError, np.linalg.LinAlgError):
-                    continue
-                locus[(k, *cell)] = True
-                crossings[(k, *cell)] = cr
-                idx = (k, *cell)
-                grids["a"][idx], grids["b"][idx], grids["c"][idx] = cr.a, cr.b, cr.c
-                if cr.speed_range is not None:
-                    grids["lo"][idx], grids["hi"][idx] = cr.speed_range
-                grids["peak"][idx], grids["best"][idx] = cr.least_peak, cr.best_speed
-                if speed is not None and not cr.tangent:
-                    grids["ref"][idx] = float(np.max(np.abs(cr.efforts_at(speed))))
-                report(k)
+                pairs.append((ca, cb, cell))
+        points = _locus_points(mech, [(all_kins[k][ca], all_kins[k][cb]) for ca, cb, _ in pairs])
+        for (_ca, _cb, cell), kl in zip(pairs, points, strict=True):
+            if locus[(k, *cell)] or isinstance(kl, Exception):
+                continue
+            try:
+                if not abs(type2_indicator(mech, kl)) <= LOCUS_TOL:
+                    continue  # a sign change that is no zero (a jump between modes)
+                cr = crossability(mech, kl, d, effort_limit)
+            except (CrossingError, np.linalg.LinAlgError):
+                continue
+            locus[(k, *cell)] = True
+            crossings[(k, *cell)] = cr
+            idx = (k, *cell)
+            grids["a"][idx], grids["b"][idx], grids["c"][idx] = cr.a, cr.b, cr.c
+            if cr.speed_range is not None:
+                grids["lo"][idx], grids["hi"][idx] = cr.speed_range
+            grids["peak"][idx], grids["best"][idx] = cr.least_peak, cr.best_speed
+            if speed is not None and not cr.tangent:
+                grids["ref"][idx] = float(np.max(np.abs(cr.efforts_at(speed))))
+            report(k)
     wm = WorkspaceMap(
         robot=mech.name,
         task_names=tuple(mech.task_names),

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq as scipy_brentq
 
-from crossing.roots import brentq
+from crossing.roots import brentq, brentq_many
 
 CASES = [
     (lambda x: x**3 - 2.0 * x - 5.0, 2.0, 3.0),
@@ -53,3 +53,20 @@ def test_ends_and_not_a_bracket():
     assert brentq(lambda x: x - 2.0, 1.0, 2.0) == 2.0
     with pytest.raises(ValueError, match="different signs"):
         brentq(lambda x: x * x + 1.0, -1.0, 1.0)
+
+
+def test_brentq_many_is_brentq_on_each_bracket():
+    """The batched driver: per bracket brentq's root (or its ValueError), bit for bit."""
+    fs = [f for f, _, _ in CASES] + [lambda x: x * x + 1.0]  # the last one: no bracket
+    brackets = [(a, b) for _, a, b in CASES] + [(0.0, 1.0)]
+    calls = []
+
+    def many(keys, xs):
+        calls.append(len(keys))
+        return [fs[k](x) for k, x in zip(keys, xs, strict=True)]
+
+    got = brentq_many(many, brackets, xtol=1e-13)
+    for k, (a, b) in enumerate(brackets[:-1]):
+        assert got[k] == brentq(fs[k], a, b, xtol=1e-13)
+    assert isinstance(got[-1], ValueError)
+    assert calls[0] == len(brackets) and max(calls) == len(brackets)  # evaluations batched
