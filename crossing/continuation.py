@@ -107,7 +107,8 @@ def leg_indicators(
     singularity, its sign the working mode).
     """
     A = _stack(kin)
-    out = [_normdet(A[np.ix_(g.rows, g.cols)]) for g in (groups or leg_groups(mech))]
+    groups = leg_groups(mech) if groups is None else groups  # [] is no legs, not "find them"
+    out = [_normdet(A[np.ix_(g.rows, g.cols)]) for g in groups]
     out.append(_normdet(A))
     return np.array(out)
 

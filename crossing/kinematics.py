@@ -243,20 +243,28 @@ def solve_poses(
             search = search[tries[search] > lo]
             if not search.size:
                 break
-            cnt = np.minimum(hi, tries[search]) - lo
-            pos = np.repeat(np.arange(len(search)), cnt)  # index into search of each trial
-            ls = lo + np.arange(len(pos)) - np.repeat(np.cumsum(cnt) - cnt, cnt)
-            r = search[pos]
+            ns = len(search)
+            if hi - lo == 1:  # one trial per row (the full step: most rows end here)
+                cnt, pos, ls, r = None, np.arange(ns), np.full(ns, lo), search
+                last = pos
+            else:
+                cnt = np.minimum(hi, tries[search]) - lo
+                last = np.cumsum(cnt) - 1
+                pos = np.repeat(np.arange(ns), cnt)  # index into search of each trial
+                ls = lo + np.arange(len(pos)) - np.repeat(last + 1 - cnt, cnt)
+                r = search[pos]
             qt = mech.integrate_many(Q[live[r]], (0.5**ls)[:, None] * dq[r])
             vt, jt = mech.stacks_many(qt)
             et = _errors(vt, Xp[live[r]])
             good = et < el[r]  # False for NaN
-            first = np.full(len(search), -1)
-            gi = np.flatnonzero(good)
-            upos, at = np.unique(pos[gi], return_index=True)  # each row's first improving trial
-            first[upos] = gi[at]
+            if cnt is None:
+                first = np.where(good, pos, -1)
+            else:  # each row's first improving trial (its trials are contiguous, in order)
+                big = len(pos)
+                first = np.minimum.reduceat(np.where(good, np.arange(big), big), last + 1 - cnt)
+                first[first == big] = -1
             exhausted = (first < 0) & (tries[search] <= hi)
-            pick = np.where(first >= 0, first, np.cumsum(cnt) - 1)  # else its last trial
+            pick = np.where(first >= 0, first, last)  # else its last trial
             take = (first >= 0) | exhausted
             sel, k = search[take], pick[take]
             q_try[sel], v_try[sel], j_try[sel], e_try[sel] = qt[k], vt[k], jt[k], et[k]

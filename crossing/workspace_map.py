@@ -458,9 +458,7 @@ def _steps(mech, parents: Sequence[KinematicState], X: np.ndarray, max_step: flo
         kins, ok = solve_poses(mech, X[near], pred, tol=MAP_TOL, max_iter=5)
         for m in np.flatnonzero(~ok).tolist():  # where solve_pose raises (the same test)
             out[near[m]] = UnreachablePoseError(
-                f"{mech.name}: pose {X[near[m]]} is not reachable from its neighbour "
-                f"(closure residual {_residual(kins[m], X[near[m]]):.2e})",
-                x=X[near[m]],
+                f"{mech.name}: a grid pose is not reachable from its neighbour", x=X[near[m]]
             )
             kins[m] = None
         got = [m for m, k in enumerate(kins) if k is not None]
@@ -519,12 +517,6 @@ class _Classifier:
                 msgs = [self.mech.check_workspace(kins[n].q, X[n]) for n in idx]
             out[idx[[bool(m) for m in msgs]]] = _WORKSPACE
         return out
-
-
-def _residual(kin: KinematicState, x: np.ndarray) -> float:
-    """``max |[closure; task - x]|`` of a state (NaN if not finite)."""
-    r = np.concatenate([kin.closure, kin.task - x])
-    return float(np.max(np.abs(r))) if np.all(np.isfinite(r)) else float("nan")
 
 
 def _normdets(B: np.ndarray) -> np.ndarray:
