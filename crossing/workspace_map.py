@@ -39,7 +39,7 @@ import numpy as np
 from crossing.continuation import continue_to, leg_groups, leg_indicators
 from crossing.dynamics import crossing_form, efforts_limit, path_condition
 from crossing.errors import CrossingError, ProblemError, UnreachablePoseError
-from crossing.kinematics import motion_state, solve_pose, solve_poses
+from crossing.kinematics import motion_state, residual_norm, solve_pose, solve_poses
 from crossing.mechanism import ClosedLoopMechanism, KinematicState
 from crossing.roots import brentq_many
 from crossing.singularity import (
@@ -199,18 +199,38 @@ def _least_peak(t0, t2, weight) -> tuple[float, float]:
     return cand[k], vals[k]
 
 
-def _limit_coefficients(mech, kin: KinematicState, d: np.ndarray, cond) -> tuple:
+_SPEEDS = (1.0, 2.0)
+"""The two crossing speeds [1/s] of :func:`_limit_coefficients`."""
+_H = 1e-5
+"""The time step of :func:`crossing.dynamics.efforts_limit` at ts = 0 (its default) [s]."""
+
+
+def _limit_poses(kin: KinematicState, d: np.ndarray, cond) -> dict[tuple[float, float], np.ndarray]:
+    """(s_d, t) -> (nt,) the poses off ``kin`` that :func:`_limit_coefficients` solves."""
+    p = np.asarray(kin.task, float)
+    out = {}
+    for sd in _SPEEDS:
+        sdd = cond.required_acceleration(sd)
+        for t in (0.0 + _H, 0.0 - _H):
+            out[(sd, t)] = p + (sd * t + 0.5 * sdd * t * t) * d
+    return out
+
+
+def _limit_coefficients(mech, kin: KinematicState, d: np.ndarray, cond, solved=None) -> tuple:
     """(t0, t2) (na,) of the finite limit ``tau* = t0 + t2 s_d^2`` at the locus pose ``kin``.
 
     :func:`crossing.dynamics.efforts_limit` of the motion ``x = p + sigma d`` with
     ``sigma(t) = s_d t + s_dd t^2 / 2`` (zero jerk), ``s_dd`` the crossing condition's,
     at two crossing speeds; the limit is affine in ``s_d^2`` (the balance's bordered row
     is ``s_d`` times a fixed row, its right-hand sides quadratic in ``s_d`` once
-    divided by it), so two speeds give it exactly.
+    divided by it), so two speeds give it exactly. ``solved``: (s_d, t) -> (nq,) the
+    configurations of :func:`_limit_poses` already solved from ``kin.q`` (to the
+    tolerance: the solves start there and stop at once, with the same result).
     """
     p = np.asarray(kin.task, float)
+    solved = solved or {}
     taus = []
-    for sd in (1.0, 2.0):
+    for sd in _SPEEDS:
         sdd = cond.required_acceleration(sd)
 
         def state_at(t: float, sd=sd, sdd=sdd):
@@ -218,9 +238,10 @@ def _limit_coefficients(mech, kin: KinematicState, d: np.ndarray, cond) -> tuple
                 return motion_state(mech, p, d * sd, d * sdd, kin.q, check_workspace=False)
             sig = sd * t + 0.5 * sdd * t * t
             v = sd + sdd * t
-            return motion_state(mech, p + sig * d, d * v, d * sdd, kin.q, check_workspace=False)
+            q0 = solved.get((sd, t), kin.q)
+            return motion_state(mech, p + sig * d, d * v, d * sdd, q0, check_workspace=False)
 
-        eff, _ = efforts_limit(mech, state_at, 0.0)
+        eff, _ = efforts_limit(mech, state_at, 0.0, _H)
         taus.append(eff.tau)
     t2 = (taus[1] - taus[0]) / 3.0
     return taus[0] - t2, t2
@@ -243,19 +264,52 @@ def crossability(
         effort_limit: (na,) ``limits.effort`` [N m or N], or None.
     """
     d = np.asarray(direction, float)
+    cond = path_condition(crossing_form(mech, kin), d, np.zeros_like(d))
+    return _crossability(mech, kin, d, cond, effort_limit)
+
+
+def _is_tangent(cond) -> bool:
+    return abs(cond.a) < 1e-12 * (abs(cond.b) + abs(cond.c) + 1.0)
+
+
+def _crossability(mech, kin, d, cond, effort_limit, solved=None) -> Crossability:
+    """:func:`crossability` from the crossing condition ``cond`` along ``d``."""
     p = np.asarray(kin.task, float)
-    form = crossing_form(mech, kin)
-    cond = path_condition(form, d, np.zeros_like(d))
     na = mech.n_act
-    if abs(cond.a) < 1e-12 * (abs(cond.b) + abs(cond.c) + 1.0):
+    if _is_tangent(cond):
         nan = np.full(na, np.nan)
         return Crossability(p, d, cond.a, cond.b, cond.c, nan, nan, None, np.nan, np.nan, True)
-    t0, t2 = _limit_coefficients(mech, kin, d, cond)
+    t0, t2 = _limit_coefficients(mech, kin, d, cond, solved)
     weight = np.ones(na) if effort_limit is None else np.asarray(effort_limit, float)
     u, _ = _least_peak(t0, t2, weight)
     rng = (0.0, np.inf) if effort_limit is None else _speed_range(t0, t2, weight)
     peak = float(np.max(np.abs(t0 + t2 * u)))
     return Crossability(p, d, cond.a, cond.b, cond.c, t0, t2, rng, peak, float(np.sqrt(u)))
+
+
+def _solve_limit_poses(mech, kls: dict, conds: dict, d: np.ndarray) -> dict:
+    """Per key of ``kls``: the solved :func:`_limit_poses` of its locus pose, batched.
+
+    Each pose from the locus configuration (as :func:`_limit_coefficients` starts), by
+    :func:`crossing.kinematics.solve_poses`; kept only where the solve met its tolerance
+    (so that ``solve_pose`` from it stops at once, with the same state).
+    """
+    keys, X, Q0 = [], [], []
+    for k, kl in kls.items():
+        cond = conds.get(k)
+        if cond is None or _is_tangent(cond):
+            continue
+        for st, x in _limit_poses(kl, d, cond).items():
+            keys.append((k, st)), X.append(x), Q0.append(kl.q)
+    out: dict = {k: {} for k in kls}
+    if not keys:
+        return out
+    X = np.array(X)
+    kins, _ = solve_poses(mech, X, np.array(Q0))
+    for (k, st), x, kin in zip(keys, X, kins, strict=True):
+        if residual_norm(kin, x) <= 1e-12 * (1.0 + float(np.max(np.abs(x)))):
+            out[k][st] = kin.q
+    return out
 
 
 @dataclass
@@ -785,13 +839,24 @@ def map_mechanism(
                 cell = ca if abs(t2[k][ca]) <= abs(t2[k][cb]) else cb
                 pairs.append((ca, cb, cell))
         points = _locus_points(mech, [(all_kins[k][ca], all_kins[k][cb]) for ca, cb, _ in pairs])
-        for (_ca, _cb, cell), kl in zip(pairs, points, strict=True):
-            if locus[(k, *cell)] or isinstance(kl, Exception):
+        # the crossing conditions, then the poses of the finite limits solved at once
+        kls, conds = {}, {}
+        for m, kl in enumerate(points):
+            if isinstance(kl, Exception):
                 continue
             try:
                 if not abs(type2_indicator(mech, kl)) <= LOCUS_TOL:
                     continue  # a sign change that is no zero (a jump between modes)
-                cr = crossability(mech, kl, d, effort_limit)
+                kls[m] = kl
+                conds[m] = path_condition(crossing_form(mech, kl), d, np.zeros_like(d))
+            except (CrossingError, np.linalg.LinAlgError):
+                continue
+        solved = _solve_limit_poses(mech, kls, conds, d)
+        for m, (_ca, _cb, cell) in enumerate(pairs):
+            if locus[(k, *cell)] or m not in conds:
+                continue
+            try:
+                cr = _crossability(mech, kls[m], d, conds[m], effort_limit, solved[m])
             except (CrossingError, np.linalg.LinAlgError):
                 continue
             locus[(k, *cell)] = True
