@@ -7,7 +7,8 @@
   (target <= 20).
 
 Warm: the problem, mechanism and caches built by a first call; the median of
-``REPEATS`` calls is reported, with the machine's load (``python -m benchmarks.map_bench``
+``REPEATS`` calls is reported (wall time, and the process's CPU time, which a loaded
+machine inflates less), with the machine's load (``python -m benchmarks.map_bench``
 runs it alone).
 """
 
@@ -31,12 +32,18 @@ REPEATS = 3
 
 
 def _median(fn, repeats: int) -> float:
-    ts = []
+    return _medians(fn, repeats)[0]
+
+
+def _medians(fn, repeats: int) -> tuple[float, float]:
+    """(median wall, median CPU) seconds of ``repeats`` calls (CPU: this process's)."""
+    ts, cs = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
         ts.append(time.perf_counter() - t0)
-    return float(np.median(ts))
+        cs.append(time.process_time() - c0)
+    return float(np.median(ts)), float(np.median(cs))
 
 
 def run(quick: bool = False) -> dict:
@@ -49,13 +56,14 @@ def run(quick: bool = False) -> dict:
         p = crossing.load_problem(name)
         over = [a.format(n=n) for a in axes]
         crossing.map(p, [a.format(n=10) for a in axes])  # warm: imports, mechanism, caches
-        wall = _median(lambda p=p, over=over: crossing.map(p, over), reps)
+        wall, cpu = _medians(lambda p=p, over=over: crossing.map(p, over), reps)
         wm = crossing.map(p, over) if reps > 1 else None
         maps.append(
             {
                 "problem": name,
                 "grid": f"{n} x {n}",
                 "wall_s": wall,
+                "cpu_s": cpu,
                 "target_s": MAP_TARGETS[name] if n == 100 else None,
                 "reached": None if wm is None else wm.counts["ok"],
                 "locus_cells": None if wm is None else int(wm.locus.sum()),
@@ -83,13 +91,16 @@ def report(data: dict) -> list[str]:
         if data.get("load") is not None
         else "load unknown",
         "",
-        "| map | grid | wall [s] | target [s] | met |",
-        "| --- | --- | --- | --- | --- |",
+        "| map | grid | wall [s] | CPU [s] | target [s] | met (wall) |",
+        "| --- | --- | --- | --- | --- | --- |",
     ]
     for r in data["maps"]:
         t = r["target_s"]
         met = "-" if t is None else ("yes" if r["wall_s"] <= t else "no")
-        lines.append(f"| {r['problem']} | {r['grid']} | {r['wall_s']:.2f} | {t or '-'} | {met} |")
+        cpu = f"{r['cpu_s']:.2f}" if r.get("cpu_s") is not None else "-"
+        lines.append(
+            f"| {r['problem']} | {r['grid']} | {r['wall_s']:.2f} | {cpu} | {t or '-'} | {met} |"
+        )
     lines += ["", "| automatic timing | warm plan [s] | auto [s] | ratio | <= 20 |"]
     lines.append("| --- | --- | --- | --- | --- |")
     for r in data["auto"]:

@@ -45,6 +45,7 @@ __all__ = [
     "normalised_signs",
     "signed_rcond_of",
     "type2_indicators",
+    "type2_matrices",
     "UncontrollableMotion",
     "uncontrollable_motion",
     "find_sign_changes",
@@ -127,11 +128,17 @@ def type2_sign(mech: ClosedLoopMechanism, kin: KinematicState) -> float:
     return _signed_rcond(type2_matrix(mech, kin), sign_only=True)
 
 
+def type2_matrices(mech: ClosedLoopMechanism, kins) -> np.ndarray:
+    """(N, nv, nv) :func:`type2_matrix` of many states (N >= 1), stacked at once."""
+    Jc = np.array([k.closure_jacobian for k in kins])
+    return np.concatenate([Jc, np.broadcast_to(mech.S, (len(Jc), *np.shape(mech.S)))], axis=1)
+
+
 def type2_indicators(mech: ClosedLoopMechanism, kins) -> np.ndarray:
     """(N,) :func:`type2_indicator` of many states, the SVDs batched (same values)."""
     if not len(kins):
         return np.zeros(0)
-    return signed_rcond_batch(np.array([type2_matrix(mech, k) for k in kins]))
+    return signed_rcond_batch(type2_matrices(mech, kins))
 
 
 def type1_indicator(mech: ClosedLoopMechanism, kin: KinematicState) -> float:

@@ -4,7 +4,8 @@ Over a grid of two task coordinates (the others held at a stated pose, a third o
 slices), every grid pose is reached by continuation from the seed THROUGH TASK SPACE: a
 flood fill (breadth first) over the grid in which each pose is solved from an
 already solved neighbour's configuration, with the project's closure solver
-(:func:`crossing.kinematics.solve_pose` from the tangent predictor, and
+(:func:`crossing.kinematics.solve_poses`, ``solve_pose``'s Newton iteration on a whole
+wavefront at once, from the tangent predictor, and
 :func:`crossing.continuation.continue_to`, with step control, when that prediction is not
 trusted). The flood passes Type 2 loci (``[Jc; Jt]`` stays regular there: both assembly
 modes of the seed's working mode are mapped) and stops at Type 1 ones: a pose whose leg
@@ -46,7 +47,7 @@ from crossing.singularity import (
     signed_rcond_batch,
     type2_indicator,
     type2_indicators,
-    type2_matrix,
+    type2_matrices,
 )
 
 __all__ = [
@@ -285,6 +286,35 @@ def _crossability(mech, kin, d, cond, effort_limit, solved=None) -> Crossability
     rng = (0.0, np.inf) if effort_limit is None else _speed_range(t0, t2, weight)
     peak = float(np.max(np.abs(t0 + t2 * u)))
     return Crossability(p, d, cond.a, cond.b, cond.c, t0, t2, rng, peak, float(np.sqrt(u)))
+
+
+def _crossings(mech, kpairs, d: np.ndarray, effort_limit) -> list[Crossability | None]:
+    """Per pair of opposite-sign neighbours: the crossability of its locus point, or None.
+
+    None where the segment has no assembly, the sign change is no zero (a jump between
+    modes: ``|type2| > LOCUS_TOL`` at Brent's root) or the crossability fails. The locus
+    points, and the poses of the finite limits, solved for all pairs at once.
+    """
+    points = _locus_points(mech, kpairs)
+    kls, conds = {}, {}
+    for m, kl in enumerate(points):
+        if isinstance(kl, Exception):
+            continue
+        try:
+            if not abs(type2_indicator(mech, kl)) <= LOCUS_TOL:
+                continue  # a sign change that is no zero (a jump between modes)
+            kls[m] = kl
+            conds[m] = path_condition(crossing_form(mech, kl), d, np.zeros_like(d))
+        except (CrossingError, np.linalg.LinAlgError):
+            continue
+    solved = _solve_limit_poses(mech, kls, conds, d)
+    out: list[Crossability | None] = [None] * len(kpairs)
+    for m in conds:
+        try:
+            out[m] = _crossability(mech, kls[m], d, conds[m], effort_limit, solved[m])
+        except (CrossingError, np.linalg.LinAlgError):
+            continue
+    return out
 
 
 def _solve_limit_poses(mech, kls: dict, conds: dict, d: np.ndarray) -> dict:
@@ -664,15 +694,8 @@ def _indicators(mech, kins: dict, shape):
     if not kins:
         return t1, t2, tr
     cells = list(kins)
-    A1 = np.array(
-        [
-            kins[c].jacobian
-            if kins[c].jacobian is not None
-            else np.vstack([kins[c].closure_jacobian, kins[c].task_jacobian])
-            for c in cells
-        ]
-    )
-    A2 = np.array([type2_matrix(mech, kins[c]) for c in cells])
+    A1 = np.array([_stack_of(kins[c]) for c in cells])
+    A2 = type2_matrices(mech, [kins[c] for c in cells])
     v1, v2 = signed_rcond_batch(A1), signed_rcond_batch(A2)
     nc, nt = mech.n_closure, mech.n_task
     E = np.zeros((nc + nt, nt))
@@ -838,26 +861,24 @@ def map_mechanism(
                 ca, cb = (i, j), (i + di, j + dj)
                 cell = ca if abs(t2[k][ca]) <= abs(t2[k][cb]) else cb
                 pairs.append((ca, cb, cell))
-        points = _locus_points(mech, [(all_kins[k][ca], all_kins[k][cb]) for ca, cb, _ in pairs])
-        # the crossing conditions, then the poses of the finite limits solved at once
-        kls, conds = {}, {}
-        for m, kl in enumerate(points):
-            if isinstance(kl, Exception):
-                continue
-            try:
-                if not abs(type2_indicator(mech, kl)) <= LOCUS_TOL:
-                    continue  # a sign change that is no zero (a jump between modes)
-                kls[m] = kl
-                conds[m] = path_condition(crossing_form(mech, kl), d, np.zeros_like(d))
-            except (CrossingError, np.linalg.LinAlgError):
-                continue
-        solved = _solve_limit_poses(mech, kls, conds, d)
+        # per locus cell its first sign change whose crossability can be computed: the
+        # first change of every cell at once, then the next of the cells left, ...
+        results: dict[int, Crossability | None] = {}
+        pending = list(range(len(pairs)))
+        while pending:
+            batch, seen = [], set()
+            for m in pending:
+                if pairs[m][2] not in seen:
+                    seen.add(pairs[m][2])
+                    batch.append(m)
+            kp = [(all_kins[k][pairs[m][0]], all_kins[k][pairs[m][1]]) for m in batch]
+            for m, cr in zip(batch, _crossings(mech, kp, d, effort_limit), strict=True):
+                results[m] = cr
+            done = {pairs[m][2] for m in batch if results[m] is not None}
+            pending = [m for m in pending if m not in results and pairs[m][2] not in done]
         for m, (_ca, _cb, cell) in enumerate(pairs):
-            if locus[(k, *cell)] or m not in conds:
-                continue
-            try:
-                cr = _crossability(mech, kls[m], d, conds[m], effort_limit, solved[m])
-            except (CrossingError, np.linalg.LinAlgError):
+            cr = results.get(m)
+            if locus[(k, *cell)] or cr is None:
                 continue
             locus[(k, *cell)] = True
             crossings[(k, *cell)] = cr
