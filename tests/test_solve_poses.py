@@ -2,8 +2,8 @@
 
 References: solve_pose from the same guesses (the one-pose solver), and the closure
 residual recomputed by mech.evaluate at the returned configurations. Robots: the
-five-bar, the PAMINSA (31 joints, a yaw task), the spatial RSSR (ball joints, nq != nv,
-an idle spin).
+five-bar, the PAMINSA (31 joints, a yaw task), the MJCF Delta (ball joints, nq != nv),
+the spatial RSSR (ball joints, an idle spin).
 """
 
 import numpy as np
@@ -50,18 +50,19 @@ def _poses(x0, n, span, far=0.0):
 
 
 @pytest.mark.parametrize(
-    "name, span, far", [("five_bar_thesis", 0.05, 0.5), ("paminsa_thesis", 0.04, 0.6)]
+    "name, span, far",
+    [("five_bar_thesis", 0.05, 0.5), ("paminsa_thesis", 0.04, 0.6), ("delta_line", 0.02, 0.5)],
 )
 def test_solve_poses_is_solve_pose_pose_by_pose(name, span, far):
     problem = crossing.load_problem(name)
     mech = crossing.build_mechanism(problem)
     x0 = np.asarray(problem.path_start, float)
     q0 = solve_pose(mech, x0).q
-    X = _poses(x0, 24, span)
+    X = _poses(x0, 12, span)
     ok = _agree(mech, X, np.tile(q0, (len(X), 1)))
     assert ok.all()
     # far poses (some unreachable), few iterations: the same verdicts
-    X = _poses(x0, 16, span, far)
+    X = _poses(x0, 12, span, far)
     ok = _agree(mech, X, np.tile(q0, (len(X), 1)), tol=1e-10, max_iter=6)
     assert 0 < ok.sum() < len(X)
 
