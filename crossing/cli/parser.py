@@ -31,6 +31,36 @@ class _Version(argparse.Action):
         parser.exit()
 
 
+def loop_flags(sp) -> None:
+    """The control-loop flags of ``simulate`` and ``robust`` (:mod:`crossing.sim.loop`)."""
+    sp.add_argument(
+        "--rate",
+        type=float,
+        default=None,
+        metavar="HZ",
+        help="controller rate [Hz]: effort held between ticks (default: continuous)",
+    )
+    sp.add_argument(
+        "--delay", type=float, default=None, metavar="SECONDS", help="measurement delay [s]"
+    )
+    sp.add_argument(
+        "--encoder",
+        type=float,
+        default=None,
+        metavar="COUNTS",
+        help="actuated-joint encoder counts per turn (per metre for a slider); velocities "
+        "estimated by backward difference",
+    )
+    sp.add_argument(
+        "--noise",
+        type=float,
+        default=None,
+        metavar="SIGMA",
+        help="white effort noise per tick, standard deviation [N m or N]",
+    )
+    sp.add_argument("--seed", type=int, default=None, help="seed of the random draws (0)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``crossing`` parser; ``args.verb`` names the verb run."""
     p = argparse.ArgumentParser(
@@ -82,7 +112,9 @@ def build_parser() -> argparse.ArgumentParser:
     common(sm, optional=True)
     sm.add_argument("trajectory", metavar="TRAJ.csv", help="a CSV written by 'crossing plan'")
     sm.add_argument(
-        "--controller", default="feedforward", help="feedforward | pd | computed-torque"
+        "--controller",
+        default="feedforward",
+        help="feedforward | pd | computed-torque | crossing-aware",
     )
     sm.add_argument(
         "--saturate",
@@ -125,6 +157,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="M[,RAD]",
         help="largest task error of status ok: positions [m], angles [rad] (1e-3,1e-2)",
     )
+    loop_flags(sm)
     sm.add_argument("--out", metavar="SIM.csv", help="simulated motion CSV to write")
     sm.add_argument("--plot", metavar="SIM.png", help="plot to write")
 

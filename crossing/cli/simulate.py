@@ -21,6 +21,11 @@ _SIM_FLAGS = {
     "kd": "--kd",
     "pd_bandwidth": "--pd-bandwidth",
     "tolerance": "--tolerance",
+    "rate": "--rate",
+    "delay": "--delay",
+    "encoder": "--encoder",
+    "noise": "--noise",
+    "seed": "--seed",
 }
 
 
@@ -106,6 +111,11 @@ def cmd_simulate(args) -> int:
             pd_bandwidth=args.pd_bandwidth,
             tolerance=tolerance,
             progress=stderr_progress("simulate"),
+            rate=args.rate,
+            delay=args.delay,
+            encoder=args.encoder,
+            noise=args.noise,
+            seed=args.seed,
         )
     except CrossingError as e:  # library errors name arguments; the CLI names its flags
         name = e.data.get("argument")

@@ -46,6 +46,7 @@ from crossing.sim.integration import (
     integrate,
     stderr_progress,
 )
+from crossing.sim.loop import CONTINUOUS, ControlLoop, control_loop, quantise
 from crossing.sim.model import load_for_record, nominal_problem, parse_mismatch, record_of
 from crossing.sim.plan import PlannedMotion, read_plan
 from crossing.sim.result import (
@@ -60,11 +61,13 @@ from crossing.sim.result import (
 from crossing.singularity import type2_indicator
 
 __all__ = [
+    "CONTINUOUS",
     "CONTROLLERS",
     "DEFAULT_TOLERANCE",
     "MAX_STEPS",
     "STATUSES",
     "ClosedLoopDynamics",
+    "ControlLoop",
     "Gains",
     "Integration",
     "PlannedMotion",
@@ -72,10 +75,12 @@ __all__ = [
     "Tolerance",
     "actuated_inertia",
     "bandwidth_gains",
+    "control_loop",
     "integrate",
     "load_for_record",
     "parse_gains",
     "parse_mismatch",
+    "quantise",
     "read_plan",
     "record_of",
     "simulate",
@@ -120,6 +125,11 @@ def simulate(
     baumgarte: tuple[float, float] = (20.0, 1.0),
     tolerance: float | tuple[float, float] | Tolerance | None = None,
     progress: Progress | None = None,
+    rate: float | None = None,
+    delay: float | None = None,
+    encoder: float | None = None,
+    noise: float | None = None,
+    seed: int | None = None,
 ) -> SimulationResult:
     """Simulate ``trajectory`` on ``problem``'s robot and say whether it followed the plan.
 
@@ -149,6 +159,13 @@ def simulate(
         tolerance: largest task error of status ``ok``: a number [m and rad], a pair
             (m, rad) or a :class:`Tolerance`; default :data:`DEFAULT_TOLERANCE`.
         progress: ``progress(t, fraction)`` called about once a second (None: quiet).
+        rate: controller rate [Hz] (zero-order hold of the effort between ticks), or
+            None: the continuous ideal loop (:mod:`crossing.sim.loop`).
+        delay: measurement delay [s], >= 0 (needs ``rate``).
+        encoder: counts per turn (per metre for a slider) of the actuated joints'
+            encoders; their velocities are then estimated (needs ``rate``).
+        noise: effort noise standard deviation per tick [N m or N] (needs ``rate``).
+        seed: seed of the noise (default 0).
 
     Returns:
         The :class:`SimulationResult`; its ``status`` is ``ok``, ``off_plan``,
@@ -197,6 +214,7 @@ def simulate(
     for name in ("task_kp", "task_kd", "damping"):
         number(name, getattr(gains, name), positive=False)
     tol = tolerance_of(tolerance)
+    loop = control_loop(rate, delay, encoder, noise, seed)
     factors = parse_mismatch(mismatch, problem)
     nominal_pb, record, warnings = nominal_problem(problem, trajectory, factors)
     nominal = nominal_pb.robot_spec().build(nominal_pb.robot_params)
@@ -231,7 +249,9 @@ def simulate(
     v0 = joint_velocity(kin0, plan.xd[0])
     ai = list(sim_mech.actuated_indices)
     control = make_controller(controller, gains, plan, nominal)
-    run = integrate(dyn, q0, v0, plan.t, control, step=step, saturate=saturate, progress=progress)
+    run = integrate(
+        dyn, q0, v0, plan.t, control, step=step, saturate=saturate, progress=progress, loop=loop
+    )
     n = len(run.t)
     X, XD, XDD, T2, CL = [], [], [], [], []
     with np.errstate(all="ignore"):
@@ -309,6 +329,7 @@ def simulate(
         planned_samples=len(plan.t),
         angular_tasks=tuple(nominal.task_names[i] for i in ang),
         warnings=warnings,
+        loop=loop,
     )
     res.extra["gains"] = gains
     res.extra["plan"] = plan

@@ -24,6 +24,7 @@ import numpy as np
 from crossing.errors import ProblemError
 from crossing.sim.arguments import number
 from crossing.sim.dynamics import ClosedLoopDynamics
+from crossing.sim.loop import EVENT_TOLERANCE, ControlLoop, Sensor, tick_times
 
 __all__ = [
     "MAX_STEPS",
@@ -31,6 +32,7 @@ __all__ = [
     "check_step",
     "count_steps",
     "integrate",
+    "integrate_sampled",
     "stderr_progress",
 ]
 
@@ -127,11 +129,14 @@ def integrate(
     saturate: float | None = None,
     progress: Progress | None = None,
     progress_every: float = 1.0,
+    loop: ControlLoop | None = None,
 ) -> Integration:
     """RK4 from (q0 (nq,), v0 (nv,)) at ``times[0]``, sampled at ``times`` (N,) [s].
 
     The effort ``control(t, q, v)`` (na,) is evaluated at every stage and clipped to
-    ``|tau| <= saturate`` when given. The run stops (``completed=False``) at the last
+    ``|tau| <= saturate`` when given; with a sampled ``loop`` (:mod:`crossing.sim.loop`)
+    it is evaluated at the ticks only, on the measured state, and held in between
+    (:func:`integrate_sampled`). The run stops (``completed=False``) at the last
     sample before the state became non-finite or the KKT matrix singular (``Jc`` losing
     rank, e.g. a leg folding flat in a collapse). ``progress(t, fraction)`` is called at
     a sample once ``progress_every`` seconds of wall time have passed since the last call.
@@ -175,6 +180,10 @@ def integrate(
         raise ProblemError("times: sample times must be strictly increasing", argument="times")
     step = check_step(step)
     count_steps(times, step)
+    if loop is not None and not loop.continuous:
+        return integrate_sampled(
+            dyn, q0, v0, times, control, step, saturate, progress, progress_every, loop
+        )
     sat = {"n": 0}
 
     def effort(t, q, v):
@@ -249,5 +258,154 @@ def integrate(
         demand=np.array(D),
         completed=not failure,
         saturated_steps=sat["n"],
+        failure=failure,
+    )
+
+
+def _event_grid(times: np.ndarray, loop: ControlLoop) -> list[tuple[float, list[tuple[int, int]]]]:
+    """Integration nodes of a sampled run: ``[(t, [(kind, index), ...]), ...]`` sorted.
+
+    Kinds in the order they act at one node: 0 measurement ``index`` (taken at
+    ``t_k - delay``), 1 tick ``index``, 2 plan sample ``index``. Instants within
+    :data:`EVENT_TOLERANCE` (relative to the span) of each other are one node, on the plan
+    sample's time when one is among them. Measurements due before ``times[0]`` are at
+    ``times[0]`` (the robot holds its initial state before the start).
+    """
+    t0, t1 = float(times[0]), float(times[-1])
+    ticks = tick_times(loop, t0, t1)
+    ev = [(float(t), 2, i) for i, t in enumerate(times)]
+    ev += [(float(t), 1, k) for k, t in enumerate(ticks)]
+    ev += [(max(float(t) - loop.delay, t0), 0, k) for k, t in enumerate(ticks)]
+    ev.sort(key=lambda e: (e[0], e[1] != 2))  # a plan sample first among equal times
+    tol = EVENT_TOLERANCE * max(t1 - t0, 1e-300)
+    nodes: list[tuple[float, list[tuple[int, int]]]] = []
+    for t, kind, i in ev:
+        if nodes and t - nodes[-1][0] <= tol:
+            nodes[-1][1].append((kind, i))
+        else:
+            nodes.append((t, [(kind, i)]))
+    out = []
+    for t, items in nodes:
+        plan_t = [times[i] for kind, i in items if kind == 2]
+        out.append((float(plan_t[0]) if plan_t else t, sorted(items)))
+    return out
+
+
+def integrate_sampled(
+    dyn: ClosedLoopDynamics,
+    q0: np.ndarray,
+    v0: np.ndarray,
+    times: np.ndarray,
+    control: Callable[[float, np.ndarray, np.ndarray], np.ndarray],
+    step: float,
+    saturate: float | None,
+    progress: Progress | None,
+    progress_every: float,
+    loop: ControlLoop,
+) -> Integration:
+    """RK4 under a sampled control loop (arguments checked by :func:`integrate`).
+
+    The nodes are the plan's samples, the ticks ``k / rate`` and the measurement
+    instants ``k / rate - delay`` (:func:`_event_grid`); each interval between nodes is
+    split into ``ceil(dt / step)`` RK4 steps under the effort held since the last tick,
+    so the hold is exact (no stage straddles a tick). At a tick the controller reads the
+    :class:`~crossing.sim.loop.Sensor`'s measurement taken at its instant, its effort
+    plus the noise draw is clipped to ``saturate`` and held. A sample records the effort
+    in force at its time (a tick at the same time acts first). ``saturated_steps``
+    counts the clipped ticks.
+    """
+    span = times[-1] - times[0]
+    if span * loop.rate > MAX_STEPS:
+        raise ProblemError(
+            f"rate {loop.rate:g} Hz: {span * loop.rate:.3g} ticks over {span:.6g} s, at most "
+            f"{MAX_STEPS:,} per run; lower the rate",
+            argument="rate",
+            value=loop.rate,
+        )
+    mech = dyn.mech
+    prismatic = [u == "N" for u in mech.effort_units]
+    sensor = Sensor(loop, mech.actuated_q_indices, mech.actuated_indices, prismatic, v0)
+    rng = np.random.default_rng(loop.seed or 0) if loop.noise else None
+    step_q = mech.integrate
+    q, v = mech.normalize(np.asarray(q0, float)), np.array(v0, float)
+    na = mech.n_act
+    u, d = np.zeros(na), np.zeros(na)
+    measured: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    Q, V, A, U, D = [], [], [], [], []
+    failure = ""
+    n_sat = 0
+    last = time.monotonic()
+
+    def f(t, q, v):
+        return v, dyn.acceleration(q, v, u)
+
+    grid = _event_grid(np.asarray(times, float), loop)
+    t_prev = grid[0][0]
+    with np.errstate(all="ignore"):
+        for j, (t_node, items) in enumerate(grid):
+            if j:
+                n = max(1, math.ceil((t_node - t_prev) / step - 1e-9))
+                h = (t_node - t_prev) / n
+                try:
+                    for i in range(n):
+                        t = t_prev + i * h
+                        k1q, k1v = f(t, q, v)
+                        k2q, k2v = f(t + h / 2, step_q(q, h / 2 * k1q), v + h / 2 * k1v)
+                        k3q, k3v = f(t + h / 2, step_q(q, h / 2 * k2q), v + h / 2 * k2v)
+                        k4q, k4v = f(t + h, step_q(q, h * k3q), v + h * k3v)
+                        q = step_q(q, h / 6 * (k1q + 2 * k2q + 2 * k3q + k4q))
+                        v = v + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+                except np.linalg.LinAlgError:
+                    failure = (
+                        f"the KKT matrix became singular after t = {t_prev:.6g} s (Jc lost rank)"
+                    )
+                    break
+                if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+                    failure = f"the state became non-finite after t = {t_prev:.6g} s"
+                    break
+            t_prev = t_node
+            try:
+                for kind, i in items:
+                    if kind == 0:
+                        measured[i] = sensor.measure(q, v)
+                    elif kind == 1:
+                        qm, vm = measured.pop(i)
+                        d = np.asarray(control(i * loop.period, qm, vm), float)
+                        if rng is not None:
+                            d = d + rng.normal(0.0, loop.noise, na)
+                        u = d if saturate is None else np.clip(d, -saturate, saturate)
+                        if saturate is not None and np.any(u != d):
+                            n_sat += 1
+                    else:
+                        Q.append(q.copy())
+                        V.append(v.copy())
+                        A.append(dyn.acceleration(q, v, u))
+                        U.append(u.copy())
+                        D.append(d.copy())
+                        if not (np.all(np.isfinite(A[-1])) and np.all(np.isfinite(U[-1]))):
+                            for lst in (Q, V, A, U, D):
+                                lst.pop()
+                            failure = (
+                                "the accelerations or efforts became non-finite at "
+                                f"t = {t_node:.6g} s"
+                            )
+                            break
+            except np.linalg.LinAlgError:
+                failure = f"the KKT matrix became singular at t = {t_node:.6g} s (Jc lost rank)"
+            if failure:
+                break
+            if progress is not None and time.monotonic() - last >= progress_every:
+                last = time.monotonic()
+                progress(float(t_node), float((t_node - times[0]) / span))
+    m = len(Q)
+    return Integration(
+        t=np.asarray(times, float)[:m],
+        q=np.array(Q),
+        v=np.array(V),
+        a=np.array(A),
+        tau=np.array(U),
+        demand=np.array(D),
+        completed=not failure,
+        saturated_steps=n_sat,
         failure=failure,
     )

@@ -24,6 +24,7 @@ import numpy as np
 
 from crossing.errors import ProblemError
 from crossing.sim.arguments import number
+from crossing.sim.loop import CONTINUOUS, ControlLoop
 from crossing.trajectory import Trajectory, write_csv
 
 __all__ = [
@@ -162,6 +163,7 @@ class SimulationResult:
         tolerance: the :class:`Tolerance` of ``off_plan``; planned_samples: rows of the
         plan; angular_tasks: names of the angular task coordinates (in ``err_angle``);
         warnings: what the caller should be told (no record beside the CSV, ...).
+        loop: the :class:`~crossing.sim.loop.ControlLoop` (rate, delay, encoder, noise).
     """
 
     status: str
@@ -205,6 +207,7 @@ class SimulationResult:
     wall_time: float = 0.0
     angular_tasks: tuple[str, ...] = ()
     warnings: list[str] = field(default_factory=list)
+    loop: ControlLoop = CONTINUOUS
     extra: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -427,10 +430,21 @@ class SimulationResult:
                     "friction": self.friction,
                     "mismatch": self.mismatch,
                     "wall_time": self.wall_time,
+                    "loop": self.loop.record(),
                 },
                 "versions": versions(),
             }
         )
+
+    def _loop_text(self) -> str:
+        lp = self.loop
+        if lp.continuous:
+            return ""
+        text = f", rate {lp.rate:g} Hz"
+        text += f", delay {lp.delay:g} s" if lp.delay else ""
+        text += f", encoder {lp.encoder:g} counts" if lp.encoder else ""
+        text += f", noise {lp.noise:g}" if lp.noise else ""
+        return text
 
     def summary(self) -> list[str]:
         """Lines for humans: the status first, then the numbers it was decided on."""
@@ -447,7 +461,8 @@ class SimulationResult:
             f"simulate: controller {self.controller}, "
             + (f"saturation {self.saturation:g}" if self.saturation else "no saturation")
             + (f", friction {self.friction:g}" if self.friction else "")
-            + ("".join(f", robot.{k} x{v:g}" for k, v in self.mismatch.items())),
+            + ("".join(f", robot.{k} x{v:g}" for k, v in self.mismatch.items()))
+            + self._loop_text(),
             f"status          {self.status}: {why[self.status]}"
             + (" (also " + ", ".join(self.findings[1:]) + ")" if len(self.findings) > 1 else "")
             + f"; {self.plan_text()}"
