@@ -13,6 +13,16 @@
   least squares around ``tau_ff`` (weight ``0.02 |B|``, B the map from efforts to task
   accelerations). At a Type 2 singularity B loses rank (the actuators do no work along the
   uncontrollable motion) and the damping keeps the efforts bounded, close to ``tau_ff``.
+- ``crossing-aware``: ``tau = tau_ff + Ma_reg(t) (w^2 ea + 2 zeta w ead)``, ``ea =
+  qa_plan - qa``, with ``Ma_reg(t)`` the actuated inertia of the nominal model along the
+  *plan* (precomputed at the plan's samples, linear in between), regularised at the
+  singularity (:func:`crossing.sim.dynamics.regularised_inertia`), and the bandwidth
+  ``w = Gains.bandwidth`` (30 rad/s, ``zeta = 1``). It reads only the actuated joints,
+  solves no direct kinematics and inverts no model at the measured state: the computed
+  torque on the actuated dynamics, ``Ma(q) (qadd + Kp ea + Kd ead) + ca(q, v)``, has a
+  finite sum on the plan (``= tau_ff``, the plan meets the crossing condition) but terms
+  that diverge at a Type 2 pose off the plan; this law keeps the finite part
+  (``tau_ff``) and shapes the feedback with a bounded inertia. docs/control.md.
 """
 
 from __future__ import annotations
@@ -25,7 +35,12 @@ import numpy as np
 from crossing.errors import ProblemError
 from crossing.mechanism import ClosedLoopMechanism
 from crossing.sim.arguments import number
-from crossing.sim.dynamics import ClosedLoopDynamics, actuated_inertia
+from crossing.sim.dynamics import (
+    ClosedLoopDynamics,
+    actuated_inertia,
+    locked_sigma_min,
+    regularised_inertia,
+)
 from crossing.sim.plan import PlannedMotion
 
 __all__ = [
@@ -36,9 +51,10 @@ __all__ = [
     "gain_vector",
     "make_controller",
     "parse_gains",
+    "plan_inertia",
 ]
 
-CONTROLLERS: tuple[str, ...] = ("feedforward", "pd", "computed-torque")
+CONTROLLERS: tuple[str, ...] = ("feedforward", "pd", "computed-torque", "crossing-aware")
 """Accepted controller names."""
 
 MAX_BANDWIDTH_STEP = 2.0
@@ -58,6 +74,8 @@ class Gains:
             :func:`bandwidth_gains` sizes them from the actuated inertia.
         task_kp, task_kd: task-space gains [1/s^2, 1/s] (``computed-torque``).
         damping: relative damping of the computed-torque inversion [-].
+        bandwidth: closed-loop bandwidth of ``crossing-aware`` [rad/s] (critically damped).
+        regularisation: relative damping of its actuated inertia at the singularity [-].
     """
 
     kp: float | tuple[float, ...] = 100.0
@@ -65,6 +83,8 @@ class Gains:
     task_kp: float = 900.0
     task_kd: float = 60.0
     damping: float = 0.02
+    bandwidth: float = 30.0
+    regularisation: float = 0.1
 
 
 def gain_vector(value: object, name: str, na: int) -> np.ndarray:
@@ -167,6 +187,8 @@ def make_controller(
             return plan.tau_at(t) + kp * (plan.qa_at(t) - pos(q)) + kd * (plan.qad_at(t) - v[ai])
 
         return pd
+    if name == "crossing-aware":
+        return _crossing_aware(gains, plan, nominal)
     if name != "computed-torque":
         raise ProblemError(
             f"unknown controller {name!r}; choose one of: {', '.join(CONTROLLERS)}",
@@ -192,3 +214,65 @@ def make_controller(
         return tff + np.linalg.solve(B.T @ B + mu2 * np.eye(B.shape[1]), B.T @ r)
 
     return computed_torque
+
+
+_INERTIA_CACHE: dict[tuple, np.ndarray] = {}
+"""Regularised inertias along a plan, per (robot, parameters, plan, damping): a Monte
+Carlo run (:mod:`crossing.sim.robust`) simulates one plan on one nominal model many
+times. At most :data:`_INERTIA_CACHE_SIZE` entries (the oldest dropped)."""
+_INERTIA_CACHE_SIZE = 8
+
+
+def plan_inertia(plan: PlannedMotion, nominal: ClosedLoopMechanism, reg: float) -> np.ndarray:
+    """(N, na, na) regularised actuated inertia of ``nominal`` at the plan's samples.
+
+    The poses solved along the plan by continuation from its first sample
+    (:func:`crossing.kinematics.solve_pose`), then
+    :func:`crossing.sim.dynamics.regularised_inertia` with ``mu = reg * s``, ``s`` the
+    largest over the plan of the smallest singular value of ``[Jc; S]`` (the plan's
+    best-conditioned pose: the inertia is the exact one to ``O(reg^2)`` there and bounded
+    at the crossing). Cached (:data:`_INERTIA_CACHE`).
+    """
+    import hashlib
+
+    from crossing.kinematics import solve_pose
+
+    key = (
+        nominal.name,
+        repr(sorted((str(k), repr(v)) for k, v in nominal.params.items())),
+        hashlib.sha256(np.ascontiguousarray(plan.x).tobytes()).hexdigest(),
+        float(reg),
+    )
+    hit = _INERTIA_CACHE.get(key)
+    if hit is not None:
+        return hit
+    kins, guess = [], None
+    for x in plan.x:
+        kins.append(solve_pose(nominal, x, guess, check_workspace=False))
+        guess = kins[-1].q
+    mu = reg * max(locked_sigma_min(nominal, kin) for kin in kins)
+    inertia = np.array([regularised_inertia(nominal, kin, mu) for kin in kins])
+    if len(_INERTIA_CACHE) >= _INERTIA_CACHE_SIZE:
+        _INERTIA_CACHE.pop(next(iter(_INERTIA_CACHE)))
+    _INERTIA_CACHE[key] = inertia
+    return inertia
+
+
+def _crossing_aware(gains: Gains, plan: PlannedMotion, nominal: ClosedLoopMechanism) -> Control:
+    """The ``crossing-aware`` law (module docstring): feedforward + inertia-shaped PD."""
+    w = number("bandwidth", gains.bandwidth, unit="rad/s", example="30")
+    reg = number("regularisation", gains.regularisation, example="0.05")
+    na = nominal.n_act
+    flat = plan_inertia(plan, nominal, reg).reshape(len(plan.t), -1)
+    t_plan = plan.t
+    ai = list(nominal.actuated_indices)
+    pos = nominal.actuated_positions
+    kp, kd = w * w, 2.0 * w
+
+    def law(t, q, v):
+        Ma = np.array([np.interp(t, t_plan, c) for c in flat.T]).reshape(na, na)
+        ea = plan.qa_at(t) - pos(q)
+        ead = plan.qad_at(t) - v[ai]
+        return plan.tau_at(t) + Ma @ (kp * ea + kd * ead)
+
+    return law

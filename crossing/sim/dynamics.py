@@ -26,7 +26,13 @@ from crossing import _pin
 from crossing.errors import ProblemError
 from crossing.mechanism import ClosedLoopMechanism
 
-__all__ = ["ClosedLoopDynamics", "DynamicState", "actuated_inertia"]
+__all__ = [
+    "ClosedLoopDynamics",
+    "DynamicState",
+    "actuated_inertia",
+    "locked_sigma_min",
+    "regularised_inertia",
+]
 
 
 @dataclass(frozen=True)
@@ -166,3 +172,36 @@ def actuated_inertia(mech: ClosedLoopMechanism, kin) -> np.ndarray:
         ) from None
     M = ClosedLoopDynamics(mech).mass_matrix(kin.q)
     return G.T @ M @ G
+
+
+def regularised_inertia(mech: ClosedLoopMechanism, kin, mu: float) -> np.ndarray:
+    """(na, na) actuated inertia ``G^T M G`` with ``G`` a damped solve, bounded at Type 2.
+
+    ``A = [Jc; S]`` loses rank at a Type 2 singularity and the exact
+    ``G = A^-1 [0; I]`` (:func:`actuated_inertia`) grows without bound near it (the
+    actuators must then drive the uncontrollable motion). Here
+    ``G = (A^T A + mu^2 I)^-1 A^T [0; I]`` (Tikhonov): the exact ``G`` to
+    ``O(mu^2 / sigma_min^2)`` where the smallest singular value of ``A`` is well above
+    ``mu``, bounded (by ``1 / (2 mu)`` per unit velocity) at the singularity.
+
+    Args:
+        mech: the mechanism.
+        kin: its evaluation at a pose (singular or not).
+        mu: the damping, > 0 (units of ``A``'s singular values).
+
+    Returns:
+        (na, na) symmetric positive semi-definite [kg m^2 or kg].
+    """
+    nc, na = kin.closure_jacobian.shape[0], mech.n_act
+    A = np.vstack([kin.closure_jacobian, mech.S])
+    rhs = np.vstack([np.zeros((nc, na)), np.eye(na)])
+    G = np.linalg.solve(A.T @ A + mu**2 * np.eye(A.shape[1]), A.T @ rhs)
+    M = ClosedLoopDynamics(mech).mass_matrix(kin.q)
+    Ma = G.T @ M @ G
+    return (Ma + Ma.T) / 2
+
+
+def locked_sigma_min(mech: ClosedLoopMechanism, kin) -> float:
+    """Smallest singular value of ``[Jc; S]`` at ``kin`` (0 at a Type 2 singularity)."""
+    A = np.vstack([kin.closure_jacobian, mech.S])
+    return float(np.linalg.svd(A, compute_uv=False)[-1])
