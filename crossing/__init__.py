@@ -53,6 +53,7 @@ __all__ = [
     "load_problem",
     "plan",
     "read_csv",
+    "robust",
     "write_csv",
 ]
 
@@ -66,6 +67,7 @@ _LAZY = {
     "Solution": "crossing.solution",
     "Trajectory": "crossing.trajectory",
     "read_csv": "crossing.trajectory",
+    "robust": "crossing.sim.robust",
     "write_csv": "crossing.trajectory",
 }
 

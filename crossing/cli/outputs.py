@@ -21,6 +21,8 @@ OUTPUT_FILES = {
     "design": ("out", "plot", "csv"),
     "sweep": ("out", "plot"),
     "animate": ("out",),
+    "robust": ("out", "plot"),
+    "export": ("out",),
 }
 """Per verb, the flags that name output FILES (checked before any work; a new verb that
 writes files adds its entry; folders such as ``bench --out`` are not listed)."""

@@ -161,6 +161,69 @@ def build_parser() -> argparse.ArgumentParser:
     sm.add_argument("--out", metavar="SIM.csv", help="simulated motion CSV to write")
     sm.add_argument("--plot", metavar="SIM.png", help="plot to write")
 
+    rb = sub.add_parser(
+        "robust",
+        help="Monte Carlo of a planned crossing: model error, control loop, controller",
+        description="Simulate TRAJ.csv --trials times on robots whose --spread parameters "
+        "are drawn uniformly in +-P % (independently per key and trial; KEY may be a glob, "
+        "robot.m*), under one control loop; report the fraction ending ok. Exit 0 when the "
+        "trials ran; 2 misuse.",
+    )
+    common(rb)
+    rb.add_argument("trajectory", metavar="TRAJ.csv", help="a CSV written by 'crossing plan'")
+    rb.add_argument(
+        "--controller",
+        default="crossing-aware",
+        help="feedforward | pd | computed-torque | crossing-aware (default crossing-aware)",
+    )
+    rb.add_argument("--trials", type=int, default=100, metavar="N", help="trials (100)")
+    rb.add_argument(
+        "--spread",
+        action="append",
+        default=[],
+        metavar="KEY=P%",
+        help="a robot parameter (or glob, robot.m*) and its spread, e.g. robot.m*=10%%; repeatable",
+    )
+    rb.add_argument(
+        "--saturate", type=float, default=None, metavar="LIMIT", help="|tau| <= LIMIT [N m or N]"
+    )
+    loop_flags(rb)
+    rb.add_argument(
+        "--step", type=float, default=None, metavar="SECONDS", help="largest RK4 step [s] (1e-3)"
+    )
+    rb.add_argument(
+        "--pd-bandwidth", type=float, default=None, metavar="RAD_S", help="pd gains (as simulate)"
+    )
+    rb.add_argument(
+        "--tolerance", type=float, default=None, metavar="M", help="task tolerance of ok [m]"
+    )
+    rb.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="Dask worker processes (1: in this process; default: in this process below "
+        "20 trials, else the number of cores)",
+    )
+    rb.add_argument(
+        "--scheduler", metavar="tcp://HOST:PORT", help="run on an existing Dask scheduler"
+    )
+    rb.add_argument("--out", metavar="R.json", help="the result: counts, fraction, every trial")
+    rb.add_argument("--plot", metavar="R.png", help="task error per trial and statuses")
+
+    ex = sub.add_parser(
+        "export",
+        help="the plan resampled at a drive's rate: q, q_d, q_dd, tau per actuator (CSV)",
+        description="Resample TRAJ.csv at --rate for a drive: t, then per actuator NAME, "
+        "NAME_d, NAME_dd, tau_NAME; the record beside --out says the rate and the units. "
+        "PROBLEM may be left out when the record beside TRAJ.csv names it. Exit 0 written; "
+        "2 misuse.",
+    )
+    common(ex, optional=True)
+    ex.add_argument("trajectory", metavar="TRAJ.csv", help="a CSV written by 'crossing plan'")
+    ex.add_argument("--rate", type=float, required=True, metavar="HZ", help="the drive's rate [Hz]")
+    ex.add_argument("--out", required=True, metavar="drive.csv", help="the CSV to write")
+
     an = sub.add_parser(
         "animate",
         help="a GIF or MP4 of a planned or simulated CSV, the mechanism drawn from its model",

@@ -31,6 +31,8 @@ VERBS = {
     "design": ("crossing.cli.design", "cmd_design"),
     "sweep": ("crossing.cli.delegates", "cmd_sweep"),
     "animate": ("crossing.cli.animate", "cmd_animate"),
+    "robust": ("crossing.cli.robust", "cmd_robust"),
+    "export": ("crossing.cli.export", "cmd_export"),
 }
 """Per verb, the module and the function ``(args) -> exit code`` that runs it. The
 module is imported when its verb runs, so that a verb never pays another's imports."""
