@@ -242,6 +242,13 @@ class PlannedMotion:
         """(na,) planned actuated joint velocities at time ``s``."""
         return self._build()["qad"](s)
 
+    def qadd_at(self, s: float | np.ndarray) -> np.ndarray:
+        """(na,) planned actuated joint accelerations at time ``s``.
+
+        The derivative of :meth:`qad_at`'s interpolant (the planned ``qadd`` at the samples).
+        """
+        return self._build()["qad"](s, 1)
+
 
 def read_plan(
     trajectory: object, mech: ClosedLoopMechanism, interp: str = "cubic"
