@@ -530,6 +530,66 @@ def free_section() -> Section:
     return Section("free_path", "Free path", run_free, report_free, readme_free)
 
 
+# --------------------------------------------------------------------------- robust
+
+
+def run_robust(quick: bool) -> dict:
+    """Monte Carlo throughput (:func:`benchmarks.robust_bench.rows`), with the load."""
+    from benchmarks import robust_bench
+
+    load0 = _load()
+    return {"rows": robust_bench.rows(quick), "load_before": load0, "load_after": _load()}
+
+
+def report_robust(data: dict) -> list[str]:
+    lines = [
+        "Monte Carlo trials of `crossing robust` in one process (issue 26's goal case; "
+        f"machine: {data.get('load_before')} before, {data.get('load_after')} after).",
+        "",
+    ]
+    body = []
+    for r in data["rows"]:
+        if "error" in r:
+            body.append([r["name"], r["error"], "-", "-", "-", "-", "-"])
+            continue
+        body.append(
+            [
+                r["name"],
+                r["trials"],
+                _g(r["trials_per_s"], 3),
+                _g(r["trials_per_cpu_s"], 3),
+                _g(r["projected_1000_on_2_cores_s"], 3),
+                f"<= {r['target_s']:g} s: " + ("met" if r["met"] else "not met"),
+                f"{r['ok']}/{r['trials']}",
+            ]
+        )
+    return lines + _table(
+        ["case", "trials", "trials/s", "trials/CPU s", "1000 on 2 cores [s]", "target", "ok"],
+        body,
+    )
+
+
+def readme_robust(data: dict) -> list[str]:
+    r = data["rows"][0]
+    if "error" in r:
+        return [f"- robust: {r['error']}"]
+    return [
+        f"- robust (five-bar, 1 kHz loop): {r['trials_per_cpu_s']:.2f} trials per CPU s, "
+        f"1,000 trials on 2 cores ~{r['projected_1000_on_2_cores_s']:.0f} s (target 60 s)"
+    ]
+
+
+def robust_section() -> Section:
+    return Section("robust", "Robustness trials", run_robust, report_robust, readme_robust)
+
+
 def all_sections() -> list[Section]:
     """The extra sections in report order."""
-    return [plan_speed_section(), topp_section(), design_section(), sweep_section(), free_section()]
+    return [
+        plan_speed_section(),
+        topp_section(),
+        design_section(),
+        sweep_section(),
+        free_section(),
+        robust_section(),
+    ]

@@ -332,7 +332,7 @@ def _plan_speed_rows():
 
 def test_every_section_is_wired_in_report_order():
     keys = [s.key for s in suite.EXTRA_SECTIONS]
-    assert keys == ["startup", "plan_speed", "topp", "design", "sweep", "free_path"]
+    assert keys == ["startup", "plan_speed", "topp", "design", "sweep", "free_path", "robust"]
     assert [s.key for s in suite.EXTRA_SECTIONS if s.thesis_rows] == ["design"]
     assert all(s.readme is not None for s in suite.EXTRA_SECTIONS)
 

@@ -236,3 +236,34 @@ def test_simulate_records_the_loop(tmp_path):
     assert "backward difference" in loop["velocity_estimator"]
     assert r.status == "ok"  # the slow thesis law on the exact model survives this loop
     assert "rate 250 Hz" in r.summary()[0]
+
+
+def test_velocity_filter_is_a_first_order_low_pass_of_the_difference(dyn):
+    rate, counts, fc = 200.0, 1000.0, 20.0
+    forces = [6.0] * 40
+    seen = {}
+
+    def control(t, q, v):
+        seen[round(t * rate)] = v[0]
+        return np.array([6.0])
+
+    integrate(
+        dyn,
+        np.zeros(2),
+        np.zeros(2),
+        np.array([0.0, 0.1]),
+        control,
+        step=1e-3,
+        loop=control_loop(rate=rate, encoder=counts, velocity_filter=fc),
+    )
+    a = 1 - math.exp(-2 * math.pi * fc / rate)
+    v, prev = 0.0, None
+    for k in range(20):
+        x, _ = held_motion(forces, 1 / rate, k / rate)
+        r = (math.floor(x * counts + 1e-12) + 0.5) / counts
+        if prev is not None:
+            v += a * ((r - prev) * rate - v)
+        assert seen[k] == pytest.approx(v, abs=1e-9)
+        prev = r
+    with pytest.raises(ProblemError, match="give encoder"):
+        control_loop(rate=100, velocity_filter=10)

@@ -3,7 +3,7 @@
 The case is the issue's own: the PAMINSA thesis plan (piecewise law, 2.4 s, one Type 2
 crossing) on a robot whose platform is 20 % heavier than the controller's model
 (``robot.m_pl x 1.2``). Task-space computed torque on the nominal model ends
-``off_plan`` (5.7e-3 m, measured at step 2 ms and 2.5 ms alike); the crossing-aware law
+``off_plan`` (5.7e-3 m, measured at steps 2, 2.5 and 5 ms alike); the crossing-aware law
 (planned efforts + PD on the actuated joints shaped by the regularised actuated inertia
 along the plan, 30 rad/s) ends ``ok`` (8.6e-4 m, one crossing, planned assembly mode).
 Why: computed torque damps its inversion where the effort-to-task map loses rank, so
@@ -23,7 +23,7 @@ from crossing.sim import read_plan, simulate
 from crossing.sim.control import plan_inertia
 from crossing.sim.dynamics import actuated_inertia, locked_sigma_min, regularised_inertia
 
-STEP = 2.5e-3
+STEP = 5e-3  # the results below are those of 2 and 2.5 ms to 3 digits
 
 
 @pytest.fixture(scope="module")

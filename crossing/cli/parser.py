@@ -58,6 +58,13 @@ def loop_flags(sp) -> None:
         metavar="SIGMA",
         help="white effort noise per tick, standard deviation [N m or N]",
     )
+    sp.add_argument(
+        "--velocity-filter",
+        type=float,
+        default=None,
+        metavar="HZ",
+        help="first-order low-pass cutoff [Hz] on the encoder velocity estimate",
+    )
     sp.add_argument("--seed", type=int, default=None, help="seed of the random draws (0)")
 
 

@@ -26,6 +26,7 @@ _SIM_FLAGS = {
     "encoder": "--encoder",
     "noise": "--noise",
     "seed": "--seed",
+    "velocity_filter": "--velocity-filter",
 }
 
 
@@ -115,6 +116,7 @@ def cmd_simulate(args) -> int:
             delay=args.delay,
             encoder=args.encoder,
             noise=args.noise,
+            velocity_filter=args.velocity_filter,
             seed=args.seed,
         )
     except CrossingError as e:  # library errors name arguments; the CLI names its flags

@@ -130,6 +130,7 @@ def simulate(
     encoder: float | None = None,
     noise: float | None = None,
     seed: int | None = None,
+    velocity_filter: float | None = None,
 ) -> SimulationResult:
     """Simulate ``trajectory`` on ``problem``'s robot and say whether it followed the plan.
 
@@ -166,6 +167,8 @@ def simulate(
             encoders; their velocities are then estimated (needs ``rate``).
         noise: effort noise standard deviation per tick [N m or N] (needs ``rate``).
         seed: seed of the noise (default 0).
+        velocity_filter: cutoff [Hz] of a first-order low-pass on the encoder velocity
+            estimate (needs ``encoder``), or None.
 
     Returns:
         The :class:`SimulationResult`; its ``status`` is ``ok``, ``off_plan``,
@@ -214,7 +217,7 @@ def simulate(
     for name in ("task_kp", "task_kd", "damping"):
         number(name, getattr(gains, name), positive=False)
     tol = tolerance_of(tolerance)
-    loop = control_loop(rate, delay, encoder, noise, seed)
+    loop = control_loop(rate, delay, encoder, noise, seed, velocity_filter)
     factors = parse_mismatch(mismatch, problem)
     nominal_pb, record, warnings = nominal_problem(problem, trajectory, factors)
     nominal = nominal_pb.robot_spec().build(nominal_pb.robot_params)

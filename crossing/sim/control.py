@@ -16,7 +16,9 @@
 - ``crossing-aware``: ``tau = tau_ff + Ma_reg(t) (w^2 ea + 2 zeta w ead)``, ``ea =
   qa_plan - qa``, with ``Ma_reg(t)`` the actuated inertia of the nominal model along the
   *plan* (precomputed at the plan's samples, linear in between), regularised at the
-  singularity (:func:`crossing.sim.dynamics.regularised_inertia`), and the bandwidth
+  singularity (:func:`crossing.sim.dynamics.regularised_inertia`) and capped at
+  ``Gains.inertia_cap`` (3) times its largest value at the best-conditioned pose, and the
+  bandwidth
   ``w = Gains.bandwidth`` (30 rad/s, ``zeta = 1``). It reads only the actuated joints,
   solves no direct kinematics and inverts no model at the measured state: the computed
   torque on the actuated dynamics, ``Ma(q) (qadd + Kp ea + Kd ead) + ca(q, v)``, has a
@@ -27,6 +29,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
@@ -76,6 +79,8 @@ class Gains:
         damping: relative damping of the computed-torque inversion [-].
         bandwidth: closed-loop bandwidth of ``crossing-aware`` [rad/s] (critically damped).
         regularisation: relative damping of its actuated inertia at the singularity [-].
+        inertia_cap: its inertia's eigenvalues are at most this many times the largest
+            one at the plan's best-conditioned pose [-].
     """
 
     kp: float | tuple[float, ...] = 100.0
@@ -85,6 +90,7 @@ class Gains:
     damping: float = 0.02
     bandwidth: float = 30.0
     regularisation: float = 0.1
+    inertia_cap: float = 3.0
 
 
 def gain_vector(value: object, name: str, na: int) -> np.ndarray:
@@ -223,7 +229,9 @@ times. At most :data:`_INERTIA_CACHE_SIZE` entries (the oldest dropped)."""
 _INERTIA_CACHE_SIZE = 8
 
 
-def plan_inertia(plan: PlannedMotion, nominal: ClosedLoopMechanism, reg: float) -> np.ndarray:
+def plan_inertia(
+    plan: PlannedMotion, nominal: ClosedLoopMechanism, reg: float, cap: float = math.inf
+) -> np.ndarray:
     """(N, na, na) regularised actuated inertia of ``nominal`` at the plan's samples.
 
     The poses solved along the plan by continuation from its first sample
@@ -231,7 +239,9 @@ def plan_inertia(plan: PlannedMotion, nominal: ClosedLoopMechanism, reg: float) 
     :func:`crossing.sim.dynamics.regularised_inertia` with ``mu = reg * s``, ``s`` the
     largest over the plan of the smallest singular value of ``[Jc; S]`` (the plan's
     best-conditioned pose: the inertia is the exact one to ``O(reg^2)`` there and bounded
-    at the crossing). Cached (:data:`_INERTIA_CACHE`).
+    at the crossing), its eigenvalues clipped to ``cap`` times the largest one at that
+    pose (the gains near the crossing at most ``cap`` times those elsewhere). Cached
+    (:data:`_INERTIA_CACHE`).
     """
     import hashlib
 
@@ -242,6 +252,7 @@ def plan_inertia(plan: PlannedMotion, nominal: ClosedLoopMechanism, reg: float) 
         repr(sorted((str(k), repr(v)) for k, v in nominal.params.items())),
         hashlib.sha256(np.ascontiguousarray(plan.x).tobytes()).hexdigest(),
         float(reg),
+        float(cap),
     )
     hit = _INERTIA_CACHE.get(key)
     if hit is not None:
@@ -250,8 +261,13 @@ def plan_inertia(plan: PlannedMotion, nominal: ClosedLoopMechanism, reg: float) 
     for x in plan.x:
         kins.append(solve_pose(nominal, x, guess, check_workspace=False))
         guess = kins[-1].q
-    mu = reg * max(locked_sigma_min(nominal, kin) for kin in kins)
-    inertia = np.array([regularised_inertia(nominal, kin, mu) for kin in kins])
+    sig = [locked_sigma_min(nominal, kin) for kin in kins]
+    best = int(np.argmax(sig))
+    inertia = np.array([regularised_inertia(nominal, kin, reg * sig[best]) for kin in kins])
+    if math.isfinite(cap):
+        top = cap * float(np.max(np.linalg.eigvalsh(inertia[best])))
+        w, V = np.linalg.eigh(inertia)
+        inertia = np.einsum("kij,kj,klj->kil", V, np.minimum(w, top), V)
     if len(_INERTIA_CACHE) >= _INERTIA_CACHE_SIZE:
         _INERTIA_CACHE.pop(next(iter(_INERTIA_CACHE)))
     _INERTIA_CACHE[key] = inertia
@@ -261,9 +277,10 @@ def plan_inertia(plan: PlannedMotion, nominal: ClosedLoopMechanism, reg: float) 
 def _crossing_aware(gains: Gains, plan: PlannedMotion, nominal: ClosedLoopMechanism) -> Control:
     """The ``crossing-aware`` law (module docstring): feedforward + inertia-shaped PD."""
     w = number("bandwidth", gains.bandwidth, unit="rad/s", example="30")
-    reg = number("regularisation", gains.regularisation, example="0.05")
+    reg = number("regularisation", gains.regularisation, example="0.1")
+    cap = number("inertia_cap", gains.inertia_cap, example="3")
     na = nominal.n_act
-    flat = plan_inertia(plan, nominal, reg).reshape(len(plan.t), -1)
+    flat = plan_inertia(plan, nominal, reg, cap).reshape(len(plan.t), -1)
     t_plan = plan.t
     ai = list(nominal.actuated_indices)
     pos = nominal.actuated_positions

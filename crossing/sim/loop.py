@@ -12,7 +12,10 @@ initial state), on which:
   (:func:`quantise`); the actuated velocities are then estimated
   (:data:`VELOCITY_ESTIMATOR`): the backward difference of two successive readings over
   the tick period, ``(r_k - r_(k-1)) f``, the first tick reading the initial velocity
-  (the start state is known). The passive joints of the measured state (the full-state
+  (the start state is known); with ``velocity_filter`` fc [Hz] that difference goes
+  through a first-order low-pass, ``v_k = v_(k-1) + a (d_k - v_(k-1))``,
+  ``a = 1 - exp(-2 pi fc / f)`` (the exact discretisation of ``1 / (1 + s / (2 pi fc))``
+  for a held input). The passive joints of the measured state (the full-state
   controllers read them) are the simulated ones at the measurement instant, exact: a real
   robot estimates them (direct kinematics, ill-conditioned at the singularity), which is
   not modelled;
@@ -68,6 +71,8 @@ class ControlLoop:
             joints' encoders, or None (exact positions and velocities).
         noise: standard deviation of the effort noise [N m or N], >= 0.
         seed: seed of the noise generator (0 if None).
+        velocity_filter: cutoff [Hz] of the low-pass on the encoder velocity estimate,
+            or None (the raw backward difference).
     """
 
     rate: float | None = None
@@ -75,6 +80,7 @@ class ControlLoop:
     encoder: float | None = None
     noise: float = 0.0
     seed: int | None = None
+    velocity_filter: float | None = None
 
     @property
     def continuous(self) -> bool:
@@ -97,6 +103,8 @@ class ControlLoop:
             "encoder": self.encoder,
             "encoder_unit": "counts per turn (revolute) or per metre (prismatic)",
             "velocity_estimator": VELOCITY_ESTIMATOR if self.encoder else "exact",
+            "velocity_filter": self.velocity_filter,
+            "velocity_filter_unit": "Hz (first-order low-pass cutoff)",
             "quantisation": "reading = (floor(q / d) + 1/2) d" if self.encoder else "none",
             "noise": self.noise,
             "noise_unit": "N m or N (standard deviation per tick)",
@@ -114,6 +122,7 @@ def control_loop(
     encoder: float | None = None,
     noise: float | None = None,
     seed: int | None = None,
+    velocity_filter: float | None = None,
 ) -> ControlLoop:
     """A checked :class:`ControlLoop`.
 
@@ -125,6 +134,12 @@ def control_loop(
     delay = number("delay", 0.0 if delay is None else delay, positive=False, unit="s")
     encoder = number("encoder", encoder, optional=True, unit="counts per turn", example="131072")
     noise = number("noise", 0.0 if noise is None else noise, positive=False, unit="N m or N")
+    velocity_filter = number("velocity_filter", velocity_filter, optional=True, unit="Hz")
+    if velocity_filter is not None and encoder is None:
+        raise ProblemError(
+            "velocity_filter filters the encoder velocity estimate: give encoder too",
+            argument="velocity_filter",
+        )
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int | np.integer)):
         raise ProblemError(f"seed {seed!r}: must be an integer", argument="seed")
     if rate is None:
@@ -136,7 +151,9 @@ def control_loop(
             )
     elif rate * 1e-9 > 1:
         raise ProblemError(f"rate {rate:g} Hz: at most 1e9 Hz", argument="rate", value=rate)
-    return ControlLoop(rate, delay, encoder, noise, None if seed is None else int(seed))
+    return ControlLoop(
+        rate, delay, encoder, noise, None if seed is None else int(seed), velocity_filter
+    )
 
 
 def quantise(values: np.ndarray, counts: float, prismatic: np.ndarray | None = None) -> np.ndarray:
@@ -183,6 +200,9 @@ class Sensor:
         self.prismatic = np.asarray(prismatic, bool)
         self._last: np.ndarray | None = None
         self._v0 = np.asarray(v0, float)[self.v_act]
+        self._v = self._v0.copy()
+        fc = loop.velocity_filter
+        self._alpha = 1.0 if not fc else 1.0 - math.exp(-2 * math.pi * fc / loop.rate)
 
     def measure(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The measured ``(q, v)`` of the true state (q (nq,), v (nv,)); one call a tick."""
@@ -191,6 +211,9 @@ class Sensor:
         qm, vm = q.copy(), v.copy()
         r = quantise(q[self.q_act], self.loop.encoder, self.prismatic)
         qm[self.q_act] = r
-        vm[self.v_act] = self._v0 if self._last is None else (r - self._last) * self.loop.rate
+        if self._last is not None:
+            raw = (r - self._last) * self.loop.rate
+            self._v = self._v + self._alpha * (raw - self._v)
+        vm[self.v_act] = self._v
         self._last = r
         return qm, vm

@@ -443,6 +443,7 @@ class SimulationResult:
         text = f", rate {lp.rate:g} Hz"
         text += f", delay {lp.delay:g} s" if lp.delay else ""
         text += f", encoder {lp.encoder:g} counts" if lp.encoder else ""
+        text += f", velocity filter {lp.velocity_filter:g} Hz" if lp.velocity_filter else ""
         text += f", noise {lp.noise:g}" if lp.noise else ""
         return text
 

@@ -193,6 +193,8 @@ class RobustResult:
             loop += f", delay {lp.delay:g} s"
         if lp.encoder:
             loop += f", encoder {lp.encoder:g}"
+        if lp.velocity_filter:
+            loop += f", velocity filter {lp.velocity_filter:g} Hz"
         q = self.error_quantiles()
         w = self.worst
         spread = ", ".join(f"{k} +-{100 * p:g} %" for k, p in self.spread.items()) or "none"
@@ -334,6 +336,7 @@ def robust(
     delay: float | None = None,
     encoder: float | None = None,
     noise: float | None = None,
+    velocity_filter: float | None = None,
     saturate: float | None = None,
     seed: int = 0,
     step: float = 1e-3,
@@ -356,6 +359,7 @@ def robust(
         delay: measurement delay [s] (needs rate).
         encoder: encoder counts per turn or per metre (needs rate).
         noise: effort noise standard deviation [N m or N] (needs rate).
+        velocity_filter: low-pass cutoff [Hz] of the encoder velocity (needs encoder).
         saturate: effort limit [N m or N] or None.
         seed: seed of the draws (same seed, same trials).
         step: largest RK4 step [s].
@@ -387,7 +391,7 @@ def robust(
         isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
     ):
         raise ProblemError(f"workers {workers!r}: must be an integer >= 1", argument="workers")
-    loop = control_loop(rate, delay, encoder, noise, None)
+    loop = control_loop(rate, delay, encoder, noise, None, velocity_filter)
     nominal_pb, record, _ = nominal_problem(problem, trajectory, {})
     sp = parse_spread(spread, nominal_pb)
     columns, source = read_columns(trajectory)
@@ -401,6 +405,7 @@ def robust(
         "delay": delay,
         "encoder": encoder,
         "noise": noise,
+        "velocity_filter": velocity_filter,
     }
     # the other arguments are checked by the first trial, run here before any worker
     factors, seeds = draw_factors(sp, int(trials), int(seed))
@@ -453,20 +458,15 @@ def _on_dask(base, factors, seeds, workers, scheduler, progress, done, n) -> lis
     with dask_client(None, scheduler, nw) as client:
         import distributed
 
-        payload = client.scatter(base, broadcast=True)
         futures = [
             client.submit(
-                _chunk,
-                payload,
-                c,
-                [factors[i] for i in c],
-                [seeds[i] for i in c],
-                pure=False,
+                _chunk, base, c, [factors[i] for i in c], [seeds[i] for i in c], pure=False
             )
             for c in chunks
         ]
-        for fut in distributed.as_completed(futures):
-            out += fut.result()
+        pending = distributed.as_completed(futures, loop=client.loop, with_results=True)
+        for _, result in pending:
+            out += result
             if progress is not None:
                 progress(len(done) + len(out), sum(t.ok for t in done + out), n)
     return out
