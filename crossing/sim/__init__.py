@@ -183,7 +183,7 @@ def simulate(
         TrajectoryFileError: the plan does not match the robot, does not cover the
             problem's duration or does not end on ``path.end``.
     """
-    from crossing import Problem
+    from crossing.problem import Problem
 
     t_wall = time.perf_counter()
     if not isinstance(problem, Problem):

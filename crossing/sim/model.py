@@ -199,7 +199,7 @@ def load_for_record(source: Any, overrides: Sequence[str], record: Mapping[str, 
     Raises:
         ProblemError: ``source`` or ``overrides`` invalid.
     """
-    from crossing import load_problem
+    from crossing.problem import load_problem
 
     given = list(overrides)
     planned = record.get("overrides") if record else None
@@ -229,7 +229,7 @@ def nominal_problem(problem, trajectory: Any, factors: Mapping[str, float]):
         TrajectoryFileError: the record is malformed or its problem does not load, or
             the CSV was changed after the record was written (:func:`check_csv_hash`).
     """
-    from crossing import load_problem
+    from crossing.problem import load_problem
 
     if not isinstance(trajectory, str | os.PathLike):
         return problem, None, []
