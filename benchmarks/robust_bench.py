@@ -13,6 +13,8 @@ the target (1,000 trials in <= 60 s on 2 cores), with the fraction ``ok`` beside
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 import tempfile
 import time
@@ -28,29 +30,20 @@ TARGET_S = 60.0
 def rows(quick: bool = True) -> list[dict]:
     """One row: trials, wall and CPU rates, the 1,000-trial projection and the target."""
     import crossing
-    from crossing.cli import main
+    from crossing.record import solution_record
 
     with tempfile.TemporaryDirectory() as d:
         path = os.path.join(d, "topt.csv")
-        code = main(
-            [
-                "plan",
-                "five_bar_thesis",
-                "--set",
-                "plan.method=nlp",
-                "--set",
-                "nlp.objective=time",
-                "--set",
-                "limits.effort=1.0",
-                "--out",
-                path,
-            ]
-        )
-        if code != 0:
-            return [{"name": "five-bar time-optimal", "error": f"plan exit {code}"}]
+        sets = ["plan.method=nlp", "nlp.objective=time", "limits.effort=1.0"]
+        pb = crossing.load_problem("five_bar_thesis", sets)
+        with contextlib.redirect_stderr(io.StringIO()):
+            sol = crossing.plan(pb)
+        if not sol.found:
+            return [{"name": "five-bar time-optimal", "error": f"plan {sol.status}"}]
+        crossing.write_csv(sol.trajectory, path, solution_record(pb, sol, sets))
         from crossing.sim import load_for_record, record_of
 
-        pb = load_for_record("five_bar_thesis", [], record_of(path))
+        pb = load_for_record("five_bar_thesis", sets, record_of(path))
         n = TRIALS[bool(quick)]
         w0, c0 = time.perf_counter(), time.process_time()
         res = crossing.robust(
