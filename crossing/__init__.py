@@ -59,6 +59,7 @@ __all__ = [
     "map",
     "plan",
     "read_csv",
+    "robust",
     "write_csv",
 ]
 
@@ -72,6 +73,7 @@ _LAZY = {
     "Solution": "crossing.solution",
     "Trajectory": "crossing.trajectory",
     "read_csv": "crossing.trajectory",
+    "robust": "crossing.sim.robust",
     "write_csv": "crossing.trajectory",
     "map": "crossing.workspace_map:workspace_map",
 }

@@ -339,6 +339,7 @@ def test_every_section_is_wired_in_report_order():
         "design",
         "sweep",
         "free_path",
+        "robust",
         "map",
         "delta",
     ]

@@ -24,6 +24,8 @@ OUTPUT_FILES = {
     "map": ("out", "plot"),
     "check": ("plot",),
     "animate": ("out",),
+    "robust": ("out", "plot"),
+    "export": ("out",),
 }
 """Per verb, the flags that name output FILES (checked before any work; a new verb that
 writes files adds its entry; folders such as ``bench --out`` are not listed)."""

@@ -38,6 +38,8 @@ VERBS = {
     "sweep": ("crossing.cli.delegates", "cmd_sweep"),
     "map": ("crossing.cli.map", "cmd_map"),
     "animate": ("crossing.cli.animate", "cmd_animate"),
+    "robust": ("crossing.cli.robust", "cmd_robust"),
+    "export": ("crossing.cli.export", "cmd_export"),
 }
 """Per verb, the module and the function ``(args) -> exit code`` that runs it. The
 module is imported when its verb runs, so that a verb never pays another's imports."""
