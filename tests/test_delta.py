@@ -210,3 +210,32 @@ def test_simulate_computed_torque_follows_the_plan(delta):
     p, mech, sol, tw = delta
     res = simulate(p, sol.trajectory, controller="computed-torque", step=2e-3)
     assert res.status == "ok", res.summary() if hasattr(res, "summary") else res.status
+
+
+def test_check_and_animate_verbs(delta, tmp_path, capsys):
+    from crossing.cli import main
+
+    p, mech, sol, tw = delta
+    assert main(["check", "delta_line"]) == 0
+    out = capsys.readouterr().out
+    assert "idle motions   6 (joints" in out
+    s_star = float(out.split("crossing at    s* = ")[1].split()[0])
+    # the s* that check prints is the plan's crossing (held to MuJoCo's det[u] = 0 above)
+    assert s_star == pytest.approx(sol.trajectory.s[sol.trajectory.crossing_index], abs=1e-9)
+    plan_csv, gif = tmp_path / "plan.csv", tmp_path / "plan.gif"
+    crossing.write_csv(sol.trajectory, plan_csv)
+    assert main(["animate", "delta_line", str(plan_csv), "--out", str(gif), "--frames", "2"]) == 0
+    from PIL import Image
+
+    with Image.open(gif) as im:
+        assert im.n_frames == 2
+
+
+def test_bench_section_measures_a_warm_plan(monkeypatch):
+    from benchmarks import delta_bench
+
+    monkeypatch.setattr(delta_bench, "REPEATS", 1)
+    row = delta_bench._plan_row("warm polynomial plan", "polynomial", [], 0.050)
+    assert row["status"] == "ok" and row["measured"] > 0
+    lines = delta_bench.report({"rows": [row], "load": "load average 1.0 on 2 cores"})
+    assert any(line.startswith("| warm polynomial plan delta_line polynomial |") for line in lines)

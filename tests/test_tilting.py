@@ -117,3 +117,25 @@ def test_piecewise_law_crosses_and_computed_torque_follows(rps):
     assert sol.locus_times == pytest.approx([p.crossing_time], abs=1e-9)
     res = simulate(p, sol.trajectory, controller="computed-torque", step=2e-3)
     assert res.status == "ok"
+
+
+def test_check_fixed_path_nlp_and_animate(rps, tmp_path, capsys):
+    from crossing.cli import main
+
+    p, mech, sol, tw = rps
+    assert main(["check", "three_rps_tilt"]) == 0
+    out = capsys.readouterr().out
+    s_star = float(out.split("crossing at    s* = ")[1].split()[0])
+    assert s_star == pytest.approx(sol.trajectory.s[sol.trajectory.crossing_index], abs=1e-9)
+    nlp = crossing.plan(p, "nlp")  # fixed path
+    assert nlp.found and nlp.status == "ok", nlp.message
+    assert abs(nlp.crossing_residual) < 1e-9 * float(np.abs(nlp.trajectory.tau).max())
+    plan_csv, gif = tmp_path / "plan.csv", tmp_path / "plan.gif"
+    crossing.write_csv(nlp.trajectory, plan_csv)
+    assert (
+        main(["animate", "three_rps_tilt", str(plan_csv), "--out", str(gif), "--frames", "2"]) == 0
+    )
+    from PIL import Image
+
+    with Image.open(gif) as im:
+        assert im.n_frames == 2

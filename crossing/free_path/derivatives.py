@@ -205,12 +205,13 @@ def node_rows_sx(draft, calls) -> None:
     :func:`derivative_functions` needs to place its derivatives.
     """
     sm, N = draft.setup.sm, draft.N
-    nv, nc, na = sm.nv, sm.nc, sm.na
+    nq, nv, na = sm.nq, sm.nv, sm.na
+    nc = draft.blocks["lamx"][1]  # closure rows, then idle rows
     reg, cross = calls
     k1 = len(draft.g1)
     rs = draft.row_dyn
     # regular nodes: states, control points of their interval, duration
-    names = (("q", nv), ("qd", nv), ("qdd", nv), ("tau", na), ("lam", nc))
+    names = (("q", nq), ("qd", nv), ("qdd", nv), ("tau", na), ("lam", nc))
     I_st = [_block_index(draft, nm, n, N) for nm, n in names]
     S_st = [ca.reshape(draft.scale_sym[nm], n, N) for nm, n in names]
     I1, B1 = _segment_inputs(draft, 0, draft.g1, 3)

@@ -29,6 +29,7 @@ import casadi as ca
 import numpy as np
 
 from crossing.dynamics import efforts, efforts_limit
+from crossing.free_path.nodes import closure_multipliers
 from crossing.nlp.limits import joint_position_bounds
 from crossing.nlp.spline import basis, gauss_nodes
 from crossing.singularity import uncontrollable_motion
@@ -185,7 +186,8 @@ class _Draft:
         """Control points, durations, node states and efforts, crossing node, epigraph."""
         setup, sm, p = self.setup, self.setup.sm, self.setup.degree
         mech = sm.mech
-        nv, nc, nt, na = sm.nv, sm.nc, sm.nt, sm.na
+        nq, nv, nt, na = sm.nq, sm.nv, sm.nt, sm.na
+        nc = closure_multipliers(sm)  # closure rows, then idle rows
         n1, n2, nb1, nb2, ts0 = self.n1, self.n2, self.nb1, self.nb2, self.ts0
         d = np.abs(setup.end - setup.start)
         span = max(float(d.max()), 1e-9)
@@ -258,14 +260,14 @@ class _Draft:
             return None if s is None else np.tile(s, N)
 
         var = self.var
-        self.Q = var("q", nv * N, np.tile(qlo, N), np.tile(qhi, N), Qw[:N].ravel(), tile(sq))
+        self.Q = var("q", nq * N, np.tile(qlo, N), np.tile(qhi, N), Qw[:N].ravel(), tile(sq))
         self.QD = var("qd", nv * N, np.tile(vlo, N), np.tile(vhi, N), QDw[:N].ravel(), tile(sqd))
         self.QDD = var("qdd", nv * N, -np.inf, np.inf, QDDw[:N].ravel(), tile(sqdd))
         self.TAU = var(
             "tau", na * N, np.tile(-elim, N), np.tile(elim, N), TAUw[:N].ravel(), tile(stau)
         )
         self.LAM = var("lam", nc * N, -np.inf, np.inf, LAMw[:N].ravel(), tile(slam))
-        self.qx = var("qx", nv, qlo, qhi, wx.q, sq)
+        self.qx = var("qx", nq, qlo, qhi, wx.q, sq)
         self.qdx = var("qdx", nv, vlo, vhi, wx.qd, sqd)
         self.qddx = var("qddx", nv, -np.inf, np.inf, wx.qdd, sqdd)
         self.qdddx = var("qdddx", nv, -np.inf, np.inf, qddd0, None if sqdd is None else

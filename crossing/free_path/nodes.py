@@ -41,32 +41,76 @@ kept per process, by structure."""
 _NODE_FUNCTIONS: OrderedDict = OrderedDict()
 
 
+def idle_rows(sm: SymbolicMechanism) -> ca.DM:
+    """(n_idle, nv) the idle rows ``E`` of the NLP: the seed's idle basis, transposed.
+
+    ``E v = 0`` resolves the idle motions (rod spins) as the core's minimum-norm rule does
+    at the seed (:class:`crossing.mechanism.ClosedLoopMechanism` projects the same basis on
+    the idle directions at each configuration; a constant ``E`` keeps the rows smooth in
+    SX). Empty without idle motions.
+    """
+    if not sm.n_idle:
+        return ca.DM.zeros(0, sm.nv)
+    return ca.DM(np.asarray(sm.mech.idle.basis, float).T)
+
+
+def unit_rows(sm: SymbolicMechanism, q):
+    """Rows holding ``q`` (nq,) on its manifold (empty when nq == nv).
+
+    Unit quaternions (ball joints), unit (cos, sin) pairs (continuous joints).
+    """
+    rows = []
+    for j in sm.desc["joints"]:
+        i, k = j["idx_q"], j["kind"]
+        if k == "S":
+            rows.append(ca.sumsqr(q[i : i + 4]) - 1.0)
+        elif k == "RUB":
+            rows.append(ca.sumsqr(q[i : i + 2]) - 1.0)
+    return ca.vertcat(*rows) if rows else ca.SX(0, 1)
+
+
+def closure_multipliers(sm: SymbolicMechanism) -> int:
+    """Number of closure multipliers per node: the real closure rows, then the idle rows'."""
+    return sm.nc + sm.n_idle
+
+
 def node_functions(sm: SymbolicMechanism) -> tuple[ca.Function, ca.Function]:
     """SX residual functions of a regular node and of the crossing node.
 
+    ``q`` is (nq,) (quaternions for ball joints, held unit by :func:`unit_rows`), the
+    motion (nv,) tangent: Jacobians are :meth:`SymbolicMechanism.tangent_jacobian`, time
+    derivatives move ``q`` by :meth:`SymbolicMechanism.qdot`. The idle rows
+    :func:`idle_rows` follow the closure rows in ``Jc`` (their multipliers in ``lam``,
+    :func:`closure_multipliers` entries).
+
     Returns:
-        ``F(q, qd, qdd, tau, lam, x, xd, xdd) -> (4 nv,)`` and
-        ``Fx(q, qd, qdd, qddd, n, tau, lam, x, xd, xdd, xddd) -> (6 nv + 2,)``.
+        ``F(q, qd, qdd, tau, lam, x, xd, xdd) -> (nu + 4 nv,)`` and
+        ``Fx(q, qd, qdd, qddd, n, tau, lam, x, xd, xdd, xddd) -> (nu + 6 nv + 2,)``, ``nu``
+        the unit rows.
     """
-    nv, nc, nt, na = sm.nv, sm.nc, sm.nt, sm.na
-    q, qd, qdd, qddd, n = (ca.SX.sym(k, nv) for k in ("q", "qd", "qdd", "qddd", "n"))
-    tau, lam = ca.SX.sym("tau", na), ca.SX.sym("lam", nc)
+    nq, nv, nt, na = sm.nq, sm.nv, sm.nt, sm.na
+    nl = closure_multipliers(sm)
+    q = ca.SX.sym("q", nq)
+    qd, qdd, qddd, n = (ca.SX.sym(k, nv) for k in ("qd", "qdd", "qddd", "n"))
+    tau, lam = ca.SX.sym("tau", na), ca.SX.sym("lam", nl)
     x, xd, xdd, xddd = (ca.SX.sym(k, nt) for k in ("x", "xd", "xdd", "xddd"))
     cl, tk = sm.closure(q), sm.task(q)
-    H = ca.jacobian(ca.vertcat(cl, tk), q)
-    Jc = H[:nc, :]
+    E = idle_rows(sm)
+    H = ca.vertcat(sm.tangent_jacobian(cl, q), E, sm.tangent_jacobian(tk, q))
+    Jc = H[:nl, :]
     S = ca.DM(sm.S)
-    z = ca.DM.zeros(nc)
+    z = ca.DM.zeros(nl)
+    qdot = sm.qdot(q, qd)
     vel = ca.mtimes(H, qd)
-    acc = time_derivative(vel, [(q, qd), (qd, qdd)])
+    acc = time_derivative(vel, [(q, qdot), (qd, qdd)])
     r = sm.rnea(q, qd, qdd)
     dyn = r - ca.mtimes(S.T, tau) - ca.mtimes(Jc.T, lam)
-    common = [cl, tk - x, vel - ca.vertcat(z, xd), acc - ca.vertcat(z, xdd), dyn]
+    common = [cl, unit_rows(sm, q), tk - x, vel - ca.vertcat(z, xd), acc - ca.vertcat(z, xdd), dyn]
     F = ca.Function("node", [q, qd, qdd, tau, lam, x, xd, xdd], [ca.vertcat(*common)])
-    jerk = time_derivative(acc, [(q, qd), (qd, qdd), (qdd, qddd)])
+    jerk = time_derivative(acc, [(q, qdot), (qd, qdd), (qdd, qddd)])
     sing = ca.vertcat(ca.mtimes(S, n), ca.mtimes(Jc, n), ca.dot(n, n) - 1.0)
-    dr = time_derivative(r, [(q, qd), (qd, qdd), (qdd, qddd)])
-    lim = ca.dot(n, ca.jtimes(ca.mtimes(Jc.T, lam), q, qd) - dr)
+    dr = time_derivative(r, [(q, qdot), (qd, qdd), (qdd, qddd)])
+    lim = ca.dot(n, ca.jtimes(ca.mtimes(Jc.T, lam), q, qdot) - dr)
     Fx = ca.Function(
         "crossing_node",
         [q, qd, qdd, qddd, n, tau, lam, x, xd, xdd, xddd],
@@ -96,17 +140,20 @@ def _fingerprint(sm: SymbolicMechanism) -> str:
     feed([(c.frame_a, c.frame_b, tuple(c.axes)) for c in sm.mech.closures])
     feed([(t.frame, t.kind) for t in sm.mech.tasks])
     feed(sm.S)
+    feed(np.asarray(idle_rows(sm)))
     return h.hexdigest()
 
 
 def locus_function(sm: SymbolicMechanism) -> ca.Function:
-    """``D(q) -> det [Jc; S]``: its sign tells the side of the Type 2 locus (SX).
+    """``D(q) -> det [Jc; E; S]``: its sign tells the side of the Type 2 locus (SX).
 
-    The stack is singular where a motion ``n`` with ``Jc n = 0`` and ``S n = 0`` exists
-    (the crossing node's condition): locked actuators no longer hold the mechanism.
+    The stack (closure rows, idle rows :func:`idle_rows`, actuation; tangent Jacobians)
+    is singular where a motion ``n`` with ``Jc n = 0``, ``E n = 0`` and ``S n = 0``
+    exists (the crossing node's condition): locked actuators no longer hold the
+    mechanism. ``q`` (nq,).
     """
-    q = ca.SX.sym("q", sm.nv)
-    H = ca.vertcat(ca.jacobian(sm.closure(q), q), ca.DM(sm.S))
+    q = ca.SX.sym("q", sm.nq)
+    H = ca.vertcat(sm.tangent_jacobian(sm.closure(q), q), idle_rows(sm), ca.DM(sm.S))
     return ca.Function("locus_det", [q], [ca.det(H)])
 
 

@@ -28,7 +28,11 @@ import casadi as ca
 import numpy as np
 
 from crossing.free_path.derivatives import node_rows_sx
-from crossing.free_path.nodes import _cached_node_calls, _cached_node_functions
+from crossing.free_path.nodes import (
+    _cached_node_calls,
+    _cached_node_functions,
+    closure_multipliers,
+)
 from crossing.nlp.spline import basis
 
 if TYPE_CHECKING:
@@ -83,7 +87,8 @@ def node_rows(draft: _Draft, key: str) -> None:
     which its node functions are cached. Then :func:`side_rows`.
     """
     sm, p, N = draft.setup.sm, draft.setup.degree, draft.N
-    nv, nc, na = sm.nv, sm.nc, sm.na
+    nq, nv, na = sm.nq, sm.nv, sm.na
+    nc = closure_multipliers(sm)
     n1, n2, C1, C2, T1, T2 = draft.n1, draft.n2, draft.C1, draft.C2, draft.T1, draft.T2
     # task motion at the nodes: (nt, N) per derivative order
     Xk = []
@@ -101,7 +106,7 @@ def node_rows(draft: _Draft, key: str) -> None:
         side_rows(draft, D)
         return
     R = F.map(N)(
-        ca.reshape(draft.Q, nv, N),
+        ca.reshape(draft.Q, nq, N),
         ca.reshape(draft.QD, nv, N),
         ca.reshape(draft.QDD, nv, N),
         ca.reshape(draft.TAU, na, N),
@@ -129,13 +134,13 @@ def side_rows(draft: _Draft, D) -> None:
     draft.n_side = 0
     if D is None:
         return
-    nv, N, k1 = draft.setup.sm.nv, draft.N, len(draft.g1)
+    nq, N, k1 = draft.setup.sm.nq, draft.N, len(draft.g1)
     dets = np.array([float(D(w.q)) for w in draft.W])
     s1 = np.sign(np.median(dets[:k1])) or 1.0
     signs = np.concatenate([np.full(k1, s1), np.full(N - k1, -s1)])
     scale = max(float(np.max(np.abs(dets))), 1e-300)
     sp = draft.par("locus_sign", signs / scale)
-    vals = D.map(N)(ca.reshape(draft.Q, nv, N))
+    vals = D.map(N)(ca.reshape(draft.Q, nq, N))
     # a margin the warm start keeps: a quarter of its own distance, at most 1 %
     draft.ineq(vals.T * sp, 0.25 * np.minimum(np.abs(dets) / scale, 0.04), np.inf)
     draft.n_side = N
@@ -148,17 +153,23 @@ def continuity_rows(draft: _Draft) -> None:
     one assembly and working mode: without these rows a node may sit in another mode
     (measured on the 3-RRR: a joint limit then breaks between nodes, or the motion
     meets the locus three times). ``q_b - q_a - h (qd_a + qd_b) / 2 - h^2 (qdd_a -
-    qdd_b) / 12`` is O(h^5) along a smooth motion and O(1) across a mode jump.
+    qdd_b) / 12`` is O(h^5) along a smooth motion and O(1) across a mode jump. With
+    ball or continuous joints (nq > nv) the tangent motion enters through
+    :meth:`~crossing.nlp.symbolic.SymbolicMechanism.qdot` (``dq/dt`` of the velocity,
+    and of the acceleration: the rule's h^2 term then drops the O(h^2 v^2) curvature of
+    the manifold, far below the tolerance).
     """
-    nv, N = draft.setup.sm.nv, draft.N
+    sm, N = draft.setup.sm, draft.N
+    nq, nv = sm.nq, sm.nv
     k1 = len(draft.g1)
     T1, T2 = draft.T1, draft.T2
 
-    def chain(V, vx):
-        M = ca.reshape(V, nv, N)
+    def chain(V, vx, n):
+        M = ca.reshape(V, n, N)
         return ca.horzcat(M[:, :k1], vx, M[:, k1:])
 
-    Qc, Vc, Ac = chain(draft.Q, draft.qx), chain(draft.QD, draft.qdx), chain(draft.QDD, draft.qddx)
+    Qc = chain(draft.Q, draft.qx, nq)
+    Vc, Ac = chain(draft.QD, draft.qdx, nv), chain(draft.QDD, draft.qddx, nv)
     t = ca.vertcat(ca.DM(draft.g1) * T1, T1, T1 + ca.DM(draft.g2) * T2)
     zero = ca.DM.zeros(nv)
     if draft.setup.q_start is not None:  # at rest: qd = qdd = 0 at t = 0
@@ -167,7 +178,11 @@ def continuity_rows(draft: _Draft) -> None:
     if draft.setup.q_end is not None:
         Qc = ca.horzcat(Qc, draft.par("q_end", draft.setup.q_end))
         Vc, Ac, t = ca.horzcat(Vc, zero), ca.horzcat(Ac, zero), ca.vertcat(t, T1 + T2)
-    h = ca.repmat((t[1:] - t[:-1]).T, nv, 1)
+    if nq != nv:
+        qs, vs = ca.SX.sym("q", nq), ca.SX.sym("v", nv)
+        qdot = ca.Function("qdot", [qs, vs], [sm.qdot(qs, vs)]).map(Qc.size2())
+        Vc, Ac = qdot(Qc, Vc), qdot(Qc, Ac)
+    h = ca.repmat((t[1:] - t[:-1]).T, nq, 1)
     r = (
         Qc[:, 1:]
         - Qc[:, :-1]
@@ -177,25 +192,61 @@ def continuity_rows(draft: _Draft) -> None:
     draft.ineq(ca.vec(r), -CONTINUITY_TOL, CONTINUITY_TOL)
 
 
+def idle_position_rows(draft: _Draft) -> None:
+    """The idle positions (a rod's spin angle) of every node held at the warm start's.
+
+    The node rows fix a configuration up to its idle motions (the closures and the task
+    do not see a rod's spin), so each node gets ``n_idle`` linear rows
+    ``A_k (q_k - q_warm,k) = 0``: ``A_k = N^T G``, ``N`` (nv, n_idle) the idle directions
+    at the warm configuration (null space of the real closure and task Jacobians) and
+    ``G`` (nv, nq) the left inverse of ``dq/dt = Q(q) v`` there (identity when nq == nv).
+    Without them IPOPT wanders along these flat directions (measured on the Delta: the
+    constraint violation oscillating between 1e-7 and 6e-4 for 100 iterations). None
+    without idle motions.
+    """
+    sm, N = draft.setup.sm, draft.N
+    k, nq, nv = sm.n_idle, sm.nq, sm.nv
+    if not k:
+        return
+    mech = sm.mech
+    qs, vs = ca.SX.sym("q", nq), ca.SX.sym("v", nv)
+    Qmap = ca.Function("Q", [qs], [ca.jacobian(sm.qdot(qs, vs), vs)])
+    rows, rhs = [], []
+    for q in [w.q for w in draft.W] + [draft.setup.warm_states(draft.ts0).q]:
+        kin = mech.evaluate(q)
+        H = np.vstack([kin.closure_jacobian[: mech.n_rows], kin.task_jacobian])
+        Nw = np.linalg.svd(H)[2][-k:].T  # (nv, k)
+        A = Nw.T @ np.linalg.pinv(np.array(Qmap(q)))  # (k, nq)
+        rows.append(A)
+        rhs.append(A @ q)
+    Ap = draft.par("idle_rows", np.array(rows).transpose(0, 2, 1).ravel())
+    bp = draft.par("idle_rhs", np.concatenate(rhs))
+    Qall = ca.horzcat(ca.reshape(draft.Q, nq, N), draft.qx)
+    # each A_k stored column-major (CasADi's reshape)
+    out = [ca.mtimes(ca.reshape(Ap[j * k * nq : (j + 1) * k * nq], k, nq), Qall[:, j])
+           for j in range(N + 1)]  # fmt: skip
+    draft.eq(ca.vertcat(*out) - bp)
+
+
 def workspace_rows(draft: _Draft) -> None:
     """The robot's workspace limits linear in q (strokes, fold angles) at every node.
 
     On the angle branch of the warm start, at every node and at the crossing, with a
     margin for the motion between nodes (re-verified by the core afterwards).
     """
-    mech, nv, N = draft.setup.sm.mech, draft.setup.sm.nv, draft.N
+    mech, nq, N = draft.setup.sm.mech, draft.setup.sm.nq, draft.N
     lin = list(mech.linear_limits(draft.W[0].q)) if mech.linear_limits is not None else []
     draft.n_linear = len(lin)
     if not lin:
         return
     A = np.array([lim.row for lim in lin])
-    Ap = ca.reshape(draft.par("linear_rows", A.ravel()), nv, len(lin)).T
+    Ap = ca.reshape(draft.par("linear_rows", A.ravel()), nq, len(lin)).T
     lo_l = np.array([lim.lower for lim in lin])
     hi_l = np.array([lim.upper for lim in lin])
     margin = LIMIT_MARGIN * (hi_l - lo_l)
     lo_l, hi_l = lo_l + margin, hi_l - margin
     draft.ineq(
-        ca.vec(ca.mtimes(Ap, ca.reshape(draft.Q, nv, N))), np.tile(lo_l, N), np.tile(hi_l, N)
+        ca.vec(ca.mtimes(Ap, ca.reshape(draft.Q, nq, N))), np.tile(lo_l, N), np.tile(hi_l, N)
     )
     draft.ineq(ca.mtimes(Ap, draft.qx), lo_l, hi_l)
 

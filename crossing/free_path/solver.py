@@ -259,7 +259,7 @@ def build_solver(draft: _Draft, t_build: float, key: tuple) -> FreePathSolver:
             intervals=(n1, n2),
             effort_limit=effort_limit,
             details={
-                "q_nodes": get("q").reshape(N, nv),
+                "q_nodes": get("q").reshape(N, sm.nq),
                 "t_nodes": np.concatenate([g1 * T1v, T1v + g2 * T2v]),
                 "q_crossing": get("qx"),
                 "tau_crossing": get("taux"),

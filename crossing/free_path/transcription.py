@@ -52,6 +52,7 @@ from crossing.free_path.nodes import _fingerprint
 from crossing.free_path.rows import (
     continuity_rows,
     ends_and_junction,
+    idle_position_rows,
     node_rows,
     objective,
     workspace_rows,
@@ -83,6 +84,7 @@ def draft_free_path(setup: FreePathSetup) -> tuple[_Draft, str]:
     d.variables()
     ends_and_junction(d)
     node_rows(d, fp)
+    idle_position_rows(d)
     continuity_rows(d)
     workspace_rows(d)
     objective(d)

@@ -19,7 +19,14 @@ from crossing.nlp.verification import verify_sampled
 from crossing.path import LinePath, TimedPath
 from crossing.solution import INVALID_MOTION, refused, sampled_solution
 
-__all__ = ["ANALYSIS_SCAN", "fail", "no_worse_than", "objective_value", "verified_solution"]
+__all__ = [
+    "ANALYSIS_SCAN",
+    "branch_gap",
+    "fail",
+    "no_worse_than",
+    "objective_value",
+    "verified_solution",
+]
 
 ANALYSIS_SCAN = 41
 """Poses of the core's crossing analysis scan along the free motion (the crossing is
@@ -51,6 +58,22 @@ def _scan_points(s_cross: float, n: int = 201) -> int:
         if abs(g - round(g)) > 1e-3:
             return m
     return n
+
+
+def branch_gap(mech, q_core: np.ndarray, q_nlp: np.ndarray) -> float:
+    """Largest joint gap [rad or m] between two configurations (nq,), idle motions aside.
+
+    The tangent difference (``mech.difference``: ball joints compared as rotations, so a
+    quaternion's sign does not count), less its part along the idle directions at
+    ``q_core`` (a rod's spin angle is not a mode: the NLP leaves it where it lands).
+    """
+    d = mech.difference(q_core, q_nlp)
+    if mech.n_idle:
+        kin = mech.evaluate(q_core)
+        J = kin.closure_jacobian[: mech.n_rows]
+        H = np.vstack([J, kin.task_jacobian])  # (nv - k, nv) full row rank
+        d = H.T @ np.linalg.lstsq(H @ H.T, H @ d, rcond=None)[0]
+    return float(np.max(np.abs(d)))
 
 
 def verified_solution(problem, mech, out, warm, extra: dict, timings: dict, wall_time: float):
@@ -113,7 +136,7 @@ def verified_solution(problem, mech, out, warm, extra: dict, timings: dict, wall
     k = traj.crossing_index
     v = verify_sampled(mech, tpath, tpath.law, traj, ts, problem, "nodes")
     # same assembly / working mode as the NLP (the core's continuation from t = 0)
-    branch = float(np.max(np.abs(traj.q_full[k] - res.details["q_crossing"])))
+    branch = branch_gap(mech, traj.q_full[k], res.details["q_crossing"])
     if branch > 1e-6:
         return fail(
             INVALID_MOTION,
