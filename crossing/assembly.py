@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from crossing import _pin
 from crossing.continuation import leg_groups, leg_indicators
 from crossing.errors import AssemblyError, ModelError
 from crossing.mechanism import ClosedLoopMechanism
@@ -100,6 +101,27 @@ def _dls(mech, q, cols, tol, max_iter):
     return q, float(np.max(np.abs(r), initial=0.0)), it
 
 
+def _wrap_revolutes(mech, q: np.ndarray) -> np.ndarray:
+    """``q`` (nq,) with each revolute angle outside its model range moved by whole turns.
+
+    The least squares of the assembly count turns (e.g. 18.30 rad for -0.55 rad, the same
+    configuration): an angle out of its range [lo, up] that a whole number of turns brings
+    inside is moved there; every other coordinate is left as it is.
+    """
+    q = np.array(q, float)
+    rng = {iq: (lo, up) for _, iq, lo, up in _pin.joint_table(mech.model)}
+    for _name, iq, nq, _iv, _nv, short in _pin.joint_dofs(mech.model):
+        if nq != 1 or not short.startswith("JointModelR"):  # a revolute, one angle
+            continue
+        lo, up = rng[iq]
+        if not (np.isfinite(lo) and np.isfinite(up)) or lo <= q[iq] <= up:
+            continue
+        shifted = q[iq] + 2 * np.pi * np.ceil((lo - q[iq]) / (2 * np.pi))
+        if shifted <= up:
+            q[iq] = shifted
+    return q
+
+
 def _perturbation(nv: int) -> np.ndarray:
     """A fixed (nv,) direction, unit max-norm, no two entries alike (deterministic)."""
     k = np.arange(nv)
@@ -142,6 +164,7 @@ def assemble(
             best = res
         if res > 1e-9:
             continue
+        q = _wrap_revolutes(mech, q)
         try:
             mech.analyse(q)
         except ModelError as e:  # a degenerate assembly (a task that cannot move there)

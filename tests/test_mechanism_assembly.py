@@ -172,3 +172,22 @@ def test_mjcf_ball_joint_loop_assembles_from_its_qpos0(tmp_path):
     assert rep.idle == 1 and abs(np.linalg.norm(q[1:5]) - 1) < 1e-14
     mech.set_seed(q)
     assert mech.idle.joints == ("ball",)
+
+
+def test_assembly_counts_no_whole_turns_against_a_joint_range():
+    # the Delta's hinges are limited to [-0.6, 1.6] rad: a start whose hinge a1 is off by
+    # one turn is the same configuration, assembled inside the range (Gepetto's
+    # robot_delta was refused with free2_rod1 = 18.30 rad for -0.55 rad)
+    import crossing
+
+    mech = crossing.build_mechanism(crossing.load_problem("delta_line"))
+    iq = mech.model.joints[mech.model.getJointId("a1")].idx_q
+    lo, up = mech.model.lowerPositionLimit[iq], mech.model.upperPositionLimit[iq]
+    seed = mech.seed.copy()
+    for turns in (1, -2):
+        q0 = seed.copy()
+        q0[iq] += 2 * np.pi * turns
+        q, rep = assemble(mech, q0)
+        assert lo <= q[iq] <= up
+        assert q[iq] == pytest.approx(seed[iq], abs=1e-9)
+        np.testing.assert_allclose(q[np.arange(mech.nq) != iq], seed[np.arange(mech.nq) != iq])
