@@ -133,9 +133,9 @@ def test_every_problem_animates_from_the_model(plans, tmp_path, name):
     assert np.all(np.diff(anim.indices) > 0)
     for k in (0, FRAMES // 2, FRAMES - 1):
         _check_drawn(mech, anim, cols, k)
-    # planar robots in their plane, the PAMINSA (spatial) in 3-D
+    # planar robots in their plane, the spatial ones (PAMINSA, Delta, 3-RPS) in 3-D
     assert (anim.plane is not None) == _planar(mech, anim)
-    assert (anim.plane is None) == (name == "paminsa_thesis")
+    assert (anim.plane is None) == (name in ("paminsa_thesis", "delta_line", "three_rps_tilt"))
 
 
 def _planar(mech, anim) -> bool:
