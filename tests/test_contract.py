@@ -57,8 +57,10 @@ def test_shipped_problem_plans_and_reverifies(name, planned, tmp_path):
     out = tmp_path / f"{name}.csv"
     crossing.write_csv(tr, out)
     back = crossing.read_csv(out)
-    assert list(back) == csv_columns(tr.task_names, tr.actuator_names)
-    assert list(back)[:1] == ["t"] and list(back)[-4:] == ["type2", "s", "s_d", "s_dd"]
+    balls = [b for b, _ in tr.ball_joints]  # their quaternion columns come last
+    assert list(back) == csv_columns(tr.task_names, tr.actuator_names, balls)
+    base = list(back)[: len(back) - 4 * len(balls)]
+    assert base[:1] == ["t"] and base[-4:] == ["type2", "s", "s_d", "s_dd"]
     assert len(back["t"]) == len(tr.t) and np.all(np.diff(back["t"]) > 0)
     for j, a in enumerate(tr.actuator_names):
         assert np.allclose(back[f"tau_{a}"], tr.tau[:, j], rtol=1e-10, atol=1e-12 * scale)
