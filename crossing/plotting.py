@@ -19,7 +19,14 @@ import time
 
 import numpy as np
 
-__all__ = ["figure_bytes", "locus_curve", "plot_solution", "render_solution"]
+__all__ = [
+    "draw_figure",
+    "figure_bytes",
+    "figure_data",
+    "locus_curve",
+    "plot_solution",
+    "render_solution",
+]
 
 
 def locus_curve(
@@ -30,15 +37,17 @@ def locus_curve(
     ylim: tuple[float, float],
     *,
     steps: int = 45,
-    budget_s: float = 0.6,
+    budget_s: float | None = None,
     axes: tuple[int, int] = (0, 1),
+    max_solves: int = 1000,
 ) -> np.ndarray:
     """The Type 2 locus through ``point`` in the plane of two task coordinates.
 
     The plane of task coordinates ``axes`` (default: the first two); the other task
     coordinates are held at their values in ``point``. Traced in both directions from
     ``point`` until it leaves the window, closes on itself, meets an unreachable pose, or
-    the time budget runs out.
+    ``max_solves`` pose solves are spent (the same curve on any machine and load: the
+    five-bar's thesis slice takes 290, 77 points).
 
     Args:
         mech: the mechanism.
@@ -47,8 +56,10 @@ def locus_curve(
         xlim: the window in task coordinate ``axes[0]`` (low, high) [m or rad].
         ylim: the window in task coordinate ``axes[1]`` (low, high) [m or rad].
         steps: points per window diagonal (step length = diagonal / steps).
-        budget_s: wall-time budget [s] over both directions.
+        budget_s: an optional wall-time budget [s] over both directions (None: none; the
+            curve then depends on the machine's speed).
         axes: the indices of the two task coordinates of the plane.
+        max_solves: the budget of pose solves over both directions.
 
     Returns:
         (M, 2) points of the curve in order, M >= 2; empty (0, 2) if there is no curve
@@ -63,12 +74,17 @@ def locus_curve(
     span = np.array([xlim[1] - xlim[0], ylim[1] - ylim[0]], float)
     span[span <= 0] = 1.0  # work in coordinates normalised by the window: u in [0, 1]^2
     ds = 1.0 / steps
-    t_end = time.perf_counter() + budget_s
+    t_end = None if budget_s is None else time.perf_counter() + budget_s
+    solves = [0]
+
+    def within_budget() -> bool:
+        return solves[0] < max_solves and (t_end is None or time.perf_counter() < t_end)
 
     def to_xy(u):
         return np.array([xlim[0], ylim[0]]) + u * span
 
     def f(u, q):
+        solves[0] += 1
         pose = base.copy()
         pose[ij] = to_xy(u)
         kin = solve_pose(mech, pose, q, tol=1e-10)
@@ -119,7 +135,7 @@ def locus_curve(
     branches = []
     for sign in (1.0, -1.0):
         pts, q, slope, d = [u_start], q_start, slope0, sign * tangent0
-        while time.perf_counter() < t_end and len(pts) < 8 * steps:
+        while within_budget() and len(pts) < 8 * steps:
             normal = np.array([d[1], -d[0]])
             got = correct(pts[-1] + ds * d, normal, q, slope)
             if got is None:
@@ -213,7 +229,12 @@ def _task_unit(name: str) -> str:
 
 
 def render_solution(
-    sol, mech, fmt: str = "png", title: str | None = None, progress: bool = True
+    sol,
+    mech,
+    fmt: str = "png",
+    title: str | None = None,
+    progress: bool = True,
+    worker=None,
 ) -> bytes:
     """The plan's figure: efforts, Type 2 indicator against s, path over the locus slice.
 
@@ -223,6 +244,8 @@ def render_solution(
         fmt: image format (png, pdf, svg, jpg).
         title: figure title.
         progress: a line on stderr when the figure takes more than 1 s.
+        worker: a :class:`crossing.figure_worker.FigureWorker` that draws it (matplotlib
+            imported there while the plan ran); None, or a worker that fails: drawn here.
 
     Returns:
         The image file's bytes (nothing is written).
@@ -237,7 +260,9 @@ def render_solution(
     if progress:
         notice.start()
     try:
-        return _render(sol, mech, fmt, title)
+        data = figure_data(sol, mech, title)
+        image = worker.draw(data, fmt) if worker is not None else None
+        return image if image is not None else draw_figure(data, fmt)
     finally:
         notice.cancel()
         elapsed = time.perf_counter() - t_start
@@ -245,31 +270,88 @@ def render_solution(
             print(f"crossing: plot drawn in {elapsed:.1f} s", file=sys.stderr)
 
 
-def _render(sol, mech, fmt: str, title: str | None) -> bytes:
+def figure_data(sol, mech, title: str | None = None) -> dict:
+    """What the plan's figure draws, as plain numbers and strings (no matplotlib).
+
+    Args:
+        sol: a :class:`crossing.solution.Solution` with a trajectory.
+        mech: the mechanism (the locus is traced here: pose solves).
+        title: figure title.
+
+    Returns:
+        A dict of numpy arrays, floats, strings and lists (picklable) for
+        :func:`draw_figure`: ``t`` (N,) [s], ``tau`` (N, na) [N or N m], ``units``,
+        ``actuators``, ``s`` (N,) [-], ``type2`` (N,) [-], ``path`` (N, 2) in the plane of
+        ``axes`` (task coordinate names), the locus ``curve`` (M, 2), ``point`` (2,) or
+        None, ``xlim``/``ylim``, ``plane_units``, the slice text, the crossing's ``ts``
+        [s] and ``s_star`` [-] (or None), ``method``, ``status``, ``free``, ``title``.
+    """
+    traj = sol.trajectory
+    s_star = None
+    if sol.analysis is not None:
+        s_star = float(sol.analysis.s_star)
+    elif traj.crossing_index is not None:
+        s_star = float(traj.s[traj.crossing_index])
+    seed = _locus_seed(sol, mech)
+    point, q = seed if seed is not None else (None, None)
+    (i, j), curve, xlim, ylim = _locus_plane(traj, mech, point, q)
+    names = list(traj.task_names)
+    slice_text = ""
+    if point is not None:
+        slice_text = ", ".join(
+            f"{n} = {point[k]:.4g} {_task_unit(n)}" for k, n in enumerate(names) if k not in (i, j)
+        )
+    return {
+        "t": np.asarray(traj.t, float),
+        "tau": np.asarray(traj.tau, float),
+        "units": list(traj.effort_units),
+        "actuators": list(traj.actuator_names),
+        "s": np.asarray(traj.s, float),
+        "type2": np.asarray(traj.type2, float),
+        "path": np.asarray(traj.x[:, [i, j]], float),
+        "axes": [names[i], names[j]],
+        "plane_units": [_task_unit(names[i]), _task_unit(names[j])],
+        "curve": np.asarray(curve, float),
+        "point": None if point is None else np.asarray(point, float)[[i, j]],
+        "xlim": tuple(map(float, xlim)),
+        "ylim": tuple(map(float, ylim)),
+        "slice": slice_text,
+        "ts": None if sol.crossing_time is None else float(sol.crossing_time),
+        "s_star": s_star,
+        "method": str(sol.method),
+        "status": str(sol.status),
+        "free": (sol.extra or {}).get("path") == "free",
+        "title": title,
+    }
+
+
+def draw_figure(data: dict, fmt: str = "png") -> bytes:
+    """The plan's figure from :func:`figure_data`: three panels, the image's bytes."""
     # a bare Figure on an Agg canvas: no pyplot import (docs/planning.md, the plot's cost)
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
+    from matplotlib.ticker import MaxNLocator
 
-    traj = sol.trajectory
     fig = Figure(figsize=(16, 4.8))
     FigureCanvasAgg(fig)
     ax1, ax2, ax3 = fig.subplots(1, 3)
+    t, tau, eff_units = data["t"], data["tau"], data["units"]
 
     # 1. efforts per actuator, one y axis per unit
-    units = list(dict.fromkeys(traj.effort_units))
+    units = list(dict.fromkeys(eff_units))
     axes = {units[0]: ax1}
     if len(units) > 1:  # N and N m on separate y axes
         axes[units[1]] = ax1.twinx()
         axes[units[1]].set_ylabel(f"effort [{units[1]}]")
-    for j, name in enumerate(traj.actuator_names):
-        u = traj.effort_units[j]
-        axes[u].plot(traj.t, traj.tau[:, j], color=f"C{j}", label=f"tau_{name} [{u}]")
-    if sol.crossing_time is not None:
-        ax1.axvline(sol.crossing_time, color="k", ls="--", lw=0.8, label="crossing")
-    if sol.status == "crossing_violated":  # the quintic: unbounded near the crossing
+    for j, name in enumerate(data["actuators"]):
+        u = eff_units[j]
+        axes[u].plot(t, tau[:, j], color=f"C{j}", label=f"tau_{name} [{u}]")
+    if data["ts"] is not None:
+        ax1.axvline(data["ts"], color="k", ls="--", lw=0.8, label="crossing")
+    if data["status"] == "crossing_violated":  # the quintic: unbounded near the crossing
         for u, ax in axes.items():
-            cols = [j for j, uj in enumerate(traj.effort_units) if uj == u]
-            lim = 5 * np.percentile(np.abs(traj.tau[:, cols]), 90)
+            cols = [j for j, uj in enumerate(eff_units) if uj == u]
+            lim = 5 * np.percentile(np.abs(tau[:, cols]), 90)
             ax.set_ylim(-lim, lim)
         ax1.text(
             0.5,
@@ -283,63 +365,55 @@ def _render(sol, mech, fmt: str, title: str | None) -> bytes:
         )
     ax1.set_xlabel("t [s]")
     ax1.set_ylabel(f"effort [{units[0]}]")
-    ax1.set_title(f"efforts ({sol.method}: {sol.status})", y=1.0)
+    ax1.set_title(f"efforts ({data['method']}: {data['status']})", y=1.0)
     ax1.grid(True, alpha=0.3)
     handles = [h for a in axes.values() for h in a.get_legend_handles_labels()[0]]
     ax1.legend(handles, [h.get_label() for h in handles], fontsize=8)
 
     # 2. Type 2 indicator against s
-    ax2.plot(traj.s, traj.type2, "C0-", lw=1.5, label="type2 indicator")
+    ax2.plot(data["s"], data["type2"], "C0-", lw=1.5, label="type2 indicator")
     ax2.axhline(0.0, color="r", lw=0.8)
-    s_star = None
-    if sol.analysis is not None:
-        s_star = float(sol.analysis.s_star)
-    elif traj.crossing_index is not None:
-        s_star = float(traj.s[traj.crossing_index])
+    s_star = data["s_star"]
     if s_star is not None:
         ax2.axvline(s_star, color="k", ls="--", lw=0.8, label=f"crossing s* = {s_star:.4g}")
-    free = (sol.extra or {}).get("path") == "free"
-    ax2.set_xlabel("s = t/tf (free path) [-]" if free else "s (path parameter) [-]")
+    ax2.set_xlabel("s = t/tf (free path) [-]" if data["free"] else "s (path parameter) [-]")
     ax2.set_ylabel("signed Type 2 indicator [-]")
     ax2.set_title("distance to the Type 2 locus along the path", y=1.0)
     ax2.grid(True, alpha=0.3)
     ax2.legend(fontsize=8)
 
     # 3. path over the locus, in the slice through the crossing
-    seed = _locus_seed(sol, mech)
-    point, q = seed if seed is not None else (None, None)
-    (i, j), curve, xlim, ylim = _locus_plane(traj, mech, point, q)
-    x, y = traj.x[:, i], traj.x[:, j]
-    names = traj.task_names
-    slice_text = ""
+    curve, point = data["curve"], data["point"]
+    x, y = data["path"][:, 0], data["path"][:, 1]
     if point is not None:
         if len(curve):  # never a legend entry for a curve that is not drawn
             ax3.plot(curve[:, 0], curve[:, 1], "r-", lw=1.2, label="Type 2 locus")
-        ax3.plot(point[i], point[j], "ko", label="crossing point")
-        slice_text = ", ".join(
-            f"{n} = {point[k]:.4g} {_task_unit(n)}" for k, n in enumerate(names) if k not in (i, j)
-        )
-    sign = np.sign(traj.type2)
+        ax3.plot(point[0], point[1], "ko", label="crossing point")
+    sign = np.sign(data["type2"])
     for sg, color, label in ((1, "C0", "path, type2 > 0"), (-1, "C2", "path, type2 < 0")):
         m = np.where(sign == sg, 1.0, np.nan)
         if np.any(sign == sg):
             ax3.plot(x * m, y * m, color=color, lw=2, label=label)
-    ax3.set_xlim(*xlim)
-    ax3.set_ylim(*ylim)
-    if _task_unit(names[i]) == _task_unit(names[j]):
+    ax3.set_xlim(*data["xlim"])
+    ax3.set_ylim(*data["ylim"])
+    (nx, ny), (ux, uy) = data["axes"], data["plane_units"]
+    if ux == uy:
         ax3.set_aspect("equal")
-    ax3.set_xlabel(f"{names[i]} [{_task_unit(names[i])}]")
-    ax3.set_ylabel(f"{names[j]} [{_task_unit(names[j])}]")
+    ax3.set_xlabel(f"{nx} [{ux}]")
+    ax3.set_ylabel(f"{ny} [{uy}]")
     ax3.set_title(
         "path over the Type 2 locus"
-        + (f"\n(slice at the crossing: {slice_text})" if slice_text else ""),
+        + (f"\n(slice at the crossing: {data['slice']})" if data["slice"] else ""),
         fontsize=10,
         y=1.0,
     )
     ax3.grid(True, alpha=0.3)
     ax3.legend(fontsize=8)
-    if title:
-        fig.suptitle(title)
+    if data["title"]:
+        fig.suptitle(data["title"])
+    for ax in fig.axes:  # at most 6 ticks an axis: every tick is artists to build and draw
+        ax.xaxis.set_major_locator(MaxNLocator(5))
+        ax.yaxis.set_major_locator(MaxNLocator(5))
     # fixed margins: tight_layout measures every label (docs/planning.md, the plot's cost)
     fig.subplots_adjust(left=0.05, right=0.95, bottom=0.11, top=0.86, wspace=0.45)
     return figure_bytes(fig, fmt)
@@ -351,7 +425,9 @@ def figure_bytes(fig, fmt: str, dpi: int = 110) -> bytes:
 
     buf = io.BytesIO()
     try:
-        fig.savefig(buf, format=fmt, dpi=dpi)
+        # PNG at zlib level 1: a third of the default's encoding time, ~15 % larger
+        kw = {"pil_kwargs": {"compress_level": 1}} if fmt == "png" else {}
+        fig.savefig(buf, format=fmt, dpi=dpi, **kw)
     finally:
         plt = sys.modules.get("matplotlib.pyplot")  # a pyplot figure is released there
         if plt is not None and getattr(fig.canvas, "manager", None) is not None:

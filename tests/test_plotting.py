@@ -112,3 +112,68 @@ def test_a_plan_plot_does_not_import_pyplot():
     )
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
     assert out.stdout.split() == ["True", "False"], out.stderr[-2000:]
+
+
+def test_the_locus_does_not_depend_on_the_machine_speed(thesis_solution, five_bar, monkeypatch):
+    """The curve ends where the locus does (or at a budget of pose solves), not at a
+    wall-clock budget: on a machine 10^4 times slower the same curve is drawn (a loaded
+    machine once cut the five-bar's locus short of the window)."""
+    import types
+
+    import crossing.plotting as plotting
+
+    a = thesis_solution.analysis
+    window = ((-0.22, 0.22), (0.03, 0.46))
+    ref = locus_curve(five_bar, a.point, a.kin.q, *window)
+    clock = iter(range(0, 10**9, 10))  # every reading 10 s after the last
+    monkeypatch.setattr(plotting, "time", types.SimpleNamespace(perf_counter=lambda: next(clock)))
+    slow = locus_curve(five_bar, a.point, a.kin.q, *window)
+    assert np.ptp(ref[:, 0]) > 0.3 and np.array_equal(slow, ref)
+
+
+def test_the_figure_worker_draws_the_image_drawn_here(thesis_solution, five_bar):
+    """``crossing plan --plot`` draws in a process that imported matplotlib while the plan
+    ran: the same bytes as drawn in this process; a worker is used once."""
+    from crossing.figure_worker import FigureWorker
+    from crossing.plotting import draw_figure, figure_data
+
+    data = figure_data(thesis_solution, five_bar, "t")
+    with FigureWorker() as worker:
+        image = worker.draw(data, "png")
+        assert worker.draw(data, "png") is None
+    assert image[:8] == b"\x89PNG\r\n\x1a\n" and image == draw_figure(data, "png")
+
+
+@pytest.mark.parametrize(
+    "code",
+    [
+        "import sys; sys.stdin.buffer.read(); sys.stdout.write('not an image')",
+        "raise SystemExit(3)",
+        "import os, signal; os.kill(os.getpid(), signal.SIGKILL)",
+    ],
+    ids=["wrong answer", "exit 3", "killed"],
+)
+def test_a_failing_figure_worker_leaves_the_drawing_here(
+    thesis_solution, five_bar, monkeypatch, code
+):
+    import crossing.figure_worker as fw
+
+    here = render_solution(thesis_solution, five_bar, "png", progress=False)
+    monkeypatch.setattr(fw, "_CODE", code)
+    with fw.FigureWorker() as worker:
+        png = render_solution(thesis_solution, five_bar, "png", progress=False, worker=worker)
+    assert png == here
+
+
+def test_an_unused_figure_worker_ends():
+    """Closed unused (the plan failed): killed; its input closed (the parent ended): it
+    exits by itself, quietly (exit 0, nothing written)."""
+    from crossing.figure_worker import FigureWorker
+
+    worker = FigureWorker()
+    proc = worker.proc
+    worker.close()
+    assert proc.poll() is not None and worker.draw({}, "png") is None
+    worker = FigureWorker()
+    out, _ = worker.proc.communicate(b"", timeout=120)
+    assert worker.proc.returncode == 0 and out == b""

@@ -14,11 +14,21 @@ from crossing.cli.outputs import plot_format, write
 
 def cmd_plan(args) -> int:
     """Run ``crossing plan`` from its parsed arguments; returns the exit code."""
-    from crossing.api import plan
-    from crossing.planning import build_mechanism
     from crossing.problem import load_problem
 
     problem = load_problem(args.problem, args.overrides)
+    if args.plot is None:
+        return _plan_and_write(args, problem, None)
+    from crossing.figure_worker import FigureWorker
+
+    with FigureWorker() as worker:  # matplotlib imported there while the plan runs
+        return _plan_and_write(args, problem, worker)
+
+
+def _plan_and_write(args, problem, worker) -> int:
+    from crossing.api import plan
+    from crossing.planning import build_mechanism
+
     sol = plan(problem, args.method)
     if not sol.found:
         print(f"crossing: {sol.status}: {sol.message}; no file written", file=sys.stderr)
@@ -44,7 +54,11 @@ def cmd_plan(args) -> int:
         from crossing.plotting import render_solution
 
         outputs[args.plot] = render_solution(
-            sol, build_mechanism(problem), plot_format(args.plot), title=problem.name
+            sol,
+            build_mechanism(problem),
+            plot_format(args.plot),
+            title=problem.name,
+            worker=worker,
         )
     write(outputs)
     if args.out is not None:
