@@ -45,6 +45,10 @@ CASES = [
 peaks of the problem's own default law (so that min time has a bound to meet). Every
 robot at its problem's default 40 intervals (the issue's targets); the full run adds
 :data:`FULL_CASES`."""
+QUICK_CASES = [c for c in CASES if c[0] == "five_bar_thesis"] + [("paminsa_thesis", "effort", [])]
+"""Rows of a quick run: the five-bar's three objectives and the PAMINSA's min effort (the
+free path that once did not converge on a fresh clone); the 3-RRR's and the PAMINSA's
+other rows take ~4 min of CPU together, in the full run only."""
 FULL_CASES = [
     ("three_rrr_line", "effort", ["nlp.nodes=8"]),
     ("three_rrr_line", "time", ["nlp.nodes=8", "@limit"]),
@@ -260,15 +264,15 @@ def rows(cases=None, intervals=None, quick: bool = True) -> list[dict]:
     """Every row: the cases, the interval sweep, the five-bar's time bound.
 
     Args:
-        cases: (problem, objective, extra sets) rows (None: :data:`CASES`, plus
-            :data:`FULL_CASES` unless ``quick``).
+        cases: (problem, objective, extra sets) rows (None: :data:`QUICK_CASES` when
+            ``quick``, else :data:`CASES` and :data:`FULL_CASES`).
         intervals: totals of the interval sweep (None: :data:`QUICK_INTERVALS` when
             ``quick``, else :data:`INTERVALS`).
-        quick: the interval sweep without its 64-interval point and no 8-interval rows
-            (every robot is still planned at its default intervals).
+        quick: the quick cases, the interval sweep without its 64-interval point (every
+            case at its problem's default intervals).
     """
     if cases is None:
-        cases = CASES if quick else CASES + FULL_CASES
+        cases = QUICK_CASES if quick else CASES + FULL_CASES
     if intervals is None:
         intervals = QUICK_INTERVALS if quick else INTERVALS
     out = [_case(*c) for c in cases]

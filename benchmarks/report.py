@@ -6,6 +6,7 @@ as ``results.json``): nothing here measures anything.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 
 from benchmarks.section import Section
@@ -51,6 +52,14 @@ def report(results: dict, sections: Sequence[Section]) -> str:
     """``report.md``: every figure of a run, a section per part of the suite."""
     lines = ["# crossing benchmark report", ""]
     lines.append(f"Run {results['when']} ({'quick' if results['quick'] else 'full'}).")
+    if results.get("elapsed_s") is not None and results.get("cpu_s") is not None:
+        load = results.get("load_end")
+        lines.append(
+            f"It took {results['elapsed_s']:.0f} s wall, {results['cpu_s']:.0f} s CPU (this "
+            f"process and its children); load average {'?' if load is None else f'{load:.1f}'} "
+            f"at the end on {os.cpu_count()} cores. Per step: results.json `step_s` (wall), "
+            "`step_cpu_s` (CPU)."
+        )
     lines += ["", "## Thesis reproduction", ""]
     sm = thesis_summary(results["thesis"])
     lines.append(

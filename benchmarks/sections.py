@@ -271,10 +271,11 @@ def design_section() -> Section:
 
 # --------------------------------------------------------------------------- sweep
 
-SWEEP_REPEATS = {True: 5, False: 9}
-"""Back-to-back (serial, sweep) pairs per run kind: quick, full. Both run the issue's
-200-case grid (:data:`benchmarks.sweep_bench.GRID`): on a smaller one the fixed cost of
-a sweep (~30 ms) is what the ratio measures."""
+SWEEP_REPEATS = {True: 1, False: 9}
+"""Back-to-back (serial, sweep) pairs per run kind: quick, full. A quick run times one
+pair of each kind (its ratios are single pairs: the full run's medians are the figures
+to quote); both run the issue's 200-case grid (:data:`benchmarks.sweep_bench.GRID`): on
+a smaller one the fixed cost of a sweep (~30 ms) is what the ratio measures."""
 
 
 def run_sweep(quick: bool) -> dict:
@@ -364,6 +365,8 @@ def _pair_range(r: dict) -> str:
     ratios = [p["ratio"] for p in r.get("pairs", [])]
     if not ratios:
         return ""
+    if len(ratios) == 1:
+        return "one pair (quick run)"
     return f"median of {len(ratios)} pairs, {min(ratios):.2f}-{max(ratios):.2f}"
 
 

@@ -30,19 +30,32 @@ from crossing import files
 from crossing.errors import CrossingError
 
 
+def _cpu_s() -> float:
+    """CPU seconds so far of this process and of its children that have ended [s]."""
+    import resource
+
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
 class Progress:
     """A one-line text progress bar on stderr."""
 
     def __init__(self, total: int) -> None:
         self.total, self.done = total, 0
-        self.last = time.perf_counter()
+        self.last, self.last_cpu = time.perf_counter(), _cpu_s()
         self.times: dict[str, float] = {}
         """Wall seconds of each step [s], by label (results.json ``step_s``)."""
+        self.cpu: dict[str, float] = {}
+        """CPU seconds of each step [s] (this process and its finished children, every
+        thread: what the step costs on an idle machine), by label (``step_cpu_s``)."""
 
     def step(self, label: str) -> None:
-        now = time.perf_counter()
+        now, cpu = time.perf_counter(), _cpu_s()
         self.times[label] = self.times.get(label, 0.0) + now - self.last
-        self.last = now
+        self.cpu[label] = self.cpu.get(label, 0.0) + cpu - self.last_cpu
+        self.last, self.last_cpu = now, cpu
         self.done += 1
         n = 30 * self.done // self.total
         sys.stderr.write(f"\r[{'#' * n}{'.' * (30 - n)}] {self.done}/{self.total} {label:<40}")
@@ -337,6 +350,9 @@ def run(quick: bool, out: Path, update_readme: bool = False) -> dict:
     results["plots"] = plot(results, out)
     results["elapsed_s"] = time.perf_counter() - t_start
     results["step_s"] = dict(prog.times)
+    results["step_cpu_s"] = dict(prog.cpu)
+    results["cpu_s"] = _cpu_s()
+    results["load_end"] = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     outputs = {
         out / "results.json": json.dumps(results, indent=1, default=str),
         out / "report.md": report(results, EXTRA_SECTIONS),
