@@ -541,7 +541,7 @@ def test_sweep_section_quick_grid_targets_and_load(monkeypatch):
 
     monkeypatch.setattr(sweep_bench, "rows", rows)
     data = sections.run_sweep(True)
-    assert calls == [(sweep_bench.GRID, 5)]  # the 200 cases, even when quick
+    assert calls == [(sweep_bench.GRID, 1)]  # the 200 cases, one pair, when quick
     assert len(sweep_bench.GRID) == 2 and sweep_bench.GRID[0].endswith(":20")
     assert sweep_bench.GRID[1].endswith(":10")
     assert "on" in data["load_before"] and "cores" in data["load_after"]
