@@ -45,10 +45,10 @@ CASES = [
 peaks of the problem's own default law (so that min time has a bound to meet). Every
 robot at its problem's default 40 intervals (the issue's targets); the full run adds
 :data:`FULL_CASES`."""
-QUICK_CASES = [c for c in CASES if c[0] == "five_bar_thesis"] + [("paminsa_thesis", "effort", [])]
-"""Rows of a quick run: the five-bar's three objectives and the PAMINSA's min effort (the
-free path that once did not converge on a fresh clone); the 3-RRR's and the PAMINSA's
-other rows take ~4 min of CPU together, in the full run only."""
+QUICK_CASES = [c for c in CASES if c[0] == "five_bar_thesis"]
+"""Rows of a quick run: the five-bar's three objectives (the 3-RRR's and the PAMINSA's
+rows take ~4 min of CPU together, the PAMINSA's min effort alone ~30 s: full run only;
+tests/test_free_path*.py hold their convergence)."""
 FULL_CASES = [
     ("three_rrr_line", "effort", ["nlp.nodes=8"]),
     ("three_rrr_line", "time", ["nlp.nodes=8", "@limit"]),
@@ -268,8 +268,8 @@ def rows(cases=None, intervals=None, quick: bool = True) -> list[dict]:
             ``quick``, else :data:`CASES` and :data:`FULL_CASES`).
         intervals: totals of the interval sweep (None: :data:`QUICK_INTERVALS` when
             ``quick``, else :data:`INTERVALS`).
-        quick: the quick cases, the interval sweep without its 64-interval point (every
-            case at its problem's default intervals).
+        quick: the quick cases, the interval sweep without its 64-interval point, the
+            five-bar's mode change only (every case at its problem's default intervals).
     """
     if cases is None:
         cases = QUICK_CASES if quick else CASES + FULL_CASES
@@ -278,7 +278,7 @@ def rows(cases=None, intervals=None, quick: bool = True) -> list[dict]:
     out = [_case(*c) for c in cases]
     out += interval_rows(intervals)
     out.append(time_optimal_row())
-    out += mode_change_rows()
+    out += mode_change_rows(MODE_CHANGES[:1] if quick else MODE_CHANGES)
     return out
 
 

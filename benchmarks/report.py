@@ -167,6 +167,8 @@ def report(results: dict, sections: Sequence[Section]) -> str:
         lines += ["", f"## {sec.title}", ""]
         if "error" in data and len(data) == 1:
             lines.append(f"Not measured: {data['error']}")
+        elif "skipped" in data and len(data) == 1:
+            lines.append(f"Not run: {data['skipped']}.")
         else:
             lines += list(sec.report(data))
     return "\n".join(lines) + "\n"
@@ -258,7 +260,7 @@ def readme_block(results: dict, sections: Sequence[Section]) -> str:
             )
     for sec in sections:
         data = (results.get("sections") or {}).get(sec.key)
-        if sec.readme is not None and data is not None and "error" not in data:
+        if sec.readme is not None and data is not None and not {"error", "skipped"} & set(data):
             lines += list(sec.readme(data))
     for r in (results.get("nlp") or {}).get("targets") or []:
         lines.append(

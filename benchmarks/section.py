@@ -24,6 +24,8 @@ class Section:
         readme: optional ``readme(data) -> list[str]`` of README bullet lines.
         thesis_rows: ``data["rows"]`` are thesis-table rows (:func:`benchmarks.thesis.row`):
             they are added to the thesis table (the design rows).
+        full_only: why the section runs in the full run only (empty: it runs in a quick
+            run too); a quick run reports it as skipped, with this reason.
     """
 
     key: str
@@ -32,3 +34,4 @@ class Section:
     report: Callable[[dict], list[str]]
     readme: Callable[[dict], list[str]] | None = None
     thesis_rows: bool = False
+    full_only: str = ""

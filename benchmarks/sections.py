@@ -413,8 +413,21 @@ def readme_sweep(data: dict) -> list[str]:
     return out + [f"- sweep machine: {data.get('load_after')}"]
 
 
+SWEEP_FULL_ONLY = (
+    "three Dask clusters started, warmed and timed against the serial loop take ~80 s of "
+    "CPU even at one pair of each (`crossing bench` runs 9 pairs)"
+)
+
+
 def sweep_section() -> Section:
-    return Section("sweep", "Sweep throughput (Dask)", run_sweep, report_sweep, readme_sweep)
+    return Section(
+        "sweep",
+        "Sweep throughput (Dask)",
+        run_sweep,
+        report_sweep,
+        readme_sweep,
+        full_only=SWEEP_FULL_ONLY,
+    )
 
 
 # --------------------------------------------------------------------------- free path

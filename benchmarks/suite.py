@@ -342,6 +342,10 @@ def run(quick: bool, out: Path, update_readme: bool = False) -> dict:
         prog.step("NLP objectives")
     results["sections"] = {}
     for sec in EXTRA_SECTIONS:
+        if quick and sec.full_only:
+            results["sections"][sec.key] = {"skipped": f"full run only: {sec.full_only}"}
+            prog.step(f"{sec.title} (full run only)")
+            continue
         try:
             results["sections"][sec.key] = sec.run(quick)
         except Exception as e:  # noqa: BLE001 - one section's failure is reported, not fatal

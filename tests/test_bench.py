@@ -259,6 +259,34 @@ def test_extra_sections_run_and_survive_failures(tmp_path, monkeypatch):
     assert "quick=True" in text and "Not measured" in text
 
 
+def test_a_full_only_section_is_skipped_in_a_quick_run_with_its_reason(tmp_path, monkeypatch):
+    """A quick run skips the sections marked full-only (the Dask sweep), says why in the
+    report and leaves them out of the README block; a full run runs them; every step's
+    wall and CPU seconds and the run's totals are in results.json."""
+    ran = []
+    monkeypatch.setattr(suite, "_problems", lambda: [])
+    monkeypatch.setattr(suite, "_nlp_variants", lambda quick: [])
+    monkeypatch.setattr(scaling, "nodes_for", lambda quick: ())
+    monkeypatch.setattr(suite, "core_timings", lambda repeats: {})
+    heavy = section.Section(
+        "h",
+        "Heavy",
+        lambda q: ran.append(q) or {"n": 1},
+        lambda d: [f"n={d['n']}"],
+        lambda d: [f"- heavy {d['n']}"],
+        full_only="three clusters",
+    )
+    monkeypatch.setattr(suite, "EXTRA_SECTIONS", [heavy])
+    res = suite.run(True, tmp_path)
+    assert ran == [] and res["sections"]["h"] == {"skipped": "full run only: three clusters"}
+    assert "Not run: full run only: three clusters." in (tmp_path / "report.md").read_text()
+    assert "- heavy" not in report.readme_block(res, [heavy])
+    assert set(res["step_s"]) == set(res["step_cpu_s"]) and res["cpu_s"] > 0
+    res = suite.run(False, tmp_path)
+    assert ran == [False] and res["sections"]["h"] == {"n": 1}
+    assert "- heavy 1" in report.readme_block(res, [heavy])
+
+
 def test_startup_section_measures_ratios(monkeypatch):
     from benchmarks import startup
 
