@@ -362,6 +362,7 @@ def run(quick: bool, out: Path, update_readme: bool = False) -> dict:
     results["step_cpu_s"] = dict(prog.cpu)
     results["cpu_s"] = _cpu_s()
     results["load_end"] = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
+    results["cores"] = os.cpu_count()
     outputs = {
         out / "results.json": json.dumps(results, indent=1, default=str),
         out / "report.md": report(results, EXTRA_SECTIONS),
