@@ -4,7 +4,8 @@ Over a grid of two task coordinates (the others held at a stated pose, a third o
 slices), every grid pose is reached by continuation from the seed THROUGH TASK SPACE: a
 flood fill (breadth first) over the grid in which each pose is solved from an
 already solved neighbour's configuration, with the project's closure solver
-(:func:`crossing.kinematics.solve_pose` from the tangent predictor, and
+(:func:`crossing.kinematics.solve_poses`, ``solve_pose``'s Newton iteration on a whole
+wavefront at once, from the tangent predictor, and
 :func:`crossing.continuation.continue_to`, with step control, when that prediction is not
 trusted). The flood passes Type 2 loci (``[Jc; Jt]`` stays regular there: both assembly
 modes of the seed's working mode are mapped) and stops at Type 1 ones: a pose whose leg
@@ -39,10 +40,15 @@ import numpy as np
 from crossing.continuation import continue_to, leg_groups, leg_indicators
 from crossing.dynamics import crossing_form, efforts_limit, path_condition
 from crossing.errors import CrossingError, ProblemError, UnreachablePoseError
-from crossing.kinematics import motion_state, solve_pose
+from crossing.kinematics import motion_state, residual_norm, solve_pose, solve_poses
 from crossing.mechanism import ClosedLoopMechanism, KinematicState
-from crossing.roots import brentq
-from crossing.singularity import signed_rcond_batch, type2_indicator, type2_matrix
+from crossing.roots import brentq_many
+from crossing.singularity import (
+    signed_rcond_batch,
+    type2_indicator,
+    type2_indicators,
+    type2_matrices,
+)
 
 __all__ = [
     "STATUSES",
@@ -194,18 +200,38 @@ def _least_peak(t0, t2, weight) -> tuple[float, float]:
     return cand[k], vals[k]
 
 
-def _limit_coefficients(mech, kin: KinematicState, d: np.ndarray, cond) -> tuple:
+_SPEEDS = (1.0, 2.0)
+"""The two crossing speeds [1/s] of :func:`_limit_coefficients`."""
+_H = 1e-5
+"""The time step of :func:`crossing.dynamics.efforts_limit` at ts = 0 (its default) [s]."""
+
+
+def _limit_poses(kin: KinematicState, d: np.ndarray, cond) -> dict[tuple[float, float], np.ndarray]:
+    """(s_d, t) -> (nt,) the poses off ``kin`` that :func:`_limit_coefficients` solves."""
+    p = np.asarray(kin.task, float)
+    out = {}
+    for sd in _SPEEDS:
+        sdd = cond.required_acceleration(sd)
+        for t in (0.0 + _H, 0.0 - _H):
+            out[(sd, t)] = p + (sd * t + 0.5 * sdd * t * t) * d
+    return out
+
+
+def _limit_coefficients(mech, kin: KinematicState, d: np.ndarray, cond, solved=None) -> tuple:
     """(t0, t2) (na,) of the finite limit ``tau* = t0 + t2 s_d^2`` at the locus pose ``kin``.
 
     :func:`crossing.dynamics.efforts_limit` of the motion ``x = p + sigma d`` with
     ``sigma(t) = s_d t + s_dd t^2 / 2`` (zero jerk), ``s_dd`` the crossing condition's,
     at two crossing speeds; the limit is affine in ``s_d^2`` (the balance's bordered row
     is ``s_d`` times a fixed row, its right-hand sides quadratic in ``s_d`` once
-    divided by it), so two speeds give it exactly.
+    divided by it), so two speeds give it exactly. ``solved``: (s_d, t) -> (nq,) the
+    configurations of :func:`_limit_poses` already solved from ``kin.q`` (to the
+    tolerance: the solves start there and stop at once, with the same result).
     """
     p = np.asarray(kin.task, float)
+    solved = solved or {}
     taus = []
-    for sd in (1.0, 2.0):
+    for sd in _SPEEDS:
         sdd = cond.required_acceleration(sd)
 
         def state_at(t: float, sd=sd, sdd=sdd):
@@ -213,9 +239,10 @@ def _limit_coefficients(mech, kin: KinematicState, d: np.ndarray, cond) -> tuple
                 return motion_state(mech, p, d * sd, d * sdd, kin.q, check_workspace=False)
             sig = sd * t + 0.5 * sdd * t * t
             v = sd + sdd * t
-            return motion_state(mech, p + sig * d, d * v, d * sdd, kin.q, check_workspace=False)
+            q0 = solved.get((sd, t), kin.q)
+            return motion_state(mech, p + sig * d, d * v, d * sdd, q0, check_workspace=False)
 
-        eff, _ = efforts_limit(mech, state_at, 0.0)
+        eff, _ = efforts_limit(mech, state_at, 0.0, _H)
         taus.append(eff.tau)
     t2 = (taus[1] - taus[0]) / 3.0
     return taus[0] - t2, t2
@@ -238,19 +265,81 @@ def crossability(
         effort_limit: (na,) ``limits.effort`` [N m or N], or None.
     """
     d = np.asarray(direction, float)
+    cond = path_condition(crossing_form(mech, kin), d, np.zeros_like(d))
+    return _crossability(mech, kin, d, cond, effort_limit)
+
+
+def _is_tangent(cond) -> bool:
+    return abs(cond.a) < 1e-12 * (abs(cond.b) + abs(cond.c) + 1.0)
+
+
+def _crossability(mech, kin, d, cond, effort_limit, solved=None) -> Crossability:
+    """:func:`crossability` from the crossing condition ``cond`` along ``d``."""
     p = np.asarray(kin.task, float)
-    form = crossing_form(mech, kin)
-    cond = path_condition(form, d, np.zeros_like(d))
     na = mech.n_act
-    if abs(cond.a) < 1e-12 * (abs(cond.b) + abs(cond.c) + 1.0):
+    if _is_tangent(cond):
         nan = np.full(na, np.nan)
         return Crossability(p, d, cond.a, cond.b, cond.c, nan, nan, None, np.nan, np.nan, True)
-    t0, t2 = _limit_coefficients(mech, kin, d, cond)
+    t0, t2 = _limit_coefficients(mech, kin, d, cond, solved)
     weight = np.ones(na) if effort_limit is None else np.asarray(effort_limit, float)
     u, _ = _least_peak(t0, t2, weight)
     rng = (0.0, np.inf) if effort_limit is None else _speed_range(t0, t2, weight)
     peak = float(np.max(np.abs(t0 + t2 * u)))
     return Crossability(p, d, cond.a, cond.b, cond.c, t0, t2, rng, peak, float(np.sqrt(u)))
+
+
+def _crossings(mech, kpairs, d: np.ndarray, effort_limit) -> list[Crossability | None]:
+    """Per pair of opposite-sign neighbours: the crossability of its locus point, or None.
+
+    None where the segment has no assembly, the sign change is no zero (a jump between
+    modes: ``|type2| > LOCUS_TOL`` at Brent's root) or the crossability fails. The locus
+    points, and the poses of the finite limits, solved for all pairs at once.
+    """
+    points = _locus_points(mech, kpairs)
+    kls, conds = {}, {}
+    for m, kl in enumerate(points):
+        if isinstance(kl, Exception):
+            continue
+        try:
+            if not abs(type2_indicator(mech, kl)) <= LOCUS_TOL:
+                continue  # a sign change that is no zero (a jump between modes)
+            kls[m] = kl
+            conds[m] = path_condition(crossing_form(mech, kl), d, np.zeros_like(d))
+        except (CrossingError, np.linalg.LinAlgError):
+            continue
+    solved = _solve_limit_poses(mech, kls, conds, d)
+    out: list[Crossability | None] = [None] * len(kpairs)
+    for m in conds:
+        try:
+            out[m] = _crossability(mech, kls[m], d, conds[m], effort_limit, solved[m])
+        except (CrossingError, np.linalg.LinAlgError):
+            continue
+    return out
+
+
+def _solve_limit_poses(mech, kls: dict, conds: dict, d: np.ndarray) -> dict:
+    """Per key of ``kls``: the solved :func:`_limit_poses` of its locus pose, batched.
+
+    Each pose from the locus configuration (as :func:`_limit_coefficients` starts), by
+    :func:`crossing.kinematics.solve_poses`; kept only where the solve met its tolerance
+    (so that ``solve_pose`` from it stops at once, with the same state).
+    """
+    keys, X, Q0 = [], [], []
+    for k, kl in kls.items():
+        cond = conds.get(k)
+        if cond is None or _is_tangent(cond):
+            continue
+        for st, x in _limit_poses(kl, d, cond).items():
+            keys.append((k, st)), X.append(x), Q0.append(kl.q)
+    out: dict = {k: {} for k in kls}
+    if not keys:
+        return out
+    X = np.array(X)
+    kins, _ = solve_poses(mech, X, np.array(Q0))
+    for (k, st), x, kin in zip(keys, X, kins, strict=True):
+        if residual_norm(kin, x) <= 1e-12 * (1.0 + float(np.max(np.abs(x)))):
+            out[k][st] = kin.q
+    return out
 
 
 @dataclass
@@ -409,38 +498,67 @@ def _num(v) -> str:
     return repr(v)
 
 
-def _step(mech, kin: KinematicState, x: np.ndarray, max_step: float) -> KinematicState:
-    """The pose at ``x`` from the neighbour ``kin``: tangent predictor, then the solver.
+def _steps(mech, parents: Sequence[KinematicState], X: np.ndarray, max_step: float) -> list:
+    """The poses at ``X`` (N, nt) from the neighbours ``parents``: predictor, then solver.
 
-    The prediction ``q + [Jc; Jt]^-1 [0; x - x_kin]`` is corrected by
-    :func:`crossing.kinematics.solve_pose`; a correction larger than half the predicted
-    motion (another branch), or a predicted motion above ``max_step``, goes through
-    :func:`crossing.continuation.continue_to` (step control) instead. A correction that
-    does not converge (five Newton steps) is no assembly: the flood tries the pose again
-    from another neighbour, and a pose of a coarse grid next to the workspace boundary
-    may stay ``unreachable`` where a finer grid reaches it.
+    Per pose, the prediction ``q + [Jc; Jt]^-1 [0; x - x_kin]`` from its neighbour is
+    corrected by :func:`crossing.kinematics.solve_poses` (``solve_pose``'s Newton
+    iteration on the whole wavefront, the same results bit for bit, its convergence
+    test the one where ``solve_pose`` raises); a correction larger
+    than half the predicted motion (another branch), or a predicted motion above
+    ``max_step``, goes through :func:`crossing.continuation.continue_to` (step control)
+    instead. A correction that does not converge (five Newton steps) is no assembly: the
+    flood tries the pose again from another neighbour, and a pose of a coarse grid next
+    to the workspace boundary may stay ``unreachable`` where a finer grid reaches it.
 
-    Raises:
-        UnreachablePoseError: no assembly by continuation.
+    Returns:
+        Per pose its :class:`KinematicState`, or the :class:`UnreachablePoseError` that
+        says there is no assembly by continuation.
     """
-    A = (
-        kin.jacobian
-        if kin.jacobian is not None
-        else np.vstack([kin.closure_jacobian, kin.task_jacobian])
-    )
-    rhs = np.concatenate([np.zeros(kin.closure.size), x - kin.task])
+    n = len(parents)
+    out: list = [None] * n
+    if not n:
+        return out
+    A = np.array([_stack_of(k) for k in parents])
+    nc = parents[0].closure.size
+    rhs = np.zeros((n, A.shape[1]))
+    rhs[:, nc:] = X - np.array([k.task for k in parents])
+    far = np.zeros(n, bool)  # through continue_to
     try:
-        dq = np.linalg.solve(A, rhs)
+        dq = np.linalg.solve(A, rhs[:, :, None])[:, :, 0]
     except np.linalg.LinAlgError:
-        return continue_to(mech, x, kin.q, check_limits=False)
-    move = float(np.max(np.abs(dq))) if dq.size else 0.0
-    if move <= max_step:
-        pred = mech.integrate(kin.q, dq)
-        # raises when there is no assembly
-        new = solve_pose(mech, x, pred, tol=MAP_TOL, max_iter=5, check_workspace=False)
-        if float(np.max(np.abs(mech.difference(pred, new.q)))) <= 0.5 * move + 1e-9:
-            return new
-    return continue_to(mech, x, kin.q, check_limits=False)
+        dq = np.zeros_like(rhs)
+        for k in range(n):
+            try:
+                dq[k] = np.linalg.solve(A[k], rhs[k])
+            except np.linalg.LinAlgError:
+                far[k] = True
+    move = np.max(np.abs(dq), axis=1) if dq.shape[1] else np.zeros(n)
+    near = np.flatnonzero(~far & (move <= max_step))
+    far[:] = True
+    if near.size:
+        Q0 = np.array([parents[k].q for k in near])
+        pred = mech.integrate_many(Q0, dq[near])
+        kins, ok = solve_poses(mech, X[near], pred, tol=MAP_TOL, max_iter=5)
+        for m in np.flatnonzero(~ok).tolist():  # where solve_pose raises (the same test)
+            out[near[m]] = UnreachablePoseError(
+                f"{mech.name}: a grid pose is not reachable from its neighbour", x=X[near[m]]
+            )
+            kins[m] = None
+        got = [m for m, k in enumerate(kins) if k is not None]
+        if got:
+            Qn = np.array([kins[m].q for m in got])
+            corr = np.max(np.abs(mech.difference_many(pred[got], Qn)), axis=1)
+            for m, c in zip(got, corr.tolist(), strict=True):
+                if c <= 0.5 * move[near[m]] + 1e-9:
+                    out[near[m]], far[near[m]] = kins[m], False
+        far[[near[m] for m, k in enumerate(kins) if k is None]] = False
+    for k in np.flatnonzero(far).tolist():
+        try:
+            out[k] = continue_to(mech, X[k], parents[k].q, check_limits=False)
+        except UnreachablePoseError as e:
+            out[k] = e
+    return out
 
 
 class _Classifier:
@@ -502,7 +620,7 @@ def _flood(mech, X, start, kin0, classify, report, tries: int = 2):
     """Flood one slice from ``start`` (configuration ``kin0``), wavefront by wavefront.
 
     Each wavefront holds the poses next to the last one's reached poses; each is solved
-    from one reached neighbour (:func:`_step`), then the wavefront is classified at once.
+    from one reached neighbour (:func:`_steps`), then the wavefront is classified at once.
     Returns ``(status (n0, n1), reached, behind)``: the configurations of the reached
     poses and of the poses found in another working mode (behind a Type 1 locus: a
     second flood from the poses where the working mode changed marks that region).
@@ -523,15 +641,19 @@ def _flood(mech, X, start, kin0, classify, report, tries: int = 2):
                     continue
                 cand[(a, b)] = (i, j)
         cells, kins = [], []
-        for c, parent in cand.items():
+        todo = list(cand)
+        for c in todo:
             attempts[c] += 1
-            try:
-                kins.append(_step(mech, store[parent], X[c], MAX_STEP))
-                cells.append(c)
-            except UnreachablePoseError as e:
-                if "working-mode" in str(e) and not is_behind:
+        Xc = np.array([X[c] for c in todo]).reshape(len(todo), X.shape[-1])
+        results = _steps(mech, [store[cand[c]] for c in todo], Xc, MAX_STEP)
+        for c, res in zip(todo, results, strict=True):
+            if isinstance(res, UnreachablePoseError):
+                if "working-mode" in str(res) and not is_behind:
                     status[c] = _TYPE1
                     attempts[c] = tries
+            else:
+                kins.append(res)
+                cells.append(c)
         report()
         if is_behind:
             for c, k in zip(cells, kins, strict=True):
@@ -572,15 +694,8 @@ def _indicators(mech, kins: dict, shape):
     if not kins:
         return t1, t2, tr
     cells = list(kins)
-    A1 = np.array(
-        [
-            kins[c].jacobian
-            if kins[c].jacobian is not None
-            else np.vstack([kins[c].closure_jacobian, kins[c].task_jacobian])
-            for c in cells
-        ]
-    )
-    A2 = np.array([type2_matrix(mech, kins[c]) for c in cells])
+    A1 = np.array([_stack_of(kins[c]) for c in cells])
+    A2 = type2_matrices(mech, [kins[c] for c in cells])
     v1, v2 = signed_rcond_batch(A1), signed_rcond_batch(A2)
     nc, nt = mech.n_closure, mech.n_task
     E = np.zeros((nc + nt, nt))
@@ -596,36 +711,61 @@ def _indicators(mech, kins: dict, shape):
     return t1, t2, tr
 
 
-def _locus_point(mech, ka: KinematicState, kb: KinematicState, xa, xb) -> KinematicState:
-    """The Type 2 locus pose on the segment between two neighbours of opposite sign."""
-    qa, dqab = ka.q, mech.difference(ka.q, kb.q)
-    memo: dict[float, KinematicState] = {}
+def _locus_points(mech, pairs: Sequence[tuple[KinematicState, KinematicState]]) -> list:
+    """The Type 2 locus pose on the segment between each pair of opposite-sign neighbours.
 
-    def solve(lam: float) -> KinematicState:
-        if lam not in memo:
-            memo[lam] = solve_pose(
-                mech, xa + lam * (xb - xa), mech.integrate(qa, lam * dqab), check_workspace=False
-            )
-        return memo[lam]
+    Per pair ``(ka, kb)``: Brent's method (:func:`crossing.roots.brentq_many`, the pairs'
+    iterations in lockstep) on the indicator along ``x = xa + lam (xb - xa)``, each
+    evaluation a closure solve from ``qa (+) lam (qb (-) qa)`` (the pairs' solves
+    batched by :func:`crossing.kinematics.solve_poses`), then the root solved to
+    round-off. Returns per pair its :class:`KinematicState`, or the
+    :class:`UnreachablePoseError` of a solve that found no assembly.
+    """
+    n = len(pairs)
+    if not n:
+        return []
+    QA = np.array([ka.q for ka, _ in pairs])
+    dQ = mech.difference_many(QA, np.array([kb.q for _, kb in pairs]))
+    XA = np.array([ka.task for ka, _ in pairs])
+    dX = np.array([kb.task for _, kb in pairs]) - XA
+    ends = type2_indicators(mech, [k for pair in pairs for k in pair]).reshape(n, 2)
 
-    fa, fb = type2_indicator(mech, ka), type2_indicator(mech, kb)
+    def solve(idx, lams, **kw) -> list:
+        idx, lam = np.asarray(idx, int), np.asarray(lams, float)[:, None]
+        Q0 = mech.integrate_many(QA[idx], lam * dQ[idx])
+        kins, ok = solve_poses(mech, XA[idx] + lam * dX[idx], Q0, **kw)
+        return [
+            k if good else UnreachablePoseError(f"{mech.name}: no assembly on the locus segment")
+            for k, good in zip(kins, ok.tolist(), strict=True)
+        ]
 
-    def f(lam: float) -> float:
-        if lam == 0.0:
-            return fa
-        if lam == 1.0:
-            return fb
-        return type2_indicator(mech, solve(lam))
+    def f(keys: list[int], lams: list[float]) -> list:
+        out: list = [None] * len(keys)
+        need = []
+        for m, (k, lam) in enumerate(zip(keys, lams, strict=True)):
+            if lam == 0.0 or lam == 1.0:
+                out[m] = float(ends[k, int(lam)])
+            else:
+                need.append(m)
+        if need:
+            kins = solve([keys[m] for m in need], [lams[m] for m in need])
+            good = [m for m, k in zip(need, kins, strict=True) if not isinstance(k, Exception)]
+            vals = type2_indicators(mech, [k for k in kins if not isinstance(k, Exception)])
+            for m, k in zip(need, kins, strict=True):
+                if isinstance(k, Exception):
+                    out[m] = k
+            for m, v in zip(good, vals.tolist(), strict=True):
+                out[m] = v
+        return out
 
-    lam = brentq(f, 0.0, 1.0, xtol=1e-10)
-    return solve_pose(
-        mech,
-        xa + lam * (xb - xa),
-        mech.integrate(qa, lam * dqab),
-        tol=1e-15,
-        max_iter=10,
-        check_workspace=False,
-    )
+    roots = brentq_many(f, [(0.0, 1.0)] * n, xtol=1e-10)
+    found = [k for k, r in enumerate(roots) if not isinstance(r, Exception)]
+    res: list = list(roots)
+    if found:
+        kins = solve(found, [roots[k] for k in found], tol=1e-15, max_iter=10)
+        for k, kin in zip(found, kins, strict=True):
+            res[k] = kin
+    return res
 
 
 def map_mechanism(
@@ -712,6 +852,7 @@ def map_mechanism(
     for k in range(ns):
         ok = status[k] == _OK
         sgn = np.sign(np.nan_to_num(t2[k]))
+        pairs = []  # (cell a, cell b, locus cell) of each sign change, in order
         for di, dj in ((1, 0), (0, 1)):
             A = ok[: n0 - di, : n1 - dj] & ok[di:, dj:]
             flip = A & (sgn[: n0 - di, : n1 - dj] * sgn[di:, dj:] < 0)
@@ -719,26 +860,36 @@ def map_mechanism(
                 i, j = int(i), int(j)
                 ca, cb = (i, j), (i + di, j + dj)
                 cell = ca if abs(t2[k][ca]) <= abs(t2[k][cb]) else cb
-                if locus[(k, *cell)]:
-                    continue
-                ka, kb = all_kins[k][ca], all_kins[k][cb]
-                try:
-                    kl = _locus_point(mech, ka, kb, ka.task, kb.task)
-                    if not abs(type2_indicator(mech, kl)) <= LOCUS_TOL:
-                        continue  # a sign change that is no zero (a jump between modes)
-                    cr = crossability(mech, kl, d, effort_limit)
-                except (CrossingError, np.linalg.LinAlgError):
-                    continue
-                locus[(k, *cell)] = True
-                crossings[(k, *cell)] = cr
-                idx = (k, *cell)
-                grids["a"][idx], grids["b"][idx], grids["c"][idx] = cr.a, cr.b, cr.c
-                if cr.speed_range is not None:
-                    grids["lo"][idx], grids["hi"][idx] = cr.speed_range
-                grids["peak"][idx], grids["best"][idx] = cr.least_peak, cr.best_speed
-                if speed is not None and not cr.tangent:
-                    grids["ref"][idx] = float(np.max(np.abs(cr.efforts_at(speed))))
-                report(k)
+                pairs.append((ca, cb, cell))
+        # per locus cell its first sign change whose crossability can be computed: the
+        # first change of every cell at once, then the next of the cells left, ...
+        results: dict[int, Crossability | None] = {}
+        pending = list(range(len(pairs)))
+        while pending:
+            batch, seen = [], set()
+            for m in pending:
+                if pairs[m][2] not in seen:
+                    seen.add(pairs[m][2])
+                    batch.append(m)
+            kp = [(all_kins[k][pairs[m][0]], all_kins[k][pairs[m][1]]) for m in batch]
+            for m, cr in zip(batch, _crossings(mech, kp, d, effort_limit), strict=True):
+                results[m] = cr
+            done = {pairs[m][2] for m in batch if results[m] is not None}
+            pending = [m for m in pending if m not in results and pairs[m][2] not in done]
+        for m, (_ca, _cb, cell) in enumerate(pairs):
+            cr = results.get(m)
+            if locus[(k, *cell)] or cr is None:
+                continue
+            locus[(k, *cell)] = True
+            crossings[(k, *cell)] = cr
+            idx = (k, *cell)
+            grids["a"][idx], grids["b"][idx], grids["c"][idx] = cr.a, cr.b, cr.c
+            if cr.speed_range is not None:
+                grids["lo"][idx], grids["hi"][idx] = cr.speed_range
+            grids["peak"][idx], grids["best"][idx] = cr.least_peak, cr.best_speed
+            if speed is not None and not cr.tangent:
+                grids["ref"][idx] = float(np.max(np.abs(cr.efforts_at(speed))))
+            report(k)
     wm = WorkspaceMap(
         robot=mech.name,
         task_names=tuple(mech.task_names),
