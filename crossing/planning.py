@@ -20,9 +20,12 @@ from crossing.kinematics import solve_pose
 from crossing.mechanism import ClosedLoopMechanism
 from crossing.path import LinePath
 from crossing.solution import OK, SOLVER_FAILED, Solution
-from crossing.verify import LIMIT_RTOL, limit_excesses
+from crossing.verify import LIMIT_RTOL, binding_limit, limit_excesses
 
-__all__ = ["plan", "METHODS", "build_mechanism"]
+__all__ = ["plan", "METHODS", "BINDS_RTOL", "build_mechanism", "planned_limits"]
+
+BINDS_RTOL = 1e-3
+"""A limit binds when its sampled peak is within this fraction of it (the message says so)."""
 
 
 class _Registry(Mapping):
@@ -98,29 +101,83 @@ def plan(problem, method: str | None = None) -> Solution:
         sol = m.plan(problem, mech, path)
     sol.timings["total"] = time.perf_counter() - t0
     if sol.trajectory is not None:
-        _check_limits(problem, sol, m.plans_limits)
+        _check_limits(problem, sol, planned_limits(problem, m.plans_limits))
     return sol
 
 
-def _check_limits(problem, sol: Solution, plans_limits: bool) -> None:
+def planned_limits(problem, plans_limits: bool) -> frozenset[str]:
+    """The ``limits.*`` keys the problem's method plans against (the others are checked).
+
+    ``limits.effort`` and ``limits.velocity``: every method that plans the limits
+    (``nlp``); ``limits.acceleration``: the time-optimal timing (``nlp.objective =
+    "time"`` on a fixed path); ``limits.jerk``: none (checked and reported only).
+    """
+    if not plans_limits:
+        return frozenset()
+    keys = {"limits.effort", "limits.velocity"}
+    if getattr(problem, "nlp_objective", None) == "time" and problem.nlp_path == "fixed":
+        keys.add("limits.acceleration")
+    return frozenset(keys)
+
+
+def _limits(problem) -> tuple:
+    """(effort, velocity, acceleration, jerk) limits of ``problem`` ((na,) or None)."""
+    return (
+        problem.effort_limit,
+        problem.velocity_limit,
+        getattr(problem, "acceleration_limit", None),
+        getattr(problem, "jerk_limit", None),
+    )
+
+
+def _check_limits(problem, sol: Solution, planned: frozenset[str] | bool) -> None:
     """The limits on the re-sampled motion, against :data:`crossing.verify.LIMIT_RTOL`.
 
-    A method that plans against the limits (``nlp``) and exceeds one beyond the
-    tolerance is not ``ok``: status ``solver_failed``, the trajectory kept as evidence,
-    the message naming the excess; within the tolerance its message names the largest
-    excess and the tolerance. The polynomial laws are fixed by their boundary
-    conditions: the limits are only checked on their samples and reported (a warning).
+    Every ``limits.*`` key set (effort, velocity, acceleration, jerk) is checked on the
+    method's sample grid (the verification grid). A key the method plans against
+    (``planned``, :func:`planned_limits`) exceeded beyond the tolerance makes the plan
+    not ``ok``: status ``solver_failed``, the trajectory kept as evidence, the message
+    naming the excess; within the tolerance its message names the largest excess and the
+    tolerance. A key it does not plan against (the polynomial laws are fixed by their
+    boundary conditions; jerk for every method) is only checked and reported (a
+    warning). The binding limit (largest peak / limit) is ``extra["binding_limit"]``;
+    the message of a method that plans the limits names it when it binds (peak within
+    :data:`BINDS_RTOL` of the limit).
     """
-    excess = limit_excesses(sol.trajectory, problem.effort_limit, problem.velocity_limit)
+    if isinstance(planned, bool):  # the former signature: plans_limits
+        planned = planned_limits(problem, planned)
+    lims = _limits(problem)
+    bind = binding_limit(sol.trajectory, *lims)
+    if bind is not None:
+        sol.extra["binding_limit"] = {
+            "key": bind.key,
+            "actuator": bind.actuator,
+            "peak": bind.peak,
+            "limit": bind.limit,
+            "ratio": bind.ratio,
+        }
+    excess = limit_excesses(sol.trajectory, *lims)
+    checked = [e for e in excess if e.key not in planned]
+    excess = [e for e in excess if e.key in planned]
     beyond = [e for e in excess if e.relative > LIMIT_RTOL]
-    if not plans_limits:
-        for key in dict.fromkeys(e.key for e in beyond):
-            over = ", ".join(e.describe().split(": ", 1)[1] for e in beyond if e.key == key)
-            sol.warnings.append(
-                f"{key} exceeded by the {sol.method} law ({over}; tolerance {LIMIT_RTOL:g}): "
-                "only plan.method = nlp plans against the limits"
-            )
-        return
+    for key in dict.fromkeys(e.key for e in checked if e.relative > LIMIT_RTOL):
+        over = ", ".join(
+            e.describe().split(": ", 1)[1]
+            for e in checked
+            if e.key == key and e.relative > LIMIT_RTOL
+        )
+        who = (
+            "only the time-optimal timing (nlp.objective = time) plans against it"
+            if key == "limits.acceleration"
+            else "no method plans against it yet"
+            if key == "limits.jerk"
+            else "only plan.method = nlp plans against the limits"
+        )
+        sol.warnings.append(
+            f"{key} exceeded by the {sol.method} law ({over}; tolerance {LIMIT_RTOL:g}): {who}"
+        )
+    if bind is not None and planned and bind.ratio >= 1 - BINDS_RTOL:
+        sol.message += f"; binding limit {bind.describe()}"
     if beyond and sol.status == OK:
         sol.status = SOLVER_FAILED
         sol.message += (

@@ -73,7 +73,7 @@ _CACHE_SIZE = 8
 
 
 def _abc(mech, path, s: float, q_guess):
-    """(A, B, C, qp, q, dq/ds) at one ``s``: three effort evaluations of the core.
+    """(A, B, C, qp, q, dq/ds, qpp) at one ``s``: three effort evaluations of the core.
 
     The states are ``(s_d, s_dd) = (0, 0), (0, 1), (1, 0)``. At ``s_d = 0`` the closure
     and task drifts (quadratic in the joint rates) vanish, so the joint acceleration of
@@ -90,7 +90,8 @@ def _abc(mech, path, s: float, q_guess):
         st = MotionState(x=x, xd=xd, xdd=xdd, q=kin.q, qd=qd, qdd=qdd, kin=kin)
         out.append(efforts(mech, st).tau)
     c0, ca, cb = out
-    return ca - c0, cb - c0, c0, dq[mech.actuated_indices], kin.q, dq
+    act = mech.actuated_indices
+    return ca - c0, cb - c0, c0, dq[act], kin.q, dq, qdd_b[act]
 
 
 def crossing_grid(
@@ -134,14 +135,14 @@ def path_coefficients(
     """
     t0 = time.perf_counter()
     n1, na = len(s), mech.n_act
-    A, B, C, QP = (np.zeros((n1, na)) for _ in range(4))
+    A, B, C, QP, QPP = (np.zeros((n1, na)) for _ in range(5))
     q, dq, s_prev = None, None, None
     solves = 0
     for k, sk in enumerate(s):
         if k == k_star:
             continue
         guess = None if q is None else q + dq * (float(sk) - s_prev)  # tangent predictor
-        A[k], B[k], C[k], QP[k], q, dq = _abc(mech, path, float(sk), guess)
+        A[k], B[k], C[k], QP[k], q, dq, QPP[k] = _abc(mech, path, float(sk), guess)
         s_prev = float(sk)
         solves += 1
     cond = None
@@ -151,7 +152,7 @@ def path_coefficients(
         qg = kin.q
         g = []
         for sj in (ss - h, ss + h, ss - 2 * h, ss + 2 * h):
-            a_, b_, c_, _, _, _ = _abc(mech, path, sj, qg)
+            a_, b_, c_, _, _, _, _ = _abc(mech, path, sj, qg)
             g.append((sj - ss) * np.array([a_, b_, c_]))
         solves += 5
         gm, gp, gm2, gp2 = g
@@ -161,7 +162,11 @@ def path_coefficients(
         A[k_star] = dg[0] + 2 * g0[1]
         B[k_star] = dg[1]
         C[k_star] = dg[2]
-        QP[k_star] = joint_velocity(kin, path.tangent(ss))[mech.actuated_indices]
+        dq_star = joint_velocity(kin, path.tangent(ss))  # the task Jacobian is regular at s*
+        QP[k_star] = dq_star[mech.actuated_indices]
+        QPP[k_star] = joint_acceleration(mech, kin, dq_star, path.curvature(ss))[
+            mech.actuated_indices
+        ]
         cond = (float(condition.a), float(condition.b), float(condition.c))
     return PathCoefficients(
         s=np.asarray(s, float),
@@ -169,6 +174,7 @@ def path_coefficients(
         B=B,
         C=C,
         qp=QP,
+        qpp=QPP,
         k_star=k_star,
         condition=cond,
         n_pose_solves=solves,
@@ -274,10 +280,14 @@ def _path_key(problem, mech, path) -> tuple:
     )
 
 
-def _violation(traj, effort_limit, velocity_limit) -> tuple[float, float]:
+def _violation(traj, effort_limit, velocity_limit, acceleration_limit=None) -> tuple[float, float]:
     """(largest excess over the limits [limit units], largest relative excess [-]), >= 0."""
     viol, rel = 0.0, 0.0
-    for values, lim in ((traj.tau, effort_limit), (traj.qd, velocity_limit)):
+    for values, lim in (
+        (traj.tau, effort_limit),
+        (traj.qd, velocity_limit),
+        (traj.qdd, acceleration_limit),
+    ):
         if lim is None:
             continue
         lim = np.asarray(lim, float)
@@ -294,7 +304,7 @@ def _shrink(values: np.ndarray, lim) -> np.ndarray:
 
 
 def plan_time_optimal(problem, mech, path, n_grid: int = DEFAULT_GRID, grading: float = GRADING):
-    """Minimum-time rest-to-rest timing of a fixed path under the effort (and rate) limits.
+    """Minimum-time rest-to-rest timing of a fixed path under effort, rate, acceleration limits.
 
     Through the Type 2 crossing with the crossing condition met (see the module
     docstring). The law is re-sampled by the core on ``problem.samples`` instants plus the
@@ -303,7 +313,9 @@ def plan_time_optimal(problem, mech, path, n_grid: int = DEFAULT_GRID, grading: 
 
     Args:
         problem: the problem (``effort_limit`` (na,) [N m or N], optional
-            ``velocity_limit`` (na,) [rad/s or m/s], ``samples``).
+            ``velocity_limit`` (na,) [rad/s or m/s], optional ``acceleration_limit``
+            (na,) [rad/s^2 or m/s^2]: ``|dq/ds s_dd + d2q/ds2 s_d^2|`` bounded at every
+            grid point, ``samples``).
         mech: its mechanism.
         path: the path x(s), s in [0, 1].
         n_grid: number of stages of the path grid (``s*`` included).
@@ -338,6 +350,8 @@ def plan_time_optimal(problem, mech, path, n_grid: int = DEFAULT_GRID, grading: 
     timings["coefficients"] = time.perf_counter() - t0
     eff, vel = problem.effort_limit, problem.velocity_limit
     lim_e, lim_v = np.asarray(eff, float), None if vel is None else np.asarray(vel, float)
+    acc = getattr(problem, "acceleration_limit", None)
+    lim_a = None if acc is None else np.asarray(acc, float)
     extra = {
         "objective": "time",
         "path": "fixed",
@@ -352,7 +366,7 @@ def plan_time_optimal(problem, mech, path, n_grid: int = DEFAULT_GRID, grading: 
     # the limits hold at the grid points; between them the re-sampled efforts may exceed
     # them slightly: tighten the bounds by the measured ratio and re-solve
     while True:
-        res = solve_topp(co, lim_e, lim_v)
+        res = solve_topp(co, lim_e, lim_v, acceleration_limit=lim_a)
         solve_s += res.solve_time
         head = (
             f"nlp (time, fixed path): TOPP-RA on {len(co.s) - 1} stages in {solve_s * 1e3:.1f} ms"
@@ -366,6 +380,10 @@ def plan_time_optimal(problem, mech, path, n_grid: int = DEFAULT_GRID, grading: 
             lims = f"limits.effort = {np.array2string(np.asarray(eff), precision=4)}"
             if vel is not None:
                 lims += f" with limits.velocity = {np.array2string(np.asarray(vel), precision=4)}"
+            if acc is not None:
+                lims += (
+                    f" with limits.acceleration = {np.array2string(np.asarray(acc), precision=4)}"
+                )
             return refused(
                 "nlp",
                 "infeasible",
@@ -389,13 +407,15 @@ def plan_time_optimal(problem, mech, path, n_grid: int = DEFAULT_GRID, grading: 
             msg = f"{head}; law refused: {e}"
             return refused("nlp", "invalid_motion", msg, crossing_time=ts, **kw)
         t_ver += time.perf_counter() - t0
-        viol, rel = _violation(traj, eff, vel)
+        viol, rel = _violation(traj, eff, vel, acc)
         if rel <= REFINE_RTOL or refinements >= REFINE_MAX:
             break
         refinements += 1
         lim_e = lim_e * _shrink(traj.tau, eff)
         if vel is not None:
             lim_v = lim_v * _shrink(traj.qd, vel)
+        if acc is not None:
+            lim_a = lim_a * _shrink(traj.qdd, acc)
     t0 = time.perf_counter()
     residual = None
     locus: list[float] = []
@@ -413,6 +433,7 @@ def plan_time_optimal(problem, mech, path, n_grid: int = DEFAULT_GRID, grading: 
         crossing_residual=residual,
         peak_effort=traj.peak_effort.tolist(),
         peak_velocity=np.max(np.abs(traj.qd), axis=0).tolist(),
+        peak_acceleration=np.max(np.abs(traj.qdd), axis=0).tolist(),
         effort_integral=traj.effort_integral,
     )
     peak = ", ".join(f"{v:.4g}" for v in traj.peak_effort)

@@ -45,6 +45,8 @@ class PathCoefficients:
             [N m s^2] and the constant [N m] (N for prismatic actuators); at ``k_star``
             the coefficients of the finite limit of the efforts.
         qp: (N+1, na) actuated joint rates per unit path rate ``dq_act/ds`` [rad or m].
+        qpp: (N+1, na) ``d2q_act/ds2`` [rad or m] (the actuated joint acceleration is
+            ``qp u + qpp x``), or None (no acceleration limit can be imposed).
         k_star: index of the crossing in ``s`` (None: no crossing).
         condition: (a, b, c) of the crossing condition ``a u + b x + c = 0`` (None: none).
         n_pose_solves: closure solves used.
@@ -60,6 +62,7 @@ class PathCoefficients:
     condition: tuple[float, float, float] | None
     n_pose_solves: int = 0
     build_time: float = 0.0
+    qpp: np.ndarray | None = None
 
     def efforts(self, u: np.ndarray, x: np.ndarray) -> np.ndarray:
         """(N+1, na) efforts for (N+1,) accelerations ``u`` and squared rates ``x``."""
@@ -92,8 +95,12 @@ class ToppResult:
     stats: dict = field(default_factory=dict)
 
 
-def _stage_rows(co: PathCoefficients, effort_limit: np.ndarray):
-    """Rows ``a u + b x + c <= g`` at each grid point (N+1, m) for m = 2 na + 2."""
+def _stage_rows(co: PathCoefficients, effort_limit: np.ndarray, acceleration_limit=None):
+    """Rows ``a u + b x + c <= g`` at each grid point (N+1, m) for m = 2 na + 2.
+
+    With ``acceleration_limit`` (na,) [rad/s^2 or m/s^2], 2 na more rows
+    ``+-(qp u + qpp x) <= L_acc`` (m = 4 na + 2), after the crossing rows.
+    """
     lim = np.asarray(effort_limit, float)
     a = np.hstack([co.A, -co.A])
     b = np.hstack([co.B, -co.B])
@@ -111,6 +118,14 @@ def _stage_rows(co: PathCoefficients, effort_limit: np.ndarray):
         ce[k] = [cc / sc, -cc / sc]
         ge[k] = EQ_TOL
     a, b, c, g = (np.hstack(p) for p in ((a, ae), (b, be), (c, ce), (g, ge)))
+    if acceleration_limit is not None:
+        if co.qpp is None:
+            raise ValueError("acceleration limits need PathCoefficients.qpp")
+        la = np.asarray(acceleration_limit, float)
+        a = np.hstack([a, co.qp, -co.qp])
+        b = np.hstack([b, co.qpp, -co.qpp])
+        c = np.hstack([c, np.zeros((len(co.s), 2 * len(la)))])
+        g = np.hstack([g, np.tile(np.concatenate([la, la]), (len(co.s), 1))])
     # positive row scaling leaves each constraint unchanged and keeps the LPs conditioned
     sc = np.maximum(np.maximum(np.abs(a), np.abs(b)), np.maximum(np.abs(c), np.abs(g)))
     sc[sc == 0] = 1.0
@@ -202,11 +217,14 @@ class _Bounds:
     x_lo: np.ndarray  # (N+1,) smallest such x (>= 0)
 
 
-def _pair_columns(na: int) -> tuple[np.ndarray, np.ndarray]:
+def _pair_columns(na: int, acceleration: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Columns of the interpolated rows that are +- the same quantity (see _stage_rows)."""
-    m = 2 * na + 2
+    m = 2 * na + 2 + (2 * na if acceleration else 0)
     one = np.concatenate([np.arange(na), [2 * na]])
     two = np.concatenate([np.arange(na, 2 * na), [2 * na + 1]])
+    if acceleration:
+        one = np.concatenate([one, 2 * na + 2 + np.arange(na)])
+        two = np.concatenate([two, 3 * na + 2 + np.arange(na)])
     return np.concatenate([one, one + m]), np.concatenate([two, two + m])
 
 
@@ -337,6 +355,7 @@ def solve_topp(
     effort_limit: np.ndarray,
     velocity_limit: np.ndarray | None = None,
     backend: str = "exact",
+    acceleration_limit: np.ndarray | None = None,
 ) -> ToppResult:
     """Time-optimal rest-to-rest ``x(s) = s_d^2`` on the grid of ``co`` under the limits.
 
@@ -346,14 +365,17 @@ def solve_topp(
         velocity_limit: (na,) bounds of the actuated joint rates [rad/s or m/s], or None.
         backend: controllable sets by "exact" 2D LPs in closed form (pairs of rows,
             vectorised) or by "toppra"'s Seidel LP solver (the cross-check).
+        acceleration_limit: (na,) bounds of the actuated joint accelerations
+            ``|qp u + qpp x|`` [rad/s^2 or m/s^2] at every grid point, or None.
     """
     if backend == "toppra":
         _toppra()  # import outside the timed solve
     t0 = time.perf_counter()
     s = co.s
-    a, b, c, g = _interpolated(*_stage_rows(co, effort_limit), s)
+    a, b, c, g = _interpolated(*_stage_rows(co, effort_limit, acceleration_limit), s)
     xb = _xbound(co, velocity_limit)
-    bd = _bounds(a, b, c, g, xb, _pair_columns(co.A.shape[1]))
+    pairs = _pair_columns(co.A.shape[1], acceleration_limit is not None)
+    bd = _bounds(a, b, c, g, xb, pairs)
     t_rows = time.perf_counter() - t0
     rows = (_finite_rows(bd.al_lo[:-1], bd.be_lo[:-1]), _finite_rows(bd.al_hi[:-1], bd.be_hi[:-1]))
     if backend == "exact":

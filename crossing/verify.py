@@ -16,15 +16,35 @@ from crossing.kinematics import motion_state
 from crossing.mechanism import ClosedLoopMechanism
 from crossing.trajectory import Trajectory
 
-__all__ = ["LIMIT_RTOL", "LimitExcess", "Verification", "limit_excesses", "verify_trajectory"]
+__all__ = [
+    "LIMIT_KEYS",
+    "LIMIT_RTOL",
+    "BindingLimit",
+    "LimitExcess",
+    "Verification",
+    "binding_limit",
+    "joint_jerk",
+    "limit_excesses",
+    "limit_values",
+    "verify_trajectory",
+]
 
 LIMIT_RTOL = 1e-4
-"""The tolerance on ``limits.effort`` and ``limits.velocity``, relative to each limit: the
-one place it is set. A plan whose re-sampled peak |tau| or |qd| of an actuator exceeds
+"""The tolerance on ``limits.effort``, ``limits.velocity``, ``limits.acceleration`` and
+``limits.jerk``, relative to each limit: the one place it is set. A plan whose re-sampled
+peak |tau|, |qd|, |qdd| or |qddd| of an actuator exceeds
 its limit by more than this fraction of it is never ``ok`` (:func:`crossing.planning.plan`
 says so); within it, the plan's message names the excess and the tolerance. The
 time-optimal timing re-solves with tightened bounds until its re-sampled peaks are
 within it (``crossing.time_optimal.REFINE_RTOL``, the same value)."""
+
+LIMIT_KEYS: tuple[str, ...] = (
+    "limits.effort",
+    "limits.velocity",
+    "limits.acceleration",
+    "limits.jerk",
+)
+"""The drive limits, in the order they are checked and reported."""
 
 
 @dataclass(frozen=True)
@@ -32,9 +52,10 @@ class LimitExcess:
     """An actuator's peak over its limit.
 
     Attributes:
-        key: ``limits.effort`` or ``limits.velocity``.
+        key: one of :data:`LIMIT_KEYS`.
         actuator: the actuator's name.
-        peak: the sampled peak |tau| [N m or N] or |qd| [rad/s or m/s].
+        peak: the sampled peak |tau| [N m or N], |qd| [rad/s or m/s], |qdd| [rad/s^2 or
+            m/s^2] or |qddd| [rad/s^3 or m/s^3].
         limit: the limit [same unit].
         relative: ``(peak - limit) / limit`` [-], > 0.
     """
@@ -53,28 +74,136 @@ class LimitExcess:
         )
 
 
+def joint_jerk(traj: Trajectory) -> np.ndarray:
+    """(N, na) actuated joint jerk [rad/s^3 or m/s^3] of a sampled motion.
+
+    The time derivative of the sampled ``qdd`` by second-order finite differences on the
+    trajectory's own (possibly non-uniform) time grid (:func:`numpy.gradient`): the
+    verification grid is the sample grid. A law whose acceleration jumps (the
+    time-optimal law, piecewise-constant ``s_dd``) has an unbounded jerk; its sampled
+    jerk is then of the order of the jump over the sample spacing, which is what a drive
+    sees at that rate. Fewer than 3 samples: zeros.
+    """
+    qdd = np.asarray(traj.qdd, float)
+    t = np.asarray(traj.t, float)
+    if len(t) < 3:
+        return np.zeros_like(qdd)
+    return np.gradient(qdd, t, axis=0, edge_order=2)
+
+
+def limit_values(traj: Trajectory) -> dict[str, np.ndarray]:
+    """The sampled quantity bounded by each of :data:`LIMIT_KEYS`: key -> (N, na)."""
+    return {
+        "limits.effort": np.asarray(traj.tau, float),
+        "limits.velocity": np.asarray(traj.qd, float),
+        "limits.acceleration": np.asarray(traj.qdd, float),
+        "limits.jerk": joint_jerk(traj),
+    }
+
+
+def _limits_of(
+    effort_limit, velocity_limit, acceleration_limit, jerk_limit
+) -> dict[str, np.ndarray | None]:
+    return dict(
+        zip(LIMIT_KEYS, (effort_limit, velocity_limit, acceleration_limit, jerk_limit), strict=True)
+    )
+
+
 def limit_excesses(
-    traj: Trajectory, effort_limit: np.ndarray | None, velocity_limit: np.ndarray | None
+    traj: Trajectory,
+    effort_limit: np.ndarray | None,
+    velocity_limit: np.ndarray | None,
+    acceleration_limit: np.ndarray | None = None,
+    jerk_limit: np.ndarray | None = None,
 ) -> list[LimitExcess]:
     """Every actuator whose sampled peak exceeds its limit (any excess), largest first.
 
     Args:
-        traj: the sampled motion (``tau``, ``qd`` (N, na)).
+        traj: the sampled motion (``tau``, ``qd``, ``qdd`` (N, na); the jerk from
+            :func:`joint_jerk`).
         effort_limit: (na,) ``limits.effort`` [N m or N], or None.
         velocity_limit: (na,) ``limits.velocity`` [rad/s or m/s], or None.
+        acceleration_limit: (na,) ``limits.acceleration`` [rad/s^2 or m/s^2], or None.
+        jerk_limit: (na,) ``limits.jerk`` [rad/s^3 or m/s^3], or None.
     """
+    lims = _limits_of(effort_limit, velocity_limit, acceleration_limit, jerk_limit)
+    if all(v is None for v in lims.values()):
+        return []
+    vals = limit_values(traj) if jerk_limit is not None else None
     out = []
-    for key, lim, values in (
-        ("limits.effort", effort_limit, traj.tau),
-        ("limits.velocity", velocity_limit, traj.qd),
-    ):
+    for key, lim in lims.items():
         if lim is None:
             continue
-        peak = np.max(np.abs(np.asarray(values, float)), axis=0)
+        values = vals[key] if vals is not None else _cheap(traj, key)
+        peak = np.max(np.abs(values), axis=0)
         for name, p, v in zip(traj.actuator_names, peak, np.asarray(lim, float), strict=True):
             if p > v:
                 out.append(LimitExcess(key, name, float(p), float(v), float((p - v) / v)))
     return sorted(out, key=lambda e: -e.relative)
+
+
+def _cheap(traj: Trajectory, key: str) -> np.ndarray:
+    """The sampled values of ``key`` without the jerk's differences."""
+    return np.asarray(
+        {"limits.effort": traj.tau, "limits.velocity": traj.qd, "limits.acceleration": traj.qdd}[
+            key
+        ],
+        float,
+    )
+
+
+@dataclass(frozen=True)
+class BindingLimit:
+    """The limit nearest to binding: the largest sampled peak / limit over keys, actuators.
+
+    Attributes:
+        key: one of :data:`LIMIT_KEYS`.
+        actuator: the actuator's name.
+        peak: its sampled peak [the limit's unit].
+        limit: the limit [same unit].
+        ratio: ``peak / limit`` [-] (1: the limit binds; > 1: exceeded).
+    """
+
+    key: str
+    actuator: str
+    peak: float
+    limit: float
+    ratio: float
+
+    def describe(self) -> str:
+        """``limits.effort q1: peak 0.3435 = 1 x limit``."""
+        return (
+            f"{self.key} {self.actuator}: peak {self.peak:.4g} = {self.ratio:.4g} x limit "
+            f"{self.limit:.4g}"
+        )
+
+
+def binding_limit(
+    traj: Trajectory,
+    effort_limit: np.ndarray | None,
+    velocity_limit: np.ndarray | None,
+    acceleration_limit: np.ndarray | None = None,
+    jerk_limit: np.ndarray | None = None,
+) -> BindingLimit | None:
+    """The :class:`BindingLimit` of ``traj`` under the given limits (None: no limit set).
+
+    Args: as :func:`limit_excesses`.
+    """
+    lims = _limits_of(effort_limit, velocity_limit, acceleration_limit, jerk_limit)
+    if all(v is None for v in lims.values()):
+        return None
+    vals = limit_values(traj) if jerk_limit is not None else None
+    best = None
+    for key, lim in lims.items():
+        if lim is None:
+            continue
+        values = vals[key] if vals is not None else _cheap(traj, key)
+        peak = np.max(np.abs(values), axis=0)
+        for name, p, v in zip(traj.actuator_names, peak, np.asarray(lim, float), strict=True):
+            r = float(p / v)
+            if best is None or r > best.ratio:
+                best = BindingLimit(key, name, float(p), float(v), r)
+    return best
 
 
 @dataclass(frozen=True)

@@ -478,9 +478,9 @@ def test_valid_keys_five_bar():
         "timing.crossing_speed", "plan.method", "plan.samples", "plan.payload", "nlp.objective",
         "nlp.path",
         "nlp.nodes", "nlp.enforce_crossing", "nlp.crossing_point", "limits.effort",
-        "limits.velocity",
+        "limits.velocity", "limits.acceleration", "limits.jerk",
     } <= set(keys)  # fmt: skip
-    assert len(keys) == 2 + 1 + len(DEFAULTS) + 3 + 3 + 3 + 5 + 2
+    assert len(keys) == 2 + 1 + len(DEFAULTS) + 3 + 3 + 3 + 5 + 4
     by_key = dict(line.split(": ", 1) for line in lines)
     assert "[s]" in by_key["timing.duration"] and "required" in by_key["timing.duration"]
     assert "[kg]" in by_key["robot.m1"] and "2.81" in by_key["robot.m1"]

@@ -33,6 +33,8 @@ A problem file has these sections (every key is also a ``--set`` dot key; see
     [limits]
     effort = 5.0                      # one bound for all actuators, or one per actuator
     velocity = [3.0, 3.0]
+    acceleration = 50.0               # [rad/s^2 or m/s^2]
+    jerk = 5000.0                     # [rad/s^3 or m/s^3]
 
 Physical bounds (checked at load, before any model is built; the message names the key
 and the bound). Robot parameters are bounded by their unit
@@ -45,9 +47,10 @@ within 1e6; the robot's own checks (a length > 0, ...) come on top. The other ke
 [1e-6, 1e3] 1/s; ``plan.samples`` in [11, 100000] (one pose solve per sample: about a
 minute at the maximum); ``nlp.nodes`` in [4, 1000] (the NLP's memory: about 1.4 GB at
 the maximum); ``limits.effort`` in [1e-6, 1e6] N m or N; ``limits.velocity`` in
-[1e-6, 1e4] rad/s or m/s; ``path.start``, ``path.end``, ``nlp.crossing_point`` within
-1e3 m or rad per coordinate. The shipped problems are far inside (a factor of 10 on
-every robot parameter, 2 on the angles).
+[1e-6, 1e4] rad/s or m/s; ``limits.acceleration`` in [1e-6, 1e6] rad/s^2 or m/s^2;
+``limits.jerk`` in [1e-6, 1e9] rad/s^3 or m/s^3; ``path.start``, ``path.end``,
+``nlp.crossing_point`` within 1e3 m or rad per coordinate. The shipped problems are far
+inside (a factor of 10 on every robot parameter, 2 on the angles).
 
 ``timing.crossing_time = none`` (the default) means one thing: the crossing instant is
 not fixed. ``plan.method = "nlp"`` then chooses it (a decision variable);
@@ -170,6 +173,10 @@ class Problem:
         effort_limit: bound per actuator, shape ``(n_actuators,)`` [N m or N], or None.
         velocity_limit: bound per actuator, shape ``(n_actuators,)`` [rad/s or m/s], or
             None.
+        acceleration_limit: bound per actuator, shape ``(n_actuators,)`` [rad/s^2 or
+            m/s^2], or None.
+        jerk_limit: bound per actuator, shape ``(n_actuators,)`` [rad/s^3 or m/s^3], or
+            None.
         data: the validated nested dict (read-only): every section and key, defaults
             filled, unset optional keys as None, arrays as tuples of floats. It is a valid
             ``source`` of :func:`load_problem`.
@@ -195,6 +202,8 @@ class Problem:
     nlp_crossing_point: np.ndarray | None
     effort_limit: np.ndarray | None
     velocity_limit: np.ndarray | None
+    acceleration_limit: np.ndarray | None
+    jerk_limit: np.ndarray | None
     data: Mapping[str, Any]
     _given: Mapping[str, Any] = field(default_factory=dict, repr=False)
     _spec: RobotSpec | None = field(default=None, repr=False)
@@ -332,6 +341,8 @@ def _make(
         ),
         effort_limit=_limit(data["limits"]["effort"], n_act),
         velocity_limit=_limit(data["limits"]["velocity"], n_act),
+        acceleration_limit=_limit(data["limits"]["acceleration"], n_act),
+        jerk_limit=_limit(data["limits"]["jerk"], n_act),
         data=data,
         _given=given,
         _spec=spec,

@@ -26,10 +26,12 @@ from crossing.problem.keys import (
 )
 
 __all__ = [
+    "ACCELERATION_BOUNDS",
     "CROSSING_MARGIN",
     "CROSSING_SPEED_BOUNDS",
     "DURATION_BOUNDS",
     "EFFORT_BOUNDS",
+    "JERK_BOUNDS",
     "MAX_NODES",
     "MAX_SAMPLES",
     "METHODS",
@@ -96,6 +98,10 @@ EFFORT_BOUNDS: tuple[float, float] = (1e-6, 1e6)
 """Each bound of ``limits.effort`` [N m or N]."""
 VELOCITY_BOUNDS: tuple[float, float] = (1e-6, 1e4)
 """Each bound of ``limits.velocity`` [rad/s or m/s]."""
+ACCELERATION_BOUNDS: tuple[float, float] = (1e-6, 1e6)
+"""Each bound of ``limits.acceleration`` [rad/s^2 or m/s^2]."""
+JERK_BOUNDS: tuple[float, float] = (1e-6, 1e9)
+"""Each bound of ``limits.jerk`` [rad/s^3 or m/s^3]."""
 PAYLOAD_BOUNDS: tuple[float, float] = (0.0, 1e4)
 """Each end of ``plan.payload`` [kg]."""
 
@@ -224,6 +230,29 @@ def sections(
                 positive=True,
                 bounds=VELOCITY_BOUNDS,
                 names=acts,
+            ),
+            "acceleration": Key(
+                "limit",
+                unit="rad/s^2 or m/s^2",
+                default=None,
+                nullable=True,
+                positive=True,
+                bounds=ACCELERATION_BOUNDS,
+                names=acts,
+                note="actuated joint acceleration; checked on the sample grid of every "
+                'method, planned against by nlp.objective = "time" (fixed path)',
+            ),
+            "jerk": Key(
+                "limit",
+                unit="rad/s^3 or m/s^3",
+                default=None,
+                nullable=True,
+                positive=True,
+                bounds=JERK_BOUNDS,
+                names=acts,
+                note="actuated joint jerk, by finite differences of the sampled "
+                "acceleration; checked on the sample grid of every method (no method "
+                "plans against it yet)",
             ),
         },
     }
