@@ -20,6 +20,8 @@ OUTPUT_FILES = {
     "simulate": ("out", "plot"),
     "design": ("out", "plot", "csv"),
     "sweep": ("out", "plot"),
+    "map": ("out", "plot"),
+    "check": ("plot",),
     "animate": ("out",),
 }
 """Per verb, the flags that name output FILES (checked before any work; a new verb that

@@ -49,7 +49,12 @@ import numpy as np
 from crossing import _pin
 from crossing.errors import ModelError
 from crossing.loaders.inertia import ModelWarning, implausible, inertia_error
-from crossing.loaders.mjcf_compile import compile_options, keyframe, resolve_defaults
+from crossing.loaders.mjcf_compile import (
+    compile_options,
+    euler_to_quat,
+    keyframe,
+    resolve_defaults,
+)
 from crossing.loaders.model_bytes import quiet_c_stderr, read_model_bytes
 
 __all__ = ["ModelFile", "read_model_file", "WRAPPER", "PARSED_SIZE", "check_bodies"]
@@ -157,15 +162,44 @@ def _rpy_R(r: np.ndarray) -> np.ndarray:
     return Rz @ Ry @ Rx
 
 
+MAX_DEPTH = 500
+"""Deepest element nesting of a model file read (a robot's tree is tens of levels)."""
+
+
 def _parse(path: Path, data: bytes) -> ET.Element:
+    """The XML tree of ``data``, nesting at most :data:`MAX_DEPTH` (counted while parsing)."""
+    parser = ET.XMLPullParser(events=("start", "end"))
+    depth, root = 0, None
     try:
-        return ET.fromstring(data)
+        for k in range(0, len(data), 1 << 16):
+            parser.feed(data[k : k + (1 << 16)])
+            for event, el in parser.read_events():
+                if event == "start":
+                    depth += 1
+                    root = el if root is None else root
+                    if depth > MAX_DEPTH:
+                        raise ModelError(
+                            f"robot.model: {path.name} nests elements deeper than {MAX_DEPTH} "
+                            "levels; a robot model is tens of levels deep: fix the file",
+                            key="robot.model",
+                            value=str(path),
+                        )
+                else:
+                    depth -= 1
+        parser.close()
     except ET.ParseError as e:
         raise ModelError(
             f"robot.model: {path.name} is not valid XML ({e}); fix the file",
             key="robot.model",
             value=str(path),
         ) from None
+    if root is None:
+        raise ModelError(
+            f"robot.model: {path.name} is empty; name an MJCF or URDF file",
+            key="robot.model",
+            value=str(path),
+        )
+    return root
 
 
 def _check_overrides(overrides: Mapping[str, Any], bodies: Mapping[str, Any]) -> None:
@@ -280,11 +314,11 @@ def _mjcf_bodies(root: ET.Element) -> dict[str, dict[str, Any]]:
         inn = body.find("inertial")
         if inn is None:
             continue
-        for attr in ("euler", "axisangle", "xyaxes", "zaxis"):
+        for attr in ("xyaxes", "zaxis"):  # euler, axisangle: already made quat
             if inn.get(attr) is not None:
                 raise ModelError(
                     f"robot.model: the <inertial> of body {name!r} is oriented by {attr!r}; "
-                    "write it with quat=... or fullinertia=... instead",
+                    "write it with quat=..., euler=... or fullinertia=... instead",
                     key="robot.model",
                 )
         if inn.get("fullinertia") is not None:
@@ -335,8 +369,11 @@ def _fixed_bodies(model, names) -> frozenset:
     return frozenset(b for b in names if parents.get(b, 0) == 0)
 
 
-def _mjcf_equalities(root, wb, path: Path) -> list[tuple[str, str, tuple[str, str] | None]]:
-    """(name, kind, (site1, site2) or None) of each equality; body-form names rewritten.
+def _mjcf_equalities(root, wb, path: Path) -> list[tuple]:
+    """(name, kind, (site1, site2) or None, weld relpose or None) of each equality.
+
+    Body-form names are rewritten (``world`` or no ``body2``: the wrapper body); a weld's
+    ``relpose`` with a non-zero quaternion is ``(body1, body2, pos, R)``.
 
     A site-form constraint is given to Pinocchio as the body form on the sites' bodies
     (so it reads one constraint there); its anchors are the sites (set after the read).
@@ -404,7 +441,12 @@ def _mjcf_equalities(root, wb, path: Path) -> list[tuple[str, str, tuple[str, st
                 )
         if e.tag == "connect" and sites is None:
             _floats(e.get("anchor"), 3, f"anchor of {label}")
-        eq.append((e.get("name") or f"{e.tag}{i + 1}", e.tag, sites))
+        rel = None
+        if e.tag == "weld" and sites is None and e.get("relpose") is not None:
+            rp = _floats(e.get("relpose"), 7, f"relpose of {label} in {path.name}")
+            if np.any(rp[3:] != 0):  # MuJoCo: a zero quaternion means "as at qpos0"
+                rel = (e.get("body1"), e.get("body2"), rp[:3], _quat_R(rp[3:]))
+        eq.append((e.get("name") or f"{e.tag}{i + 1}", e.tag, sites, rel))
     return eq
 
 
@@ -418,6 +460,7 @@ def _read_mjcf(path: Path, data: bytes, overrides: Mapping[str, Mapping[str, Any
         )
     opts = compile_options(root, path.name)
     resolve_defaults(root, path.name)
+    euler_to_quat(root, opts, path.name)
     wb = root.find("worldbody")
     if wb is None or wb.find("body") is None:
         raise ModelError(f"robot.model: {path.name} has no <body> under <worldbody>")
@@ -502,11 +545,15 @@ def _read_mjcf(path: Path, data: bytes, overrides: Mapping[str, Mapping[str, Any
     _pin.set_position_limits(model, lo, up)  # Pinocchio shifts ranges by the joint's ref
     oM = _pin.joint_placements(model, model.createData(), q0)
     closures = []
-    for (name, kind, sites), (k2, j1, M1, j2, _M2) in zip(order, cons, strict=True):
+    for (name, kind, sites, rel), (k2, j1, M1, j2, _M2) in zip(order, cons, strict=True):
         assert kind == k2
         if sites is not None:  # the two sites coincide (MuJoCo's site form)
             j1, M1 = _pin.frame_in_joint(model, sites[0])
             j2, M2 = _pin.frame_in_joint(model, sites[1])
+        elif rel is not None:  # body2's pose in body1's frame is relpose
+            j1, M1 = _pin.frame_in_joint(model, rel[0])
+            j2, P2 = _pin.frame_in_joint(model, rel[1])
+            M2 = P2 * _pin.se3(rel[3], rel[2]).inverse()
         else:
             M2 = oM[j2].inverse() * oM[j1] * M1  # second anchor where the first is, at qpos0
         closures.append((name, kind, j1, M1, j2, M2))

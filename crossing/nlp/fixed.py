@@ -25,8 +25,10 @@ exist) is built once and kept in :data:`SOLVER_CACHE` for the process, so only t
 plan of a structure pays for building it.
 
 Scaling: effort rows are divided per actuator by a reference (the limit for limit rows,
-the warm start's peak for the ``"peak"`` epigraph rows), the ``"effort"`` objective by
-its value at the warm start and ``"time"`` by the initial duration. The ``"peak"``
+the warm start's peak for the ``"peak"`` epigraph rows), the ``"effort"`` objective
+``integral sum_i w_i tau_i^2`` (per-actuator weights ``w_i`` from ``nlp.effort_weights``,
+``limits.effort`` or the warm law's peaks: :mod:`crossing.nlp.effort_weights`) by its
+value at the warm start and ``"time"`` by the initial duration. The ``"peak"``
 objective stays the plain ``max_i max_t |tau_i|`` over all actuators (scaling the rows
 does not change it): with mixed units (PAMINSA: about 310 N on ``qv``, tens of N m on
 the others) it is the peak of the largest actuator, and the others are only bounded by
@@ -36,125 +38,21 @@ the others) it is the peak of the largest actuator, and the others are only boun
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 
-from crossing.nlp.fixed_graph import IPOPT_OPTIONS, _build, _Built
-from crossing.nlp.path_model import PathDynamics
+from crossing.nlp.effort_weights import effort_weights
+from crossing.nlp.fixed_graph import _build, _Built
+from crossing.nlp.fixed_setup import FixedPathSetup, structure_key
 from crossing.nlp.result import NlpResult
 from crossing.nlp.spline import TwoSegmentLaw, basis, gauss_nodes
 
-__all__ = [
-    "FixedPathSetup",
-    "FixedPathSolver",
-    "solve_fixed_path",
-    "StructureKey",
-    "structure_key",
-    "SOLVER_CACHE",
-    "IPOPT_OPTIONS",
-]
+__all__ = ["FixedPathSolver", "solve_fixed_path", "SOLVER_CACHE"]
 
 SOLVER_CACHE: dict[tuple, _Built] = {}
 """Built NLPs by structure key (see :func:`structure_key`), for the process."""
 CACHE_SIZE = 16
 """Most structures kept in :data:`SOLVER_CACHE` (the oldest is dropped)."""
-
-
-@dataclass
-class FixedPathSetup:
-    """Everything the fixed-path NLP needs (numbers only, no problem object).
-
-    Attributes:
-        model: the fitted path dynamics.
-        s_star: crossing parameter; cond: (a, b, c) of the crossing condition.
-        objective: "effort" | "peak" | "time".
-        tf: duration (fixed, or the initial guess for "time") [s].
-        ts: crossing instant (None: free) [s], ts_guess: its initial guess [s].
-        crossing_speed: s_d(ts) (None: free) [1/s].
-        effort_limit, velocity_limit: (na,) arrays or None [N m or N, rad/s or m/s].
-        n_intervals: total B-spline intervals (split between the segments).
-        degree: spline degree (>= 4 so that the jerk is continuous inside segments).
-        enforce_crossing: impose the crossing condition (False: diagnostic).
-        warm: law(t, order) used as the initial guess (on [0, tf]).
-        n_gauss: quadrature / constraint points per interval.
-        tol, max_iter: IPOPT tolerance and iteration limit.
-        hessian: "exact" or "limited-memory".
-    """
-
-    model: PathDynamics
-    s_star: float
-    cond: tuple[float, float, float]
-    objective: str
-    tf: float
-    ts: float | None
-    ts_guess: float
-    crossing_speed: float | None
-    effort_limit: np.ndarray | None
-    velocity_limit: np.ndarray | None
-    n_intervals: int
-    degree: int = 5
-    enforce_crossing: bool = True
-    warm: object = None
-    n_gauss: int = 4
-    tol: float = 1e-8
-    max_iter: int = 500
-    hessian: str = "exact"
-
-
-def _split(setup: FixedPathSetup) -> tuple[int, int]:
-    ts0 = setup.ts if setup.ts is not None else setup.ts_guess
-    n1 = int(np.clip(round(setup.n_intervals * ts0 / setup.tf), 2, setup.n_intervals - 2))
-    return n1, setup.n_intervals - n1
-
-
-class StructureKey(NamedTuple):
-    """What the NLP's graph depends on (everything else is a parameter or a bound)."""
-
-    objective: str
-    free_ts: bool
-    free_tf: bool
-    fixed_speed: bool
-    split: tuple[int, int]
-    degree: int
-    n_gauss: int
-    blocks: tuple[int, ...]
-    na: int
-    s_range: tuple[float, float]
-    has_effort_limit: bool
-    has_velocity_limit: bool
-    enforce_crossing: bool
-    hessian: str
-    tol: float
-    max_iter: int
-
-
-def structure_key(setup: FixedPathSetup) -> StructureKey:
-    """The :class:`StructureKey` of a setup (the :data:`SOLVER_CACHE` key)."""
-    free_tf = setup.objective == "time"
-    free_ts = setup.ts is None or free_tf
-    blocks = setup.model.block_sizes
-    if setup.velocity_limit is None:
-        blocks = blocks[:3] + (0,)
-    return StructureKey(
-        setup.objective,
-        free_ts,
-        free_tf,
-        setup.crossing_speed is not None,
-        _split(setup),
-        setup.degree,
-        setup.n_gauss,
-        blocks,
-        setup.model.na,
-        (setup.model.s_lo, setup.model.s_hi),
-        setup.effort_limit is not None,
-        setup.velocity_limit is not None,
-        bool(setup.enforce_crossing),
-        setup.hessian,
-        float(setup.tol),
-        int(setup.max_iter),
-    )
 
 
 def _parameters(setup: FixedPathSetup, bt: _Built, key: tuple) -> np.ndarray:
@@ -179,6 +77,7 @@ def _parameters(setup: FixedPathSetup, bt: _Built, key: tuple) -> np.ndarray:
     pv[lay["tau_ref"]] = 1.0
     pv[lay["tau_lim"]] = setup.effort_limit if setup.effort_limit is not None else 1.0
     pv[lay["vel_lim"]] = setup.velocity_limit if setup.velocity_limit is not None else 1.0
+    pv[lay["tau_w"]] = 1.0
     pv[lay["f_scale"]] = 1.0
     return pv
 
@@ -248,7 +147,9 @@ class FixedPathSolver:
         self.built = bt
         self.p = _parameters(setup, bt, key)
         self.x0 = _initial_guess(setup, bt, key)
-        self.peak_scale = _scale_objective(setup, bt, self.p, self.x0)
+        self.peak_scale, self.effort_weights, self.effort_weights_from = _scale_objective(
+            setup, bt, self.p, self.x0
+        )
 
     def solve(self) -> NlpResult:
         """Solve from the warm start with the setup's limits."""
@@ -287,35 +188,48 @@ class FixedPathSolver:
             intervals=(bt.n1, bt.n2),
             effort_limit=effort_limit,
             velocity_limit=velocity_limit,
-            details={"peak_scale": None if self.peak_scale is None else self.peak_scale.tolist()},
+            details={
+                "peak_scale": None if self.peak_scale is None else self.peak_scale.tolist(),
+                "effort_weights": (
+                    None if self.effort_weights is None else self.effort_weights.tolist()
+                ),
+                "effort_weights_from": self.effort_weights_from,
+            },
         )
 
 
 def _scale_objective(setup: FixedPathSetup, bt: _Built, pv: np.ndarray, x0: np.ndarray):
     """Set the objective and epigraph scales in ``pv`` (and ``z`` in ``x0``) in place.
 
-    Returns the epigraph rows' (na,) scale for ``"peak"`` (else None).
+    Returns the epigraph rows' (na,) scale for ``"peak"`` (else None), and for
+    ``"effort"`` the objective's (na,) weights and their source
+    (:func:`crossing.nlp.effort_weights.effort_weights`; else None, None).
     """
     lay = bt.p_layout
-    tau0, f0 = (np.array(v) for v in bt.probe(x0, pv))
+    tau0, f_act = (np.array(v) for v in bt.probe(x0, pv))
     peak0 = np.max(np.abs(tau0), axis=1)  # (na,) warm start's grid peaks
-    peak_scale = None
+    peak_scale, weights, source = None, None, None
+    # the warm law's peaks away from s* (a warm start that violates the crossing
+    # condition has a pole there)
+    ix = bt.tau_s_index
+    s_grid = np.where(ix >= 0, x0[np.maximum(ix, 0)], setup.s_star)
+    far = np.abs(s_grid - setup.s_star) > 0.02
+    ref = np.max(np.abs(tau0[:, far]), axis=1) if np.any(far) else peak0
     if setup.objective == "peak":
-        # row scales away from s* (a warm start that violates the crossing condition has
-        # a pole there), the bound z starts above every grid effort (feasible epigraph)
-        ix = bt.tau_s_index
-        s_grid = np.where(ix >= 0, x0[np.maximum(ix, 0)], setup.s_star)
-        far = np.abs(s_grid - setup.s_star) > 0.02
-        ref = np.max(np.abs(tau0[:, far]), axis=1) if np.any(far) else peak0
+        # row scales from those peaks, the bound z starts above every grid effort
+        # (feasible epigraph)
         peak_scale = np.maximum(ref, 1e-9 * max(float(np.max(ref)), 1e-300))
         pv[lay["tau_ref"]] = peak_scale
         x0[bt.nb1 + bt.nb2 + bt.n_dur] = 1.05 * float(np.max(peak0))
         pv[lay["f_scale"]] = 1.0 / float(np.max(peak_scale))
     elif setup.objective == "effort":
-        pv[lay["f_scale"]] = 1.0 / max(float(f0.ravel()[0]), 1e-300)
+        weights, source = effort_weights(setup.effort_weights, setup.effort_limit, ref)
+        pv[lay["tau_w"]] = weights
+        f0 = float(f_act.ravel() @ weights)  # the weighted objective at the warm start
+        pv[lay["f_scale"]] = 1.0 / max(f0, 1e-300)
     else:
         pv[lay["f_scale"]] = 1.0 / setup.tf
-    return peak_scale
+    return peak_scale, weights, source
 
 
 def solve_fixed_path(setup: FixedPathSetup) -> NlpResult:
