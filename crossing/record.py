@@ -5,7 +5,8 @@ does, so that ``crossing simulate`` can rebuild the exact problem without repeat
 ``--set``. Keys (a contract other tools read; extend, never rename):
 
 - ``format``: ``"crossing-record"``; ``version``: integer format version (1).
-- ``kind``: ``"plan"`` or ``"simulation"``.
+- ``kind``: ``"plan"``, ``"simulation"`` or ``"cycle"`` (a task of several segments,
+  :mod:`crossing.cycle`: ``solver.cycle`` lists the segments).
 - ``problem``: the resolved problem (``Problem.data``: every section and key, defaults
   filled, overrides applied); ``crossing.load_problem(record["problem"])`` rebuilds it.
 - ``overrides``: the ``--set`` strings as given.
@@ -152,7 +153,7 @@ def solution_record(
         solution: the :class:`crossing.Solution` whose trajectory is written.
         overrides: the ``--set`` strings (or mapping) as given, for humans; the problem
             already has them applied.
-        kind: ``"plan"`` or ``"simulation"``.
+        kind: ``"plan"``, ``"simulation"`` or ``"cycle"``.
 
     Returns:
         A dict of JSON types only.

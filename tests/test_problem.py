@@ -482,7 +482,8 @@ def test_valid_keys_five_bar():
         "limits.velocity", "limits.acceleration", "limits.jerk",
     } <= set(keys)  # fmt: skip
     assert "timing.auto_objective" in keys
-    assert len(keys) == 2 + 1 + len(DEFAULTS) + 3 + 4 + 3 + 6 + 4
+    assert len(keys) == 2 + 1 + len(DEFAULTS) + 3 + 4 + 3 + 6 + 4 + 2
+    assert {"task.waypoints", "task.payload_key"} <= set(keys)
     by_key = dict(line.split(": ", 1) for line in lines)
     assert "[s]" in by_key["timing.duration"] and "required" in by_key["timing.duration"]
     assert "[kg]" in by_key["robot.m1"] and "2.81" in by_key["robot.m1"]

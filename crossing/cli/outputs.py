@@ -23,6 +23,7 @@ OUTPUT_FILES = {
     "map": ("out", "plot"),
     "check": ("plot",),
     "animate": ("out",),
+    "cycle": ("out",),
 }
 """Per verb, the flags that name output FILES (checked before any work; a new verb that
 writes files adds its entry; folders such as ``bench --out`` are not listed)."""
@@ -51,7 +52,7 @@ def check_outputs(args) -> None:
         if path is None:
             continue
         targets.append((f"--{flag}", path))
-        if flag == "out" and args.verb == "plan":
+        if flag == "out" and args.verb in ("plan", "cycle"):
             from crossing.record import record_path
 
             if str(path).lower().endswith(".json"):

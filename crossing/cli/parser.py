@@ -68,6 +68,28 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--out", metavar="FILE.csv", help="trajectory CSV to write")
     pl.add_argument("--plot", metavar="FILE.png", help="plot to write")
 
+    cy = sub.add_parser(
+        "cycle",
+        help="plan a task of several segments (a pick-and-place cycle), write one CSV",
+        description="Plan the [[task.waypoints]] of PROBLEM segment by segment (docs/tasks.md) "
+        "and write one CSV for the cycle (the plan's columns plus 'segment') and its record. "
+        "Exit 0 the cycle is ok (and, with --simulate, every segment simulates ok); 1 not; 2 "
+        "misuse (a rest on the Type 2 locus is refused naming the waypoint).",
+    )
+    common(cy)
+    cy.add_argument(
+        "--method", help="polynomial | piecewise | quintic | nlp (default: the problem's)"
+    )
+    cy.add_argument("--out", metavar="FILE.csv", help="the cycle's CSV to write")
+    cy.add_argument(
+        "--simulate", action="store_true", help="simulate every segment and report its status"
+    )
+    cy.add_argument(
+        "--controller",
+        default="feedforward",
+        help="with --simulate: feedforward | pd | computed-torque",
+    )
+
     ck = sub.add_parser("check", help="print the crossing analysis of a problem")
     common(ck)
     ck.add_argument(

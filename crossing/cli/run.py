@@ -32,6 +32,7 @@ VERBS = {
     "sweep": ("crossing.cli.delegates", "cmd_sweep"),
     "map": ("crossing.cli.map", "cmd_map"),
     "animate": ("crossing.cli.animate", "cmd_animate"),
+    "cycle": ("crossing.cli.cycle", "cmd_cycle"),
 }
 """Per verb, the module and the function ``(args) -> exit code`` that runs it. The
 module is imported when its verb runs, so that a verb never pays another's imports."""

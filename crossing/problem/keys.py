@@ -7,8 +7,9 @@ checks a value against it (:meth:`Key.check`).
 from __future__ import annotations
 
 import numbers
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -121,8 +122,10 @@ class Key:
     Attributes:
         kind: ``"str"``, ``"choice"``, ``"number"``, ``"int"``, ``"bool"``, ``"vector"``
             (fixed-length array of numbers), ``"limit"`` (none, a positive number or a
-            fixed-length array of positive numbers) or ``"model"`` (a structural value of a
-            model-file robot, checked by :mod:`crossing.loaders`, kept as given).
+            fixed-length array of positive numbers), ``"model"`` (a structural value of a
+            model-file robot, checked by :mod:`crossing.loaders`, kept as given) or
+            ``"tables"`` (an array of tables, TOML ``[[section.key]]``, each checked
+            against :attr:`fields`).
         unit: unit for messages, e.g. ``"s"``; empty if none.
         default: default value, or :data:`REQUIRED`.
         nullable: whether ``None`` (``none`` on the command line) is accepted.
@@ -138,6 +141,8 @@ class Key:
         default_text: how to show the default in ``valid_keys``, if not its value.
         words: strings accepted besides the kind's values, kept as given in lower case
             (``("auto",)``: the value is chosen by the planner).
+        fields: ``kind="tables"``: (name, :class:`Key`) of each key of one table.
+        max_items: ``kind="tables"``: most tables accepted.
     """
 
     kind: str
@@ -153,6 +158,8 @@ class Key:
     note: str = ""
     default_text: str = ""
     words: tuple[str, ...] = ()
+    fields: tuple[tuple[str, Key], ...] = ()
+    max_items: int = 1000
 
     def type_text(self) -> str:
         """What a value must be, e.g. ``"a number [s]"`` (without range constraints)."""
@@ -173,6 +180,10 @@ class Key:
             text = f"a number (for every actuator) or an array of {count_text(self.names)}{unit}"
         elif self.kind == "model":
             text = self.note or "a value checked by the model-file loader"
+        elif self.kind == "tables":
+            text = f"a list of at most {self.max_items} tables, each of " + ", ".join(
+                f"{n} ({k.type_text()})" for n, k in self.fields
+            )
         else:  # pragma: no cover - schema bug
             raise AssertionError(self.kind)
         if self.words:
@@ -274,6 +285,8 @@ class Key:
             return value
         if self.kind == "model":  # already checked by crossing.loaders.load_robot
             return value
+        if self.kind == "tables":
+            return self._tables(key, value)
         if self.kind == "choice":
             if not isinstance(value, str) or value not in self.choices:
                 raise fail(
@@ -320,3 +333,43 @@ class Key:
                 raise wrong_type()
             return tuple(self._real(key, v) for v in value)
         raise AssertionError(self.kind)  # pragma: no cover - schema bug
+
+    def _tables(self, key: str, value: Any) -> tuple[Mapping[str, Any], ...]:
+        """``kind="tables"``: each table's keys checked, defaults filled, read-only."""
+        if not is_array(value) or not all(isinstance(v, Mapping) for v in value):
+            raise fail(
+                f"{key} must be an array of tables ([[{key}]] in TOML), got {short(value)}",
+                key=key,
+                value=value,
+            )
+        if len(value) > self.max_items:
+            raise fail(
+                f"{key} must have at most {self.max_items} tables, got {len(value)}",
+                key=key,
+                value=len(value),
+            )
+        fields = dict(self.fields)
+        out = []
+        for i, table in enumerate(value):
+            where = f"{key}[{i}]"
+            for k in table:
+                if k not in fields:
+                    raise fail(
+                        f"unknown key {short(k)} in {where}; valid keys: " + ", ".join(fields),
+                        key=f"{where}.{k}",
+                    )
+            row: dict[str, Any] = {}
+            for k, spec in fields.items():
+                if k in table:
+                    row[k] = spec.check(f"{where}.{k}", table[k])
+                elif spec.default is REQUIRED:
+                    raise fail(
+                        f"missing required key {where}.{k} ({spec.type_text()})",
+                        key=f"{where}.{k}",
+                    )
+                else:
+                    row[k] = (
+                        None if spec.default is None else spec.check(f"{where}.{k}", spec.default)
+                    )
+            out.append(MappingProxyType(row))
+        return tuple(out)

@@ -31,10 +31,12 @@ __all__ = [
     "CROSSING_MARGIN",
     "CROSSING_SPEED_BOUNDS",
     "DURATION_BOUNDS",
+    "DWELL_BOUNDS",
     "EFFORT_BOUNDS",
     "JERK_BOUNDS",
     "MAX_NODES",
     "MAX_SAMPLES",
+    "MAX_WAYPOINTS",
     "METHODS",
     "MIN_NODES",
     "MIN_SAMPLES",
@@ -104,11 +106,15 @@ ACCELERATION_BOUNDS: tuple[float, float] = (1e-6, 1e6)
 JERK_BOUNDS: tuple[float, float] = (1e-6, 1e9)
 """Each bound of ``limits.jerk`` [rad/s^3 or m/s^3]."""
 PAYLOAD_BOUNDS: tuple[float, float] = (0.0, 1e4)
-"""Each end of ``plan.payload`` [kg]."""
+"""Each end of ``plan.payload`` and each ``task.waypoints[i].payload`` [kg]."""
+DWELL_BOUNDS: tuple[float, float] = (0.0, 1e4)
+"""Each ``task.waypoints[i].dwell`` [s]."""
+MAX_WAYPOINTS = 100
+"""Most waypoints of a task."""
 
 AUTO_OBJECTIVES: tuple[str, ...] = ("peak", "duration")
 """What automatic timing (``timing.crossing_time = "auto"``) minimises."""
-SECTIONS: tuple[str, ...] = ("robot", "path", "timing", "plan", "nlp", "limits")
+SECTIONS: tuple[str, ...] = ("robot", "path", "timing", "plan", "nlp", "limits", "task")
 """The sections of a problem, in file order."""
 TOP_KEYS: tuple[str, ...] = ("name", "description")
 """The keys at the top of a problem file."""
@@ -283,7 +289,48 @@ def sections(
                 "plans against it yet)",
             ),
         },
+        "task": {
+            "waypoints": Key(
+                "tables",
+                default=None,
+                nullable=True,
+                max_items=MAX_WAYPOINTS,
+                fields=_waypoint_fields(tasks),
+                note="the task poses of a cycle in order ([[task.waypoints]]), joined by "
+                "straight segments planned one by one (crossing cycle); the first two "
+                "are path.start and path.end; none: a one-segment problem (docs/tasks.md)",
+            ),
+            "payload_key": Key(
+                "str",
+                default="robot.m_pl",
+                note="the robot key a waypoint's payload sets (a model-file robot: e.g. "
+                "robot.body.<name>.mass)",
+            ),
+        },
     }
+
+
+def _waypoint_fields(tasks: tuple[str, ...]) -> tuple[tuple[str, Key], ...]:
+    """The keys of one ``[[task.waypoints]]`` table."""
+    return (
+        ("name", Key("str", default=None, nullable=True)),
+        ("pose", Key("vector", unit="m or rad", names=tasks, bounds=TASK_BOUNDS)),
+        ("rest", Key("bool", default=True)),
+        ("dwell", Key("number", unit="s", default=0.0, bounds=DWELL_BOUNDS)),
+        ("payload", Key("number", unit="kg", default=None, nullable=True, bounds=PAYLOAD_BOUNDS)),
+        (
+            "duration",
+            Key("number", unit="s", default=None, nullable=True, bounds=DURATION_BOUNDS),
+        ),
+        (
+            "crossing_time",
+            Key("number", unit="s", default=None, nullable=True, bounds=(0.0, 1e4)),
+        ),
+        (
+            "crossing_speed",
+            Key("number", unit="1/s", default=None, nullable=True, bounds=CROSSING_SPEED_BOUNDS),
+        ),
+    )
 
 
 def section_keys_text(section: str, keys: Mapping[str, Key]) -> str:
