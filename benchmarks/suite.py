@@ -79,9 +79,14 @@ def _startup_section() -> Section:
 
 
 def _extra_sections() -> list[Section]:
-    from benchmarks import map_bench, sections
+    from benchmarks import cycle_bench, map_bench, sections
 
-    return [_startup_section(), *sections.all_sections(), map_bench.section()]
+    return [
+        _startup_section(),
+        *sections.all_sections(),
+        map_bench.section(),
+        cycle_bench.section(),
+    ]
 
 
 EXTRA_SECTIONS: list[Section] = _extra_sections()
@@ -99,9 +104,15 @@ converge in reasonable time yet)."""
 
 
 def _problems() -> list[str]:
+    """The one-segment problems benchmarked per problem (method rows, core timings).
+
+    A task problem (``[[task.waypoints]]``) is left out: its one-segment path is a thesis
+    problem's (benchmarked under that name) and its cycle has its own section
+    (:mod:`benchmarks.cycle_bench`).
+    """
     from problems import REGISTRY
 
-    return sorted(REGISTRY)
+    return sorted(n for n in REGISTRY if crossing.load_problem(n).data["task"]["waypoints"] is None)
 
 
 def _nlp_available() -> bool:

@@ -332,7 +332,16 @@ def _plan_speed_rows():
 
 def test_every_section_is_wired_in_report_order():
     keys = [s.key for s in suite.EXTRA_SECTIONS]
-    assert keys == ["startup", "plan_speed", "topp", "design", "sweep", "free_path", "map"]
+    assert keys == [
+        "startup",
+        "plan_speed",
+        "topp",
+        "design",
+        "sweep",
+        "free_path",
+        "map",
+        "cycles",
+    ]
     assert [s.key for s in suite.EXTRA_SECTIONS if s.thesis_rows] == ["design"]
     assert all(s.readme is not None for s in suite.EXTRA_SECTIONS)
 
@@ -647,3 +656,25 @@ def test_sweep_bench_steal_fields_split_stalled_pairs():
     assert sweep_bench._steal_fields([{"ratio": 1.5, "steal_s": None}])["stalled_pairs"] is None
     stolen = sweep_bench._steal()
     assert stolen is None or stolen >= 0.0
+
+
+def test_cycle_bench_area_without_crossing_is_the_seed_component():
+    """The area without crossing: reached cells of the seed's sign connected to it."""
+    import numpy as np
+
+    from benchmarks.cycle_bench import connected_same_mode
+
+    status = np.zeros((4, 5), int)
+    status[3, 4] = 2  # unreachable
+    type2 = np.array(
+        [
+            [0.3, 0.2, -0.1, 0.2, 0.3],
+            [0.3, 0.2, -0.1, 0.2, 0.3],
+            [0.3, 0.2, -0.1, 0.2, 0.3],
+            [0.3, 0.2, -0.1, 0.2, np.nan],
+        ]
+    )
+    # the right-hand positive cells are cut off by the negative column
+    assert connected_same_mode(status, type2, (0, 0)) == 8
+    assert connected_same_mode(status, type2, (0, 2)) == 4
+    assert connected_same_mode(status, type2, (0, 4)) == 7
