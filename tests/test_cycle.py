@@ -213,3 +213,21 @@ def test_cli_cycle_writes_one_csv_and_record(tmp_path, capsys):
     rec = crossing.record.read_record(out)
     assert rec["kind"] == "cycle" and [s["status"] for s in rec["solver"]["cycle"]] == ["ok"] * 2
     assert rec["columns"][-1] == "segment"
+
+
+def test_the_cycle_simulates_segment_by_segment(fb_poly, tmp_path):
+    from crossing.cycle_simulation import simulate_cycle
+
+    _, cp = fb_poly
+    sim = simulate_cycle(cp, step=4e-3)
+    assert sim.status == "ok", sim.message
+    assert [r.status for r in sim.results] == ["ok", "ok"]
+    assert "segment 1 (B -> A): ok" in sim.message
+    # each segment followed through its crossing: one sign change of type2 per segment
+    for r in sim.results:
+        assert r.crossings == r.crossings_planned == 1
+    # a cycle's CSV is not simulated as one segment: the message says how
+    out = tmp_path / "c.csv"
+    assert main(["cycle", "five_bar_pick_place", "--method", "polynomial", "--set",
+                 "plan.samples=51", "--out", str(out)]) == 0  # fmt: skip
+    assert main(["simulate", str(out)]) == 2

@@ -199,6 +199,13 @@ def simulate(
     tol = tolerance_of(tolerance)
     factors = parse_mismatch(mismatch, problem)
     nominal_pb, record, warnings = nominal_problem(problem, trajectory, factors)
+    if record is not None and record.get("kind") == "cycle":
+        raise ProblemError(
+            f"{trajectory}: a cycle's CSV (its record's kind is 'cycle'): its segments are "
+            "simulated one by one, each with its payload, by crossing cycle PROBLEM --simulate "
+            "(crossing.cycle_simulation.simulate_cycle)",
+            argument="trajectory",
+        )
     nominal = nominal_pb.robot_spec().build(nominal_pb.robot_params)
     plan = read_plan(trajectory, nominal, interp)
     plan.check_covers(
