@@ -22,7 +22,7 @@ from crossing.path import LinePath
 from crossing.solution import OK, SOLVER_FAILED, Solution
 from crossing.verify import LIMIT_RTOL, binding_limit, limit_excesses
 
-__all__ = ["plan", "METHODS", "BINDS_RTOL", "build_mechanism", "planned_limits"]
+__all__ = ["plan", "METHODS", "build_mechanism", "planned_limits"]
 
 BINDS_RTOL = 1e-3
 """A limit binds when its sampled peak is within this fraction of it (the message says so)."""
