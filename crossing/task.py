@@ -29,11 +29,13 @@ keeps its meaning on a task problem.
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
 
-from crossing.analysis import scan_path
+from crossing._poses import kinematic_key
+from crossing.analysis import PathScan, scan_path
 from crossing.errors import ProblemError, UnreachablePoseError
 from crossing.kinematics import solve_pose
 from crossing.mechanism import ClosedLoopMechanism
@@ -43,6 +45,7 @@ from crossing.singularity import type2_indicator
 __all__ = [
     "LOCUS_TOL",
     "ROOT_MARGIN",
+    "SCAN_CACHE_SIZE",
     "RestOnLocusError",
     "Segment",
     "Task",
@@ -58,6 +61,10 @@ dimensionless inverse condition number in [-1, 1], :mod:`crossing.singularity`).
 ROOT_MARGIN = 1e-4
 """A crossing nearer than this (in the segment's s in [0, 1]) to a waypoint puts the
 waypoint on the locus."""
+SCAN_CACHE_SIZE = 32
+"""Segment scans kept for the process, keyed by :func:`crossing._poses.kinematic_key`
+(the locus is kinematic: a payload change reuses them)."""
+_SCANS: OrderedDict[tuple, PathScan] = OrderedDict()
 
 
 class RestOnLocusError(ProblemError):
@@ -263,7 +270,7 @@ def locate_crossings(mech: ClosedLoopMechanism, task: Task, n_scan: int = 201) -
     out = []
     for seg in task.segments:
         try:
-            scan = scan_path(mech, seg.path, n_scan)
+            scan = _scan(mech, seg.path, n_scan)
         except UnreachablePoseError as e:
             raise UnreachablePoseError(
                 f"segment {seg.index} ({seg.start.label} -> {seg.end.label}): {e}",
@@ -279,6 +286,21 @@ def locate_crossings(mech: ClosedLoopMechanism, task: Task, n_scan: int = 201) -
                     )
         out.append(roots)
     return out
+
+
+def _scan(mech: ClosedLoopMechanism, path: LinePath, n_scan: int) -> PathScan:
+    """:func:`crossing.analysis.scan_path`, cached (:data:`SCAN_CACHE_SIZE`)."""
+    k = kinematic_key(mech, path)
+    key = None if k is None else (k, int(n_scan))
+    if key is not None and key in _SCANS:
+        _SCANS.move_to_end(key)
+        return _SCANS[key]
+    scan = scan_path(mech, path, n_scan)
+    if key is not None:
+        _SCANS[key] = scan
+        while len(_SCANS) > SCAN_CACHE_SIZE:
+            _SCANS.popitem(last=False)
+    return scan
 
 
 def _on_locus(w: Waypoint, why: str) -> str:
