@@ -202,10 +202,10 @@ def test_task_misuse_is_refused_with_the_key():
 
 
 def test_cli_cycle_writes_one_csv_and_record(tmp_path, capsys):
-    out = tmp_path / "c.csv"
+    out, png = tmp_path / "c.csv", tmp_path / "c.png"
     code = main(
         ["cycle", "five_bar_pick_place", "--method", "polynomial", "--set", "plan.samples=51",
-         "--out", str(out)]
+         "--out", str(out), "--plot", str(png)]
     )  # fmt: skip
     text = capsys.readouterr().out
     assert code == 0, text
@@ -213,6 +213,7 @@ def test_cli_cycle_writes_one_csv_and_record(tmp_path, capsys):
     rec = crossing.record.read_record(out)
     assert rec["kind"] == "cycle" and [s["status"] for s in rec["solver"]["cycle"]] == ["ok"] * 2
     assert rec["columns"][-1] == "segment"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_the_cycle_simulates_segment_by_segment(fb_poly, tmp_path):

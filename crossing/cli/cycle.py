@@ -43,6 +43,12 @@ def cmd_cycle(args) -> int:
         rec["csv_sha256"] = hashlib.sha256(csv).hexdigest()
         write({args.out: csv, record_path(args.out): record_bytes(rec)})
         print(f"wrote {args.out} ({len(sol.trajectory.t)} samples) and its record")
+    if args.plot is not None:
+        from crossing.cli.outputs import plot_format
+        from crossing.cycle_plot import render_cycle
+
+        write({args.plot: render_cycle(cp, plot_format(args.plot), title=problem.name)})
+        print(f"wrote {args.plot}")
     if args.simulate:
         from crossing.cycle_simulation import simulate_cycle
 

@@ -23,7 +23,7 @@ OUTPUT_FILES = {
     "map": ("out", "plot"),
     "check": ("plot",),
     "animate": ("out",),
-    "cycle": ("out",),
+    "cycle": ("out", "plot"),
 }
 """Per verb, the flags that name output FILES (checked before any work; a new verb that
 writes files adds its entry; folders such as ``bench --out`` are not listed)."""

@@ -82,6 +82,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     cy.add_argument("--out", metavar="FILE.csv", help="the cycle's CSV to write")
     cy.add_argument(
+        "--plot",
+        metavar="FILE.png",
+        help="efforts, joint accelerations and type2 against time, waypoints, crossings and "
+        "payload changes marked",
+    )
+    cy.add_argument(
         "--simulate", action="store_true", help="simulate every segment and report its status"
     )
     cy.add_argument(
