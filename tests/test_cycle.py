@@ -232,3 +232,16 @@ def test_the_cycle_simulates_segment_by_segment(fb_poly, tmp_path):
     assert main(["cycle", "five_bar_pick_place", "--method", "polynomial", "--set",
                  "plan.samples=51", "--out", str(out)]) == 0  # fmt: skip
     assert main(["simulate", str(out)]) == 2
+
+
+def test_a_task_problem_pickles_and_round_trips_through_its_record():
+    """Sweeps send problems to Dask workers (pickle) and records rebuild them (JSON)."""
+    import json
+    import pickle
+
+    from crossing.record import jsonable
+
+    p = crossing.load_problem("paminsa_pick_place")
+    q = pickle.loads(pickle.dumps(p))
+    assert q == p and [s.payload for s in task_of(q).segments] == [2.801, 2.301]
+    assert crossing.load_problem(json.loads(json.dumps(jsonable(p.data)))) == p

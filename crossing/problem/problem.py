@@ -125,6 +125,8 @@ def valid_keys(robot_name: str) -> list[str]:
 def _freeze(value: Any) -> Any:
     if isinstance(value, Mapping):
         return MappingProxyType({k: _freeze(v) for k, v in value.items()})
+    if isinstance(value, list | tuple) and any(isinstance(v, Mapping) for v in value):
+        return tuple(_freeze(v) for v in value)  # task.waypoints: tables in a tuple
     if isinstance(value, list):
         return tuple(value)
     return value
@@ -410,6 +412,8 @@ def _with_values(problem: Problem, overrides: Any) -> Problem:
 def _thaw(value: Any) -> Any:
     if isinstance(value, Mapping):
         return {k: _thaw(v) for k, v in value.items()}
+    if isinstance(value, tuple) and any(isinstance(v, Mapping) for v in value):
+        return tuple(_thaw(v) for v in value)  # task.waypoints: tables in a tuple
     return value
 
 
