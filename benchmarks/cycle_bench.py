@@ -33,6 +33,11 @@ WARM_TARGET = {"five_bar_pick_place": 0.050}
 """Issue 25: the five-bar two-crossing cycle, time-optimal with effort and acceleration
 limits, <= 50 ms warm."""
 REPEATS = 3
+FINE_GRID = 4000
+"""Stages of the finer TOPP grid of the cycle-time bound (the default is 2000): the time
+converges at first order in the stage length, so ``2 T(4000) - T(2000)`` extrapolates."""
+BOUND_RTOL = 1e-3
+"""Issue 25: the cycle time within 0.1 % of a fine-grid bound."""
 MAPS = {
     "five_bar_thesis": ("x=-0.3:0.3:{n}", "y=0.0:0.5:{n}"),
     "paminsa_thesis": ("x=-0.4:0.4:{n}", "y=-0.4:0.4:{n}"),
@@ -75,6 +80,35 @@ def connected_same_mode(status: np.ndarray, type2: np.ndarray, seed: tuple[int, 
     return int(seen.sum())
 
 
+def fine_bound(cp) -> dict:
+    """The cycle time against its Richardson-extrapolated fine-grid value.
+
+    Each segment's time-optimal timing again on :data:`FINE_GRID` stages
+    (:func:`crossing.time_optimal.plan_time_optimal`), extrapolated with the default grid's
+    (first order): the cycle's bound is the sum of the segments' plus the dwells.
+    """
+    import crossing
+    from crossing.time_optimal import DEFAULT_GRID, plan_time_optimal
+
+    coarse, fine = 0.0, 0.0
+    for sp in cp.segments:
+        mech = crossing.build_mechanism(sp.problem)
+        coarse += float(sp.solution.extra["tf"])
+        fine += float(plan_time_optimal(sp.problem, mech, sp.segment.path, FINE_GRID).extra["tf"])
+    dwell = float(cp.cycle_time) - coarse
+    bound = 2.0 * fine - coarse if FINE_GRID == 2 * DEFAULT_GRID else fine
+    rel = (coarse - bound) / (bound + dwell)
+    return {
+        "grid": DEFAULT_GRID,
+        "fine_grid": FINE_GRID,
+        "cycle_time_s": coarse + dwell,
+        "fine_cycle_time_s": fine + dwell,
+        "bound_s": bound + dwell,
+        "relative_gap": rel,
+        "met": abs(rel) <= BOUND_RTOL,
+    }
+
+
 def run(quick: bool = False) -> dict:
     """Cycle wall times and the area benefit (``quick``: one warm repeat, coarse maps)."""
     import crossing
@@ -91,6 +125,7 @@ def run(quick: bool = False) -> dict:
         rnea = _rnea_seconds(p)
         solve = sum(float(sp.solution.extra.get("solve_time", 0.0)) for sp in cp.segments)
         target = WARM_TARGET.get(name)
+        bound = None if quick or cp.status != "ok" else fine_bound(cp)
         cycles.append(
             {
                 "problem": name,
@@ -104,6 +139,7 @@ def run(quick: bool = False) -> dict:
                 "warm_rnea_ratio": warm / rnea,
                 "target_s": target,
                 "target_ratio": None if target is None else warm / target,
+                "bound": bound,
             }
         )
     n = 20 if quick else 30
@@ -156,6 +192,19 @@ def report(data: dict) -> list[str]:
             f"| {r['cold_s']:.2f} | {r['warm_s']:.3f} | {r['topp_solve_s']:.3f} "
             f"| {r['warm_rnea_ratio']:.3g} | {tr} |"
         )
+    lines += [
+        "",
+        "| cycle | cycle time [s] | fine grid [s] | extrapolated bound [s] | gap | <= 0.1 % |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for r in data["cycles"]:
+        b = r.get("bound")
+        if b:
+            lines.append(
+                f"| {r['problem']} ({b['grid']} / {b['fine_grid']} stages) "
+                f"| {b['cycle_time_s']:.6f} | {b['fine_cycle_time_s']:.6f} | {b['bound_s']:.6f} "
+                f"| {100 * b['relative_gap']:.3f} % | {'yes' if b['met'] else 'no'} |"
+            )
     lines += [
         "",
         "| reachable area | grid | with crossing [m^2] | without [m^2] | ratio |",
