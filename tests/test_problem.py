@@ -910,7 +910,9 @@ def _caught(source, overrides) -> ProblemError:
 def test_problem_path_odd_names(name):
     with pytest.raises(ProblemError, match="registered problems") as info:
         problems.problem_path(name)
-    assert len(str(info.value)) < 200 and "problem" in info.value.data
+    # the offending name is cut (the list of registered problems grows with the registry)
+    listed = len(", ".join(problems.list_problems()))
+    assert len(str(info.value)) < 100 + listed and "problem" in info.value.data
 
 
 def test_huge_integers_anywhere_in_a_mapping():
