@@ -341,6 +341,7 @@ def test_every_section_is_wired_in_report_order():
         "free_path",
         "map",
         "cycles",
+        "delta",
     ]
     assert [s.key for s in suite.EXTRA_SECTIONS if s.thesis_rows] == ["design"]
     assert all(s.readme is not None for s in suite.EXTRA_SECTIONS)

@@ -5,6 +5,7 @@ resume, failing cases, bad input. Cases: the five-bar polynomial law on 41 sampl
 import csv
 import functools
 import json
+import math
 import os
 import subprocess
 import sys
@@ -669,7 +670,7 @@ def test_feeder_with_a_known_case_time_skips_the_probes(client):
     """A sweep remembers its time per case for the same problem and methods: run again,
     its first tasks are full size (fewer tasks), with the same rows."""
     import crossing.sweep.runner as runner
-    from crossing.sweep.schedule import MIN_BATCH, Feeder
+    from crossing.sweep.schedule import MIN_BATCH, TASK_S, Feeder
 
     grid = {"timing.crossing_speed": [0.6 + 0.02 * k for k in range(24)]}
     runner.CASE_TIMES.clear()
@@ -683,8 +684,12 @@ def test_feeder_with_a_known_case_time_skips_the_probes(client):
         "five_bar_thesis", grid, "polynomial", client=client, overrides=SETS, progress=False
     )
     assert first.drop(columns=["solve_time"]).equals(again.drop(columns=["solve_time"]))
+    # the remembered time sizes the first task (no probe of MIN_BATCH cases): half of the
+    # 12 a slot holds, unless a loaded machine made a case so slow that TASK_S caps it
     feeder = Feeder(_grid_cases(grid), 2, case_s)
-    assert len(feeder.next(0)) == 6 > MIN_BATCH  # half of the 12 a slot holds
+    assert len(feeder.next(0)) == min(6, max(1, math.floor(TASK_S / case_s)))
+    assert len(Feeder(_grid_cases(grid), 2, 1e-3).next(0)) == 6 > MIN_BATCH
+    assert len(Feeder(_grid_cases(grid), 2).next(0)) == MIN_BATCH  # unknown: a probe
 
 
 def test_chunks_for_any_worker():
@@ -781,13 +786,16 @@ def test_an_out_that_cannot_be_written_is_a_clear_error(tmp_path, monkeypatch):
     def no_temp(*a, **k):
         raise PermissionError(13, "Permission denied")
 
+    row = ["1", "polynomial", "ok", "true"] + [""] * (len(sw.columns) - 4)
     with monkeypatch.context() as m:
         m.setattr(crossing.files.tempfile, "mkstemp", no_temp)
+        store = sw.store(tmp_path / "s.csv")  # the record is written with the first rows
         with pytest.raises(CrossingError) as e:
-            sw.store(tmp_path / "s.csv")
+            store.append([row])
+        store.close()
     assert "cannot write" in str(e.value) and "Permission denied" in str(e.value)
     assert "choose a folder you can write to" in str(e.value)
-    assert not (tmp_path / "s.json").exists()
+    assert not (tmp_path / "s.json").exists() and not (tmp_path / "s.csv").exists()
     # rows that cannot be appended (a full disk): named, and the rows on disk stay
     store = sw.store(tmp_path / "s.csv")
     store.append([["1", "polynomial", "ok", "true"] + [""] * (len(sw.columns) - 4)])
