@@ -135,7 +135,7 @@ def test_every_problem_animates_from_the_model(plans, tmp_path, name):
         _check_drawn(mech, anim, cols, k)
     # planar robots in their plane, the PAMINSA (spatial) in 3-D
     assert (anim.plane is not None) == _planar(mech, anim)
-    assert (anim.plane is None) == name.startswith("paminsa")
+    assert (anim.plane is None) == name.startswith(("paminsa", "delta", "three_rps"))  # spatial
 
 
 def _planar(mech, anim) -> bool:
