@@ -124,7 +124,10 @@ def _optional(check):
 
 
 _FIELDS: dict[str, tuple[Any, str]] = {
-    "kind": (lambda v: v in ("plan", "simulation"), '"plan" or "simulation"'),
+    "kind": (
+        lambda v: v in ("plan", "simulation", "cycle"),
+        '"plan", "simulation" or "cycle"',
+    ),
     "problem": (lambda v: isinstance(v, dict), "a table of the problem"),
     "overrides": (lambda v: _texts(v) or isinstance(v, dict), "a list of --set strings"),
     "method": (_optional(lambda v: isinstance(v, str)), "a method name or null"),
@@ -162,8 +165,9 @@ _FIELDS: dict[str, tuple[Any, str]] = {
 def check_record(data: Any, where: str | os.PathLike[str] = "record") -> dict[str, Any]:
     """Refuse a record whose fields are of the wrong type (see the module docstring).
 
-    A record of kind ``"plan"`` must hold its CSV's ``csv_sha256`` (a record without it
-    could describe another CSV). Fields the format does not define are kept as they are.
+    A record of kind ``"plan"`` or ``"cycle"`` must hold its CSV's ``csv_sha256`` (a
+    record without it could describe another CSV). Fields the format does not define are
+    kept as they are.
 
     Args:
         data: the parsed JSON record.
@@ -194,7 +198,7 @@ def check_record(data: Any, where: str | os.PathLike[str] = "record") -> dict[st
                 path=str(where),
                 key=key,
             )
-    if data.get("kind") == "plan" and "csv_sha256" not in data:
+    if data.get("kind") in ("plan", "cycle") and "csv_sha256" not in data:
         raise TrajectoryFileError(
             f"{where}: a plan's record without the csv_sha256 of its CSV (it could describe "
             f"another CSV); {fix}",
