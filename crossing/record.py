@@ -5,7 +5,8 @@ does, so that ``crossing simulate`` can rebuild the exact problem without repeat
 ``--set``. Keys (a contract other tools read; extend, never rename):
 
 - ``format``: ``"crossing-record"``; ``version``: integer format version (1).
-- ``kind``: ``"plan"`` or ``"simulation"``.
+- ``kind``: ``"plan"``, ``"simulation"`` or ``"cycle"`` (a task of several segments,
+  :mod:`crossing.cycle`: ``solver.cycle`` lists the segments).
 - ``problem``: the resolved problem (``Problem.data``: every section and key, defaults
   filled, overrides applied); ``crossing.load_problem(record["problem"])`` rebuilds it.
 - ``overrides``: the ``--set`` strings as given.
@@ -123,7 +124,10 @@ def _optional(check):
 
 
 _FIELDS: dict[str, tuple[Any, str]] = {
-    "kind": (lambda v: v in ("plan", "simulation"), '"plan" or "simulation"'),
+    "kind": (
+        lambda v: v in ("plan", "simulation", "cycle"),
+        '"plan", "simulation" or "cycle"',
+    ),
     "problem": (lambda v: isinstance(v, dict), "a table of the problem"),
     "overrides": (lambda v: _texts(v) or isinstance(v, dict), "a list of --set strings"),
     "method": (_optional(lambda v: isinstance(v, str)), "a method name or null"),
@@ -161,8 +165,9 @@ _FIELDS: dict[str, tuple[Any, str]] = {
 def check_record(data: Any, where: str | os.PathLike[str] = "record") -> dict[str, Any]:
     """Refuse a record whose fields are of the wrong type (see the module docstring).
 
-    A record of kind ``"plan"`` must hold its CSV's ``csv_sha256`` (a record without it
-    could describe another CSV). Fields the format does not define are kept as they are.
+    A record of kind ``"plan"`` or ``"cycle"`` must hold its CSV's ``csv_sha256`` (a
+    record without it could describe another CSV). Fields the format does not define are
+    kept as they are.
 
     Args:
         data: the parsed JSON record.
@@ -193,7 +198,7 @@ def check_record(data: Any, where: str | os.PathLike[str] = "record") -> dict[st
                 path=str(where),
                 key=key,
             )
-    if data.get("kind") == "plan" and "csv_sha256" not in data:
+    if data.get("kind") in ("plan", "cycle") and "csv_sha256" not in data:
         raise TrajectoryFileError(
             f"{where}: a plan's record without the csv_sha256 of its CSV (it could describe "
             f"another CSV); {fix}",
@@ -267,7 +272,7 @@ def solution_record(
         solution: the :class:`crossing.Solution` whose trajectory is written.
         overrides: the ``--set`` strings (or mapping) as given, for humans; the problem
             already has them applied.
-        kind: ``"plan"`` or ``"simulation"``.
+        kind: ``"plan"``, ``"simulation"`` or ``"cycle"``.
 
     Returns:
         A dict of JSON types only.

@@ -479,10 +479,11 @@ def test_valid_keys_five_bar():
         "nlp.path",
         "nlp.nodes", "nlp.enforce_crossing", "nlp.crossing_point", "nlp.effort_weights",
         "limits.effort",
-        "limits.velocity",
+        "limits.velocity", "limits.acceleration", "limits.jerk",
     } <= set(keys)  # fmt: skip
     assert "timing.auto_objective" in keys
-    assert len(keys) == 2 + 1 + len(DEFAULTS) + 3 + 4 + 3 + 6 + 2
+    assert len(keys) == 2 + 1 + len(DEFAULTS) + 3 + 4 + 3 + 6 + 4 + 2
+    assert {"task.waypoints", "task.payload_key"} <= set(keys)
     by_key = dict(line.split(": ", 1) for line in lines)
     assert "[s]" in by_key["timing.duration"] and "required" in by_key["timing.duration"]
     assert "[kg]" in by_key["robot.m1"] and "2.81" in by_key["robot.m1"]

@@ -26,6 +26,7 @@ OUTPUT_FILES = {
     "animate": ("out",),
     "robust": ("out", "plot"),
     "export": ("out",),
+    "cycle": ("out", "plot"),
 }
 """Per verb, the flags that name output FILES (checked before any work; a new verb that
 writes files adds its entry; folders such as ``bench --out`` are not listed)."""
@@ -44,7 +45,14 @@ def write(outputs: dict) -> None:
         files.write_outputs(outputs)
 
 
-RECORD_BESIDE = {"plan": "out", "simulate": "out", "design": "csv", "sweep": "out", "map": "out"}
+RECORD_BESIDE = {
+    "plan": "out",
+    "simulate": "out",
+    "design": "csv",
+    "sweep": "out",
+    "map": "out",
+    "cycle": "out",
+}
 """Per verb, the flag whose CSV gets a JSON record beside it (same stem, ``.json``)."""
 
 EXTENSIONS = {("design", "out"): ".json"}

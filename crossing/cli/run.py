@@ -40,6 +40,7 @@ VERBS = {
     "animate": ("crossing.cli.animate", "cmd_animate"),
     "robust": ("crossing.cli.robust", "cmd_robust"),
     "export": ("crossing.cli.export", "cmd_export"),
+    "cycle": ("crossing.cli.cycle", "cmd_cycle"),
 }
 """Per verb, the module and the function ``(args) -> exit code`` that runs it. The
 module is imported when its verb runs, so that a verb never pays another's imports."""
