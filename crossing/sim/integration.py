@@ -222,13 +222,7 @@ def integrate(
             h = (t1 - t0) / n
             try:
                 for i in range(n):
-                    t = t0 + i * h
-                    k1q, k1v = f(t, q, v)
-                    k2q, k2v = f(t + h / 2, step_q(q, h / 2 * k1q), v + h / 2 * k1v)
-                    k3q, k3v = f(t + h / 2, step_q(q, h / 2 * k2q), v + h / 2 * k2v)
-                    k4q, k4v = f(t + h, step_q(q, h * k3q), v + h * k3v)
-                    q = step_q(q, h / 6 * (k1q + 2 * k2q + 2 * k3q + k4q))
-                    v = v + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+                    q, v = _rk4(f, step_q, t0 + i * h, q, v, h)
             except np.linalg.LinAlgError:
                 failure = f"the KKT matrix became singular after t = {t0:.6g} s (Jc lost rank)"
                 break
@@ -348,13 +342,7 @@ def integrate_sampled(
                 h = (t_node - t_prev) / n
                 try:
                     for i in range(n):
-                        t = t_prev + i * h
-                        k1q, k1v = f(t, q, v)
-                        k2q, k2v = f(t + h / 2, step_q(q, h / 2 * k1q), v + h / 2 * k1v)
-                        k3q, k3v = f(t + h / 2, step_q(q, h / 2 * k2q), v + h / 2 * k2v)
-                        k4q, k4v = f(t + h, step_q(q, h * k3q), v + h * k3v)
-                        q = step_q(q, h / 6 * (k1q + 2 * k2q + 2 * k3q + k4q))
-                        v = v + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+                        q, v = _rk4(f, step_q, t_prev + i * h, q, v, h)
                 except np.linalg.LinAlgError:
                     failure = (
                         f"the KKT matrix became singular after t = {t_prev:.6g} s (Jc lost rank)"
@@ -409,3 +397,17 @@ def integrate_sampled(
         saturated_steps=n_sat,
         failure=failure,
     )
+
+
+def _rk4(f, step_q, t: float, q: np.ndarray, v: np.ndarray, h: float):
+    """One classical Runge-Kutta step of ``(q_d, v_d) = f(t, q, v)`` over ``h`` [s].
+
+    ``q``: (nq,) configuration, moved by ``step_q(q, dq)`` (the Lie-group integration:
+    dq a tangent (nv,) increment); ``v``: (nv,) joint velocities. Returns ``(q, v)``.
+    """
+    k1q, k1v = f(t, q, v)
+    k2q, k2v = f(t + h / 2, step_q(q, h / 2 * k1q), v + h / 2 * k1v)
+    k3q, k3v = f(t + h / 2, step_q(q, h / 2 * k2q), v + h / 2 * k2v)
+    k4q, k4v = f(t + h, step_q(q, h * k3q), v + h * k3v)
+    q = step_q(q, h / 6 * (k1q + 2 * k2q + 2 * k3q + k4q))
+    return q, v + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
