@@ -175,6 +175,21 @@ def test_check_names_the_nearest_locus_point_when_the_path_misses_it(capsys):
     assert abs(type2_indicator(five_bar, kin)) < 1e-5  # 6 digits printed
 
 
+def test_check_passes_a_path_without_crossing_when_quintic_plans_it(capsys, tmp_path):
+    """``check`` tests what ``plan`` needs: the quintic plans a path that misses the locus,
+    so ``check`` with plan.method = quintic passes (exit 0) where the crossing laws' fails."""
+    from crossing.cli.run import main
+
+    sets = ["--set", "path.end=[0.05,0.3]", "--set", "plan.method=quintic"]
+    assert main(["check", "five_bar_thesis", *sets]) == 0
+    out = capsys.readouterr().out
+    assert "crossing       none: the path does not meet the Type 2 locus" in out
+    assert "the nearest Type 2 locus point of the reachable region" in out
+    # what check promised: the plan runs (the independent side of the claim)
+    assert main(["plan", "five_bar_thesis", *sets, "--out", str(tmp_path / "q.csv")]) == 0
+    assert (tmp_path / "q.csv").is_file()
+
+
 def test_paminsa_xy_locus_at_a_yaw_is_thesis_eq_3_12():
     """x^2 + y^2 = Rb^2 + Rpl^2 - 2 Rpl Rb cos(phi) at any altitude (thesis eq. 3.12)."""
     problem = crossing.load_problem("paminsa_thesis")

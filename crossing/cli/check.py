@@ -6,7 +6,9 @@ of the crossing condition, the required acceleration, and the design sensitiviti
 First the two end poses are solved exactly as ``plan`` solves them (from the seed, within
 the model's assembly and working modes): an end that ``plan`` would refuse is refused
 here (exit 2, the same message), so a ``check`` that passes means the plan can start.
-Exit 0.
+A path that never meets the locus is refused (exit 2, with the nearest locus point of the
+reachable region) unless ``plan.method = quintic``, which plans it rest to rest: then
+``check`` says so and exits 0. Exit 0.
 """
 
 from __future__ import annotations
@@ -16,6 +18,18 @@ def _fmt_vec(v) -> str:
     import numpy as np
 
     return "(" + ", ".join(f"{x:.6g}" for x in np.atleast_1d(v)) + ")"
+
+
+def _print_mechanism(problem, mech) -> None:
+    """The problem, the mechanism's mobility, idle motions and (model files) assembly."""
+    print(f"problem        {problem.name} (robot {mech.name})")
+    print(
+        f"mobility       {mech.mobility} (nv = {mech.nv} less {mech.n_rows} independent "
+        f"closure rows of {sum(c.n_rows for c in mech.declared_closures)})"
+    )
+    print(f"idle motions   {mech.idle.describe()}")
+    if getattr(mech, "assembly", None) is not None:  # a model file's seed, assembled
+        print(f"assembly       {mech.assembly.describe()}")
 
 
 def cmd_check(args) -> int:
@@ -41,16 +55,16 @@ def cmd_check(args) -> int:
             raise
         from crossing.workspace_map import nearest_locus
 
-        raise NotSingularError(f"{e}; {nearest_locus(problem)}", **e.data) from None
+        if problem.method != "quintic":  # the crossing laws need the crossing
+            raise NotSingularError(f"{e}; {nearest_locus(problem)}", **e.data) from None
+        _print_mechanism(problem, mech)  # quintic plans a path that misses the locus
+        print(
+            "crossing       none: the path does not meet the Type 2 locus; plan.method = "
+            f"quintic plans it rest to rest ({nearest_locus(problem)})"
+        )
+        return 0
     names = mech.task_names
-    print(f"problem        {problem.name} (robot {mech.name})")
-    print(
-        f"mobility       {mech.mobility} (nv = {mech.nv} less {mech.n_rows} independent "
-        f"closure rows of {sum(c.n_rows for c in mech.declared_closures)})"
-    )
-    print(f"idle motions   {mech.idle.describe()}")
-    if getattr(mech, "assembly", None) is not None:  # a model file's seed, assembled
-        print(f"assembly       {mech.assembly.describe()}")
+    _print_mechanism(problem, mech)
     print(f"crossing at    s* = {ana.s_star:.10g} (path parameter), t = {problem.crossing_time}")
     print(
         "point          "
