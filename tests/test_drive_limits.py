@@ -104,3 +104,24 @@ def test_limits_read_like_effort_and_velocity():
         crossing.load_problem("five_bar_thesis", ["limits.acceleration=-1"])
     with pytest.raises(ProblemError, match="limits.jerk"):
         crossing.load_problem("five_bar_thesis", ["limits.jerk=[1, 2, 3]"])
+
+
+def test_sweep_rows_and_design_see_acceleration_and_jerk_limits():
+    """The sweep's max_limit_violation and design's validity check count every drive
+    limit, not only effort and velocity (recomputed here from the sampled arrays)."""
+    from crossing.design.objectives import limits_violation
+    from crossing.sweep.worker import _limit_violation
+
+    base = crossing.load_problem("five_bar_thesis", ["plan.samples=101"])
+    traj = crossing.plan(base, "polynomial").trajectory
+    peak_qdd = np.max(np.abs(traj.qdd), axis=0)
+    p = base.with_overrides({"limits.acceleration": (0.5 * peak_qdd).tolist()})
+    assert _limit_violation(p, traj) == pytest.approx(float(np.max(0.5 * peak_qdd)), rel=1e-12)
+    assert limits_violation(p, traj).startswith("limits.acceleration: ")
+    dt = np.gradient(traj.qdd, traj.t, axis=0, edge_order=2)  # the jerk the grid sees
+    peak_jerk = np.max(np.abs(dt), axis=0)
+    pj = base.with_overrides({"limits.jerk": (0.5 * peak_jerk).tolist()})
+    assert _limit_violation(pj, traj) == pytest.approx(float(np.max(0.5 * peak_jerk)), rel=1e-9)
+    assert limits_violation(pj, traj).startswith("limits.jerk: ")
+    loose = base.with_overrides({"limits.acceleration": (2 * peak_qdd).tolist()})
+    assert _limit_violation(loose, traj) == 0.0 and limits_violation(loose, traj) is None

@@ -140,17 +140,17 @@ def total_mass(problem) -> float:
 
 
 def limits_violation(problem, traj) -> str | None:
-    """The first ``limits.effort`` / ``limits.velocity`` the trajectory exceeds, or None."""
-    for key, lim, val in (
-        ("limits.effort", problem.effort_limit, traj.tau),
-        ("limits.velocity", problem.velocity_limit, traj.qd),
-    ):
-        if lim is None:
-            continue
-        peak = np.max(np.abs(val), axis=0)
-        for n, p, v in zip(traj.actuator_names, peak, lim, strict=True):
-            if p > v * (1 + 1e-9):
-                return f"{key}: {n} reaches {p:.4g} > {v:.4g}"
+    """The largest excess over a limit the trajectory has (beyond 1e-9 of it), or None.
+
+    Every one of ``limits.effort``, ``.velocity``, ``.acceleration`` and ``.jerk`` set.
+    """
+    from crossing.verify import limit_excesses
+
+    lims = (problem.effort_limit, problem.velocity_limit)
+    lims += (problem.acceleration_limit, problem.jerk_limit)
+    for e in limit_excesses(traj, *lims):  # largest first
+        if e.relative > 1e-9:
+            return f"{e.key}: {e.actuator} reaches {e.peak:.4g} > {e.limit:.4g}"
     return None
 
 

@@ -66,12 +66,16 @@ def failure_row(values: Mapping[str, Any], method: str, status: str, message: st
 
 
 def _limit_violation(problem, traj) -> float:
-    """Largest ``|tau| - limits.effort`` or ``|q_d| - limits.velocity``, clipped at 0."""
-    viol = 0.0
-    for values, lim in ((traj.tau, problem.effort_limit), (traj.qd, problem.velocity_limit)):
-        if lim is not None:
-            viol = max(viol, float(np.max(np.abs(values) - np.asarray(lim, float))))
-    return viol
+    """Largest sampled peak minus its limit, clipped at 0.
+
+    Over ``limits.effort``, ``.velocity``, ``.acceleration`` and ``.jerk``, each in its
+    own unit.
+    """
+    from crossing.verify import limit_excesses
+
+    lims = (problem.effort_limit, problem.velocity_limit)
+    lims += (problem.acceleration_limit, problem.jerk_limit)
+    return max((e.peak - e.limit for e in limit_excesses(traj, *lims)), default=0.0)
 
 
 def run_case(
